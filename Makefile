@@ -1,0 +1,57 @@
+# Two commands for a new user: `make run` (the main job) and `make test` (the whole suite).
+# Both set up .venv first: the Debian packages the speech engine needs, then the project and its tools.
+PYTHON ?= python3.11
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+APT_PACKAGES := espeak-ng libespeak-ng1
+OUT ?= out
+MODULE_DIRS := app behaviors skills hardware face
+
+.PHONY: run test lint typecheck setup system-packages bench wheel-check clean
+
+run: setup
+	$(BIN)/nicol-app sim snapshot --camera overview --out $(OUT)/overview.png
+
+test: setup lint typecheck
+	$(BIN)/pytest
+
+setup: system-packages $(STAMP)
+
+# espeak-ng is what pyttsx3 drives on Linux; install it when missing (root on the target machines, sudo elsewhere).
+system-packages:
+	@if ! command -v espeak-ng >/dev/null 2>&1; then \
+		SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+		$$SUDO apt-get update -qq && \
+		DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $(APT_PACKAGES) >/dev/null; \
+	fi
+
+$(STAMP): pyproject.toml
+	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "make: $(PYTHON) is required"; exit 2; }
+	[ -x $(BIN)/python ] || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+lint: setup
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+# mypy sees the folders under their installed names through a tree of links.
+typecheck: setup
+	@mkdir -p .typecheck/nicol
+	@for d in $(MODULE_DIRS); do ln -sfn ../../$$d .typecheck/nicol/$$d; done
+	$(BIN)/mypy
+
+bench: setup
+	$(BIN)/nicol-app bench sim
+
+# A built wheel must import as well as the editable install.
+wheel-check: setup
+	rm -rf build/wheel-check && $(BIN)/python -m build -q --wheel --outdir build/wheel-check .
+	$(PYTHON) -m venv build/wheel-check/venv
+	build/wheel-check/venv/bin/pip install -q build/wheel-check/*.whl
+	cd build && wheel-check/venv/bin/python -c "import nicol.app, nicol.hardware, nicol.face, nicol.skills, nicol.behaviors; print('wheel imports')"
+
+clean:
+	rm -rf $(VENV) build .typecheck .mypy_cache .pytest_cache .ruff_cache $(OUT)

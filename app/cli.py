@@ -1,0 +1,56 @@
+"""The `nicol-app` command line: one sub-command group per room, user mistakes shown as one clear line."""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+from rich.console import Console
+
+from nicol.app.commands import register_commands
+from nicol.face import FaceError
+from nicol.hardware.errors import NicolError
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_INVALID = 2
+
+app = typer.Typer(
+    name="nicol-app",
+    help="Write collaborative scenarios for NICOL and run them on the simulator or the real robot.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+register_commands(app)
+
+_stderr = Console(stderr=True, highlight=False)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; a user's mistake (bad file, bad value, missing device) ends with exit 2 and one line, no traceback."""
+    try:
+        app(args=argv, standalone_mode=False)
+    except (NicolError, FaceError) as error:
+        _stderr.print(f"[bold red]error:[/] {error}", markup=True, soft_wrap=True)
+        return EXIT_INVALID
+    except typer.Exit as done:
+        return int(done.exit_code)
+    except typer.Abort:
+        _stderr.print("aborted")
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        _stderr.print("interrupted")
+        return EXIT_FAILED
+    except Exception as error:  # click's usage errors arrive here in non-standalone mode
+        from click.exceptions import ClickException
+
+        if isinstance(error, ClickException):
+            error.show()
+            return EXIT_INVALID
+        raise
+    return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())

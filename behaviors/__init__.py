@@ -1,0 +1,1 @@
+"""py-trees leaves that wrap skills, clock-aware decorators, the node registry and the scenario loader."""

@@ -1,0 +1,458 @@
+"""Typed configuration from YAML, with every mistake reported as `file:line:col: field: message` before anything runs.
+
+ruamel.yaml's round-trip loader keeps the line and column of every mapping key and sequence item; pydantic v2
+validates. This module joins the two: a pydantic error location (`("objects", 0, "size_m")`) is looked up in a
+`SourceMap` built while loading, so a user is pointed at the key they wrote, not at a Python traceback.
+
+Nothing here knows about NICOL: robot configuration and scenarios both load through it. Models should set
+`extra="forbid"` so that a misspelt key is an error (reported with its line and the keys that are allowed).
+"""
+
+from __future__ import annotations
+
+import difflib
+import types
+import typing
+from collections.abc import Hashable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NamedTuple, TypeVar
+
+import pydantic
+from nicol.hardware.errors import ConfigError
+from ruamel.yaml import YAML
+from ruamel.yaml.comments import CommentedMap, CommentedSeq, TaggedScalar
+from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.scalarbool import ScalarBoolean
+
+ModelT = TypeVar("ModelT", bound=pydantic.BaseModel)
+
+Position = tuple[int, int]  # line, column; both 1-based, as editors show them
+DataPath = tuple[Hashable, ...]  # mapping keys and sequence indices from the document root
+
+TEXT_SOURCE_NAME = "<string>"
+_DICT_KEY_MARKER = "[key]"  # pydantic's location suffix for an error in a mapping key rather than its value
+_INPUT_REPR_MAX_CHARS = 60
+_SUGGESTION_CUTOFF = 0.75  # difflib similarity above which an unknown key is probably a typo of an allowed one
+
+
+def format_path(path: Iterable[Hashable]) -> str:
+    """`("objects", 0, "size_m")` -> `objects[0].size_m`: how a user would name the field."""
+    text = ""
+    for part in path:
+        if isinstance(part, int) and not isinstance(part, bool):
+            text += f"[{part}]"
+        else:
+            text += f".{part}" if text else str(part)
+    return text
+
+
+@dataclass(frozen=True)
+class ConfigIssue:
+    """One problem at one place in a configuration file."""
+
+    source: str
+    line: int
+    column: int
+    field: str  # "" when the problem is the document itself (syntax, wrong top-level type)
+    message: str
+
+    def __str__(self) -> str:
+        what = f"{self.field}: " if self.field else ""
+        return f"{self.source}:{self.line}:{self.column}: {what}{self.message}"
+
+
+class ConfigFileError(ConfigError):
+    """Every problem found in one configuration file, one per line in file order; the first sets source/line/field."""
+
+    def __init__(self, issues: Sequence[ConfigIssue]) -> None:
+        if not issues:
+            raise ValueError("ConfigFileError needs at least one issue")
+        self.issues: tuple[ConfigIssue, ...] = tuple(issues)
+        super().__init__("\n".join(str(issue) for issue in self.issues))
+        first = self.issues[0]
+        self.source = first.source
+        self.line = first.line
+        self.column = first.column
+        self.field = first.field or None
+
+
+class SourceMap:
+    """Where each value of a loaded document was written, by its path from the root.
+
+    `position` points at a mapping entry's key or at a sequence item; `value_position` at the value itself.
+    """
+
+    def __init__(
+        self,
+        source_name: str,
+        key_positions: Mapping[DataPath, Position],
+        value_positions: Mapping[DataPath, Position],
+    ) -> None:
+        self.source_name = source_name
+        self._key_positions = dict(key_positions)
+        self._value_positions = dict(value_positions)
+
+    def __contains__(self, path: object) -> bool:
+        return path in self._key_positions
+
+    def position(self, path: Sequence[Hashable]) -> Position:
+        """(line, column) of the key or item at `path`; `()` is the document. KeyError when nothing is there."""
+        return self._key_positions[tuple(path)]
+
+    def value_position(self, path: Sequence[Hashable]) -> Position:
+        """(line, column) where the value at `path` starts."""
+        return self._value_positions[tuple(path)]
+
+    def locate(self, path: Sequence[Hashable]) -> tuple[DataPath, Position]:
+        """The longest prefix of `path` present in the document and its position (for a key that is missing)."""
+        prefix = tuple(path)
+        while prefix not in self._key_positions:
+            prefix = prefix[:-1]
+        return prefix, self._key_positions[prefix]
+
+    def issue(self, path: Sequence[Hashable], message: str) -> ConfigIssue:
+        """A problem at `path` (or at its nearest written ancestor), for checks beyond the model's own."""
+        _, (line, column) = self.locate(path)
+        return ConfigIssue(self.source_name, line, column, format_path(path), message)
+
+    def error(self, path: Sequence[Hashable], message: str) -> ConfigFileError:
+        return ConfigFileError([self.issue(path, message)])
+
+
+class YamlDocument(NamedTuple):
+    """Plain data (dicts, lists, str, int, float, bool, None, dates) and where each part of it was written."""
+
+    data: Any
+    source_map: SourceMap
+
+
+# --- loading -----------------------------------------------------------------------------------------------------
+
+
+def _read(source: Path | str, source_name: str | None) -> tuple[str, str]:
+    if not isinstance(source, Path):
+        return source, source_name or TEXT_SOURCE_NAME
+    name = source_name or str(source)
+    try:
+        return source.read_text(encoding="utf-8"), name
+    except FileNotFoundError:
+        raise ConfigError("no such file", source=name) from None
+    except IsADirectoryError:
+        raise ConfigError("is a folder, not a YAML file", source=name) from None
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"not UTF-8 text (bad byte at offset {error.start})", source=name) from None
+    except OSError as error:
+        raise ConfigError(f"cannot be read: {error.strerror or error}", source=name) from None
+
+
+def _syntax_error(error: MarkedYAMLError, source_name: str) -> ConfigFileError:
+    mark = error.problem_mark or error.context_mark
+    line, column = (mark.line + 1, mark.column + 1) if mark is not None else (1, 1)
+    message = str(error.problem or error.context or "invalid YAML")
+    if error.problem and error.context:
+        context = str(error.context)
+        if error.context_mark is not None and error.context_mark is not mark:
+            context += f" started at line {error.context_mark.line + 1}, column {error.context_mark.column + 1}"
+        message += f" ({context})"
+    return ConfigFileError([ConfigIssue(source_name, line, column, "", f"YAML syntax: {message}")])
+
+
+class _Builder:
+    """Turns ruamel's round-trip nodes into plain data, recording positions on the way."""
+
+    def __init__(self) -> None:
+        self.key_positions: dict[DataPath, Position] = {}
+        self.value_positions: dict[DataPath, Position] = {}
+
+    def plain(self, node: Any, path: DataPath, fallback: Position) -> Any:
+        if isinstance(node, CommentedMap):
+            return self._mapping(node, path, fallback)
+        if isinstance(node, CommentedSeq):
+            return self._sequence(node, path, fallback)
+        if isinstance(node, TaggedScalar):  # an explicit tag such as `!!str 5`: the text is what was meant
+            return str(node.value)
+        if isinstance(node, ScalarBoolean | bool):
+            return bool(node)
+        if isinstance(node, int):
+            return int(node)
+        if isinstance(node, float):
+            return float(node)
+        if isinstance(node, str):
+            return str(node)
+        return node
+
+    def _mapping(self, node: CommentedMap, path: DataPath, fallback: Position) -> dict[Any, Any]:
+        here = (node.lc.line + 1, node.lc.col + 1) if node.lc.line is not None else fallback
+        result: dict[Any, Any] = {}
+        for key, value in node.items():
+            plain_key = self.plain(key, path, here)
+            child = (*path, plain_key)
+            spot = node.lc.data.get(key)  # absent for keys merged in with `<<:`: use the mapping's position
+            key_at = (spot[0] + 1, spot[1] + 1) if spot else here
+            value_at = (spot[2] + 1, spot[3] + 1) if spot else here
+            self.key_positions[child] = key_at
+            self.value_positions[child] = value_at
+            result[plain_key] = self.plain(value, child, value_at)
+        return result
+
+    def _sequence(self, node: CommentedSeq, path: DataPath, fallback: Position) -> list[Any]:
+        here = (node.lc.line + 1, node.lc.col + 1) if node.lc.line is not None else fallback
+        result: list[Any] = []
+        for index, value in enumerate(node):
+            child = (*path, index)
+            spot = node.lc.data.get(index)
+            item_at = (spot[0] + 1, spot[1] + 1) if spot else here
+            self.key_positions[child] = item_at
+            self.value_positions[child] = item_at
+            result.append(self.plain(value, child, item_at))
+        return result
+
+
+def load_yaml_data(source: Path | str, *, source_name: str | None = None) -> YamlDocument:
+    """Parse one YAML document (a file when `source` is a Path, else the YAML text itself) into plain data.
+
+    Raises ConfigError for a file that cannot be read and ConfigFileError (a ConfigError) for a syntax error,
+    with its line and column.
+    """
+    text, name = _read(source, source_name)
+    try:
+        raw = YAML(typ="rt").load(text)
+    except MarkedYAMLError as error:
+        raise _syntax_error(error, name) from None
+    except YAMLError as error:
+        raise ConfigError(f"YAML: {error}", source=name) from None
+    builder = _Builder()
+    document_start = (1, 1)
+    if isinstance(raw, CommentedMap | CommentedSeq) and raw.lc.line is not None:
+        document_start = (raw.lc.line + 1, raw.lc.col + 1)
+    builder.key_positions[()] = document_start
+    builder.value_positions[()] = document_start
+    data = builder.plain(raw, (), document_start)
+    return YamlDocument(data, SourceMap(name, builder.key_positions, builder.value_positions))
+
+
+# --- validation ----------------------------------------------------------------------------------------------------
+
+
+def _unwrap(annotation: Any) -> Any:
+    """Strip `Annotated[...]` and `X | None`, which add no segment to pydantic's error locations."""
+    while True:
+        if typing.get_origin(annotation) is typing.Annotated:
+            annotation = typing.get_args(annotation)[0]
+            continue
+        if _is_union(annotation):
+            members = [arg for arg in typing.get_args(annotation) if arg is not type(None)]
+            if len(members) == 1:
+                annotation = members[0]
+                continue
+        return annotation
+
+
+def _is_union(annotation: Any) -> bool:
+    return typing.get_origin(annotation) in (typing.Union, types.UnionType)
+
+
+def _is_model(annotation: Any) -> bool:
+    return isinstance(annotation, type) and issubclass(annotation, pydantic.BaseModel)
+
+
+def _field_keys(model: type[pydantic.BaseModel]) -> dict[str, Any]:
+    """Key as written in YAML (the alias when there is one) -> field annotation."""
+    keys: dict[str, Any] = {}
+    for name, info in model.model_fields.items():
+        keys[info.alias or name] = info.annotation
+    return keys
+
+
+def _union_member(annotation: Any, tag: Hashable) -> Any | None:
+    """The member of a union that pydantic's location segment `tag` names (class name or discriminator value)."""
+    members = [arg for arg in typing.get_args(annotation) if arg is not type(None)]
+    for member in members:
+        if getattr(_unwrap(member), "__name__", None) == tag:
+            return member
+    by_literal = []
+    for member in members:
+        plain = _unwrap(member)
+        if _is_model(plain):
+            for field_annotation in _field_keys(plain).values():
+                if typing.get_origin(field_annotation) is typing.Literal and tag in typing.get_args(field_annotation):
+                    by_literal.append(member)
+                    break
+    return by_literal[0] if len(by_literal) == 1 else None
+
+
+def _child_annotation(annotation: Any, part: Hashable) -> Any | None:
+    if _is_model(annotation):
+        return _field_keys(annotation).get(str(part))
+    origin = typing.get_origin(annotation)
+    args = typing.get_args(annotation)
+    if origin in (list, set, frozenset) or (origin is not None and origin.__name__ in ("Sequence", "MutableSequence")):
+        return args[0] if args else None
+    if origin is tuple:
+        if len(args) == 2 and args[1] is Ellipsis:
+            return args[0]
+        return args[part] if isinstance(part, int) and 0 <= part < len(args) else None
+    if origin is dict or (origin is not None and origin.__name__ in ("Mapping", "MutableMapping")):
+        return args[1] if len(args) == 2 else None
+    return None
+
+
+@dataclass(frozen=True)
+class _TypeWalk:
+    union_tags: frozenset[int]  # indices of location segments that select a union member, not data
+    owner_of_last: type[pydantic.BaseModel] | None  # the model whose field the last data segment names
+
+
+def _walk_types(model: type[pydantic.BaseModel], loc: Sequence[Hashable]) -> _TypeWalk:
+    annotation: Any = model
+    tags: set[int] = set()
+    owner: type[pydantic.BaseModel] | None = None
+    for index, part in enumerate(loc):
+        annotation = _unwrap(annotation)
+        if _is_union(annotation):
+            member = _union_member(annotation, part)
+            if member is not None:
+                tags.add(index)
+                annotation = member
+                continue
+            annotation = None
+        owner = annotation if _is_model(annotation) else None
+        annotation = _child_annotation(annotation, part) if annotation is not None else None
+    return _TypeWalk(frozenset(tags), owner)
+
+
+def _has_child(node: Any, part: Hashable) -> bool:
+    if isinstance(node, dict):
+        return part in node
+    if isinstance(node, list):
+        return isinstance(part, int) and not isinstance(part, bool) and -len(node) <= part < len(node)
+    return False
+
+
+def _data_path(data: Any, loc: Sequence[Hashable], union_tags: frozenset[int]) -> tuple[DataPath, DataPath]:
+    """Split a pydantic location into the path present in the data and the missing rest (internal segments dropped).
+
+    A segment that is not in the data is internal (a union member, a validator's name) when the type walk says so
+    or when a later segment is in the data; otherwise it and what follows are what is missing.
+    """
+    found: list[Hashable] = []
+    node = data
+    parts = [part for part in loc if part != _DICT_KEY_MARKER]
+    tags = {index for index in union_tags if index < len(parts)}
+    for index, part in enumerate(parts):
+        if _has_child(node, part) and index not in tags:
+            found.append(part)
+            node = node[part]
+            continue
+        if index in tags or any(_has_child(node, later) for later in parts[index + 1 :]):
+            continue
+        rest = tuple(later for offset, later in enumerate(parts[index:], start=index) if offset not in tags)
+        return tuple(found), rest
+    return tuple(found), ()
+
+
+def _describe_input(value: Any) -> str:
+    if isinstance(value, str | int | float | bool) or value is None:
+        text = repr(value)
+        return text if len(text) <= _INPUT_REPR_MAX_CHARS else text[: _INPUT_REPR_MAX_CHARS - 3] + "..."
+    return type(value).__name__
+
+
+def _kind_of(value: Any) -> str:
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, dict):
+        return "a mapping"
+    return f"{type(value).__name__} {_describe_input(value)}"
+
+
+def _message(error: Mapping[str, Any], missing: DataPath, walk: _TypeWalk, loc: Sequence[Hashable]) -> str:
+    kind = error["type"]
+    if kind == "missing":
+        name = missing[-1] if missing else (loc[-1] if loc else "?")
+        return f"missing required key {name!r}"
+    if kind == "extra_forbidden":
+        key = loc[-1] if loc else "?"
+        text = f"unknown key {key!r}"
+        if walk.owner_of_last is not None:
+            allowed = sorted(_field_keys(walk.owner_of_last))
+            close = [name for name in allowed if name.startswith(f"{key}_")]  # a unit suffix left out: mass -> mass_kg
+            if len(close) != 1:
+                close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=_SUGGESTION_CUTOFF)
+            if close:
+                text += f", did you mean {close[0]!r}?"
+            text += f" (allowed: {', '.join(allowed)})"
+        return text
+    if kind in ("model_type", "dict_type"):
+        value = error.get("input")
+        got = "an empty document" if value is None and not loc else _kind_of(value)
+        return f"expected a mapping (key: value), got {got}"
+    message = str(error["msg"])
+    if isinstance(error.get("input"), str | int | float | bool):
+        message += f", got {_describe_input(error['input'])}"
+    if loc and loc[-1] == _DICT_KEY_MARKER:
+        message = f"key: {message}"
+    return message
+
+
+def _drop_ruled_out_members(errors: list[Any], model: type[pydantic.BaseModel]) -> list[Any]:
+    """For a union without a discriminator pydantic reports every member's errors; keep the members the input chose.
+
+    A member whose literal field (`kind: box`) did not match is ruled out, when some other member was not.
+    """
+    walks = [_walk_types(model, error["loc"]) for error in errors]
+    ruled_out: set[tuple[Hashable, ...]] = set()
+    candidates: dict[tuple[Hashable, ...], set[Hashable]] = {}
+    for error, walk in zip(errors, walks, strict=True):
+        loc = error["loc"]
+        for tag_index in walk.union_tags:
+            prefix, member = tuple(loc[:tag_index]), loc[tag_index]
+            candidates.setdefault(prefix, set()).add(member)
+            if error["type"] == "literal_error" and len(loc) == tag_index + 2:
+                ruled_out.add((*prefix, member))
+    keep_out = {
+        member_loc
+        for member_loc in ruled_out
+        if any((*member_loc[:-1], other) not in ruled_out for other in candidates[member_loc[:-1]])
+    }
+    return [
+        error
+        for error, walk in zip(errors, walks, strict=True)
+        if not any(tuple(error["loc"][: tag_index + 1]) in keep_out for tag_index in walk.union_tags)
+    ]
+
+
+def _issues(
+    error: pydantic.ValidationError, data: Any, model: type[ModelT], source_map: SourceMap
+) -> list[ConfigIssue]:
+    errors = _drop_ruled_out_members(list(error.errors(include_url=False)), model)
+    issues: list[ConfigIssue] = []
+    seen: set[tuple[int, int, str, str]] = set()
+    for entry in errors:
+        loc: tuple[Hashable, ...] = tuple(entry["loc"])
+        walk = _walk_types(model, loc)
+        found, missing = _data_path(data, loc, walk.union_tags)
+        _, (line, column) = source_map.locate(found)
+        message = _message(entry, missing, walk, loc)
+        field = format_path((*found, *missing))
+        if (line, column, field, message) in seen:
+            continue
+        seen.add((line, column, field, message))
+        issues.append(ConfigIssue(source_map.source_name, line, column, field, message))
+    issues.sort(key=lambda issue: (issue.line, issue.column))
+    return issues
+
+
+def model_from_data(data: Any, model: type[ModelT], source_map: SourceMap) -> ModelT:
+    """Validate already-loaded data; every validation error becomes one line of a ConfigFileError."""
+    try:
+        return model.model_validate(data)
+    except pydantic.ValidationError as error:
+        raise ConfigFileError(_issues(error, data, model, source_map)) from error
+
+
+def load_yaml_model(source: Path | str, model: type[ModelT], *, source_name: str | None = None) -> ModelT:
+    """Load a YAML file (Path) or YAML text (str) into `model`; raises ConfigError naming file, line and field."""
+    document = load_yaml_data(source, source_name=source_name)
+    return model_from_data(document.data, model, document.source_map)

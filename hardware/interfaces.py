@@ -1,0 +1,214 @@
+"""One small interface per part of NICOL; the sim, real and emulated backends implement them.
+
+Commands never block: each returns a `CommandHandle` the caller polls. Time moves only through `Clock.advance`,
+called by whoever owns the tick loop, so a test can step a whole run one period at a time.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from nicol.face import FaceFrame
+from nicol.hardware.commands import CommandHandle
+from nicol.hardware.model.parts import Side
+from nicol.hardware.safety import GuardedTargets, JointTrajectory
+
+FloatArray = npt.NDArray[np.float64]
+UInt8Array = npt.NDArray[np.uint8]
+
+
+class Clock(abc.ABC):
+    """The robot's time: the physics clock in sim, the wall clock on the real robot."""
+
+    @abc.abstractmethod
+    def now_s(self) -> float:
+        """Seconds since the robot was connected."""
+
+    @abc.abstractmethod
+    def advance(self, period_s: float) -> None:
+        """Let `period_s` of robot time pass (sim: step the physics; real: wait for the next period)."""
+
+
+@dataclass(frozen=True)
+class ArmMove:
+    """What an arm move really sent: targets after clamping, and the speed after capping."""
+
+    targets: GuardedTargets
+    speed_rad_s: float
+
+
+class Arm(abc.ABC):
+    """One 8-joint arm (joint1..joint8, 7 and 8 the wrist)."""
+
+    side: Side
+    joint_names: list[str]
+
+    @abc.abstractmethod
+    def read_positions(self) -> FloatArray:
+        """Measured joint angles [rad], joint1..joint8."""
+
+    @abc.abstractmethod
+    def move_to(self, targets_rad: npt.ArrayLike, speed_rad_s: float | None = None) -> CommandHandle[ArmMove]:
+        """Move all joints to targets, arriving together, no joint faster than the speed (capped)."""
+
+    @abc.abstractmethod
+    def follow(self, trajectory: JointTrajectory) -> CommandHandle[JointTrajectory]:
+        """Follow timed waypoints (clamped and slowed to the caps); the handle carries the trajectory sent."""
+
+    @abc.abstractmethod
+    def stop(self) -> None:
+        """Hold the current position at once; any running command is cancelled."""
+
+
+class Hand(abc.ABC):
+    """An RH8D hand: five actuated DoF, each in [-pi, pi] (-pi open, +pi closed), as the NICOL API takes them."""
+
+    side: Side
+    dof_names: tuple[str, ...]
+
+    @abc.abstractmethod
+    def read(self) -> FloatArray:
+        """Current DoF values in [-pi, pi]."""
+
+    @abc.abstractmethod
+    def set_targets(self, targets: npt.ArrayLike | Mapping[str, float]) -> CommandHandle[GuardedTargets]:
+        """Move each DoF to a target (by order or by name)."""
+
+    @abc.abstractmethod
+    def open(self) -> CommandHandle[GuardedTargets]:
+        """All DoF to -pi."""
+
+    @abc.abstractmethod
+    def close(self, amount: float = 1.0) -> CommandHandle[GuardedTargets]:
+        """Close the fingers by `amount` in [0, 1], each stopping where it touches something."""
+
+    @abc.abstractmethod
+    def holding(self) -> str | None:
+        """Name of the object the hand holds, if any."""
+
+
+class Head(abc.ABC):
+    """The head: yaw about z (joint_head_z) and pitch about y (joint_head_y, positive looks down)."""
+
+    joint_names: tuple[str, str]
+
+    @abc.abstractmethod
+    def read(self) -> FloatArray:
+        """[yaw, pitch] in rad."""
+
+    @abc.abstractmethod
+    def move_to(self, yaw_rad: float, pitch_rad: float, speed_rad_s: float | None = None) -> CommandHandle[ArmMove]:
+        """Turn to yaw and pitch (clamped to the limits) at the speed (capped)."""
+
+    @abc.abstractmethod
+    def stop(self) -> None:
+        """Hold where it is."""
+
+
+class FaceDisplay(abc.ABC):
+    """The three LED matrices behind the head shell."""
+
+    @abc.abstractmethod
+    def show(self, frame: FaceFrame) -> CommandHandle[FaceFrame]:
+        """Show a frame; instant, so the handle has already succeeded."""
+
+    @property
+    @abc.abstractmethod
+    def current(self) -> FaceFrame:
+        """The frame shown now."""
+
+
+@dataclass(frozen=True)
+class Utterance:
+    """What the speaker was asked to say, and how long it takes [s]."""
+
+    text: str
+    duration_s: float
+
+
+class Speaker(abc.ABC):
+    """The head's speaker."""
+
+    @abc.abstractmethod
+    def say(self, text: str) -> CommandHandle[Utterance]:
+        """Start saying `text`; the handle succeeds when the speech has finished."""
+
+    @abc.abstractmethod
+    def stop(self) -> None:
+        """Stop speaking mid-sentence."""
+
+
+class Camera(abc.ABC):
+    """A camera that gives RGB frames."""
+
+    name: str
+    width_px: int
+    height_px: int
+
+    @abc.abstractmethod
+    def capture(self) -> UInt8Array:
+        """One frame, shape (height, width, 3), RGB."""
+
+
+@dataclass(frozen=True)
+class HumanState:
+    """Where the person is [m, world frame]; None for what is not seen."""
+
+    time_s: float
+    face_position_m: FloatArray | None
+    hand_positions_m: dict[str, FloatArray] = field(default_factory=dict)
+    holding: str | None = None  # the object the person's hand holds, when the sensor can tell
+
+
+class HumanSensor(abc.ABC):
+    """Where the person's face and hands are."""
+
+    @abc.abstractmethod
+    def sense(self) -> HumanState:
+        """The latest estimate."""
+
+
+class Robot(abc.ABC):
+    """All of NICOL's parts on one backend, with connect / disconnect like lerobot's `Robot`."""
+
+    backend: str
+    clock: Clock
+    arms: dict[Side, Arm]
+    hands: dict[Side, Hand]
+    head: Head
+    face: FaceDisplay
+    speaker: Speaker
+    cameras: dict[str, Camera]
+    human_sensor: HumanSensor
+
+    @abc.abstractmethod
+    def connect(self) -> None:
+        """Open the devices (sim: build the world); torque on."""
+
+    @abc.abstractmethod
+    def disconnect(self) -> None:
+        """Stop every motion and leave the robot safe; always safe to call twice."""
+
+    def stop_all(self) -> None:
+        """E-stop: every part holds where it is, speech stops."""
+        for arm in self.arms.values():
+            arm.stop()
+        self.head.stop()
+        self.speaker.stop()
+
+    def __enter__(self) -> Robot:
+        self.connect()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.disconnect()
+
+
+def joint_vector(names: Sequence[str], values: Mapping[str, float]) -> FloatArray:
+    """Values ordered as `names`, for callers that hold joint values by name."""
+    return np.array([values[name] for name in names], dtype=float)

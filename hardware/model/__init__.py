@@ -1,0 +1,1 @@
+"""NICOL's kinematics table, the URDF generated from it, and kinematics on placo."""

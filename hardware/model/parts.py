@@ -1,0 +1,56 @@
+"""Names of NICOL's parts in the model: which joints and frames make an arm, a hand and the head."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+Side = Literal["right", "left"]
+SIDES: tuple[Side, Side] = ("right", "left")
+ARM_JOINT_COUNT = 8
+
+
+def side_prefix(side: Side) -> str:
+    return "r_" if side == "right" else "l_"
+
+
+def arm_joint_names(side: Side) -> list[str]:
+    """joint1..joint8 of one arm; 7 and 8 are the RH8D wrist."""
+    return [f"{side_prefix(side)}joint{index}" for index in range(1, ARM_JOINT_COUNT + 1)]
+
+
+def arm_tool_frame(side: Side) -> str:
+    """The end-effector frame at the base of the ring finger, the one IK targets."""
+    return f"{side_prefix(side)}tool0"
+
+
+def arm_base_frame(side: Side) -> str:
+    """The arm's mounting frame on the torso (the OpenManipulator-P base)."""
+    return f"{side_prefix(side)}link1"
+
+
+# The RH8D's five actuated degrees of freedom and the model joints each one bends (tendon coupled).
+HAND_DOF_NAMES: tuple[str, ...] = ("thumb_abduction", "thumb_flexion", "index", "middle", "ring_little")
+_HAND_DOF_JOINT_SUFFIXES: dict[str, tuple[str, ...]] = {
+    "thumb_abduction": ("T0",),
+    "thumb_flexion": ("T1", "T2", "T3"),
+    "index": ("I1", "I2", "I3"),
+    "middle": ("M1", "M2", "M3"),
+    "ring_little": ("R1", "R2", "R3", "L1", "L2", "L3"),
+}
+
+
+def hand_dof_joints(side: Side) -> dict[str, tuple[str, ...]]:
+    """For each actuated DoF, the model joints it drives."""
+    prefix = side_prefix(side)
+    return {dof: tuple(f"{prefix}joint{suffix}" for suffix in suffixes) for dof, suffixes in _HAND_DOF_JOINT_SUFFIXES.items()}
+
+
+def hand_joint_names(side: Side) -> list[str]:
+    return [joint for joints in hand_dof_joints(side).values() for joint in joints]
+
+
+HEAD_JOINTS: tuple[str, str] = ("joint_head_z", "joint_head_y")  # yaw, pitch (positive pitch looks down)
+GAZE_FRAMES: tuple[str, str] = ("head_tool0_link", "head_tool1_link")  # the gaze ray runs from the first to the second
+EYE_CAMERA_FRAMES: dict[str, str] = {"left_eye": "left_eye_cam", "right_eye": "right_eye_cam"}
+TABLE_CAMERA_FRAME = "realsense_color_optical_frame"
+FACE_DISPLAY_LINK = "face_display_link"  # an addition to the reference model: the LED panel behind the head shell

@@ -1,0 +1,194 @@
+"""The simulator's configuration: physics, the table's objects, the simulated person and the cameras.
+
+Typed models checked on load (positions on the table, positive sizes and speeds); YAML files are read through
+`nicol.hardware.config_loader`, which turns a failed check into `file:line:col: field: message`.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from nicol.hardware.safety import SpeedCaps
+
+# The table plate spans x 0..1 m and y -1..1 m in the world; its top is flush with base_link at 0.80 m.
+TABLE_X_RANGE_M = (0.0, 1.0)
+TABLE_Y_RANGE_M = (-1.0, 1.0)
+TABLE_TOP_Z_M = 0.80
+
+Vector3 = tuple[float, float, float]
+Rgb = tuple[float, float, float]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _check_rgb(colour: Rgb) -> Rgb:
+    if not all(0.0 <= channel <= 1.0 for channel in colour):
+        raise ValueError("colour channels must be between 0 and 1")
+    return colour
+
+
+class ObjectConfig(_Strict):
+    """An object on the table: a cylinder (two colours: top and bottom half) or a box."""
+
+    name: str = Field(min_length=1)
+    shape: Literal["cylinder", "box"]
+    position_xy_m: tuple[float, float] = Field(description="where it stands on the table [m, world x y]")
+    yaw_rad: float = 0.0
+    radius_m: float | None = Field(None, gt=0, le=0.2, description="cylinder radius [m]")
+    height_m: float | None = Field(None, gt=0, le=0.5, description="cylinder height [m]")
+    size_m: Vector3 | None = Field(None, description="box edge lengths x y z [m]")
+    mass_kg: float = Field(0.1, gt=0, le=5.0)
+    friction: float = Field(1.0, gt=0)
+    top_colour_rgb: Rgb = (0.85, 0.1, 0.1)
+    bottom_colour_rgb: Rgb = (0.1, 0.25, 0.85)
+
+    _colours = field_validator("top_colour_rgb", "bottom_colour_rgb")(_check_rgb)
+
+    @field_validator("size_m")
+    @classmethod
+    def _positive_size(cls, size: Vector3 | None) -> Vector3 | None:
+        if size is not None and not all(0 < edge <= 0.5 for edge in size):
+            raise ValueError("box edges must be positive and at most 0.5 m")
+        return size
+
+    @model_validator(mode="after")
+    def _shape_fields(self) -> ObjectConfig:
+        if self.shape == "cylinder" and (self.radius_m is None or self.height_m is None):
+            raise ValueError("a cylinder needs radius_m and height_m")
+        if self.shape == "box" and self.size_m is None:
+            raise ValueError("a box needs size_m")
+        x, y = self.position_xy_m
+        reach = self.footprint_radius_m
+        if not (TABLE_X_RANGE_M[0] + reach <= x <= TABLE_X_RANGE_M[1] - reach):
+            raise ValueError(f"position_xy_m x = {x} m is off the table (x must be within {TABLE_X_RANGE_M} m)")
+        if not (TABLE_Y_RANGE_M[0] + reach <= y <= TABLE_Y_RANGE_M[1] - reach):
+            raise ValueError(f"position_xy_m y = {y} m is off the table (y must be within {TABLE_Y_RANGE_M} m)")
+        return self
+
+    @property
+    def footprint_radius_m(self) -> float:
+        if self.shape == "cylinder":
+            assert self.radius_m is not None
+            return self.radius_m
+        assert self.size_m is not None
+        return 0.5 * max(self.size_m[0], self.size_m[1])
+
+    @property
+    def object_height_m(self) -> float:
+        if self.shape == "cylinder":
+            assert self.height_m is not None
+            return self.height_m
+        assert self.size_m is not None
+        return self.size_m[2]
+
+
+def grasp_object(position_xy_m: tuple[float, float] = (0.55, -0.35), name: str = "grasp_object") -> ObjectConfig:
+    """The paper's grasp object: an upright cylinder, red on top and blue below, sized for the RH8D's grip."""
+    return ObjectConfig(
+        name=name, shape="cylinder", position_xy_m=position_xy_m, radius_m=0.03, height_m=0.14, mass_kg=0.12
+    )
+
+
+class PersonStep(_Strict):
+    """One thing the simulated person does, and when.
+
+    Triggers (all given must hold; steps run in order, each after the previous finished):
+    `at_s` sim time reached, `after_s` seconds since the previous step ended, `robot_says` the robot has started
+    saying text containing this, `robot_hand_in_zone` a robot hand is inside the handover zone.
+    """
+
+    action: Literal["move_hand", "reach_handover", "grab", "pull", "release", "withdraw", "move_head", "wait"]
+    at_s: float | None = Field(None, ge=0)
+    after_s: float | None = Field(None, ge=0)
+    robot_says: str | None = None
+    robot_hand_in_zone: bool = False
+    to_m: Vector3 | None = Field(None, description="target for move_hand / move_head [m, world]")
+    distance_m: float = Field(0.25, gt=0, description="how far `pull` draws the hand back [m]")
+    speed_m_s: float | None = Field(None, gt=0, description="hand speed for this step [m/s]")
+
+    @model_validator(mode="after")
+    def _target(self) -> PersonStep:
+        if self.action in ("move_hand", "move_head") and self.to_m is None:
+            raise ValueError(f"{self.action} needs to_m")
+        return self
+
+
+class PersonConfig(_Strict):
+    """The person across the table: a head for gaze and a hand that reaches, grabs and pulls."""
+
+    enabled: bool = True
+    head_position_m: Vector3 = (1.35, -0.1, 1.45)
+    hand_rest_m: Vector3 = (1.2, -0.3, 0.95)
+    hand_speed_m_s: float = Field(0.35, gt=0, le=3.0)
+    grip_force_n: float = Field(25.0, gt=0, description="how hard the person's hand holds and pulls [N]")
+    handover_zone_centre_m: Vector3 = (0.75, -0.25, 1.05)
+    handover_zone_radius_m: float = Field(0.15, gt=0)
+    script: list[PersonStep] = Field(default_factory=list)
+
+    @field_validator("head_position_m", "hand_rest_m")
+    @classmethod
+    def _across_the_table(cls, position: Vector3) -> Vector3:
+        if position[0] <= TABLE_X_RANGE_M[1] - 0.3:
+            raise ValueError(f"the person stands across the table: x must be beyond {TABLE_X_RANGE_M[1] - 0.3} m")
+        return position
+
+
+class CameraConfig(_Strict):
+    """A rendered camera: resolution and horizontal field of view."""
+
+    width_px: int = Field(gt=0, le=4096)
+    height_px: int = Field(gt=0, le=4096)
+    horizontal_fov_rad: float = Field(gt=0, lt=3.1)
+    near_m: float = Field(0.05, gt=0)
+    far_m: float = Field(6.0, gt=0)
+
+
+def _eye() -> CameraConfig:
+    # The NICOL Gazebo model renders the eyes with a 2.5 rad horizontal field of view.
+    return CameraConfig(width_px=640, height_px=480, horizontal_fov_rad=2.5, near_m=0.03)
+
+
+class CamerasConfig(_Strict):
+    left_eye: CameraConfig = Field(default_factory=_eye)
+    right_eye: CameraConfig = Field(default_factory=_eye)
+    table: CameraConfig = Field(default_factory=lambda: CameraConfig(width_px=640, height_px=480, horizontal_fov_rad=1.2))
+    overview: CameraConfig = Field(
+        default_factory=lambda: CameraConfig(width_px=960, height_px=720, horizontal_fov_rad=0.9, near_m=0.1)
+    )
+
+
+class GraspConfig(_Strict):
+    """The attach rule: when the hand holds an object, and how hard before it slips."""
+
+    min_touching_fingers: int = Field(2, ge=1, le=5, description="finger DoF touching the object to hold it")
+    hold_force_n: float = Field(40.0, gt=0, description="largest force the grip resists before the object slips")
+    pull_detect_force_n: float = Field(6.0, gt=0, description="force on the held object that counts as a pull")
+
+
+class SimConfig(_Strict):
+    """Everything the simulator needs; the defaults give NICOL at its table with the grasp object."""
+
+    timestep_s: float = Field(1.0 / 120.0, gt=0, le=0.02, description="physics and control step [s]")
+    solver_iterations: int = Field(30, ge=1, le=200)
+    seed: int = 0
+    objects: list[ObjectConfig] = Field(default_factory=lambda: [grasp_object()])
+    person: PersonConfig = Field(default_factory=PersonConfig)
+    cameras: CamerasConfig = Field(default_factory=CamerasConfig)
+    speed_caps: SpeedCaps = Field(default_factory=SpeedCaps)
+    grasp: GraspConfig = Field(default_factory=GraspConfig)
+    look_at_table_head_rad: tuple[float, float] = Field(
+        (0.0, 0.9), description="head yaw and pitch at start: looking down at the table [rad]"
+    )
+
+    @field_validator("objects")
+    @classmethod
+    def _unique_names(cls, objects: list[ObjectConfig]) -> list[ObjectConfig]:
+        names = [item.name for item in objects]
+        duplicates = sorted({name for name in names if names.count(name) > 1})
+        if duplicates:
+            raise ValueError(f"object names must be unique: {', '.join(duplicates)} used twice")
+        return objects

@@ -1,0 +1,81 @@
+"""NICOL on the simulator: every part over one `SimWorld`, built from a `SimConfig`."""
+
+from __future__ import annotations
+
+from nicol.hardware.errors import SimulationError
+from nicol.hardware.interfaces import Arm, Camera, Hand, Robot
+from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, SIDES, TABLE_CAMERA_FRAME, Side
+from nicol.hardware.sim.config import SimConfig
+from nicol.hardware.sim.hand import SimHand
+from nicol.hardware.sim.parts import (
+    OVERVIEW_EYE_M,
+    OVERVIEW_TARGET_M,
+    SimArm,
+    SimCamera,
+    SimClock,
+    SimFace,
+    SimHead,
+    SimHumanSensor,
+    SimSpeaker,
+)
+from nicol.hardware.sim.person import SimPerson
+from nicol.hardware.sim.world import SimWorld
+
+CAMERA_NAMES = ("left_eye", "right_eye", "table", "overview")
+
+
+class SimRobot(Robot):
+    """`connect()` builds the world; `disconnect()` stops everything and closes the physics client."""
+
+    backend = "sim"
+
+    def __init__(self, config: SimConfig | None = None) -> None:
+        self.config = config or SimConfig()
+        self._world: SimWorld | None = None
+
+    @property
+    def world(self) -> SimWorld:
+        if self._world is None:
+            raise SimulationError("the simulated robot is not connected: call connect() first")
+        return self._world
+
+    def connect(self) -> None:
+        if self._world is not None:
+            return
+        config = self.config
+        world = SimWorld(config)
+        self._world = world
+        caps = config.speed_caps
+        self.clock = SimClock(world)
+        self.arms: dict[Side, Arm] = {side: SimArm(world, side, caps.arm_speed_rad_s) for side in SIDES}
+        self.sim_hands = {side: SimHand(world, side, caps.hand_speed_rad_s, config.grasp) for side in SIDES}
+        self.hands: dict[Side, Hand] = dict(self.sim_hands)
+        self.head = SimHead(world, caps.head_speed_rad_s)
+        self.face = SimFace(world)
+        self.speaker = SimSpeaker(world)
+        self.person = SimPerson(world, config.person) if config.person.enabled else None
+        self.human_sensor = SimHumanSensor(world, self.person)
+        cameras = config.cameras
+        self.cameras: dict[str, Camera] = {
+            "left_eye": SimCamera(world, "left_eye", cameras.left_eye, link=EYE_CAMERA_FRAMES["left_eye"]),
+            "right_eye": SimCamera(world, "right_eye", cameras.right_eye, link=EYE_CAMERA_FRAMES["right_eye"]),
+            "table": SimCamera(world, "table", cameras.table, link=TABLE_CAMERA_FRAME),
+            "overview": SimCamera(
+                world, "overview", cameras.overview, fixed_eye_m=OVERVIEW_EYE_M, fixed_target_m=OVERVIEW_TARGET_M
+            ),
+        }
+
+    def camera(self, name: str) -> Camera:
+        found = self.cameras.get(name)
+        if found is None:
+            raise SimulationError(f"no camera named {name!r}; the sim has {', '.join(CAMERA_NAMES)}")
+        return found
+
+    def disconnect(self) -> None:
+        if self._world is None:
+            return
+        try:
+            self.stop_all()
+        finally:
+            self._world.close()
+            self._world = None

@@ -1,0 +1,282 @@
+"""The simulated world: NICOL's bodies, the table's objects, the person, and the fixed-step physics clock.
+
+Time advances only in `step()`, called by the sim clock when the tick runner advances it: a run is a function of
+its configuration and seed. Per step the world runs every registered controller (arms, head, hands, person),
+steps the physics, then checks grasps, pulls and drops, recording each as an event.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+
+from nicol.hardware.errors import SimulationError
+from nicol.hardware.model.kinematics import Kinematics
+from nicol.hardware.native_output import quiet_native_output
+from nicol.hardware.model.parts import SIDES, Side, arm_base_frame, arm_joint_names
+from nicol.hardware.sim.bodies import OBJECT_GROUP, Pose, RobotBodies, matrix_to_quaternion
+from nicol.hardware.sim.config import TABLE_TOP_Z_M, ObjectConfig, SimConfig
+
+FloatArray = npt.NDArray[np.float64]
+HOME_ARM_RAD: dict[Side, tuple[float, ...]] = {
+    "right": (1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    "left": (-1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+}
+DROP_SPEED_M_S = 0.3  # an unheld object falling faster than this, clear of the table, has been dropped
+DROP_CLEARANCE_M = 0.03
+
+
+@dataclass(frozen=True)
+class SimEvent:
+    """Something that happened in the world: `kind` (grasped, released, slipped, dropped, pulled, ...)."""
+
+    time_s: float
+    kind: str
+    subject: str
+    detail: str = ""
+
+
+@dataclass
+class SimObject:
+    config: ObjectConfig
+    body: int
+    held_by: str | None = None  # "right" / "left" hand, or "person"
+    was_held_by_robot: bool = False
+
+
+Controller = Callable[[float], None]
+
+
+class SimWorld:
+    """pybullet on its own DIRECT client, NICOL at the table, objects and the person."""
+
+    def __init__(self, config: SimConfig) -> None:
+        self.config = config
+        self.rng = np.random.default_rng(config.seed)
+        with quiet_native_output((1,)):  # pybullet prints its argv on connect
+            self.client = BulletClient(pybullet.DIRECT)
+        self.client_id: int = self.client._client  # for the hot per-step calls, which skip the wrapper
+        self.client.setTimeStep(config.timestep_s)
+        self.client.setGravity(0.0, 0.0, -9.81)
+        self.client.setPhysicsEngineParameter(numSolverIterations=config.solver_iterations, deterministicOverlappingPairs=1)
+        self.time_s = 0.0
+        self.step_count = 0
+        self.events: list[SimEvent] = []
+        self._event_listeners: list[Callable[[SimEvent], None]] = []
+        self._pre_step: list[Controller] = []
+        self._post_step: list[Controller] = []
+        self._before_render: list[Callable[[], None]] = []
+        self.kinematics = Kinematics()
+        mounts = {side: self.kinematics.frame_pose(arm_base_frame(side)) for side in SIDES}
+        self.bodies = RobotBodies(self.client, mounts)
+        for side in SIDES:
+            self.reset_joints(dict(zip(arm_joint_names(side), HOME_ARM_RAD[side], strict=True)))
+        yaw, pitch = config.look_at_table_head_rad
+        self.reset_joints({"joint_head_z": yaw, "joint_head_y": pitch})
+        self.objects: dict[str, SimObject] = {}
+        for item in config.objects:
+            self.add_object(item)
+
+    # --- joints and frames -------------------------------------------------------------------------------------
+    def reset_joints(self, values: dict[str, float]) -> None:
+        """Teleport joints (set-up only: no physics between)."""
+        for name, value in values.items():
+            ref = self.bodies.joint(name)
+            self.client.resetJointState(ref.body, ref.index, float(value))
+
+    def joint_positions(self, names: list[str]) -> FloatArray:
+        values = []
+        for name in names:
+            ref = self.bodies.joint(name)
+            values.append(self.client.getJointState(ref.body, ref.index)[0])
+        return np.array(values)
+
+    def frame_pose(self, name: str) -> Pose:
+        return self.bodies.frame_pose(name)
+
+    # --- objects -------------------------------------------------------------------------------------------------
+    def add_object(self, item: ObjectConfig) -> SimObject:
+        if item.name in self.objects:
+            raise SimulationError(f"an object named {item.name!r} is already on the table")
+        body = _create_object_body(self.client, item)
+        self.client.setCollisionFilterGroupMask(body, -1, OBJECT_GROUP, 0xFFFF)
+        sim_object = SimObject(item, body)
+        self.objects[item.name] = sim_object
+        return sim_object
+
+    def remove_object(self, name: str) -> None:
+        sim_object = self.get_object(name)
+        self.client.removeBody(sim_object.body)
+        del self.objects[name]
+
+    def get_object(self, name: str) -> SimObject:
+        found = self.objects.get(name)
+        if found is None:
+            known = ", ".join(self.objects) or "none"
+            raise SimulationError(f"no object named {name!r} in the scene (objects: {known})")
+        return found
+
+    def object_pose(self, name: str) -> Pose:
+        position, orientation = self.client.getBasePositionAndOrientation(self.get_object(name).body)
+        rotation = np.array(self.client.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+        return Pose(np.array(position), rotation)
+
+    def move_object(self, name: str, position_xy_m: tuple[float, float]) -> None:
+        """Put an object upright at a table position (set-up, e.g. a snapshot's --object-at)."""
+        sim_object = self.get_object(name)
+        height = sim_object.config.object_height_m
+        position = [position_xy_m[0], position_xy_m[1], TABLE_TOP_Z_M + height / 2.0]
+        self.client.resetBasePositionAndOrientation(sim_object.body, position, [0.0, 0.0, 0.0, 1.0])
+        self.client.resetBaseVelocity(sim_object.body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+
+    # --- stepping and events -------------------------------------------------------------------------------------
+    def add_controller(self, controller: Controller, *, after_physics: bool = False) -> None:
+        """A callback run every physics step with the step length [s], before (default) or after the physics."""
+        (self._post_step if after_physics else self._pre_step).append(controller)
+
+    def before_render(self, callback: Callable[[], None]) -> None:
+        """A callback run before any camera renders (parts that sync their looks lazily)."""
+        self._before_render.append(callback)
+
+    def prepare_render(self) -> None:
+        for callback in self._before_render:
+            callback()
+
+    def on_event(self, listener: Callable[[SimEvent], None]) -> None:
+        self._event_listeners.append(listener)
+
+    def emit(self, kind: str, subject: str, detail: str = "") -> SimEvent:
+        event = SimEvent(self.time_s, kind, subject, detail)
+        self.events.append(event)
+        for listener in self._event_listeners:
+            listener(event)
+        return event
+
+    def step(self) -> None:
+        """One physics step of `timestep_s`."""
+        dt = self.config.timestep_s
+        for controller in self._pre_step:
+            controller(dt)
+        pybullet.stepSimulation(physicsClientId=self.client_id)
+        self.step_count += 1
+        self.time_s = self.step_count * dt
+        for controller in self._post_step:
+            controller(dt)
+        self._check_drops()
+
+    def step_until(self, time_s: float) -> None:
+        """Step until the physics clock reaches `time_s` (to the nearest step)."""
+        dt = self.config.timestep_s
+        while self.time_s + 0.5 * dt < time_s:
+            self.step()
+
+    def _check_drops(self) -> None:
+        for name, sim_object in self.objects.items():
+            if sim_object.held_by is not None:
+                continue
+            position, _ = pybullet.getBasePositionAndOrientation(sim_object.body, physicsClientId=self.client_id)
+            if sim_object.was_held_by_robot:
+                velocity, _ = pybullet.getBaseVelocity(sim_object.body, physicsClientId=self.client_id)
+                clearance = position[2] - sim_object.config.object_height_m / 2.0 - TABLE_TOP_Z_M
+                if velocity[2] < -DROP_SPEED_M_S and clearance > DROP_CLEARANCE_M:
+                    sim_object.was_held_by_robot = False
+                    self.emit("dropped", name, f"falling at {-velocity[2]:.2f} m/s, {clearance:.2f} m above the table")
+            if position[2] < TABLE_TOP_Z_M - 0.2 and not getattr(sim_object, "_off_table", False):
+                sim_object.__dict__["_off_table"] = True
+                self.emit("fell_off_table", name)
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.client.disconnect()
+
+    # --- grasp bookkeeping (used by the hands and the person) ---------------------------------------------------
+    def attach(self, holder_body: int, holder_link: int, object_name: str, max_force_n: float) -> int:
+        """Hold an object rigidly where it is relative to the holder link (the attach rule)."""
+        sim_object = self.get_object(object_name)
+        if holder_link >= 0:
+            state = self.client.getLinkState(holder_body, holder_link, computeForwardKinematics=True)
+            holder_position, holder_orientation = state[0], state[1]  # centre-of-mass frame, as constraints use
+        else:
+            holder_position, holder_orientation = self.client.getBasePositionAndOrientation(holder_body)
+        object_position, object_orientation = self.client.getBasePositionAndOrientation(sim_object.body)
+        inverse_position, inverse_orientation = self.client.invertTransform(holder_position, holder_orientation)
+        relative_position, relative_orientation = self.client.multiplyTransforms(
+            inverse_position, inverse_orientation, object_position, object_orientation
+        )
+        constraint = self.client.createConstraint(
+            holder_body,
+            holder_link,
+            sim_object.body,
+            -1,
+            pybullet.JOINT_FIXED,
+            [0.0, 0.0, 0.0],
+            relative_position,
+            [0.0, 0.0, 0.0],
+            parentFrameOrientation=relative_orientation,
+        )
+        self.client.changeConstraint(constraint, maxForce=max_force_n)
+        return int(constraint)
+
+    def constraint_force_n(self, constraint: int) -> float:
+        forces = self.client.getConstraintState(constraint)
+        return float(math.sqrt(forces[0] ** 2 + forces[1] ** 2 + forces[2] ** 2))
+
+
+def _create_object_body(client: BulletClient, item: ObjectConfig) -> int:
+    x, y = item.position_xy_m
+    height = item.object_height_m
+    position = [x, y, TABLE_TOP_Z_M + height / 2.0 + 1e-4]
+    orientation = matrix_to_quaternion(_yaw_matrix(item.yaw_rad))
+    bottom = [*item.bottom_colour_rgb, 1.0]
+    top = [*item.top_colour_rgb, 1.0]
+    if item.shape == "box":
+        assert item.size_m is not None
+        half = [edge / 2.0 for edge in item.size_m]
+        collision = client.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
+        visual = client.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=bottom)
+        body = client.createMultiBody(item.mass_kg, collision, visual, position, orientation)
+    else:
+        # One collision cylinder; two visual halves, so the top and bottom show different colours to the cameras
+        # (what the paper's colour detector finds). The top half rides on a massless-enough fixed link.
+        assert item.radius_m is not None
+        quarter = height / 4.0
+        collision = client.createCollisionShape(pybullet.GEOM_CYLINDER, radius=item.radius_m, height=height)
+        bottom_visual = client.createVisualShape(
+            pybullet.GEOM_CYLINDER, radius=item.radius_m, length=height / 2.0, rgbaColor=bottom,
+            visualFramePosition=[0.0, 0.0, -quarter],
+        )  # fmt: skip
+        top_visual = client.createVisualShape(
+            pybullet.GEOM_CYLINDER, radius=item.radius_m, length=height / 2.0, rgbaColor=top
+        )
+        body = client.createMultiBody(
+            item.mass_kg,
+            collision,
+            bottom_visual,
+            position,
+            orientation,
+            linkMasses=[1e-4],
+            linkCollisionShapeIndices=[-1],
+            linkVisualShapeIndices=[top_visual],
+            linkPositions=[[0.0, 0.0, quarter]],
+            linkOrientations=[[0.0, 0.0, 0.0, 1.0]],
+            linkInertialFramePositions=[[0.0, 0.0, 0.0]],
+            linkInertialFrameOrientations=[[0.0, 0.0, 0.0, 1.0]],
+            linkParentIndices=[0],
+            linkJointTypes=[pybullet.JOINT_FIXED],
+            linkJointAxis=[[0.0, 0.0, 1.0]],
+        )
+    if body < 0:
+        raise SimulationError(f"pybullet could not create object {item.name!r}")
+    client.changeDynamics(body, -1, lateralFriction=item.friction)
+    return int(body)
+
+
+def _yaw_matrix(yaw_rad: float) -> FloatArray:
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
