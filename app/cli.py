@@ -6,6 +6,7 @@ import sys
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from nicol.app.commands import register_commands
 from nicol.face import FaceError
@@ -28,11 +29,11 @@ _stderr = Console(stderr=True, highlight=False)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; a user's mistake (bad file, bad value, missing device) ends with exit 2 and one line, no traceback."""
+    """Run the CLI; a user's mistake (bad file, bad value, missing device) ends with exit 2 and one line."""
     try:
-        app(args=argv, standalone_mode=False)
+        code = app(args=argv, standalone_mode=False)
     except (NicolError, FaceError) as error:
-        _stderr.print(f"[bold red]error:[/] {error}", markup=True, soft_wrap=True)
+        _stderr.print(f"[bold red]error:[/] {escape(str(error))}", markup=True, soft_wrap=True)
         return EXIT_INVALID
     except typer.Exit as done:
         return int(done.exit_code)
@@ -42,14 +43,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         _stderr.print("interrupted")
         return EXIT_FAILED
-    except Exception as error:  # click's usage errors arrive here in non-standalone mode
-        from click.exceptions import ClickException
-
-        if isinstance(error, ClickException):
-            error.show()
-            return EXIT_INVALID
-        raise
-    return EXIT_OK
+    except typer.TyperException as error:  # usage errors (unknown option, bad value) in non-standalone mode
+        show = getattr(error, "show", None)
+        if callable(show):
+            show()
+        else:
+            _stderr.print(f"error: {escape(str(error))}")
+        return EXIT_INVALID
+    return code if isinstance(code, int) else EXIT_OK
 
 
 if __name__ == "__main__":

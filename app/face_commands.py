@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+
 from nicol.face import FaceError, FaceFrame
 from nicol.face.ascii_art import frame_to_art, read_frame_file
 from nicol.face.codec import decode_part, encode_frame

@@ -8,11 +8,16 @@ which the CLI turns into one line and exit code 2.
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
 from nicol.hardware.errors import ConfigError, ModelError
 from nicol.hardware.model.kinematics import Kinematics, all_movable_joint_names
 from nicol.hardware.model.parts import (
@@ -28,9 +33,6 @@ from nicol.hardware.model.parts import (
 )
 from nicol.hardware.model.table import load_table
 from nicol.hardware.model.urdf import build_urdf, write_urdf
-from rich.console import Console
-from rich.markup import escape
-from rich.table import Table
 
 # The facts sheet's home pose; the other arm stays here while one arm is checked. Hands open, head straight.
 HOME_ARM_RAD: dict[Side, tuple[float, ...]] = {
@@ -85,8 +87,8 @@ def urdf(
         written = write_urdf(Path(out))
     except OSError as error:
         raise ConfigError(f"cannot write the URDF: {error.strerror or error}", source=out) from None
-    table = load_table()
-    typer.echo(f"wrote {written.resolve()} ({len(table.joints) + 1} joints, {len(table.links) + 1} links)")
+    robot = ET.fromstring(written.read_text(encoding="utf-8"))
+    typer.echo(f"wrote {written.resolve()} ({len(robot.findall('joint'))} joints, {len(robot.findall('link'))} links)")
 
 
 @model_app.command("info")
@@ -150,7 +152,7 @@ def parse_arm_joints(side: Side, text: str) -> list[float]:
 
 @model_app.command("check-collisions")
 def check_collisions(
-    joints: Annotated[str, typer.Option("--joints", "-j", help="The arm's 8 joint values [rad], comma-separated.")],
+    joints: Annotated[str, typer.Option("--joints", "-j", help="The arm's 8 joint values in rad, comma-separated.")],
     arm: Annotated[
         Arm, typer.Option("--arm", "-a", help="Which arm; the other one stays in the home pose.")
     ] = Arm.right,

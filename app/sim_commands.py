@@ -66,7 +66,9 @@ def snapshot(
     if width is not None or height is not None:
         cameras = sim_config.cameras
         chosen = getattr(cameras, camera)
-        resized = chosen.model_copy(update={"width_px": width or chosen.width_px, "height_px": height or chosen.height_px})
+        resized = chosen.model_copy(
+            update={"width_px": width or chosen.width_px, "height_px": height or chosen.height_px}
+        )
         sim_config = sim_config.model_copy(update={"cameras": cameras.model_copy(update={camera: resized})})
     with SimRobot(sim_config) as robot:
         robot.clock.advance(SETTLE_S)
@@ -123,8 +125,10 @@ def bench_sim(
     table.add_column("target", justify="right")
     for timestep_s in (1.0 / 120.0, 1.0 / 240.0):
         config = SimConfig(timestep_s=timestep_s)
-        factor, wall_s = measure_real_time_factor(config, sim_seconds)
-        table.add_row(f"real-time factor, {1 / timestep_s:.0f} Hz physics, {sim_seconds:.0f} s sim", f"{factor:.1f}x", ">= 50x")
+        factor, _ = measure_real_time_factor(config, sim_seconds)
+        table.add_row(
+            f"real-time factor, {1 / timestep_s:.0f} Hz physics, {sim_seconds:.0f} s sim", f"{factor:.1f}x", ">= 50x"
+        )
     for width, height in ((96, 64), (640, 480)):
         seconds = measure_render_s(SimConfig(), width, height, frames)
         table.add_row(f"left-eye render {width}x{height}", f"{seconds * 1000:.1f} ms", "-")

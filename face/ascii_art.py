@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
+
 from nicol.face.frame import BROW_SHAPE, MOUTH_SHAPE, FaceError, FaceFrame
 
 ART_ON = "#"

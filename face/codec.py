@@ -12,6 +12,7 @@ from typing import Literal, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
+
 from nicol.face.frame import BROW_SHAPE, MOUTH_SHAPE, BoolArray, FaceError, FaceFrame
 
 FacePart = Literal["mouth", "brow_left", "brow_right"]

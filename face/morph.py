@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import numpy.typing as npt
+
 from nicol.face.frame import BoolArray, FaceError, FaceFrame
 
 IntArray = npt.NDArray[np.int64]

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
+
 from nicol.face.codec import FacePart
 from nicol.face.frame import BROW_SHAPE, MOUTH_SHAPE, BoolArray, FaceError, FaceFrame
 

@@ -11,6 +11,7 @@ Nothing here knows about NICOL: robot configuration and scenarios both load thro
 from __future__ import annotations
 
 import difflib
+import re
 import types
 import typing
 from collections.abc import Hashable, Iterable, Mapping, Sequence
@@ -19,11 +20,12 @@ from pathlib import Path
 from typing import Any, NamedTuple, TypeVar
 
 import pydantic
-from nicol.hardware.errors import ConfigError
 from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq, TaggedScalar
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
 from ruamel.yaml.scalarbool import ScalarBoolean
+
+from nicol.hardware.errors import ConfigError
 
 ModelT = TypeVar("ModelT", bound=pydantic.BaseModel)
 
@@ -33,6 +35,7 @@ DataPath = tuple[Hashable, ...]  # mapping keys and sequence indices from the do
 TEXT_SOURCE_NAME = "<string>"
 _DICT_KEY_MARKER = "[key]"  # pydantic's location suffix for an error in a mapping key rather than its value
 _INPUT_REPR_MAX_CHARS = 60
+_LOOKS_LIKE_A_FILE_NAME = re.compile(r"[^\s:{}\[\],#]+\.ya?ml")  # a str source is YAML text, not a path
 _SUGGESTION_CUTOFF = 0.75  # difflib similarity above which an unknown key is probably a typo of an allowed one
 
 
@@ -215,6 +218,8 @@ def load_yaml_data(source: Path | str, *, source_name: str | None = None) -> Yam
     Raises ConfigError for a file that cannot be read and ConfigFileError (a ConfigError) for a syntax error,
     with its line and column.
     """
+    if isinstance(source, str) and _LOOKS_LIKE_A_FILE_NAME.fullmatch(source.strip()):
+        raise TypeError(f"{source!r} looks like a file name; pass Path({source!r}) to load a file")
     text, name = _read(source, source_name)
     try:
         raw = YAML(typ="rt").load(text)
@@ -352,6 +357,23 @@ def _data_path(data: Any, loc: Sequence[Hashable], union_tags: frozenset[int]) -
     return tuple(found), ()
 
 
+def _point_at_discriminator(
+    error: Mapping[str, Any], data: Any, found: DataPath, missing: DataPath
+) -> tuple[DataPath, DataPath]:
+    """A tagged union's error belongs to its tag key (`kind: sphere`), not to the whole entry."""
+    if error["type"] not in ("union_tag_invalid", "union_tag_not_found") or missing:
+        return found, missing
+    discriminator = str((error.get("ctx") or {}).get("discriminator", "")).strip("'")
+    node = data
+    for part in found:
+        node = node[part]
+    if not discriminator.isidentifier() or not isinstance(node, dict):
+        return found, missing
+    if discriminator in node:
+        return (*found, discriminator), missing
+    return found, (discriminator,)
+
+
 def _describe_input(value: Any) -> str:
     if isinstance(value, str | int | float | bool) or value is None:
         text = repr(value)
@@ -360,6 +382,8 @@ def _describe_input(value: Any) -> str:
 
 
 def _kind_of(value: Any) -> str:
+    if value is None:
+        return "an empty value"
     if isinstance(value, list):
         return "a list"
     if isinstance(value, dict):
@@ -388,6 +412,11 @@ def _message(error: Mapping[str, Any], missing: DataPath, walk: _TypeWalk, loc: 
         value = error.get("input")
         got = "an empty document" if value is None and not loc else _kind_of(value)
         return f"expected a mapping (key: value), got {got}"
+    if kind == "union_tag_invalid":
+        context = error.get("ctx") or {}
+        return f"{context.get('tag')!r} is not one of {context.get('expected_tags')}"
+    if kind == "union_tag_not_found" and missing:
+        return f"missing required key {missing[-1]!r}, which says what kind of entry this is"
     message = str(error["msg"])
     if isinstance(error.get("input"), str | int | float | bool):
         message += f", got {_describe_input(error['input'])}"
@@ -424,7 +453,7 @@ def _drop_ruled_out_members(errors: list[Any], model: type[pydantic.BaseModel]) 
 
 
 def _issues(
-    error: pydantic.ValidationError, data: Any, model: type[ModelT], source_map: SourceMap
+    error: pydantic.ValidationError, data: Any, model: type[pydantic.BaseModel], source_map: SourceMap
 ) -> list[ConfigIssue]:
     errors = _drop_ruled_out_members(list(error.errors(include_url=False)), model)
     issues: list[ConfigIssue] = []
@@ -433,6 +462,7 @@ def _issues(
         loc: tuple[Hashable, ...] = tuple(entry["loc"])
         walk = _walk_types(model, loc)
         found, missing = _data_path(data, loc, walk.union_tags)
+        found, missing = _point_at_discriminator(entry, data, found, missing)
         _, (line, column) = source_map.locate(found)
         message = _message(entry, missing, walk, loc)
         field = format_path((*found, *missing))

@@ -62,7 +62,9 @@ class JointTrajectory:
 
     def sample(self, time_s: float) -> FloatArray:
         """Joint positions at `time_s` by linear interpolation (held at the ends)."""
-        columns = [np.interp(time_s, self.times_s, self.positions_rad[:, j]) for j in range(self.positions_rad.shape[1])]
+        columns = [
+            np.interp(time_s, self.times_s, self.positions_rad[:, j]) for j in range(self.positions_rad.shape[1])
+        ]
         return np.array(columns)
 
 
@@ -70,7 +72,12 @@ class JointGuard:
     """Limits and speed cap of one part (an arm, a hand, the head)."""
 
     def __init__(
-        self, part: str, joint_names: Sequence[str], lower_rad: FloatArray, upper_rad: FloatArray, speed_cap_rad_s: float
+        self,
+        part: str,
+        joint_names: Sequence[str],
+        lower_rad: FloatArray,
+        upper_rad: FloatArray,
+        speed_cap_rad_s: float,
     ) -> None:
         if speed_cap_rad_s <= 0:
             raise CommandError(f"{part}: the speed cap must be positive, got {speed_cap_rad_s} rad/s")
@@ -108,7 +115,9 @@ class JointGuard:
         if not np.isfinite(speed_rad_s) or speed_rad_s <= 0:
             raise CommandError(f"{self.part}: speed must be a positive number of rad/s, got {speed_rad_s}")
         if speed_rad_s > self.speed_cap_rad_s:
-            log.warning("%s: speed %.3f rad/s above the cap, sent %.3f rad/s", self.part, speed_rad_s, self.speed_cap_rad_s)
+            log.warning(
+                "%s: speed %.3f rad/s above the cap, sent %.3f rad/s", self.part, speed_rad_s, self.speed_cap_rad_s
+            )
             return self.speed_cap_rad_s
         return float(speed_rad_s)
 

@@ -96,4 +96,5 @@ def _axis_rotations(axis: FloatArray, angles: FloatArray) -> FloatArray:
     outer = np.outer(axis, axis)
     cos = np.cos(angles)[:, None, None]
     sin = np.sin(angles)[:, None, None]
-    return cos * np.eye(3) + sin * cross + (1.0 - cos) * outer
+    rotations: FloatArray = cos * np.eye(3) + sin * cross + (1.0 - cos) * outer
+    return rotations

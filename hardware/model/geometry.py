@@ -65,7 +65,11 @@ def _bone(child_joint: JointSpec, radius_m: float, colour: str) -> Shape:
     length = float(np.linalg.norm(end))
     centre = end / 2.0
     return Shape(
-        "cylinder", (radius_m, length), (float(centre[0]), float(centre[1]), float(centre[2])), _rpy_aligning_z_to(end), colour
+        "cylinder",
+        (radius_m, length),
+        (float(centre[0]), float(centre[1]), float(centre[2])),
+        _rpy_aligning_z_to(end),
+        colour,
     )
 
 

@@ -19,11 +19,11 @@ import numpy.typing as npt
 import placo
 
 from nicol.hardware.errors import ModelError
-from nicol.hardware.native_output import quiet_native_output
 from nicol.hardware.model.geometry import link_shapes
-from nicol.hardware.model.parts import SIDES, arm_joint_names, hand_joint_names
+from nicol.hardware.model.parts import FACE_DISPLAY_LINK, SIDES, arm_joint_names, hand_joint_names
 from nicol.hardware.model.table import KinematicsTable, load_table
-from nicol.hardware.model.urdf import FACE_DISPLAY_LINK, cached_urdf_path
+from nicol.hardware.model.urdf import cached_urdf_path
+from nicol.hardware.native_output import quiet_native_output
 
 FloatArray = npt.NDArray[np.float64]
 

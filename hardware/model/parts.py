@@ -42,7 +42,10 @@ _HAND_DOF_JOINT_SUFFIXES: dict[str, tuple[str, ...]] = {
 def hand_dof_joints(side: Side) -> dict[str, tuple[str, ...]]:
     """For each actuated DoF, the model joints it drives."""
     prefix = side_prefix(side)
-    return {dof: tuple(f"{prefix}joint{suffix}" for suffix in suffixes) for dof, suffixes in _HAND_DOF_JOINT_SUFFIXES.items()}
+    return {
+        dof: tuple(f"{prefix}joint{suffix}" for suffix in suffixes)
+        for dof, suffixes in _HAND_DOF_JOINT_SUFFIXES.items()
+    }
 
 
 def hand_joint_names(side: Side) -> list[str]:

@@ -52,7 +52,14 @@ def _link_element(robot: ET.Element, name: str, spec: LinkSpec | None, shapes: l
         _origin(inertial, com, (0.0, 0.0, 0.0))
         ET.SubElement(inertial, "mass", value=repr(mass))
         ET.SubElement(
-            inertial, "inertia", ixx=repr(ixx), ixy=repr(ixy), ixz=repr(ixz), iyy=repr(iyy), iyz=repr(iyz), izz=repr(izz)
+            inertial,
+            "inertia",
+            ixx=repr(ixx),
+            ixy=repr(ixy),
+            ixz=repr(ixz),
+            iyy=repr(iyy),
+            iyz=repr(iyz),
+            izz=repr(izz),
         )
     for shape in shapes:
         if shape.drawn:

@@ -17,11 +17,12 @@ from types import TracebackType
 from typing import Any, Protocol
 
 import serial
+from serial.tools import list_ports as serial_list_ports
+
 from nicol.face import FaceFrame
 from nicol.face.codec import FacePart, decode_command, encode_frame
 from nicol.face.presets import CLEAR, EXPRESSION_NAMES, preset
 from nicol.hardware.errors import NicolError
-from serial.tools import list_ports as serial_list_ports
 
 BAUD_RATE = 115200
 MANUFACTURER_MARK = "duino"  # Teensyduino / Arduino: the USB manufacturer string of the face board

@@ -66,7 +66,9 @@ class RobotBodies:
         self.hands: dict[Side, int] = {}
         for side in SIDES:
             prefix = side_prefix(side)
-            self.arms[side] = self._load(build_part_urdf(f"{prefix}link1", finger_roots), f"{side}_arm.urdf", arm_mount_poses[side])
+            self.arms[side] = self._load(
+                build_part_urdf(f"{prefix}link1", finger_roots), f"{side}_arm.urdf", arm_mount_poses[side]
+            )
             palm = self.links[f"{prefix}palm"]
             palm_pose = self.link_pose(palm)
             hand_urdf = build_part_urdf(f"{prefix}palm", drawn_root=False, limited=False)
@@ -93,6 +95,7 @@ class RobotBodies:
             )
         if body < 0:
             raise SimulationError(f"pybullet could not load {filename}")
+        body = int(body)
         root_name = self.client.getBodyInfo(body)[0].decode()
         if register_root:
             self.links.setdefault(root_name, LinkRef(body, -1))

@@ -155,7 +155,9 @@ def _eye() -> CameraConfig:
 class CamerasConfig(_Strict):
     left_eye: CameraConfig = Field(default_factory=_eye)
     right_eye: CameraConfig = Field(default_factory=_eye)
-    table: CameraConfig = Field(default_factory=lambda: CameraConfig(width_px=640, height_px=480, horizontal_fov_rad=1.2))
+    table: CameraConfig = Field(
+        default_factory=lambda: CameraConfig(width_px=640, height_px=480, horizontal_fov_rad=1.2)
+    )
     overview: CameraConfig = Field(
         default_factory=lambda: CameraConfig(width_px=960, height_px=720, horizontal_fov_rad=0.9, near_m=0.1)
     )

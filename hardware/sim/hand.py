@@ -28,7 +28,7 @@ OPEN_RAD = -math.pi
 CLOSED_RAD = math.pi
 SLIP_DISTANCE_M = 0.02  # a held object dragged this far from where it was gripped has slipped out
 PULL_STEPS = 3
-FINGER_REACH_M = 0.35  # objects farther than this from the palm cannot touch the fingers this step  # consecutive steps above the pull force before a pull is reported
+FINGER_REACH_M = 0.35  # objects farther than this from the palm cannot touch the fingers this step
 
 
 class SimHand(Hand):
@@ -100,7 +100,9 @@ class SimHand(Hand):
         if isinstance(targets, Mapping):
             unknown = sorted(set(targets) - set(HAND_DOF_NAMES))
             if unknown:
-                raise CommandError(f"{self.side} hand has no DoF {', '.join(unknown)}; it has {', '.join(HAND_DOF_NAMES)}")
+                raise CommandError(
+                    f"{self.side} hand has no DoF {', '.join(unknown)}; it has {', '.join(HAND_DOF_NAMES)}"
+                )
             vector = self.values.copy()
             for index, name in enumerate(HAND_DOF_NAMES):
                 if name in targets:
@@ -125,7 +127,9 @@ class SimHand(Hand):
     def _apply(self) -> None:
         """Put the hand's base on the arm's palm and set every finger joint from the DoF values."""
         client_id = self.world.client_id
-        state = pybullet.getLinkState(self.palm.body, self.palm.index, computeForwardKinematics=True, physicsClientId=client_id)
+        state = pybullet.getLinkState(
+            self.palm.body, self.palm.index, computeForwardKinematics=True, physicsClientId=client_id
+        )
         palm_pose = (state[4], state[5])
         if palm_pose != self._applied_palm_pose:
             self._applied_palm_pose = palm_pose
@@ -144,7 +148,9 @@ class SimHand(Hand):
         if self._close_until_contact or self._held is not None:
             return True
         client_id = self.world.client_id
-        palm = pybullet.getLinkState(self.palm.body, self.palm.index, computeForwardKinematics=True, physicsClientId=client_id)[4]
+        palm = pybullet.getLinkState(
+            self.palm.body, self.palm.index, computeForwardKinematics=True, physicsClientId=client_id
+        )[4]
         for sim_object in self.world.objects.values():
             position = pybullet.getBasePositionAndOrientation(sim_object.body, physicsClientId=client_id)[0]
             if sum((a - b) ** 2 for a, b in zip(palm, position, strict=True)) < FINGER_REACH_M**2:
@@ -227,4 +233,3 @@ class SimHand(Hand):
         """Let the held object slip out, as a weak grip would (for testing what follows a slip)."""
         if self._held is not None and self._grip_position_m is not None:
             self._grip_position_m = self._grip_position_m + 1.0  # any distance above the slip limit
-

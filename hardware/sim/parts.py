@@ -230,7 +230,9 @@ class SimCamera(Camera):
         self.fixed = (fixed_eye_m, fixed_target_m)
         aspect = config.width_px / config.height_px
         vertical_fov_deg = math.degrees(2.0 * math.atan(math.tan(config.horizontal_fov_rad / 2.0) / aspect))
-        self._projection = world.client.computeProjectionMatrixFOV(vertical_fov_deg, aspect, config.near_m, config.far_m)
+        self._projection = world.client.computeProjectionMatrixFOV(
+            vertical_fov_deg, aspect, config.near_m, config.far_m
+        )
 
     def view_matrix(self) -> list[float]:
         client = self.world.client

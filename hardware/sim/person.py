@@ -132,7 +132,9 @@ class SimPerson:
         offset = self._hand_goal - self.hand_position_m
         distance = float(np.linalg.norm(offset))
         if distance > 0.0:
-            self.hand_position_m = self._hand_goal.copy() if distance <= step else self.hand_position_m + offset * (step / distance)
+            self.hand_position_m = (
+                self._hand_goal.copy() if distance <= step else self.hand_position_m + offset * (step / distance)
+            )
             self.world.client.changeConstraint(
                 self._hand_constraint, jointChildPivot=self.hand_position_m.tolist(), maxForce=HAND_HOLD_FORCE_N
             )
@@ -141,7 +143,9 @@ class SimPerson:
         if head_distance > 0:
             head_step = min(head_distance, 0.5 * dt)
             self.head_position_m = self.head_position_m + head_offset * (head_step / head_distance)
-            self.world.client.resetBasePositionAndOrientation(self.head_body, self.head_position_m.tolist(), [0, 0, 0, 1])
+            self.world.client.resetBasePositionAndOrientation(
+                self.head_body, self.head_position_m.tolist(), [0, 0, 0, 1]
+            )
 
     def _after_physics(self, dt: float) -> None:
         if self.holding is not None:

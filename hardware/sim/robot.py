@@ -71,6 +71,10 @@ class SimRobot(Robot):
             raise SimulationError(f"no camera named {name!r}; the sim has {', '.join(CAMERA_NAMES)}")
         return found
 
+    def __enter__(self) -> SimRobot:
+        self.connect()
+        return self
+
     def disconnect(self) -> None:
         if self._world is None:
             return

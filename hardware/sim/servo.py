@@ -71,7 +71,9 @@ class JointServo:
 
     def follow(self, trajectory: JointTrajectory) -> CommandHandle[JointTrajectory]:
         sent = self.guard.guard_trajectory(trajectory, self.setpoint)
-        handle: CommandHandle[JointTrajectory] = CommandHandle(f"{self.guard.part} trajectory", sent, on_cancel=self.hold)
+        handle: CommandHandle[JointTrajectory] = CommandHandle(
+            f"{self.guard.part} trajectory", sent, on_cancel=self.hold
+        )
         self._replace(handle)
         self._trajectory = sent
         self._speed_rad_s = self.guard.speed_cap_rad_s

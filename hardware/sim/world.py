@@ -18,8 +18,8 @@ from pybullet_utils.bullet_client import BulletClient
 
 from nicol.hardware.errors import SimulationError
 from nicol.hardware.model.kinematics import Kinematics
-from nicol.hardware.native_output import quiet_native_output
 from nicol.hardware.model.parts import SIDES, Side, arm_base_frame, arm_joint_names
+from nicol.hardware.native_output import quiet_native_output
 from nicol.hardware.sim.bodies import OBJECT_GROUP, Pose, RobotBodies, matrix_to_quaternion
 from nicol.hardware.sim.config import TABLE_TOP_Z_M, ObjectConfig, SimConfig
 
@@ -64,7 +64,9 @@ class SimWorld:
         self.client_id: int = self.client._client  # for the hot per-step calls, which skip the wrapper
         self.client.setTimeStep(config.timestep_s)
         self.client.setGravity(0.0, 0.0, -9.81)
-        self.client.setPhysicsEngineParameter(numSolverIterations=config.solver_iterations, deterministicOverlappingPairs=1)
+        self.client.setPhysicsEngineParameter(
+            numSolverIterations=config.solver_iterations, deterministicOverlappingPairs=1
+        )
         self.time_s = 0.0
         self.step_count = 0
         self.events: list[SimEvent] = []

@@ -9,6 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
+from typer.testing import CliRunner
+
 from nicol.app.face_commands import face_app
 from nicol.face import FaceError
 from nicol.face.ascii_art import frame_from_art, frame_to_art
@@ -16,8 +19,6 @@ from nicol.face.codec import encode_frame
 from nicol.face.presets import preset
 from nicol.face.render import STRIP_GAP_PX, face_layout
 from nicol.hardware.emulated.face_board import FaceBoardEmulator
-from PIL import Image
-from typer.testing import CliRunner
 
 runner = CliRunner()
 

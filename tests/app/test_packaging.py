@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+
 from nicol.hardware.model.table import load_table
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]

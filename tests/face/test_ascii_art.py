@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from nicol.face import FaceError, FaceFrame
 from nicol.face.ascii_art import (
     frame_from_art,

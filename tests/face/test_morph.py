@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+
 from nicol.face import FaceError, FaceFrame
 from nicol.face.morph import morph, morph_bitmap
 from nicol.face.presets import PRESET_NAMES, preset

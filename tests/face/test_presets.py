@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from nicol.face import FaceError, FaceFrame
 from nicol.face.ascii_art import frame_to_art
 from nicol.face.presets import EXPRESSION_NAMES, PRESET_NAMES, PRESETS, preset

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
+
 from nicol.face import FaceError, FaceFrame
 from nicol.face.codec import FacePart
 from nicol.face.presets import EXPRESSION_NAMES, preset
@@ -24,7 +26,6 @@ from nicol.face.render import (
     save_face_png,
     save_strip_png,
 )
-from PIL import Image
 
 PITCH_PX = 6
 

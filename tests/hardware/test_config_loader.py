@@ -6,6 +6,8 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import pytest
+from pydantic import BaseModel, ConfigDict, Field
+
 from nicol.hardware.config_loader import (
     ConfigFileError,
     format_path,
@@ -14,7 +16,6 @@ from nicol.hardware.config_loader import (
     model_from_data,
 )
 from nicol.hardware.errors import ConfigError, NicolError
-from pydantic import BaseModel, ConfigDict, Field
 
 
 class Box(BaseModel):
@@ -190,3 +191,36 @@ def test_format_path() -> None:
 def test_a_key_without_its_unit_suffix_suggests_the_field() -> None:
     error = _error("rate_hz: 1\nitems:\n  - name: cup\n    mass: 1\n")
     assert "scene.yaml:4:5: items[0].mass: unknown key 'mass', did you mean 'mass_kg'?" in str(error)
+
+
+def test_an_unknown_tag_of_a_tagged_union_points_at_the_tag() -> None:
+    error = _error("rate_hz: 1\nitems:\n  - name: a\n    mass_kg: 1\n    shape: {kind: sphere, radius_m: 1}\n")
+    assert str(error) == "scene.yaml:5:13: items[0].shape.kind: 'sphere' is not one of 'box', 'ball'"
+
+
+def test_a_missing_tag_of_a_tagged_union_names_the_tag_key() -> None:
+    error = _error("rate_hz: 1\nitems:\n  - name: a\n    mass_kg: 1\n    shape: {radius_m: 1}\n")
+    assert str(error).startswith("scene.yaml:5:5: items[0].shape.kind: missing required key 'kind'")
+
+
+def test_a_file_name_passed_as_text_is_a_programming_error() -> None:
+    with pytest.raises(TypeError, match=r"pass Path\('scene.yaml'\)"):
+        load_yaml_model("scene.yaml", Scene)
+    assert load_yaml_data("note: see.yaml").data == {"note": "see.yaml"}
+
+
+class Holder(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    held: Box | Ball  # no discriminator: pydantic tries both members
+
+
+def test_an_untagged_union_reports_only_the_member_whose_literal_matched() -> None:
+    with pytest.raises(ConfigFileError) as caught:
+        load_yaml_model("held:\n  kind: ball\n", Holder, source_name="h.yaml")
+    assert str(caught.value) == "h.yaml:1:1: held.radius_m: missing required key 'radius_m'"
+
+
+def test_an_empty_value_where_a_mapping_belongs() -> None:
+    with pytest.raises(ConfigFileError) as caught:
+        load_yaml_model("held:\n", Holder, source_name="h.yaml")
+    assert str(caught.value).splitlines()[0] == "h.yaml:1:1: held: expected a mapping (key: value), got an empty value"

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+
 from nicol.face import FaceError, FaceFrame
 from nicol.face.codec import encode_frame
 from nicol.face.presets import PRESET_NAMES, preset

@@ -8,11 +8,12 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner, Result
+
 from nicol.app.model_commands import model_app, parse_arm_joints
 from nicol.hardware.errors import ConfigError, ModelError
 from nicol.hardware.model.kinematics import all_movable_joint_names
 from nicol.hardware.model.urdf import build_urdf
-from typer.testing import CliRunner, Result
 
 WIDE = {"COLUMNS": "200"}  # so rich does not wrap the tables
 HOME_RIGHT = "1.57,0,0,0,0,0,0,0"
@@ -135,9 +136,6 @@ def test_the_nicol_app_cli_turns_a_bad_joint_into_one_line_and_exit_2(
 
 
 @needs_full_cli
-@pytest.mark.xfail(
-    strict=True, raises=AssertionError, reason="app/cli.py: main() drops the exit code app() returns for typer.Exit"
-)
 def test_the_nicol_app_cli_exits_1_on_contact() -> None:
     from nicol.app.cli import main
 
@@ -145,9 +143,6 @@ def test_the_nicol_app_cli_exits_1_on_contact() -> None:
 
 
 @needs_full_cli
-@pytest.mark.xfail(
-    strict=True, raises=ModuleNotFoundError, reason="app/cli.py imports click.exceptions; typer 0.29 vendors click"
-)
 def test_the_nicol_app_cli_exits_2_on_a_usage_error() -> None:
     from nicol.app.cli import main
 

@@ -13,12 +13,13 @@ import numpy as np
 import numpy.typing as npt
 import pybullet
 import pytest
+from pybullet_utils.bullet_client import BulletClient
+
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import arm_joint_names
 from nicol.hardware.model.table import load_table
 from nicol.hardware.model.urdf import write_urdf
-from pybullet_utils.bullet_client import BulletClient
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -59,7 +60,7 @@ def rotation_angles_rad(rotations_a: FloatArray, rotations_b: FloatArray) -> Flo
     skew = relative - np.swapaxes(relative, -1, -2)
     sin = 0.5 * np.linalg.norm(np.stack([skew[..., 2, 1], skew[..., 0, 2], skew[..., 1, 0]], axis=-1), axis=-1)
     cos = 0.5 * (np.trace(relative, axis1=-2, axis2=-1) - 1.0)
-    return np.arctan2(sin, cos)
+    return np.asarray(np.arctan2(sin, cos), dtype=np.float64)
 
 
 @pytest.fixture(scope="module")

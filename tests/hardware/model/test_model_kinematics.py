@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from nicol.hardware.errors import ModelError
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.kinematics import Kinematics, all_movable_joint_names, collision_pairs

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from nicol.hardware.errors import ModelError
 from nicol.hardware.model.parts import (
     EYE_CAMERA_FRAMES,

@@ -10,10 +10,11 @@ from typing import Any
 
 import pybullet
 import pytest
+from pybullet_utils.bullet_client import BulletClient
+
 from nicol.hardware.model.parts import FACE_DISPLAY_LINK
 from nicol.hardware.model.table import load_table
 from nicol.hardware.model.urdf import ROBOT_NAME, build_urdf, cached_urdf_path, write_urdf
-from pybullet_utils.bullet_client import BulletClient
 
 # pybullet's getJointInfo tuple
 INFO_NAME, INFO_TYPE, INFO_LOWER, INFO_UPPER, INFO_LINK_NAME, INFO_PARENT_INDEX = 1, 2, 8, 9, 12, 16

@@ -1,0 +1,96 @@
+"""The simulated world: grasp and drop, the person, cameras, the face on the head, and bad configuration."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nicol.hardware.config_loader import load_yaml_model
+from nicol.hardware.errors import ConfigError
+from nicol.hardware.sim.config import SimConfig, grasp_object
+from nicol.hardware.sim.robot import SimRobot
+
+from .conftest import small_config
+
+
+def _advance_until(robot: SimRobot, done: object, timeout_s: float = 10.0) -> None:
+    deadline = robot.clock.now_s() + timeout_s
+    while not done() and robot.clock.now_s() < deadline:  # type: ignore[operator]
+        robot.clock.advance(0.02)
+
+
+def test_an_object_put_down_on_the_table_is_not_a_drop(robot: SimRobot) -> None:
+    robot.world.objects["grasp_object"].was_held_by_robot = True  # as after a release on the table
+    robot.clock.advance(1.0)
+    assert not any(event.kind == "dropped" for event in robot.world.events)
+
+
+def test_the_person_grabs_and_pulls_an_object_from_the_table(robot: SimRobot) -> None:
+    person = robot.person
+    assert person is not None
+    target = robot.world.object_pose("grasp_object").position_m
+    person.move_hand(target, speed_m_s=1.0)
+    _advance_until(robot, person.hand_arrived)
+    assert person.grab()
+    person.pull(0.3)
+    _advance_until(robot, person.hand_arrived)
+    assert robot.world.object_pose("grasp_object").position_m[0] > target[0] + 0.15
+    assert [e.kind for e in robot.world.events if e.kind.startswith("person")] == ["person_grabbed", "person_took"]
+
+
+def _colour_mask(image: np.ndarray, rgb: tuple[int, int, int], tolerance: int = 60) -> np.ndarray:
+    return np.all(np.abs(image.astype(int) - np.array(rgb)) < tolerance, axis=2)
+
+
+def _centroid(mask: np.ndarray) -> np.ndarray:
+    rows, columns = np.nonzero(mask)
+    return np.array([columns.mean(), rows.mean()])
+
+
+@pytest.mark.parametrize("camera", ["left_eye", "table"])
+def test_a_snapshot_shows_the_table_and_the_object_where_it_stands(camera: str) -> None:
+    seen = []
+    for xy in ((0.45, -0.25), (0.7, -0.45)):
+        config = small_config(objects=[grasp_object(xy)])
+        with SimRobot(config) as robot:
+            image = robot.camera(camera).capture()
+        assert (
+            image.shape == (config.cameras.left_eye.height_px, config.cameras.left_eye.width_px, 3) or camera == "table"
+        )
+        table = _colour_mask(image, (221, 219, 210), tolerance=25)
+        red = _colour_mask(image, (217, 26, 26)) & (image[:, :, 0] > 120) & (image[:, :, 1] < 90)
+        blue = _colour_mask(image, (26, 64, 217)) & (image[:, :, 2] > 120) & (image[:, :, 0] < 90)
+        assert table.mean() > 0.2, "the table top should fill a good part of the picture"
+        assert red.sum() >= 3 and blue.sum() >= 3, "both halves of the object should be visible"
+        seen.append(_centroid(red | blue))
+    assert np.linalg.norm(seen[0] - seen[1]) > 5, "moving the object moves it in the picture"
+
+
+def test_an_empty_table_shows_no_object() -> None:
+    with SimRobot(small_config(objects=[])) as robot:
+        image = robot.camera("left_eye").capture()
+    red = (image[:, :, 0] > 150) & (image[:, :, 1] < 80) & (image[:, :, 2] < 80)
+    assert red.sum() == 0
+
+
+@pytest.mark.parametrize(
+    ("yaml_text", "expected"),
+    [
+        ("objects:\n  - name: cup\n    shape: sphere\n    position_xy_m: [0.5, 0.0]\n", ":3:5: objects[0].shape"),
+        (
+            "objects:\n  - name: cup\n    shape: cylinder\n    radius_m: 0.03\n    height_m: 0.1\n"
+            "    position_xy_m: [1.4, 0.0]\n",
+            "off the table",
+        ),
+        ("speed_caps:\n  arm_speed_rad_s: -0.5\n", ":2:3: speed_caps.arm_speed_rad_s"),
+    ],
+)
+def test_bad_configuration_is_refused_naming_the_field(tmp_path: Path, yaml_text: str, expected: str) -> None:
+    path = tmp_path / "sim.yaml"
+    path.write_text(yaml_text)
+    with pytest.raises(ConfigError) as caught:
+        load_yaml_model(path, SimConfig)
+    assert expected in str(caught.value)
+    assert str(path) in str(caught.value)
