@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import math
 import re
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 import pybullet
+from PIL import Image
 
 from nicol.face import FaceFrame
 from nicol.hardware.commands import CommandHandle
@@ -133,11 +136,6 @@ class SimFace(FaceDisplay):
         image = face_texture(self._frame)
         client = self.world.client
         if self._texture is None:
-            import tempfile
-            from pathlib import Path
-
-            from PIL import Image
-
             with tempfile.TemporaryDirectory() as folder:
                 path = Path(folder) / "face.png"
                 Image.fromarray(image).save(path)

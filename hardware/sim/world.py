@@ -48,6 +48,7 @@ class SimObject:
     body: int
     held_by: str | None = None  # "right" / "left" hand, or "person"
     was_held_by_robot: bool = False
+    off_table: bool = False
 
 
 Controller = Callable[[float], None]
@@ -189,8 +190,8 @@ class SimWorld:
                 if velocity[2] < -DROP_SPEED_M_S and clearance > DROP_CLEARANCE_M:
                     sim_object.was_held_by_robot = False
                     self.emit("dropped", name, f"falling at {-velocity[2]:.2f} m/s, {clearance:.2f} m above the table")
-            if position[2] < TABLE_TOP_Z_M - 0.2 and not getattr(sim_object, "_off_table", False):
-                sim_object.__dict__["_off_table"] = True
+            if position[2] < TABLE_TOP_Z_M - 0.2 and not sim_object.off_table:
+                sim_object.off_table = True
                 self.emit("fell_off_table", name)
 
     def close(self) -> None:
