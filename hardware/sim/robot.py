@@ -16,9 +16,9 @@ from nicol.hardware.sim.parts import (
     SimFace,
     SimHead,
     SimHumanSensor,
-    SimSpeaker,
 )
 from nicol.hardware.sim.person import SimPerson
+from nicol.hardware.sim.speaker import SimSpeaker
 from nicol.hardware.sim.world import SimWorld
 
 CAMERA_NAMES = ("left_eye", "right_eye", "table", "overview")
