@@ -1,0 +1,102 @@
+"""One interface for every IK solver: `solve(target, seed=None, budget_s=...) -> IKResult`.
+
+A solver is built for one arm; targets are world-frame poses of that arm's tool frame (`r_tool0` / `l_tool0`).
+Joint limits are hard: a result's joints are always within them. Solvers register under a name through
+`register_solver`, which refuses a duplicate, so the CLI and the benchmark find them without string switches.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from nicol.hardware.errors import NicolError
+from nicol.hardware.model.parts import Side
+
+FloatArray = npt.NDArray[np.float64]
+
+# The paper's success criterion for a grasp.
+PAPER_POSITION_TOLERANCE_M = 0.010
+PAPER_ORIENTATION_TOLERANCE_DEG = 20.0
+# TRAC-IK's default tolerance, the strict criterion of the benchmark.
+STRICT_TOLERANCE = 1e-5
+
+
+class IKError(NicolError):
+    """A solver could not be built or was asked something it cannot answer (unknown solver, bad target)."""
+
+
+@dataclass(frozen=True)
+class IKTarget:
+    """A world-frame pose for the arm's tool frame; `orientation_xyzw` None asks for position only."""
+
+    side: Side
+    position_m: tuple[float, float, float]
+    orientation_xyzw: tuple[float, float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class IKTolerance:
+    """When a solve counts as reached: position error [m] and orientation error [deg]."""
+
+    position_m: float = PAPER_POSITION_TOLERANCE_M
+    orientation_deg: float = PAPER_ORIENTATION_TOLERANCE_DEG
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """What a solve gave: `joints_rad` (joint1..joint8) is None when nothing met the tolerance.
+
+    In not-reachable mode a solver returns its closest pose in `joints_rad` with `reached` False.
+    """
+
+    joints_rad: FloatArray | None
+    reached: bool
+    position_error_m: float
+    orientation_error_deg: float
+    iterations: int
+    time_s: float
+    solver: str
+    notes: dict[str, float] = field(default_factory=dict)
+
+
+class IKSolver(abc.ABC):
+    """Solves for one arm. Deterministic for a given `rng` seed and target (budgets aside)."""
+
+    name: str
+
+    @abc.abstractmethod
+    def solve(
+        self,
+        target: IKTarget,
+        seed_rad: npt.ArrayLike | None = None,
+        budget_s: float = 1.0,
+        tolerance: IKTolerance | None = None,
+    ) -> IKResult:
+        """Search up to `budget_s` for joints reaching `target`; start near `seed_rad` when given."""
+
+
+SolverFactory = Callable[[Side, np.random.Generator], IKSolver]
+_SOLVERS: dict[str, SolverFactory] = {}
+
+
+def register_solver(name: str, factory: SolverFactory) -> None:
+    if name in _SOLVERS:
+        raise IKError(f"an IK solver named {name!r} is already registered")
+    _SOLVERS[name] = factory
+
+
+def solver_names() -> list[str]:
+    return sorted(_SOLVERS)
+
+
+def make_solver(name: str, side: Side, rng: np.random.Generator) -> IKSolver:
+    factory = _SOLVERS.get(name)
+    if factory is None:
+        known = ", ".join(solver_names()) or "none"
+        raise IKError(f"unknown IK solver {name!r}; known solvers: {known}")
+    return factory(side, rng)

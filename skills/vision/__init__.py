@@ -1,0 +1,1 @@
+"""Vision: find the grasp object on the table from NICOL's eye cameras."""
