@@ -91,8 +91,10 @@ class SourceMap:
         source_name: str,
         key_positions: Mapping[DataPath, Position],
         value_positions: Mapping[DataPath, Position],
+        field_prefix: DataPath = (),
     ) -> None:
         self.source_name = source_name
+        self.field_prefix = field_prefix  # where this map sits in its document, for field names in messages
         self._key_positions = dict(key_positions)
         self._value_positions = dict(value_positions)
 
@@ -117,10 +119,28 @@ class SourceMap:
     def issue(self, path: Sequence[Hashable], message: str) -> ConfigIssue:
         """A problem at `path` (or at its nearest written ancestor), for checks beyond the model's own."""
         _, (line, column) = self.locate(path)
-        return ConfigIssue(self.source_name, line, column, format_path(path), message)
+        return ConfigIssue(self.source_name, line, column, self.field_name(path), message)
+
+    def field_name(self, path: Sequence[Hashable]) -> str:
+        return format_path((*self.field_prefix, *path))
 
     def error(self, path: Sequence[Hashable], message: str) -> ConfigFileError:
         return ConfigFileError([self.issue(path, message)])
+
+    def within(self, prefix: Sequence[Hashable]) -> SourceMap:
+        """The part of the map under `prefix`, with paths relative to it: validate a sub-document with its lines."""
+        prefix = tuple(prefix)
+        size = len(prefix)
+
+        def cut(positions: Mapping[DataPath, Position]) -> dict[DataPath, Position]:
+            return {path[size:]: at for path, at in positions.items() if path[:size] == prefix}
+
+        keys = cut(self._key_positions)
+        values = cut(self._value_positions)
+        if () not in keys:
+            _, keys[()] = self.locate(prefix)
+            values[()] = keys[()]
+        return SourceMap(self.source_name, keys, values, (*self.field_prefix, *prefix))
 
 
 class YamlDocument(NamedTuple):
@@ -465,7 +485,7 @@ def _issues(
         found, missing = _point_at_discriminator(entry, data, found, missing)
         _, (line, column) = source_map.locate(found)
         message = _message(entry, missing, walk, loc)
-        field = format_path((*found, *missing))
+        field = source_map.field_name((*found, *missing))
         if (line, column, field, message) in seen:
             continue
         seen.add((line, column, field, message))

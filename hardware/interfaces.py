@@ -7,7 +7,7 @@ called by whoever owns the tick loop, so a test can step a whole run one period 
 from __future__ import annotations
 
 import abc
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -66,10 +66,14 @@ class Arm(abc.ABC):
 
 
 class Hand(abc.ABC):
-    """An RH8D hand: five actuated DoF, each in [-pi, pi] (-pi open, +pi closed), as the NICOL API takes them."""
+    """An RH8D hand: five actuated DoF, each in [-pi, pi] (-pi open, +pi closed), as the NICOL API takes them.
+
+    `pulled` turns true when something pulls the held object (a person taking it); it resets at the next grasp.
+    """
 
     side: Side
     dof_names: tuple[str, ...]
+    pulled: bool
 
     @abc.abstractmethod
     def read(self) -> FloatArray:
@@ -173,6 +177,16 @@ class HumanSensor(abc.ABC):
         """The latest estimate."""
 
 
+@dataclass(frozen=True)
+class RobotEvent:
+    """Something a backend noticed: an object grasped, slipped or dropped, the person taking hold, a pull."""
+
+    time_s: float
+    kind: str
+    subject: str
+    detail: str = ""
+
+
 class Robot(abc.ABC):
     """All of NICOL's parts on one backend, with connect / disconnect like lerobot's `Robot`."""
 
@@ -200,6 +214,15 @@ class Robot(abc.ABC):
             arm.stop()
         self.head.stop()
         self.speaker.stop()
+
+    def subscribe(self, listener: Callable[[RobotEvent], None]) -> None:
+        """Be told of every event the backend notices (the study log records them)."""
+        self.__dict__.setdefault("_event_listeners", []).append(listener)
+
+    def publish(self, event: RobotEvent) -> None:
+        """Backends call this for each event; listeners run at once, on the tick that noticed it."""
+        for listener in self.__dict__.get("_event_listeners", []):
+            listener(event)
 
     def __enter__(self) -> Robot:
         self.connect()

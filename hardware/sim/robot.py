@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from nicol.hardware.errors import SimulationError
-from nicol.hardware.interfaces import Arm, Camera, Hand, Robot
+from nicol.hardware.interfaces import Arm, Camera, Hand, Robot, RobotEvent
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, SIDES, TABLE_CAMERA_FRAME, Side
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.hand import SimHand
@@ -45,6 +45,7 @@ class SimRobot(Robot):
         config = self.config
         world = SimWorld(config)
         self._world = world
+        world.on_event(lambda event: self.publish(RobotEvent(event.time_s, event.kind, event.subject, event.detail)))
         caps = config.speed_caps
         self.clock = SimClock(world)
         self.arms: dict[Side, Arm] = {side: SimArm(world, side, caps.arm_speed_rad_s) for side in SIDES}
@@ -52,7 +53,7 @@ class SimRobot(Robot):
         self.hands: dict[Side, Hand] = dict(self.sim_hands)
         self.head = SimHead(world, caps.head_speed_rad_s)
         self.face = SimFace(world)
-        self.speaker = SimSpeaker(world)
+        self.speaker = SimSpeaker(world, config.speaker)
         self.person = SimPerson(world, config.person) if config.person.enabled else None
         self.human_sensor = SimHumanSensor(world, self.person)
         cameras = config.cameras

@@ -224,3 +224,13 @@ def test_an_empty_value_where_a_mapping_belongs() -> None:
     with pytest.raises(ConfigFileError) as caught:
         load_yaml_model("held:\n", Holder, source_name="h.yaml")
     assert str(caught.value).splitlines()[0] == "h.yaml:1:1: held: expected a mapping (key: value), got an empty value"
+
+
+def test_a_sub_document_reports_its_lines_and_full_field_names() -> None:
+    text = "scene:\n  rate_hz: 2\n  items:\n    - name: a\n      mass_kg: -1\n"
+    document = load_yaml_data(text, source_name="s.yaml")
+    inner = document.source_map.within(("scene",))
+    with pytest.raises(ConfigFileError) as caught:
+        model_from_data(document.data["scene"], Scene, inner)
+    assert str(caught.value).startswith("s.yaml:5:7: scene.items[0].mass_kg: ")
+    assert inner.error(("missing",), "not here").line == 1

@@ -1,0 +1,157 @@
+"""`nicol-app run | check | show | schema | nodes`: scenarios from the command line.
+
+Exit codes: 0 the tree succeeded (or the file is valid), 1 the tree failed or was stopped, 2 invalid input or
+configuration (with `file:line:col: message`).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import py_trees
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from nicol.app.backends import backend_named, backend_names
+from nicol.app.runner import RunSummary, ScenarioRun
+from nicol.app.study_log import StudyFields
+from nicol.behaviors.reference import node_reference, scenario_schema
+from nicol.behaviors.registry import default_registry
+from nicol.behaviors.scenario import build_tree, load_scenario
+from nicol.hardware.errors import ConfigError
+
+_console = Console(highlight=False)
+BackendOption = Annotated[str, typer.Option("--backend", help="sim (default), emulated or real")]
+DRAWINGS = (".svg", ".png", ".dot", ".txt")
+
+
+def run(
+    scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
+    backend: BackendOption = "sim",
+    seed: Annotated[int | None, typer.Option("--seed", help="random seed (default: the file's)")] = None,
+    show: Annotated[bool, typer.Option("--show", help="draw the live tree in the terminal")] = False,
+    log: Annotated[Path | None, typer.Option("--log", help="write a study log (JSON lines)")] = None,
+    participant: Annotated[str | None, typer.Option("--participant", help="study log: participant id")] = None,
+    session: Annotated[str | None, typer.Option("--session", help="study log: session id")] = None,
+    condition: Annotated[str | None, typer.Option("--condition", help="study log: experimental condition")] = None,
+    robot_config: Annotated[Path | None, typer.Option("--robot-config", help="robot YAML (real backend)")] = None,
+    out_dir: Annotated[Path, typer.Option("--out-dir", help="where speech WAVs and pictures go")] = Path("out/run"),
+) -> None:
+    """Run a scenario to its end and print a summary."""
+    study = StudyFields(participant, session, condition)
+    with ScenarioRun(
+        scenario, backend=backend, seed=seed, log_path=log, study=study, robot_config=robot_config, output_dir=out_dir
+    ) as scenario_run:
+        _console.print(f"running [bold]{scenario_run.scenario.name}[/] on {backend} (seed {scenario_run.seed})")
+        watcher = _TreeWatcher() if show else None
+        summary = scenario_run.run(on_tick=watcher)
+    _print_summary(summary, log)
+    raise typer.Exit(summary.exit_code)
+
+
+class _TreeWatcher:
+    """Prints the tree whenever what is running changes, so the display follows the scenario without flooding."""
+
+    def __init__(self) -> None:
+        self._last = ""
+
+    def __call__(self, scenario_run: ScenarioRun) -> None:
+        tip = scenario_run.tree.tip()
+        label = f"{tip.name if tip else ''}:{scenario_run.root.status.value}"
+        if label != self._last:
+            self._last = label
+            _console.print(f"[dim]t = {scenario_run.sim_time_s:7.2f} s[/]")
+            _console.print(py_trees.display.unicode_tree(scenario_run.root, show_status=True), markup=False)
+
+
+def _print_summary(summary: RunSummary, log: Path | None) -> None:
+    table = Table(title=f"{summary.scenario}: {summary.status}", show_header=False)
+    table.add_row("status", summary.status + (f" ({summary.reason})" if summary.reason else ""))
+    table.add_row("sim time", f"{summary.sim_time_s:.2f} s")
+    table.add_row("wall time", f"{summary.wall_time_s:.2f} s ({summary.real_time_factor:.1f}x real time)")
+    table.add_row("ticks", str(summary.ticks))
+    table.add_row("cues", ", ".join(f"{kind} {count}" for kind, count in summary.cues.items()) or "none")
+    table.add_row("human events", str(summary.human_events))
+    if log is not None:
+        table.add_row("study log", str(log))
+    _console.print(table)
+
+
+def check(
+    scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
+    backend: BackendOption = "sim",
+) -> None:
+    """Validate a scenario without running it."""
+    chosen = backend_named(backend)
+    loaded = load_scenario(scenario, backend=backend, capabilities=chosen.capabilities)
+    count = sum(1 for _ in loaded.nodes())
+    _console.print(f"{scenario}: ok ({count} nodes, backend {backend})")
+
+
+def show(
+    scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
+    out: Annotated[Path, typer.Option("--out", help="tree.svg, tree.png, tree.dot or tree.txt")],
+) -> None:
+    """Draw a scenario's tree without running it."""
+    suffix = out.suffix.lower()
+    if suffix not in DRAWINGS:
+        raise ConfigError(
+            f"cannot draw to {suffix or 'a file without a suffix'}; use {', '.join(DRAWINGS)}", field="--out"
+        )
+    root = build_tree(load_scenario(scenario).root)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if suffix == ".txt":
+        out.write_text(py_trees.display.unicode_tree(root) + "\n", encoding="utf-8")
+    else:
+        graph = py_trees.display.dot_tree(root)
+        if suffix == ".dot":
+            out.write_text(graph.to_string(), encoding="utf-8")
+        else:
+            try:
+                graph.write(str(out), format=suffix[1:])
+            except FileNotFoundError:
+                raise ConfigError("drawing needs graphviz's `dot` (apt install graphviz)", field="--out") from None
+    _console.print(f"wrote {out}")
+
+
+def schema(
+    out: Annotated[Path | None, typer.Option("--out", help="write to a file instead of printing")] = None,
+) -> None:
+    """Print the JSON Schema of scenario files."""
+    text = json.dumps(scenario_schema(default_registry()), indent=2) + "\n"
+    if out is None:
+        typer.echo(text, nl=False)
+    else:
+        out.write_text(text, encoding="utf-8")
+        _console.print(f"wrote {out}")
+
+
+def nodes(
+    out: Annotated[Path | None, typer.Option("--out", help="write Markdown to a file instead of printing")] = None,
+) -> None:
+    """List every scenario node: parameters with types, units and defaults; blackboard keys read and written."""
+    text = node_reference(default_registry())
+    if out is None:
+        typer.echo(text)
+    else:
+        out.write_text(text + "\n", encoding="utf-8")
+        _console.print(f"wrote {out}")
+
+
+def backends() -> None:
+    """List the backends a scenario can run on."""
+    for name in backend_names():
+        found = backend_named(name)
+        _console.print(f"{name}: {found.summary}")
+
+
+def register(app: typer.Typer) -> None:
+    app.command("run")(run)
+    app.command("check")(check)
+    app.command("show")(show)
+    app.command("schema")(schema)
+    app.command("nodes")(nodes)
+    app.command("backends")(backends)

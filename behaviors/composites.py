@@ -1,0 +1,184 @@
+"""Composites and decorators: py_trees' own where they fit; clock-aware ones where py_trees reads the wall clock.
+
+py_trees' `Timeout` uses `time.monotonic()`, which would make a sim run depend on the CPU; the timeout here reads
+the robot's clock, so a scenario times out at the same tick on every run. `repeat` takes its count from the
+blackboard when it starts (`times: $rounds`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import py_trees
+from py_trees.behaviour import Behaviour
+from py_trees.common import ParallelPolicy, Status
+from pydantic import Field
+
+from nicol.behaviors.context import resolve
+from nicol.behaviors.leaf import ContextNode
+from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec
+
+
+class SequenceParams(NodeParams):
+    memory: bool = Field(True, description="resume at the running child (true) or restart from the first (false)")
+
+
+class SelectorParams(NodeParams):
+    memory: bool = Field(False, description="resume at the running child (true) or re-check earlier ones (false)")
+
+
+class ParallelParams(NodeParams):
+    policy: Literal["all", "one"] = Field("all", description="succeed when all children or one child succeeded")
+    synchronise: bool = Field(True, description="stop ticking children that already succeeded")
+
+
+class TimeoutParams(NodeParams):
+    duration_s: float = Field(gt=0, description="fail the child if it runs longer than this, on the robot's clock [s]")
+
+
+class RetryParams(NodeParams):
+    attempts: int = Field(2, ge=1, description="how many times the child may run before the retry fails")
+
+
+class RepeatParams(NodeParams):
+    times: int | str = Field(description="successes needed (a number or `$key`); -1 repeats until failure")
+
+
+class PlainDecoratorParams(NodeParams):
+    pass
+
+
+class GuardParams(NodeParams):
+    pass
+
+
+class ClockTimeout(ContextNode, py_trees.decorators.Decorator):
+    def __init__(self, name: str, child: Behaviour, duration_s: float) -> None:
+        super().__init__(name=name, child=child)
+        self.duration_s = duration_s
+        self.deadline_s = 0.0
+
+    def initialise(self) -> None:
+        self.deadline_s = self.context.now_s() + self.duration_s
+        self.feedback_message = ""
+
+    def update(self) -> Status:
+        if self.decorated.status is Status.RUNNING and self.context.now_s() >= self.deadline_s - 1e-9:
+            self.feedback_message = f"timed out after {self.duration_s:g} s"
+            self.decorated.stop(Status.INVALID)
+            return Status.FAILURE
+        return self.decorated.status
+
+
+class BlackboardRepeat(ContextNode, py_trees.decorators.Repeat):
+    def __init__(self, name: str, child: Behaviour, times: int | str) -> None:
+        super().__init__(name=name, child=child, num_success=-1)
+        self.times = times
+
+    def initialise(self) -> None:
+        count = resolve(self.times, self.context.blackboard)
+        if isinstance(count, bool) or not isinstance(count, int):
+            raise TypeError(f"{self.name}: repeat needs a whole number of times, got {count!r}")
+        self.num_success = count
+        self.success = 0
+
+
+class Guard(py_trees.decorators.Decorator):
+    """Runs the child only while the condition succeeds; the condition is checked first on every tick."""
+
+    def __init__(self, name: str, condition: Behaviour, child: Behaviour) -> None:
+        super().__init__(name=name, child=child)
+        self.condition = condition
+
+    def tick(self) -> Any:
+        for _ in self.condition.tick():
+            pass
+        if self.condition.status is not Status.SUCCESS:
+            self.feedback_message = f"condition {self.condition.name!r} no longer holds"
+            if self.decorated.status is Status.RUNNING:
+                self.decorated.stop(Status.INVALID)
+            self.stop(Status.FAILURE)
+            yield self
+            return
+        yield from super().tick()
+
+    def update(self) -> Status:
+        return self.decorated.status
+
+    def setup(self, **kwargs: Any) -> None:
+        self.condition.setup(**kwargs)
+
+    def stop(self, new_status: Status) -> None:
+        if self.condition.status is Status.RUNNING:
+            self.condition.stop(Status.INVALID)
+        super().stop(new_status)
+
+
+def _sequence(label: str, params: SequenceParams, children: Sequence[Behaviour]) -> Behaviour:
+    return py_trees.composites.Sequence(label, memory=params.memory, children=list(children))
+
+
+def _selector(label: str, params: SelectorParams, children: Sequence[Behaviour]) -> Behaviour:
+    return py_trees.composites.Selector(label, memory=params.memory, children=list(children))
+
+
+def _parallel(label: str, params: ParallelParams, children: Sequence[Behaviour]) -> Behaviour:
+    policy: ParallelPolicy.Base
+    if params.policy == "all":
+        policy = ParallelPolicy.SuccessOnAll(synchronise=params.synchronise)
+    else:
+        policy = ParallelPolicy.SuccessOnOne()
+    return py_trees.composites.Parallel(label, policy=policy, children=list(children))
+
+
+def _timeout(label: str, params: TimeoutParams, children: Sequence[Behaviour]) -> Behaviour:
+    return ClockTimeout(label, children[0], params.duration_s)
+
+
+def _retry(label: str, params: RetryParams, children: Sequence[Behaviour]) -> Behaviour:
+    return py_trees.decorators.Retry(label, children[0], num_failures=params.attempts)
+
+
+def _repeat(label: str, params: RepeatParams, children: Sequence[Behaviour]) -> Behaviour:
+    return BlackboardRepeat(label, children[0], params.times)
+
+
+def _inverter(label: str, params: PlainDecoratorParams, children: Sequence[Behaviour]) -> Behaviour:
+    return py_trees.decorators.Inverter(label, children[0])
+
+
+def _succeed_anyway(label: str, params: PlainDecoratorParams, children: Sequence[Behaviour]) -> Behaviour:
+    return py_trees.decorators.FailureIsSuccess(label, children[0])
+
+
+def _guard(label: str, params: GuardParams, children: Sequence[Behaviour]) -> Behaviour:
+    condition, child = children
+    return Guard(label, condition, child)
+
+
+def register(registry: NodeRegistry) -> None:
+    many = ("children",)
+    one = ("child",)
+    specs = [
+        NodeSpec("sequence", "composite", "Run children in order; fail at the first that fails.", SequenceParams,
+                 _sequence, child_fields=many),
+        NodeSpec("selector", "composite", "Try children in order; succeed at the first that succeeds.",
+                 SelectorParams, _selector, child_fields=many),
+        NodeSpec("parallel", "composite", "Tick all children together.", ParallelParams, _parallel,
+                 child_fields=many),
+        NodeSpec("timeout", "decorator", "Fail the child when it runs too long (robot clock).", TimeoutParams,
+                 _timeout, child_fields=one),
+        NodeSpec("retry", "decorator", "Run the child again after a failure, up to `attempts` runs.", RetryParams,
+                 _retry, child_fields=one),
+        NodeSpec("repeat", "decorator", "Run the child until it has succeeded `times` times.", RepeatParams,
+                 _repeat, child_fields=one),
+        NodeSpec("inverter", "decorator", "Swap the child's success and failure.", PlainDecoratorParams,
+                 _inverter, child_fields=one),
+        NodeSpec("succeed_anyway", "decorator", "Report success even when the child fails.", PlainDecoratorParams,
+                 _succeed_anyway, child_fields=one),
+        NodeSpec("guard", "decorator", "Run the child while `condition` (a condition node) succeeds.", GuardParams,
+                 _guard, child_fields=("condition", "child")),
+    ]  # fmt: skip
+    for spec in specs:
+        registry.register(spec)

@@ -1,0 +1,115 @@
+"""The leaf every skill node is: start a skill action in `initialise`, poll it in `update`, cancel in `terminate`.
+
+As in py_trees' action demo: `__init__` keeps only the validated parameters (a tree renders with no robot),
+`setup()` receives the scenario context, and `update()` never blocks. Each start and end goes to the run's record
+with the node's parameters, so a study log shows what the robot did and why it stopped.
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import Any, Generic, TypeVar
+
+import py_trees
+from py_trees.common import Status
+
+from nicol.behaviors.context import ScenarioContext, resolve
+from nicol.behaviors.registry import NodeParams
+from nicol.hardware.errors import NicolError
+from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
+
+ParamsT = TypeVar("ParamsT", bound=NodeParams)
+
+SKILL_TO_TREE_STATUS = {
+    SkillStatus.RUNNING: Status.RUNNING,
+    SkillStatus.SUCCEEDED: Status.SUCCESS,
+    SkillStatus.FAILED: Status.FAILURE,
+    SkillStatus.CANCELLED: Status.FAILURE,
+}
+
+
+class ContextNode(py_trees.behaviour.Behaviour):
+    """A node that needs the scenario context; `setup(context=...)` hands it over."""
+
+    _context: ScenarioContext | None = None
+
+    def setup(self, **kwargs: Any) -> None:
+        context = kwargs.get("context")
+        if not isinstance(context, ScenarioContext):
+            raise TypeError(f"{self.name}: setup() needs context=ScenarioContext")
+        self._context = context
+
+    @property
+    def context(self) -> ScenarioContext:
+        if self._context is None:
+            raise RuntimeError(f"{self.name}: the tree was ticked before setup(context=...)")
+        return self._context
+
+
+class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
+    """Runs one skill call per activation. Subclasses say how to start it and what its result writes."""
+
+    node_type = "leaf"
+
+    def __init__(self, label: str, params: ParamsT) -> None:
+        super().__init__(label)
+        self.params = params
+        self.action: SkillAction[Any] | None = None
+
+    @abc.abstractmethod
+    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+        """Begin the skill with the parameters resolved against the blackboard."""
+
+    def outputs(self, value: Any) -> dict[str, Any]:
+        """Blackboard keys to write from the action's value on success."""
+        return {}
+
+    def cue(self, params: dict[str, Any]) -> dict[str, Any] | None:
+        """A social or motion cue the start emits (for the study log), if the node makes one."""
+        return None
+
+    def initialise(self) -> None:
+        context = self.context
+        resolved = {key: resolve(value, context.blackboard) for key, value in self.params.model_dump().items()}
+        resolved.pop("name", None)
+        context.events.record("leaf_start", node=self.name, type=self.node_type, params=_jsonable(resolved))
+        try:
+            self.action = self.start(resolved)
+        except NicolError as error:  # a refused command (out of reach, bad target) is a failure, not a crash
+            self.action = FinishedAction(self.name, failure=str(error))
+        cue = self.cue(resolved)
+        if cue is not None and self.action.status is not SkillStatus.FAILED:
+            context.events.record("cue", node=self.name, **_jsonable(cue))
+
+    def update(self) -> Status:
+        assert self.action is not None
+        status = self.action.poll()
+        if status is SkillStatus.SUCCEEDED:
+            for key, value in self.outputs(self.action.value).items():
+                self.context.blackboard.set(key, value)
+        self.feedback_message = self.action.reason or status.value
+        return SKILL_TO_TREE_STATUS[status]
+
+    def terminate(self, new_status: Status) -> None:
+        action = self.action
+        if action is None:
+            return
+        if new_status is Status.INVALID and not action.done:
+            action.cancel("interrupted by the tree")
+        self.context.events.record(
+            "leaf_end", node=self.name, type=self.node_type, status=action.status.value, reason=action.reason
+        )
+        self.action = None
+
+
+def _jsonable(value: Any) -> Any:
+    """Parameters and cues as plain JSON values (arrays become lists) for the study log."""
+    if isinstance(value, dict):
+        return {str(key): _jsonable(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(item) for item in value]
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, str | int | float | bool) or value is None:
+        return value
+    return str(value)

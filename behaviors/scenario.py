@@ -1,0 +1,372 @@
+"""Scenario files: YAML -> checked node definitions -> a py_trees tree, every mistake reported as `file:line:col`.
+
+A node is a mapping with one key, its type, as a person would write it:
+
+    sequence:                    # a composite: a list of children, or {memory: ..., children: [...]}
+      - say: Hello               # a leaf with its shorthand parameter
+      - look_at: {target: person_face}
+      - timeout:                 # a decorator: its parameters and `child`
+          duration_s: 5
+          child: {wait_for_take: {arm: right}}
+      - subtree: greet           # a subtree defined under `subtrees:` here or in an included file
+
+Everything is checked before anything moves: unknown nodes and parameters (with a suggestion), types and ranges,
+blackboard keys read before any node writes them (in tree order, the order a sequence runs them), nodes the
+chosen backend cannot run, subtrees that use themselves and files that include themselves.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+from collections.abc import Hashable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import py_trees
+from pydantic import BaseModel, ConfigDict, Field
+
+from nicol.behaviors.registry import KEY_PATTERN, NodeParams, NodeRegistry, NodeSpec, default_registry
+from nicol.hardware.config_loader import (
+    ConfigFileError,
+    ConfigIssue,
+    SourceMap,
+    load_yaml_data,
+    model_from_data,
+)
+from nicol.hardware.sim.config import ObjectConfig, PersonConfig
+from nicol.skills.toolbox import SkillsConfig
+
+SUBTREE = "subtree"
+MAX_SUBTREE_DEPTH = 32
+
+
+class WorldConfig(BaseModel):
+    """The simulator's side of a scenario: what stands on the table and what the person does."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    objects: list[ObjectConfig] | None = Field(None, description="objects on the table (default: the grasp object)")
+    person: PersonConfig | None = Field(None, description="the simulated person and their script")
+
+
+class ScenarioHeader(BaseModel):
+    """Everything in a scenario file but the trees, which the node parser reads with its own checks."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    scenario: str = Field(min_length=1, description="the scenario's name")
+    description: str = ""
+    tick_rate_hz: float = Field(20.0, gt=0, le=1000, description="how often the tree is ticked [Hz]")
+    max_sim_time_s: float = Field(600.0, gt=0, description="the run fails when it takes longer [s, robot clock]")
+    seed: int = Field(0, description="random seed of the run (the command line may override it)")
+    blackboard: dict[str, Any] = Field(default_factory=dict, description="initial blackboard values")
+    include: list[str] = Field(default_factory=list, description="files whose subtrees this file may use")
+    subtrees: dict[str, Any] = Field(default_factory=dict, description="named trees, used with `subtree: name`")
+    world: WorldConfig = Field(default_factory=WorldConfig)
+    skills: SkillsConfig = Field(default_factory=SkillsConfig)
+    tree: Any = Field(description="the behaviour tree")
+
+
+class LibraryHeader(BaseModel):
+    """An included file: subtrees only (and its own includes)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    include: list[str] = Field(default_factory=list)
+    subtrees: dict[str, Any] = Field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Where:
+    source: str
+    line: int
+    column: int
+
+    def __str__(self) -> str:
+        return f"{self.source}:{self.line}:{self.column}"
+
+
+@dataclass
+class NodeDef:
+    """One checked node: its spec, validated parameters, children, and where it was written."""
+
+    spec: NodeSpec
+    params: NodeParams
+    children: list[NodeDef]
+    label: str
+    where: Where
+    field_path: str
+
+    def walk(self) -> Iterator[NodeDef]:
+        yield self
+        for child in self.children:
+            yield from child.walk()
+
+
+@dataclass
+class Scenario:
+    header: ScenarioHeader
+    root: NodeDef
+    path: Path | None
+    sha256: str
+    files: list[str] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return self.header.scenario
+
+    def nodes(self) -> Iterator[NodeDef]:
+        return self.root.walk()
+
+
+@dataclass
+class _SubtreeSource:
+    data: Any
+    source_map: SourceMap
+    path: tuple[Hashable, ...]
+    folder: Path
+
+
+class _Parser:
+    def __init__(self, registry: NodeRegistry) -> None:
+        self.registry = registry
+        self.issues: list[ConfigIssue] = []
+        self.subtrees: dict[str, _SubtreeSource] = {}
+        self.used: set[str] = set()
+        self.files: list[str] = []
+
+    # --- files and includes -----------------------------------------------------------------------------------
+    def add_library(self, data: Any, source_map: SourceMap, folder: Path, include_stack: tuple[Path, ...]) -> None:
+        """Register the subtrees of a document, after those of the files it includes."""
+        for index, name in enumerate(data.get("include", []) if isinstance(data, dict) else []):
+            self._include(str(name), folder, source_map, ("include", index), include_stack)
+        subtrees = data.get("subtrees", {}) if isinstance(data, dict) else {}
+        if not isinstance(subtrees, dict):
+            return
+        for name, tree in subtrees.items():
+            if not isinstance(name, str) or not name:
+                continue
+            if name in self.subtrees:
+                self.issues.append(source_map.issue(("subtrees", name), f"subtree {name!r} is defined twice"))
+                continue
+            self.subtrees[name] = _SubtreeSource(tree, source_map, ("subtrees", name), folder)
+
+    def _include(
+        self, name: str, folder: Path, source_map: SourceMap, at: tuple[Hashable, ...], stack: tuple[Path, ...]
+    ) -> None:
+        path = (folder / name).resolve()
+        if path in stack:
+            chain = " -> ".join(item.name for item in (*stack[stack.index(path) :], path))
+            self.issues.append(source_map.issue(at, f"the file includes itself ({chain})"))
+            return
+        if not path.is_file():
+            self.issues.append(source_map.issue(at, f"included file {name!r} does not exist (looked in {folder})"))
+            return
+        try:
+            document = load_yaml_data(path, source_name=str(Path(name) if not Path(name).is_absolute() else path))
+            model_from_data(document.data, LibraryHeader, document.source_map)
+        except ConfigFileError as error:
+            self.issues.extend(error.issues)
+            return
+        self.files.append(str(path))
+        self.add_library(document.data, document.source_map, path.parent, (*stack, path))
+
+    # --- nodes ------------------------------------------------------------------------------------------------
+    def node(
+        self, data: Any, source_map: SourceMap, path: tuple[Hashable, ...], using: tuple[str, ...]
+    ) -> NodeDef | None:
+        if not isinstance(data, dict) or len(data) != 1:
+            got = f"keys {', '.join(map(str, data))}" if isinstance(data, dict) else _kind(data)
+            hint = " (is a child indented too far?)" if isinstance(data, dict) and len(data) > 1 else ""
+            self.issues.append(source_map.issue(path, f"a node is a mapping with one key, its type; got {got}{hint}"))
+            return None
+        ((node_type, value),) = data.items()
+        node_path = (*path, node_type)
+        line, column = source_map.locate(node_path)[1]
+        where = Where(source_map.source_name, line, column)
+        if node_type == SUBTREE:
+            return self._subtree(value, source_map, node_path, using)
+        if not isinstance(node_type, str) or node_type not in self.registry:
+            close = difflib.get_close_matches(str(node_type), [*self.registry.names(), SUBTREE], n=1, cutoff=0.6)
+            suggestion = f"; did you mean {close[0]!r}?" if close else "; `nicol-app nodes` lists them"
+            self.issues.append(source_map.issue(node_path, f"unknown node {node_type!r}{suggestion}"))
+            return None
+        spec = self.registry.get(node_type)
+        params_data, children_data = self._split(spec, value, source_map, node_path)
+        if params_data is None:
+            return None
+        children: list[NodeDef] = []
+        for child_value, child_path in children_data:
+            child = self.node(child_value, source_map, child_path, using)
+            if child is not None:
+                children.append(child)
+        try:
+            params = model_from_data(params_data, spec.params, source_map.within(node_path))
+        except ConfigFileError as error:
+            self.issues.extend(error.issues)
+            return None
+        if len(children) != len(children_data):
+            return None
+        label = params.name or _default_label(spec, params)
+        return NodeDef(spec, params, children, label, where, source_map.field_name(node_path))
+
+    def _split(
+        self, spec: NodeSpec, value: Any, source_map: SourceMap, path: tuple[Hashable, ...]
+    ) -> tuple[dict[str, Any] | None, list[tuple[Any, tuple[Hashable, ...]]]]:
+        """Parameters apart from child nodes, with the shorthand forms expanded."""
+        if spec.child_fields == ("children",) and isinstance(value, list):
+            if not value:
+                self.issues.append(source_map.issue(path, f"{spec.name} needs a non-empty list of children"))
+                return None, []
+            return {}, [(item, (*path, index)) for index, item in enumerate(value)]
+        if value is None:
+            value = {}
+        if not isinstance(value, dict):
+            if spec.shorthand is None:
+                self.issues.append(
+                    source_map.issue(path, f"{spec.name} takes a mapping of parameters, got {_kind(value)}")
+                )
+                return None, []
+            value = {spec.shorthand: value}  # reported at the node's own position: the value sits there
+        params = {key: item for key, item in value.items() if key not in spec.child_fields}
+        children: list[tuple[Any, tuple[Hashable, ...]]] = []
+        for child_field in spec.child_fields:
+            if child_field not in value:
+                self.issues.append(source_map.issue(path, f"{spec.name} needs `{child_field}:` (a node)"))
+                return None, []
+            item = value[child_field]
+            if child_field == "children":
+                if not isinstance(item, list) or not item:
+                    self.issues.append(
+                        source_map.issue((*path, child_field), f"{spec.name} needs a non-empty list of children")
+                    )
+                    return None, []
+                children.extend((child, (*path, child_field, index)) for index, child in enumerate(item))
+            else:
+                children.append((item, (*path, child_field)))
+        return params, children
+
+    def _subtree(
+        self, value: Any, source_map: SourceMap, path: tuple[Hashable, ...], using: tuple[str, ...]
+    ) -> NodeDef | None:
+        name = value.get("use") if isinstance(value, dict) else value
+        if not isinstance(name, str):
+            self.issues.append(source_map.issue(path, "subtree takes a name (`subtree: greet` or `{use: greet}`)"))
+            return None
+        source = self.subtrees.get(name)
+        if source is None:
+            known = ", ".join(sorted(self.subtrees)) or "none defined"
+            self.issues.append(source_map.issue(path, f"unknown subtree {name!r} (known: {known})"))
+            return None
+        if name in using:
+            chain = " -> ".join((*using[using.index(name) :], name))
+            self.issues.append(source_map.issue(path, f"subtree {name!r} uses itself ({chain})"))
+            return None
+        if len(using) >= MAX_SUBTREE_DEPTH:
+            self.issues.append(source_map.issue(path, f"subtrees nest deeper than {MAX_SUBTREE_DEPTH}"))
+            return None
+        self.used.add(name)
+        node = self.node(source.data, source.source_map, source.path, (*using, name))
+        if node is not None and node.params.name is None:
+            node.label = name
+        return node
+
+
+def _kind(value: Any) -> str:
+    if value is None:
+        return "nothing"
+    return {str: "text", int: "a number", float: "a number", bool: "true/false", list: "a list"}.get(
+        type(value), type(value).__name__
+    )
+
+
+def _default_label(spec: NodeSpec, params: NodeParams) -> str:
+    if spec.shorthand is not None:
+        value = getattr(params, spec.shorthand)
+        text = f"{value!r}" if isinstance(value, str) else str(value)
+        return f"{spec.name} {text if len(text) <= 40 else text[:37] + '...'}"
+    return spec.name
+
+
+def check_blackboard(root: NodeDef, initial_keys: Sequence[str]) -> list[ConfigIssue]:
+    """Keys read before any node writes them, in the order the tree runs its nodes."""
+    written = set(initial_keys)
+    issues: list[ConfigIssue] = []
+    for node in root.walk():
+        for key in node.spec.reads(node.params):
+            if key not in written:
+                message = f"blackboard key {key!r} is read here before any node writes it"
+                issues.append(
+                    ConfigIssue(node.where.source, node.where.line, node.where.column, node.field_path, message)
+                )
+        written.update(node.spec.writes(node.params))
+    return issues
+
+
+def check_backend(root: NodeDef, backend: str, capabilities: frozenset[str]) -> list[ConfigIssue]:
+    issues = []
+    for node in root.walk():
+        missing = sorted(node.spec.requires - capabilities)
+        if missing:
+            message = f"node {node.spec.name!r} needs {', '.join(missing)}, which the {backend} backend lacks"
+            issues.append(ConfigIssue(node.where.source, node.where.line, node.where.column, node.field_path, message))
+    return issues
+
+
+def load_scenario(
+    path: Path,
+    *,
+    registry: NodeRegistry | None = None,
+    backend: str | None = None,
+    capabilities: frozenset[str] | None = None,
+) -> Scenario:
+    """Read and check a scenario file; every problem found is listed in one ConfigFileError."""
+    registry = registry or default_registry()
+    text = path.read_bytes() if path.is_file() else b""
+    document = load_yaml_data(path)
+    header = model_from_data(document.data, ScenarioHeader, document.source_map)
+    parser = _Parser(registry)
+    parser.add_library(document.data, document.source_map, path.parent, (path.resolve(),))
+    root = parser.node(document.data["tree"], document.source_map, ("tree",), ())
+    for name in sorted(set(parser.subtrees) - parser.used):  # check what no tree uses yet, too
+        parser._subtree(name, document.source_map, ("subtrees", name), ())
+    issues = list(parser.issues)
+    if root is not None:
+        for name in header.blackboard:
+            if not _valid_key(name):
+                issues.append(document.source_map.issue(("blackboard", name), f"{name!r} is not a valid key"))
+        issues.extend(check_blackboard(root, list(header.blackboard)))
+        if backend is not None and capabilities is not None:
+            issues.extend(check_backend(root, backend, capabilities))
+    if issues:
+        issues.sort(
+            key=lambda issue: (issue.source != document.source_map.source_name, issue.source, issue.line, issue.column)
+        )
+        raise ConfigFileError(_unique(issues))
+    assert root is not None
+    digest = hashlib.sha256(text).hexdigest()
+    return Scenario(header, root, path, digest, [str(path.resolve()), *parser.files])
+
+
+def _valid_key(key: str) -> bool:
+    import re
+
+    return re.fullmatch(KEY_PATTERN, key) is not None
+
+
+def _unique(issues: list[ConfigIssue]) -> list[ConfigIssue]:
+    seen: set[ConfigIssue] = set()
+    result = []
+    for issue in issues:
+        if issue not in seen:
+            seen.add(issue)
+            result.append(issue)
+    return result
+
+
+def build_tree(node: NodeDef) -> py_trees.behaviour.Behaviour:
+    """The py_trees behaviour for a checked node, children first; cheap (no robot), so a tree can be drawn."""
+    children = [build_tree(child) for child in node.children]
+    return node.spec.build(node.label, node.params, children)
