@@ -23,7 +23,7 @@ from nicol.behaviors.registry import default_registry
 from nicol.behaviors.scenario import build_tree, load_scenario
 from nicol.hardware.errors import ConfigError
 
-_console = Console(highlight=False)
+_console = Console(highlight=False, soft_wrap=True)
 BackendOption = Annotated[str, typer.Option("--backend", help="sim (default), emulated or real")]
 DRAWINGS = (".svg", ".png", ".dot", ".txt")
 

@@ -1,0 +1,76 @@
+"""`nicol-app check | show | schema | nodes` and the malformed-file set: each mistake, its line, exit code 2."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jsonschema
+import pytest
+from ruamel.yaml import YAML
+
+from nicol.app.cli import main
+from nicol.behaviors.registry import default_registry
+
+TESTS = Path(__file__).resolve().parents[1]
+MALFORMED = sorted((TESTS / "scenarios" / "malformed").glob("*.yaml"))
+SCENARIOS = sorted((TESTS.parent / "scenarios").glob("*.yaml"))
+
+
+def _expected(path: Path) -> str:
+    first = path.read_text(encoding="utf-8").splitlines()[0]
+    assert first.startswith("# expect: "), f"{path.name} must start with '# expect: LINE:COL: message'"
+    return first.removeprefix("# expect: ")
+
+
+@pytest.mark.parametrize("path", MALFORMED, ids=[path.stem for path in MALFORMED])
+def test_each_malformed_file_is_refused_at_its_line(path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    expected = f"{path.name}:{_expected(path)}"
+    assert any(expected in " ".join(line.split()) for line in err.splitlines()), err
+
+
+def test_the_malformed_set_covers_the_mistakes_users_make() -> None:
+    assert len(MALFORMED) >= 12
+
+
+def test_a_valid_file_checks_clean(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "ok.yaml"
+    path.write_text("scenario: ok\ntree:\n  sequence: [{wait: 0.1}, {note: hi}]\n")
+    assert main(["check", str(path)]) == 0
+    assert "ok (3 nodes, backend sim)" in capsys.readouterr().out
+
+
+def test_show_draws_without_a_robot(tmp_path: Path) -> None:
+    path = tmp_path / "ok.yaml"
+    path.write_text("scenario: ok\ntree:\n  sequence: [{wait: 0.1}, {note: hi}]\n")
+    for suffix in (".txt", ".dot", ".svg", ".png"):
+        out = tmp_path / f"tree{suffix}"
+        assert main(["show", str(path), "--out", str(out)]) == 0
+        assert out.stat().st_size > 0
+    assert "note 'hi'" in (tmp_path / "tree.txt").read_text()
+    assert (tmp_path / "tree.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["show", str(path), "--out", str(tmp_path / "tree.jpg")]) == 2
+
+
+def test_the_schema_accepts_every_shipped_scenario_and_rejects_a_bad_node(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["schema"]) == 0
+    schema = json.loads(capsys.readouterr().out)
+    jsonschema.Draft202012Validator.check_schema(schema)
+    validator = jsonschema.Draft202012Validator(schema)
+    for path in SCENARIOS:
+        validator.validate(YAML(typ="safe").load(path.read_text()))
+    assert not validator.is_valid({"scenario": "s", "tree": {"wiat": 1}})
+    assert validator.is_valid({"scenario": "s", "tree": {"sequence": [{"wait": 1}, {"note": "hi"}]}})
+
+
+def test_nodes_documents_every_registered_node(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["nodes"]) == 0
+    text = capsys.readouterr().out
+    for name in default_registry().names():
+        assert f"### `{name}`" in text
+    assert "| `duration_s` |" in text
