@@ -152,6 +152,10 @@ def _succeed_anyway(label: str, params: PlainDecoratorParams, children: Sequence
     return py_trees.decorators.FailureIsSuccess(label, children[0])
 
 
+def _until(label: str, params: PlainDecoratorParams, children: Sequence[Behaviour]) -> Behaviour:
+    return py_trees.decorators.FailureIsRunning(label, children[0])
+
+
 def _guard(label: str, params: GuardParams, children: Sequence[Behaviour]) -> Behaviour:
     condition, child = children
     return Guard(label, condition, child)
@@ -177,6 +181,8 @@ def register(registry: NodeRegistry) -> None:
                  _inverter, child_fields=one),
         NodeSpec("succeed_anyway", "decorator", "Report success even when the child fails.", PlainDecoratorParams,
                  _succeed_anyway, child_fields=one),
+        NodeSpec("until", "decorator", "Keep running until the child (a condition) succeeds.", PlainDecoratorParams,
+                 _until, child_fields=one),
         NodeSpec("guard", "decorator", "Run the child while `condition` (a condition node) succeeds.", GuardParams,
                  _guard, child_fields=("condition", "child")),
     ]  # fmt: skip

@@ -7,12 +7,14 @@ injected, so a sim run is the same for the same seed.
 from __future__ import annotations
 
 from concurrent.futures import Executor
+from functools import cached_property
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from nicol.hardware.interfaces import Robot
 from nicol.skills.action import InlineExecutor
+from nicol.skills.social import SocialSkills
 
 
 class SkillsConfig(BaseModel):
@@ -36,3 +38,8 @@ class Skills:
         self.rng = rng
         self.executor = executor or InlineExecutor()
         self.config = config or SkillsConfig()
+
+    @cached_property
+    def social(self) -> SocialSkills:
+        """Gaze, face and voice."""
+        return SocialSkills(self.robot)

@@ -76,3 +76,13 @@ def test_selector_falls_back_and_note_records_an_event(tree_of: TreeOf, write: W
 def test_check_compares(tree_of: TreeOf, write: Write, op: str, against: int, expected: Status) -> None:
     path = write(f"scenario: s\nblackboard: {{n: 2}}\ntree:\n  check: {{value: $n, op: '{op}', against: {against}}}\n")
     assert tree_of(path).run()[0] is expected
+
+
+def test_until_waits_for_its_condition(tree_of: TreeOf, write: Write) -> None:
+    path = write(
+        "scenario: s\nblackboard: {n: 0}\ntree:\n  parallel:\n    policy: one\n    children:\n"
+        "      - until: {child: {check: {value: $n, op: '>=', against: 3}}}\n"
+        "      - repeat: {times: -1, child: {add: {key: n}}}\n"
+    )
+    tree = tree_of(path)
+    assert tree.run() == (Status.SUCCESS, 4) and tree.blackboard.get("n") == 4
