@@ -6,11 +6,14 @@ Typed models checked on load (positions on the table, positive sizes and speeds)
 
 from __future__ import annotations
 
+import math
+from pathlib import Path
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from nicol.hardware.safety import SpeedCaps
+from nicol.hardware.speech import VoiceConfig
 
 # The table plate spans x 0..1 m and y -1..1 m in the world; its top is flush with base_link at 0.80 m.
 TABLE_X_RANGE_M = (0.0, 1.0)
@@ -76,6 +79,15 @@ class ObjectConfig(_Strict):
             return self.radius_m
         assert self.size_m is not None
         return 0.5 * max(self.size_m[0], self.size_m[1])
+
+    @property
+    def bounding_radius_m(self) -> float:
+        """Radius of the sphere around the object's centre that holds all of it [m]."""
+        if self.shape == "cylinder":
+            assert self.radius_m is not None
+            return math.hypot(self.radius_m, self.object_height_m / 2.0)
+        assert self.size_m is not None
+        return 0.5 * math.hypot(*self.size_m)
 
     @property
     def object_height_m(self) -> float:
@@ -161,6 +173,10 @@ class CamerasConfig(_Strict):
     overview: CameraConfig = Field(
         default_factory=lambda: CameraConfig(width_px=960, height_px=720, horizontal_fov_rad=0.9, near_m=0.1)
     )
+    face: CameraConfig = Field(
+        default_factory=lambda: CameraConfig(width_px=480, height_px=360, horizontal_fov_rad=0.8, near_m=0.05),
+        description="a portrait of the head, from in front of the face (follows the head)",
+    )
 
 
 class GraspConfig(_Strict):
@@ -171,17 +187,28 @@ class GraspConfig(_Strict):
     pull_detect_force_n: float = Field(6.0, gt=0, description="force on the held object that counts as a pull")
 
 
+class SpeakerConfig(_Strict):
+    """The sim speaker: the voice it synthesises with, and where each utterance's WAV file goes."""
+
+    voice: VoiceConfig = Field(default_factory=VoiceConfig)
+    wav_dir: Path | None = Field(None, description="folder for one WAV per utterance (say_001.wav, ...); None: none")
+
+
 class SimConfig(_Strict):
     """Everything the simulator needs; the defaults give NICOL at its table with the grasp object."""
 
     timestep_s: float = Field(1.0 / 120.0, gt=0, le=0.02, description="physics and control step [s]")
-    solver_iterations: int = Field(30, ge=1, le=200)
+    solver_iterations: int = Field(10, ge=1, le=200, description="constraint solver sweeps per step (contacts)")
+    joint_iterations: int = Field(
+        3, ge=1, le=20, description="inner sweeps per solver sweep for motors and grips (non-contact constraints)"
+    )
     seed: int = 0
     objects: list[ObjectConfig] = Field(default_factory=lambda: [grasp_object()])
     person: PersonConfig = Field(default_factory=PersonConfig)
     cameras: CamerasConfig = Field(default_factory=CamerasConfig)
     speed_caps: SpeedCaps = Field(default_factory=SpeedCaps)
     grasp: GraspConfig = Field(default_factory=GraspConfig)
+    speaker: SpeakerConfig = Field(default_factory=SpeakerConfig)
     look_at_table_head_rad: tuple[float, float] = Field(
         (0.0, 0.9), description="head yaw and pitch at start: looking down at the table [rad]"
     )

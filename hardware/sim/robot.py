@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from nicol.hardware.errors import SimulationError
 from nicol.hardware.interfaces import Arm, Camera, Hand, Robot, RobotEvent
-from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, SIDES, TABLE_CAMERA_FRAME, Side
+from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, FACE_DISPLAY_LINK, SIDES, TABLE_CAMERA_FRAME, Side
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.hand import SimHand
 from nicol.hardware.sim.parts import (
@@ -21,7 +21,7 @@ from nicol.hardware.sim.person import SimPerson
 from nicol.hardware.sim.speaker import SimSpeaker
 from nicol.hardware.sim.world import SimWorld
 
-CAMERA_NAMES = ("left_eye", "right_eye", "table", "overview")
+CAMERA_NAMES = ("left_eye", "right_eye", "table", "overview", "face")
 
 
 class SimRobot(Robot):
@@ -64,6 +64,7 @@ class SimRobot(Robot):
             "overview": SimCamera(
                 world, "overview", cameras.overview, fixed_eye_m=OVERVIEW_EYE_M, fixed_target_m=OVERVIEW_TARGET_M
             ),
+            "face": SimCamera(world, "face", cameras.face, facing=FACE_DISPLAY_LINK),
         }
 
     def camera(self, name: str) -> Camera:
