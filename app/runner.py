@@ -116,7 +116,6 @@ class ScenarioRun:
         robot = self.backend.build(self._options)
         robot.connect()
         self._robot = robot
-        self._wall_start_s = self._wall_clock()
         self.events = EventRecord(robot.clock.now_s)
         if self._log_path is not None:
             self._log = StudyLog(self._log_path, self._wall_clock)
@@ -137,7 +136,8 @@ class ScenarioRun:
         self.context = ScenarioContext(robot, self.skills, self.blackboard, self.events, self.backend.capabilities)
         self.root = build_tree(self.scenario.root)
         self.tree = py_trees.trees.BehaviourTree(self.root)
-        self.tree.setup(context=self.context)
+        self.tree.setup(context=self.context)  # slow one-time work (loading models) happens here, before timing
+        self._wall_start_s = self._wall_clock()
         self.events.record("status", node=self.root.name, status="started")
         return self
 

@@ -13,6 +13,7 @@ from pydantic import ValidationError
 from rich.console import Console
 from rich.table import Table
 
+from nicol.face import PRESET_NAMES, preset
 from nicol.hardware.config_loader import load_yaml_model
 from nicol.hardware.errors import ConfigError
 from nicol.hardware.sim.config import SimConfig, grasp_object
@@ -53,15 +54,22 @@ def _with_object_at(config: SimConfig, object_at: str | None) -> SimConfig:
 @sim_app.command("snapshot")
 def snapshot(
     out: Annotated[Path, typer.Option("--out", help="PNG file to write")],
-    camera: Annotated[str, typer.Option("--camera", help="left_eye, right_eye, table or overview")] = "overview",
+    camera: Annotated[
+        str, typer.Option("--camera", help="left_eye, right_eye, table, overview, or face (a portrait of the head)")
+    ] = "overview",
     object_at: Annotated[str | None, typer.Option("--object-at", help="put the grasp object at table X,Y [m]")] = None,
     config: Annotated[Path | None, typer.Option("--config", help="sim configuration YAML")] = None,
     width: Annotated[int | None, typer.Option("--width", help="override the camera's width [px]")] = None,
     height: Annotated[int | None, typer.Option("--height", help="override the camera's height [px]")] = None,
+    face: Annotated[
+        str | None, typer.Option("--face", help=f"show a face preset on the head first ({', '.join(PRESET_NAMES)})")
+    ] = None,
 ) -> None:
     """Render what a camera sees in the standard look-at-table pose and write it as a PNG."""
     if camera not in CAMERA_NAMES:
         raise ConfigError(f"unknown camera {camera!r}; choose one of {', '.join(CAMERA_NAMES)}", field="--camera")
+    if face is not None and face not in PRESET_NAMES:
+        raise ConfigError(f"unknown face preset {face!r}; choose one of {', '.join(PRESET_NAMES)}", field="--face")
     sim_config = _with_object_at(load_sim_config(config), object_at)
     if width is not None or height is not None:
         cameras = sim_config.cameras
@@ -71,6 +79,8 @@ def snapshot(
         )
         sim_config = sim_config.model_copy(update={"cameras": cameras.model_copy(update={camera: resized})})
     with SimRobot(sim_config) as robot:
+        if face is not None:
+            robot.face.show(preset(face))
         robot.clock.advance(SETTLE_S)
         image = robot.camera(camera).capture()
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -83,10 +93,15 @@ _BENCH_POSE_A = (1.0, 0.6, -0.5, 1.2, 0.8, 0.5, 0.3, 0.2)
 _BENCH_POSE_B = (1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-def measure_real_time_factor(config: SimConfig, sim_seconds: float) -> tuple[float, float]:
-    """Sim seconds per wall second with both arms moving back and forth, no rendering; returns (factor, wall s)."""
+def measure_real_time_factor(config: SimConfig, sim_seconds: float) -> tuple[float, float, float]:
+    """Sim seconds per wall second with both arms moving back and forth, no rendering.
+
+    Returns (factor, wall s, CPU s): the CPU time is this process's own, which other jobs on a shared machine
+    do not inflate, so factor * wall / CPU is what one unshared core gives.
+    """
     with SimRobot(config) as robot:
         started = time.perf_counter()
+        started_cpu = time.process_time()
         swing = 0
         while robot.clock.now_s() < sim_seconds:
             right = _BENCH_POSE_A if swing % 2 == 0 else _BENCH_POSE_B
@@ -96,7 +111,8 @@ def measure_real_time_factor(config: SimConfig, sim_seconds: float) -> tuple[flo
                 robot.clock.advance(0.05)
             swing += 1
         wall_s = time.perf_counter() - started
-        return robot.clock.now_s() / wall_s, wall_s
+        cpu_s = time.process_time() - started_cpu
+        return robot.clock.now_s() / wall_s, wall_s, cpu_s
 
 
 def measure_render_s(config: SimConfig, width_px: int, height_px: int, frames: int) -> float:
@@ -125,10 +141,10 @@ def bench_sim(
     table.add_column("target", justify="right")
     for timestep_s in (1.0 / 120.0, 1.0 / 240.0):
         config = SimConfig(timestep_s=timestep_s)
-        factor, _ = measure_real_time_factor(config, sim_seconds)
-        table.add_row(
-            f"real-time factor, {1 / timestep_s:.0f} Hz physics, {sim_seconds:.0f} s sim", f"{factor:.1f}x", ">= 50x"
-        )
+        factor, wall_s, cpu_s = measure_real_time_factor(config, sim_seconds)
+        label = f"real-time factor, {1 / timestep_s:.0f} Hz physics, {sim_seconds:.0f} s sim"
+        table.add_row(f"{label} (wall clock)", f"{factor:.1f}x", ">= 50x")
+        table.add_row(f"{label} (process CPU time)", f"{factor * wall_s / cpu_s:.1f}x", ">= 50x")
     for width, height in ((96, 64), (640, 480)):
         seconds = measure_render_s(SimConfig(), width, height, frames)
         table.add_row(f"left-eye render {width}x{height}", f"{seconds * 1000:.1f} ms", "-")

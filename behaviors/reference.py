@@ -46,7 +46,7 @@ def _node_schema(spec: NodeSpec, defs: dict[str, Any]) -> dict[str, Any]:
     return {
         "type": "object",
         "description": spec.summary,
-        "properties": {spec.name: value},
+        "properties": {spec.name: value, "name": {"type": "string", "description": "label of the node"}},
         "required": [spec.name],
         "additionalProperties": False,
     }
@@ -63,6 +63,7 @@ def scenario_schema(registry: NodeRegistry) -> dict[str, Any]:
             "type": "object",
             "description": "A subtree defined under `subtrees:`, here or in an included file.",
             "properties": {
+                "name": {"type": "string"},
                 SUBTREE: {
                     "anyOf": [
                         {"type": "string"},

@@ -39,6 +39,7 @@ from nicol.hardware.sim.config import ObjectConfig, PersonConfig
 from nicol.skills.toolbox import SkillsConfig
 
 SUBTREE = "subtree"
+NAME_KEY = "name"
 MAX_SUBTREE_DEPTH = 32
 
 
@@ -177,10 +178,15 @@ class _Parser:
     def node(
         self, data: Any, source_map: SourceMap, path: tuple[Hashable, ...], using: tuple[str, ...]
     ) -> NodeDef | None:
-        if not isinstance(data, dict) or len(data) != 1:
+        label = data.get(NAME_KEY) if isinstance(data, dict) and len(data) == 2 else None
+        types = [key for key in data if key != NAME_KEY] if isinstance(data, dict) and label is not None else []
+        if isinstance(label, str) and len(types) == 1:  # `name:` beside the type labels the node
+            data = {types[0]: data[types[0]]}
+        elif not isinstance(data, dict) or len(data) != 1:
             got = f"keys {', '.join(map(str, data))}" if isinstance(data, dict) else _kind(data)
             hint = " (is a child indented too far?)" if isinstance(data, dict) and len(data) > 1 else ""
-            self.issues.append(source_map.issue(path, f"a node is a mapping with one key, its type; got {got}{hint}"))
+            message = f"a node is a mapping with one key, its type (and optionally `name:`); got {got}{hint}"
+            self.issues.append(source_map.issue(path, message))
             return None
         ((node_type, value),) = data.items()
         node_path = (*path, node_type)
@@ -209,6 +215,8 @@ class _Parser:
             return None
         if len(children) != len(children_data):
             return None
+        if isinstance(label, str):
+            params = params.model_copy(update={"name": label})
         label = params.name or _default_label(spec, params)
         return NodeDef(spec, params, children, label, where, source_map.field_name(node_path))
 

@@ -9,19 +9,21 @@ where an object of the paper's size has its middle.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from py_trees.behaviour import Behaviour
 from pydantic import Field
 
 from nicol.behaviors.leaf import ActionLeaf
-from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec
+from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec, output_key
 from nicol.face.presets import PRESET_NAMES
 from nicol.hardware.errors import NicolError
+from nicol.hardware.model.parts import Side
 from nicol.hardware.sim.config import TABLE_TOP_Z_M
-from nicol.skills.action import SkillAction
+from nicol.skills.action import FinishedAction, SkillAction
 from nicol.skills.gaze import GazeTarget
+from nicol.skills.motion import GraspObject
 from nicol.skills.toolbox import Skills
 
 GRASP_OBJECT_MID_HEIGHT_M = 0.07
@@ -69,7 +71,9 @@ class SayParams(NodeParams):
 
 
 class LookAtParams(NodeParams):
-    target: GazeTargetParam = Field(description="person_face, person_hand, person_left_hand, [x, y, z] or table [x, y] [m]")
+    target: GazeTargetParam = Field(
+        description="person_face, person_hand, person_left_hand, [x, y, z] or table [x, y] [m]"
+    )
 
 
 class ShowExpressionParams(NodeParams):
@@ -109,6 +113,155 @@ class ShowExpressionLeaf(ActionLeaf[ShowExpressionParams]):
         return {"cue": "expression", "expression": str(params["expression"])}
 
 
+ArmName = Literal["right", "left"]
+Point = tuple[float, float, float] | tuple[float, float]
+
+
+class ObjectParams(NodeParams):
+    """An upright object on the table: its name, where it stands, and its size (default: the paper's object)."""
+
+    arm: ArmName = Field("right", description="which hand")
+    object: str = Field("grasp_object", description="the object's name")
+    at: tuple[float, float] | str = Field(
+        "$object_position", description="where it stands: table [x, y] [m] or `$key` (what locate wrote)"
+    )
+    height_m: float = Field(0.14, gt=0, le=0.5, description="the object's height [m]")
+    radius_m: float = Field(0.03, gt=0, le=0.2, description="half its width [m]")
+
+
+class PlaceParams(ObjectParams):
+    to: tuple[float, float] | str = Field(description="where to stand it: table [x, y] [m] or `$key`")
+
+
+class ArmParams(NodeParams):
+    arm: ArmName = Field("right", description="which arm")
+
+
+class LiftParams(ArmParams):
+    height_m: float = Field(0.10, gt=0, le=0.4, description="how far up [m]")
+
+
+class HandoverParams(ArmParams):
+    toward_person: bool = Field(True, description="offer toward the person's hand when it is seen")
+    output: str = output_key("handover_point", "where the hand ends up [m, world]")
+
+
+class PointAtParams(NodeParams):
+    target: GazeTargetParam = Field(description="person_face, person_hand, [x, y, z] or table [x, y] [m]")
+    arm: ArmName | None = Field(None, description="which arm (default: the one on the target's side)")
+
+
+class LocateParams(NodeParams):
+    object: str = Field("grasp_object", description="what to look for")
+    pipeline: Literal["cnn", "colour"] | None = Field(None, description="cnn or colour (default: the scenario's)")
+    output: str = output_key("object_position", "the object's table [x, y] [m]")
+    min_confidence: float = Field(0.0, ge=0, le=1, description="fail when the answer is less sure than this")
+
+
+def _grasp_object(params: dict[str, Any], where: str = "at") -> GraspObject:
+    xy = point_from(params[where], where)
+    return GraspObject(str(params["object"]), (float(xy[0]), float(xy[1]), TABLE_TOP_Z_M), float(params["height_m"]),
+                       float(params["radius_m"]))  # fmt: skip
+
+
+def _side(params: dict[str, Any]) -> Side:
+    return "left" if params["arm"] == "left" else "right"
+
+
+class GraspLeaf(ActionLeaf[ObjectParams]):
+    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+        return self.context.skills.grasping.grasp(_side(params), _grasp_object(params))
+
+    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
+        return {"cue": "motion", "motion": "grasp", "arm": params["arm"], "object": params["object"]}
+
+
+class PickUpLeaf(GraspLeaf):
+    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+        return self.context.skills.grasping.pick_up(_side(params), _grasp_object(params))
+
+
+class ReachLeaf(GraspLeaf):
+    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+        return self.context.skills.motion.reach(_side(params), _grasp_object(params))
+
+
+class PlaceLeaf(ActionLeaf[PlaceParams]):
+    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+        to = point_from(params["to"], "to")
+        return self.context.skills.grasping.place(
+            _side(params), _grasp_object(params), (float(to[0]), float(to[1]), TABLE_TOP_Z_M)
+        )
+
+    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
+        return {"cue": "motion", "motion": "place", "arm": params["arm"], "object": params["object"]}
+
+
+class ReleaseLeaf(ActionLeaf[ArmParams]):
+    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+        return self.context.skills.grasping.release(_side(params))
+
+
+class RetractLeaf(ActionLeaf[ArmParams]):
+    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+        return self.context.skills.motion.retract(_side(params))
+
+
+class LiftLeaf(ActionLeaf[LiftParams]):
+    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+        return self.context.skills.motion.lift(_side(params), float(params["height_m"]))
+
+
+class HandoverLeaf(ActionLeaf[HandoverParams]):
+    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+        side = _side(params)
+        person_hand = None
+        if params["toward_person"]:
+            person_hand = self.context.robot.human_sensor.sense().hand_positions_m.get("right")
+        return self.context.skills.motion.move_to_handover_pose(side, person_hand)
+
+    def outputs(self, value: Any) -> dict[str, Any]:
+        position = self.context.skills.motion.tool_pose(_side(self.params.model_dump()))[:3, 3]
+        return {self.params.output: [round(float(item), 4) for item in position]}
+
+    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
+        return {"cue": "motion", "motion": "handover", "arm": params["arm"]}
+
+
+class PointAtLeaf(ActionLeaf[PointAtParams]):
+    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+        target = gaze_target(self.context.skills, params["target"])
+        point = target if isinstance(target, np.ndarray) else target.locate()
+        if point is None:
+            return FinishedAction("point", failure=f"cannot see {params['target']}")
+        return self.context.skills.motion.point_at(point, params["arm"])
+
+    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
+        return {"cue": "motion", "motion": "point", "target": _target_text(params["target"])}
+
+
+class LocateLeaf(ActionLeaf[LocateParams]):
+    def setup(self, **kwargs: Any) -> None:
+        super().setup(**kwargs)
+        _ = self.context.skills.locator  # load the models now, not in the middle of the scenario
+
+    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+        return self.context.skills.locate(str(params["object"]), params["pipeline"])
+
+    def update(self) -> Any:
+        status = super().update()
+        action = self.action
+        if action is not None and action.value is not None and action.value.confidence < self.params.min_confidence:
+            self.feedback_message = f"only {action.value.confidence:.2f} sure where {self.params.object} is"
+            from py_trees.common import Status
+
+            return Status.FAILURE
+        return status
+
+    def outputs(self, value: Any) -> dict[str, Any]:
+        return {self.params.output: [round(float(value.x_m), 4), round(float(value.y_m), 4)]}
+
+
 def _leaf(leaf: type[ActionLeaf[Any]]) -> Any:
     def build(label: str, params: NodeParams, children: Sequence[Behaviour]) -> Behaviour:
         return leaf(label, params)
@@ -117,6 +270,8 @@ def _leaf(leaf: type[ActionLeaf[Any]]) -> Any:
 
 
 def register(registry: NodeRegistry) -> None:
+    arms = frozenset({"arms"})
+    hands = frozenset({"hands"})
     specs = [
         NodeSpec("say", "leaf", "Say something; succeeds when the speech has finished.", SayParams, _leaf(SayLeaf),
                  requires=frozenset({"speaker"}), shorthand="text", cue="utterance"),
@@ -126,6 +281,26 @@ def register(registry: NodeRegistry) -> None:
                  LookAtParams, _leaf(FollowLeaf), requires=frozenset({"head"}), shorthand="target", cue="gaze"),
         NodeSpec("show_expression", "leaf", "Morph the LED face into an expression.", ShowExpressionParams,
                  _leaf(ShowExpressionLeaf), requires=frozenset({"face"}), shorthand="expression", cue="expression"),
+        NodeSpec("locate", "leaf", "Find the object on the table from the left eye; writes its table [x, y].",
+                 LocateParams, _leaf(LocateLeaf), requires=frozenset({"head", "cameras"}), shorthand="object"),
+        NodeSpec("reach", "leaf", "Move the hand to grasp position at the object: pre-grasp, then straight in.",
+                 ObjectParams, _leaf(ReachLeaf), requires=arms, cue="motion"),
+        NodeSpec("grasp", "leaf", "Open, reach the object, close until contact, check it is held.", ObjectParams,
+                 _leaf(GraspLeaf), requires=arms | hands, cue="motion"),
+        NodeSpec("pick_up", "leaf", "Grasp the object, then lift it off the table.", ObjectParams, _leaf(PickUpLeaf),
+                 requires=arms | hands, cue="motion"),
+        NodeSpec("place", "leaf", "Stand the held object on the table at a point, let go, draw back.", PlaceParams,
+                 _leaf(PlaceLeaf), requires=arms | hands, cue="motion"),
+        NodeSpec("release", "leaf", "Open the hand and draw it back.", ArmParams, _leaf(ReleaseLeaf),
+                 requires=arms | hands, shorthand="arm"),
+        NodeSpec("lift", "leaf", "Raise the hand straight up.", LiftParams, _leaf(LiftLeaf), requires=arms,
+                 shorthand="arm"),
+        NodeSpec("retract", "leaf", "Draw the hand straight back along the palm's normal.", ArmParams,
+                 _leaf(RetractLeaf), requires=arms, shorthand="arm"),
+        NodeSpec("move_to_handover_pose", "leaf", "Offer the held object in front of the person.", HandoverParams,
+                 _leaf(HandoverLeaf), requires=arms | frozenset({"human_sensor"}), shorthand="arm", cue="motion"),
+        NodeSpec("point_at", "leaf", "Point the hand at a target.", PointAtParams, _leaf(PointAtLeaf),
+                 requires=arms, shorthand="target", cue="motion"),
     ]  # fmt: skip
     for spec in specs:
         registry.register(spec)

@@ -8,13 +8,19 @@ from __future__ import annotations
 
 from concurrent.futures import Executor
 from functools import cached_property
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from nicol.hardware.interfaces import Robot
-from nicol.skills.action import InlineExecutor
+from nicol.skills.action import InlineExecutor, SkillAction
+from nicol.skills.grasp import GraspSkills
+from nicol.skills.motion import MotionConfig, MotionSkills
 from nicol.skills.social import SocialSkills
+
+if TYPE_CHECKING:
+    from nicol.skills.vision.locate import Location, Locator
 
 
 class SkillsConfig(BaseModel):
@@ -24,6 +30,8 @@ class SkillsConfig(BaseModel):
 
     ik_solver: str = Field("gaikpy", description="IK solver used by reach and grasp")
     ik_budget_s: float = Field(1.0, gt=0, description="time allowed per IK solve [s]")
+    arm_speed_rad_s: float = Field(0.5, gt=0, description="largest joint speed of planned arm motions [rad/s]")
+    vision_pipeline: Literal["cnn", "colour"] = Field("cnn", description="how locate finds the object")
 
 
 class Skills:
@@ -43,3 +51,31 @@ class Skills:
     def social(self) -> SocialSkills:
         """Gaze, face and voice."""
         return SocialSkills(self.robot)
+
+    @cached_property
+    def motion(self) -> MotionSkills:
+        """Reach, lift, retract, hand over, point."""
+        config = MotionConfig(
+            ik_solver=self.config.ik_solver,
+            ik_budget_s=self.config.ik_budget_s,
+            speed_rad_s=self.config.arm_speed_rad_s,
+        )
+        return MotionSkills(self.robot, self.rng, self.executor, config)
+
+    @cached_property
+    def grasping(self) -> GraspSkills:
+        """Grasp, release, place, pick up."""
+        return GraspSkills(self.robot, self.motion)
+
+    @cached_property
+    def locator(self) -> Locator:
+        """The shipped vision models, loaded on first use (torch is slow to import)."""
+        from nicol.skills.vision.locate import Locator
+
+        return Locator()
+
+    def locate(self, object_name: str, pipeline: Literal["cnn", "colour"] | None = None) -> SkillAction[Location]:
+        from nicol.skills.vision.locate import locate
+
+        chosen = pipeline or self.config.vision_pipeline
+        return locate(self.robot, object_name, self.locator, pipeline=chosen, executor=self.executor)

@@ -180,9 +180,11 @@ class CamerasConfig(_Strict):
 
 
 class GraspConfig(_Strict):
-    """The attach rule: when the hand holds an object, and how hard before it slips."""
+    """The attach rule (see `nicol.hardware.sim.hand`): when the hand holds an object, and how hard before it slips."""
 
-    min_touching_fingers: int = Field(2, ge=1, le=5, description="finger DoF touching the object to hold it")
+    min_touching_fingers: int = Field(
+        2, ge=1, le=4, description="fingers besides the thumb (which must touch too) touching the object to hold it"
+    )
     hold_force_n: float = Field(40.0, gt=0, description="largest force the grip resists before the object slips")
     pull_detect_force_n: float = Field(6.0, gt=0, description="force on the held object that counts as a pull")
 
@@ -198,7 +200,7 @@ class SimConfig(_Strict):
     """Everything the simulator needs; the defaults give NICOL at its table with the grasp object."""
 
     timestep_s: float = Field(1.0 / 120.0, gt=0, le=0.02, description="physics and control step [s]")
-    solver_iterations: int = Field(10, ge=1, le=200, description="constraint solver sweeps per step (contacts)")
+    solver_iterations: int = Field(20, ge=1, le=200, description="constraint solver sweeps per step (contacts)")
     joint_iterations: int = Field(
         3, ge=1, le=20, description="inner sweeps per solver sweep for motors and grips (non-contact constraints)"
     )

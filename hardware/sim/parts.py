@@ -25,8 +25,11 @@ from nicol.hardware.interfaces import (
     HumanState,
     UInt8Array,
 )
-from nicol.hardware.model.parts import HEAD_JOINTS, Side, arm_joint_names
+from nicol.hardware.model.geometry import FACE_DISPLAY_SIZE_M
+from nicol.hardware.model.parts import FACE_DISPLAY_LINK, HEAD_JOINTS, Side, arm_joint_names
+from nicol.hardware.model.urdf import cached_text_file
 from nicol.hardware.safety import JointGuard, JointTrajectory
+from nicol.hardware.sim.bodies import matrix_to_quaternion
 from nicol.hardware.sim.config import CameraConfig
 from nicol.hardware.sim.person import SimPerson
 from nicol.hardware.sim.servo import JointServo
@@ -66,6 +69,13 @@ class SimArm(Arm):
 
     def read_positions(self) -> FloatArray:
         return self.servo.read()
+
+    def teleport(self, joints_rad: npt.ArrayLike) -> None:
+        """Set-up only: put the arm at joint values (clamped to the limits) at once, without physics, and hold."""
+        guarded = self.guard.guard_targets(joints_rad)
+        self.servo.stop()
+        self.servo.world.reset_joints(dict(zip(self.joint_names, guarded.targets_rad.tolist(), strict=True)))
+        self.servo.hold()
 
     def move_to(self, targets_rad: npt.ArrayLike, speed_rad_s: float | None = None) -> CommandHandle[ArmMove]:
         return self.servo.move_to(targets_rad, speed_rad_s)
@@ -112,38 +122,83 @@ def face_texture(frame: FaceFrame, size_px: int = FACE_TEXTURE_PX) -> UInt8Array
             image[y + 1 : y + cell, x + 1 : x + cell] = _LED_ON_RGB if bitmap[row, column] else _LED_OFF_RGB
 
     margin = (size_px - 16 * cell) // 2
-    draw(frame.brow_right, cell, margin)  # the robot's right brow is on the viewer's left
-    draw(frame.brow_left, cell, margin + 8 * cell)
+    # `brow_left` shows on the viewer's left, as face.md's bitmaps are drawn (anger slants down to the middle).
+    draw(frame.brow_left, cell, margin)
+    draw(frame.brow_right, cell, margin + 8 * cell)
     draw(frame.mouth, size_px - 9 * cell, margin)
     return image
 
 
+def face_panel_obj(width_m: float, height_m: float) -> str:
+    """A flat quad facing +x whose texture coordinates span the whole image, as an OBJ mesh.
+
+    pybullet's box UVs tile a texture per face in a way that shows only a corner of it on a thin panel; this quad
+    maps u from -y to +y (the viewer's left to right: `brow_left` first) and v from the bottom up.
+    """
+    y, z = width_m / 2.0, height_m / 2.0
+    return (
+        "# the face's LED panel\n"
+        f"v 0 {-y!r} {-z!r}\nv 0 {y!r} {-z!r}\nv 0 {y!r} {z!r}\nv 0 {-y!r} {z!r}\n"
+        "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+        "vn 1 0 0\n"
+        "f 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n"
+    )
+
+
+FACE_PANEL_GAP_M = 0.0005  # the textured quad floats this far in front of the panel box, so it is drawn on top
+
+
 class SimFace(FaceDisplay):
-    """The face frame shown as a texture on the head's LED panel."""
+    """The face frame shown as a texture on a quad over the head's LED panel.
+
+    The quad has no mass and no collision (physics never sees it) and follows the head when a camera renders.
+    TinyRenderer ignores `changeTexture`, and pybullet cannot free a texture, so each distinct frame becomes one
+    texture (48 kB), loaded the first time a camera sees it and reused after: showing frames costs nothing until a
+    picture is taken, and a morph's frames are loaded once however often it plays.
+    """
 
     def __init__(self, world: SimWorld) -> None:
         self.world = world
         self._frame = FaceFrame.blank()
-        ref = world.bodies.link("face_display_link")
-        self._texture: int | None = None
-        self._display = ref
-        self._show_texture()
+        client = world.client
+        thickness_m, width_m, height_m = FACE_DISPLAY_SIZE_M
+        self._offset_m = thickness_m / 2.0 + FACE_PANEL_GAP_M
+        mesh = cached_text_file(face_panel_obj(width_m, height_m), "face_panel.obj")
+        visual = client.createVisualShape(pybullet.GEOM_MESH, fileName=str(mesh), rgbaColor=[1.0, 1.0, 1.0, 1.0])
+        self.panel_body = int(client.createMultiBody(0.0, -1, visual, [0.0, 0.0, 0.0]))
+        self._placed: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+        self._textures: dict[bytes, int] = {}
+        self._drawn: bytes | None = None
+        world.before_render(self._before_render)
+        self._before_render()
 
-    def _show_texture(self) -> None:
-        image = face_texture(self._frame)
+    @staticmethod
+    def _key(frame: FaceFrame) -> bytes:
+        return b"".join(np.packbits(bits).tobytes() for bits in (frame.brow_left, frame.brow_right, frame.mouth))
+
+    def _before_render(self) -> None:
         client = self.world.client
-        if self._texture is None:
+        pose = self.world.frame_pose(FACE_DISPLAY_LINK)
+        position = tuple((pose.position_m + self._offset_m * pose.rotation[:, 0]).tolist())
+        orientation = tuple(matrix_to_quaternion(pose.rotation))
+        if (position, orientation) != self._placed:
+            self._placed = (position, orientation)
+            client.resetBasePositionAndOrientation(self.panel_body, position, orientation)
+        key = self._key(self._frame)
+        if key == self._drawn:
+            return
+        texture = self._textures.get(key)
+        if texture is None:
             with tempfile.TemporaryDirectory() as folder:
                 path = Path(folder) / "face.png"
-                Image.fromarray(image).save(path)
-                self._texture = int(client.loadTexture(str(path)))
-            client.changeVisualShape(self._display.body, self._display.index, textureUniqueId=self._texture)
-        else:
-            client.changeTexture(self._texture, image.flatten().tolist(), image.shape[1], image.shape[0])
+                Image.fromarray(face_texture(self._frame)).save(path)
+                texture = int(client.loadTexture(str(path)))
+            self._textures[key] = texture
+        client.changeVisualShape(self.panel_body, -1, textureUniqueId=texture)
+        self._drawn = key
 
     def show(self, frame: FaceFrame) -> CommandHandle[FaceFrame]:
         self._frame = frame
-        self._show_texture()
         return CommandHandle.completed("show face", frame)
 
     @property
@@ -156,7 +211,12 @@ OVERVIEW_TARGET_M = (0.45, 0.0, 1.0)
 
 
 class SimCamera(Camera):
-    """A camera rendered headless with pybullet's TinyRenderer: on a link (optical frame: z ahead, y down) or fixed."""
+    """A camera rendered headless with pybullet's TinyRenderer.
+
+    Three mounts: on a frame (`link`, an optical frame: z ahead, y down), fixed in the world (`fixed_eye_m` looking
+    at `fixed_target_m`), or facing a frame (`facing`: `facing_distance_m` out along the frame's x axis, looking
+    back at it with the frame's z up; a portrait of the face that follows the head).
+    """
 
     def __init__(
         self,
@@ -166,6 +226,8 @@ class SimCamera(Camera):
         link: str | None = None,
         fixed_eye_m: tuple[float, float, float] | None = None,
         fixed_target_m: tuple[float, float, float] | None = None,
+        facing: str | None = None,
+        facing_distance_m: float = 0.45,
     ) -> None:
         self.world = world
         self.name = name
@@ -174,6 +236,8 @@ class SimCamera(Camera):
         self.height_px = config.height_px
         self.link = link
         self.fixed = (fixed_eye_m, fixed_target_m)
+        self.facing = facing
+        self.facing_distance_m = facing_distance_m
         aspect = config.width_px / config.height_px
         vertical_fov_deg = math.degrees(2.0 * math.atan(math.tan(config.horizontal_fov_rad / 2.0) / aspect))
         self._projection = world.client.computeProjectionMatrixFOV(
@@ -182,6 +246,11 @@ class SimCamera(Camera):
 
     def view_matrix(self) -> list[float]:
         client = self.world.client
+        if self.facing is not None:
+            seen = self.world.frame_pose(self.facing)
+            centre = seen.position_m
+            in_front = centre + self.facing_distance_m * seen.rotation[:, 0]
+            return list(client.computeViewMatrix(in_front.tolist(), centre.tolist(), seen.rotation[:, 2].tolist()))
         if self.link is None:
             eye, target = self.fixed
             assert eye is not None and target is not None

@@ -47,6 +47,7 @@ class SimPerson:
         self._hand_goal = self.hand_position_m.copy()
         self._hand_speed = config.hand_speed_m_s
         self._head_goal = self.head_position_m.copy()
+        self._resting = False  # hand and head have arrived where they were last sent
         self.holding: str | None = None
         self._grip: int | None = None
         self._script = list(config.script)
@@ -62,9 +63,11 @@ class SimPerson:
     def move_hand(self, to_m: npt.ArrayLike, speed_m_s: float | None = None) -> None:
         self._hand_goal = np.asarray(to_m, dtype=float)
         self._hand_speed = speed_m_s or self.config.hand_speed_m_s
+        self._resting = False
 
     def move_head(self, to_m: npt.ArrayLike) -> None:
         self._head_goal = np.asarray(to_m, dtype=float)
+        self._resting = False
 
     def reach_handover(self) -> None:
         """Reach for the object in the robot's hand if it is in the zone, else to the zone's centre."""
@@ -127,7 +130,10 @@ class SimPerson:
             self._heard.append(event.detail)
 
     def _before_physics(self, dt: float) -> None:
-        self._run_script()
+        if self._step_index < len(self._script):
+            self._run_script()
+        if self._resting:
+            return  # hand and head where they were sent: nothing to move until the next move
         step = self._hand_speed * dt
         offset = self._hand_goal - self.hand_position_m
         distance = float(np.linalg.norm(offset))
@@ -146,6 +152,7 @@ class SimPerson:
             self.world.client.resetBasePositionAndOrientation(
                 self.head_body, self.head_position_m.tolist(), [0, 0, 0, 1]
             )
+        self._resting = distance <= step and head_distance == 0.0
 
     def _after_physics(self, dt: float) -> None:
         if self.holding is not None:

@@ -49,6 +49,11 @@ class SimObject:
     held_by: str | None = None  # "right" / "left" hand, or "person"
     was_held_by_robot: bool = False
     off_table: bool = False
+    position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # where it was after the last step (a cheap look-up)
+    push_n: tuple[float, float, float] | None = None  # a force [N, world] applied every step until cleared
+
+    def __post_init__(self) -> None:
+        self.reach_m = self.config.bounding_radius_m  # cached: the hands ask every step
 
 
 Controller = Callable[[float], None]
@@ -65,8 +70,13 @@ class SimWorld:
         self.client_id: int = self.client._client  # for the hot per-step calls, which skip the wrapper
         self.client.setTimeStep(config.timestep_s)
         self.client.setGravity(0.0, 0.0, -9.81)
+        # At 120 Hz, 20 sweeps keep every joint within its speed cap (at 10 the eight coupled motors of an arm
+        # overshoot it by up to 15 %), and 3 inner sweeps for the non-contact rows hold a gripped object (a fixed
+        # constraint at the end of the arm's chain of motors) to 0.3 mm; with 1 it sags by 6 mm, with 10 x 1 by 14 mm.
         self.client.setPhysicsEngineParameter(
-            numSolverIterations=config.solver_iterations, deterministicOverlappingPairs=1
+            numSolverIterations=config.solver_iterations,
+            numNonContactInnerIterations=config.joint_iterations,
+            deterministicOverlappingPairs=1,
         )
         self.time_s = 0.0
         self.step_count = 0
@@ -94,11 +104,14 @@ class SimWorld:
             self.client.resetJointState(ref.body, ref.index, float(value))
 
     def joint_positions(self, names: list[str]) -> FloatArray:
-        values = []
-        for name in names:
-            ref = self.bodies.joint(name)
-            values.append(self.client.getJointState(ref.body, ref.index)[0])
-        return np.array(values)
+        """Joint angles [rad] by name, read one body at a time."""
+        refs = [self.bodies.joint(name) for name in names]
+        values: dict[tuple[int, int], float] = {}
+        for body in dict.fromkeys(ref.body for ref in refs):
+            indices = [ref.index for ref in refs if ref.body == body]
+            states = pybullet.getJointStates(body, indices, physicsClientId=self.client_id)
+            values.update({(body, index): state[0] for index, state in zip(indices, states, strict=True)})
+        return np.array([values[(ref.body, ref.index)] for ref in refs])
 
     def frame_pose(self, name: str) -> Pose:
         return self.bodies.frame_pose(name)
@@ -109,7 +122,8 @@ class SimWorld:
             raise SimulationError(f"an object named {item.name!r} is already on the table")
         body = _create_object_body(self.client, item)
         self.client.setCollisionFilterGroupMask(body, -1, OBJECT_GROUP, 0xFFFF)
-        sim_object = SimObject(item, body)
+        position = self.client.getBasePositionAndOrientation(body)[0]
+        sim_object = SimObject(item, body, position_m=(position[0], position[1], position[2]))
         self.objects[item.name] = sim_object
         return sim_object
 
@@ -137,6 +151,11 @@ class SimWorld:
         position = [position_xy_m[0], position_xy_m[1], TABLE_TOP_Z_M + height / 2.0]
         self.client.resetBasePositionAndOrientation(sim_object.body, position, [0.0, 0.0, 0.0, 1.0])
         self.client.resetBaseVelocity(sim_object.body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        sim_object.position_m = (position[0], position[1], position[2])
+
+    def push_object(self, name: str, force_n: tuple[float, float, float] | None) -> None:
+        """Apply a steady force [N, world axes] at the object's centre every step (None stops it): a knock, a tug."""
+        self.get_object(name).push_n = force_n
 
     # --- stepping and events -------------------------------------------------------------------------------------
     def add_controller(self, controller: Controller, *, after_physics: bool = False) -> None:
@@ -166,9 +185,19 @@ class SimWorld:
         dt = self.config.timestep_s
         for controller in self._pre_step:
             controller(dt)
+        for sim_object in self.objects.values():
+            if sim_object.push_n is not None:
+                pybullet.applyExternalForce(
+                    sim_object.body, -1, sim_object.push_n, sim_object.position_m, pybullet.WORLD_FRAME,
+                    physicsClientId=self.client_id,
+                )  # fmt: skip
         pybullet.stepSimulation(physicsClientId=self.client_id)
         self.step_count += 1
         self.time_s = self.step_count * dt
+        for sim_object in self.objects.values():
+            sim_object.position_m = pybullet.getBasePositionAndOrientation(
+                sim_object.body, physicsClientId=self.client_id
+            )[0]
         for controller in self._post_step:
             controller(dt)
         self._check_drops()
@@ -183,7 +212,7 @@ class SimWorld:
         for name, sim_object in self.objects.items():
             if sim_object.held_by is not None:
                 continue
-            position, _ = pybullet.getBasePositionAndOrientation(sim_object.body, physicsClientId=self.client_id)
+            position = sim_object.position_m
             if sim_object.was_held_by_robot:
                 velocity, _ = pybullet.getBaseVelocity(sim_object.body, physicsClientId=self.client_id)
                 clearance = position[2] - sim_object.config.object_height_m / 2.0 - TABLE_TOP_Z_M
@@ -245,35 +274,21 @@ def _create_object_body(client: BulletClient, item: ObjectConfig) -> int:
         visual = client.createVisualShape(pybullet.GEOM_BOX, halfExtents=half, rgbaColor=bottom)
         body = client.createMultiBody(item.mass_kg, collision, visual, position, orientation)
     else:
-        # One collision cylinder; two visual halves, so the top and bottom show different colours to the cameras
-        # (what the paper's colour detector finds). The top half rides on a massless-enough fixed link.
+        # One collision cylinder; two visual halves in one body, coloured apart, so the top and bottom show
+        # different colours to the cameras (what the paper's colour detector finds).
         assert item.radius_m is not None
         quarter = height / 4.0
         collision = client.createCollisionShape(pybullet.GEOM_CYLINDER, radius=item.radius_m, height=height)
-        bottom_visual = client.createVisualShape(
-            pybullet.GEOM_CYLINDER, radius=item.radius_m, length=height / 2.0, rgbaColor=bottom,
-            visualFramePosition=[0.0, 0.0, -quarter],
-        )  # fmt: skip
-        top_visual = client.createVisualShape(
-            pybullet.GEOM_CYLINDER, radius=item.radius_m, length=height / 2.0, rgbaColor=top
+        visual = client.createVisualShapeArray(
+            [pybullet.GEOM_CYLINDER, pybullet.GEOM_CYLINDER],
+            radii=[item.radius_m, item.radius_m],
+            lengths=[height / 2.0, height / 2.0],
+            visualFramePositions=[[0.0, 0.0, -quarter], [0.0, 0.0, quarter]],
         )
-        body = client.createMultiBody(
-            item.mass_kg,
-            collision,
-            bottom_visual,
-            position,
-            orientation,
-            linkMasses=[1e-4],
-            linkCollisionShapeIndices=[-1],
-            linkVisualShapeIndices=[top_visual],
-            linkPositions=[[0.0, 0.0, quarter]],
-            linkOrientations=[[0.0, 0.0, 0.0, 1.0]],
-            linkInertialFramePositions=[[0.0, 0.0, 0.0]],
-            linkInertialFrameOrientations=[[0.0, 0.0, 0.0, 1.0]],
-            linkParentIndices=[0],
-            linkJointTypes=[pybullet.JOINT_FIXED],
-            linkJointAxis=[[0.0, 0.0, 1.0]],
-        )
+        body = client.createMultiBody(item.mass_kg, collision, visual, position, orientation)
+        if body >= 0:
+            client.changeVisualShape(body, -1, shapeIndex=0, rgbaColor=bottom)
+            client.changeVisualShape(body, -1, shapeIndex=1, rgbaColor=top)
     if body < 0:
         raise SimulationError(f"pybullet could not create object {item.name!r}")
     client.changeDynamics(body, -1, lateralFriction=item.friction)

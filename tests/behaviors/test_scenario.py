@@ -77,7 +77,7 @@ def test_a_missing_child_and_an_empty_list_are_refused(write: Write) -> None:
 def test_a_node_with_two_keys_hints_at_indentation(write: Write) -> None:
     path = write("scenario: s\ntree:\n  sequence:\n    - wait: 1\n      note: hi\n")
     (error,) = _errors(path)
-    assert "a node is a mapping with one key, its type; got keys wait, note (is a child indented too far?)" in error
+    assert "a node is a mapping with one key, its type (and optionally `name:`); got keys wait, note (is a child indented too far?)" in error
 
 
 def test_a_key_read_before_any_node_writes_it_is_refused(write: Write) -> None:
@@ -127,3 +127,9 @@ def test_yaml_syntax_errors_keep_their_position(write: Write) -> None:
     path = write("scenario: s\ntree:\n  sequence: [wait: 1\n")
     (error,) = _errors(path)
     assert error.startswith("scenario.yaml:4:1: YAML syntax:")
+
+
+def test_a_name_beside_the_type_labels_the_node(write: Write) -> None:
+    path = write("scenario: s\ntree:\n  name: main\n  sequence:\n    - name: pause\n      wait: 0.1\n")
+    scenario = load_scenario(path)
+    assert [node.label for node in scenario.nodes()] == ["main", "pause"]

@@ -41,7 +41,7 @@ def test_the_person_grabs_and_pulls_an_object_from_the_table(robot: SimRobot) ->
 
 
 def _colour_mask(image: np.ndarray, rgb: tuple[int, int, int], tolerance: int = 60) -> np.ndarray:
-    return np.all(np.abs(image.astype(int) - np.array(rgb)) < tolerance, axis=2)
+    return np.asarray(np.all(np.abs(image.astype(int) - np.array(rgb)) < tolerance, axis=2), dtype=bool)
 
 
 def _centroid(mask: np.ndarray) -> np.ndarray:

@@ -1,4 +1,4 @@
-# expect: 5:7: tree.sequence[0]: a node is a mapping with one key, its type; got keys wait, note
+# expect: 5:7: tree.sequence[0]: a node is a mapping with one key, its type (and optionally `name:`); got keys wait, note
 scenario: a child indented too far
 tree:
   sequence:
