@@ -9,13 +9,22 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from nicol.behaviors.scenario import WorldConfig
 from nicol.hardware.errors import ConfigError
-from nicol.hardware.interfaces import Robot
+from nicol.hardware.interfaces import HumanSensor, HumanState, Robot
 from nicol.hardware.sim.config import CamerasConfig, SimConfig
 
+if TYPE_CHECKING:
+    from nicol.hardware.real.config import RobotConfig
+
 SIM_CAPABILITIES = frozenset({"arms", "hands", "head", "face", "speaker", "cameras", "human_sensor", "sim_person"})
+# The emulators model the buses and the face board; no camera, and a stand-in person (hardware/emulated/robot.py).
+EMULATED_CAPABILITIES = frozenset({"arms", "hands", "head", "face", "speaker", "human_sensor"})
+REAL_CAPABILITIES = frozenset({"arms", "hands", "head", "face", "speaker", "cameras", "human_sensor"})
+EYE_FOV_RAD = 2.5  # horizontal field of view of the rectified eye image the real cameras give
+HANDOVER_PULL_AFTER_S = 12.0  # the emulated partner pulls this long after the grasp (the offer takes ~8 s)
 
 
 @dataclass(frozen=True)
@@ -55,6 +64,59 @@ def _build_sim(options: BackendOptions) -> Robot:
     return SimRobot(sim_config_for(options))
 
 
+def _robot_config(options: BackendOptions) -> RobotConfig | None:
+    from nicol.hardware.real.config import load_robot_config
+
+    return None if options.robot_config is None else load_robot_config(options.robot_config)
+
+
+def _build_emulated(options: BackendOptions) -> Robot:
+    """The real driver stack on the bus and face-board emulators, a stand-in person and a handover partner."""
+    from nicol.hardware.emulated.dynamixel_bus import EmulatedTime
+    from nicol.hardware.emulated.robot import HandoverPartner, StandInPerson, build_emulated_robot
+
+    time = EmulatedTime()
+    robot = build_emulated_robot(_robot_config(options), human_sensor=StandInPerson(time), time=time)
+    partner = HandoverPartner(robot.nicol, "right", pull_after_s=HANDOVER_PULL_AFTER_S)
+    robot.add_ticker(partner.tick)
+    robot.subscribe(partner.on_event)
+    return robot
+
+
+class _EyeHumanSensor(HumanSensor):
+    """The face detector on the left eye, built once the robot is connected (the camera opens at connect)."""
+
+    def __init__(self) -> None:
+        self.robot: Robot | None = None
+        self._sensor: HumanSensor | None = None
+
+    def sense(self) -> HumanState:
+        if self._sensor is None:
+            from nicol.hardware.real.human_sensor import CameraHumanSensor, CameraHumanSensorConfig
+
+            assert self.robot is not None
+            camera = self.robot.cameras.get("left_eye")
+            if camera is None:
+                raise ConfigError("the real backend sees people through a camera named left_eye: add it to the robot "
+                                  "configuration")  # fmt: skip
+            config = CameraHumanSensorConfig(camera="left_eye", horizontal_fov_rad=EYE_FOV_RAD)
+            self._sensor = CameraHumanSensor(camera, self.robot.head, config)
+        return self._sensor.sense()
+
+
+def _build_real(options: BackendOptions) -> Robot:
+    from nicol.hardware.real.robot import build_real_robot
+
+    config = _robot_config(options)
+    if config is None:
+        raise ConfigError("the real backend needs the robot's configuration: --robot-config robot.yaml "
+                          "(`nicol-app config example` writes one to start from)", field="--robot-config")  # fmt: skip
+    sensor = _EyeHumanSensor()
+    robot = build_real_robot(config, human_sensor=sensor)
+    sensor.robot = robot
+    return robot
+
+
 _BACKENDS: dict[str, Backend] = {}
 
 
@@ -76,3 +138,8 @@ def backend_names() -> list[str]:
 
 
 register_backend(Backend("sim", "pybullet simulator, headless (the default)", SIM_CAPABILITIES, _build_sim))
+register_backend(
+    Backend("emulated", "the real drivers on byte-level bus emulators (no cameras)", EMULATED_CAPABILITIES,
+            _build_emulated)
+)  # fmt: skip
+register_backend(Backend("real", "NICOL itself, from --robot-config", REAL_CAPABILITIES, _build_real))

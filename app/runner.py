@@ -134,7 +134,7 @@ class ScenarioRun:
         rng = np.random.default_rng(self.seed)
         self.skills = Skills(robot, rng, self._executor, self.scenario.header.skills)
         self.context = ScenarioContext(robot, self.skills, self.blackboard, self.events, self.backend.capabilities)
-        self.root = build_tree(self.scenario.root)
+        self.root = build_tree(self.scenario.root, self.backend.capabilities)
         self.tree = py_trees.trees.BehaviourTree(self.root)
         self.tree.setup(context=self.context)  # slow one-time work (loading models) happens here, before timing
         self._wall_start_s = self._wall_clock()

@@ -156,6 +156,10 @@ def _until(label: str, params: PlainDecoratorParams, children: Sequence[Behaviou
     return py_trees.decorators.FailureIsRunning(label, children[0])
 
 
+def _first_branch(label: str, params: PlainDecoratorParams, children: Sequence[Behaviour]) -> Behaviour:
+    return children[0]  # drawn without a backend; `build_tree` picks the branch a backend can run
+
+
 def _guard(label: str, params: GuardParams, children: Sequence[Behaviour]) -> Behaviour:
     condition, child = children
     return Guard(label, condition, child)
@@ -183,6 +187,9 @@ def register(registry: NodeRegistry) -> None:
                  _succeed_anyway, child_fields=one),
         NodeSpec("until", "decorator", "Keep running until the child (a condition) succeeds.", PlainDecoratorParams,
                  _until, child_fields=one),
+        NodeSpec("if_capable", "decorator", "Run `child` where the backend can (cameras, a simulated person), else "
+                 "`otherwise`; chosen when the run starts.", PlainDecoratorParams, _first_branch,
+                 child_fields=("child", "otherwise")),
         NodeSpec("guard", "decorator", "Run the child while `condition` (a condition node) succeeds.", GuardParams,
                  _guard, child_fields=("condition", "child")),
     ]  # fmt: skip

@@ -16,6 +16,7 @@ from pydantic import Field
 
 from nicol.behaviors.leaf import ContextNode
 from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec
+from nicol.hardware.interfaces import UNKNOWN_HELD_OBJECT
 
 ArmName = Literal["right", "left"]
 
@@ -67,7 +68,7 @@ class Holding(ContextNode):
 
     def update(self) -> Status:
         held = self.context.robot.hands[self.arm].holding()
-        holds = held is not None and (self.object_name is None or held == self.object_name)
+        holds = held is not None and (self.object_name in (None, held) or held == UNKNOWN_HELD_OBJECT)
         self.feedback_message = f"holding {held}" if held else "holding nothing"
         return Status.SUCCESS if holds else Status.FAILURE
 

@@ -39,6 +39,7 @@ from nicol.hardware.sim.config import ObjectConfig, PersonConfig
 from nicol.skills.toolbox import SkillsConfig
 
 SUBTREE = "subtree"
+IF_CAPABLE = "if_capable"  # chooses a branch by what the backend can do, when the tree is built
 NAME_KEY = "name"
 MAX_SUBTREE_DEPTH = 32
 
@@ -313,9 +314,34 @@ def check_blackboard(root: NodeDef, initial_keys: Sequence[str]) -> list[ConfigI
     return issues
 
 
+def required_capabilities(node: NodeDef) -> frozenset[str]:
+    found: frozenset[str] = frozenset()
+    for part in node.walk():
+        found |= part.spec.requires
+    return found
+
+
+def chosen_branch(node: NodeDef, capabilities: frozenset[str] | None) -> NodeDef:
+    """For `if_capable`: its child when the backend can run all of it (or no backend is chosen), else `otherwise`."""
+    child, otherwise = node.children
+    if capabilities is None or required_capabilities(child) <= capabilities:
+        return child
+    return otherwise
+
+
+def _runnable(node: NodeDef, capabilities: frozenset[str]) -> Iterator[NodeDef]:
+    """The nodes that will run on a backend: only the chosen branch of each `if_capable`."""
+    if node.spec.name == IF_CAPABLE:
+        yield from _runnable(chosen_branch(node, capabilities), capabilities)
+        return
+    yield node
+    for child in node.children:
+        yield from _runnable(child, capabilities)
+
+
 def check_backend(root: NodeDef, backend: str, capabilities: frozenset[str]) -> list[ConfigIssue]:
     issues = []
-    for node in root.walk():
+    for node in _runnable(root, capabilities):
         missing = sorted(node.spec.requires - capabilities)
         if missing:
             message = f"node {node.spec.name!r} needs {', '.join(missing)}, which the {backend} backend lacks"
@@ -374,7 +400,12 @@ def _unique(issues: list[ConfigIssue]) -> list[ConfigIssue]:
     return result
 
 
-def build_tree(node: NodeDef) -> py_trees.behaviour.Behaviour:
-    """The py_trees behaviour for a checked node, children first; cheap (no robot), so a tree can be drawn."""
-    children = [build_tree(child) for child in node.children]
+def build_tree(node: NodeDef, capabilities: frozenset[str] | None = None) -> py_trees.behaviour.Behaviour:
+    """The py_trees behaviour for a checked node, children first; cheap (no robot), so a tree can be drawn.
+
+    With a backend's capabilities, each `if_capable` becomes the branch that backend can run.
+    """
+    if node.spec.name == IF_CAPABLE:
+        return build_tree(chosen_branch(node, capabilities), capabilities)
+    children = [build_tree(child, capabilities) for child in node.children]
     return node.spec.build(node.label, node.params, children)

@@ -65,6 +65,10 @@ class Arm(abc.ABC):
         """Hold the current position at once; any running command is cancelled."""
 
 
+# What `Hand.holding()` answers when the hand feels it holds something but cannot tell what (the real RH8D).
+UNKNOWN_HELD_OBJECT = "object in hand"
+
+
 class Hand(abc.ABC):
     """An RH8D hand: five actuated DoF, each in [-pi, pi] (-pi open, +pi closed), as the NICOL API takes them.
 
@@ -93,7 +97,7 @@ class Hand(abc.ABC):
 
     @abc.abstractmethod
     def holding(self) -> str | None:
-        """Name of the object the hand holds, if any."""
+        """Name of the object the hand holds (`UNKNOWN_HELD_OBJECT` when it cannot tell which), or None."""
 
 
 class Head(abc.ABC):

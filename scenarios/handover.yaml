@@ -30,7 +30,10 @@ subtrees:
 
   pick_up_once:
     sequence:
-      - locate: {object: grasp_object, output: object_position}
+      - name: find the object
+        if_capable:
+          child: {locate: {object: grasp_object, output: object_position}}
+          otherwise: {set: {key: object_position, value: [0.55, -0.35]}}   # no cameras: where it was put
       - look_at: $object_position
       - pick_up: {arm: right, object: grasp_object, at: $object_position}
 

@@ -1,0 +1,174 @@
+"""`nicol-app hw scan` (which servos answer on a port) and `nicol-app bench bus` (the loop on emulated buses)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from nicol.hardware.emulated.robot import HOME_POSE_RAD, EmulatedNicol, build_emulated_robot
+from nicol.hardware.errors import ConfigError
+from nicol.hardware.model.parts import SIDES
+from nicol.hardware.real.config import JointConfig, default_robot_config
+from nicol.hardware.real.dynamixel_bus import DEFAULT_BAUD_RATE, MAX_SERVO_ID, DynamixelBus
+from nicol.hardware.real.servo_bus import JointServo, ServoBus
+
+hw_app = typer.Typer(no_args_is_help=True)
+_console = Console(highlight=False)
+
+BITS_PER_BYTE_8N1 = 10  # start bit, 8 data bits, stop bit
+
+
+def parse_id_ranges(text: str) -> list[int]:
+    """`1-6,30-38,19` -> the IDs, each within 0..252."""
+    ids: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        try:
+            if "-" in part:
+                low_text, high_text = part.split("-", 1)
+                low, high = int(low_text), int(high_text)
+            else:
+                low = high = int(part)
+        except ValueError:
+            raise ConfigError(f"expected IDs like 1-6,30-38, got {text!r}", field="--ids") from None
+        if not 0 <= low <= high <= MAX_SERVO_ID:
+            raise ConfigError(f"IDs must be within 0..{MAX_SERVO_ID} and ranges low-high, got {part!r}", field="--ids")
+        ids.extend(range(low, high + 1))
+    return list(dict.fromkeys(ids))
+
+
+@hw_app.command("scan")
+def scan(
+    port: Annotated[str, typer.Option("--port", help="serial device of the bus, e.g. /dev/ttyUSB0")],
+    ids: Annotated[str, typer.Option("--ids", help="IDs to ping, e.g. 1-6,30-38")] = f"0-{MAX_SERVO_ID}",
+    baud_rate: Annotated[int, typer.Option("--baud", help="baud rate [bit/s]")] = DEFAULT_BAUD_RATE,
+    timeout_s: Annotated[float, typer.Option("--timeout-s", help="wait per ID for a reply [s]")] = 0.034,
+) -> None:
+    """Ping servo IDs on one DYNAMIXEL Protocol 2.0 bus and list the models and firmware that answer."""
+    wanted = parse_id_ranges(ids)
+    if timeout_s <= 0:
+        raise ConfigError(f"must be > 0 s, got {timeout_s}", field="--timeout-s")
+    with DynamixelBus(port, baud_rate, reply_timeout_s=timeout_s) as bus:
+        found = bus.scan(wanted)
+    if not found:
+        _console.print(f"no servo answered on {port} at {baud_rate} bit/s (IDs {ids})")
+        raise typer.Exit(1)
+    table = Table(title=f"servos on {port} at {baud_rate} bit/s")
+    for column in ("ID", "model number", "model", "firmware"):
+        table.add_column(column, justify="right" if column != "model" else "left")
+    for result in found:
+        firmware = "-" if result.firmware_version is None else str(result.firmware_version)
+        table.add_row(str(result.dxl_id), str(result.model_number), result.model or "unknown", firmware)
+    _console.print(table)
+
+
+@dataclass(frozen=True)
+class BusBenchResult:
+    """One control cycle (sync write of goals + sync read of state on every bus), measured on the emulators."""
+
+    servos: int
+    buses: int
+    cycles: int
+    median_period_s: float
+    p95_period_s: float
+    bytes_per_cycle: float  # both directions, all buses
+    busiest_bus_bytes_per_cycle: float
+    busiest_bus: str
+
+    def wire_time_s(self, baud_rate: int = DEFAULT_BAUD_RATE) -> float:
+        """Time the busiest bus's bytes take on the wire at `baud_rate` (8N1), the buses running side by side."""
+        return self.busiest_bus_bytes_per_cycle * BITS_PER_BYTE_8N1 / baud_rate
+
+
+def measure_bus_cycle(cycles: int, seed: int = 0) -> BusBenchResult:
+    """Both arms and both hands (26 servos on 4 buses) streamed goals and read back, on the byte-level emulators."""
+    config = default_robot_config()
+    nicol = EmulatedNicol(config).start()
+    try:
+        wired = nicol.config
+        joints: dict[str, list[JointConfig]] = {}
+        for side in SIDES:
+            for joint in [*wired.arms[side].joints, *wired.hands[side].dofs]:
+                joints.setdefault(joint.bus, []).append(joint)
+        buses = [
+            ServoBus(name, wired.buses[name], [JointServo(joint) for joint in group]) for name, group in joints.items()
+        ]
+        caps = {joint.name: 0.6 for group in joints.values() for joint in group}
+        for bus in buses:
+            bus.connect(caps)
+        rng = np.random.default_rng(seed)
+        periods: list[float] = []
+        per_bus_bytes = {bus.name: 0 for bus in buses}
+        start_bytes = {bus.name: bus.bus.bytes_written + bus.bus.bytes_read for bus in buses}
+        for _ in range(cycles):
+            for bus in buses:
+                for servo in bus.servos:
+                    servo.goal_rad = servo.position_rad + float(rng.uniform(-0.01, 0.01))
+            started = time.perf_counter()
+            for bus in buses:
+                bus.write_goals()
+                bus.read_state()
+            periods.append(time.perf_counter() - started)
+            nicol.time.advance(0.01)
+        for bus in buses:
+            per_bus_bytes[bus.name] = bus.bus.bytes_written + bus.bus.bytes_read - start_bytes[bus.name]
+            bus.disconnect()
+    finally:
+        nicol.stop()
+    busiest = max(per_bus_bytes, key=lambda name: per_bus_bytes[name])
+    return BusBenchResult(
+        servos=sum(len(bus.servos) for bus in buses),
+        buses=len(buses),
+        cycles=cycles,
+        median_period_s=float(np.median(periods)),
+        p95_period_s=float(np.percentile(periods, 95)),
+        bytes_per_cycle=sum(per_bus_bytes.values()) / cycles,
+        busiest_bus_bytes_per_cycle=per_bus_bytes[busiest] / cycles,
+        busiest_bus=busiest,
+    )
+
+
+def measure_robot_tick(ticks: int, period_s: float = 0.02) -> tuple[float, float]:
+    """The whole robot's control tick (5 buses, part updates, fence FK) with both arms moving: median, p95 [s]."""
+    with build_emulated_robot() as robot:
+        times: list[float] = []
+        swing = 0
+        while len(times) < ticks:
+            moves = [
+                robot.arms[side].move_to(np.array(HOME_POSE_RAD[side]) + (0.3 if swing % 2 else 0.0)) for side in SIDES
+            ]
+            swing += 1
+            while len(times) < ticks:  # at least one tick per swing, so a refused move cannot stall the loop
+                started = time.perf_counter()
+                robot.clock.advance(period_s)
+                times.append(time.perf_counter() - started)
+                if all(move.done for move in moves):
+                    break
+    return float(np.median(times)), float(np.percentile(times, 95))
+
+
+def bench_bus(cycles: Annotated[int, typer.Option("--cycles", help="control cycles to time")] = 1000) -> None:
+    """Control-loop period for both arms + hands on the emulated buses, and the bytes a cycle puts on the wire."""
+    if cycles < 1:
+        raise ConfigError(f"must be at least 1, got {cycles}", field="--cycles")
+    result = measure_bus_cycle(cycles)
+    tick_median_s, tick_p95_s = measure_robot_tick(cycles)
+    wire_s = result.wire_time_s()
+    table = Table(title=f"nicol-app bench bus ({result.servos} servos on {result.buses} buses, {cycles} cycles)")
+    table.add_column("measure")
+    table.add_column("result", justify="right")
+    table.add_row("cycle period on the emulators, median", f"{result.median_period_s * 1000:.2f} ms")
+    table.add_row("cycle period on the emulators, 95th percentile", f"{result.p95_period_s * 1000:.2f} ms")
+    table.add_row("bytes per cycle, all buses (both directions)", f"{result.bytes_per_cycle:.0f} B")
+    table.add_row(f"bytes per cycle, busiest bus ({result.busiest_bus})", f"{result.busiest_bus_bytes_per_cycle:.0f} B")
+    table.add_row("busiest bus on the wire at 1 Mbit/s (8N1)", f"{wire_s * 1000:.2f} ms")
+    table.add_row("cycle rate 1 Mbit/s allows (wire time only)", f"{1.0 / wire_s:.0f} Hz")
+    table.add_row("whole-robot control tick (5 buses, safety, parts), median", f"{tick_median_s * 1000:.2f} ms")
+    table.add_row("whole-robot control tick, 95th percentile", f"{tick_p95_s * 1000:.2f} ms")
+    _console.print(table)

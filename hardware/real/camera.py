@@ -1,0 +1,89 @@
+"""A camera through OpenCV's VideoCapture: the device and resolution come from the robot configuration.
+
+The eye cameras (See3CAM CU135) are UVC devices; OpenCV opens them by index or path. A device that cannot be opened,
+or that delivers no frame, raises `CameraError` naming the camera and the device, never a traceback from OpenCV.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import cv2
+import numpy as np
+
+from nicol.hardware.errors import NicolError
+from nicol.hardware.interfaces import Camera, UInt8Array
+from nicol.hardware.real.config import CameraDeviceConfig
+
+log = logging.getLogger("nicol.camera")
+
+
+class CameraError(NicolError):
+    """A camera could not be opened or gave no frame; `device` is what was opened."""
+
+    def __init__(self, message: str, *, camera: str, device: int | str) -> None:
+        super().__init__(message)
+        self.camera = camera
+        self.device = device
+
+
+class OpenCvCamera(Camera):
+    """One capture device; `open()` asks for the configured resolution and keeps what the device grants."""
+
+    def __init__(self, name: str, config: CameraDeviceConfig) -> None:
+        self.name = name
+        self.config = config
+        self.width_px = config.width_px
+        self.height_px = config.height_px
+        self._capture: Any = None
+
+    @property
+    def is_open(self) -> bool:
+        return self._capture is not None
+
+    def open(self) -> None:
+        if self._capture is not None:
+            return
+        device = self.config.device
+        capture = cv2.VideoCapture(device)
+        if not capture.isOpened():
+            capture.release()
+            raise CameraError(f"camera {self.name}: cannot open device {device!r}", camera=self.name, device=device)
+        capture.set(cv2.CAP_PROP_FRAME_WIDTH, self.config.width_px)
+        capture.set(cv2.CAP_PROP_FRAME_HEIGHT, self.config.height_px)
+        capture.set(cv2.CAP_PROP_FPS, self.config.fps)
+        width = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH))
+        height = int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        if (width, height) != (self.config.width_px, self.config.height_px) and width > 0 and height > 0:
+            log.warning(
+                "camera %s: asked for %dx%d, the device gives %dx%d",
+                self.name,
+                self.config.width_px,
+                self.config.height_px,
+                width,
+                height,
+            )
+            self.width_px, self.height_px = width, height
+        self._capture = capture
+
+    def close(self) -> None:
+        capture, self._capture = self._capture, None
+        if capture is not None:
+            capture.release()
+
+    def capture(self) -> UInt8Array:
+        if self._capture is None:
+            raise CameraError(
+                f"camera {self.name} is not open: connect the robot first", camera=self.name, device=self.config.device
+            )
+        ok, frame = self._capture.read()
+        if not ok or frame is None:
+            raise CameraError(
+                f"camera {self.name}: device {self.config.device!r} gave no frame (unplugged, or at the end of a file)",
+                camera=self.name,
+                device=self.config.device,
+            )
+        rgb: UInt8Array = np.ascontiguousarray(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB), dtype=np.uint8)
+        self.height_px, self.width_px = rgb.shape[:2]
+        return rgb

@@ -1,0 +1,212 @@
+"""The real RH8D hand: five actuated DoF on the hand's bus, grasping by motor current.
+
+`close()` drives the fingers toward closed at the speed cap; a finger whose current reaches the grip threshold has
+met the object and stops advancing, so its setpoint stays where the threshold was reached and the grip holds with
+that force instead of crushing. With `min_gripping_fingers` stopped that way the hand holds something. While it
+holds, a finger dragged open by `pull_opening_rad`, or a current risen by `pull_current_rise_ma` above the grip,
+means someone pulls the object (the handover's cue that the person has taken it): `pulled` turns true.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+
+import numpy as np
+import numpy.typing as npt
+
+from nicol.hardware.commands import CommandHandle
+from nicol.hardware.errors import CommandError
+from nicol.hardware.interfaces import UNKNOWN_HELD_OBJECT, Hand
+from nicol.hardware.model.parts import HAND_DOF_NAMES, Side
+from nicol.hardware.real.config import ControlConfig, HandConfig
+from nicol.hardware.real.motion import bus_fault, refused
+from nicol.hardware.real.servo_bus import JointServo, ServoBus
+from nicol.hardware.safety import GuardedTargets, JointGuard
+from nicol.hardware.workspace import EStop
+
+FloatArray = npt.NDArray[np.float64]
+OPEN_RAD = -math.pi
+CLOSED_RAD = math.pi
+HELD_OBJECT = UNKNOWN_HELD_OBJECT  # the real hand feels that it holds something, not what
+THUMB_CLOSE_SHARE = 0.8  # the thumb's abduction swings in most of the way, as in the sim
+EventSink = Callable[[str, str, str], None]  # kind, subject, detail
+
+
+class RealHand(Hand):
+    def __init__(
+        self,
+        side: Side,
+        servos: list[JointServo],
+        bus: ServoBus,
+        config: HandConfig,
+        *,
+        speed_cap_rad_s: float,
+        control: ControlConfig,
+        estop: EStop,
+        events: EventSink | None = None,
+    ) -> None:
+        self.side = side
+        self.dof_names = HAND_DOF_NAMES
+        self.servos = servos
+        self.bus = bus
+        self.config = config
+        self.control = control
+        self.estop = estop
+        self.events = events
+        self.guard = JointGuard(
+            f"{side} hand", list(HAND_DOF_NAMES), np.full(5, OPEN_RAD), np.full(5, CLOSED_RAD), speed_cap_rad_s
+        )
+        self.setpoint = self.read()
+        self._goal = self.setpoint.copy()
+        self._blocked = np.zeros(5, dtype=bool)
+        self._until_contact = False
+        self._handle: CommandHandle[GuardedTargets] | None = None
+        self._moving = False
+        self._holding = False
+        self._grip_positions: FloatArray | None = None
+        self._grip_currents: FloatArray | None = None
+        self.pulled = False
+
+    # --- the Hand interface ------------------------------------------------------------------------------------
+    def read(self) -> FloatArray:
+        return np.array([servo.position_rad for servo in self.servos])
+
+    def read_currents_ma(self) -> FloatArray:
+        return np.array([abs(servo.current_ma) for servo in self.servos])
+
+    def set_targets(self, targets: npt.ArrayLike | Mapping[str, float]) -> CommandHandle[GuardedTargets]:
+        return self._command(self._vector(targets), until_contact=False, description=f"{self.side} hand targets")
+
+    def open(self) -> CommandHandle[GuardedTargets]:
+        self._release()
+        return self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
+
+    def close(self, amount: float = 1.0) -> CommandHandle[GuardedTargets]:
+        if not 0.0 <= amount <= 1.0:
+            raise CommandError(f"{self.side} hand: close amount must be within 0..1, got {amount}")
+        goal = np.full(5, OPEN_RAD + amount * (CLOSED_RAD - OPEN_RAD))
+        goal[0] = OPEN_RAD + amount * THUMB_CLOSE_SHARE * (CLOSED_RAD - OPEN_RAD)
+        return self._command(goal, until_contact=True, description=f"{self.side} hand close {amount:.2f}")
+
+    def holding(self) -> str | None:
+        return HELD_OBJECT if self._holding else None
+
+    def stop(self) -> None:
+        self._halt("stopped", cancel=True)
+
+    # --- commands ------------------------------------------------------------------------------------------------
+    def _vector(self, targets: npt.ArrayLike | Mapping[str, float]) -> FloatArray:
+        if isinstance(targets, Mapping):
+            unknown = sorted(set(targets) - set(HAND_DOF_NAMES))
+            if unknown:
+                raise CommandError(
+                    f"{self.side} hand has no DoF {', '.join(unknown)}; it has {', '.join(HAND_DOF_NAMES)}"
+                )
+            vector = self.setpoint.copy()
+            for index, name in enumerate(HAND_DOF_NAMES):
+                if name in targets:
+                    vector[index] = float(targets[name])
+            return vector
+        return np.asarray(targets, dtype=float)
+
+    def _command(self, goal: FloatArray, until_contact: bool, description: str) -> CommandHandle[GuardedTargets]:
+        guarded = self.guard.guard_targets(goal)
+        reason = f"e-stop: {self.estop.reason}" if self.estop.engaged else bus_fault([self.bus])
+        if reason is not None:
+            return refused(description, guarded, reason)
+        if self._handle is not None and not self._handle.done:
+            self._handle.cancel("superseded by a new command")
+        self._goal = guarded.targets_rad.copy()
+        self._blocked[:] = False
+        self._until_contact = until_contact
+        if until_contact:
+            self.pulled = False
+        self._moving = True
+        handle: CommandHandle[GuardedTargets] = CommandHandle(description, guarded, on_cancel=self._hold)
+        self._handle = handle
+        return handle
+
+    def _release(self) -> None:
+        if self._holding and self.events is not None:
+            self.events("released", HELD_OBJECT, f"{self.side} hand")
+        self._holding = False
+        self._grip_positions = self._grip_currents = None
+        self.pulled = False
+
+    def _hold(self) -> None:
+        """Stop where the last goals went (at most one tick's step on), as the arms do."""
+        self._goal = self.setpoint.copy()
+        self._moving = False
+        for servo, value in zip(self.servos, self.setpoint, strict=True):
+            servo.goal_rad = float(value)
+
+    def _halt(self, reason: str, *, cancel: bool = False) -> None:
+        if self._handle is not None and not self._handle.done:
+            if cancel:
+                self._handle.cancel(reason)
+            else:
+                self._handle.fail(reason)
+        self._hold()
+
+    # --- the control tick ------------------------------------------------------------------------------------------
+    def update(self, now_s: float, dt_s: float) -> None:
+        reason = f"e-stop: {self.estop.reason}" if self.estop.engaged else bus_fault([self.bus])
+        if reason is not None:
+            if self._moving:
+                self._halt(reason)
+            return
+        currents = self.read_currents_ma()
+        if self._holding:
+            self._watch_grip(currents)
+        if not self._moving:
+            return
+        if self._until_contact:
+            touching = (currents >= self.config.grip_current_ma) & ~self._blocked
+            self._blocked |= touching
+        step = self.guard.speed_cap_rad_s * dt_s
+        delta = np.clip(self._goal - self.setpoint, -step, step)
+        self.setpoint = np.where(self._blocked, self.setpoint, self.setpoint + delta)
+        for servo, value in zip(self.servos, self.setpoint, strict=True):
+            servo.goal_rad = float(value)
+        self._progress()
+
+    def _progress(self) -> None:
+        handle = self._handle
+        if handle is None or handle.done:
+            return
+        arrived = np.abs(self._goal - self.setpoint) < 1e-9
+        free = ~self._blocked
+        if np.all(arrived | self._blocked):
+            lagging = np.abs(self.read() - self.setpoint) > self.control.arrival_tolerance_rad
+            if np.any(lagging & free):
+                return  # the setpoint is there; the fingers still follow
+            self._moving = False
+            if self._until_contact and int(np.sum(self._blocked)) >= self.config.min_gripping_fingers:
+                self._holding = True
+                self._grip_positions = self.read()
+                self._grip_currents = self.read_currents_ma()
+                if self.events is not None:
+                    gripping = ", ".join(name for name, hit in zip(HAND_DOF_NAMES, self._blocked, strict=True) if hit)
+                    self.events("grasped", HELD_OBJECT, f"{self.side} hand ({gripping} at the grip current)")
+            handle.succeed()
+            return
+        span = float(np.max(np.abs(handle.sent.targets_rad - OPEN_RAD))) or 1.0
+        left = float(np.max(np.abs(self._goal - self.setpoint)[free])) if np.any(free) else 0.0
+        handle.set_progress(1.0 - left / span)
+
+    def _watch_grip(self, currents: FloatArray) -> None:
+        if self.pulled or self._grip_positions is None or self._grip_currents is None:
+            return
+        gripping = self._blocked
+        opened = (self._grip_positions - self.read())[gripping]
+        rise = (currents - self._grip_currents)[gripping]
+        if np.any(opened >= self.config.pull_opening_rad) or np.any(rise >= self.config.pull_current_rise_ma):
+            self.pulled = True
+            if self.events is not None:
+                self.events(
+                    "pulled",
+                    HELD_OBJECT,
+                    f"{self.side} hand: fingers opened by up to {float(np.max(opened, initial=0.0)):.2f} rad, "
+                    f"current up by {float(np.max(rise, initial=0.0)):.0f} mA",
+                )

@@ -1,0 +1,326 @@
+"""NICOL on its real buses: arms, hands and head over DYNAMIXEL, the face board, cameras, speaker, human sensor.
+
+The control loop is driven by the robot's clock: each `clock.advance(period)` lets the period pass (on the real
+robot: waits for the next deadline; on the emulated bus: moves the emulator's time) and then runs one control tick
+per control period: read every bus (one Sync Read per layout), poll the e-stop, let each part compute its setpoints
+(limits, speed caps and the workspace fence apply there), write every bus (one Sync Write per goal register).
+A bus error never escapes the tick: it stops the parts on that bus and fails their running commands with the
+error's message. `disconnect()` (also via `with`, also on Ctrl-C) holds every servo where it is and closes the ports.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from typing import Protocol
+
+from nicol.face import FaceFrame
+from nicol.hardware.commands import CommandHandle
+from nicol.hardware.errors import CommandError
+from nicol.hardware.interfaces import Arm, Camera, Clock, FaceDisplay, Hand, HumanSensor, Robot, RobotEvent, Speaker
+from nicol.hardware.model.parts import SIDES, Side
+from nicol.hardware.real.arm import RealArm, RealHead
+from nicol.hardware.real.camera import OpenCvCamera
+from nicol.hardware.real.config import JointConfig, RobotConfig, validate_robot_config
+from nicol.hardware.real.dynamixel_bus import BusError
+from nicol.hardware.real.face_board import FaceBoard, FaceBoardError
+from nicol.hardware.real.hand import RealHand
+from nicol.hardware.real.servo_bus import JointServo, ServoBus
+from nicol.hardware.workspace import EStop
+
+log = logging.getLogger("nicol.robot")
+
+
+class TimeSource(Protocol):
+    """What lets time pass for the control loop: the wall clock, or an emulator's time."""
+
+    def now_s(self) -> float: ...
+
+    def wait(self, period_s: float) -> None: ...
+
+
+class WallTime:
+    """Real time: `wait` sleeps until the next deadline, so the loop keeps its rate and does not drift."""
+
+    def __init__(
+        self, clock: Callable[[], float] = time.monotonic, sleep: Callable[[float], None] = time.sleep
+    ) -> None:
+        self._clock = clock
+        self._sleep = sleep
+        self._deadline: float | None = None
+        self.overruns = 0  # ticks that started late because the last one took longer than its period
+
+    def now_s(self) -> float:
+        return self._clock()
+
+    def wait(self, period_s: float) -> None:
+        now = self._clock()
+        deadline = (self._deadline if self._deadline is not None else now) + period_s
+        if deadline < now:
+            self.overruns += 1
+            deadline = now
+        else:
+            self._sleep(deadline - now)
+        self._deadline = deadline
+
+
+class ControlClock(Clock):
+    """The robot's clock: advancing it lets time pass and runs the control ticks that fall in the period."""
+
+    def __init__(self, source: TimeSource, tick: Callable[[float, float], None], control_period_s: float) -> None:
+        self.source = source
+        self._tick = tick
+        self.control_period_s = control_period_s
+        self._start_s = source.now_s()
+
+    def now_s(self) -> float:
+        return self.source.now_s() - self._start_s
+
+    def advance(self, period_s: float) -> None:
+        if period_s < 0 or not math.isfinite(period_s):
+            raise CommandError(f"the clock cannot go back: period {period_s} s")
+        if period_s == 0:
+            return
+        ticks = max(1, round(period_s / self.control_period_s))
+        for _ in range(ticks):
+            self.source.wait(period_s / ticks)
+            self._tick(self.now_s(), period_s / ticks)
+
+
+class BoardFace(FaceDisplay):
+    """The face shown on NICO's face board; a board error fails the handle instead of escaping the tick."""
+
+    def __init__(self, board: FaceBoard) -> None:
+        self.board = board
+        self._frame = FaceFrame.blank()
+
+    def show(self, frame: FaceFrame) -> CommandHandle[FaceFrame]:
+        try:
+            self.board.show(frame)
+        except FaceBoardError as error:
+            handle: CommandHandle[FaceFrame] = CommandHandle("show face", frame)
+            handle.fail(str(error))
+            return handle
+        self._frame = frame
+        return CommandHandle.completed("show face", frame)
+
+    @property
+    def current(self) -> FaceFrame:
+        return self._frame
+
+
+class RealRobot(Robot):
+    """NICOL's hardware from a `RobotConfig`; the speaker and the human sensor are plugged in by the caller."""
+
+    backend = "real"
+
+    def __init__(
+        self,
+        config: RobotConfig,
+        *,
+        speaker: Speaker,
+        human_sensor: HumanSensor,
+        face_board: FaceBoard | None = None,
+        cameras: dict[str, Camera] | None = None,
+        time_source: TimeSource | None = None,
+        estop: EStop | None = None,
+    ) -> None:
+        self.config = validate_robot_config(config)
+        self.speaker = speaker
+        self.human_sensor = human_sensor
+        self.face_board = face_board or FaceBoard(config.face_board_port)
+        self._tickers: list[Callable[[float], None]] = []
+        self.cameras: dict[str, Camera] = {}
+        self._cameras_given = cameras
+        self.time_source: TimeSource = time_source or WallTime()
+        self.estop = estop or EStop()
+        self.buses: dict[str, ServoBus] = {}
+        self._connected = False
+        self._estop_handled = False
+        self.ticks = 0
+        self.clock = ControlClock(self.time_source, self.control_tick, config.control.period_s)
+
+    @property
+    def is_connected(self) -> bool:
+        return self._connected
+
+    def _event(self, kind: str, subject: str, detail: str = "") -> None:
+        self.publish(RobotEvent(self.clock.now_s(), kind, subject, detail))
+
+    def _servos_by_bus(self) -> dict[str, list[JointServo]]:
+        grouped: dict[str, list[JointServo]] = {}
+        for _, joint in self.config.all_joints():
+            grouped.setdefault(joint.bus, []).append(JointServo(joint))
+        return grouped
+
+    def add_ticker(self, ticker: Callable[[float], None]) -> None:
+        """Run `ticker(now_s)` at the end of every control tick (parts outside the buses: an emulated speaker)."""
+        self._tickers.append(ticker)
+
+    def connect(self) -> None:
+        """Open every bus, check and prepare every servo (torque on, holding), the face board and the cameras."""
+        if self._connected:
+            return
+        config = self.config
+        caps = config.speed_caps
+        grouped = self._servos_by_bus()
+        self.buses = {name: ServoBus(name, config.buses[name], servos) for name, servos in grouped.items()}
+        speed_caps = {joint.name: caps.arm_speed_rad_s for _, joint in config.all_joints()}
+        speed_caps.update({dof.name: caps.hand_speed_rad_s for side in SIDES for dof in config.hands[side].dofs})
+        speed_caps.update({joint.name: caps.head_speed_rad_s for joint in config.head.joints})
+        opened: list[ServoBus] = []
+        opened_board = False
+        try:
+            for bus in self.buses.values():
+                bus.connect(speed_caps)
+                opened.append(bus)
+            self._build_parts()
+            self.face_board.connect()
+            opened_board = True
+            self.face = BoardFace(self.face_board)
+            self.cameras = self._cameras_given if self._cameras_given is not None else self._open_cameras()
+        except BaseException:
+            for bus in opened:
+                bus.disconnect()
+            if opened_board:
+                self.face_board.disconnect()
+            raise
+        self._connected = True
+
+    def _open_cameras(self) -> dict[str, Camera]:
+        cameras: dict[str, Camera] = {}
+        for name, camera_config in self.config.cameras.items():
+            camera = OpenCvCamera(name, camera_config)
+            camera.open()
+            cameras[name] = camera
+        return cameras
+
+    def _build_parts(self) -> None:
+        config, caps, buses = self.config, self.config.speed_caps, self.buses
+
+        def servos_for(joints: list[JointConfig]) -> list[JointServo]:
+            by_key = {(servo.config.bus, servo.dxl_id): servo for bus in buses.values() for servo in bus.servos}
+            return [by_key[(joint.bus, joint.id)] for joint in joints]
+
+        self.real_arms: dict[Side, RealArm] = {}
+        self.real_hands: dict[Side, RealHand] = {}
+        for side in SIDES:
+            self.real_arms[side] = RealArm(
+                side,
+                servos_for(config.arms[side].joints),
+                buses,
+                speed_cap_rad_s=caps.arm_speed_rad_s,
+                control=config.control,
+                workspace=config.workspace,
+                estop=self.estop,
+            )
+            hand_config = config.hands[side]
+            self.real_hands[side] = RealHand(
+                side,
+                servos_for(hand_config.dofs),
+                buses[hand_config.dofs[0].bus],  # one bus for all five DoF: checked with the configuration
+                hand_config,
+                speed_cap_rad_s=caps.hand_speed_rad_s,
+                control=config.control,
+                estop=self.estop,
+                events=self._event,
+            )
+        self.real_head = RealHead(
+            servos_for(config.head.joints),
+            buses,
+            speed_cap_rad_s=caps.head_speed_rad_s,
+            control=config.control,
+            estop=self.estop,
+        )
+        self.arms: dict[Side, Arm] = dict(self.real_arms)
+        self.hands: dict[Side, Hand] = dict(self.real_hands)
+        self.head = self.real_head
+
+    def control_tick(self, now_s: float, dt_s: float) -> None:
+        """One control period: read all buses, e-stop, part updates, write all buses."""
+        if not self._connected:
+            return
+        self.ticks += 1
+        for bus in self.buses.values():
+            self._bus_call(bus, bus.read_state, reading=True)
+        reason = self.estop.poll()
+        if reason is not None and not self._estop_handled:
+            self._estop_handled = True
+            self._event("estop", "robot", reason)
+            self.speaker.stop()
+        elif reason is None:
+            self._estop_handled = False
+        parts: list[RealArm | RealHand | RealHead] = [*self.real_arms.values(), *self.real_hands.values()]
+        parts.append(self.real_head)
+        for part in parts:
+            part.update(now_s, dt_s)
+        newly_failed = False
+        for bus in self.buses.values():  # a bus with a device error still takes the hold goals
+            healthy = bus.fault is None
+            if not self._bus_call(bus, bus.write_goals, reading=False) and healthy:
+                newly_failed = True
+        if newly_failed:  # stop the parts on the failed bus at once, and hold them on the buses still working
+            for part in parts:
+                part.update(now_s, 0.0)
+            for bus in self.buses.values():
+                if bus.fault is None:
+                    self._bus_call(bus, bus.write_goals, reading=False)
+        for ticker in self._tickers:
+            ticker(now_s)
+
+    def _bus_call(self, bus: ServoBus, call: Callable[[], object], *, reading: bool) -> bool:
+        try:
+            call()
+        except BusError as error:
+            if bus.fault != str(error):
+                log.error("bus %s: %s", bus.name, error)
+                self._event("bus_error", bus.port, str(error))
+            bus.fault, bus.fault_error = str(error), error
+            return False
+        if reading and bus.fault is not None:
+            self._event("bus_recovered", bus.port, bus.fault)
+            bus.fault = bus.fault_error = None
+        return True
+
+    def stop_all(self) -> None:
+        """Every part holds where it is and speech stops (the e-stop latches too: see `estop`)."""
+        if not self._connected:
+            return
+        for arm in self.real_arms.values():
+            arm.stop()
+        for hand in self.real_hands.values():
+            hand.stop()
+        self.real_head.stop()
+        self.speaker.stop()
+
+    def disconnect(self) -> None:
+        """Hold every servo and close every port, the face board and the cameras; safe to call twice."""
+        if not self._connected:
+            return
+        try:
+            try:
+                self.stop_all()
+            finally:
+                self._connected = False
+                for bus in self.buses.values():
+                    bus.disconnect()
+        finally:
+            self.face_board.disconnect()
+            for camera in self.cameras.values():
+                if isinstance(camera, OpenCvCamera):
+                    camera.close()
+
+    def __enter__(self) -> RealRobot:
+        self.connect()
+        return self
+
+
+def build_real_robot(config: RobotConfig, *, human_sensor: HumanSensor, speaker: Speaker | None = None) -> RealRobot:
+    """NICOL's real hardware from its configuration (not yet connected); the speaker defaults to the sound card's."""
+    if speaker is None:
+        from nicol.hardware.real.speaker import RealSpeaker
+
+        speaker = RealSpeaker()
+    return RealRobot(config, speaker=speaker, human_sensor=human_sensor)

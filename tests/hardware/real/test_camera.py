@@ -1,0 +1,54 @@
+"""The OpenCV camera: refusals name the device; frames come back RGB (a video file stands in for the device)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from nicol.hardware.errors import NicolError
+from nicol.hardware.real.camera import CameraError, OpenCvCamera
+from nicol.hardware.real.config import CameraDeviceConfig
+
+
+def _video(path: Path, width: int, height: int, frames: int) -> Path:
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (width, height))
+    assert writer.isOpened()
+    frame = np.zeros((height, width, 3), dtype=np.uint8)
+    frame[:, :, 2] = 230  # red, in OpenCV's BGR order
+    for _ in range(frames):
+        writer.write(frame)
+    writer.release()
+    return path
+
+
+def test_a_missing_device_is_refused_by_name() -> None:
+    camera = OpenCvCamera("left_eye", CameraDeviceConfig(device="/dev/nicol-camera-missing"))
+    with pytest.raises(CameraError, match="camera left_eye: cannot open device '/dev/nicol-camera-missing'") as caught:
+        camera.open()
+    assert isinstance(caught.value, NicolError) and caught.value.device == "/dev/nicol-camera-missing"
+    with pytest.raises(CameraError, match="is not open"):
+        camera.capture()
+
+
+def test_frames_are_rgb_at_the_device_resolution(tmp_path: Path) -> None:
+    path = _video(tmp_path / "eye.avi", 64, 48, frames=2)
+    camera = OpenCvCamera("right_eye", CameraDeviceConfig(device=str(path), width_px=64, height_px=48))
+    camera.open()
+    try:
+        frame = camera.capture()
+        assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8
+        assert frame[..., 0].mean() > 200 and frame[..., 2].mean() < 30  # red arrives in the R channel
+        camera.capture()
+        with pytest.raises(CameraError, match="gave no frame"):
+            camera.capture()
+    finally:
+        camera.close()
+    assert not camera.is_open
+
+
+def test_config_checks_the_resolution() -> None:
+    with pytest.raises(ValueError, match="width_px"):
+        CameraDeviceConfig(device=0, width_px=0)
