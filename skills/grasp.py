@@ -34,7 +34,7 @@ class GraspSkills:
     def _check_holding(self, side: Side, name: str) -> Callable[[], SkillAction[Any]]:
         def check() -> SkillAction[Any]:
             held = self.robot.hands[side].holding()
-            if held == name or held == UNKNOWN_HELD_OBJECT:  # a hand that cannot tell what it holds
+            if held in (name, UNKNOWN_HELD_OBJECT):  # a hand that cannot tell what it holds
                 return FinishedAction(f"hold {name}", value=name)
             what = "nothing" if held is None else repr(held)
             return FinishedAction(f"hold {name}", failure=f"the {side} hand closed on {what}, not {name!r}")
