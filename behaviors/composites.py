@@ -25,7 +25,9 @@ class SequenceParams(NodeParams):
 
 
 class SelectorParams(NodeParams):
-    memory: bool = Field(False, description="resume at the running child (true) or re-check earlier ones (false)")
+    memory: bool = Field(
+        True, description="resume at the running child (true) or re-check earlier ones every tick (false: reactive)"
+    )
 
 
 class ParallelParams(NodeParams):

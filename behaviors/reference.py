@@ -69,7 +69,7 @@ def scenario_schema(registry: NodeRegistry) -> dict[str, Any]:
                         {"type": "string"},
                         {"type": "object", "properties": {"use": {"type": "string"}}, "required": ["use"]},
                     ]
-                }
+                },
             },
             "required": [SUBTREE],
             "additionalProperties": False,

@@ -36,14 +36,18 @@ subtrees:
           otherwise: {set: {key: object_position, value: [0.55, -0.35]}}   # no cameras: where it was put
       - look_at: $object_position
       - pick_up: {arm: right, object: grasp_object, at: $object_position}
+      - set: {key: picked_up, value: true}
 
-  slipped:
+  say_what_went_wrong:
     sequence:
-      - name: say it slipped
-        show_expression: sadness
-      - say: Oh no, it slipped. Let me try again.
+      - show_expression: sadness
+      - selector:
+          - sequence:
+              - check: {value: $picked_up, op: "==", against: true}
+              - say: Oh no, it slipped. Let me try again.
+          - say: I could not pick it up. Let me try again.
       - release: right
-      - fail: the object slipped
+      - fail: the pick-up did not work
 
   offer:
     sequence:
@@ -78,11 +82,12 @@ tree:
         child:
           selector:
             - sequence:
+                - set: {key: picked_up, value: false}
                 - subtree: pick_up_once
                 - guard:
                     condition: {holding: {arm: right, object: grasp_object}}
                     child: {subtree: offer}
-            - subtree: slipped
+            - subtree: say_what_went_wrong
     - name: hand over
       selector:
         - sequence:
