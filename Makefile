@@ -11,7 +11,7 @@ MODULE_DIRS := app behaviors skills hardware face
 .PHONY: run test lint typecheck setup system-packages bench wheel-check clean
 
 run: setup
-	$(BIN)/nicol-app sim snapshot --camera overview --out $(OUT)/overview.png
+	$(BIN)/nicol-app run scenarios/handover.yaml --log $(OUT)/handover.jsonl --out-dir $(OUT)/handover
 
 test: setup lint typecheck
 	$(BIN)/pytest

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 from nicol.behaviors.scenario import WorldConfig
 from nicol.hardware.errors import ConfigError
 from nicol.hardware.interfaces import HumanSensor, HumanState, Robot
-from nicol.hardware.sim.config import CamerasConfig, SimConfig
+from nicol.hardware.sim.config import CamerasConfig, SimConfig, SpeakerConfig
 
 if TYPE_CHECKING:
     from nicol.hardware.real.config import RobotConfig
@@ -55,6 +55,8 @@ def sim_config_for(options: BackendOptions) -> SimConfig:
         updates["person"] = options.world.person
     if options.cameras is not None:
         updates["cameras"] = options.cameras
+    if options.output_dir is not None:
+        updates["speaker"] = SpeakerConfig(wav_dir=options.output_dir)
     return SimConfig.model_validate(updates)
 
 

@@ -48,7 +48,7 @@ def run(
         _console.print(f"running [bold]{scenario_run.scenario.name}[/] on {backend} (seed {scenario_run.seed})")
         watcher = _TreeWatcher() if show else None
         summary = scenario_run.run(on_tick=watcher)
-    _print_summary(summary, log)
+    _print_summary(summary, log, out_dir if backend == "sim" else None)
     raise typer.Exit(summary.exit_code)
 
 
@@ -67,7 +67,7 @@ class _TreeWatcher:
             _console.print(py_trees.display.unicode_tree(scenario_run.root, show_status=True), markup=False)
 
 
-def _print_summary(summary: RunSummary, log: Path | None) -> None:
+def _print_summary(summary: RunSummary, log: Path | None, out_dir: Path | None) -> None:
     table = Table(title=f"{summary.scenario}: {summary.status}", show_header=False)
     table.add_row("status", summary.status + (f" ({summary.reason})" if summary.reason else ""))
     table.add_row("sim time", f"{summary.sim_time_s:.2f} s")
@@ -77,6 +77,8 @@ def _print_summary(summary: RunSummary, log: Path | None) -> None:
     table.add_row("human events", str(summary.human_events))
     if log is not None:
         table.add_row("study log", str(log))
+    if out_dir is not None and any(out_dir.glob("*.wav")):
+        table.add_row("speech", f"{out_dir}/say_*.wav")
     _console.print(table)
 
 
