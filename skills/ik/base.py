@@ -79,6 +79,9 @@ class IKSolver(abc.ABC):
     ) -> IKResult:
         """Search up to `budget_s` for joints reaching `target`; start near `seed_rad` when given."""
 
+    def close(self) -> None:  # noqa: B027 - a solver without resources has nothing to free
+        """Free what the solver holds (worker processes, a physics client); safe to call twice."""
+
 
 SolverFactory = Callable[[Side, np.random.Generator], IKSolver]
 _SOLVERS: dict[str, SolverFactory] = {}

@@ -1,0 +1,116 @@
+"""`kdl`: Newton-Raphson with joint limits after KDL's ChainIkSolverPos_NR_JL, restarted at random like MoveIt.
+
+One attempt is KDL's loop: the twist from the current pose to the goal (KDL::diff: position difference, rotation
+vector of R_goal R^T, both in the base frame); stop when every component is within `eps`; otherwise take the joint
+step of ChainIkSolverVel_pinv (SVD pseudo-inverse, singular values under 1e-5 dropped) and clamp to the limits.
+KDL's defaults as TRAC-IK and MoveIt configure it: eps 1e-5, 100 iterations per attempt. When an attempt ends
+without meeting the tolerance, MoveIt's KDL plugin starts again from uniformly random joints until the budget ends.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial.transform import Rotation
+
+from nicol.hardware.model.parts import Side
+from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, IKTolerance, register_solver
+from nicol.skills.ik.chain import ArmChain, Goal
+
+FloatArray = npt.NDArray[np.float64]
+Clock = Callable[[], float]
+
+NAME = "kdl"
+KDL_EPS = 1e-5  # per twist component [m, rad]
+KDL_MAX_ITERATIONS = 100
+PINV_SINGULAR_EPS = 1e-5  # ChainIkSolverVel_pinv's default threshold
+
+
+def twist_to_goal(goal: Goal, position_m: FloatArray, rotation: FloatArray) -> FloatArray:
+    """KDL::diff(current, goal): linear then angular part in the base frame (angular zero for position goals)."""
+    twist = np.zeros(6)
+    twist[:3] = goal.position_m - position_m
+    if goal.rotation is not None:
+        twist[3:] = Rotation.from_matrix(goal.rotation @ rotation.T).as_rotvec()
+    return twist
+
+
+def pinv_step(jacobian: FloatArray, twist: FloatArray) -> FloatArray:
+    """ChainIkSolverVel_pinv: the least-squares joint step through an SVD with small singular values dropped."""
+    u, singular, vt = np.linalg.svd(jacobian, full_matrices=False)
+    inverse = np.where(singular > PINV_SINGULAR_EPS, 1.0 / np.maximum(singular, PINV_SINGULAR_EPS), 0.0)
+    step: FloatArray = vt.T @ (inverse * (u.T @ twist))
+    return step
+
+
+def component_eps(tolerance: IKTolerance) -> float:
+    """KDL's eps bounds each twist component; tighten it so the error norms meet a stricter tolerance too."""
+    norm_bound = min(tolerance.position_m, math.radians(tolerance.orientation_deg)) / math.sqrt(3.0)
+    return min(KDL_EPS, norm_bound)
+
+
+class KDLSolver(IKSolver):
+    """KDL's NR_JL with random restarts until the budget; deterministic for the same `rng` seed (budget aside)."""
+
+    name = NAME
+
+    def __init__(
+        self,
+        side: Side,
+        rng: np.random.Generator,
+        max_iterations: int = KDL_MAX_ITERATIONS,
+        clock: Clock = time.perf_counter,
+    ) -> None:
+        self.side: Side = side
+        self.rng = rng
+        self.max_iterations = max_iterations
+        self.clock = clock
+        self.chain = ArmChain(side)
+
+    def _attempt(self, goal: Goal, start_rad: FloatArray, eps: float) -> tuple[FloatArray, int]:
+        q = self.chain.clip(start_rad)
+        rows = slice(0, 6) if goal.full_pose else slice(0, 3)
+        for iteration in range(1, self.max_iterations + 1):
+            position, rotation, jacobian = self.chain.pose_and_jacobian(q)
+            twist = twist_to_goal(goal, position, rotation)
+            if np.all(np.abs(twist) <= eps):
+                return q, iteration
+            q = self.chain.clip(q + pinv_step(jacobian[rows], twist[rows]))
+        return q, self.max_iterations
+
+    def solve(
+        self,
+        target: IKTarget,
+        seed_rad: npt.ArrayLike | None = None,
+        budget_s: float = 1.0,
+        tolerance: IKTolerance | None = None,
+    ) -> IKResult:
+        tolerance = tolerance or IKTolerance()
+        if target.side != self.side:
+            raise IKError(f"this solver is for the {self.side} arm, the target is for the {target.side} arm")
+        goal = Goal(self.chain, target)
+        eps = component_eps(tolerance)
+        start_time = self.clock()
+        start = self.chain.clip(seed_rad) if seed_rad is not None else self.chain.random_joints(self.rng)
+        iterations = attempts = 0
+        best: tuple[float, float] = (math.inf, math.inf)
+        while True:
+            attempts += 1
+            q, used = self._attempt(goal, start, eps)
+            iterations += used
+            errors = goal.errors(*self.chain.pose(q))
+            best = min(best, errors)
+            if goal.meets(*errors, tolerance):
+                return IKResult(q, True, errors[0], math.degrees(errors[1]), iterations, self.clock() - start_time,
+                                NAME, {"attempts": float(attempts)})  # fmt: skip
+            if self.clock() - start_time >= budget_s:
+                return IKResult(None, False, best[0], math.degrees(best[1]), iterations, self.clock() - start_time,
+                                NAME, {"attempts": float(attempts)})  # fmt: skip
+            start = self.chain.random_joints(self.rng)
+
+
+register_solver(NAME, lambda side, rng: KDLSolver(side, rng))

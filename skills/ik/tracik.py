@@ -1,0 +1,89 @@
+"""`trac-ik`: the real TRAC-IK (TRACLabs' C++ solver) through the `pytracik` bindings, on the project's URDF.
+
+TRAC-IK runs KDL's Newton-Raphson with random restarts and an SQP solver (NLopt) side by side in two threads until
+one succeeds or its timeout passes; the timeout is the solve's budget. It reads the chain from a URDF string, so the
+solver is built from the URDF generated from the kinematics table, from `world` to the arm's tool frame. Its
+`epsilon` bounds each twist component; it is tightened below the caller's tolerance so the error norms meet it.
+TRAC-IK's bindings take no free axes, so it answers full poses only. Its limits are stored as float32 inside, so
+answers are clamped to the table's limits and their errors measured after that.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+import numpy.typing as npt
+import pytracik
+
+from nicol.hardware.model.parts import Side
+from nicol.hardware.model.urdf import build_urdf
+from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, IKTolerance, register_solver
+from nicol.skills.ik.chain import ArmChain, Goal
+from nicol.skills.ik.kdl import component_eps
+
+FloatArray = npt.NDArray[np.float64]
+Clock = Callable[[], float]
+
+NAME = "trac-ik"
+BASE_LINK = "world"
+
+
+class TracIKSolver(IKSolver):
+    """TRAC-IK's Speed mode. Its random restarts use TRAC-IK's own generator, so answers vary from run to run."""
+
+    name = NAME
+
+    def __init__(self, side: Side, rng: np.random.Generator, clock: Clock = time.perf_counter) -> None:
+        self.side: Side = side
+        self.rng = rng
+        self.clock = clock
+        self.chain = ArmChain(side)
+        self._urdf = build_urdf()
+        self._solvers: dict[tuple[float, float], object] = {}
+
+    def _solver(self, budget_s: float, eps: float) -> object:
+        key = (budget_s, eps)
+        solver = self._solvers.get(key)
+        if solver is None:
+            solver = pytracik.TRAC_IK(
+                BASE_LINK, self.chain.tool_frame, self._urdf, budget_s, eps, pytracik.SolveType.Speed
+            )
+            if pytracik.get_num_joints(solver) != self.chain.dof:
+                raise IKError(f"TRAC-IK found {pytracik.get_num_joints(solver)} joints to {self.chain.tool_frame}")
+            pytracik.set_joint_limits(solver, list(self.chain.lower_rad), list(self.chain.upper_rad))
+            self._solvers[key] = solver
+        return solver
+
+    def solve(
+        self,
+        target: IKTarget,
+        seed_rad: npt.ArrayLike | None = None,
+        budget_s: float = 1.0,
+        tolerance: IKTolerance | None = None,
+    ) -> IKResult:
+        tolerance = tolerance or IKTolerance()
+        if target.side != self.side:
+            raise IKError(f"this solver is for the {self.side} arm, the target is for the {target.side} arm")
+        goal = Goal(self.chain, target)
+        if target.orientation_xyzw is None:
+            raise IKError("trac-ik solves full poses only: give the target an orientation")
+        solver = self._solver(budget_s, component_eps(tolerance))
+        seed = self.chain.clip(seed_rad) if seed_rad is not None else self.chain.random_joints(self.rng)
+        norm = float(np.linalg.norm(target.orientation_xyzw))
+        qx, qy, qz, qw = (value / norm for value in target.orientation_xyzw)
+        x, y, z = target.position_m
+        start = self.clock()
+        answer = np.asarray(pytracik.ik(solver, seed, x, y, z, qx, qy, qz, qw), dtype=float)
+        elapsed = self.clock() - start
+        if answer[0] < 0:
+            return IKResult(None, False, math.inf, math.inf, 1, elapsed, NAME)
+        joints = self.chain.clip(answer[1:])
+        position_error, angle = goal.errors(*self.chain.pose(joints))
+        reached = goal.meets(position_error, angle, tolerance)
+        return IKResult(joints if reached else None, reached, position_error, math.degrees(angle), 1, elapsed, NAME)
+
+
+register_solver(NAME, lambda side, rng: TracIKSolver(side, rng))

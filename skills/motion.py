@@ -1,0 +1,391 @@
+"""Arm motion skills: reach a pose or an object, retract, lift, go to a handover pose, point at something.
+
+Each skill plans first and then moves. Planning (slow: IK and path checks) runs in the injected executor, so a
+real robot's tick stays short and a simulated run stays deterministic (the inline executor). A plan is a joint
+trajectory through checked waypoints:
+- IK for the goal (GAIKPy by default, any registered solver), seeded with where the arm is;
+- for an approach (reach): first a pre-grasp pose drawn back along the approach direction (the palm's normal),
+  then the final straight line in task space, solved waypoint by waypoint from the previous one (SLSQP on the arm
+  chain, so the hand really moves on the line and the joints move continuously);
+- every waypoint and the joint-space interpolation between them, at `check_step_rad`, checked against the model:
+  no self-collision (the table and scaffold are links of the model, so an arm through the table counts) and the
+  hand's frames above the table top by `table_clearance_m`;
+- times from the speed: each segment takes as long as its largest joint change needs at `speed_rad_s` (the arm's
+  own cap still applies in the hardware layer).
+A plan that fails any check fails the skill with the reason; nothing moves.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from pydantic import BaseModel, ConfigDict, Field
+from scipy.spatial.transform import Rotation, Slerp
+
+from nicol.hardware.errors import NicolError
+from nicol.hardware.interfaces import Robot
+from nicol.hardware.model.geometry import link_shapes
+from nicol.hardware.model.kinematics import Kinematics
+from nicol.hardware.model.parts import Side, arm_joint_names, arm_tool_frame, side_prefix
+from nicol.hardware.safety import JointTrajectory
+from nicol.skills.action import CommandAction, InlineExecutor, SkillAction, SkillStatus, WorkerAction
+from nicol.skills.ik.base import IKSolver, IKTarget, IKTolerance, make_solver
+from nicol.skills.ik.chain import TABLE_TOP_Z_M, ArmChain, Goal
+from nicol.skills.ik.refine import refine_slsqp
+
+FloatArray = npt.NDArray[np.float64]
+
+# The grasp that closes on an upright object: fingers forward (+x), palm sideways against the object, thumb up.
+# Tool-frame axes in the world: x is the palm's normal (into the object), -y the fingers, z the thumb side.
+GRASP_ROTATION: dict[Side, FloatArray] = {
+    "right": np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+    "left": np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]),
+}
+HAND_CHECK_FRAMES = ("palm", "tool0", "Itip", "Mtip", "Rtip", "Ltip", "Ttip")
+# A handover toward a seen hand stops this far short of it along x, inside this box (robot's side of the table).
+HANDOVER_GAP_M = 0.15
+HANDOVER_BOX_M = (np.array([0.45, -0.6, 0.95]), np.array([0.75, 0.6, 1.25]))
+POINTING_MIN_HEIGHT_M = 0.15  # a pointing hand stays this far above the table top
+POINTING_TOLERANCE = IKTolerance(0.02, 8.0)  # pointing needs the direction, not millimetres
+
+
+DEFAULT_HANDOVER_XYZ_M: dict[Side, tuple[float, float, float]] = {
+    "right": (0.62, -0.25, 1.05),
+    "left": (0.62, 0.25, 1.05),
+}
+
+
+class MotionError(NicolError):
+    """A motion that cannot be planned: no IK solution, a collision or the table on the way; says which."""
+
+
+class MotionConfig(BaseModel):
+    """How the arms move; units in the names."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    speed_rad_s: float = Field(0.5, gt=0, description="largest joint speed of a planned motion [rad/s]")
+    pre_grasp_m: float = Field(0.10, ge=0, le=0.3, description="pre-grasp distance along the approach [m]")
+    approach_waypoints: int = Field(8, ge=1, le=100, description="IK waypoints on a straight segment")
+    check_step_rad: float = Field(0.05, gt=0, le=0.5, description="path check resolution (largest joint step)")
+    table_clearance_m: float = Field(0.015, ge=0, description="hand frames stay this far above the table top [m]")
+    grasp_clearance_m: float = Field(0.003, ge=0, description="gap between palm and object when reached [m]")
+    lift_m: float = Field(0.10, gt=0, le=0.4, description="how far lift raises the hand [m]")
+    retract_m: float = Field(0.12, gt=0, le=0.4, description="how far retract draws the hand back [m]")
+    pointing_reach_m: float = Field(0.45, gt=0.1, le=0.8, description="hand distance from the shoulder when pointing")
+    ik_solver: str = Field("gaikpy", description="IK solver for goals")
+    ik_budget_s: float = Field(1.0, gt=0, description="time per IK solve [s]")
+    ik_position_m: float = Field(0.002, gt=0, description="IK position tolerance for motion goals [m]")
+    ik_orientation_deg: float = Field(2.0, gt=0, description="IK orientation tolerance for motion goals [deg]")
+    handover_xyz_m: dict[Side, tuple[float, float, float]] = Field(
+        default_factory=lambda: dict(DEFAULT_HANDOVER_XYZ_M),
+        description="where a hand offers an object when no person is seen [m, world]",
+    )
+
+
+@dataclass(frozen=True)
+class GraspObject:
+    """An upright object as a skill sees it: the centre of its base on the table, its height and half width [m]."""
+
+    name: str
+    base_m: tuple[float, float, float]
+    height_m: float
+    half_width_m: float
+
+    @property
+    def centre_m(self) -> FloatArray:
+        x, y, z = self.base_m
+        return np.array([x, y, z + self.height_m / 2.0])
+
+
+def pose_matrix(position_m: npt.ArrayLike, rotation: npt.ArrayLike) -> FloatArray:
+    pose = np.eye(4)
+    pose[:3, :3] = np.asarray(rotation, dtype=float)
+    pose[:3, 3] = np.asarray(position_m, dtype=float)
+    return pose
+
+
+def pose_target(side: Side, position_m: FloatArray, rotation: FloatArray) -> IKTarget:
+    x, y, z = (float(value) for value in position_m)
+    qx, qy, qz, qw = (float(value) for value in Rotation.from_matrix(rotation).as_quat())
+    return IKTarget(side, (x, y, z), (qx, qy, qz, qw))
+
+
+def palm_face_offset_m(kinematics: Kinematics, side: Side) -> float:
+    """Distance from the tool frame to the palm's face along the tool's x axis (the palm's normal)."""
+    prefix = side_prefix(side)
+    boxes = [shape for shape in link_shapes(kinematics.table, f"{prefix}palm") if shape.kind == "box"]
+    if not boxes:
+        raise MotionError(f"the model's {prefix}palm has no box to find its face on")
+    palm = boxes[0]
+    face = np.array([palm.xyz_m[0] - palm.size[0] / 2.0, palm.xyz_m[1], palm.xyz_m[2], 1.0])
+    return float((kinematics.relative_pose(arm_tool_frame(side), f"{prefix}palm") @ face)[0])
+
+
+class _PlanThenMove(SkillAction[FloatArray]):
+    """Plan in the executor, then follow the planned trajectory; the value is the arm's final joint goal."""
+
+    def __init__(self, description: str, robot: Robot, side: Side, executor: Executor, plan: Callable[[], Any]):
+        super().__init__(description)
+        self._robot = robot
+        self._side = side
+        self._planning = WorkerAction(f"plan {description}", executor, plan)
+        self._moving: CommandAction[Any] | None = None
+        self._goal: FloatArray | None = None
+        self._step()
+
+    def _step(self) -> None:
+        if self._moving is None:
+            status = self._planning.poll()
+            if status is SkillStatus.FAILED:
+                self._fail(self._planning.reason)
+                return
+            if status is not SkillStatus.SUCCEEDED:
+                return
+            trajectory = self._planning.value
+            assert isinstance(trajectory, JointTrajectory)
+            self._goal = trajectory.positions_rad[-1].copy()
+            self._moving = CommandAction(self.description, self._robot.arms[self._side].follow(trajectory))
+        status = self._moving.poll()
+        self._set_progress(self._moving.progress)
+        if status is SkillStatus.SUCCEEDED:
+            self._succeed(self._goal)
+        elif status is SkillStatus.FAILED:
+            self._fail(self._moving.reason)
+        elif status is SkillStatus.CANCELLED:
+            self.cancel(self._moving.reason)
+
+    def _on_cancel(self) -> None:
+        self._planning.cancel(self.reason)
+        if self._moving is not None:
+            self._moving.cancel(self.reason)
+
+
+class SequenceAction(SkillAction[Any]):
+    """Steps started one after another, each when the previous succeeded; the first failure fails the whole."""
+
+    def __init__(self, description: str, steps: Sequence[Callable[[], SkillAction[Any]]]) -> None:
+        super().__init__(description)
+        self._steps = list(steps)
+        self._index = 0
+        self._current: SkillAction[Any] | None = None
+        self._step()
+
+    def _step(self) -> None:
+        while self._index < len(self._steps):
+            if self._current is None:
+                self._current = self._steps[self._index]()
+            status = self._current.poll()
+            self._set_progress((self._index + self._current.progress) / len(self._steps))
+            if status is SkillStatus.RUNNING:
+                return
+            if status is not SkillStatus.SUCCEEDED:
+                self._fail(f"{self._current.description}: {self._current.reason or status.value}")
+                return
+            self._value = self._current.value
+            self._index += 1
+            self._current = None
+        self._succeed(self._value)
+
+    def _on_cancel(self) -> None:
+        if self._current is not None:
+            self._current.cancel(self.reason)
+
+
+class MotionSkills:
+    """Reach, retract, lift, handover and pointing for both arms of one robot."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        rng: np.random.Generator,
+        executor: Executor | None = None,
+        config: MotionConfig | None = None,
+    ) -> None:
+        self.robot = robot
+        self.config = config or MotionConfig()
+        self.executor = executor or InlineExecutor()
+        self.kinematics = Kinematics()
+        self.chains: dict[Side, ArmChain] = {side: ArmChain(side) for side in ("right", "left")}
+        self.solvers: dict[Side, IKSolver] = {
+            side: make_solver(self.config.ik_solver, side, rng) for side in ("right", "left")
+        }
+        self.tolerance = IKTolerance(self.config.ik_position_m, self.config.ik_orientation_deg)
+
+    # --- goals -----------------------------------------------------------------------------------------------------
+
+    def grasp_pose(self, side: Side, item: GraspObject, back_off_m: float = 0.0) -> FloatArray:
+        """Tool pose with the palm against the object's side at mid-height, drawn back by `back_off_m`."""
+        rotation = GRASP_ROTATION[side]
+        depth = palm_face_offset_m(self.kinematics, side) + item.half_width_m + self.config.grasp_clearance_m
+        return pose_matrix(item.centre_m - rotation[:, 0] * (depth + back_off_m), rotation)
+
+    # --- the skills ------------------------------------------------------------------------------------------------
+
+    def reach(
+        self,
+        side: Side,
+        goal: GraspObject | npt.ArrayLike,
+        approach: npt.ArrayLike | None = None,
+        lift_m: float = 0.0,
+    ) -> SkillAction[FloatArray]:
+        """To a 4x4 tool pose, or to grasp an object: pre-grasp pose, then straight along the approach.
+
+        `approach` is the world direction of the final straight move (default: the palm's normal, onto the goal);
+        `lift_m` raises the goal (placing an object just above the table).
+        """
+        if isinstance(goal, GraspObject):
+            final = self.grasp_pose(side, goal)
+            what = goal.name
+        else:
+            final = np.asarray(goal, dtype=float).copy()
+            what = "pose"
+        final[2, 3] += lift_m
+        direction = final[:3, 0] if approach is None else np.asarray(approach, dtype=float)
+        approach = direction / np.linalg.norm(direction)
+        pre_grasp = final.copy()
+        pre_grasp[:3, 3] -= approach * self.config.pre_grasp_m
+
+        def plan() -> JointTrajectory:
+            start = self.robot.arms[side].read_positions()
+            at_pre = self._solve(side, pre_grasp, start, "the pre-grasp pose")
+            line = self._straight(side, at_pre, pre_grasp, final)
+            return self._trajectory(side, [start, at_pre, *line])
+
+        return _PlanThenMove(f"reach {what} with the {side} hand", self.robot, side, self.executor, plan)
+
+    def retract(self, side: Side) -> SkillAction[FloatArray]:
+        """Draw the hand straight back along its palm's normal, away from what it touched."""
+        return self._linear(side, "retract", lambda pose: -pose[:3, 0] * self.config.retract_m)
+
+    def lift(self, side: Side, height_m: float | None = None) -> SkillAction[FloatArray]:
+        """Raise the hand straight up, keeping its orientation (an object held stays upright)."""
+        height = self.config.lift_m if height_m is None else height_m
+        return self._linear(side, "lift", lambda pose: np.array([0.0, 0.0, height]))
+
+    def move_to_handover_pose(self, side: Side, person_hand_m: npt.ArrayLike | None = None) -> SkillAction[FloatArray]:
+        """Offer what the hand holds: toward the person's hand when seen (kept on the robot's side of the table)."""
+        if person_hand_m is None:
+            position = np.array(self.config.handover_xyz_m[side])
+        else:
+            seen = np.asarray(person_hand_m, dtype=float)
+            short_of_the_hand = seen - np.array([HANDOVER_GAP_M, 0.0, 0.0])
+            position = np.clip(short_of_the_hand, HANDOVER_BOX_M[0], HANDOVER_BOX_M[1])
+
+        def plan() -> JointTrajectory:
+            start = self.robot.arms[side].read_positions()
+            _, rotation = self.chains[side].pose(start)
+            joints = self._solve(side, pose_matrix(position, rotation), start, "the handover pose")
+            return self._trajectory(side, [start, joints])
+
+        return _PlanThenMove(f"offer with the {side} hand", self.robot, side, self.executor, plan)
+
+    def point_at(self, target_m: npt.ArrayLike, side: Side | None = None) -> SkillAction[FloatArray]:
+        """Point the fingers at a world point, the hand `pointing_reach_m` out from the shoulder toward it."""
+        target = np.asarray(target_m, dtype=float)
+        arm: Side = side or ("right" if target[1] <= 0.0 else "left")
+        shoulder = self.kinematics.frame_pose(f"{side_prefix(arm)}link2")[:3, 3]
+        direction = target - shoulder
+        if np.linalg.norm(direction) < 1e-6:
+            raise MotionError("point_at: the target is at the shoulder")
+        direction /= np.linalg.norm(direction)
+        fingers = -direction  # the tool's y axis runs against the fingers
+        thumb_side = np.cross(fingers, [0.0, 0.0, 1.0])
+        if np.linalg.norm(thumb_side) < 1e-6:
+            thumb_side = np.array([1.0, 0.0, 0.0])
+        normal = np.cross(fingers, thumb_side / np.linalg.norm(thumb_side))
+        rotation = np.column_stack([normal, fingers, np.cross(normal, fingers)])
+        position = shoulder + direction * self.config.pointing_reach_m
+        position[2] = max(position[2], TABLE_TOP_Z_M + POINTING_MIN_HEIGHT_M)
+
+        def plan() -> JointTrajectory:
+            start = self.robot.arms[arm].read_positions()
+            joints = self._solve(arm, pose_matrix(position, rotation), start, "the pointing pose", POINTING_TOLERANCE)
+            return self._trajectory(arm, [start, joints])
+
+        return _PlanThenMove(f"point with the {arm} hand", self.robot, arm, self.executor, plan)
+
+    # --- planning --------------------------------------------------------------------------------------------------
+
+    def _linear(self, side: Side, what: str, offset: Callable[[FloatArray], FloatArray]) -> SkillAction[FloatArray]:
+        def plan() -> JointTrajectory:
+            start = self.robot.arms[side].read_positions()
+            here = pose_matrix(*self.chains[side].pose(start))
+            there = here.copy()
+            there[:3, 3] += offset(here)
+            return self._trajectory(side, [start, *self._straight(side, start, here, there)])
+
+        return _PlanThenMove(f"{what} the {side} hand", self.robot, side, self.executor, plan)
+
+    def _solve(
+        self, side: Side, pose: FloatArray, seed: FloatArray, what: str, tolerance: IKTolerance | None = None
+    ) -> FloatArray:
+        target = pose_target(side, pose[:3, 3], pose[:3, :3])
+        result = self.solvers[side].solve(target, seed, self.config.ik_budget_s, tolerance or self.tolerance)
+        if result.joints_rad is None or not result.reached:
+            raise MotionError(
+                f"no IK solution for {what} of the {side} hand ({result.solver}: closest "
+                f"{result.position_error_m * 1000:.1f} mm, {result.orientation_error_deg:.1f} deg off)"
+            )
+        return result.joints_rad
+
+    def _straight(self, side: Side, start: FloatArray, here: FloatArray, there: FloatArray) -> list[FloatArray]:
+        """Joint waypoints moving the tool on the line from `here` to `there`, each solved from the previous."""
+        chain = self.chains[side]
+        slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.array([here[:3, :3], there[:3, :3]])))
+        waypoints = []
+        joints = start
+        count = self.config.approach_waypoints
+        for step in range(1, count + 1):
+            share = step / count
+            position = here[:3, 3] + share * (there[:3, 3] - here[:3, 3])
+            target = pose_target(side, position, slerp([share]).as_matrix()[0])
+            joints, errors, _ = refine_slsqp(chain, Goal(chain, target), joints, self.tolerance, 200)
+            if not Goal(chain, target).meets(*errors, self.tolerance):
+                raise MotionError(
+                    f"the {side} hand cannot follow the straight line ({errors[0] * 1000:.1f} mm off at "
+                    f"{share:.0%} of the way)"
+                )
+            waypoints.append(joints)
+        return waypoints
+
+    def _trajectory(self, side: Side, waypoints: Sequence[FloatArray]) -> JointTrajectory:
+        """Check the path through the waypoints and time it at the configured speed."""
+        other: Side = "left" if side == "right" else "right"
+        other_joints = self.robot.arms[other].read_positions()
+        self.kinematics.set_joints(dict(zip(arm_joint_names(other), other_joints, strict=True)))
+        times, positions = [], []
+        elapsed = 0.0
+        for previous, current in itertools.pairwise(waypoints):
+            self._check_segment(side, previous, current)
+            change = float(np.max(np.abs(current - previous)))
+            elapsed += max(change / self.config.speed_rad_s, 0.05)
+            times.append(elapsed)
+            positions.append(current)
+        return JointTrajectory(np.array(times), np.array(positions))
+
+    def _check_segment(self, side: Side, start: FloatArray, end: FloatArray) -> None:
+        steps = max(1, math.ceil(float(np.max(np.abs(end - start))) / self.config.check_step_rad))
+        names = arm_joint_names(side)
+        prefix = side_prefix(side)
+        for step in range(1, steps + 1):
+            joints = start + (end - start) * (step / steps)
+            self.kinematics.set_joints(dict(zip(names, joints, strict=True)))
+            for frame in HAND_CHECK_FRAMES:
+                z = float(self.kinematics.frame_pose(prefix + frame)[2, 3])
+                if z < TABLE_TOP_Z_M + self.config.table_clearance_m:
+                    raise MotionError(
+                        f"the {side} hand's {prefix + frame} would come within {1000 * (z - TABLE_TOP_Z_M):.0f} mm "
+                        f"of the table top (clearance {1000 * self.config.table_clearance_m:.0f} mm)"
+                    )
+            hits = self.kinematics.self_collisions()
+            if hits:
+                hit = hits[0]
+                raise MotionError(f"the {side} arm would collide: {hit.link_a} with {hit.link_b}")

@@ -1,0 +1,68 @@
+"""The solvers' arm chain against placo's model: poses, Jacobians, limits and refused targets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from nicol.hardware.model.kinematics import Kinematics
+from nicol.hardware.model.parts import SIDES, Side
+from nicol.skills.ik.base import IKError, IKTarget
+from nicol.skills.ik.chain import ArmChain, Goal, TargetRefusedError, check_target, rotation_angle_rad
+
+
+@pytest.fixture(scope="module")
+def kinematics() -> Kinematics:
+    return Kinematics()
+
+
+@pytest.mark.parametrize("side", SIDES)
+def test_pose_and_jacobian_equal_placo(side: Side, kinematics: Kinematics) -> None:
+    chain = ArmChain(side)
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        joints = chain.random_joints(rng)
+        position, rotation, jacobian = chain.pose_and_jacobian(joints)
+        kinematics.set_arm(side, list(joints))
+        expected = kinematics.frame_pose(chain.tool_frame)
+        np.testing.assert_allclose(position, expected[:3, 3], atol=1e-12)
+        np.testing.assert_allclose(rotation, expected[:3, :3], atol=1e-12)
+        np.testing.assert_allclose(jacobian, kinematics.jacobian(chain.tool_frame, chain.joint_names), atol=1e-12)
+        batch = chain.batch.forward(joints)
+        np.testing.assert_allclose(batch[:3, 3], position, atol=1e-12)
+
+
+def test_fewer_active_joints_hold_the_rest_at_zero() -> None:
+    chain = ArmChain("right", active_joints=6)
+    joints = chain.random_joints(np.random.default_rng(0), 5)
+    assert np.all(joints[:, 6:] == 0.0)
+    assert np.all(chain.clip(np.full(8, 0.5))[6:] == 0.0)
+    with pytest.raises(IKError, match="active_joints"):
+        ArmChain("right", active_joints=9)
+
+
+def test_small_rotation_angles_keep_their_precision() -> None:
+    angle = 3e-7
+    relative = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(angle), -np.sin(angle)], [0.0, np.sin(angle), np.cos(angle)]])
+    assert rotation_angle_rad(relative) == pytest.approx(angle, rel=1e-6)
+    assert rotation_angle_rad(np.diag([1.0, -1.0, -1.0])) == pytest.approx(np.pi)
+
+
+def test_a_target_under_the_table_is_refused() -> None:
+    chain = ArmChain("right")
+    with pytest.raises(TargetRefusedError, match="under the table"):
+        Goal(chain, IKTarget("right", (0.5, -0.3, 0.75), (0.0, 0.0, 0.0, 1.0)))
+
+
+@pytest.mark.parametrize(
+    ("position", "orientation", "message"),
+    [
+        ((0.5, float("nan"), 1.0), None, "finite"),
+        ((0.5, -0.3, 1.0), (0.0, 0.0, 0.0, 0.0), "non-zero quaternion"),
+    ],
+)
+def test_malformed_targets_are_refused(
+    position: tuple[float, float, float], orientation: tuple[float, float, float, float] | None, message: str
+) -> None:
+    with pytest.raises(TargetRefusedError, match=message):
+        check_target(ArmChain("right"), IKTarget("right", position, orientation))

@@ -1,0 +1,76 @@
+"""Pick-and-place of the paper's grasp object on the simulator, tick by tick, through the Hand interface."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
+from nicol.hardware.sim.robot import SimRobot
+from nicol.skills.action import SkillAction, SkillStatus
+from nicol.skills.grasp import GraspSkills
+from nicol.skills.motion import GraspObject, MotionSkills
+
+SMALL_CAMERA = CameraConfig(width_px=160, height_px=120, horizontal_fov_rad=2.5, near_m=0.03)
+TICK_S = 1.0 / 60.0
+
+
+@pytest.fixture
+def robot() -> Iterator[SimRobot]:
+    with SimRobot(SimConfig(cameras=CamerasConfig(left_eye=SMALL_CAMERA, right_eye=SMALL_CAMERA))) as sim_robot:
+        yield sim_robot
+
+
+def run(robot: SimRobot, action: SkillAction[Any], max_ticks: int = 1500) -> None:
+    for _ in range(max_ticks):
+        if action.poll() is not SkillStatus.RUNNING:
+            return
+        robot.clock.advance(TICK_S)
+    raise AssertionError(f"{action} still running after {max_ticks} ticks")
+
+
+def seen_object(robot: SimRobot) -> GraspObject:
+    """The grasp object as a skill is told of it: where it stands and its size (not the simulator's state)."""
+    item = robot.config.objects[0]
+    assert item.radius_m is not None and item.height_m is not None
+    x, y = item.position_xy_m
+    return GraspObject(item.name, (x, y, 0.80), item.height_m, item.radius_m)
+
+
+def test_pick_up_hold_while_moving_and_place(robot: SimRobot) -> None:
+    skills = GraspSkills(robot, MotionSkills(robot, np.random.default_rng(0)))
+    item = seen_object(robot)
+    resting_z = robot.world.object_pose(item.name).position_m[2]
+    pick = skills.pick_up("right", item)
+    run(robot, pick)
+    assert pick.status is SkillStatus.SUCCEEDED, pick.reason
+    assert robot.hands["right"].holding() == item.name
+    assert robot.world.object_pose(item.name).position_m[2] > resting_z + 0.07  # off the table, in the hand
+    offer = skills.motion.move_to_handover_pose("right")
+    run(robot, offer)
+    assert offer.status is SkillStatus.SUCCEEDED, offer.reason
+    held_at = robot.world.object_pose(item.name).position_m
+    assert robot.hands["right"].holding() == item.name
+    assert np.linalg.norm(held_at[:2] - np.array(item.base_m[:2])) > 0.05  # carried away from where it stood
+    place = skills.place("right", item, (0.45, -0.25, 0.80))
+    run(robot, place)
+    assert place.status is SkillStatus.SUCCEEDED, place.reason
+    assert robot.hands["right"].holding() is None
+    for _ in range(60):
+        robot.clock.advance(TICK_S)
+    placed = robot.world.object_pose(item.name)
+    assert placed.position_m[2] == pytest.approx(resting_z, abs=0.01)  # standing on the table again
+    assert placed.rotation[2, 2] > 0.95  # upright
+    np.testing.assert_allclose(placed.position_m[:2], [0.45, -0.25], atol=0.02)
+
+
+def test_grasp_closes_on_nothing_fails_with_the_reason(robot: SimRobot) -> None:
+    skills = GraspSkills(robot, MotionSkills(robot, np.random.default_rng(0)))
+    ghost = GraspObject("ghost", (0.55, -0.15, 0.80), 0.14, 0.03)  # nothing stands there
+    grasp = skills.grasp("right", ghost)
+    run(robot, grasp)
+    assert grasp.status is SkillStatus.FAILED
+    assert "closed on nothing" in grasp.reason

@@ -1,0 +1,151 @@
+"""Arm motion skills on the simulator, tick by tick: reach, lift, retract, handover, pointing, and refusals."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+from nicol.hardware.model.kinematics import Kinematics
+from nicol.hardware.model.parts import arm_joint_names
+from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
+from nicol.hardware.sim.robot import SimRobot
+from nicol.skills.action import SkillAction, SkillStatus
+from nicol.skills.ik.chain import TABLE_TOP_Z_M, ArmChain
+from nicol.skills.motion import MotionConfig, MotionError, MotionSkills, pose_matrix
+
+SMALL_CAMERA = CameraConfig(width_px=160, height_px=120, horizontal_fov_rad=2.5, near_m=0.03)
+TICK_S = 1.0 / 60.0
+MAX_TICKS = 1500
+
+
+@pytest.fixture
+def robot() -> Iterator[SimRobot]:
+    with SimRobot(SimConfig(cameras=CamerasConfig(left_eye=SMALL_CAMERA, right_eye=SMALL_CAMERA))) as sim_robot:
+        yield sim_robot
+
+
+def run(robot: SimRobot, action: SkillAction[Any]) -> int:
+    """Tick until the action ends; the number of ticks it took."""
+    for tick in range(MAX_TICKS):
+        if action.poll() is not SkillStatus.RUNNING:
+            return tick
+        robot.clock.advance(TICK_S)
+    raise AssertionError(f"{action} still running after {MAX_TICKS} ticks")
+
+
+def tool_position(robot: SimRobot, side: str = "right") -> np.ndarray:
+    chain = ArmChain("right" if side == "right" else "left")
+    return chain.pose(robot.arms[chain.side].read_positions())[0]
+
+
+def test_reach_a_pose_then_lift_and_retract(robot: SimRobot) -> None:
+    motion = MotionSkills(robot, np.random.default_rng(0))
+    goal = pose_matrix((0.5, -0.3, 1.0), [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    action = motion.reach("right", goal)
+    assert action.status is SkillStatus.RUNNING  # planned (inline), now moving
+    ticks = run(robot, action)
+    assert action.status is SkillStatus.SUCCEEDED, action.reason
+    assert ticks > 10  # it really moved over time, not at once
+    assert np.linalg.norm(tool_position(robot) - goal[:3, 3]) < 0.01
+    before = tool_position(robot)
+    lift = motion.lift("right", 0.08)
+    run(robot, lift)
+    assert lift.status is SkillStatus.SUCCEEDED, lift.reason
+    np.testing.assert_allclose(tool_position(robot) - before, [0.0, 0.0, 0.08], atol=0.01)
+    before = tool_position(robot)
+    retract = motion.retract("right")
+    run(robot, retract)
+    assert retract.status is SkillStatus.SUCCEEDED, retract.reason
+    moved = tool_position(robot) - before
+    assert moved[1] == pytest.approx(-0.12, abs=0.015)  # back along the palm's normal (+y for the right grasp)
+
+
+def test_planned_motion_respects_the_speed(robot: SimRobot) -> None:
+    motion = MotionSkills(robot, np.random.default_rng(0), config=MotionConfig(speed_rad_s=0.3))
+    start = robot.arms["right"].read_positions()
+    goal = pose_matrix((0.5, -0.3, 1.0), [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    joints = motion._solve("right", goal, start, "goal")
+    trajectory = motion._trajectory("right", [start, joints])
+    assert float(np.max(np.abs(joints - start))) / trajectory.duration_s == pytest.approx(0.3)
+
+
+def test_point_at_aims_the_fingers(robot: SimRobot) -> None:
+    motion = MotionSkills(robot, np.random.default_rng(1))
+    target = np.array([0.8, -0.5, 0.85])
+    action = motion.point_at(target)
+    run(robot, action)
+    assert action.status is SkillStatus.SUCCEEDED, action.reason
+    position, rotation = ArmChain("right").pose(robot.arms["right"].read_positions())
+    fingers = -rotation[:, 1]
+    to_target = (target - position) / np.linalg.norm(target - position)
+    assert np.degrees(np.arccos(np.clip(fingers @ to_target, -1, 1))) < 15.0
+
+
+def test_handover_pose_goes_toward_the_persons_hand(robot: SimRobot) -> None:
+    motion = MotionSkills(robot, np.random.default_rng(2))
+    action = motion.move_to_handover_pose("right", person_hand_m=(0.9, -0.2, 1.1))
+    run(robot, action)
+    assert action.status is SkillStatus.SUCCEEDED, action.reason
+    np.testing.assert_allclose(tool_position(robot), [0.75, -0.2, 1.1], atol=0.01)
+
+
+def test_refusals_fail_with_a_reason_and_nothing_moves(robot: SimRobot) -> None:
+    motion = MotionSkills(robot, np.random.default_rng(0), config=MotionConfig(ik_budget_s=0.05))
+    start = robot.arms["right"].read_positions()
+    under = motion.reach("right", pose_matrix((0.5, -0.3, 0.7), np.eye(3)))
+    assert under.status is SkillStatus.FAILED and "under the table" in under.reason
+    far = motion.reach("right", pose_matrix((1.8, -1.5, 1.0), np.eye(3)))
+    assert far.status is SkillStatus.FAILED and "no IK solution for the pre-grasp pose" in far.reason
+    robot.clock.advance(0.2)
+    np.testing.assert_allclose(robot.arms["right"].read_positions(), start, atol=1e-3)
+
+
+def _hand_above_table(kinematics: Kinematics) -> bool:
+    frames = ("r_palm", "r_tool0", "r_Itip", "r_Mtip", "r_Rtip", "r_Ltip", "r_Ttip")
+    return all(kinematics.frame_pose(frame)[2, 3] > TABLE_TOP_Z_M + 0.05 for frame in frames)
+
+
+def test_paths_through_the_table_or_the_body_are_refused(robot: SimRobot) -> None:
+    motion = MotionSkills(robot, np.random.default_rng(0))
+    chain = ArmChain("right")
+    kinematics = Kinematics()
+    rng = np.random.default_rng(5)
+    start = robot.arms["right"].read_positions()
+    found_table = found_body = False
+    for _ in range(400):
+        joints = chain.random_joints(rng)
+        low = chain.pose(joints)[0][2] < TABLE_TOP_Z_M - 0.05
+        kinematics.set_joints(dict(zip(arm_joint_names("right"), joints, strict=True)))
+        if low and not found_table:
+            with pytest.raises(MotionError, match="table top"):
+                motion._trajectory("right", [start, joints])
+            found_table = True
+        elif (
+            not (low or found_body)
+            and chain.pose(joints)[0][2] > TABLE_TOP_Z_M + 0.2
+            and kinematics.self_collisions()
+            and _hand_above_table(kinematics)
+        ):
+            with pytest.raises(MotionError, match="would collide"):
+                motion._check_segment("right", joints, joints)
+            found_body = True
+        if found_table and found_body:
+            break
+    assert found_table and found_body
+
+
+def test_cancel_stops_the_arm(robot: SimRobot) -> None:
+    motion = MotionSkills(robot, np.random.default_rng(0))
+    action = motion.reach("right", pose_matrix((0.5, -0.3, 1.0), [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]))
+    for _ in range(20):
+        robot.clock.advance(TICK_S)
+        action.poll()
+    action.cancel("person too close")
+    assert action.status is SkillStatus.CANCELLED
+    held = robot.arms["right"].read_positions()
+    for _ in range(30):
+        robot.clock.advance(TICK_S)
+    np.testing.assert_allclose(robot.arms["right"].read_positions(), held, atol=0.02)
