@@ -221,7 +221,9 @@ class HandoverLeaf(ActionLeaf[HandoverParams]):
         return self.context.skills.motion.move_to_handover_pose(side, person_hand)
 
     def outputs(self, value: Any) -> dict[str, Any]:
-        position = self.context.skills.motion.tool_pose(_side(self.params.model_dump()))[:3, 3]
+        side = _side(self.params.model_dump())
+        joints = self.context.robot.arms[side].read_positions()
+        position, _ = self.context.skills.motion.chains[side].pose(joints)
         return {self.params.output: [round(float(item), 4) for item in position]}
 
     def cue(self, params: dict[str, Any]) -> dict[str, Any]:

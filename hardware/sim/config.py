@@ -110,7 +110,8 @@ class PersonStep(_Strict):
 
     Triggers (all given must hold; steps run in order, each after the previous finished):
     `at_s` sim time reached, `after_s` seconds since the previous step ended, `robot_says` the robot has started
-    saying text containing this, `robot_hand_in_zone` a robot hand is inside the handover zone.
+    saying text containing this since the previous step began (so a phrase said again starts a new round),
+    `robot_hand_in_zone` a robot hand is inside the handover zone.
     """
 
     action: Literal["move_hand", "reach_handover", "grab", "pull", "release", "withdraw", "move_head", "wait"]

@@ -54,7 +54,8 @@ class SimPerson:
         self._step_index = 0
         self._step_started = False
         self._previous_end_s = 0.0
-        self._heard: list[str] = []
+        self._previous_start_s = 0.0
+        self._heard: list[tuple[float, str]] = []  # (sim time, what the robot started saying)
         world.on_event(self._hear)
         world.add_controller(self._before_physics)
         world.add_controller(self._after_physics, after_physics=True)
@@ -127,7 +128,7 @@ class SimPerson:
     # --- per step ------------------------------------------------------------------------------------------------
     def _hear(self, event: SimEvent) -> None:
         if event.kind == "robot_said":
-            self._heard.append(event.detail)
+            self._heard.append((event.time_s, event.detail))
 
     def _before_physics(self, dt: float) -> None:
         if self._step_index < len(self._script):
@@ -171,8 +172,11 @@ class SimPerson:
             return False
         if step.after_s is not None and now < self._previous_end_s + step.after_s:
             return False
-        if step.robot_says is not None and not any(step.robot_says.lower() in said.lower() for said in self._heard):
-            return False
+        if step.robot_says is not None:
+            # A reaction to something said since the previous step began, so a repeated phrase starts a new round.
+            wanted = step.robot_says.lower()
+            if not any(wanted in said.lower() for at_s, said in self._heard if at_s >= self._previous_start_s):
+                return False
         return not (step.robot_hand_in_zone and not self.robot_hand_in_zone())
 
     def _run_script(self) -> None:
@@ -191,6 +195,7 @@ class SimPerson:
             self._previous_end_s = self.world.time_s
 
     def _start(self, step: PersonStep) -> None:
+        self._previous_start_s = self.world.time_s
         self.world.emit("person_step", step.action)
         if step.action == "move_hand":
             assert step.to_m is not None
