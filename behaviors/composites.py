@@ -117,6 +117,66 @@ class Guard(py_trees.decorators.Decorator):
         super().stop(new_status)
 
 
+class IfThenElse(py_trees.composites.Composite):
+    """Runs `condition` to its end, then `then` if it succeeded or `else` if it failed; answers the branch's result.
+
+    Unlike a selector of sequences, a failing `then` does not fall through to `else`. Without `else`, a failed
+    condition is success (nothing to do).
+    """
+
+    def __init__(self, name: str, condition: Behaviour, then: Behaviour, otherwise: Behaviour | None) -> None:
+        super().__init__(name, children=[condition, then] + ([otherwise] if otherwise is not None else []))
+        self.condition = condition
+        self.then = then
+        self.otherwise = otherwise
+        self.branch: Behaviour | None = None
+        self._decided = False
+
+    def tick(self) -> Any:
+        if self.status is not Status.RUNNING:
+            self.branch = None
+            self._decided = False
+            self.initialise()
+        if not self._decided:
+            self.current_child = self.condition
+            yield from self.condition.tick()
+            if self.condition.status is Status.RUNNING:
+                self.status = Status.RUNNING
+                yield self
+                return
+            self._decided = True
+            self.branch = self.then if self.condition.status is Status.SUCCESS else self.otherwise
+            if self.branch is None:
+                self.feedback_message = "condition failed: nothing to do"
+                self.stop(Status.SUCCESS)
+                yield self
+                return
+        assert self.branch is not None
+        self.current_child = self.branch
+        yield from self.branch.tick()
+        new_status = self.branch.status
+        if new_status is Status.RUNNING:
+            self.status = Status.RUNNING
+        else:
+            self.stop(new_status)
+        yield self
+
+    def stop(self, new_status: Status = Status.INVALID) -> None:
+        for child in self.children:
+            if child.status is Status.RUNNING:
+                child.stop(Status.INVALID)
+        super().stop(new_status)
+
+
+class IfParams(NodeParams):
+    pass
+
+
+def _if(label: str, params: IfParams, children: Sequence[Behaviour]) -> Behaviour:
+    condition, then, *rest = children
+    return IfThenElse(label, condition, then, rest[0] if rest else None)
+
+
 def _sequence(label: str, params: SequenceParams, children: Sequence[Behaviour]) -> Behaviour:
     return py_trees.composites.Sequence(label, memory=params.memory, children=list(children))
 
@@ -177,6 +237,8 @@ def register(registry: NodeRegistry) -> None:
                  SelectorParams, _selector, child_fields=many),
         NodeSpec("parallel", "composite", "Tick all children together.", ParallelParams, _parallel,
                  child_fields=many),
+        NodeSpec("if", "composite", "Run `then` when `condition` succeeds, else `else` (no fall-through).", IfParams,
+                 _if, child_fields=("condition", "then", "else"), optional_children=("else",)),
         NodeSpec("timeout", "decorator", "Fail the child when it runs too long (robot clock).", TimeoutParams,
                  _timeout, child_fields=one),
         NodeSpec("retry", "decorator", "Run the child again after a failure, up to `attempts` runs.", RetryParams,

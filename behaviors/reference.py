@@ -26,7 +26,8 @@ def _params_schema(spec: NodeSpec, defs: dict[str, Any]) -> dict[str, Any]:
             properties["children"] = {"type": "array", "items": NODE_REF, "minItems": 1}
         else:
             properties[child_field] = NODE_REF
-        required.append(child_field)
+        if child_field not in spec.optional_children:
+            required.append(child_field)
     result: dict[str, Any] = {"type": "object", "properties": properties, "additionalProperties": False}
     if required:
         result["required"] = required
@@ -124,7 +125,8 @@ def node_reference(registry: NodeRegistry) -> str:
                 rows.append(f"| `{field_name}` | {_type_text(info)} | {default} | {note} |")
             for child_field in spec.child_fields:
                 what = "list of nodes" if child_field == "children" else "node"
-                rows.append(f"| `{child_field}` | {what} | required | |")
+                needed = "optional" if child_field in spec.optional_children else "required"
+                rows.append(f"| `{child_field}` | {what} | {needed} | |")
             if rows:
                 lines += ["| parameter | type | default | meaning |", "|---|---|---|---|", *rows, ""]
             extras = []

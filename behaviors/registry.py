@@ -83,6 +83,7 @@ class NodeSpec:
     build: NodeBuilder
     requires: frozenset[str] = frozenset()  # robot capabilities, e.g. "arms", "cameras", "sim_person"
     child_fields: tuple[str, ...] = ()  # parameter fields holding child nodes (decorators, guards)
+    optional_children: tuple[str, ...] = ()  # child fields that may be left out
     extra_writes: Callable[[Any], list[str]] | None = None  # keys written beyond the output fields
     extra_reads: Callable[[Any], list[str]] | None = None  # keys read beyond the `$key` values
     shorthand: str | None = None  # the parameter a bare value sets: `say: Hello` means `say: {text: Hello}`

@@ -242,6 +242,8 @@ class _Parser:
         params = {key: item for key, item in value.items() if key not in spec.child_fields}
         children: list[tuple[Any, tuple[Hashable, ...]]] = []
         for child_field in spec.child_fields:
+            if child_field not in value and child_field in spec.optional_children:
+                continue
             if child_field not in value:
                 self.issues.append(source_map.issue(path, f"{spec.name} needs `{child_field}:` (a node)"))
                 return None, []

@@ -176,6 +176,11 @@ class GraspLeaf(ActionLeaf[ObjectParams]):
         return {"cue": "motion", "motion": "grasp", "arm": params["arm"], "object": params["object"]}
 
 
+class CanReachLeaf(ActionLeaf[ObjectParams]):
+    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+        return self.context.skills.motion.check_reach(_side(params), _grasp_object(params))
+
+
 class PickUpLeaf(GraspLeaf):
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         return self.context.skills.grasping.pick_up(_side(params), _grasp_object(params))
@@ -287,6 +292,8 @@ def register(registry: NodeRegistry) -> None:
                  LocateParams, _leaf(LocateLeaf), requires=frozenset({"head", "cameras"}), shorthand="object"),
         NodeSpec("reach", "leaf", "Move the hand to grasp position at the object: pre-grasp, then straight in.",
                  ObjectParams, _leaf(ReachLeaf), requires=arms, cue="motion"),
+        NodeSpec("can_reach", "leaf", "Succeed when the hand can reach the object (plans, does not move).",
+                 ObjectParams, _leaf(CanReachLeaf), requires=arms),
         NodeSpec("grasp", "leaf", "Open, reach the object, close until contact, check it is held.", ObjectParams,
                  _leaf(GraspLeaf), requires=arms | hands, cue="motion"),
         NodeSpec("pick_up", "leaf", "Grasp the object, then lift it off the table.", ObjectParams, _leaf(PickUpLeaf),

@@ -241,6 +241,17 @@ class MotionSkills:
         `approach` is the world direction of the final straight move (default: the palm's normal, onto the goal);
         `lift_m` raises the goal (placing an object just above the table).
         """
+        plan, what = self._reach_plan(side, goal, approach, lift_m)
+        return _PlanThenMove(f"reach {what} with the {side} hand", self.robot, side, self.executor, plan)
+
+    def check_reach(self, side: Side, goal: GraspObject | npt.ArrayLike) -> SkillAction[JointTrajectory]:
+        """Plan a reach without moving: succeeds when the arm can get there, fails saying why it cannot."""
+        plan, what = self._reach_plan(side, goal, None, 0.0)
+        return WorkerAction(f"check the {side} hand can reach {what}", self.executor, plan)
+
+    def _reach_plan(
+        self, side: Side, goal: GraspObject | npt.ArrayLike, approach: npt.ArrayLike | None, lift_m: float
+    ) -> tuple[Callable[[], JointTrajectory], str]:
         if isinstance(goal, GraspObject):
             final = self.grasp_pose(side, goal)
             what = goal.name
@@ -249,9 +260,9 @@ class MotionSkills:
             what = "pose"
         final[2, 3] += lift_m
         direction = final[:3, 0] if approach is None else np.asarray(approach, dtype=float)
-        approach = direction / np.linalg.norm(direction)
+        unit = direction / np.linalg.norm(direction)
         pre_grasp = final.copy()
-        pre_grasp[:3, 3] -= approach * self.config.pre_grasp_m
+        pre_grasp[:3, 3] -= unit * self.config.pre_grasp_m
 
         def plan() -> JointTrajectory:
             start = self.robot.arms[side].read_positions()
@@ -259,7 +270,7 @@ class MotionSkills:
             line = self._straight(side, at_pre, pre_grasp, final)
             return self._trajectory(side, [start, at_pre, *line])
 
-        return _PlanThenMove(f"reach {what} with the {side} hand", self.robot, side, self.executor, plan)
+        return plan, what
 
     def retract(self, side: Side) -> SkillAction[FloatArray]:
         """Draw the hand straight back along its palm's normal, away from what it touched."""
