@@ -101,3 +101,17 @@ def test_a_failing_tree_says_which_node_failed(tmp_path: Path) -> None:
     with ScenarioRun(path) as run:
         summary = run.run()
     assert summary.status == "failure" and summary.reason == "fail 'the cup is gone': the cup is gone"
+
+
+def test_ctrl_c_stops_the_arms_at_once_and_ends_with_a_message(tmp_path: Path) -> None:
+    path = _write(tmp_path, "scenario: long\ntree: {wait: 30}\n")
+
+    def press_ctrl_c(run: ScenarioRun) -> None:
+        if run.ticks == 3:
+            raise KeyboardInterrupt
+
+    with ScenarioRun(path) as run:
+        handle = run.robot.arms["left"].move_to([-1.0, 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0])
+        summary = run.run(on_tick=press_ctrl_c)
+    assert summary.status == "stopped" and summary.reason == "stopped by Ctrl-C" and summary.ticks == 3
+    assert handle.status.value == "cancelled"

@@ -10,6 +10,7 @@ import pytest
 from ruamel.yaml import YAML
 
 from nicol.app.cli import main
+from nicol.behaviors.reference import node_reference
 from nicol.behaviors.registry import default_registry
 
 TESTS = Path(__file__).resolve().parents[1]
@@ -74,3 +75,19 @@ def test_nodes_documents_every_registered_node(capsys: pytest.CaptureFixture[str
     for name in default_registry().names():
         assert f"### `{name}`" in text
     assert "| `duration_s` |" in text
+
+
+def test_run_shows_the_live_tree_and_the_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "ok.yaml"
+    path.write_text("scenario: shown\ntree:\n  sequence: [{wait: 0.1}, {note: hi}]\n")
+    assert main(["run", str(path), "--show", "--out-dir", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "{-} sequence" in out and "wait 0.1" in out and "shown: success" in out
+    failing = tmp_path / "fails.yaml"
+    failing.write_text("scenario: fails\ntree: {fail: on purpose}\n")
+    assert main(["run", str(failing), "--out-dir", str(tmp_path / "out")]) == 1
+
+
+def test_the_node_reference_in_docs_is_up_to_date() -> None:
+    shipped = (TESTS.parent / "docs" / "nodes.md").read_text(encoding="utf-8")
+    assert shipped == node_reference(default_registry()) + "\n", "regenerate: nicol-app nodes --out docs/nodes.md"
