@@ -89,3 +89,19 @@ def test_the_handover_runs_unchanged_on_the_emulated_robot() -> None:
     assert summary.status == "success", summary.reason
     assert _said(run)[-1] == "Thank you!"
     assert {"grasped", "pulled", "released"} <= set(_world_events(run))
+
+
+def test_a_slip_makes_it_sad_say_so_and_pick_up_again() -> None:
+    with ScenarioRun(HANDOVER) as run:
+        world = _sim(run).world
+        assert run.tick_until(lambda r: "grasped" in _world_events(r), max_ticks=600)
+        # A knock just harder than the grip holds: the cup slips out as the hand starts to lift.
+        run.robot.subscribe(lambda event: world.push_object("grasp_object", None) if event.kind == "slipped" else None)
+        world.push_object("grasp_object", (0.0, 0.0, -45.0))
+        summary = run.run()
+    assert summary.status == "success", summary.reason
+    said = _said(run)
+    assert said[:2] == ["Hello! I will hand you the cup.", "Oh no, it slipped. Let me try again."]
+    assert said[-2:] == ["Please take it.", "Thank you!"]
+    assert "sadness" in [cue.fields["expression"] for cue in run.cues("expression")]
+    assert _world_events(run).count("grasped") == 2
