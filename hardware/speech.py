@@ -188,6 +188,8 @@ class Pyttsx3Synthesizer:
         with self._lock:
             engine = self._engine
             engine.setProperty("voice", self.voice.voice)
+            # espeak-ng skips a rate it has had before unless it changes first: nudge it, then set it.
+            engine.setProperty("rate", self.voice.rate_wpm + 1)
             engine.setProperty("rate", self.voice.rate_wpm)
             engine.setProperty("volume", self.voice.volume)
             engine.setProperty("pitch", self.voice.pitch)

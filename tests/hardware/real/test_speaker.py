@@ -100,6 +100,19 @@ def test_a_failing_player_fails_the_utterance_with_its_message(events: Events) -
         assert handle.status is CommandStatus.FAILED and "no sound card" in handle.reason and "code 3" in handle.reason
 
 
+def test_a_hung_player_is_ended_and_fails_the_utterance(events: Events) -> None:
+    ticks = iter(range(0, 10_000, 100))  # every look at the clock is 100 s later: the player overruns at once
+    config = RealSpeakerConfig(player_command=PLAY_UNTIL_STOPPED)
+    speaker = RealSpeaker(config, listener=events, now_s=lambda: float(next(ticks)))
+    try:
+        handle = speaker.say("Is anybody there?")
+        assert speaker.wait(WAIT_S)
+        assert handle.status is CommandStatus.FAILED and "still playing" in handle.reason
+        assert events.kinds == ["speech_started", "speech_failed"]
+    finally:
+        speaker.close()
+
+
 def test_a_missing_player_is_refused_with_what_to_install() -> None:
     with pytest.raises(SpeakerUnavailableError, match="alsa-utils"):
         RealSpeaker(RealSpeakerConfig(player_command=("no-such-player-nicol",)))
@@ -133,3 +146,13 @@ def test_pyttsx3_and_the_command_line_speak_alike_for_one_voice(tmp_path: Path) 
         text, tmp_path / "fast.wav"
     )
     assert faster.duration_s < 0.75 * through_cli.duration_s  # the rate really reaches the engine
+
+
+def test_each_synthesizer_speaks_at_its_own_rate_whatever_came_before(tmp_path: Path) -> None:
+    durations = []
+    for rate in (150, 220, 150):
+        synthesizer = Pyttsx3Synthesizer(VoiceConfig(rate_wpm=rate))
+        durations.append(
+            synthesizer.synthesize_to_file("Hello there, how are you today", tmp_path / f"{rate}.wav").duration_s
+        )
+    assert durations[1] < 0.8 * durations[0] and abs(durations[2] - durations[0]) < 0.05
