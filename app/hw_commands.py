@@ -22,6 +22,7 @@ hw_app = typer.Typer(no_args_is_help=True)
 _console = Console(highlight=False)
 
 BITS_PER_BYTE_8N1 = 10  # start bit, 8 data bits, stop bit
+BENCH_SPEED_CAP_RAD_S = 0.6  # every servo's speed register in the bus bench (it times the bytes, not the motion)
 
 
 def parse_id_ranges(text: str) -> list[int]:
@@ -99,7 +100,7 @@ def measure_bus_cycle(cycles: int, seed: int = 0) -> BusBenchResult:
         buses = [
             ServoBus(name, wired.buses[name], [JointServo(joint) for joint in group]) for name, group in joints.items()
         ]
-        caps = {joint.name: 0.6 for group in joints.values() for joint in group}
+        caps = {joint.name: BENCH_SPEED_CAP_RAD_S for group in joints.values() for joint in group}
         for bus in buses:
             bus.connect(caps)
         rng = np.random.default_rng(seed)

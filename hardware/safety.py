@@ -7,7 +7,7 @@ what they sent, so a caller can always see what the robot really received.
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,6 +66,31 @@ class JointTrajectory:
             np.interp(time_s, self.times_s, self.positions_rad[:, j]) for j in range(self.positions_rad.shape[1])
         ]
         return np.array(columns)
+
+
+def target_vector(
+    part: str, names: Sequence[str], targets: npt.ArrayLike | Mapping[str, float], current_rad: FloatArray
+) -> FloatArray:
+    """Targets by order, or by name over `current_rad` (a DoF left out stays put); an unknown name is refused."""
+    if not isinstance(targets, Mapping):
+        return np.asarray(targets, dtype=float)
+    unknown = sorted(set(targets) - set(names))
+    if unknown:
+        raise CommandError(f"{part} has no DoF {', '.join(unknown)}; it has {', '.join(names)}")
+    vector = np.array(current_rad, dtype=float)
+    for index, name in enumerate(names):
+        if name in targets:
+            vector[index] = float(targets[name])
+    return vector
+
+
+def close_targets(part: str, amount: float, thumb_share: float, open_rad: float, closed_rad: float) -> FloatArray:
+    """A hand's DoF `amount` (0..1) of the way from open to closed; the thumb's abduction only `thumb_share` of it."""
+    if not 0.0 <= amount <= 1.0:
+        raise CommandError(f"{part}: close amount must be within 0..1, got {amount}")
+    goal = np.full(5, open_rad + amount * (closed_rad - open_rad))
+    goal[0] = open_rad + amount * thumb_share * (closed_rad - open_rad)
+    return goal
 
 
 class JointGuard:

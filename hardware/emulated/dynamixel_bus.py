@@ -10,16 +10,14 @@ without waiting. Faults a real bus shows can be switched on per servo (`silent`,
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import select
 import threading
-import tty
 from collections.abc import Iterable
 from dataclasses import dataclass
-from types import TracebackType
 
+from nicol.hardware.emulated.pty_server import IDLE_POLL_S, PtyServer
 from nicol.hardware.real.control_tables import STATUS_ALERT_BIT, ControlTable
 
 HEADER = b"\xff\xff\xfd\x00"
@@ -40,8 +38,6 @@ DEFAULT_IDLE_CURRENT_MA = 12.0
 DEFAULT_MOVING_CURRENT_MA = 60.0
 DEFAULT_MAX_SPEED_RAD_S = 6.0  # how fast a servo runs when its speed register says "no limit"
 DEFAULT_IDLE_WAIT_S = 1.0
-_IDLE_POLL_S = 0.2  # only bounds how long `stop()` may wait when the wake-up pipe is lost
-_READ_CHUNK = 4096
 _MAX_PACKET_BYTES = 1024
 
 
@@ -356,33 +352,20 @@ class EmulatedServo:
         return error_number | (STATUS_ALERT_BIT if self.hardware_error else 0)
 
 
-class DynamixelBusEmulator:
+class DynamixelBusEmulator(PtyServer):
     """A bus of emulated servos on a pty: `port` to open, `servo(id)` to inspect or break one."""
 
     def __init__(self, servos: Iterable[EmulatedServo], *, time: EmulatedTime | None = None) -> None:
+        super().__init__("DYNAMIXEL bus emulator")
         self._servos = {servo.dxl_id: servo for servo in servos}
         self.time = time or EmulatedTime()
         self._lock = threading.Lock()
         self._parser = PacketParser()
-        self._master_fd: int | None = None
-        self._slave_fd: int | None = None
-        self._wake_read_fd: int | None = None
-        self._wake_write_fd: int | None = None
-        self._port: str | None = None
-        self._thread: threading.Thread | None = None
-        self._stopping = threading.Event()
-        self._unplugging = threading.Event()
         self._idle = threading.Condition(self._lock)
         self._processing = False
         self.instructions_received = 0
         self.bytes_received = 0
         self.bytes_sent = 0
-
-    @property
-    def port(self) -> str:
-        if self._port is None:
-            raise RuntimeError("the DYNAMIXEL bus emulator is not started: call start() first")
-        return self._port
 
     @property
     def lock(self) -> threading.Lock:
@@ -395,48 +378,6 @@ class DynamixelBusEmulator:
 
     def servo(self, dxl_id: int) -> EmulatedServo:
         return self._servos[dxl_id]
-
-    @property
-    def crc_errors_seen(self) -> int:
-        """Instruction packets dropped for a bad CRC."""
-        return self._parser.dropped_crc
-
-    def start(self) -> DynamixelBusEmulator:
-        if self._thread is not None:
-            raise RuntimeError("the DYNAMIXEL bus emulator was started already")
-        master_fd, slave_fd = os.openpty()
-        tty.setraw(slave_fd)  # the bytes on the wire are the bytes sent
-        self._master_fd, self._slave_fd = master_fd, slave_fd
-        self._port = os.ttyname(slave_fd)
-        self._wake_read_fd, self._wake_write_fd = os.pipe()
-        self._thread = threading.Thread(target=self._serve, name=f"dynamixel-emulator-{self._port}", daemon=True)
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        """Stop serving and close the pty; safe to call twice."""
-        self._stopping.set()
-        self._join_server()
-        self._close_pty()
-        for fd in (self._wake_read_fd, self._wake_write_fd):
-            if fd is not None:
-                with contextlib.suppress(OSError):
-                    os.close(fd)
-        self._wake_read_fd = self._wake_write_fd = None
-
-    def __enter__(self) -> DynamixelBusEmulator:
-        return self.start()
-
-    def __exit__(
-        self, exc_type: type[BaseException] | None, exc: BaseException | None, traceback: TracebackType | None
-    ) -> None:
-        self.stop()
-
-    def unplug(self) -> None:
-        """The USB adapter is pulled: the pty closes, so the driver's next read or write fails."""
-        self._unplugging.set()
-        self._join_server()
-        self._close_pty()
 
     def wait_served(self, bytes_sent: int, timeout_s: float = DEFAULT_IDLE_WAIT_S) -> bool:
         """Wait until the first `bytes_sent` bytes from the driver have been received and served.
@@ -451,42 +392,18 @@ class DynamixelBusEmulator:
                 timeout=timeout_s,
             )
 
-    @property
-    def is_running(self) -> bool:
-        return self._thread is not None and self._thread.is_alive() and self._master_fd is not None
-
-    def _join_server(self) -> None:
-        if self._wake_write_fd is not None:
-            with contextlib.suppress(OSError):
-                os.write(self._wake_write_fd, b"!")
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=5 * _IDLE_POLL_S)
-
-    def _close_pty(self) -> None:
-        for fd in (self._master_fd, self._slave_fd):
-            if fd is not None:
-                with contextlib.suppress(OSError):
-                    os.close(fd)
-        self._master_fd = self._slave_fd = None
-
-    def _serve(self) -> None:
-        master_fd, wake_fd = self._master_fd, self._wake_read_fd
-        assert master_fd is not None and wake_fd is not None
-        while not (self._stopping.is_set() or self._unplugging.is_set()):
-            readable, _, _ = select.select([master_fd, wake_fd], [], [], _IDLE_POLL_S)
-            if wake_fd in readable:
+    def _serve(self, master_fd: int, wake_fd: int) -> None:
+        while self._serving:
+            woken, chunk = self._wait_readable(master_fd, wake_fd, IDLE_POLL_S)
+            if woken:
                 return
-            if master_fd not in readable:
+            if chunk is None:
                 continue
-            with self._lock:
+            with self._lock:  # counted and marked busy at once, so `wait_served` never sees the bytes unserved
                 self._processing = True
+                self.bytes_received += len(chunk)
             try:
-                try:
-                    chunk = os.read(master_fd, _READ_CHUNK)
-                except OSError:
-                    continue  # nobody has the slave open right now
                 with self._lock:
-                    self.bytes_received += len(chunk)
                     instructions = self._parser.feed(chunk)
                 for instruction in instructions:
                     if not self._handle(master_fd, wake_fd, instruction):

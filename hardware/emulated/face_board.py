@@ -9,17 +9,14 @@ one that runs on the robot. Faults a real board shows can be switched on: `unplu
 
 from __future__ import annotations
 
-import contextlib
 import os
-import select
 import threading
-import tty
 from collections.abc import Iterable
-from types import TracebackType
 
 from nicol.face import FaceError, FaceFrame
 from nicol.face.codec import decode_part
 from nicol.face.presets import CLEAR, EXPRESSION_NAMES, preset
+from nicol.hardware.emulated.pty_server import IDLE_POLL_S, PtyServer
 from nicol.hardware.real.face_board import (
     COMMAND_CALIBRATE,
     COMMAND_READ_TOUCH,
@@ -33,17 +30,16 @@ from nicol.hardware.real.face_board import (
 
 DEFAULT_FRAME_GAP_S = 0.004  # the firmware's serial read timeout (4 ms)
 GARBAGE_REPLY = b"\x00\xfe\x13#@!\xff~\x1b\r\n"
-_IDLE_POLL_S = 0.2  # only bounds how long `stop()` may wait when the wake-up pipe is lost
-_READ_CHUNK = 4096
 _RAW_PREFIX = "raw"
 
 
-class FaceBoardEmulator:
+class FaceBoardEmulator(PtyServer):
     """NICO's face board on a pty: `port` to open, `frame` to see what it shows, faults to switch on."""
 
     def __init__(
         self, *, frame_gap_s: float = DEFAULT_FRAME_GAP_S, touch_values: Iterable[int] = (0,) * TOUCH_PAD_COUNT
     ) -> None:
+        super().__init__("face board emulator")
         if frame_gap_s <= 0:
             raise ValueError(f"frame_gap_s must be > 0, got {frame_gap_s}")
         self._frame_gap_s = frame_gap_s
@@ -55,21 +51,6 @@ class FaceBoardEmulator:
         self._silent = False
         self._garbage = False
         self._junk = GARBAGE_REPLY
-        self._master_fd: int | None = None
-        self._slave_fd: int | None = None
-        self._wake_read_fd: int | None = None
-        self._wake_write_fd: int | None = None
-        self._port: str | None = None
-        self._thread: threading.Thread | None = None
-        self._stopping = threading.Event()
-        self._unplugging = threading.Event()
-
-    @property
-    def port(self) -> str:
-        """The device path the driver opens (the pty's slave)."""
-        if self._port is None:
-            raise RuntimeError("the face board emulator is not started: call start() first")
-        return self._port
 
     @property
     def frame(self) -> FaceFrame:
@@ -100,47 +81,6 @@ class FaceBoardEmulator:
         with self._lock:
             self._touch_values = checked
 
-    @property
-    def is_running(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
-
-    def start(self) -> FaceBoardEmulator:
-        """Open the pty and serve the protocol until `stop()` or `unplug()`."""
-        if self._thread is not None:
-            raise RuntimeError("the face board emulator was started already")
-        master_fd, slave_fd = os.openpty()
-        tty.setraw(slave_fd)  # no echo, no CR/LF translation: the bytes on the wire are the bytes sent
-        self._master_fd, self._slave_fd = master_fd, slave_fd
-        self._port = os.ttyname(slave_fd)
-        self._wake_read_fd, self._wake_write_fd = os.pipe()
-        self._thread = threading.Thread(target=self._serve, name="face-board-emulator", daemon=True)
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        """Stop serving and close the pty; safe to call twice."""
-        self._stopping.set()
-        self._join_server()
-        self._close_pty()
-        for fd in (self._wake_read_fd, self._wake_write_fd):
-            if fd is not None:
-                os.close(fd)
-        self._wake_read_fd = self._wake_write_fd = None
-
-    def __enter__(self) -> FaceBoardEmulator:
-        return self.start()
-
-    def __exit__(
-        self, exc_type: type[BaseException] | None, exc: BaseException | None, traceback: TracebackType | None
-    ) -> None:
-        self.stop()
-
-    def unplug(self) -> None:
-        """The cable is pulled: the pty closes, so the driver's next read or write fails and the port vanishes."""
-        self._unplugging.set()
-        self._join_server()
-        self._close_pty()
-
     def go_silent(self) -> None:
         """Keep reading commands but answer none (a hung firmware)."""
         with self._lock:
@@ -156,37 +96,15 @@ class FaceBoardEmulator:
         with self._lock:
             self._silent = self._garbage = False
 
-    def _join_server(self) -> None:
-        if self._wake_write_fd is not None:
-            with contextlib.suppress(OSError):  # a full or closed pipe: the server wakes on its idle poll anyway
-                os.write(self._wake_write_fd, b"!")
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=5 * _IDLE_POLL_S)
-
-    def _close_pty(self) -> None:
-        for fd in (self._master_fd, self._slave_fd):
-            if fd is not None:
-                with contextlib.suppress(OSError):  # closed already
-                    os.close(fd)
-        self._master_fd = self._slave_fd = None
-
-    def _serve(self) -> None:
-        master_fd, wake_fd = self._master_fd, self._wake_read_fd
-        assert master_fd is not None and wake_fd is not None
+    def _serve(self, master_fd: int, wake_fd: int) -> None:
         message = bytearray()
-        while not (self._stopping.is_set() or self._unplugging.is_set()):
-            timeout_s = self._frame_gap_s if message else _IDLE_POLL_S
-            readable, _, _ = select.select([master_fd, wake_fd], [], [], timeout_s)
-            if wake_fd in readable:
+        while self._serving:
+            woken, chunk = self._wait_readable(master_fd, wake_fd, self._frame_gap_s if message else IDLE_POLL_S)
+            if woken:
                 break
-            if master_fd in readable:
-                try:
-                    chunk = os.read(master_fd, _READ_CHUNK)
-                except OSError:
-                    chunk = b""  # no process has the slave open right now: nothing to read
-                if chunk:
-                    message.extend(chunk)
-                    continue
+            if chunk:
+                message.extend(chunk)
+                continue
             if message:  # quiet for one frame gap: the command is complete
                 self._answer(master_fd, bytes(message))
                 message.clear()

@@ -55,9 +55,13 @@ class EmulatedTimeSource:
     def now_s(self) -> float:
         return self.time.now_s()
 
-    def wait(self, period_s: float) -> None:
+    def settle(self) -> None:
+        """Let every watched bus emulator serve what its driver has sent (each wait bounded by the emulator)."""
         for emulator, bytes_sent in self._watched:
             emulator.wait_served(bytes_sent())
+
+    def wait(self, period_s: float) -> None:
+        self.settle()
         self.time.advance(period_s)
 
 
@@ -203,13 +207,6 @@ class EmulatedNicol:
     def _hand_bus(self, side: Side) -> str:
         return self.source_config.hands[side].dofs[0].bus
 
-    def emulator_of(self, joint: str, side: Side | None = None) -> DynamixelBusEmulator:
-        servo = self.servo(joint, side)
-        for emulator in self.buses.values():
-            if emulator.servos.get(servo.dxl_id) is servo:
-                return emulator
-        raise CommandError(f"no emulated bus holds {joint!r}")
-
     # --- the world the hands feel ---------------------------------------------------------------------------------
     def place_object(self, side: Side, contact_rad: float = 0.3, *, stiffness_ma_per_rad: float = 900.0) -> None:
         """An object between the fingers of a hand: each finger meets it at `contact_rad` (DoF value)."""
@@ -257,10 +254,12 @@ class EmulatedRobot(RealRobot):
         self.nicol = nicol.start()
         config = nicol.config
         self.emulated_time = EmulatedTimeSource(nicol.time)
-        timed = TimedSpeaker(nicol.time) if speaker is None else None
+        timed: TimedSpeaker | None = None
+        if speaker is None:
+            speaker = timed = TimedSpeaker(nicol.time)
         super().__init__(
             config,
-            speaker=timed if timed is not None else speaker,  # type: ignore[arg-type]  # one of them is set
+            speaker=speaker,
             human_sensor=human_sensor or EmptyRoom(nicol.time),
             face_board=FaceBoard(config.face_board_port, reset_wait_s=0.0),
             cameras={},

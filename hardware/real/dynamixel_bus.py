@@ -9,14 +9,15 @@ packet's error byte, the alert bit with its Hardware Error Status: overload, ove
 
 from __future__ import annotations
 
+import functools
 import logging
 import select
 import termios
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Any
+from typing import Any, NoReturn, TypeVar
 
 import serial
 from dynamixel_sdk import (
@@ -43,8 +44,11 @@ from nicol.hardware.real.control_tables import (
     describe_hardware_error,
     model_by_number,
 )
+from nicol.hardware.real.port_errors import port_failure_reason
 
 log = logging.getLogger("nicol.dynamixel")
+_T = TypeVar("_T")
+SdkCall = Callable[["_BoundedPortHandler"], tuple[Any, int, int]]  # (value, COMM_* result, status error byte)
 
 DEFAULT_BAUD_RATE = 1_000_000
 DEFAULT_REPLY_TIMEOUT_S = 0.034  # the SDK's own: twice a USB adapter's 16 ms latency timer, plus 2 ms
@@ -198,7 +202,9 @@ class DynamixelBus:
         try:
             handler.openPort()
         except (serial.SerialException, OSError, ValueError) as error:
-            raise BusPortError(f"cannot open DYNAMIXEL bus {self.port}: {_reason(error)}", port=self.port) from None
+            raise BusPortError(
+                f"cannot open DYNAMIXEL bus {self.port}: {port_failure_reason(error)}", port=self.port
+            ) from None
         self._port_handler = handler
 
     def close(self) -> None:
@@ -288,7 +294,7 @@ class DynamixelBus:
             if attempt < self.retries:
                 self.retries_used += 1
         raise BusCommunicationError(
-            f"bus {self.port}: sync write at {register.address} failed: {_COMM_WORDS.get(result, result)}",
+            f"bus {self.port}: sync write at {register.address} failed: {_COMM_WORDS.get(result, f'result {result}')}",
             port=self.port,
             result=result,
         )
@@ -312,16 +318,15 @@ class DynamixelBus:
             result = self._guarded(None, "sync read", group.txPacket)
             if result != COMM_SUCCESS:
                 first_failure = first_failure or BusCommunicationError(
-                    f"bus {self.port}: sync read could not be sent: {_COMM_WORDS.get(result, result)}",
+                    f"bus {self.port}: sync read could not be sent: {_COMM_WORDS.get(result, f'result {result}')}",
                     port=self.port,
                     result=result,
                 )
                 continue
             replies: dict[int, bytes] = {}
             for dxl_id in ids:
-                data, result, error = self._guarded(
-                    dxl_id, "sync read", lambda dxl_id=dxl_id: self._packet_handler.readRx(handler, dxl_id, length)
-                )
+                read_reply = functools.partial(self._packet_handler.readRx, handler, dxl_id, length)
+                data, result, error = self._guarded(dxl_id, "sync read", read_reply)
                 if result != COMM_SUCCESS or len(data) < length:
                     first_failure = first_failure or self._communication_error(
                         dxl_id, "sync read", result, self.retries + 1
@@ -352,9 +357,9 @@ class DynamixelBus:
             register = table.register("firmware_version") if table is not None else _FALLBACK_FIRMWARE_REGISTER
             try:
                 firmware: int | None = self.read(dxl_id, register, retries=retries, check_alert=False)
-            except (BusCommunicationError, DeviceError) as error:
-                if isinstance(error, BusPortError):
-                    raise
+            except BusPortError:
+                raise
+            except (BusCommunicationError, DeviceError):
                 firmware = None
             found.append(ScanResult(dxl_id, model_number, table.model if table else None, firmware))
         return found
@@ -375,7 +380,7 @@ class DynamixelBus:
         joint = self._joint(dxl_id)
         return f"{joint} (ID {dxl_id} on {self.port})" if joint else f"ID {dxl_id} on {self.port}"
 
-    def _guarded(self, dxl_id: int | None, doing: str, call: Any) -> Any:
+    def _guarded(self, dxl_id: int | None, doing: str, call: Callable[[], _T]) -> _T:
         """Run one SDK call; a serial failure (the port vanished) becomes BusPortError."""
         handler = self._handler()
         try:
@@ -383,13 +388,13 @@ class DynamixelBus:
         except (serial.SerialException, OSError, termios.error) as error:
             handler.is_using = False
             raise BusPortError(
-                f"{self._where(dxl_id)}: the port failed during {doing}: {_reason(error)} (unplugged?)",
+                f"{self._where(dxl_id)}: the port failed during {doing}: {port_failure_reason(error)} (unplugged?)",
                 port=self.port,
                 dxl_id=dxl_id,
                 joint=self._joint(dxl_id),
             ) from None
 
-    def _attempt(self, dxl_id: int, doing: str, call: Any, retries: int | None, *, check_alert: bool = True) -> Any:
+    def _attempt(self, dxl_id: int, doing: str, call: SdkCall, retries: int | None, *, check_alert: bool = True) -> Any:
         """A request with a reply, repeated on communication failures up to the retry count."""
         handler = self._handler()
         tries = (self.retries if retries is None else retries) + 1
@@ -415,7 +420,7 @@ class DynamixelBus:
             result=result,
         )
 
-    def _raise_device_error(self, dxl_id: int, doing: str, error: int) -> None:
+    def _raise_device_error(self, dxl_id: int, doing: str, error: int) -> NoReturn:
         words = []
         number = error & ~STATUS_ALERT_BIT
         if number:
@@ -438,13 +443,3 @@ class DynamixelBus:
             error_byte=error,
             hardware_error=hardware,
         )
-
-
-def _reason(error: BaseException) -> str:
-    """The operating system's words for a failure (pyserial wraps them in its own; termios gives a tuple)."""
-    for candidate in (error.__context__, error):
-        if isinstance(candidate, OSError) and candidate.strerror:
-            return candidate.strerror
-    if isinstance(error, termios.error) and len(error.args) == 2:
-        return str(error.args[1])
-    return str(error) or type(error).__name__

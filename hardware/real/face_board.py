@@ -23,6 +23,7 @@ from nicol.face import FaceFrame
 from nicol.face.codec import FacePart, decode_command, encode_frame
 from nicol.face.presets import CLEAR, EXPRESSION_NAMES, preset
 from nicol.hardware.errors import NicolError
+from nicol.hardware.real.port_errors import port_failure_reason
 
 BAUD_RATE = 115200
 MANUFACTURER_MARK = "duino"  # Teensyduino / Arduino: the USB manufacturer string of the face board
@@ -174,7 +175,9 @@ class FaceBoard:
                 port=port, baudrate=BAUD_RATE, timeout=READ_POLL_S, write_timeout=self._reply_timeout_s
             )
         except (serial.SerialException, OSError, ValueError) as error:
-            raise FaceBoardPortError(f"cannot open face board port {port}: {_reason(error)}", port=port) from None
+            raise FaceBoardPortError(
+                f"cannot open face board port {port}: {port_failure_reason(error)}", port=port
+            ) from None
         self._pending.clear()
         if self._reset_wait_s > 0:
             self._sleep(self._reset_wait_s)
@@ -347,13 +350,7 @@ class FaceBoard:
     def _disconnected(self, command: str | None, error: BaseException) -> FaceBoardDisconnectedError:
         doing = f" while sending {command!r}" if command else ""
         return FaceBoardDisconnectedError(
-            f"face board on {self._port} failed{doing}: {_reason(error)} (unplugged?)", port=self._port, command=command
+            f"face board on {self._port} failed{doing}: {port_failure_reason(error)} (unplugged?)",
+            port=self._port,
+            command=command,
         )
-
-
-def _reason(error: BaseException) -> str:
-    """The operating system's words for a failure (pyserial wraps them in its own, which repeat the port)."""
-    for candidate in (error.__context__, error):
-        if isinstance(candidate, OSError) and candidate.strerror:
-            return str(candidate.strerror)
-    return str(error) or type(error).__name__

@@ -16,13 +16,12 @@ import numpy as np
 import numpy.typing as npt
 
 from nicol.hardware.commands import CommandHandle
-from nicol.hardware.errors import CommandError
 from nicol.hardware.interfaces import UNKNOWN_HELD_OBJECT, Hand
 from nicol.hardware.model.parts import HAND_DOF_NAMES, Side
 from nicol.hardware.real.config import ControlConfig, HandConfig
 from nicol.hardware.real.motion import bus_fault, refused
 from nicol.hardware.real.servo_bus import JointServo, ServoBus
-from nicol.hardware.safety import GuardedTargets, JointGuard
+from nicol.hardware.safety import GuardedTargets, JointGuard, close_targets, target_vector
 from nicol.hardware.workspace import EStop
 
 FloatArray = npt.NDArray[np.float64]
@@ -76,17 +75,18 @@ class RealHand(Hand):
         return np.array([abs(servo.current_ma) for servo in self.servos])
 
     def set_targets(self, targets: npt.ArrayLike | Mapping[str, float]) -> CommandHandle[GuardedTargets]:
-        return self._command(self._vector(targets), until_contact=False, description=f"{self.side} hand targets")
+        return self._command(
+            target_vector(f"{self.side} hand", HAND_DOF_NAMES, targets, self.setpoint),
+            until_contact=False,
+            description=f"{self.side} hand targets",
+        )
 
     def open(self) -> CommandHandle[GuardedTargets]:
         self._release()
         return self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
 
     def close(self, amount: float = 1.0) -> CommandHandle[GuardedTargets]:
-        if not 0.0 <= amount <= 1.0:
-            raise CommandError(f"{self.side} hand: close amount must be within 0..1, got {amount}")
-        goal = np.full(5, OPEN_RAD + amount * (CLOSED_RAD - OPEN_RAD))
-        goal[0] = OPEN_RAD + amount * THUMB_CLOSE_SHARE * (CLOSED_RAD - OPEN_RAD)
+        goal = close_targets(f"{self.side} hand", amount, THUMB_CLOSE_SHARE, OPEN_RAD, CLOSED_RAD)
         return self._command(goal, until_contact=True, description=f"{self.side} hand close {amount:.2f}")
 
     def holding(self) -> str | None:
@@ -96,20 +96,6 @@ class RealHand(Hand):
         self._halt("stopped", cancel=True)
 
     # --- commands ------------------------------------------------------------------------------------------------
-    def _vector(self, targets: npt.ArrayLike | Mapping[str, float]) -> FloatArray:
-        if isinstance(targets, Mapping):
-            unknown = sorted(set(targets) - set(HAND_DOF_NAMES))
-            if unknown:
-                raise CommandError(
-                    f"{self.side} hand has no DoF {', '.join(unknown)}; it has {', '.join(HAND_DOF_NAMES)}"
-                )
-            vector = self.setpoint.copy()
-            for index, name in enumerate(HAND_DOF_NAMES):
-                if name in targets:
-                    vector[index] = float(targets[name])
-            return vector
-        return np.asarray(targets, dtype=float)
-
     def _command(self, goal: FloatArray, until_contact: bool, description: str) -> CommandHandle[GuardedTargets]:
         guarded = self.guard.guard_targets(goal)
         reason = f"e-stop: {self.estop.reason}" if self.estop.engaged else bus_fault([self.bus])

@@ -78,12 +78,6 @@ class ServoMotion:
     def currents_ma(self) -> FloatArray:
         return np.array([servo.current_ma for servo in self.servos])
 
-    def sync_setpoint(self) -> None:
-        """Start from where the servos are (after connect)."""
-        self.setpoint = self.positions()
-        self._goal = self.setpoint.copy()
-        self._start = self.setpoint.copy()
-
     def _blocked(self) -> str | None:
         if self.estop.engaged:
             return f"e-stop: {self.estop.reason}"

@@ -190,12 +190,18 @@ class RealRobot(Robot):
         self._connected = True
 
     def _open_cameras(self) -> dict[str, Camera]:
-        cameras: dict[str, Camera] = {}
-        for name, camera_config in self.config.cameras.items():
-            camera = OpenCvCamera(name, camera_config)
-            camera.open()
-            cameras[name] = camera
-        return cameras
+        """Open every configured camera; when one fails, those already open are closed again."""
+        cameras: dict[str, OpenCvCamera] = {}
+        try:
+            for name, camera_config in self.config.cameras.items():
+                camera = OpenCvCamera(name, camera_config)
+                camera.open()
+                cameras[name] = camera
+        except BaseException:
+            for opened in cameras.values():
+                opened.close()
+            raise
+        return dict(cameras)
 
     def _build_parts(self) -> None:
         config, caps, buses = self.config, self.config.speed_caps, self.buses

@@ -28,6 +28,7 @@ log = logging.getLogger("nicol.speech")
 
 PLAYER_POLL_S = 0.05  # how often the worker looks at the player process (progress, cancellation)
 PLAYER_STOP_TIMEOUT_S = 2.0  # a player that ignores SIGTERM this long is killed
+PLAYER_OVERRUN_S = 10.0  # a player still running this long after the utterance's end is hung: it is ended
 
 SpeakerListener = Callable[[str, str], None]  # (event kind, text): speech_started / _finished / _stopped / _failed
 
@@ -139,17 +140,31 @@ class RealSpeaker(Speaker):
             self._process = process
         started_s = self._now_s()
         self._tell("speech_started", text)
+        hung = False
         while True:
             try:
                 code = process.wait(PLAYER_POLL_S)
                 break
             except subprocess.TimeoutExpired:
+                playing_s = self._now_s() - started_s
+                if playing_s > speech.duration_s + PLAYER_OVERRUN_S:
+                    hung = True
+                    self._end_player()
+                    code = process.wait()  # it was just terminated, or killed
+                    break
                 if speech.duration_s > 0:
-                    handle.set_progress(min(0.99, (self._now_s() - started_s) / speech.duration_s))
+                    handle.set_progress(min(0.99, playing_s / speech.duration_s))
         with self._lock:
             self._process = None
         if handle.done:
             self._tell("speech_stopped", text)
+            return
+        if hung:
+            handle.fail(
+                f"{self.config.player_command[0]} was still playing {PLAYER_OVERRUN_S:.0f} s after the utterance's "
+                "end: it was ended"
+            )
+            self._tell("speech_failed", text)
             return
         if code == 0:
             handle.succeed()

@@ -30,10 +30,9 @@ import numpy.typing as npt
 import pybullet
 
 from nicol.hardware.commands import CommandHandle
-from nicol.hardware.errors import CommandError
 from nicol.hardware.interfaces import Hand
 from nicol.hardware.model.parts import HAND_DOF_NAMES, Side, hand_dof_joints, side_prefix
-from nicol.hardware.safety import GuardedTargets, JointGuard
+from nicol.hardware.safety import GuardedTargets, JointGuard, close_targets, target_vector
 from nicol.hardware.sim.bodies import Transform
 from nicol.hardware.sim.config import GraspConfig
 from nicol.hardware.sim.world import SimWorld
@@ -96,17 +95,18 @@ class SimHand(Hand):
         return self.values.copy()
 
     def set_targets(self, targets: npt.ArrayLike | Mapping[str, float]) -> CommandHandle[GuardedTargets]:
-        return self._command(self._vector(targets), until_contact=False, description=f"{self.side} hand targets")
+        return self._command(
+            target_vector(f"{self.side} hand", HAND_DOF_NAMES, targets, self.values),
+            until_contact=False,
+            description=f"{self.side} hand targets",
+        )
 
     def open(self) -> CommandHandle[GuardedTargets]:
         self.release()
         return self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
 
     def close(self, amount: float = 1.0) -> CommandHandle[GuardedTargets]:
-        if not 0.0 <= amount <= 1.0:
-            raise CommandError(f"{self.side} hand: close amount must be within 0..1, got {amount}")
-        goal = np.full(5, OPEN_RAD + amount * (CLOSED_RAD - OPEN_RAD))
-        goal[0] = OPEN_RAD + amount * THUMB_ABDUCTION_CLOSE * (CLOSED_RAD - OPEN_RAD)
+        goal = close_targets(f"{self.side} hand", amount, THUMB_ABDUCTION_CLOSE, OPEN_RAD, CLOSED_RAD)
         return self._command(goal, until_contact=True, description=f"{self.side} hand close {amount:.2f}")
 
     def holding(self) -> str | None:
@@ -125,20 +125,6 @@ class SimHand(Hand):
             self.world.emit("released", name, f"{self.side} hand")
         self.pulled = False
         self._pull_steps = 0
-
-    def _vector(self, targets: npt.ArrayLike | Mapping[str, float]) -> FloatArray:
-        if isinstance(targets, Mapping):
-            unknown = sorted(set(targets) - set(HAND_DOF_NAMES))
-            if unknown:
-                raise CommandError(
-                    f"{self.side} hand has no DoF {', '.join(unknown)}; it has {', '.join(HAND_DOF_NAMES)}"
-                )
-            vector = self.values.copy()
-            for index, name in enumerate(HAND_DOF_NAMES):
-                if name in targets:
-                    vector[index] = float(targets[name])
-            return vector
-        return np.asarray(targets, dtype=float)
 
     def _command(self, goal: FloatArray, until_contact: bool, description: str) -> CommandHandle[GuardedTargets]:
         guarded = self.guard.guard_targets(goal)

@@ -8,6 +8,7 @@ Joint limits are hard: a result's joints are always within them. Solvers registe
 from __future__ import annotations
 
 import abc
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -62,6 +63,23 @@ class IKResult:
     time_s: float
     solver: str
     notes: dict[str, float] = field(default_factory=dict)
+
+
+def result_from_errors(
+    joints_rad: FloatArray | None,
+    reached: bool,
+    errors: tuple[float, float],
+    iterations: int,
+    time_s: float,
+    solver: str,
+    notes: dict[str, float] | None = None,
+) -> IKResult:
+    """An IKResult from the (position error [m], orientation error [rad]) pair the solvers measure."""
+    position_error_m, orientation_error_rad = errors
+    return IKResult(
+        joints_rad, reached, position_error_m, math.degrees(orientation_error_rad), iterations, time_s, solver,
+        notes or {},
+    )  # fmt: skip
 
 
 class IKSolver(abc.ABC):

@@ -21,8 +21,8 @@ import numpy as np
 import numpy.typing as npt
 
 from nicol.hardware.model.parts import Side
-from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, IKTolerance, register_solver
-from nicol.skills.ik.chain import ArmChain, Goal
+from nicol.skills.ik.base import IKResult, IKTarget, IKTolerance, register_solver, result_from_errors
+from nicol.skills.ik.chain import ChainSolver, Goal, solve_goal
 from nicol.skills.ik.kdl import twist_to_goal
 
 FloatArray = npt.NDArray[np.float64]
@@ -51,7 +51,7 @@ class _Species:
     stalled: int = 0
 
 
-class BioIKSolver(IKSolver):
+class BioIKSolver(ChainSolver):
     """The memetic evolution for one arm; deterministic for the same `rng` seed (budget aside)."""
 
     name = NAME
@@ -63,20 +63,17 @@ class BioIKSolver(IKSolver):
         config: BioIKConfig | None = None,
         clock: Clock = time.perf_counter,
     ) -> None:
-        self.side: Side = side
-        self.rng = rng
+        super().__init__(side, rng, clock)
         self.config = config or BioIKConfig()
-        self.clock = clock
-        self.chain = ArmChain(side)
         self._span = self.chain.upper_rad - self.chain.lower_rad
 
-    def _fitness(self, goal: Goal, position_errors: FloatArray, angles: FloatArray) -> FloatArray:
+    def _fitness(self, position_errors: FloatArray, angles: FloatArray) -> FloatArray:
         fitness: FloatArray = position_errors**2 + (self.config.rotation_scale * angles) ** 2
         return fitness
 
     def _evaluate(self, goal: Goal, genes: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         position_errors, angles = goal.batch_errors(self.chain.batch.forward(genes))
-        return self._fitness(goal, position_errors, angles), position_errors, angles
+        return self._fitness(position_errors, angles), position_errors, angles
 
     def _new_species(self, goal: Goal, seed_rad: FloatArray | None = None) -> _Species:
         genes = self.chain.random_joints(self.rng, self.config.parents)
@@ -117,10 +114,7 @@ class BioIKSolver(IKSolver):
         budget_s: float = 1.0,
         tolerance: IKTolerance | None = None,
     ) -> IKResult:
-        tolerance = tolerance or IKTolerance()
-        if target.side != self.side:
-            raise IKError(f"this solver is for the {self.side} arm, the target is for the {target.side} arm")
-        goal = Goal(self.chain, target)
+        goal, tolerance = solve_goal(self.chain, target, tolerance)
         config = self.config
         start_time = self.clock()
         seed = None if seed_rad is None else np.asarray(seed_rad, dtype=float)
@@ -165,8 +159,7 @@ class BioIKSolver(IKSolver):
     def _result(
         self, joints: FloatArray | None, errors: tuple[float, float], reached: bool, generations: int, start: float
     ) -> IKResult:
-        elapsed = self.clock() - start
-        return IKResult(joints, reached, errors[0], math.degrees(errors[1]), generations, elapsed, NAME)
+        return result_from_errors(joints, reached, errors, generations, self.clock() - start, NAME)
 
 
 register_solver(NAME, lambda side, rng: BioIKSolver(side, rng))

@@ -8,6 +8,8 @@ same table placo and `ChainFK` use), so one pose with its 6 x 8 Jacobian is a fe
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -16,7 +18,7 @@ from scipy.spatial.transform import Rotation
 from nicol.hardware.model.batch_fk import ChainFK, origin_transform
 from nicol.hardware.model.parts import Side, arm_joint_names, arm_tool_frame
 from nicol.hardware.model.table import load_table
-from nicol.skills.ik.base import IKError, IKTarget, IKTolerance
+from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, IKTolerance, result_from_errors
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -125,6 +127,10 @@ class ArmChain:
         joints: FloatArray = rng.uniform(self.lower_rad, self.upper_rad, size=shape)
         return joints
 
+    def start_joints(self, seed_rad: npt.ArrayLike | None, rng: np.random.Generator) -> FloatArray:
+        """Where a solve starts: the caller's seed forced into the limits, or uniform random joints."""
+        return self.clip(seed_rad) if seed_rad is not None else self.random_joints(rng)
+
 
 class Goal:
     """A checked target in the solver's terms: position, rotation matrix (None for position-only)."""
@@ -160,6 +166,97 @@ class Goal:
         return position_error_m <= tolerance.position_m and (
             self.rotation is None or math.degrees(orientation_error_rad) <= tolerance.orientation_deg
         )
+
+
+class ChainSolver(IKSolver):
+    """A solver on one arm's `ArmChain`; the generator and the clock are injected so a seed gives the same run."""
+
+    def __init__(
+        self,
+        side: Side,
+        rng: np.random.Generator,
+        clock: Callable[[], float] = time.perf_counter,
+        active_joints: int = 8,
+    ) -> None:
+        self.side: Side = side
+        self.rng = rng
+        self.clock = clock
+        self.chain = ArmChain(side, active_joints)
+
+
+def solve_goal(chain: ArmChain, target: IKTarget, tolerance: IKTolerance | None) -> tuple[Goal, IKTolerance]:
+    """What every solve starts from: the checked goal and the tolerance (the paper's criterion when None)."""
+    if target.side != chain.side:
+        raise IKError(f"this solver is for the {chain.side} arm, the target is for the {target.side} arm")
+    return Goal(chain, target), tolerance or IKTolerance()
+
+
+class RestartSearch:
+    """The bookkeeping of a solve that restarts from random joints until the tolerance is met or the budget ends.
+
+    `check` measures each candidate and keeps the closest, so a solve that runs out of time still reports how near
+    it came; results carry the iterations and attempts the solver counted here.
+    """
+
+    def __init__(
+        self,
+        solver: str,
+        chain: ArmChain,
+        goal: Goal,
+        tolerance: IKTolerance,
+        clock: Callable[[], float],
+        budget_s: float,
+    ) -> None:
+        self.solver = solver
+        self.chain = chain
+        self.goal = goal
+        self.tolerance = tolerance
+        self.clock = clock
+        self.budget_s = budget_s
+        self.started_s = clock()
+        self.iterations = 0
+        self.attempts = 0
+        self.best_errors: tuple[float, float] = (math.inf, math.inf)
+
+    def check(self, joints_rad: FloatArray) -> IKResult | None:
+        """The reached result when `joints_rad` meet the tolerance, else None (after noting how close they came)."""
+        errors = self.goal.errors(*self.chain.pose(joints_rad))
+        self.best_errors = min(self.best_errors, errors)
+        if not self.goal.meets(*errors, self.tolerance):
+            return None
+        return self._result(joints_rad, True, errors)
+
+    def run(
+        self,
+        start_rad: FloatArray,
+        attempt: Callable[[FloatArray], tuple[FloatArray, int]],
+        rng: np.random.Generator,
+    ) -> IKResult:
+        """`attempt(start) -> (joints, iterations)` from `start_rad`, then from uniform random joints, until one
+        meets the tolerance or the budget ends."""
+        start = start_rad
+        while True:
+            self.attempts += 1
+            joints, used = attempt(start)
+            self.iterations += used
+            reached = self.check(joints)
+            if reached is not None:
+                return reached
+            if self.out_of_time():
+                return self.missed()
+            start = self.chain.random_joints(rng)
+
+    def out_of_time(self) -> bool:
+        return self.clock() - self.started_s >= self.budget_s
+
+    def missed(self) -> IKResult:
+        """The result of a solve whose budget ended: no joints, the closest errors seen."""
+        return self._result(None, False, self.best_errors)
+
+    def _result(self, joints_rad: FloatArray | None, reached: bool, errors: tuple[float, float]) -> IKResult:
+        elapsed_s = self.clock() - self.started_s
+        notes = {"attempts": float(self.attempts)}
+        return result_from_errors(joints_rad, reached, errors, self.iterations, elapsed_s, self.solver, notes)
 
 
 def rotation_angle_rad(relative: FloatArray) -> float:

@@ -28,8 +28,8 @@ import numpy as np
 import numpy.typing as npt
 
 from nicol.hardware.model.parts import Side
-from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, IKTolerance, register_solver
-from nicol.skills.ik.chain import ArmChain, Goal
+from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, register_solver
+from nicol.skills.ik.chain import ArmChain, ChainSolver, Goal, solve_goal
 from nicol.skills.ik.refine import refine_slsqp
 
 FloatArray = npt.NDArray[np.float64]
@@ -206,7 +206,7 @@ def _run_task(task: _Task) -> _Outcome:
     )
 
 
-class GAIKPySolver(IKSolver):
+class GAIKPySolver(ChainSolver):
     """GAIKPy for one arm. With `workers` > 1 a persistent process pool runs the niches; `close()` ends it."""
 
     name = NAME
@@ -219,11 +219,8 @@ class GAIKPySolver(IKSolver):
         clock: Clock = time.perf_counter,
         active_joints: int = 8,
     ) -> None:
-        self.side: Side = side
-        self.rng = rng
+        super().__init__(side, rng, clock, active_joints)
         self.config = config or GAIKPyConfig()
-        self.clock = clock
-        self.chain = ArmChain(side, active_joints)
         self._pool: multiprocessing.pool.Pool | None = None
         self._stop: multiprocessing.synchronize.Event | None = None
 
@@ -248,10 +245,7 @@ class GAIKPySolver(IKSolver):
         budget_s: float = 1.0,
         tolerance: IKTolerance | None = None,
     ) -> IKResult:
-        tolerance = tolerance or IKTolerance()
-        if target.side != self.side:
-            raise IKError(f"this solver is for the {self.side} arm, the target is for the {target.side} arm")
-        goal = Goal(self.chain, target)
+        goal, tolerance = solve_goal(self.chain, target, tolerance)
         seed = None if seed_rad is None else np.asarray(seed_rad, dtype=float)
         start = self.clock()
         if self.config.workers == 1:

@@ -18,8 +18,8 @@ import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from nicol.hardware.model.parts import Side
-from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, IKTolerance, register_solver
-from nicol.skills.ik.chain import ArmChain, Goal
+from nicol.skills.ik.base import IKResult, IKTarget, IKTolerance, register_solver
+from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, solve_goal
 
 FloatArray = npt.NDArray[np.float64]
 Clock = Callable[[], float]
@@ -53,7 +53,7 @@ def component_eps(tolerance: IKTolerance) -> float:
     return min(KDL_EPS, norm_bound)
 
 
-class KDLSolver(IKSolver):
+class KDLSolver(ChainSolver):
     """KDL's NR_JL with random restarts until the budget; deterministic for the same `rng` seed (budget aside)."""
 
     name = NAME
@@ -65,11 +65,8 @@ class KDLSolver(IKSolver):
         max_iterations: int = KDL_MAX_ITERATIONS,
         clock: Clock = time.perf_counter,
     ) -> None:
-        self.side: Side = side
-        self.rng = rng
+        super().__init__(side, rng, clock)
         self.max_iterations = max_iterations
-        self.clock = clock
-        self.chain = ArmChain(side)
 
     def _attempt(self, goal: Goal, start_rad: FloatArray, eps: float) -> tuple[FloatArray, int]:
         q = self.chain.clip(start_rad)
@@ -89,28 +86,12 @@ class KDLSolver(IKSolver):
         budget_s: float = 1.0,
         tolerance: IKTolerance | None = None,
     ) -> IKResult:
-        tolerance = tolerance or IKTolerance()
-        if target.side != self.side:
-            raise IKError(f"this solver is for the {self.side} arm, the target is for the {target.side} arm")
-        goal = Goal(self.chain, target)
+        goal, tolerance = solve_goal(self.chain, target, tolerance)
         eps = component_eps(tolerance)
-        start_time = self.clock()
-        start = self.chain.clip(seed_rad) if seed_rad is not None else self.chain.random_joints(self.rng)
-        iterations = attempts = 0
-        best: tuple[float, float] = (math.inf, math.inf)
-        while True:
-            attempts += 1
-            q, used = self._attempt(goal, start, eps)
-            iterations += used
-            errors = goal.errors(*self.chain.pose(q))
-            best = min(best, errors)
-            if goal.meets(*errors, tolerance):
-                return IKResult(q, True, errors[0], math.degrees(errors[1]), iterations, self.clock() - start_time,
-                                NAME, {"attempts": float(attempts)})  # fmt: skip
-            if self.clock() - start_time >= budget_s:
-                return IKResult(None, False, best[0], math.degrees(best[1]), iterations, self.clock() - start_time,
-                                NAME, {"attempts": float(attempts)})  # fmt: skip
-            start = self.chain.random_joints(self.rng)
+        search = RestartSearch(NAME, self.chain, goal, tolerance, self.clock, budget_s)
+        return search.run(
+            self.chain.start_joints(seed_rad, self.rng), lambda start: self._attempt(goal, start, eps), self.rng
+        )
 
 
 register_solver(NAME, lambda side, rng: KDLSolver(side, rng))

@@ -8,7 +8,6 @@ goal (a local optimum against the limits) starts again from uniform random joint
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 
@@ -18,8 +17,8 @@ import placo
 
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import Side
-from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, IKTolerance, register_solver
-from nicol.skills.ik.chain import ArmChain, Goal
+from nicol.skills.ik.base import IKResult, IKTarget, IKTolerance, register_solver
+from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, solve_goal
 
 FloatArray = npt.NDArray[np.float64]
 Clock = Callable[[], float]
@@ -29,16 +28,13 @@ MAX_STEPS_PER_ATTEMPT = 200
 STALL_STEP_RAD = 1e-9  # a step smaller than this (max over joints) means the QP has converged
 
 
-class PlacoSolver(IKSolver):
+class PlacoSolver(ChainSolver):
     """One placo robot per solver; the frame task's target is reset for each solve."""
 
     name = NAME
 
     def __init__(self, side: Side, rng: np.random.Generator, clock: Clock = time.perf_counter) -> None:
-        self.side: Side = side
-        self.rng = rng
-        self.clock = clock
-        self.chain = ArmChain(side)
+        super().__init__(side, rng, clock)
         self.kinematics = Kinematics()
         self.robot = self.kinematics.robot
         self.solver = placo.KinematicsSolver(self.robot)
@@ -81,37 +77,27 @@ class PlacoSolver(IKSolver):
         budget_s: float = 1.0,
         tolerance: IKTolerance | None = None,
     ) -> IKResult:
-        tolerance = tolerance or IKTolerance()
-        if target.side != self.side:
-            raise IKError(f"this solver is for the {self.side} arm, the target is for the {target.side} arm")
-        goal = Goal(self.chain, target)
+        goal, tolerance = solve_goal(self.chain, target, tolerance)
         self._use_goal(goal)
-        start_time = self.clock()
-        start = self.chain.clip(seed_rad) if seed_rad is not None else self.chain.random_joints(self.rng)
-        steps = attempts = 0
-        best: tuple[float, float] = (math.inf, math.inf)
+        search = RestartSearch(NAME, self.chain, goal, tolerance, self.clock, budget_s)
+        start = self.chain.start_joints(seed_rad, self.rng)
         while True:
-            attempts += 1
+            search.attempts += 1
             self._set_arm(start)
             previous = start
             for _ in range(MAX_STEPS_PER_ATTEMPT):
                 self.solver.solve(True)
                 self.robot.update_kinematics()
-                steps += 1
+                search.iterations += 1
                 q = self.chain.clip(self._arm())
-                errors = goal.errors(*self.chain.pose(q))
-                best = min(best, errors)
-                if goal.meets(*errors, tolerance):
-                    elapsed = self.clock() - start_time
-                    return IKResult(q, True, errors[0], math.degrees(errors[1]), steps, elapsed, NAME,
-                                    {"attempts": float(attempts)})  # fmt: skip
-                if np.max(np.abs(q - previous)) < STALL_STEP_RAD or self.clock() - start_time >= budget_s:
+                reached = search.check(q)
+                if reached is not None:
+                    return reached
+                if np.max(np.abs(q - previous)) < STALL_STEP_RAD or search.out_of_time():
                     break
                 previous = q
-            if self.clock() - start_time >= budget_s:
-                elapsed = self.clock() - start_time
-                return IKResult(None, False, best[0], math.degrees(best[1]), steps, elapsed, NAME,
-                                {"attempts": float(attempts)})  # fmt: skip
+            if search.out_of_time():
+                return search.missed()
             start = self.chain.random_joints(self.rng)
 
 

@@ -9,7 +9,6 @@ budget ends.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 
@@ -21,8 +20,8 @@ from pybullet_utils.bullet_client import BulletClient
 from nicol.hardware.model.parts import Side
 from nicol.hardware.model.urdf import cached_urdf_path
 from nicol.hardware.native_output import quiet_native_output
-from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, IKTolerance, register_solver
-from nicol.skills.ik.chain import ArmChain, Goal
+from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, register_solver
+from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, solve_goal
 
 FloatArray = npt.NDArray[np.float64]
 Clock = Callable[[], float]
@@ -32,16 +31,13 @@ MAX_ITERATIONS = 200  # pybullet's default is 20; more lets it converge on an 8-
 RESIDUAL_THRESHOLD = 1e-6
 
 
-class PyBulletSolver(IKSolver):
+class PyBulletSolver(ChainSolver):
     """pybullet's IK for one arm; the client is closed by `close()` (or when the solver is collected)."""
 
     name = NAME
 
     def __init__(self, side: Side, rng: np.random.Generator, clock: Clock = time.perf_counter) -> None:
-        self.side: Side = side
-        self.rng = rng
-        self.clock = clock
-        self.chain = ArmChain(side)
+        super().__init__(side, rng, clock)
         with quiet_native_output((1, 2)):
             self.client = BulletClient(pybullet.DIRECT)
             self.body = self.client.loadURDF(str(cached_urdf_path(for_physics=True)), useFixedBase=True)
@@ -96,25 +92,13 @@ class PyBulletSolver(IKSolver):
         budget_s: float = 1.0,
         tolerance: IKTolerance | None = None,
     ) -> IKResult:
-        tolerance = tolerance or IKTolerance()
-        if target.side != self.side:
-            raise IKError(f"this solver is for the {self.side} arm, the target is for the {target.side} arm")
-        goal = Goal(self.chain, target)
-        start_time = self.clock()
-        start = self.chain.clip(seed_rad) if seed_rad is not None else self.chain.random_joints(self.rng)
-        attempts = 0
-        best: tuple[float, float] = (math.inf, math.inf)
-        while True:
-            attempts += 1
-            q = self._attempt(goal, start, target)
-            errors = goal.errors(*self.chain.pose(q))
-            best = min(best, errors)
-            elapsed = self.clock() - start_time
-            if goal.meets(*errors, tolerance):
-                return IKResult(q, True, errors[0], math.degrees(errors[1]), attempts, elapsed, NAME)
-            if elapsed >= budget_s:
-                return IKResult(None, False, best[0], math.degrees(best[1]), attempts, elapsed, NAME)
-            start = self.chain.random_joints(self.rng)
+        goal, tolerance = solve_goal(self.chain, target, tolerance)
+        search = RestartSearch(NAME, self.chain, goal, tolerance, self.clock, budget_s)
+        return search.run(
+            self.chain.start_joints(seed_rad, self.rng),
+            lambda start: (self._attempt(goal, start, target), 1),  # one pybullet call per attempt
+            self.rng,
+        )
 
 
 register_solver(NAME, lambda side, rng: PyBulletSolver(side, rng))

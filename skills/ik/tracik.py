@@ -20,8 +20,8 @@ import pytracik
 
 from nicol.hardware.model.parts import Side
 from nicol.hardware.model.urdf import build_urdf
-from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, IKTolerance, register_solver
-from nicol.skills.ik.chain import ArmChain, Goal
+from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, register_solver, result_from_errors
+from nicol.skills.ik.chain import ChainSolver, solve_goal
 from nicol.skills.ik.kdl import component_eps
 
 FloatArray = npt.NDArray[np.float64]
@@ -31,16 +31,13 @@ NAME = "trac-ik"
 BASE_LINK = "world"
 
 
-class TracIKSolver(IKSolver):
+class TracIKSolver(ChainSolver):
     """TRAC-IK's Speed mode. Its random restarts use TRAC-IK's own generator, so answers vary from run to run."""
 
     name = NAME
 
     def __init__(self, side: Side, rng: np.random.Generator, clock: Clock = time.perf_counter) -> None:
-        self.side: Side = side
-        self.rng = rng
-        self.clock = clock
-        self.chain = ArmChain(side)
+        super().__init__(side, rng, clock)
         self._urdf = build_urdf()
         self._solvers: dict[tuple[float, float], object] = {}
 
@@ -64,14 +61,11 @@ class TracIKSolver(IKSolver):
         budget_s: float = 1.0,
         tolerance: IKTolerance | None = None,
     ) -> IKResult:
-        tolerance = tolerance or IKTolerance()
-        if target.side != self.side:
-            raise IKError(f"this solver is for the {self.side} arm, the target is for the {target.side} arm")
-        goal = Goal(self.chain, target)
+        goal, tolerance = solve_goal(self.chain, target, tolerance)
         if target.orientation_xyzw is None:
             raise IKError("trac-ik solves full poses only: give the target an orientation")
         solver = self._solver(budget_s, component_eps(tolerance))
-        seed = self.chain.clip(seed_rad) if seed_rad is not None else self.chain.random_joints(self.rng)
+        seed = self.chain.start_joints(seed_rad, self.rng)
         norm = float(np.linalg.norm(target.orientation_xyzw))
         qx, qy, qz, qw = (value / norm for value in target.orientation_xyzw)
         x, y, z = target.position_m
@@ -81,9 +75,9 @@ class TracIKSolver(IKSolver):
         if answer[0] < 0:
             return IKResult(None, False, math.inf, math.inf, 1, elapsed, NAME)
         joints = self.chain.clip(answer[1:])
-        position_error, angle = goal.errors(*self.chain.pose(joints))
-        reached = goal.meets(position_error, angle, tolerance)
-        return IKResult(joints if reached else None, reached, position_error, math.degrees(angle), 1, elapsed, NAME)
+        errors = goal.errors(*self.chain.pose(joints))
+        reached = goal.meets(*errors, tolerance)
+        return result_from_errors(joints if reached else None, reached, errors, 1, elapsed, NAME)
 
 
 register_solver(NAME, lambda side, rng: TracIKSolver(side, rng))

@@ -63,6 +63,7 @@ def _run(commands: int) -> list[tuple[float, int]]:
         for _ in range(commands):
             robot.clock.advance(0.02)
         assert move.status in (CommandStatus.RUNNING, CommandStatus.SUCCEEDED)
+        robot.emulated_time.settle()  # the last tick's goals are sent, but maybe not served yet
         servo = robot.nicol.servo("r_joint4")
         return [(write.time_s, write.value) for write in servo.goal_writes()]
 

@@ -80,9 +80,8 @@ def test_no_goal_outside_limits_or_above_the_speed_cap(
 ) -> None:
     robot = build_emulated_robot()
     with robot:
-        with contextlib.suppress(
-            CommandError
-        ):  # a command refused outright sends nothing; nothing may be out of bounds
+        # A command refused outright sends nothing; nothing may be out of bounds.
+        with contextlib.suppress(CommandError):
             _drive(robot, commands)
         guard, hand_guard = robot.real_arms["right"].guard, robot.real_hands["right"].guard
         caps = robot.config.speed_caps

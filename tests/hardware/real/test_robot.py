@@ -8,7 +8,9 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
@@ -26,7 +28,8 @@ from nicol.hardware.emulated.robot import (
 from nicol.hardware.errors import CommandError
 from nicol.hardware.interfaces import RobotEvent
 from nicol.hardware.model.parts import HAND_DOF_NAMES, arm_joint_names
-from nicol.hardware.real.config import BusConfig
+from nicol.hardware.real.camera import CameraError, OpenCvCamera
+from nicol.hardware.real.config import BusConfig, CameraDeviceConfig
 from nicol.hardware.real.control_tables import PH54_200_S500_R, RH8D_ACTUATOR
 from nicol.hardware.real.dynamixel_bus import BusPortError
 from nicol.hardware.real.face_board import FaceBoard
@@ -155,6 +158,7 @@ def test_software_estop_stops_everything_within_one_tick(robot: EmulatedRobot) -
     assert arm_move.status is CommandStatus.FAILED and "e-stop: test stop" in arm_move.reason
     assert head_move.status is CommandStatus.FAILED
     servos = right_arm_servos(robot)
+    robot.emulated_time.settle()  # what the stopping tick sent is counted before the check
     writes = [len(servo.goal_writes()) for servo in servos]
     robot.clock.advance(PERIOD_S)  # the servos finish the step they were given
     held = emulated_positions(servos)
@@ -343,5 +347,42 @@ def test_a_missing_port_is_named_and_nothing_stays_open() -> None:
             robot.connect()
         assert not robot.is_connected
         assert all(not bus.bus.is_open for bus in robot.buses.values())
+    finally:
+        nicol.stop()
+
+
+def test_a_camera_that_fails_to_open_closes_the_ones_already_open(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    video = tmp_path / "eye.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (32, 24))
+    writer.write(np.zeros((24, 32, 3), dtype=np.uint8))
+    writer.release()
+    closed: list[str] = []
+    real_close = OpenCvCamera.close
+
+    def recording_close(camera: OpenCvCamera) -> None:
+        closed.append(camera.name)
+        real_close(camera)
+
+    monkeypatch.setattr(OpenCvCamera, "close", recording_close)
+    nicol = EmulatedNicol().start()
+    try:
+        config = nicol.config
+        cameras = {
+            "left_eye": CameraDeviceConfig(device=str(video), width_px=32, height_px=24),
+            "right_eye": CameraDeviceConfig(device="/dev/nicol-camera-missing"),
+        }
+        robot = RealRobot(
+            config.model_copy(update={"cameras": cameras}),
+            speaker=TimedSpeaker(nicol.time),
+            human_sensor=EmptyRoom(nicol.time),
+            face_board=FaceBoard(config.face_board_port, reset_wait_s=0.0),
+            time_source=EmulatedTimeSource(nicol.time),
+        )
+        with pytest.raises(CameraError, match="camera right_eye: cannot open device"):
+            robot.connect()
+        assert closed == ["left_eye"] and not robot.is_connected
+        assert all(not bus.bus.is_open for bus in robot.buses.values()) and not robot.face_board.is_connected
     finally:
         nicol.stop()

@@ -7,8 +7,16 @@ import pytest
 
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import SIDES, Side
-from nicol.skills.ik.base import IKError, IKTarget
-from nicol.skills.ik.chain import ArmChain, Goal, TargetRefusedError, check_target, rotation_angle_rad
+from nicol.skills.ik.base import IKError, IKTarget, IKTolerance
+from nicol.skills.ik.chain import (
+    ArmChain,
+    Goal,
+    RestartSearch,
+    TargetRefusedError,
+    check_target,
+    rotation_angle_rad,
+    solve_goal,
+)
 
 
 @pytest.fixture(scope="module")
@@ -66,3 +74,29 @@ def test_malformed_targets_are_refused(
 ) -> None:
     with pytest.raises(TargetRefusedError, match=message):
         check_target(ArmChain("right"), IKTarget("right", position, orientation))
+
+
+def test_a_restart_search_reports_the_closest_try_when_the_budget_ends() -> None:
+    chain = ArmChain("right")
+    goal = Goal(chain, IKTarget("right", (2.5, -2.0, 1.0)))  # far out of reach
+    ticks = iter(range(100))  # every look at the clock is one second later
+    search = RestartSearch("test", chain, goal, IKTolerance(), lambda: float(next(ticks)), budget_s=3.0)
+    starts: list[np.ndarray] = []
+
+    def attempt(start_rad: np.ndarray) -> tuple[np.ndarray, int]:
+        starts.append(start_rad.copy())
+        return start_rad, 2
+
+    result = search.run(np.zeros(8), attempt, np.random.default_rng(0))
+    assert not result.reached and result.joints_rad is None and result.solver == "test"
+    assert len(starts) == 3 and np.array_equal(starts[0], np.zeros(8))  # the given start, then random restarts
+    assert result.position_error_m == min(goal.errors(*chain.pose(start))[0] for start in starts)
+    assert result.iterations == 6 and result.notes == {"attempts": 3.0} and result.time_s == 4.0
+
+
+def test_a_solve_for_the_other_arm_is_refused_and_the_tolerance_defaults() -> None:
+    chain = ArmChain("left")
+    with pytest.raises(IKError, match="this solver is for the left arm, the target is for the right arm"):
+        solve_goal(chain, IKTarget("right", (0.5, -0.3, 1.0)), None)
+    _, tolerance = solve_goal(chain, IKTarget("left", (0.5, 0.3, 1.0)), None)
+    assert tolerance == IKTolerance()
