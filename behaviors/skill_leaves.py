@@ -212,6 +212,11 @@ class RetractLeaf(ActionLeaf[ArmParams]):
         return self.context.skills.motion.retract(_side(params))
 
 
+class ParkLeaf(ActionLeaf[ArmParams]):
+    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+        return self.context.skills.motion.park(_side(params))
+
+
 class LiftLeaf(ActionLeaf[LiftParams]):
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         return self.context.skills.motion.lift(_side(params), float(params["height_m"]))
@@ -302,6 +307,8 @@ def register(registry: NodeRegistry) -> None:
                  _leaf(PlaceLeaf), requires=arms | hands, cue="motion"),
         NodeSpec("release", "leaf", "Open the hand and draw it back.", ArmParams, _leaf(ReleaseLeaf),
                  requires=arms | hands, shorthand="arm"),
+        NodeSpec("park", "leaf", "Move the arm back to its park pose, out of the way and out of view.", ArmParams,
+                 _leaf(ParkLeaf), requires=arms, shorthand="arm"),
         NodeSpec("lift", "leaf", "Raise the hand straight up.", LiftParams, _leaf(LiftLeaf), requires=arms,
                  shorthand="arm"),
         NodeSpec("retract", "leaf", "Draw the hand straight back along the palm's normal.", ArmParams,

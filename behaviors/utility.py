@@ -6,6 +6,7 @@ import operator
 from collections.abc import Callable, Sequence
 from typing import Any, Literal
 
+import numpy as np
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 from pydantic import Field, model_validator
@@ -44,6 +45,12 @@ class CheckParams(NodeParams):
     value: Any = Field(description="what to test, usually `$key`")
     op: Comparison = Field("==", description="comparison")
     against: Any = Field(True, description="the other side of the comparison (a value or `$key`)")
+
+
+class NearParams(NodeParams):
+    a: Any = Field(description="a point [x, y] or [x, y, z] [m], usually `$key`")
+    b: Any = Field(description="the other point, the same size")
+    within_m: float = Field(0.01, gt=0, description="how close counts [m]")
 
 
 class FailParams(NodeParams):
@@ -120,6 +127,20 @@ def _check(label: str, params: CheckParams, children: Sequence[Behaviour]) -> Be
     return Instant(label, act)
 
 
+def _near(label: str, params: NearParams, children: Sequence[Behaviour]) -> Behaviour:
+    def act(node: ContextNode) -> tuple[Status, str]:
+        try:
+            a = np.asarray(resolve(params.a, node.context.blackboard), dtype=float)
+            b = np.asarray(resolve(params.b, node.context.blackboard), dtype=float)
+            distance_m = float(np.linalg.norm(a - b))
+        except (TypeError, ValueError):
+            return Status.FAILURE, f"cannot measure between {params.a!r} and {params.b!r}"
+        holds = distance_m <= params.within_m
+        return (Status.SUCCESS if holds else Status.FAILURE), f"{distance_m * 1000:.1f} mm apart"
+
+    return Instant(label, act)
+
+
 def _succeed(label: str, params: SucceedParams, children: Sequence[Behaviour]) -> Behaviour:
     return Instant(label, lambda node: (Status.SUCCESS, "done"))
 
@@ -158,6 +179,7 @@ def register(registry: NodeRegistry) -> None:
                  extra_writes=lambda params: [params.key], extra_reads=lambda params: [params.key]),
         NodeSpec("check", "leaf", "Succeed when a comparison holds, fail otherwise (a condition).", CheckParams,
                  _check),
+        NodeSpec("near", "leaf", "Succeed when two points are within a distance (a condition).", NearParams, _near),
         NodeSpec("succeed", "leaf", "Succeed at once.", SucceedParams, _succeed),
         NodeSpec("fail", "leaf", "Fail at once, with a reason.", FailParams, _fail, shorthand="reason"),
         NodeSpec("note", "leaf", "Write a line to the study log.", NoteParams, _note, shorthand="message"),

@@ -3,15 +3,18 @@
 #   nicol-app run scenarios/guided_grasp.yaml
 scenario: guided grasp
 description: >
-  Each round NICOL asks the person to put the cup on the table in front of it, waits until it sees the cup, looks at
-  it, picks it up and says so with a happy face, then puts it back on its left. When the cup is out of reach it
-  looks sad and asks the person to move it closer. The number of rounds comes from the blackboard.
+  Each round NICOL asks the person to put the cup on the table in front of it, waits until it sees the cup standing
+  somewhere new, looks at it, picks it up and says so with a happy face, then puts it back down where it was. When
+  the cup is out of reach it looks sad and asks the person to move it closer. The number of rounds comes from the
+  blackboard.
 tick_rate_hz: 20
 max_sim_time_s: 300
 seed: 0
+skills:
+  vision_pipeline: colour   # the colour detector + MLP: the most accurate shipped locator
 blackboard:
   rounds: 2
-  put_back_at: [0.45, 0.12]   # where NICOL puts the cup after each round [m, table x y]
+  last_position: [0.45, 0.12]   # where the cup stood last [m, table x y]: it starts out of NICOL's view, on its left
 
 world:
   objects:
@@ -19,33 +22,43 @@ world:
        mass_kg: 0.12}
   person:
     script:
-      # Round 1: the cup goes down within reach.
+      # Round 1: the cup goes down within reach (lifted over the table, set down, hand back).
       - {action: move_hand, robot_says: put the cup, to_m: [0.45, 0.12, 0.87]}
       - {action: grab}
+      - {action: move_hand, to_m: [0.45, 0.12, 0.95]}
+      - {action: move_hand, to_m: [0.55, -0.30, 0.95]}
       - {action: move_hand, to_m: [0.55, -0.30, 0.875]}
       - {action: release}
       - {action: withdraw}
-      # Round 2: first too far away, then closer when asked.
-      - {action: move_hand, robot_says: put the cup, to_m: [0.45, 0.12, 0.87]}
+      # Round 2: from where NICOL put it down, first too far away, then closer when asked.
+      - {action: move_hand, robot_says: put the cup, to_m: [0.55, -0.30, 0.87]}
       - {action: grab}
+      - {action: move_hand, to_m: [0.55, -0.30, 0.95]}
+      - {action: move_hand, to_m: [0.92, -0.80, 0.95]}
       - {action: move_hand, to_m: [0.92, -0.80, 0.875]}
       - {action: release}
       - {action: withdraw}
       - {action: move_hand, robot_says: closer, to_m: [0.92, -0.80, 0.87]}
       - {action: grab}
-      - {action: move_hand, to_m: [0.60, -0.40, 0.875]}
+      - {action: move_hand, to_m: [0.92, -0.80, 0.95]}
+      - {action: move_hand, to_m: [0.52, -0.36, 0.95]}
+      - {action: move_hand, to_m: [0.52, -0.36, 0.875]}
       - {action: release}
       - {action: withdraw}
 
 subtrees:
   wait_until_seen:
-    name: wait until I see the cup
+    name: wait until I see the cup standing still somewhere new
     retry:
       attempts: 120
       child:
         sequence:
           - wait: 0.5
+          - locate: {object: grasp_object, output: first_look}
+          - wait: 0.5
           - locate: {object: grasp_object, output: object_position}
+          - near: {a: $first_look, b: $object_position, within_m: 0.01}
+          - inverter: {child: {near: {a: $object_position, b: $last_position, within_m: 0.05}}}
 
   pick_it_up:
     sequence:
@@ -53,13 +66,16 @@ subtrees:
       - pick_up: {arm: right, object: grasp_object, at: $object_position}
       - show_expression: happiness
       - say: Got it, thank you!
-      - place: {arm: right, object: grasp_object, to: $put_back_at}
+      - place: {arm: right, object: grasp_object, to: $object_position}
+      - set: {key: last_position, value: $object_position}
+      - park: right
 
   missed:
     sequence:
       - show_expression: sadness
       - say: Oops, I missed it. Let me look again.
       - release: right
+      - park: right
       - fail: missed the cup
 
   too_far:

@@ -9,6 +9,8 @@ description: >
 tick_rate_hz: 20
 max_sim_time_s: 180
 seed: 0
+skills:
+  vision_pipeline: colour   # the colour detector + MLP: the most accurate shipped locator
 
 world:
   objects:
@@ -47,6 +49,7 @@ subtrees:
               - say: Oh no, it slipped. Let me try again.
           - say: I could not pick it up. Let me try again.
       - release: right
+      - park: right
       - fail: the pick-up did not work
 
   offer:
@@ -95,8 +98,10 @@ tree:
             - release: right
             - show_expression: happiness
             - say: Thank you!
+            - park: right
         - sequence:
             - show_expression: sadness
             - say: Never mind, I will put it back.
             - place: {arm: right, object: grasp_object, to: $object_position}
+            - park: right
             - fail: the person did not take the object

@@ -56,6 +56,12 @@ POINTING_MIN_HEIGHT_M = 0.15  # a pointing hand stays this far above the table t
 POINTING_TOLERANCE = IKTolerance(0.02, 8.0)  # pointing needs the direction, not millimetres
 
 
+# Where the arms start: raised forward, the hand above the table's far half, clear of the eyes' view of the table.
+PARK_RAD: dict[Side, tuple[float, ...]] = {
+    "right": (1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    "left": (-1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+}
+
 DEFAULT_HANDOVER_XYZ_M: dict[Side, tuple[float, float, float]] = {
     "right": (0.62, -0.25, 1.05),
     "left": (0.62, 0.25, 1.05),
@@ -79,11 +85,15 @@ class MotionConfig(BaseModel):
     grasp_clearance_m: float = Field(0.003, ge=0, description="gap between palm and object when reached [m]")
     lift_m: float = Field(0.10, gt=0, le=0.4, description="how far lift raises the hand [m]")
     retract_m: float = Field(0.12, gt=0, le=0.4, description="how far retract draws the hand back [m]")
+    via_lift_m: float = Field(0.20, gt=0, le=0.4, description="how high a reach goes when the direct path is blocked")
     pointing_reach_m: float = Field(0.45, gt=0.1, le=0.8, description="hand distance from the shoulder when pointing")
     ik_solver: str = Field("gaikpy", description="IK solver for goals")
     ik_budget_s: float = Field(1.0, gt=0, description="time per IK solve [s]")
     ik_position_m: float = Field(0.002, gt=0, description="IK position tolerance for motion goals [m]")
     ik_orientation_deg: float = Field(2.0, gt=0, description="IK orientation tolerance for motion goals [deg]")
+    park_rad: dict[Side, tuple[float, ...]] = Field(
+        default_factory=lambda: dict(PARK_RAD), description="joint values `park` returns an arm to [rad]"
+    )
     handover_xyz_m: dict[Side, tuple[float, float, float]] = Field(
         default_factory=lambda: dict(DEFAULT_HANDOVER_XYZ_M),
         description="where a hand offers an object when no person is seen [m, world]",
@@ -268,9 +278,45 @@ class MotionSkills:
             start = self.robot.arms[side].read_positions()
             at_pre = self._solve(side, pre_grasp, start, "the pre-grasp pose")
             line = self._straight(side, at_pre, pre_grasp, final)
-            return self._trajectory(side, [start, at_pre, *line])
+            try:
+                return self._trajectory(side, [start, at_pre, *line])
+            except MotionError as direct:
+                # The straight joint path dips the hand or hits the body: go up, across above the goal, then down.
+                try:
+                    via = self._via_above(side, start, pre_grasp)
+                except MotionError:
+                    raise direct from None
+                return self._trajectory(side, [start, *via, at_pre, *line])
 
         return plan, what
+
+    def _via_above(self, side: Side, start: FloatArray, pre_grasp: FloatArray) -> list[FloatArray]:
+        """Joints that raise the hand by `via_lift_m` where it is, then carry it to above the pre-grasp pose."""
+        here = pose_matrix(*self.chains[side].pose(start))
+        up = here.copy()
+        up[2, 3] += self.config.via_lift_m
+        above = pre_grasp.copy()
+        above[2, 3] += self.config.via_lift_m
+        at_up = self._solve(side, up, start, "the lifted pose on the way")
+        return [at_up, self._solve(side, above, at_up, "the pose above the pre-grasp pose")]
+
+    def park(self, side: Side) -> SkillAction[FloatArray]:
+        """Back to the park pose, out of the person's way and the eyes' view; up first if the direct path is blocked."""
+
+        def plan() -> JointTrajectory:
+            start = self.robot.arms[side].read_positions()
+            goal = np.array(self.config.park_rad[side], dtype=float)
+            try:
+                return self._trajectory(side, [start, goal])
+            except MotionError as direct:
+                here = pose_matrix(*self.chains[side].pose(start))
+                here[2, 3] += self.config.via_lift_m
+                try:
+                    return self._trajectory(side, [start, self._solve(side, here, start, "the lifted pose"), goal])
+                except MotionError:
+                    raise direct from None
+
+        return _PlanThenMove(f"park the {side} arm", self.robot, side, self.executor, plan)
 
     def retract(self, side: Side) -> SkillAction[FloatArray]:
         """Draw the hand straight back along its palm's normal, away from what it touched."""
