@@ -11,7 +11,8 @@ MODULE_DIRS := app behaviors skills hardware face
 .PHONY: run test lint typecheck setup system-packages bench wheel-check clean
 
 run: setup
-	$(BIN)/nicol-app run scenarios/handover.yaml --log $(OUT)/handover.jsonl --out-dir $(OUT)/handover
+	$(BIN)/nicol-app run scenarios/handover.yaml --log $(OUT)/handover.jsonl --out-dir $(OUT)/handover \
+		--snapshot $(OUT)/handover.png
 
 test: setup lint typecheck
 	$(BIN)/pytest

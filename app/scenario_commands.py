@@ -12,6 +12,7 @@ from typing import Annotated
 
 import py_trees
 import typer
+from PIL import Image
 from rich.console import Console
 from rich.table import Table
 
@@ -26,6 +27,7 @@ from nicol.hardware.errors import ConfigError
 _console = Console(highlight=False, soft_wrap=True)
 BackendOption = Annotated[str, typer.Option("--backend", help="sim (default), emulated or real")]
 DRAWINGS = (".svg", ".png", ".dot", ".txt")
+SNAPSHOT_CAMERA = "overview"
 
 
 def run(
@@ -39,6 +41,9 @@ def run(
     condition: Annotated[str | None, typer.Option("--condition", help="study log: experimental condition")] = None,
     robot_config: Annotated[Path | None, typer.Option("--robot-config", help="robot YAML (real backend)")] = None,
     out_dir: Annotated[Path, typer.Option("--out-dir", help="where speech WAVs and pictures go")] = Path("out/run"),
+    snapshot: Annotated[
+        Path | None, typer.Option("--snapshot", help="PNG of the scene at the end (a camera named overview)")
+    ] = None,
 ) -> None:
     """Run a scenario to its end and print a summary."""
     study = StudyFields(participant, session, condition)
@@ -48,8 +53,20 @@ def run(
         _console.print(f"running [bold]{scenario_run.scenario.name}[/] on {backend} (seed {scenario_run.seed})")
         watcher = _TreeWatcher() if show else None
         summary = scenario_run.run(on_tick=watcher)
-    _print_summary(summary, log, out_dir if backend == "sim" else None)
+        if snapshot is not None:
+            _save_snapshot(scenario_run, snapshot)
+    _print_summary(summary, log, out_dir if backend == "sim" else None, snapshot)
     raise typer.Exit(summary.exit_code)
+
+
+def _save_snapshot(scenario_run: ScenarioRun, out: Path) -> None:
+    camera = scenario_run.robot.cameras.get(SNAPSHOT_CAMERA)
+    if camera is None:
+        raise ConfigError(
+            f"the {scenario_run.backend.name} backend has no {SNAPSHOT_CAMERA} camera", field="--snapshot"
+        )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(camera.capture()).save(out)
 
 
 class _TreeWatcher:
@@ -67,7 +84,7 @@ class _TreeWatcher:
             _console.print(py_trees.display.unicode_tree(scenario_run.root, show_status=True), markup=False)
 
 
-def _print_summary(summary: RunSummary, log: Path | None, out_dir: Path | None) -> None:
+def _print_summary(summary: RunSummary, log: Path | None, out_dir: Path | None, snapshot: Path | None) -> None:
     table = Table(title=f"{summary.scenario}: {summary.status}", show_header=False)
     table.add_row("status", summary.status + (f" ({summary.reason})" if summary.reason else ""))
     table.add_row("sim time", f"{summary.sim_time_s:.2f} s")
@@ -79,6 +96,8 @@ def _print_summary(summary: RunSummary, log: Path | None, out_dir: Path | None) 
         table.add_row("study log", str(log))
     if out_dir is not None and any(out_dir.glob("*.wav")):
         table.add_row("speech", f"{out_dir}/say_*.wav")
+    if snapshot is not None:
+        table.add_row("picture", str(snapshot))
     _console.print(table)
 
 
