@@ -1,0 +1,218 @@
+"""The paper's three tables, measured: k-fold cross-validation of the three pipelines, then grasps through IK + FK.
+
+For each pipeline every sample is predicted by the fold model that did not see it. The x, y pipelines' predictions
+become grasp targets for every registered IK solver (1 s each, as in the paper); each solution (or the end-to-end
+CNN's joints directly) goes through NICOL's forward kinematics, and the reached tool pose is compared with the
+grasp pose at the object's true position. The solvers are asked for 1 mm / 1 deg (`SOLVE_TOLERANCE`); a grasp
+succeeds with a position error < 10 mm and an orientation error < 20 deg (the rotation angle between the reached
+and the wanted tool orientation).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import torch
+
+from nicol.hardware.model.batch_fk import ChainFK
+from nicol.hardware.model.parts import arm_tool_frame
+from nicol.skills.ik.base import (
+    PAPER_ORIENTATION_TOLERANCE_DEG,
+    PAPER_POSITION_TOLERANCE_M,
+    IKResult,
+    IKTolerance,
+    make_solver,
+)
+from nicol.skills.vision.dataset import Dataset, grasp_target
+from nicol.skills.vision.detector import ColourDetector
+from nicol.skills.vision.locate import LOCATE_PIPELINES, Locator, ObjectNotFoundError
+from nicol.skills.vision.models import TrainConfig
+from nicol.skills.vision.scene import GRASP_ROTATION, OBJECT_MID_HEIGHT_Z_M
+from nicol.skills.vision.training import Pipeline, errors_m, fit, pipeline_data, predict_batched
+
+FloatArray = npt.NDArray[np.float64]
+Progress = Callable[[str], None]
+# What the solvers are asked for on the way to a grasp: far inside the grasp's own 10 mm / 20 deg, so that a solver
+# stopping at its goal (GAIKPy does) does not spend the tolerance the vision error needs.
+SOLVE_TOLERANCE = IKTolerance(position_m=0.001, orientation_deg=1.0)
+
+
+@dataclass
+class CrossValidation:
+    """Out-of-fold predictions of one pipeline over the whole dataset, and what training cost."""
+
+    pipeline: Pipeline
+    folds: int
+    predictions: FloatArray  # (N, 2) table x, y [m] or (N, 8) joints [rad]
+    fold_of_sample: npt.NDArray[np.int64]
+    train_seconds: float
+    epochs: list[int] = field(default_factory=list)
+
+
+def cross_validate(
+    dataset: Dataset, pipeline: Pipeline, folds: int, config: TrainConfig, progress: Progress | None = None
+) -> CrossValidation:
+    from nicol.skills.vision.models import kfold_splits
+
+    inputs, targets = pipeline_data(dataset, pipeline)
+    predictions = np.zeros((len(dataset), targets.shape[1]))
+    fold_of = np.zeros(len(dataset), dtype=np.int64)
+    seconds = 0.0
+    epochs = []
+    for fold, (train_index, test_index) in enumerate(kfold_splits(len(dataset), folds, config.seed)):
+        fitted = fit(pipeline, inputs, targets, train_index, config)
+        predictions[test_index] = predict_batched(fitted.model, inputs[test_index])
+        fold_of[test_index] = fold
+        seconds += fitted.result.seconds
+        epochs.append(fitted.result.epochs)
+        if progress is not None:
+            error = errors_m(pipeline, fitted.model, inputs[test_index], targets[test_index])
+            progress(
+                f"{pipeline} fold {fold + 1}/{folds}: {fitted.result.epochs} epochs, "
+                f"median error {np.median(error):.4f}"
+            )
+    return CrossValidation(pipeline, folds, predictions, fold_of, seconds, epochs)
+
+
+@dataclass(frozen=True)
+class TransformationError:
+    mean_mm: float
+    median_mm: float
+    within_10mm_pct: float
+
+
+def transformation_error(predicted_xy_m: FloatArray, true_xy_m: FloatArray) -> TransformationError:
+    errors = np.linalg.norm(predicted_xy_m - true_xy_m, axis=1)
+    return TransformationError(
+        float(errors.mean() * 1000), float(np.median(errors) * 1000), float((errors < 0.010).mean() * 100)
+    )
+
+
+@dataclass(frozen=True)
+class GraspOutcome:
+    """Grasps of one pipeline through one solver (or none: the end-to-end CNN's joints)."""
+
+    solver: str
+    grasps: int
+    solved: int  # the solver returned joints
+    position_errors_mm: FloatArray
+    orientation_errors_deg: FloatArray
+
+    @property
+    def accuracy_pct(self) -> float:
+        ok = (self.position_errors_mm < PAPER_POSITION_TOLERANCE_M * 1000) & (
+            self.orientation_errors_deg < PAPER_ORIENTATION_TOLERANCE_DEG
+        )
+        return float(ok.sum() / self.grasps * 100) if self.grasps else 0.0
+
+    def stat(self, values: FloatArray, function: Callable[[FloatArray], np.floating]) -> float:
+        return float(function(values)) if len(values) else math.nan
+
+
+class GraspChecker:
+    """Forward kinematics of the right arm and the grasp pose at a table position."""
+
+    def __init__(self) -> None:
+        self.fk = ChainFK(arm_tool_frame("right"))
+
+    def errors(self, joints_rad: FloatArray, true_xy_m: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Position [mm] and orientation [deg] errors of joint rows against the grasps at the true positions."""
+        poses = self.fk.forward(np.atleast_2d(joints_rad))
+        wanted = np.column_stack([true_xy_m, np.full(len(true_xy_m), OBJECT_MID_HEIGHT_Z_M)])
+        position_mm = np.linalg.norm(poses[:, :3, 3] - wanted, axis=1) * 1000
+        relative = np.einsum("ij,nik->njk", GRASP_ROTATION, poses[:, :3, :3])  # R_wanted^T R_reached
+        cos_angle = np.clip((np.trace(relative, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+        return position_mm, np.degrees(np.arccos(cos_angle))
+
+
+def grasps_from_joints(checker: GraspChecker, joints_rad: FloatArray, true_xy_m: FloatArray) -> GraspOutcome:
+    position, orientation = checker.errors(joints_rad, true_xy_m)
+    return GraspOutcome("-", len(true_xy_m), len(true_xy_m), position, orientation)
+
+
+def grasps_through_solver(
+    checker: GraspChecker,
+    solver_name: str,
+    predicted_xy_m: FloatArray,
+    true_xy_m: FloatArray,
+    budget_s: float,
+    seed: int,
+    progress: Progress | None = None,
+) -> GraspOutcome:
+    """IK for each predicted position; a target without a solution is a failed grasp."""
+    solver = make_solver(solver_name, "right", np.random.default_rng(seed))
+    joints = []
+    solved_true = []
+    try:
+        for predicted, true in zip(predicted_xy_m, true_xy_m, strict=True):
+            target = grasp_target((float(predicted[0]), float(predicted[1])))
+            result: IKResult = solver.solve(target, budget_s=budget_s, tolerance=SOLVE_TOLERANCE)
+            if result.joints_rad is not None:
+                joints.append(np.asarray(result.joints_rad, dtype=float))
+                solved_true.append(true)
+    finally:
+        close = getattr(solver, "close", None)
+        if callable(close):
+            close()
+    if progress is not None:
+        progress(f"{solver_name}: {len(joints)}/{len(true_xy_m)} solved")
+    if not joints:
+        return GraspOutcome(solver_name, len(true_xy_m), 0, np.zeros(0), np.zeros(0))
+    position, orientation = checker.errors(np.stack(joints), np.asarray(solved_true))
+    return GraspOutcome(solver_name, len(true_xy_m), len(joints), position, orientation)
+
+
+@dataclass(frozen=True)
+class InferenceTimes:
+    cnn_ms: float
+    colour_ms: float
+
+
+def inference_times(
+    cnn: torch.nn.Module, mlp: torch.nn.Module, frames: list[npt.NDArray[np.uint8]], clock: Callable[[], float]
+) -> InferenceTimes:
+    """Median per-image time on one thread: full frame -> 96 x 64 -> CNN, and full frame -> detector -> MLP."""
+    from nicol.skills.vision.detector import downsample
+    from nicol.skills.vision.models import images_to_tensor
+
+    torch.set_num_threads(1)
+    detector = ColourDetector()
+    cnn_times, colour_times = [], []
+    with torch.no_grad():
+        for frame in frames:
+            started = clock()
+            cnn(images_to_tensor(downsample(frame)[None]))
+            cnn_times.append(clock() - started)
+            started = clock()
+            detection = detector.detect(frame)
+            if detection is not None:
+                mlp(torch.tensor(detection.normalised_features()[None], dtype=torch.float32))
+            colour_times.append(clock() - started)
+    return InferenceTimes(float(np.median(cnn_times) * 1000), float(np.median(colour_times) * 1000))
+
+
+def shipped_accuracy(
+    locator: Locator, frames: list[npt.NDArray[np.uint8]], true_xy_m: list[tuple[float, float]]
+) -> dict[str, tuple[FloatArray, int]]:
+    """The shipped models' x, y errors [mm] on frames no dataset holds, and how many frames they did not find."""
+    found: dict[str, tuple[FloatArray, int]] = {}
+    for pipeline in LOCATE_PIPELINES:
+        errors, missed = [], 0
+        for frame, truth in zip(frames, true_xy_m, strict=True):
+            try:
+                location = locator.locate_frame(frame, pipeline)
+            except ObjectNotFoundError:
+                missed += 1
+                continue
+            errors.append(math.dist((location.x_m, location.y_m), truth) * 1000)
+        found[pipeline] = (np.asarray(errors), missed)
+    return found
+
+
+def wall_clock() -> float:
+    return time.perf_counter()

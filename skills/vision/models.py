@@ -1,0 +1,274 @@
+"""The paper's networks in torch, their training (Adam, MSE, batch 35, early stopping) and their files.
+
+- `ImageCnn`: a 96 x 64 RGB picture (values in [0, 1]) -> 8 joint values (end-to-end) or table x, y. The paper's
+  hyperopt result: conv 32 filters 3x3, conv 8 filters 5x5, dense 256, dense 160. The paper gives no strides; each
+  conv here is followed by 2x2 max pooling, without which the first dense layer alone would hold 10.7 M weights
+  (43 MB) instead of 0.56 M, too big to ship with the code.
+- `FeatureMlp`: the colour detector's 6 numbers -> one dense layer of 180 ReLU units -> table x, y.
+
+Inputs and targets are standardised with statistics of the training split, kept in the model's buffers so a saved
+model carries them. Training is seeded and deterministic on the CPU (one seeded generator for the initial weights,
+another for the batch order, deterministic kernels).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import torch
+from torch import nn
+
+from nicol.skills.vision.detector import VisionError
+
+FloatArray = npt.NDArray[np.float64]
+IMAGE_SHAPE = (3, 64, 96)  # channels, height, width
+
+
+class _Standardised(nn.Module):
+    """Holds input and target mean / std as buffers; subclasses map standardised inputs to standardised targets."""
+
+    input_mean: torch.Tensor
+    input_std: torch.Tensor
+    target_mean: torch.Tensor
+    target_std: torch.Tensor
+
+    def __init__(self, input_size: int, outputs: int) -> None:
+        super().__init__()
+        self.outputs = outputs
+        self.register_buffer("input_mean", torch.zeros(input_size))
+        self.register_buffer("input_std", torch.ones(input_size))
+        self.register_buffer("target_mean", torch.zeros(outputs))
+        self.register_buffer("target_std", torch.ones(outputs))
+
+    def set_statistics(self, inputs: torch.Tensor | None, targets: torch.Tensor) -> None:
+        with torch.no_grad():
+            if inputs is not None:
+                self.input_mean.copy_(inputs.mean(dim=0))
+                self.input_std.copy_(inputs.std(dim=0).clamp_min(1e-6))
+            self.target_mean.copy_(targets.mean(dim=0))
+            self.target_std.copy_(targets.std(dim=0).clamp_min(1e-6))
+
+    def standardise_targets(self, targets: torch.Tensor) -> torch.Tensor:
+        return (targets - self.target_mean) / self.target_std
+
+    def predict(self, inputs: torch.Tensor) -> torch.Tensor:
+        """Targets in their own units (metres, radians)."""
+        with torch.no_grad():
+            result: torch.Tensor = self(inputs) * self.target_std + self.target_mean
+        return result
+
+
+class ImageCnn(_Standardised):
+    def __init__(self, outputs: int) -> None:
+        super().__init__(1, outputs)  # images are already in [0, 1]: no input statistics
+        channels, height, width = IMAGE_SHAPE
+        self.features = nn.Sequential(
+            nn.Conv2d(channels, 32, 3),
+            nn.ReLU(),
+            nn.MaxPool2d(2),
+            nn.Conv2d(32, 8, 5),
+            nn.ReLU(),
+            nn.MaxPool2d(2),
+        )
+        flat = 8 * (((height - 2) // 2 - 4) // 2) * (((width - 2) // 2 - 4) // 2)
+        self.head = nn.Sequential(
+            nn.Flatten(),
+            nn.Linear(flat, 256),
+            nn.ReLU(),
+            nn.Linear(256, 160),
+            nn.ReLU(),
+            nn.Linear(160, outputs),
+        )
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        result: torch.Tensor = self.head(self.features(images))
+        return result
+
+
+class FeatureMlp(_Standardised):
+    def __init__(self, inputs: int = 6, outputs: int = 2, hidden: int = 180) -> None:
+        super().__init__(inputs, outputs)
+        self.layers = nn.Sequential(nn.Linear(inputs, hidden), nn.ReLU(), nn.Linear(hidden, outputs))
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        result: torch.Tensor = self.layers((features - self.input_mean) / self.input_std)
+        return result
+
+
+def images_to_tensor(images: npt.NDArray[np.uint8]) -> torch.Tensor:
+    """(N, 64, 96, 3) uint8 -> (N, 3, 64, 96) float32 in [0, 1]."""
+    if images.ndim != 4 or images.shape[1:] != (IMAGE_SHAPE[1], IMAGE_SHAPE[2], IMAGE_SHAPE[0]):
+        raise VisionError(f"expected images of shape (N, 64, 96, 3), got {images.shape}")
+    return torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2))).float() / 255.0
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """The paper's optimiser settings; `patience` epochs without a better validation loss stop the training."""
+
+    learning_rate: float = 1e-4
+    batch_size: int = 35
+    max_epochs: int = 200
+    patience: int = 10
+    seed: int = 0
+    threads: int = 1
+
+
+@dataclass
+class TrainResult:
+    epochs: int
+    best_epoch: int
+    best_validation_loss: float
+    seconds: float
+    train_loss: list[float] = field(default_factory=list)
+    validation_loss: list[float] = field(default_factory=list)
+
+
+def seed_torch(seed: int, threads: int) -> torch.Generator:
+    """Deterministic CPU torch: the global seed for weight initialisation, a generator for the batch order."""
+    torch.manual_seed(seed)
+    torch.use_deterministic_algorithms(True)
+    torch.set_num_threads(threads)
+    generator = torch.Generator()
+    generator.manual_seed(seed)
+    return generator
+
+
+def build_model(kind: str, outputs: int, seed: int) -> _Standardised:
+    """A freshly initialised model, its weights a function of `seed` alone."""
+    torch.manual_seed(seed)
+    if kind == "cnn":
+        return ImageCnn(outputs)
+    if kind == "mlp":
+        return FeatureMlp(outputs=outputs)
+    raise VisionError(f"unknown model kind {kind!r}; choose cnn or mlp")
+
+
+def _loss(model: nn.Module, inputs: torch.Tensor, targets: torch.Tensor, batch_size: int) -> float:
+    model.eval()
+    total = 0.0
+    with torch.no_grad():
+        for start in range(0, len(inputs), 512):
+            prediction = model(inputs[start : start + 512])
+            total += float(nn.functional.mse_loss(prediction, targets[start : start + 512], reduction="sum"))
+    return total / (len(inputs) * targets.shape[1])
+
+
+def train(
+    model: _Standardised,
+    train_inputs: torch.Tensor,
+    train_targets: torch.Tensor,
+    validation_inputs: torch.Tensor,
+    validation_targets: torch.Tensor,
+    config: TrainConfig,
+    *,
+    clock: Callable[[], float] = time.perf_counter,
+    on_epoch: Callable[[int, float, float], None] | None = None,
+) -> TrainResult:
+    """Adam on the MSE of standardised targets; keeps the weights of the best validation epoch."""
+    generator = seed_torch(config.seed, config.threads)
+    model.set_statistics(train_inputs if isinstance(model, FeatureMlp) else None, train_targets)
+    y_train = model.standardise_targets(train_targets)
+    y_validation = model.standardise_targets(validation_targets)
+    optimiser = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
+    started = clock()
+    best_loss = float("inf")
+    best_state = {k: v.clone() for k, v in model.state_dict().items()}
+    best_epoch = 0
+    result = TrainResult(0, 0, best_loss, 0.0)
+    for epoch in range(1, config.max_epochs + 1):
+        model.train()
+        order = torch.randperm(len(train_inputs), generator=generator)
+        running = 0.0
+        for start in range(0, len(order), config.batch_size):
+            batch = order[start : start + config.batch_size]
+            optimiser.zero_grad()
+            loss = nn.functional.mse_loss(model(train_inputs[batch]), y_train[batch])
+            loss.backward()  # type: ignore[no-untyped-call]
+            optimiser.step()
+            running += float(loss.detach()) * len(batch)
+        validation = _loss(model, validation_inputs, y_validation, config.batch_size)
+        result.train_loss.append(running / len(order))
+        result.validation_loss.append(validation)
+        result.epochs = epoch
+        if on_epoch is not None:
+            on_epoch(epoch, running / len(order), validation)
+        if validation < best_loss:
+            best_loss, best_epoch = validation, epoch
+            best_state = {k: v.clone() for k, v in model.state_dict().items()}
+        elif epoch - best_epoch >= config.patience:
+            break
+    model.load_state_dict(best_state)
+    model.eval()
+    result.best_epoch = best_epoch
+    result.best_validation_loss = best_loss
+    result.seconds = clock() - started
+    return result
+
+
+def kfold_splits(count: int, folds: int, seed: int) -> list[tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]]:
+    """(train, test) index pairs of a shuffled k-fold split; every sample is tested exactly once."""
+    if folds < 2 or folds > count:
+        raise VisionError(f"folds must be between 2 and the sample count ({count}), got {folds}")
+    order = np.random.default_rng(seed).permutation(count)
+    parts = np.array_split(order, folds)
+    return [(np.concatenate([p for j, p in enumerate(parts) if j != i]), parts[i]) for i in range(folds)]
+
+
+def validation_split(count: int, fraction: float, seed: int) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """The paper's 90/10 split (fraction = 0.1): (train, validation) indices."""
+    order = np.random.default_rng(seed).permutation(count)
+    cut = max(1, round(count * fraction))
+    return order[cut:], order[:cut]
+
+
+# --- files ------------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ModelCard:
+    """What a weights file is and how it was made, written next to it as JSON."""
+
+    kind: str  # cnn or mlp
+    target: str  # xy or joints
+    outputs: int
+    dataset: dict[str, Any]
+    train: dict[str, Any]
+    command: str
+    trained_area_m: dict[str, tuple[float, float]]
+    validation: dict[str, float]
+    frame_size_px: tuple[int, int] = (640, 480)
+
+
+def save_model(model: _Standardised, card: ModelCard, path: Path) -> None:
+    """`path` (.pt, the state dict) and `path` with .json (the card)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(model.state_dict(), path)
+    path.with_suffix(".json").write_text(json.dumps(asdict(card), indent=2) + "\n")
+
+
+def load_model(path: Path) -> tuple[_Standardised, ModelCard]:
+    """A saved model and its card; tensors only (`weights_only`), nothing fetched from anywhere."""
+    card_path = path.with_suffix(".json")
+    if not path.exists() or not card_path.exists():
+        raise VisionError(f"{path}: model weights or their card ({card_path.name}) missing")
+    try:
+        raw = json.loads(card_path.read_text())
+        card = ModelCard(**raw)
+    except (json.JSONDecodeError, TypeError) as error:
+        raise VisionError(f"{card_path}: not a model card ({error})") from None
+    model = build_model(card.kind, card.outputs, seed=0)
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+        model.load_state_dict(state)
+    except (RuntimeError, OSError, ValueError) as error:
+        raise VisionError(f"{path}: weights do not fit a {card.kind} with {card.outputs} outputs ({error})") from None
+    model.eval()
+    return model, card

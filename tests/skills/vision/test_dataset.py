@@ -1,0 +1,133 @@
+"""Datasets: the same seed gives the same samples for any worker count, and an interrupted run resumes."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+
+from nicol.hardware.model.batch_fk import ChainFK
+from nicol.skills.ik.base import IKResult, IKSolver, IKTarget, IKTolerance
+from nicol.skills.vision import dataset as dataset_module
+from nicol.skills.vision.dataset import (
+    REJECT_NO_IK,
+    DatasetError,
+    DatasetSpec,
+    load_dataset,
+    make_dataset,
+    shard_name,
+)
+from nicol.skills.vision.scene import AREA_X_M, AREA_Y_M, GRASP_ROTATION, OBJECT_MID_HEIGHT_Z_M
+
+TINY = DatasetSpec(samples=6, seed=5, shard_size=3, solver="none")
+
+
+def test_a_dataset_is_the_same_for_any_worker_count(tmp_path: Path) -> None:
+    make_dataset(TINY, tmp_path / "one", workers=1)
+    make_dataset(TINY, tmp_path / "two", workers=2)
+    one, two = load_dataset(tmp_path / "one", complete_only=True), load_dataset(tmp_path / "two", complete_only=True)
+    assert len(one) == 6
+    assert np.array_equal(one.images, two.images)
+    assert np.array_equal(one.table_xy_m, two.table_xy_m)
+    assert np.array_equal(one.detector_px, two.detector_px)
+    assert one.images.shape == (6, 64, 96, 3) and one.images.dtype == np.uint8
+    x, y = one.table_xy_m[:, 0], one.table_xy_m[:, 1]
+    assert ((AREA_X_M[0] <= x) & (x <= AREA_X_M[1]) & (AREA_Y_M[0] <= y) & (y <= AREA_Y_M[1])).all()
+    assert np.isnan(one.joints_rad).all()  # made without a solver: no labels
+    assert len(np.unique(one.scene[:, 18])) == 6  # the lighting differs per sample
+
+
+def test_an_interrupted_run_keeps_its_shards_and_resumes(tmp_path: Path) -> None:
+    folder = tmp_path / "resumed"
+    first = make_dataset(TINY, folder, stop_after_shards=1)
+    assert first.made_shards == 1
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert list(manifest["shards"]) == ["0"] and not manifest["complete"]
+    with pytest.raises(DatasetError, match="shards made"):
+        load_dataset(folder, complete_only=True)
+    kept_bytes = (folder / shard_name(0)).read_bytes()
+    second = make_dataset(TINY, folder)
+    assert (second.kept_shards, second.made_shards) == (1, 1)
+    assert (folder / shard_name(0)).read_bytes() == kept_bytes  # not made again
+    make_dataset(TINY, tmp_path / "whole")
+    resumed, whole = load_dataset(folder, complete_only=True), load_dataset(tmp_path / "whole")
+    assert np.array_equal(resumed.images, whole.images)
+    assert np.array_equal(resumed.sample_index, np.arange(6))
+
+
+def test_continuing_with_another_spec_is_refused(tmp_path: Path) -> None:
+    make_dataset(TINY, tmp_path, stop_after_shards=1)
+    other = DatasetSpec(samples=6, seed=6, shard_size=3, solver="none")
+    with pytest.raises(DatasetError, match=r"manifest.json: spec"):
+        make_dataset(other, tmp_path)
+
+
+def test_a_damaged_manifest_names_the_file_and_line(tmp_path: Path) -> None:
+    (tmp_path / "manifest.json").write_text('{\n  "format_version": 1,\n  oops\n}')
+    with pytest.raises(DatasetError, match=r"manifest.json:3"):
+        load_dataset(tmp_path)
+
+
+def test_gaikpy_labels_reach_the_grasp(tmp_path: Path) -> None:
+    spec = DatasetSpec(samples=3, seed=2, shard_size=3, solver="gaikpy", ik_budget_s=0.05)
+    make_dataset(spec, tmp_path)
+    data = load_dataset(tmp_path)
+    fk = ChainFK("r_tool0")
+    poses = fk.forward(data.joints_rad)
+    wanted = np.column_stack([data.table_xy_m, np.full(3, OBJECT_MID_HEIGHT_Z_M)])
+    assert (np.linalg.norm(poses[:, :3, 3] - wanted, axis=1) < 0.010).all()
+    angles = [np.degrees(np.arccos(np.clip((np.trace(GRASP_ROTATION.T @ p[:3, :3]) - 1) / 2, -1, 1))) for p in poses]
+    assert max(angles) < 20.0
+    assert (data.joints_rad >= fk.lower - 1e-9).all() and (data.joints_rad <= fk.upper + 1e-9).all()
+
+
+class _NearOnlySolver(IKSolver):
+    """Reaches only targets nearer than x = 0.5 m: which draws a dataset refuses is then known exactly."""
+
+    name = "test-near-only"
+
+    def solve(
+        self,
+        target: IKTarget,
+        seed_rad: npt.ArrayLike | None = None,
+        budget_s: float = 1.0,
+        tolerance: IKTolerance | None = None,
+    ) -> IKResult:
+        near = target.position_m[0] < 0.5
+        return IKResult(np.zeros(8) if near else None, near, 0.0, 0.0, 1, 0.0, self.name)
+
+
+def test_draws_without_an_ik_solution_are_redrawn_and_recorded(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(dataset_module, "labelling_solver", lambda name, active_joints, rng: _NearOnlySolver())
+    make_dataset(DatasetSpec(samples=6, seed=1, shard_size=6, solver="kdl"), tmp_path)  # in this process
+    data = load_dataset(tmp_path)
+    assert (data.table_xy_m[:, 0] < 0.5).all()
+    refused = data.rejected_xy_m[data.rejected_reason == REJECT_NO_IK]
+    assert len(refused) >= 1 and (refused[:, 0] >= 0.5).all()
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert manifest["totals"]["rejected_no_ik"] == len(refused)
+
+
+def test_six_active_joints_hold_the_wrist_at_zero(tmp_path: Path) -> None:
+    spec = DatasetSpec(samples=2, seed=4, shard_size=2, solver="gaikpy", ik_budget_s=0.1, active_joints=6)
+    make_dataset(spec, tmp_path)
+    assert (load_dataset(tmp_path).joints_rad[:, 6:] == 0.0).all()
+
+
+def test_bad_specs_are_clear_errors(tmp_path: Path) -> None:
+    with pytest.raises(DatasetError, match="active_joints"):
+        DatasetSpec(samples=5, active_joints=5)
+    with pytest.raises(DatasetError, match="unknown IK solver 'nope'"):
+        DatasetSpec(samples=5, solver="nope")
+    with pytest.raises(DatasetError, match="only gaikpy labels with 7"):
+        make_dataset(DatasetSpec(samples=1, solver="kdl", active_joints=7), tmp_path)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("ray") is not None, reason="Ray is installed")
+def test_ray_without_the_extra_says_how_to_install_it(tmp_path: Path) -> None:
+    with pytest.raises(DatasetError, match=r"nicol-app\[ray\]"):
+        make_dataset(TINY, tmp_path, ray_address="auto")

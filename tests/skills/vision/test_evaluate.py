@@ -1,0 +1,43 @@
+"""The benchmark's measures: grasp errors through FK, transformation errors and out-of-fold predictions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nicol.skills.vision.dataset import DatasetSpec, load_dataset, make_dataset
+from nicol.skills.vision.evaluate import (
+    GraspChecker,
+    cross_validate,
+    grasps_through_solver,
+    transformation_error,
+)
+from nicol.skills.vision.models import TrainConfig
+
+
+def test_a_grasp_through_ik_is_judged_against_the_true_position() -> None:
+    checker = GraspChecker()
+    predicted = np.array([[0.5, -0.3], [0.6, -0.5]])
+    exact = grasps_through_solver(checker, "gaikpy", predicted, predicted, budget_s=1.0, seed=0)
+    assert exact.solved == 2 and exact.accuracy_pct == 100.0
+    assert exact.position_errors_mm.max() < 1.0 and exact.orientation_errors_deg.max() < 1.0
+    off = grasps_through_solver(checker, "gaikpy", predicted, predicted + np.array([0.02, 0.0]), budget_s=1.0, seed=0)
+    assert np.allclose(off.position_errors_mm, 20.0, atol=1.0) and off.accuracy_pct == 0.0
+
+
+def test_transformation_error_in_mm() -> None:
+    error = transformation_error(np.array([[0.0, 0.0], [0.003, 0.004], [0.0, 0.02]]), np.zeros((3, 2)))
+    assert error.median_mm == pytest.approx(5.0)
+    assert error.mean_mm == pytest.approx(25.0 / 3)
+    assert error.within_10mm_pct == pytest.approx(200.0 / 3)
+
+
+def test_cross_validation_predicts_every_sample_out_of_fold(tmp_path: Path) -> None:
+    make_dataset(DatasetSpec(samples=12, seed=8, shard_size=12, solver="none"), tmp_path)
+    data = load_dataset(tmp_path)
+    cv = cross_validate(data, "mlp-xy", 3, TrainConfig(learning_rate=1e-3, max_epochs=3, seed=0))
+    assert cv.predictions.shape == (12, 2)
+    assert sorted(set(cv.fold_of_sample.tolist())) == [0, 1, 2]
+    assert len(cv.epochs) == 3 and cv.train_seconds > 0

@@ -1,0 +1,97 @@
+"""The shipped models locate the grasp object in fresh sim scenes; "not found" is a failure, not a guess."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from nicol.hardware.sim.config import SimConfig, grasp_object
+from nicol.hardware.sim.robot import SimRobot
+from nicol.skills.action import SkillAction, SkillStatus
+from nicol.skills.vision.detector import VisionError
+from nicol.skills.vision.locate import WEIGHTS_DIR, Location, Locator, ObjectNotFoundError, locate
+from nicol.skills.vision.scene import Randomisation, VisionScene, draw_scene
+
+# The accuracy the shipped models are held to on fresh scenes (docs/benchmarks.md has the measured figures).
+CNN_TOLERANCE_M = 0.030
+COLOUR_TOLERANCE_M = 0.010
+
+
+@pytest.fixture(scope="module")
+def locator() -> Locator:
+    return Locator()
+
+
+@pytest.fixture(scope="module")
+def scene() -> Iterator[VisionScene]:
+    built = VisionScene()
+    yield built
+    built.close()
+
+
+def test_the_shipped_weights_are_small_and_carry_their_recipe(locator: Locator) -> None:
+    total_bytes = sum(path.stat().st_size for path in WEIGHTS_DIR.iterdir())
+    assert total_bytes < 5 * 1024 * 1024
+    for card in (locator.cnn_card, locator.mlp_card):
+        assert card.command.startswith("nicol-app vision train")
+        assert card.dataset["made_with"] and card.dataset["made_with"][0].startswith("nicol-app dataset make")
+        assert card.train["seed"] is not None
+
+
+def test_both_pipelines_locate_the_object_in_fresh_scenes(locator: Locator, scene: VisionScene) -> None:
+    rng = np.random.default_rng(2026)  # scenes no dataset was drawn from
+    cnn_errors, colour_errors = [], []
+    while len(cnn_errors) < 6:
+        draw = draw_scene(rng, Randomisation(), scene.config)
+        frame = scene.render(draw)
+        try:
+            cnn = locator.locate_frame(frame, "cnn")
+        except ObjectNotFoundError:
+            continue  # hidden behind a hand or at the picture's edge: the detector refuses it
+        colour = locator.locate_frame(frame, "colour")
+        cnn_errors.append(np.hypot(cnn.x_m - draw.table_xy_m[0], cnn.y_m - draw.table_xy_m[1]))
+        colour_errors.append(np.hypot(colour.x_m - draw.table_xy_m[0], colour.y_m - draw.table_xy_m[1]))
+        assert 0.0 < cnn.confidence <= 1.0 and cnn.confidence == colour.confidence
+    assert float(np.median(cnn_errors)) < CNN_TOLERANCE_M, cnn_errors
+    assert float(np.median(colour_errors)) < COLOUR_TOLERANCE_M, colour_errors
+
+
+def test_an_empty_table_is_not_found(locator: Locator, scene: VisionScene) -> None:
+    draw = draw_scene(np.random.default_rng(1), Randomisation(), scene.config)
+    with pytest.raises(ObjectNotFoundError, match="not found"):
+        locator.locate_frame(scene.render(draw, with_object=False))
+
+
+def test_a_picture_of_another_camera_shape_is_refused(locator: Locator) -> None:
+    with pytest.raises(VisionError, match="trained on 640x480"):
+        locator.locate_frame(np.zeros((100, 400, 3), dtype=np.uint8))
+
+
+def _run(robot: SimRobot, action: SkillAction[Location], limit_s: float = 5.0) -> None:
+    while not action.done and robot.clock.now_s() < limit_s:
+        robot.clock.advance(0.05)
+        action.poll()
+
+
+def test_the_skill_turns_the_head_and_finds_the_object(locator: Locator) -> None:
+    config = SimConfig(objects=[grasp_object((0.6, -0.4))], look_at_table_head_rad=(0.3, 0.5))
+    with SimRobot(config) as robot:
+        action = locate(robot, "grasp_object", locator)
+        assert action.status is SkillStatus.RUNNING  # the head has to turn first
+        _run(robot, action)
+        assert action.status is SkillStatus.SUCCEEDED, action.reason
+        assert action.value is not None
+        assert np.hypot(action.value.x_m - 0.6, action.value.y_m + 0.4) < CNN_TOLERANCE_M
+        assert np.allclose(robot.head.read(), (0.0, 0.9), atol=0.01)
+
+
+def test_the_skill_fails_clearly_without_the_object(locator: Locator) -> None:
+    with SimRobot(SimConfig(objects=[])) as robot:
+        action = locate(robot, "grasp_object", locator, pipeline="colour")
+        _run(robot, action)
+        assert action.status is SkillStatus.FAILED and "not found" in action.reason
+    with SimRobot(SimConfig(objects=[])) as robot:
+        unknown = locate(robot, "teapot", locator)
+        assert unknown.status is SkillStatus.FAILED and "teapot" in unknown.reason

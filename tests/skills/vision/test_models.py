@@ -1,0 +1,91 @@
+"""Training: a model trained on a tiny generated set learns, deterministically; saved weights load back."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from nicol.skills.vision.dataset import Dataset, DatasetSpec, load_dataset, make_dataset
+from nicol.skills.vision.detector import VisionError
+from nicol.skills.vision.models import (
+    ModelCard,
+    TrainConfig,
+    build_model,
+    kfold_splits,
+    load_model,
+    save_model,
+    train,
+)
+from nicol.skills.vision.training import errors_m, fit, pipeline_data, train_and_save
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> tuple[Dataset, Path]:
+    folder = tmp_path_factory.mktemp("tiny-dataset")
+    make_dataset(DatasetSpec(samples=48, seed=21, shard_size=24, solver="none"), folder, workers=2)
+    return load_dataset(folder), folder
+
+
+def test_the_mlp_learns_well_below_the_untrained_baseline(tiny: tuple[Dataset, Path]) -> None:
+    data, _ = tiny
+    inputs, targets = pipeline_data(data, "mlp-xy")
+    train_index, test_index = np.arange(40), np.arange(40, 48)
+    config = TrainConfig(learning_rate=3e-3, max_epochs=300, patience=40, seed=1)
+    untrained = build_model("mlp", 2, seed=1)
+    untrained.set_statistics(inputs[train_index], targets[train_index])
+    baseline = errors_m("mlp-xy", untrained, inputs[test_index], targets[test_index])
+    mean_guess = np.linalg.norm(targets[test_index].numpy() - targets[train_index].numpy().mean(0), axis=1)
+    fitted = fit("mlp-xy", inputs, targets, train_index, config)
+    learnt = errors_m("mlp-xy", fitted.model, inputs[test_index], targets[test_index])
+    assert learnt.mean() < 0.25 * baseline.mean()
+    assert learnt.mean() < 0.25 * mean_guess.mean()
+    assert fitted.result.best_epoch > 1
+
+
+def test_cnn_training_is_deterministic_per_seed(tiny: tuple[Dataset, Path]) -> None:
+    data, _ = tiny
+    inputs, targets = pipeline_data(data, "cnn-xy")
+    config = TrainConfig(max_epochs=1, seed=3)
+    states = []
+    for _ in range(2):
+        model = build_model("cnn", 2, seed=3)
+        train(model, inputs[:20], targets[:20], inputs[20:24], targets[20:24], config)
+        states.append(model.state_dict())
+    assert all(torch.equal(states[0][key], states[1][key]) for key in states[0])
+
+
+def test_saved_weights_and_card_load_back(tiny: tuple[Dataset, Path], tmp_path: Path) -> None:
+    data, folder = tiny
+    config = TrainConfig(learning_rate=3e-3, max_epochs=5, seed=0)
+    fitted, validation = train_and_save(data, folder, "mlp-xy", config, tmp_path / "mlp.pt", "nicol-app vision train")
+    model, card = load_model(tmp_path / "mlp.pt")
+    assert card.command == "nicol-app vision train" and card.target == "xy"
+    assert card.dataset["samples"] == 48 and validation["test_samples"] == 5
+    inputs, _ = pipeline_data(data, "mlp-xy")
+    assert torch.equal(model.predict(inputs[:4]), fitted.model.predict(inputs[:4]))
+
+
+def test_broken_weight_files_are_clear_errors(tmp_path: Path) -> None:
+    with pytest.raises(VisionError, match="missing"):
+        load_model(tmp_path / "absent.pt")
+    card = ModelCard("cnn", "xy", 2, {}, {}, "", {"x": (0.0, 1.0), "y": (-1.0, 0.0)}, {})
+    save_model(build_model("mlp", 2, seed=0), card, tmp_path / "wrong.pt")  # an MLP's weights under a CNN's card
+    with pytest.raises(VisionError, match="do not fit a cnn"):
+        load_model(tmp_path / "wrong.pt")
+
+
+def test_joint_targets_need_labels(tiny: tuple[Dataset, Path]) -> None:
+    with pytest.raises(VisionError, match="joint labels"):
+        pipeline_data(tiny[0], "cnn-joints")
+
+
+def test_kfold_tests_every_sample_once() -> None:
+    splits = kfold_splits(23, 10, seed=0)
+    tested = np.concatenate([test for _, test in splits])
+    assert sorted(tested.tolist()) == list(range(23))
+    assert all(len(np.intersect1d(train_part, test)) == 0 for train_part, test in splits)
+    with pytest.raises(VisionError, match="folds"):
+        kfold_splits(5, 10, seed=0)
