@@ -27,6 +27,7 @@ HANDOVER = Path("scenarios/handover.yaml")
 # The paper's object area on the right half of the table, kept where the right arm grasps reliably.
 RANDOM_OBJECT_X_M = (0.40, 0.70)
 RANDOM_OBJECT_Y_M = (-0.55, -0.20)
+PERSON_PAUSE_S = 1.5  # the person waits up to this long before each step of their script
 
 
 def fifty_node_tree(branches: int = 10) -> str:
@@ -62,7 +63,7 @@ def tick_overhead_ms(ticks: int = 400) -> tuple[float, float, int]:
 
 
 def handover_runs(seeds: int, scenario: Path) -> list[tuple[int, str, float, float, str]]:
-    """Run the handover over seeds with a random object position and person timing."""
+    """Run the handover over seeds, each with a random object position and random pauses of the person."""
     results = []
     with Progress(console=_console, transient=True) as progress:
         task = progress.add_task("handover", total=seeds)
@@ -70,8 +71,7 @@ def handover_runs(seeds: int, scenario: Path) -> list[tuple[int, str, float, flo
             rng = np.random.default_rng(10_000 + seed)
             x = float(rng.uniform(*RANDOM_OBJECT_X_M))
             y = float(rng.uniform(*RANDOM_OBJECT_Y_M))
-            delay_s = float(rng.uniform(0.0, 2.0))
-            world = _randomised_world(scenario, (x, y), delay_s)
+            world = _randomised_world(scenario, (x, y), rng)
             with ScenarioRun(scenario, seed=seed, world=world) as run:
                 summary = run.run()
             results.append((seed, summary.status, summary.sim_time_s, summary.wall_time_s, summary.reason))
@@ -79,14 +79,15 @@ def handover_runs(seeds: int, scenario: Path) -> list[tuple[int, str, float, flo
     return results
 
 
-def _randomised_world(scenario: Path, object_xy_m: tuple[float, float], delay_s: float) -> WorldConfig:
+def _randomised_world(scenario: Path, object_xy_m: tuple[float, float], rng: np.random.Generator) -> WorldConfig:
+    """The scenario's world with the object moved and a pause of 0..PERSON_PAUSE_S before each of the person's steps."""
     from nicol.behaviors.scenario import load_scenario
 
     world = load_scenario(scenario).header.world
     person = world.person or PersonConfig()
     script = [
-        step.model_copy(update={"after_s": (step.after_s or 0.0) + delay_s}) if index == 0 else step
-        for index, step in enumerate(person.script)
+        step.model_copy(update={"after_s": (step.after_s or 0.0) + float(rng.uniform(0.0, PERSON_PAUSE_S))})
+        for step in person.script
     ]
     return WorldConfig(objects=[grasp_object(object_xy_m)], person=person.model_copy(update={"script": script}))
 
@@ -107,9 +108,7 @@ def bench_scenario(
         results = handover_runs(seeds, scenario)
         successes = [result for result in results if result[1] == "success"]
         factors = [sim / wall for _, _, sim, wall, _ in results if wall > 0]
-        table.add_row(
-            f"handover success, {seeds} seeds", f"{100.0 * len(successes) / len(results):.1f} %", ">= 99 %"
-        )
+        table.add_row(f"handover success, {seeds} seeds", f"{100.0 * len(successes) / len(results):.1f} %", ">= 99 %")
         table.add_row("handover sim time / wall time (median)", f"{statistics.median(factors):.1f}x", ">= 10x")
         table.add_row("handover sim time (median)", f"{statistics.median(r[2] for r in results):.1f} s", "-")
         for seed, status, _, _, reason in results:
