@@ -98,14 +98,14 @@ def test_if_runs_one_branch_and_a_failing_then_does_not_fall_through(tree_of: Tr
     assert tree.run()[0] is Status.FAILURE and tree.blackboard.get("branch") == "then"
     other = tree_of(write(path.read_text().replace("n: 1", "n: 0"), "other.yaml"))
     assert other.run()[0] is Status.SUCCESS and other.blackboard.get("branch") == "else"
-    lone = tree_of(write("scenario: s\ntree:\n  if:\n    condition: {fail: no}\n    then: {fail: never}\n", "lone.yaml"))
+    lone_text = "scenario: s\ntree:\n  if:\n    condition: {fail: no}\n    then: {fail: never}\n"
+    lone = tree_of(write(lone_text, "lone.yaml"))
     assert lone.run()[0] is Status.SUCCESS
 
 
 def test_if_waits_for_a_running_condition(tree_of: TreeOf, write: Write) -> None:
     path = write(
-        "scenario: s\nblackboard: {seen: 0}\ntree:\n  if:\n    condition: {wait: 0.3}\n"
-        "    then: {add: {key: seen}}\n"
+        "scenario: s\nblackboard: {seen: 0}\ntree:\n  if:\n    condition: {wait: 0.3}\n    then: {add: {key: seen}}\n"
     )
     tree = tree_of(path)
     assert tree.run() == (Status.SUCCESS, 4) and tree.blackboard.get("seen") == 1

@@ -77,7 +77,8 @@ def test_a_missing_child_and_an_empty_list_are_refused(write: Write) -> None:
 def test_a_node_with_two_keys_hints_at_indentation(write: Write) -> None:
     path = write("scenario: s\ntree:\n  sequence:\n    - wait: 1\n      note: hi\n")
     (error,) = _errors(path)
-    assert "a node is a mapping with one key, its type (and optionally `name:`); got keys wait, note (is a child indented too far?)" in error
+    expected = "a node is a mapping with one key, its type (and optionally `name:`); got keys wait, note"
+    assert f"{expected} (is a child indented too far?)" in error
 
 
 def test_a_key_read_before_any_node_writes_it_is_refused(write: Write) -> None:
