@@ -5,14 +5,14 @@ What is tested where:
   pybullet renders from the sim's left eye, with a test-only detector that finds the sim person's skin-coloured
   head (the sim head has no face for a face detector to find);
 - OpenCV's Haar cascade on drawn faces (eyes, brows, nose, mouth on a face oval), alone and through the sensor;
-  these run only where OpenCV ships the cascade (OpenCV 4.x: 5.x moved it out of the main package), and otherwise
-  the refusal is tested instead.
+  OpenCV 4.x ships the cascade (5.x moved it out of the main package, and the refusal for that is tested too).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -180,10 +180,15 @@ def test_a_detected_face_becomes_a_world_point_in_its_direction(robot: SimRobot)
     assert float(offset @ pose[:3, 2]) == pytest.approx(intrinsics.fx_px * 0.2 / box.width_px)  # depth along the axis
 
 
-@pytest.mark.skipif(HAAR, reason="this OpenCV has the Haar cascade")
-def test_without_the_cascade_the_detector_says_what_to_install() -> None:
+def test_without_the_cascade_the_detector_says_what_to_install(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delattr(cv2, "CascadeClassifier")  # as OpenCV 5 ships it
     with pytest.raises(FaceDetectorUnavailableError, match="opencv-python-headless 4"):
         HaarFaceDetector()
+
+
+def test_a_missing_cascade_file_is_refused_by_field(tmp_path: Path) -> None:
+    with pytest.raises(FaceDetectorUnavailableError, match="cascade_path: no Haar cascade file at"):
+        HaarFaceDetector(tmp_path / "nowhere.xml")
 
 
 @needs_haar
