@@ -48,6 +48,7 @@ GRASP_ROTATION: dict[Side, FloatArray] = {
     "right": np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
     "left": np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]),
 }
+PRE_GRASP_TOLERANCE = IKTolerance(0.010, 5.0)  # [m], [deg]
 HAND_CHECK_FRAMES = ("palm", "tool0", "Itip", "Mtip", "Rtip", "Ltip", "Ttip")
 # A handover toward a seen hand stops this far short of it along x, inside this box (robot's side of the table).
 HANDOVER_GAP_M = 0.15
@@ -276,7 +277,8 @@ class MotionSkills:
 
         def plan() -> JointTrajectory:
             start = self.robot.arms[side].read_positions()
-            at_pre = self._solve(side, pre_grasp, start, "the pre-grasp pose")
+            # The pre-grasp pose is a way point: near enough will do, the straight approach is solved exactly.
+            at_pre = self._solve(side, pre_grasp, start, "the pre-grasp pose", PRE_GRASP_TOLERANCE)
             line = self._straight(side, at_pre, pre_grasp, final)
             try:
                 return self._trajectory(side, [start, at_pre, *line])
