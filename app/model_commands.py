@@ -78,13 +78,16 @@ def _home_kinematics() -> Kinematics:
 @model_app.command("urdf")
 def urdf(
     out: Annotated[str, typer.Option("--out", "-o", help="Where to write the URDF; '-' prints it.")] = "nicol.urdf",
+    for_physics: Annotated[
+        bool, typer.Option("--for-physics", help="give massless frame links a tiny inertia (pybullet, Gazebo)")
+    ] = False,
 ) -> None:
     """Write NICOL's URDF (primitive shapes, no meshes) generated from the kinematics table."""
     if out == "-":
-        typer.echo(build_urdf(), nl=False)
+        typer.echo(build_urdf(for_physics=for_physics), nl=False)
         return
     try:
-        written = write_urdf(Path(out))
+        written = write_urdf(Path(out), for_physics=for_physics)
     except OSError as error:
         raise ConfigError(f"cannot write the URDF: {error.strerror or error}", source=out) from None
     robot = ET.fromstring(written.read_text(encoding="utf-8"))

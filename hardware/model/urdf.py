@@ -159,10 +159,10 @@ def _display_joint() -> JointSpec:
     )  # fmt: skip
 
 
-def write_urdf(path: Path) -> Path:
+def write_urdf(path: Path, *, for_physics: bool = False) -> Path:
     """Write the URDF to `path` (parent folders created) and return it."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(build_urdf(), encoding="utf-8")
+    path.write_text(build_urdf(for_physics=for_physics), encoding="utf-8")
     return path
 
 

@@ -32,6 +32,14 @@ def test_urdf_writes_the_generated_file_and_says_where(tmp_path: Path) -> None:
     assert ET.parse(out).getroot().tag == "robot"
 
 
+def test_urdf_for_physics_gives_every_link_an_inertia(tmp_path: Path) -> None:
+    out = tmp_path / "physics.urdf"
+    assert _run("urdf", "--for-physics", "--out", str(out)).exit_code == 0
+    links = ET.parse(out).getroot().findall("link")
+    assert all(link.find("inertial") is not None for link in links if link.get("name") != "world")
+    assert out.read_text(encoding="utf-8") == build_urdf(for_physics=True) != build_urdf()
+
+
 def test_urdf_to_stdout_prints_only_the_urdf() -> None:
     result = _run("urdf", "--out", "-")
     assert result.exit_code == 0
