@@ -91,3 +91,21 @@ def test_run_shows_the_live_tree_and_the_summary(tmp_path: Path, capsys: pytest.
 def test_the_node_reference_in_docs_is_up_to_date() -> None:
     shipped = (TESTS.parent / "docs" / "nodes.md").read_text(encoding="utf-8")
     assert shipped == node_reference(default_registry()) + "\n", "regenerate: nicol-app nodes --out docs/nodes.md"
+
+
+def test_the_real_backend_needs_a_robot_configuration(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "ok.yaml"
+    path.write_text("scenario: ok\ntree: {wait: 0.1}\n")
+    assert main(["run", str(path), "--backend", "real"]) == 2
+    err = capsys.readouterr().err
+    assert "--robot-config" in err and "Traceback" not in err
+
+
+def test_a_node_the_emulated_backend_lacks_is_refused_before_anything_moves(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "sees.yaml"
+    path.write_text("scenario: sees\ntree: {locate: grasp_object}\n")
+    assert main(["check", str(path), "--backend", "emulated"]) == 2
+    assert "node 'locate' needs cameras, which the emulated backend lacks" in capsys.readouterr().err
+    assert main(["check", str(path), "--backend", "nowhere"]) == 2
