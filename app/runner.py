@@ -113,12 +113,27 @@ class ScenarioRun:
 
     # --- lifecycle -----------------------------------------------------------------------------------------
     def start(self) -> ScenarioRun:
+        """Open the study log, connect the robot and set the tree up; on any failure the robot is disconnected."""
+        log = StudyLog(self._log_path, self._wall_clock) if self._log_path is not None else None
         robot = self.backend.build(self._options)
-        robot.connect()
+        try:
+            robot.connect()
+        except BaseException:
+            if log is not None:
+                log.close()
+            raise
         self._robot = robot
+        self._log = log
+        try:
+            self._set_up(robot)
+        except BaseException:
+            self._disconnect()
+            raise
+        return self
+
+    def _set_up(self, robot: Robot) -> None:
         self.events = EventRecord(robot.clock.now_s)
-        if self._log_path is not None:
-            self._log = StudyLog(self._log_path, self._wall_clock)
+        if self._log is not None:
             self._log.header(
                 scenario=self.scenario.name,
                 scenario_file=str(self.scenario.path),
@@ -139,7 +154,17 @@ class ScenarioRun:
         self.tree.setup(context=self.context)  # slow one-time work (loading models) happens here, before timing
         self._wall_start_s = self._wall_clock()
         self.events.record("status", node=self.root.name, status="started")
-        return self
+
+    def _disconnect(self) -> None:
+        """Set-up failed: leave the robot safe and the log closed, whatever was built so far."""
+        robot, self._robot = self._robot, None
+        try:
+            if robot is not None:
+                robot.disconnect()
+        finally:
+            if self._log is not None:
+                self._log.close()
+                self._log = None
 
     @property
     def robot(self) -> Robot:

@@ -115,3 +115,35 @@ def test_ctrl_c_stops_the_arms_at_once_and_ends_with_a_message(tmp_path: Path) -
         summary = run.run(on_tick=press_ctrl_c)
     assert summary.status == "stopped" and summary.reason == "stopped by Ctrl-C" and summary.ticks == 3
     assert handle.status.value == "cancelled"
+
+
+def test_a_set_up_that_fails_leaves_the_robot_disconnected(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import py_trees
+
+    from nicol.hardware.sim.robot import SimRobot
+
+    disconnected: list[bool] = []
+    real_disconnect = SimRobot.disconnect
+
+    def recording_disconnect(robot: SimRobot) -> None:
+        disconnected.append(True)
+        real_disconnect(robot)
+
+    def broken_setup(tree: object, **kwargs: object) -> None:
+        raise RuntimeError("a node could not load its model")
+
+    monkeypatch.setattr(SimRobot, "disconnect", recording_disconnect)
+    monkeypatch.setattr(py_trees.trees.BehaviourTree, "setup", broken_setup)
+    log = tmp_path / "run.jsonl"
+    with pytest.raises(RuntimeError, match="could not load"):
+        ScenarioRun(_write(tmp_path, PERSON_STEPS), log_path=log).start()
+    assert disconnected == [True]
+
+
+def test_an_unwritable_study_log_is_refused_before_the_robot_starts(tmp_path: Path) -> None:
+    from nicol.hardware.errors import ConfigError
+
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    with pytest.raises(ConfigError, match="cannot write the study log"):
+        ScenarioRun(_write(tmp_path, PERSON_STEPS), log_path=blocker / "run.jsonl").start()
