@@ -155,14 +155,16 @@ class ScenarioRun:
         self._wall_start_s = self._wall_clock()
         self.events.record("status", node=self.root.name, status="started")
 
-    def _disconnect(self) -> None:
-        """Set-up failed: leave the robot safe and the log closed, whatever was built so far."""
+    def _disconnect(self, *, with_summary: bool = False) -> None:
+        """Leave the robot safe and the log closed (with the run's summary when it ran), whatever was built."""
         robot, self._robot = self._robot, None
         try:
             if robot is not None:
                 robot.disconnect()
         finally:
             if self._log is not None:
+                if with_summary:
+                    self._log.footer(self.summary().as_dict())
                 self._log.close()
                 self._log = None
 
@@ -190,14 +192,7 @@ class ScenarioRun:
             if self.tree.root.status is Status.RUNNING:
                 self.tree.interrupt()
         finally:
-            try:
-                robot.disconnect()
-            finally:
-                self._robot = None
-                if self._log is not None:
-                    self._log.footer(self.summary().as_dict())
-                    self._log.close()
-                    self._log = None
+            self._disconnect(with_summary=True)
 
     # --- ticking -----------------------------------------------------------------------------------------
     @property

@@ -19,7 +19,7 @@ from rich.progress import Progress
 from rich.table import Table
 
 from nicol.app.runner import ScenarioRun
-from nicol.behaviors.scenario import WorldConfig
+from nicol.behaviors.scenario import WorldConfig, load_scenario
 from nicol.hardware.sim.config import PersonConfig, grasp_object
 
 _console = Console(highlight=False, soft_wrap=True)
@@ -65,13 +65,14 @@ def tick_overhead_ms(ticks: int = 400) -> tuple[float, float, int]:
 def handover_runs(seeds: int, scenario: Path) -> list[tuple[int, str, float, float, str]]:
     """Run the handover over seeds, each with a random object position and random pauses of the person."""
     results = []
+    base = load_scenario(scenario).header.world  # read once; each run varies it
     with Progress(console=_console, transient=True) as progress:
         task = progress.add_task("handover", total=seeds)
         for seed in range(seeds):
             rng = np.random.default_rng(10_000 + seed)
             x = float(rng.uniform(*RANDOM_OBJECT_X_M))
             y = float(rng.uniform(*RANDOM_OBJECT_Y_M))
-            world = _randomised_world(scenario, (x, y), rng)
+            world = _randomised_world(base, (x, y), rng)
             with ScenarioRun(scenario, seed=seed, world=world) as run:
                 summary = run.run()
             results.append((seed, summary.status, summary.sim_time_s, summary.wall_time_s, summary.reason))
@@ -79,11 +80,8 @@ def handover_runs(seeds: int, scenario: Path) -> list[tuple[int, str, float, flo
     return results
 
 
-def _randomised_world(scenario: Path, object_xy_m: tuple[float, float], rng: np.random.Generator) -> WorldConfig:
-    """The scenario's world with the object moved and a pause of 0..PERSON_PAUSE_S before each of the person's steps."""
-    from nicol.behaviors.scenario import load_scenario
-
-    world = load_scenario(scenario).header.world
+def _randomised_world(world: WorldConfig, object_xy_m: tuple[float, float], rng: np.random.Generator) -> WorldConfig:
+    """The world with the object moved and a pause of 0..PERSON_PAUSE_S before each of the person's steps."""
     person = world.person or PersonConfig()
     script = [
         step.model_copy(update={"after_s": (step.after_s or 0.0) + float(rng.uniform(0.0, PERSON_PAUSE_S))})

@@ -12,6 +12,7 @@ from typing import Any
 
 import py_trees
 
+from nicol.behaviors.registry import BLACKBOARD_REF
 from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import Robot
 from nicol.skills.toolbox import Skills
@@ -93,8 +94,6 @@ class Blackboard:
 
 def resolve(value: Any, blackboard: Blackboard) -> Any:
     """A parameter with every `$key` replaced by the blackboard's value, read when the node starts."""
-    from nicol.behaviors.registry import BLACKBOARD_REF
-
     if isinstance(value, str):
         found = BLACKBOARD_REF.match(value)
         return blackboard.get(found.group(1)) if found else value

@@ -14,9 +14,10 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 from pydantic import Field
 
+from nicol.behaviors.context import resolve
 from nicol.behaviors.leaf import ContextNode
 from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec
-from nicol.hardware.interfaces import UNKNOWN_HELD_OBJECT
+from nicol.hardware.interfaces import holds
 
 ArmName = Literal["right", "left"]
 
@@ -68,9 +69,8 @@ class Holding(ContextNode):
 
     def update(self) -> Status:
         held = self.context.robot.hands[self.arm].holding()
-        holds = held is not None and (self.object_name in (None, held) or held == UNKNOWN_HELD_OBJECT)
         self.feedback_message = f"holding {held}" if held else "holding nothing"
-        return Status.SUCCESS if holds else Status.FAILURE
+        return Status.SUCCESS if holds(held, self.object_name) else Status.FAILURE
 
 
 class PersonHandNear(ContextNode):
@@ -80,8 +80,6 @@ class PersonHandNear(ContextNode):
         self.radius_m = radius_m
 
     def update(self) -> Status:
-        from nicol.behaviors.context import resolve
-
         point = np.asarray(resolve(self.point_m, self.context.blackboard), dtype=float)
         state = self.context.robot.human_sensor.sense()
         distances = [float(np.linalg.norm(hand - point)) for hand in state.hand_positions_m.values()]

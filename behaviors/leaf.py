@@ -64,6 +64,10 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
         """Blackboard keys to write from the action's value on success."""
         return {}
 
+    def refusal(self, value: Any) -> str | None:
+        """Why a successful action's value is not good enough (nothing is written then), or None to accept it."""
+        return None
+
     def cue(self, params: dict[str, Any]) -> dict[str, Any] | None:
         """A social or motion cue the start emits (for the study log), if the node makes one."""
         return None
@@ -85,6 +89,10 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
         assert self.action is not None
         status = self.action.poll()
         if status is SkillStatus.SUCCEEDED:
+            refused = self.refusal(self.action.value)
+            if refused is not None:
+                self.feedback_message = refused
+                return Status.FAILURE
             for key, value in self.outputs(self.action.value).items():
                 self.context.blackboard.set(key, value)
         self.feedback_message = self.action.reason or status.value

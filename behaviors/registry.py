@@ -21,6 +21,7 @@ from nicol.hardware.errors import NicolError
 NodeKind = Literal["leaf", "composite", "decorator"]
 BLACKBOARD_REF = re.compile(r"^\$([A-Za-z_][A-Za-z0-9_]*)$")
 KEY_PATTERN = r"^[A-Za-z_][A-Za-z0-9_]*$"
+KEY_REGEX = re.compile(KEY_PATTERN)
 
 # A parameter given either as a value or as `$key`, read from the blackboard when the node starts.
 BlackboardKey = str

@@ -27,7 +27,7 @@ from typing import Any
 import py_trees
 from pydantic import BaseModel, ConfigDict, Field
 
-from nicol.behaviors.registry import KEY_PATTERN, NodeParams, NodeRegistry, NodeSpec, default_registry
+from nicol.behaviors.registry import KEY_REGEX, NodeParams, NodeRegistry, NodeSpec, default_registry
 from nicol.hardware.config_loader import (
     ConfigFileError,
     ConfigIssue,
@@ -387,9 +387,7 @@ def load_scenario(
 
 
 def _valid_key(key: str) -> bool:
-    import re
-
-    return re.fullmatch(KEY_PATTERN, key) is not None
+    return KEY_REGEX.fullmatch(key) is not None
 
 
 def _unique(issues: list[ConfigIssue]) -> list[ConfigIssue]:

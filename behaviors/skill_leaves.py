@@ -8,7 +8,7 @@ where an object of the paper's size has its middle.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, Literal
 
 import numpy as np
@@ -27,7 +27,11 @@ from nicol.skills.motion import GraspObject
 from nicol.skills.toolbox import Skills
 
 GRASP_OBJECT_MID_HEIGHT_M = 0.07
-PERSON_TARGETS = ("person_face", "person_hand", "person_left_hand")
+PERSON_TARGETS: dict[str, Callable[[Skills], GazeTarget]] = {
+    "person_face": lambda skills: skills.social.person_face(),
+    "person_hand": lambda skills: skills.social.person_hand("right"),
+    "person_left_hand": lambda skills: skills.social.person_hand("left"),
+}
 
 
 class TargetError(NicolError):
@@ -49,12 +53,9 @@ def point_from(value: Any, what: str) -> np.ndarray:
 
 def gaze_target(skills: Skills, value: Any) -> GazeTarget | np.ndarray:
     if isinstance(value, str):
-        if value == "person_face":
-            return skills.social.person_face()
-        if value == "person_hand":
-            return skills.social.person_hand("right")
-        if value == "person_left_hand":
-            return skills.social.person_hand("left")
+        named = PERSON_TARGETS.get(value)
+        if named is not None:
+            return named(skills)
         raise TargetError(f"target: unknown {value!r}; use {', '.join(PERSON_TARGETS)}, a point or `$key`")
     return point_from(value, "target")
 
@@ -231,7 +232,7 @@ class HandoverLeaf(ActionLeaf[HandoverParams]):
         return self.context.skills.motion.move_to_handover_pose(side, person_hand)
 
     def outputs(self, value: Any) -> dict[str, Any]:
-        side = _side(self.params.model_dump())
+        side: Side = self.params.arm
         joints = self.context.robot.arms[side].read_positions()
         position, _ = self.context.skills.motion.chains[side].pose(joints)
         return {self.params.output: [round(float(item), 4) for item in position]}
@@ -260,15 +261,10 @@ class LocateLeaf(ActionLeaf[LocateParams]):
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         return self.context.skills.locate(str(params["object"]), params["pipeline"])
 
-    def update(self) -> Any:
-        status = super().update()
-        action = self.action
-        if action is not None and action.value is not None and action.value.confidence < self.params.min_confidence:
-            self.feedback_message = f"only {action.value.confidence:.2f} sure where {self.params.object} is"
-            from py_trees.common import Status
-
-            return Status.FAILURE
-        return status
+    def refusal(self, value: Any) -> str | None:
+        if value.confidence < self.params.min_confidence:
+            return f"only {value.confidence:.2f} sure where {self.params.object} is"
+        return None
 
     def outputs(self, value: Any) -> dict[str, Any]:
         return {self.params.output: [round(float(value.x_m), 4), round(float(value.y_m), 4)]}

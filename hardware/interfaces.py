@@ -69,6 +69,11 @@ class Arm(abc.ABC):
 UNKNOWN_HELD_OBJECT = "object in hand"
 
 
+def holds(held: str | None, name: str | None) -> bool:
+    """Whether a hand answering `held` holds `name` (any object for None); a hand that cannot tell counts as yes."""
+    return held is not None and (name is None or held in (name, UNKNOWN_HELD_OBJECT))
+
+
 class Hand(abc.ABC):
     """An RH8D hand: five actuated DoF, each in [-pi, pi] (-pi open, +pi closed), as the NICOL API takes them.
 

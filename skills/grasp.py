@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from nicol.hardware.interfaces import UNKNOWN_HELD_OBJECT, Robot
+from nicol.hardware.interfaces import Robot, holds
 from nicol.hardware.model.parts import Side
 from nicol.skills.action import CommandAction, FinishedAction, SkillAction
 from nicol.skills.motion import GraspObject, MotionSkills, SequenceAction
@@ -34,7 +34,7 @@ class GraspSkills:
     def _check_holding(self, side: Side, name: str) -> Callable[[], SkillAction[Any]]:
         def check() -> SkillAction[Any]:
             held = self.robot.hands[side].holding()
-            if held in (name, UNKNOWN_HELD_OBJECT):  # a hand that cannot tell what it holds
+            if holds(held, name):
                 return FinishedAction(f"hold {name}", value=name)
             what = "nothing" if held is None else repr(held)
             return FinishedAction(f"hold {name}", failure=f"the {side} hand closed on {what}, not {name!r}")

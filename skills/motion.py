@@ -280,27 +280,37 @@ class MotionSkills:
             # The pre-grasp pose is a way point: near enough will do, the straight approach is solved exactly.
             at_pre = self._solve(side, pre_grasp, start, "the pre-grasp pose", PRE_GRASP_TOLERANCE)
             line = self._straight(side, at_pre, pre_grasp, final)
-            try:
-                return self._trajectory(side, [start, at_pre, *line])
-            except MotionError as direct:
-                # The straight joint path dips the hand or hits the body: go up, across above the goal, then down.
-                try:
-                    via = self._via_above(side, start, pre_grasp)
-                except MotionError:
-                    raise direct from None
-                return self._trajectory(side, [start, *via, at_pre, *line])
+            # When the straight joint path dips the hand or hits the body: go up, across above the goal, then down.
+            return self._direct_or_detour(
+                side, [start, at_pre, *line], lambda: [start, *self._via_above(side, start, pre_grasp), at_pre, *line]
+            )
 
         return plan, what
 
     def _via_above(self, side: Side, start: FloatArray, pre_grasp: FloatArray) -> list[FloatArray]:
         """Joints that raise the hand by `via_lift_m` where it is, then carry it to above the pre-grasp pose."""
-        here = pose_matrix(*self.chains[side].pose(start))
-        up = here.copy()
-        up[2, 3] += self.config.via_lift_m
+        at_up = self._raised(side, start)
         above = pre_grasp.copy()
         above[2, 3] += self.config.via_lift_m
-        at_up = self._solve(side, up, start, "the lifted pose on the way")
         return [at_up, self._solve(side, above, at_up, "the pose above the pre-grasp pose")]
+
+    def _raised(self, side: Side, joints: FloatArray) -> FloatArray:
+        """Joints that put the hand `via_lift_m` above where `joints` have it, same orientation."""
+        up = pose_matrix(*self.chains[side].pose(joints))
+        up[2, 3] += self.config.via_lift_m
+        return self._solve(side, up, joints, "the lifted pose on the way")
+
+    def _direct_or_detour(
+        self, side: Side, direct: Sequence[FloatArray], detour: Callable[[], Sequence[FloatArray]]
+    ) -> JointTrajectory:
+        """The direct path when it passes the checks, else the detour; when both fail, the direct path's reason."""
+        try:
+            return self._trajectory(side, direct)
+        except MotionError as blocked:
+            try:
+                return self._trajectory(side, detour())
+            except MotionError:
+                raise blocked from None
 
     def park(self, side: Side) -> SkillAction[FloatArray]:
         """Back to the park pose, out of the person's way and the eyes' view; up first if the direct path is blocked."""
@@ -308,15 +318,7 @@ class MotionSkills:
         def plan() -> JointTrajectory:
             start = self.robot.arms[side].read_positions()
             goal = np.array(self.config.park_rad[side], dtype=float)
-            try:
-                return self._trajectory(side, [start, goal])
-            except MotionError as direct:
-                here = pose_matrix(*self.chains[side].pose(start))
-                here[2, 3] += self.config.via_lift_m
-                try:
-                    return self._trajectory(side, [start, self._solve(side, here, start, "the lifted pose"), goal])
-                except MotionError:
-                    raise direct from None
+            return self._direct_or_detour(side, [start, goal], lambda: [start, self._raised(side, start), goal])
 
         return _PlanThenMove(f"park the {side} arm", self.robot, side, self.executor, plan)
 

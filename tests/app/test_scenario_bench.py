@@ -21,8 +21,9 @@ def test_the_generated_tree_has_fifty_nodes_and_ticks_in_well_under_a_millisecon
 
 
 def test_each_seed_moves_the_object_and_pauses_the_person_differently() -> None:
-    first = _randomised_world(HANDOVER, (0.5, -0.3), np.random.default_rng(1))
-    second = _randomised_world(HANDOVER, (0.6, -0.4), np.random.default_rng(2))
+    world = load_scenario(HANDOVER).header.world
+    first = _randomised_world(world, (0.5, -0.3), np.random.default_rng(1))
+    second = _randomised_world(world, (0.6, -0.4), np.random.default_rng(2))
     assert first.objects is not None and first.objects[0].position_xy_m == (0.5, -0.3)
     assert first.person is not None and second.person is not None
     assert [step.after_s for step in first.person.script] != [step.after_s for step in second.person.script]
