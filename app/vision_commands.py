@@ -6,7 +6,7 @@ import json
 import os
 import shlex
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import typer
@@ -24,8 +24,12 @@ _stderr = Console(stderr=True, highlight=False)
 
 def _command_line(context: typer.Context) -> str:
     """The running command with every option spelled out (defaults included), to write beside what it made."""
-    parts = context.command_path.split()
-    parts[0] = "nicol-app"
+    names: list[str] = []
+    node: Any = context  # typer's Context and its parents
+    while node is not None and node.parent is not None:  # the root's own name depends on how it was started
+        names.insert(0, node.info_name or "")
+        node = node.parent
+    parts = ["nicol-app", *names]
     for name, value in context.params.items():
         if value is not None:
             parts += [f"--{name.replace('_', '-')}", shlex.quote(str(value))]
@@ -42,13 +46,40 @@ def dataset_make(
     active_joints: Annotated[int, typer.Option("--active-joints", help="6, 7 or 8 (as in the paper)")] = 8,
     solver: Annotated[str, typer.Option("--solver", help="IK solver of the joint labels, or 'none'")] = "gaikpy",
     ik_budget_s: Annotated[float, typer.Option("--ik-budget-s", help="IK time per target [s]")] = 1.0,
+    label_tolerance_mm: Annotated[
+        float, typer.Option("--label-tolerance-mm", help="how close a label's grasp must be [mm]")
+    ] = 1.0,
+    label_tolerance_deg: Annotated[
+        float, typer.Option("--label-tolerance-deg", help="how close a label's grasp orientation must be [deg]")
+    ] = 1.0,
     shard_size: Annotated[int, typer.Option("--shard-size", help="samples per .npz shard")] = 100,
+    randomisation: Annotated[
+        str,
+        typer.Option(
+            "--randomisation", help="deployment (light, colours, head and camera pose) or fixed-camera (the paper's)"
+        ),
+    ] = "deployment",
     ray: Annotated[str | None, typer.Option("--ray", help="run the workers on a Ray cluster at ADDRESS")] = None,
 ) -> None:
     """Eye pictures of the grasp object at random table positions, with table x, y and grasp joint labels."""
     from nicol.skills.vision.dataset import DatasetSpec, ShardSummary, make_dataset
+    from nicol.skills.vision.scene import Randomisation
 
-    spec = DatasetSpec(samples, seed, shard_size, active_joints, solver, ik_budget_s)
+    try:
+        varied = Randomisation.preset(randomisation)
+    except ValueError as error:
+        raise ConfigError(str(error), field="--randomisation") from None
+    spec = DatasetSpec(
+        samples,
+        seed,
+        shard_size,
+        active_joints,
+        solver,
+        ik_budget_s,
+        randomisation=varied,
+        label_tolerance_m=label_tolerance_mm / 1000,
+        label_tolerance_deg=label_tolerance_deg,
+    )
     worker_count = workers or os.cpu_count() or 1
     columns = (
         TextColumn("[bold]dataset"),
@@ -79,7 +110,8 @@ def dataset_make(
         f"{report.made_shards} made now); rejected: {int(totals['rejected_no_ik'])} without an IK solution, "
         f"{int(totals['rejected_not_seen'])} not seen ({totals['rejection_rate'] * 100:.1f} % of draws); "
         f"{report.samples_made} samples in "
-        f"{report.wall_s:.1f} s = {report.samples_per_s:.2f} samples/s with {worker_count} workers"
+        f"{report.wall_s:.1f} s = {report.samples_per_s:.2f} samples/s "
+        + (f"on the Ray cluster at {ray}" if ray else f"with {worker_count} workers")
     )
 
 
@@ -106,22 +138,49 @@ def vision_train(
     max_epochs: Annotated[int, typer.Option("--max-epochs")] = 200,
     patience: Annotated[int, typer.Option("--patience", help="epochs without improvement before stopping")] = 10,
     threads: Annotated[int, typer.Option("--threads", help="torch CPU threads")] = 1,
+    plateau_patience: Annotated[
+        int, typer.Option("--plateau-patience", help="epochs without improvement before the step shrinks (0: never)")
+    ] = 0,
+    keypoint_loss: Annotated[
+        float, typer.Option("--keypoint-loss", help="weight of the keypoint CNN's object-keypoint loss")
+    ] = 100.0,
+    architecture: Annotated[
+        str, typer.Option("--architecture", help="cnn-xy's model: paper (the paper's CNN) or keypoints")
+    ] = "paper",
 ) -> None:
     """Train one pipeline's model (90 / 10 early-stopping split, 10 % held out for the test figures)."""
     from nicol.skills.vision.dataset import load_dataset
     from nicol.skills.vision.locate import CNN_WEIGHTS, MLP_WEIGHTS, WEIGHTS_DIR
     from nicol.skills.vision.models import TrainConfig
-    from nicol.skills.vision.training import PIPELINES, train_and_save
+    from nicol.skills.vision.training import ARCHITECTURES, PIPELINES, train_and_save
 
     if pipeline not in PIPELINES:
         raise ConfigError(f"unknown pipeline {pipeline!r}; choose {', '.join(PIPELINES)}", field="--pipeline")
+    if architecture not in ARCHITECTURES:
+        raise ConfigError(
+            f"unknown architecture {architecture!r}; choose {' or '.join(ARCHITECTURES)}", field="--architecture"
+        )
     defaults = {"cnn-xy": WEIGHTS_DIR / CNN_WEIGHTS, "mlp-xy": WEIGHTS_DIR / MLP_WEIGHTS}
     target = out or defaults.get(pipeline) or Path("cnn_joints.pt")
     if target.suffix != ".pt":
         raise ConfigError(f"weights are written as .pt, got {target.name!r}", field="--out")
     data = load_dataset(dataset)
-    config = TrainConfig(learning_rate, batch_size, max_epochs, patience, seed, threads)
-    fitted, validation = train_and_save(data, dataset, pipeline, config, target, _command_line(ctx))
+    config = TrainConfig(
+        learning_rate,
+        batch_size,
+        max_epochs,
+        patience,
+        seed,
+        threads,
+        plateau_patience=plateau_patience,
+        keypoint_loss=keypoint_loss,
+        architecture=architecture,
+    )
+
+    def report(epoch: int, train_loss: float, validation_loss: float) -> None:
+        _stderr.print(f"epoch {epoch}: train loss {train_loss:.5f}, validation loss {validation_loss:.5f}")
+
+    fitted, validation = train_and_save(data, dataset, pipeline, config, target, _command_line(ctx), on_epoch=report)
     unit, scale = ("mm", 1000.0) if validation["unit"] == 1.0 else ("rad", 1.0)
     _console.print(
         f"wrote {target} ({len(data)} samples, {fitted.result.epochs} epochs, best {fitted.result.best_epoch}, "
@@ -165,6 +224,7 @@ _PIPELINE_TITLES = {
     "mlp-xy": "colour detector -> MLP -> x, y -> IK",
     "cnn-xy": "CNN image -> x, y -> IK",
 }
+_XY_CNN_NAMES = {"paper": "CNN", "keypoints": "keypoint CNN"}
 _TARGET_MEDIAN_MM = {"mlp-xy": 3.0, "cnn-xy": 1.5}
 
 
@@ -178,8 +238,24 @@ def bench_vision(
     ),
     seed: Annotated[int, typer.Option("--seed", help="seed of the dataset, the folds and the weights")] = 0,
     workers: Annotated[int, typer.Option("--workers", help="dataset worker processes (default: all cores)")] = 0,
-    max_epochs: Annotated[int, typer.Option("--max-epochs", help="per fold model")] = 200,
-    patience: Annotated[int, typer.Option("--patience")] = 10,
+    max_epochs: Annotated[int, typer.Option("--max-epochs", help="per fold end-to-end CNN")] = 200,
+    patience: Annotated[int, typer.Option("--patience", help="end-to-end CNN")] = 10,
+    xy_max_epochs: Annotated[int, typer.Option("--xy-max-epochs", help="per fold keypoint CNN")] = 100,
+    xy_patience: Annotated[int, typer.Option("--xy-patience", help="keypoint CNN")] = 15,
+    xy_architecture: Annotated[
+        str,
+        typer.Option(
+            "--xy-architecture", help="picture -> x, y model: keypoints (default) or paper (hours per fold on a CPU)"
+        ),
+    ] = "keypoints",
+    xy_learning_rate: Annotated[
+        float | None,
+        typer.Option("--xy-learning-rate", help="Adam step of the picture -> x, y CNN (default 3e-3; paper: 1e-4)"),
+    ] = None,
+    xy_plateau_patience: Annotated[
+        int,
+        typer.Option("--xy-plateau-patience", help="keypoint CNN: stalled epochs before the step shrinks"),
+    ] = 3,
     mlp_learning_rate: Annotated[float, typer.Option("--mlp-learning-rate", help="Adam step of the MLP")] = 1e-3,
     mlp_max_epochs: Annotated[int, typer.Option("--mlp-max-epochs", help="per fold MLP (its epochs are cheap)")] = 1000,
     mlp_patience: Annotated[int, typer.Option("--mlp-patience")] = 50,
@@ -187,6 +263,7 @@ def bench_vision(
     ik_budget_s: Annotated[float, typer.Option("--ik-budget-s", help="IK time per grasp target [s]")] = 1.0,
     frames: Annotated[int, typer.Option("--frames", help="frames timed for the inference figures")] = 100,
     threads: Annotated[int, typer.Option("--threads", help="torch CPU threads for training")] = 1,
+    jobs: Annotated[int, typer.Option("--jobs", help="folds trained at once, each in its own process")] = 1,
     markdown: Annotated[Path | None, typer.Option("--markdown", help="also write the tables as Markdown")] = None,
 ) -> None:
     """The paper's three tables with ours beside them, plus dataset, training and inference times."""
@@ -198,6 +275,7 @@ def bench_vision(
         grasps_from_joints,
         grasps_through_solver,
         inference_times,
+        pose_noise_floor_mm,
         shipped_accuracy,
         transformation_error,
         wall_clock,
@@ -205,9 +283,16 @@ def bench_vision(
     from nicol.skills.vision.locate import Locator
     from nicol.skills.vision.models import TrainConfig
     from nicol.skills.vision.scene import Randomisation, VisionScene, draw_scene
+    from nicol.skills.vision.training import ARCHITECTURES
 
     def say(text: str) -> None:
         _stderr.print(text)
+
+    if xy_architecture not in ARCHITECTURES:
+        raise ConfigError(
+            f"unknown architecture {xy_architecture!r}; choose {' or '.join(ARCHITECTURES)}", field="--xy-architecture"
+        )
+    titles = {**_PIPELINE_TITLES, "cnn-xy": f"{_XY_CNN_NAMES[xy_architecture]} image -> x, y -> IK"}
 
     lines: list[str] = [f"Command: `{_command_line(ctx)}`", ""]
     if dataset is None:
@@ -235,9 +320,21 @@ def bench_vision(
     for pipeline in ("cnn-joints", "mlp-xy", "cnn-xy"):
         if pipeline == "mlp-xy":
             config = TrainConfig(mlp_learning_rate, 35, mlp_max_epochs, mlp_patience, seed, threads)
-        else:
+        elif pipeline == "cnn-xy":
+            paper_cnn = xy_architecture == "paper"
+            config = TrainConfig(
+                xy_learning_rate or (1e-4 if paper_cnn else 3e-3),
+                35,
+                xy_max_epochs,
+                xy_patience,
+                seed,
+                threads,
+                plateau_patience=0 if paper_cnn else xy_plateau_patience,
+                architecture=xy_architecture,
+            )
+        else:  # the paper's CNN with the paper's step
             config = TrainConfig(1e-4, 35, max_epochs, patience, seed, threads)
-        cv = cross_validate(data, pipeline, folds, config, progress=say)
+        cv = cross_validate(data, pipeline, folds, config, progress=say, dataset_path=dataset or out, jobs=jobs)
         results[pipeline] = cv
         train_seconds[pipeline] = cv.train_seconds
     rng = np.random.default_rng(seed)
@@ -252,13 +349,14 @@ def bench_vision(
         target = _TARGET_MEDIAN_MM[pipeline]
         met = "met" if error.median_mm <= target else "not met"
         lines += [
-            f"| {_PIPELINE_TITLES[pipeline]} | {_PAPER_TRANSFORMATION_MEDIAN[pipeline]} | {error.mean_mm:.2f} mm | "
+            f"| {titles[pipeline]} | {_PAPER_TRANSFORMATION_MEDIAN[pipeline]} | {error.mean_mm:.2f} mm | "
             f"{error.median_mm:.2f} mm | {error.within_10mm_pct:.2f} % | <= {target} mm ({met}) |"
         ]
     lines += [
         "",
         f"Grasps through IK and forward kinematics ({len(grasp_index)} grasps per row, {ik_budget_s} s per "
-        "target; success: position < 10 mm and orientation < 20 deg):",
+        "target; success: position < 10 mm and orientation < 20 deg; solved: answers, in brackets those at the "
+        "paper's 10 mm / 20 deg after 1 mm / 1 deg failed):",
         "",
     ]
     lines += [
@@ -271,7 +369,7 @@ def bench_vision(
             outcome = grasps_through_solver(checker, name, predicted, true_xy[grasp_index], ik_budget_s, seed, say)
             paper = _PAPER_ACCURACY[pipeline].get(name, "-")
             lines += [
-                f"| {_PIPELINE_TITLES[pipeline]} | {name} | {outcome.solved}/{outcome.grasps} | "
+                f"| {titles[pipeline]} | {name} | {outcome.solved}/{outcome.grasps} ({outcome.settled}) | "
                 f"{outcome.stat(outcome.position_errors_mm, np.mean):.2f} / "
                 f"{outcome.stat(outcome.position_errors_mm, np.median):.2f} mm | "
                 f"{outcome.stat(outcome.orientation_errors_deg, np.mean):.2f} / "
@@ -280,7 +378,7 @@ def bench_vision(
             ]
     e2e = grasps_from_joints(checker, results["cnn-joints"].predictions, true_xy)
     lines += [
-        f"| {_PIPELINE_TITLES['cnn-joints']} | - (joints straight to FK, all {len(true_xy)} samples) | - | "
+        f"| {titles['cnn-joints']} | - (joints straight to FK, all {len(true_xy)} samples) | - | "
         f"{e2e.stat(e2e.position_errors_mm, np.mean):.1f} / {e2e.stat(e2e.position_errors_mm, np.median):.1f} mm | "
         f"{e2e.stat(e2e.orientation_errors_deg, np.mean):.1f} / {e2e.stat(e2e.orientation_errors_deg, np.median):.1f}"
         f" deg | {e2e.accuracy_pct:.2f} % | 0.01 % (mean position error 0.42 m) |",
@@ -292,6 +390,7 @@ def bench_vision(
         frame_rng = np.random.default_rng(seed + 1)
         draws = [draw_scene(frame_rng, Randomisation(), scene.config) for _ in range(frames)]
         pictures = [scene.render(draw) for draw in draws]
+        floor_mm = pose_noise_floor_mm(scene, data.spec.randomisation, 2000, seed)
     finally:
         scene.close()
     times = inference_times(locator.cnn, locator.mlp, pictures, wall_clock)
@@ -311,6 +410,10 @@ def bench_vision(
             f"| shipped {name} model on {frames} fresh scenes: x, y error mean / median ({missed} not found) | "
             f"{mean} / {median} mm | - |"
         ]
+    lines += [
+        "| floor of the dataset's head and camera pose noise: a perfect object finder assuming the nominal camera, "
+        f"x, y error mean / median (2000 draws) | {floor_mm.mean():.2f} / {np.median(floor_mm):.2f} mm | - |"
+    ]
     for pipeline, seconds in train_seconds.items():
         epochs = results[pipeline].epochs
         lines += [

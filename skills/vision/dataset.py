@@ -5,7 +5,7 @@ Layout of a dataset folder:
 - `manifest.json`: the spec the data was made with, one entry per finished shard, and the totals.
 - `shard_00000.npz` ...: `shard_size` accepted samples each (the last one fewer), NumPy arrays:
   `images` uint8 (N, 64, 96, 3), the 96 x 64 eye picture; `table_xy_m` (N, 2); `joints_rad` (N, 8), the labelling
-  solver's grasp solution (NaN when made without a solver); `ik_errors` (N, 2), its position [m] and orientation
+  solver's grasp solution to the spec's label tolerance (NaN when made without a solver); `ik_errors` (N, 2), its position [m] and orientation
   [deg] error; `detector_px` (N, 6), the colour detector's numbers on the full frame (top x, y, radius, bottom x, y,
   radius, in pixels of a `frame_size_px` frame: the full 640 x 480 frames are not stored, the detector's 6 numbers
   are all the colour pipeline uses); `scene` (N, 25), every random draw (`SCENE_ROW_FIELDS`); `sample_index` (N,);
@@ -33,7 +33,7 @@ import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from nicol.hardware.sim.config import SimConfig
-from nicol.skills.ik.base import IKSolver, IKTarget, make_solver, solver_names
+from nicol.skills.ik.base import IKSolver, IKTarget, IKTolerance, make_solver, solver_names
 from nicol.skills.ik.gaikpy import NAME as GAIKPY_NAME
 from nicol.skills.ik.gaikpy import GAIKPySolver
 from nicol.skills.vision.detector import ColourDetector, VisionError
@@ -74,6 +74,10 @@ class DatasetSpec:
     solver: str = "gaikpy"
     ik_budget_s: float = 1.0
     randomisation: Randomisation = field(default_factory=Randomisation)
+    # A label must reach the grasp far inside the paper's 10 mm / 20 deg: a position the arm reaches only to 9 mm
+    # would leave the vision error no room, so a grasp there fails whatever the locator does.
+    label_tolerance_m: float = 0.001
+    label_tolerance_deg: float = 1.0
 
     def __post_init__(self) -> None:
         if self.samples < 1:
@@ -87,6 +91,10 @@ class DatasetSpec:
             raise DatasetError(f"unknown IK solver {self.solver!r} for the labels; known: {known}")
         if self.ik_budget_s <= 0:
             raise DatasetError(f"ik_budget_s must be positive, got {self.ik_budget_s}")
+        if self.label_tolerance_m <= 0 or self.label_tolerance_deg <= 0:
+            raise DatasetError(
+                f"label tolerances must be positive, got {self.label_tolerance_m} m, {self.label_tolerance_deg} deg"
+            )
 
     @property
     def shard_count(self) -> int:
@@ -138,7 +146,8 @@ class _Labeller:
         if self.spec.solver == NO_SOLVER:
             return np.full(8, np.nan), float("nan"), float("nan")
         solver = labelling_solver(self.spec.solver, self.spec.active_joints, rng)  # the sample's own stream
-        result = solver.solve(grasp_target(table_xy_m), budget_s=self.spec.ik_budget_s)
+        tolerance = IKTolerance(self.spec.label_tolerance_m, self.spec.label_tolerance_deg)
+        result = solver.solve(grasp_target(table_xy_m), budget_s=self.spec.ik_budget_s, tolerance=tolerance)
         if not result.reached or result.joints_rad is None:
             return None
         joints = np.zeros(8)

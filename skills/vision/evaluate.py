@@ -3,17 +3,21 @@
 For each pipeline every sample is predicted by the fold model that did not see it. The x, y pipelines' predictions
 become grasp targets for every registered IK solver (1 s each, as in the paper); each solution (or the end-to-end
 CNN's joints directly) goes through NICOL's forward kinematics, and the reached tool pose is compared with the
-grasp pose at the object's true position. The solvers are asked for 1 mm / 1 deg (`SOLVE_TOLERANCE`); a grasp
-succeeds with a position error < 10 mm and an orientation error < 20 deg (the rotation angle between the reached
-and the wanted tool orientation).
+grasp pose at the object's true position. The solvers are asked for 1 mm / 1 deg (`SOLVE_TOLERANCE`) and, when
+they cannot meet it (a predicted position just past the edge of the reach), for the paper's 10 mm / 20 deg with a
+second budget, as a robot would settle for the closest grasp it can make; a grasp succeeds with a position error
+< 10 mm and an orientation error < 20 deg (the rotation angle between the reached and the wanted tool orientation).
 """
 
 from __future__ import annotations
 
 import math
+import multiprocessing
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
@@ -28,12 +32,12 @@ from nicol.skills.ik.base import (
     IKTolerance,
     make_solver,
 )
-from nicol.skills.vision.dataset import Dataset, grasp_target
+from nicol.skills.vision.dataset import Dataset, grasp_target, load_dataset
 from nicol.skills.vision.detector import ColourDetector
 from nicol.skills.vision.locate import LOCATE_PIPELINES, Locator, ObjectNotFoundError
-from nicol.skills.vision.models import TrainConfig
-from nicol.skills.vision.scene import GRASP_ROTATION, OBJECT_MID_HEIGHT_Z_M
-from nicol.skills.vision.training import Pipeline, errors_m, fit, pipeline_data, predict_batched
+from nicol.skills.vision.models import TrainConfig, kfold_splits
+from nicol.skills.vision.scene import GRASP_ROTATION, OBJECT_MID_HEIGHT_Z_M, Randomisation, VisionScene, draw_scene
+from nicol.skills.vision.training import Pipeline, errors_m, fit, pipeline_data, pipeline_keypoints, predict_batched
 
 FloatArray = npt.NDArray[np.float64]
 Progress = Callable[[str], None]
@@ -54,29 +58,79 @@ class CrossValidation:
     epochs: list[int] = field(default_factory=list)
 
 
-def cross_validate(
-    dataset: Dataset, pipeline: Pipeline, folds: int, config: TrainConfig, progress: Progress | None = None
-) -> CrossValidation:
-    from nicol.skills.vision.models import kfold_splits
+@dataclass(frozen=True)
+class _FoldResult:
+    fold: int
+    test_index: npt.NDArray[np.int64]
+    predictions: FloatArray
+    seconds: float
+    epochs: int
+    median_error: float
 
+
+def _run_fold(dataset: Dataset, pipeline: Pipeline, folds: int, fold: int, config: TrainConfig) -> _FoldResult:
     inputs, targets = pipeline_data(dataset, pipeline)
-    predictions = np.zeros((len(dataset), targets.shape[1]))
+    train_index, test_index = kfold_splits(len(dataset), folds, config.seed)[fold]
+    fitted = fit(
+        pipeline, inputs, targets, train_index, config, pipeline_keypoints(dataset, pipeline, config.architecture)
+    )
+    predictions = predict_batched(fitted.model, inputs[test_index])
+    error = errors_m(pipeline, fitted.model, inputs[test_index], targets[test_index])
+    return _FoldResult(
+        fold, test_index, predictions, fitted.result.seconds, fitted.result.epochs, float(np.median(error))
+    )
+
+
+def _run_fold_from_disk(
+    dataset_path: str, pipeline: Pipeline, folds: int, fold: int, config: TrainConfig
+) -> _FoldResult:
+    """A worker process's fold: it reads the dataset itself (cheaper than sending the pictures over a pipe)."""
+    return _run_fold(load_dataset(Path(dataset_path), complete_only=True), pipeline, folds, fold, config)
+
+
+def cross_validate(
+    dataset: Dataset,
+    pipeline: Pipeline,
+    folds: int,
+    config: TrainConfig,
+    progress: Progress | None = None,
+    *,
+    dataset_path: Path | None = None,
+    jobs: int = 1,
+) -> CrossValidation:
+    """k-fold cross-validation; with `jobs` > 1 the folds train in parallel processes that read `dataset_path`.
+
+    Each fold is seeded the same either way, so the predictions do not depend on `jobs`.
+    """
+    predictions = np.zeros((len(dataset), 8 if pipeline == "cnn-joints" else 2))
     fold_of = np.zeros(len(dataset), dtype=np.int64)
-    seconds = 0.0
-    epochs = []
-    for fold, (train_index, test_index) in enumerate(kfold_splits(len(dataset), folds, config.seed)):
-        fitted = fit(pipeline, inputs, targets, train_index, config)
-        predictions[test_index] = predict_batched(fitted.model, inputs[test_index])
-        fold_of[test_index] = fold
-        seconds += fitted.result.seconds
-        epochs.append(fitted.result.epochs)
+    results: list[_FoldResult] = []
+
+    def record(result: _FoldResult) -> None:
+        predictions[result.test_index] = result.predictions
+        fold_of[result.test_index] = result.fold
+        results.append(result)
         if progress is not None:
-            error = errors_m(pipeline, fitted.model, inputs[test_index], targets[test_index])
             progress(
-                f"{pipeline} fold {fold + 1}/{folds}: {fitted.result.epochs} epochs, "
-                f"median error {np.median(error):.4f}"
+                f"{pipeline} fold {result.fold + 1}/{folds}: {result.epochs} epochs, "
+                f"median error {result.median_error:.4f}"
             )
-    return CrossValidation(pipeline, folds, predictions, fold_of, seconds, epochs)
+
+    if jobs > 1 and dataset_path is not None:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = [
+                pool.submit(_run_fold_from_disk, str(dataset_path), pipeline, folds, fold, config)
+                for fold in range(folds)
+            ]
+            for future in as_completed(futures):
+                record(future.result())
+    else:
+        kfold_splits(len(dataset), folds, config.seed)  # a bad fold count fails before any training
+        for fold in range(folds):
+            record(_run_fold(dataset, pipeline, folds, fold, config))
+    results.sort(key=lambda result: result.fold)
+    seconds = sum(result.seconds for result in results)
+    return CrossValidation(pipeline, folds, predictions, fold_of, seconds, [result.epochs for result in results])
 
 
 @dataclass(frozen=True)
@@ -100,6 +154,7 @@ class GraspOutcome:
     solver: str
     grasps: int
     solved: int  # the solver returned joints
+    settled: int  # of them, answers at the paper's tolerance after the tight solve failed
     position_errors_mm: FloatArray
     orientation_errors_deg: FloatArray
 
@@ -132,7 +187,7 @@ class GraspChecker:
 
 def grasps_from_joints(checker: GraspChecker, joints_rad: FloatArray, true_xy_m: FloatArray) -> GraspOutcome:
     position, orientation = checker.errors(joints_rad, true_xy_m)
-    return GraspOutcome("-", len(true_xy_m), len(true_xy_m), position, orientation)
+    return GraspOutcome("-", len(true_xy_m), len(true_xy_m), 0, position, orientation)
 
 
 def grasps_through_solver(
@@ -144,14 +199,18 @@ def grasps_through_solver(
     seed: int,
     progress: Progress | None = None,
 ) -> GraspOutcome:
-    """IK for each predicted position; a target without a solution is a failed grasp."""
+    """IK for each predicted position (tight, then the paper's tolerance); a target without a solution fails."""
     solver = make_solver(solver_name, "right", np.random.default_rng(seed))
     joints = []
     solved_true = []
+    settled = 0
     try:
         for predicted, true in zip(predicted_xy_m, true_xy_m, strict=True):
             target = grasp_target((float(predicted[0]), float(predicted[1])))
             result: IKResult = solver.solve(target, budget_s=budget_s, tolerance=SOLVE_TOLERANCE)
+            if result.joints_rad is None:
+                result = solver.solve(target, budget_s=budget_s, tolerance=IKTolerance())
+                settled += result.joints_rad is not None
             if result.joints_rad is not None:
                 joints.append(np.asarray(result.joints_rad, dtype=float))
                 solved_true.append(true)
@@ -160,11 +219,34 @@ def grasps_through_solver(
         if callable(close):
             close()
     if progress is not None:
-        progress(f"{solver_name}: {len(joints)}/{len(true_xy_m)} solved")
+        progress(f"{solver_name}: {len(joints)}/{len(true_xy_m)} solved ({settled} at the paper's tolerance)")
     if not joints:
-        return GraspOutcome(solver_name, len(true_xy_m), 0, np.zeros(0), np.zeros(0))
+        return GraspOutcome(solver_name, len(true_xy_m), 0, 0, np.zeros(0), np.zeros(0))
     position, orientation = checker.errors(np.stack(joints), np.asarray(solved_true))
-    return GraspOutcome(solver_name, len(true_xy_m), len(joints), position, orientation)
+    return GraspOutcome(solver_name, len(true_xy_m), len(joints), settled, position, orientation)
+
+
+def pose_noise_floor_mm(scene: VisionScene, randomisation: Randomisation, draws: int, seed: int) -> FloatArray:
+    """x, y errors [mm] of a locator that finds the object's image position exactly but assumes the nominal camera.
+
+    What the head and camera pose noise alone cost: a model that sees only the object cannot do better than this
+    (one that also sees the table's edges might, in principle, correct for the pose).
+    """
+    rng = np.random.default_rng(seed)
+    look_yaw, look_pitch = scene.config.look_at_table_head_rad
+    errors = []
+    for _ in range(draws):
+        draw = draw_scene(rng, randomisation, scene.config)
+        nominal = replace(draw, head_rad=(look_yaw, look_pitch), camera_offset_m=(0.0, 0.0, 0.0))
+        nominal = replace(nominal, camera_rotation_rad=(0.0, 0.0, 0.0))
+        eye_m, rotation = scene.camera_pose(draw)
+        nominal_eye_m, nominal_rotation = scene.camera_pose(nominal)
+        object_m = np.array([*draw.table_xy_m, OBJECT_MID_HEIGHT_Z_M])
+        seen_as = nominal_rotation @ (rotation.T @ (object_m - eye_m))  # the same pixel, read as the nominal camera
+        along = (OBJECT_MID_HEIGHT_Z_M - nominal_eye_m[2]) / seen_as[2]
+        placed = nominal_eye_m + along * seen_as
+        errors.append(math.dist(placed[:2], draw.table_xy_m) * 1000)
+    return np.asarray(errors)
 
 
 @dataclass(frozen=True)

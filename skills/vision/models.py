@@ -1,9 +1,10 @@
-"""The paper's networks in torch, their training (Adam, MSE, batch 35, early stopping) and their files.
+"""The networks in torch, their training (Adam, MSE, batch 35, early stopping) and their files.
 
-- `ImageCnn`: a 96 x 64 RGB picture (values in [0, 1]) -> 8 joint values (end-to-end) or table x, y. The paper's
+- `ImageCnn`: a 96 x 64 RGB picture (values in [0, 1]) -> 8 joint values (the end-to-end pipeline). The paper's
   hyperopt result: conv 32 filters 3x3, conv 8 filters 5x5, dense 256, dense 160. The paper gives no strides; each
   conv here is followed by 2x2 max pooling, without which the first dense layer alone would hold 10.7 M weights
   (43 MB) instead of 0.56 M, too big to ship with the code.
+- `KeypointCnn`: a 96 x 64 picture -> table x, y through learnt keypoints (the x, y pipeline's CNN, see its class).
 - `FeatureMlp`: the colour detector's 6 numbers -> one dense layer of 180 ReLU units -> table x, y.
 
 Inputs and targets are standardised with statistics of the training split, kept in the model's buffers so a saved
@@ -92,6 +93,61 @@ class ImageCnn(_Standardised):
         return result
 
 
+class KeypointCnn(_Standardised):
+    """A 96 x 64 picture -> table x, y through learnt image keypoints (a spatial soft-argmax).
+
+    Why not the paper's CNN for x, y: its pooling and dense layers must learn where things are from scratch, and
+    the object is 1-3 pixels wide. Here two convolutions make `keypoints` heat maps at half resolution; each map's
+    softmax-weighted mean pixel is a keypoint with sub-pixel precision, and an MLP (dense 160) maps the keypoints to
+    the table. The first two keypoints are also taught the object's top and bottom in the picture (`keypoint_loss`),
+    which the colour detector measured on the full frame for every sample: the maps find the object within a few
+    epochs instead of a hundred. 9.0 k weights instead of 0.56 M.
+    """
+
+    def __init__(self, outputs: int, keypoints: int = 16, channels: int = 16) -> None:
+        super().__init__(1, outputs)
+        _, height, width = IMAGE_SHAPE
+        self.features = nn.Sequential(
+            nn.Conv2d(IMAGE_SHAPE[0], channels, 4, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(channels, channels, 3, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(channels, keypoints, 1),
+        )
+        map_height, map_width = height // 2, width // 2
+        # Pixel centres of the maps in the picture's normalised coordinates, -1 (left, top) .. 1 (right, bottom).
+        xs = (torch.arange(map_width, dtype=torch.float32) + 0.5) / map_width * 2 - 1
+        ys = (torch.arange(map_height, dtype=torch.float32) + 0.5) / map_height * 2 - 1
+        self.register_buffer("map_x", xs.repeat(map_height))
+        self.register_buffer("map_y", ys.repeat_interleave(map_width))
+        self.head = nn.Sequential(nn.Linear(2 * keypoints, 160), nn.ReLU(), nn.Linear(160, outputs))
+
+    map_x: torch.Tensor
+    map_y: torch.Tensor
+
+    def keypoints(self, images: torch.Tensor) -> torch.Tensor:
+        """(N, keypoints, 2): each map's expected x, y in normalised picture coordinates."""
+        weights = torch.softmax(self.features(images).flatten(2), dim=2)
+        return torch.stack([(weights * self.map_x).sum(2), (weights * self.map_y).sum(2)], dim=2)
+
+    def forward_with_keypoints(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        points = self.keypoints(images)
+        result: torch.Tensor = self.head(points.flatten(1))
+        return result, points
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return self.forward_with_keypoints(images)[0]
+
+
+def object_keypoints(detector_px: npt.ArrayLike, frame_size_px: tuple[int, int]) -> torch.Tensor:
+    """The detector's top and bottom centres (N, 6 numbers in full-frame pixels) as (N, 2, 2) normalised coordinates."""
+    numbers = torch.tensor(np.asarray(detector_px, dtype=np.float32))
+    width, height = frame_size_px
+    scale = torch.tensor([width, height], dtype=torch.float32)
+    centres = torch.stack([numbers[:, 0:2], numbers[:, 3:5]], dim=1)
+    return centres / scale * 2 - 1
+
+
 class FeatureMlp(_Standardised):
     def __init__(self, inputs: int = 6, outputs: int = 2, hidden: int = 180) -> None:
         super().__init__(inputs, outputs)
@@ -119,6 +175,13 @@ class TrainConfig:
     patience: int = 10
     seed: int = 0
     threads: int = 1
+    # After `plateau_patience` epochs without a better validation loss the step shrinks by `plateau_factor`
+    # (0: a constant step, the paper's).
+    plateau_patience: int = 0
+    plateau_factor: float = 0.3
+    keypoint_loss: float = 100.0  # weight of the keypoint CNN's object-keypoint loss
+    # The picture -> x, y model: the paper's CNN or the keypoint CNN (the end-to-end pipeline always uses the paper's).
+    architecture: str = "paper"
 
 
 @dataclass
@@ -127,6 +190,7 @@ class TrainResult:
     best_epoch: int
     best_validation_loss: float
     seconds: float
+    final_learning_rate: float = 0.0
     train_loss: list[float] = field(default_factory=list)
     validation_loss: list[float] = field(default_factory=list)
 
@@ -148,7 +212,9 @@ def build_model(kind: str, outputs: int, seed: int) -> _Standardised:
         return ImageCnn(outputs)
     if kind == "mlp":
         return FeatureMlp(outputs=outputs)
-    raise VisionError(f"unknown model kind {kind!r}; choose cnn or mlp")
+    if kind == "keypoints":
+        return KeypointCnn(outputs)
+    raise VisionError(f"unknown model kind {kind!r}; choose cnn, keypoints or mlp")
 
 
 def _loss(model: nn.Module, inputs: torch.Tensor, targets: torch.Tensor, batch_size: int) -> float:
@@ -171,13 +237,25 @@ def train(
     *,
     clock: Callable[[], float] = time.perf_counter,
     on_epoch: Callable[[int, float, float], None] | None = None,
+    train_keypoints: torch.Tensor | None = None,
 ) -> TrainResult:
-    """Adam on the MSE of standardised targets; keeps the weights of the best validation epoch."""
+    """Adam on the MSE of standardised targets; keeps the weights of the best validation epoch.
+
+    `train_keypoints` (N, 2, 2) teaches a `KeypointCnn`'s first two keypoints the object's top and bottom.
+    """
     generator = seed_torch(config.seed, config.threads)
+    guided = isinstance(model, KeypointCnn) and train_keypoints is not None
     model.set_statistics(train_inputs if isinstance(model, FeatureMlp) else None, train_targets)
     y_train = model.standardise_targets(train_targets)
     y_validation = model.standardise_targets(validation_targets)
     optimiser = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
+    plateau = (
+        torch.optim.lr_scheduler.ReduceLROnPlateau(
+            optimiser, factor=config.plateau_factor, patience=config.plateau_patience
+        )
+        if config.plateau_patience > 0
+        else None
+    )
     started = clock()
     best_loss = float("inf")
     best_state = {k: v.clone() for k, v in model.state_dict().items()}
@@ -190,11 +268,19 @@ def train(
         for start in range(0, len(order), config.batch_size):
             batch = order[start : start + config.batch_size]
             optimiser.zero_grad()
-            loss = nn.functional.mse_loss(model(train_inputs[batch]), y_train[batch])
+            if guided:
+                assert isinstance(model, KeypointCnn) and train_keypoints is not None
+                outputs, points = model.forward_with_keypoints(train_inputs[batch])
+                loss = nn.functional.mse_loss(outputs, y_train[batch])
+                loss = loss + config.keypoint_loss * nn.functional.mse_loss(points[:, :2], train_keypoints[batch])
+            else:
+                loss = nn.functional.mse_loss(model(train_inputs[batch]), y_train[batch])
             loss.backward()  # type: ignore[no-untyped-call]
             optimiser.step()
             running += float(loss.detach()) * len(batch)
         validation = _loss(model, validation_inputs, y_validation, config.batch_size)
+        if plateau is not None:
+            plateau.step(validation)
         result.train_loss.append(running / len(order))
         result.validation_loss.append(validation)
         result.epochs = epoch
@@ -209,6 +295,7 @@ def train(
     model.eval()
     result.best_epoch = best_epoch
     result.best_validation_loss = best_loss
+    result.final_learning_rate = float(optimiser.param_groups[0]["lr"])
     result.seconds = clock() - started
     return result
 

@@ -9,6 +9,7 @@ a small camera pose error, and shades of the object's two colours.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import cv2
@@ -58,6 +59,18 @@ class Randomisation:
     @classmethod
     def none(cls) -> Randomisation:
         return cls(0.0, 0.0, 0.0, (0.6, 0.6), (0.35, 0.35), (0.05, 0.05), 0.0, 0.0)
+
+    @classmethod
+    def fixed_camera(cls) -> Randomisation:
+        """The paper's condition: light and colours vary, the camera always sits exactly in the look-at-table pose."""
+        return cls(head_noise_rad=0.0, camera_position_noise_m=0.0, camera_rotation_noise_rad=0.0)
+
+    @classmethod
+    def preset(cls, name: str) -> Randomisation:
+        presets: dict[str, Callable[[], Randomisation]] = {"deployment": cls, "fixed-camera": cls.fixed_camera}
+        if name not in presets:
+            raise ValueError(f"unknown randomisation {name!r}; choose {' or '.join(presets)}")
+        return presets[name]()
 
 
 @dataclass(frozen=True)
@@ -205,16 +218,20 @@ class VisionScene:
         world.remove_object(OBJECT_NAME)
         world.add_object(shaded)
 
+    def camera_pose(self, draw: SceneDraw) -> tuple[FloatArray, FloatArray]:
+        """Where the eye camera is in this draw (world position [m], rotation: x right, y down, z ahead)."""
+        self.robot.world.reset_joints(dict(zip(HEAD_JOINTS, draw.head_rad, strict=True)))
+        pose = self.robot.world.frame_pose(EYE_CAMERA_FRAMES[EYE_CAMERA])
+        rotation = pose.rotation @ _axis_angle_matrix(draw.camera_rotation_rad)
+        return pose.position_m + np.asarray(draw.camera_offset_m), rotation
+
     def render(self, draw: SceneDraw, *, with_object: bool = True) -> UInt8Array:
         """The full-resolution left-eye frame (RGB) of one drawn scene."""
         world = self.robot.world
         client = world.client
         self._recolour(draw)
         self.place_object(draw.table_xy_m if with_object else None)
-        world.reset_joints(dict(zip(HEAD_JOINTS, draw.head_rad, strict=True)))
-        pose = world.frame_pose(EYE_CAMERA_FRAMES[EYE_CAMERA])
-        rotation = pose.rotation @ _axis_angle_matrix(draw.camera_rotation_rad)
-        eye_m = pose.position_m + np.asarray(draw.camera_offset_m)
+        eye_m, rotation = self.camera_pose(draw)
         ahead, down = rotation[:, 2], rotation[:, 1]
         view = client.computeViewMatrix(eye_m.tolist(), (eye_m + ahead).tolist(), (-down).tolist())
         width, height = self.frame_size_px

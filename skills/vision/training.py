@@ -2,11 +2,13 @@
 
 - `cnn-joints`: eye picture -> the 8 joints of the labelling solver's grasp (the paper's end-to-end CNN).
 - `mlp-xy`: the colour detector's 6 numbers -> table x, y (the modular pipeline's learnt part).
-- `cnn-xy`: eye picture -> table x, y.
+- `cnn-xy`: eye picture -> table x, y (the paper's CNN, or the keypoint CNN guided by the object keypoints the
+  detector measured: `TrainConfig.architecture`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Literal
@@ -24,6 +26,7 @@ from nicol.skills.vision.models import (
     _Standardised,
     build_model,
     images_to_tensor,
+    object_keypoints,
     save_model,
     train,
     validation_split,
@@ -51,8 +54,26 @@ def pipeline_data(dataset: Dataset, pipeline: Pipeline) -> tuple[torch.Tensor, t
     return inputs, targets
 
 
-def model_kind(pipeline: Pipeline) -> str:
-    return "mlp" if pipeline == "mlp-xy" else "cnn"
+ARCHITECTURES = ("paper", "keypoints")
+
+
+def pipeline_keypoints(dataset: Dataset, pipeline: Pipeline, architecture: str) -> torch.Tensor | None:
+    """The object's top and bottom in each picture, for a model that learns keypoints."""
+    if model_kind(pipeline, architecture) != "keypoints":
+        return None
+    return object_keypoints(dataset.detector_px, dataset.frame_size_px)
+
+
+def model_kind(pipeline: Pipeline, architecture: str = "paper") -> str:
+    """The model a pipeline trains: the MLP, the paper's CNN, or for x, y from pictures the keypoint CNN.
+
+    The end-to-end pipeline keeps the paper's CNN whatever `architecture` says: its failure is the result.
+    """
+    if architecture not in ARCHITECTURES:
+        raise VisionError(f"unknown architecture {architecture!r}; choose {' or '.join(ARCHITECTURES)}")
+    if pipeline == "mlp-xy":
+        return "mlp"
+    return "keypoints" if pipeline == "cnn-xy" and architecture == "keypoints" else "cnn"
 
 
 @dataclass(frozen=True)
@@ -67,12 +88,27 @@ def fit(
     targets: torch.Tensor,
     train_index: npt.NDArray[np.int64],
     config: TrainConfig,
+    keypoints: torch.Tensor | None = None,
+    on_epoch: Callable[[int, float, float], None] | None = None,
 ) -> Fitted:
-    """Train on `train_index`, holding out the paper's 10 % of it for early stopping."""
+    """Train on `train_index`, holding out the paper's 10 % of it for early stopping.
+
+    `keypoints` (all samples' object keypoints, `pipeline_keypoints`) guide a keypoint CNN.
+    """
     inner_train, inner_validation = validation_split(len(train_index), VALIDATION_FRACTION, config.seed)
     fit_index, stop_index = train_index[inner_train], train_index[inner_validation]
-    model = build_model(model_kind(pipeline), targets.shape[1], config.seed)
-    result = train(model, inputs[fit_index], targets[fit_index], inputs[stop_index], targets[stop_index], config)
+    model = build_model(model_kind(pipeline, config.architecture), targets.shape[1], config.seed)
+    guide = keypoints[fit_index] if keypoints is not None else None
+    result = train(
+        model,
+        inputs[fit_index],
+        targets[fit_index],
+        inputs[stop_index],
+        targets[stop_index],
+        config,
+        train_keypoints=guide,
+        on_epoch=on_epoch,
+    )
     return Fitted(model, result)
 
 
@@ -97,11 +133,13 @@ def train_and_save(
     out: Path,
     command: str,
     test_fraction: float = 0.1,
+    on_epoch: Callable[[int, float, float], None] | None = None,
 ) -> tuple[Fitted, dict[str, float]]:
     """Train one pipeline's model on all but a held-out test part, measure it there, save weights and card."""
     inputs, targets = pipeline_data(dataset, pipeline)
     train_index, test_index = validation_split(len(dataset), test_fraction, config.seed + 1)
-    fitted = fit(pipeline, inputs, targets, train_index, config)
+    guide = pipeline_keypoints(dataset, pipeline, config.architecture)
+    fitted = fit(pipeline, inputs, targets, train_index, config, guide, on_epoch)
     errors = errors_m(pipeline, fitted.model, inputs[test_index], targets[test_index])
     validation = {
         "test_samples": float(len(test_index)),
@@ -110,7 +148,7 @@ def train_and_save(
         "unit": 0.0 if pipeline == "cnn-joints" else 1.0,  # 1: metres (x, y); 0: radians (joints)
     }
     card = ModelCard(
-        kind=model_kind(pipeline),
+        kind=model_kind(pipeline, config.architecture),
         target="joints" if pipeline == "cnn-joints" else "xy",
         outputs=int(targets.shape[1]),
         dataset={

@@ -65,3 +65,7 @@ def test_dataset_make_then_train_from_the_command_line(tmp_path: Path, capsys: p
     assert card["command"].startswith("nicol-app vision train") and card["train"]["max_epochs"] == 3
     assert main(["dataset", "make", "--samples", "12", "--active-joints", "5", "--out", str(out)]) == 2
     assert "active_joints" in capsys.readouterr().err
+    assert main(["dataset", "make", "--samples", "12", "--randomisation", "studio", "--out", str(out)]) == 2
+    assert "--randomisation" in capsys.readouterr().err
+    assert main([*train, "--architecture", "resnet", "--out", str(weights)]) == 2
+    assert "--architecture" in capsys.readouterr().err

@@ -7,11 +7,10 @@ import json
 from pathlib import Path
 
 import numpy as np
-import numpy.typing as npt
 import pytest
 
 from nicol.hardware.model.batch_fk import ChainFK
-from nicol.skills.ik.base import IKResult, IKSolver, IKTarget, IKTolerance
+from nicol.skills.ik.base import IKSolver, IKTolerance
 from nicol.skills.vision import dataset as dataset_module
 from nicol.skills.vision.dataset import (
     REJECT_NO_IK,
@@ -79,31 +78,20 @@ def test_gaikpy_labels_reach_the_grasp(tmp_path: Path) -> None:
     fk = ChainFK("r_tool0")
     poses = fk.forward(data.joints_rad)
     wanted = np.column_stack([data.table_xy_m, np.full(3, OBJECT_MID_HEIGHT_Z_M)])
-    assert (np.linalg.norm(poses[:, :3, 3] - wanted, axis=1) < 0.010).all()
+    assert (np.linalg.norm(poses[:, :3, 3] - wanted, axis=1) < 0.0011).all()  # the label tolerance, 1 mm / 1 deg
     angles = [np.degrees(np.arccos(np.clip((np.trace(GRASP_ROTATION.T @ p[:3, :3]) - 1) / 2, -1, 1))) for p in poses]
-    assert max(angles) < 20.0
+    assert max(angles) < 1.1
     assert (data.joints_rad >= fk.lower - 1e-9).all() and (data.joints_rad <= fk.upper + 1e-9).all()
 
 
-class _NearOnlySolver(IKSolver):
-    """Reaches only targets nearer than x = 0.5 m: which draws a dataset refuses is then known exactly."""
-
-    name = "test-near-only"
-
-    def solve(
-        self,
-        target: IKTarget,
-        seed_rad: npt.ArrayLike | None = None,
-        budget_s: float = 1.0,
-        tolerance: IKTolerance | None = None,
-    ) -> IKResult:
-        near = target.position_m[0] < 0.5
-        return IKResult(np.zeros(8) if near else None, near, 0.0, 0.0, 1, 0.0, self.name)
-
-
-def test_draws_without_an_ik_solution_are_redrawn_and_recorded(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(dataset_module, "labelling_solver", lambda name, active_joints, rng: _NearOnlySolver())
-    make_dataset(DatasetSpec(samples=6, seed=1, shard_size=6, solver="kdl"), tmp_path)  # in this process
+def test_draws_without_an_ik_solution_are_redrawn_and_recorded(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, scripted_solver: type[IKSolver]
+) -> None:
+    solver = scripted_solver(lambda target, tolerance: target.position_m[0] < 0.5)  # near targets only
+    monkeypatch.setattr(dataset_module, "labelling_solver", lambda name, active_joints, rng: solver)
+    spec = DatasetSpec(samples=6, seed=1, shard_size=6, solver="kdl", label_tolerance_m=0.002, label_tolerance_deg=3.0)
+    make_dataset(spec, tmp_path)  # in this process
+    assert set(solver.asked) == {IKTolerance(0.002, 3.0)}  # every label is asked for the spec's tolerance
     data = load_dataset(tmp_path)
     assert (data.table_xy_m[:, 0] < 0.5).all()
     refused = data.rejected_xy_m[data.rejected_reason == REJECT_NO_IK]
@@ -123,6 +111,8 @@ def test_bad_specs_are_clear_errors(tmp_path: Path) -> None:
         DatasetSpec(samples=5, active_joints=5)
     with pytest.raises(DatasetError, match="unknown IK solver 'nope'"):
         DatasetSpec(samples=5, solver="nope")
+    with pytest.raises(DatasetError, match="label tolerances must be positive"):
+        DatasetSpec(samples=5, label_tolerance_m=0.0)
     with pytest.raises(DatasetError, match="only gaikpy labels with 7"):
         make_dataset(DatasetSpec(samples=1, solver="kdl", active_joints=7), tmp_path)
 
@@ -131,3 +121,12 @@ def test_bad_specs_are_clear_errors(tmp_path: Path) -> None:
 def test_ray_without_the_extra_says_how_to_install_it(tmp_path: Path) -> None:
     with pytest.raises(DatasetError, match=r"nicol-app\[ray\]"):
         make_dataset(TINY, tmp_path, ray_address="auto")
+
+
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="Ray, an optional extra, is not installed")
+def test_ray_tasks_make_the_same_dataset_as_worker_processes(tmp_path: Path) -> None:
+    make_dataset(TINY, tmp_path / "ray", ray_address="local")  # a local Ray instance, started for the test
+    make_dataset(TINY, tmp_path / "pool", workers=1)
+    on_ray, in_pool = load_dataset(tmp_path / "ray", complete_only=True), load_dataset(tmp_path / "pool")
+    assert np.array_equal(on_ray.images, in_pool.images)
+    assert np.array_equal(on_ray.table_xy_m, in_pool.table_xy_m)

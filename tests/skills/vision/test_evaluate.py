@@ -7,14 +7,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from nicol.skills.ik.base import IKSolver, IKTolerance
+from nicol.skills.vision import evaluate as evaluate_module
 from nicol.skills.vision.dataset import DatasetSpec, load_dataset, make_dataset
 from nicol.skills.vision.evaluate import (
+    SOLVE_TOLERANCE,
     GraspChecker,
     cross_validate,
     grasps_through_solver,
+    pose_noise_floor_mm,
     transformation_error,
 )
 from nicol.skills.vision.models import TrainConfig
+from nicol.skills.vision.scene import Randomisation, VisionScene
 
 
 def test_a_grasp_through_ik_is_judged_against_the_true_position() -> None:
@@ -41,3 +46,35 @@ def test_cross_validation_predicts_every_sample_out_of_fold(tmp_path: Path) -> N
     assert cv.predictions.shape == (12, 2)
     assert sorted(set(cv.fold_of_sample.tolist())) == [0, 1, 2]
     assert len(cv.epochs) == 3 and cv.train_seconds > 0
+
+
+def test_a_grasp_the_tight_solve_misses_settles_for_the_papers_tolerance(
+    monkeypatch: pytest.MonkeyPatch, scripted_solver: type[IKSolver]
+) -> None:
+    solver = scripted_solver(lambda target, tolerance: tolerance == IKTolerance())  # just past the tight reach
+    monkeypatch.setattr(evaluate_module, "make_solver", lambda name, side, rng: solver)
+    xy = np.array([[0.5, -0.3], [0.6, -0.5]])
+    outcome = grasps_through_solver(GraspChecker(), "test-scripted", xy, xy, budget_s=0.1, seed=0)
+    assert (outcome.solved, outcome.settled) == (2, 2)
+    assert solver.asked == [SOLVE_TOLERANCE, IKTolerance()] * 2
+
+
+def test_folds_trained_in_parallel_processes_predict_as_one_process_does(tmp_path: Path) -> None:
+    make_dataset(DatasetSpec(samples=12, seed=8, shard_size=12, solver="none"), tmp_path)
+    data = load_dataset(tmp_path)
+    config = TrainConfig(learning_rate=1e-3, max_epochs=3, seed=0)
+    alone = cross_validate(data, "mlp-xy", 3, config)
+    parallel = cross_validate(data, "mlp-xy", 3, config, dataset_path=tmp_path, jobs=2)
+    assert np.allclose(alone.predictions, parallel.predictions)
+    assert np.array_equal(alone.fold_of_sample, parallel.fold_of_sample) and alone.epochs == parallel.epochs
+
+
+def test_the_pose_noise_floor_is_zero_for_a_fixed_camera_and_millimetres_for_a_jittered_one() -> None:
+    scene = VisionScene()
+    try:
+        fixed = pose_noise_floor_mm(scene, Randomisation.fixed_camera(), 50, seed=0)
+        jittered = pose_noise_floor_mm(scene, Randomisation(), 200, seed=0)
+    finally:
+        scene.close()
+    assert fixed.max() < 1e-6
+    assert 0.5 < float(np.median(jittered)) < 5.0

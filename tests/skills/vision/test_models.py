@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,15 +12,17 @@ import torch
 from nicol.skills.vision.dataset import Dataset, DatasetSpec, load_dataset, make_dataset
 from nicol.skills.vision.detector import VisionError
 from nicol.skills.vision.models import (
+    KeypointCnn,
     ModelCard,
     TrainConfig,
     build_model,
     kfold_splits,
     load_model,
+    object_keypoints,
     save_model,
     train,
 )
-from nicol.skills.vision.training import errors_m, fit, pipeline_data, train_and_save
+from nicol.skills.vision.training import errors_m, fit, model_kind, pipeline_data, pipeline_keypoints, train_and_save
 
 
 @pytest.fixture(scope="module")
@@ -45,13 +48,14 @@ def test_the_mlp_learns_well_below_the_untrained_baseline(tiny: tuple[Dataset, P
     assert fitted.result.best_epoch > 1
 
 
-def test_cnn_training_is_deterministic_per_seed(tiny: tuple[Dataset, Path]) -> None:
+@pytest.mark.parametrize("kind", ["cnn", "keypoints"])
+def test_cnn_training_is_deterministic_per_seed(tiny: tuple[Dataset, Path], kind: str) -> None:
     data, _ = tiny
     inputs, targets = pipeline_data(data, "cnn-xy")
     config = TrainConfig(max_epochs=1, seed=3)
     states = []
     for _ in range(2):
-        model = build_model("cnn", 2, seed=3)
+        model = build_model(kind, 2, seed=3)
         train(model, inputs[:20], targets[:20], inputs[20:24], targets[20:24], config)
         states.append(model.state_dict())
     assert all(torch.equal(states[0][key], states[1][key]) for key in states[0])
@@ -89,3 +93,51 @@ def test_kfold_tests_every_sample_once() -> None:
     assert all(len(np.intersect1d(train_part, test)) == 0 for train_part, test in splits)
     with pytest.raises(VisionError, match="folds"):
         kfold_splits(5, 10, seed=0)
+
+
+def test_object_keypoints_are_normalised_picture_coordinates() -> None:
+    numbers = [[320.0, 240.0, 5.0, 0.0, 480.0, 4.0]]  # top at the centre, bottom at the bottom-left corner
+    points = object_keypoints(numbers, (640, 480))
+    assert torch.allclose(points, torch.tensor([[[0.0, 0.0], [-1.0, 1.0]]]))
+
+
+def test_the_keypoint_cnn_learns_to_find_the_object(tiny: tuple[Dataset, Path]) -> None:
+    data, _ = tiny
+    inputs, targets = pipeline_data(data, "cnn-xy")
+    wanted = pipeline_keypoints(data, "cnn-xy", "keypoints")
+    assert wanted is not None
+    model = build_model("keypoints", 2, seed=0)
+    assert isinstance(model, KeypointCnn)
+    with torch.no_grad():
+        before = (model.keypoints(inputs[40:])[:, :2] - wanted[40:]).norm(dim=2).mean()
+    config = TrainConfig(learning_rate=3e-3, max_epochs=200, patience=200, seed=0)
+    train(model, inputs[:40], targets[:40], inputs[40:], targets[40:], config, train_keypoints=wanted[:40])
+    with torch.no_grad():
+        after = (model.keypoints(inputs[40:])[:, :2] - wanted[40:]).norm(dim=2).mean()
+    assert after < 0.3 * before  # on pictures it was not trained on
+
+
+def test_a_stalled_validation_loss_shrinks_the_step(tiny: tuple[Dataset, Path]) -> None:
+    data, _ = tiny
+    inputs, targets = pipeline_data(data, "mlp-xy")
+    noise = torch.randn(8, 2, generator=torch.Generator().manual_seed(0))  # validation targets nothing predicts
+    config = TrainConfig(learning_rate=1e-2, max_epochs=30, patience=30, seed=0, plateau_patience=1)
+    result = train(build_model("mlp", 2, seed=0), inputs[:40], targets[:40], inputs[40:], noise, config)
+    assert result.final_learning_rate < 1e-2
+    constant = train(
+        build_model("mlp", 2, seed=0),
+        inputs[:40],
+        targets[:40],
+        inputs[40:],
+        noise,
+        replace(config, plateau_patience=0),
+    )
+    assert constant.final_learning_rate == 1e-2
+
+
+def test_the_architecture_picks_the_picture_to_xy_model_only() -> None:
+    assert model_kind("cnn-xy") == "cnn" and model_kind("cnn-xy", "keypoints") == "keypoints"
+    assert model_kind("cnn-joints", "keypoints") == "cnn"  # the end-to-end result is the paper's CNN failing
+    assert model_kind("mlp-xy", "keypoints") == "mlp"
+    with pytest.raises(VisionError, match="unknown architecture 'resnet'"):
+        model_kind("cnn-xy", "resnet")
