@@ -3,14 +3,14 @@
 Layout of a dataset folder:
 
 - `manifest.json`: the spec the data was made with, one entry per finished shard, and the totals.
-- `shard_00000.npz` ...: `shard_size` accepted samples each (the last one fewer), NumPy arrays:
-  `images` uint8 (N, 64, 96, 3), the 96 x 64 eye picture; `table_xy_m` (N, 2); `joints_rad` (N, 8), the labelling
-  solver's grasp solution to the spec's label tolerance (NaN when made without a solver); `ik_errors` (N, 2), its position [m] and orientation
-  [deg] error; `detector_px` (N, 6), the colour detector's numbers on the full frame (top x, y, radius, bottom x, y,
-  radius, in pixels of a `frame_size_px` frame: the full 640 x 480 frames are not stored, the detector's 6 numbers
-  are all the colour pipeline uses); `scene` (N, 25), every random draw (`SCENE_ROW_FIELDS`); `sample_index` (N,);
-  `rejected_xy_m` (M, 2) and `rejected_reason` (M,) for the positions drawn and refused (0: no IK solution,
-  1: the detector did not see the object).
+- `shard_00000.npz` ...: `shard_size` accepted samples each (the last one fewer), NumPy arrays: `images` uint8 (N,
+  64, 96, 3), the 96 x 64 eye picture; `table_xy_m` (N, 2); `joints_rad` (N, 8), the labelling solver's grasp
+  solution to the spec's label tolerance (NaN when made without a solver); `ik_errors` (N, 2), its position [m] and
+  orientation [deg] error; `detector_px` (N, 6), the colour detector's numbers on the full frame (top x, y, radius,
+  bottom x, y, radius, in pixels of a `frame_size_px` frame: the full 640 x 480 frames are not stored, the
+  detector's 6 numbers are all the colour pipeline uses); `scene` (N, 25), every random draw (`SCENE_ROW_FIELDS`);
+  `sample_index` (N,); `rejected_xy_m` (M, 2) and `rejected_reason` (M,) for the positions drawn and refused (0: no
+  IK solution, 1: the detector did not see the object).
 
 Sample i is drawn from `SeedSequence([seed, i, attempt])`, so a dataset is the same for any worker count, and a
 resumed run continues exactly where the interrupted one stopped: finished shards are kept, the rest are made.
