@@ -105,6 +105,7 @@ def cross_validate(
     predictions = np.zeros((len(dataset), 8 if pipeline == "cnn-joints" else 2))
     fold_of = np.zeros(len(dataset), dtype=np.int64)
     results: list[_FoldResult] = []
+    kfold_splits(len(dataset), folds, config.seed)  # a bad fold count fails before any training
 
     def record(result: _FoldResult) -> None:
         predictions[result.test_index] = result.predictions
@@ -125,7 +126,6 @@ def cross_validate(
             for future in as_completed(futures):
                 record(future.result())
     else:
-        kfold_splits(len(dataset), folds, config.seed)  # a bad fold count fails before any training
         for fold in range(folds):
             record(_run_fold(dataset, pipeline, folds, fold, config))
     results.sort(key=lambda result: result.fold)
