@@ -16,7 +16,7 @@ import multiprocessing
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -68,14 +68,25 @@ class _FoldResult:
     median_error: float
 
 
-def _run_fold(dataset: Dataset, pipeline: Pipeline, folds: int, fold: int, config: TrainConfig) -> _FoldResult:
-    inputs, targets = pipeline_data(dataset, pipeline)
-    train_index, test_index = kfold_splits(len(dataset), folds, config.seed)[fold]
-    fitted = fit(
-        pipeline, inputs, targets, train_index, config, pipeline_keypoints(dataset, pipeline, config.architecture)
-    )
-    predictions = predict_batched(fitted.model, inputs[test_index])
-    error = errors_m(pipeline, fitted.model, inputs[test_index], targets[test_index])
+@dataclass(frozen=True)
+class _PipelineData:
+    """A pipeline's inputs, targets and guiding keypoints over the whole dataset, made once for all its folds."""
+
+    inputs: torch.Tensor
+    targets: torch.Tensor
+    keypoints: torch.Tensor | None
+
+    @classmethod
+    def of(cls, dataset: Dataset, pipeline: Pipeline, config: TrainConfig) -> _PipelineData:
+        inputs, targets = pipeline_data(dataset, pipeline)
+        return cls(inputs, targets, pipeline_keypoints(dataset, pipeline, config.architecture))
+
+
+def _run_fold(data: _PipelineData, pipeline: Pipeline, folds: int, fold: int, config: TrainConfig) -> _FoldResult:
+    train_index, test_index = kfold_splits(len(data.targets), folds, config.seed)[fold]
+    fitted = fit(pipeline, data.inputs, data.targets, train_index, config, data.keypoints)
+    predictions = predict_batched(fitted.model, data.inputs[test_index])
+    error = errors_m(pipeline, fitted.model, data.inputs[test_index], data.targets[test_index])
     return _FoldResult(
         fold, test_index, predictions, fitted.result.seconds, fitted.result.epochs, float(np.median(error))
     )
@@ -85,7 +96,8 @@ def _run_fold_from_disk(
     dataset_path: str, pipeline: Pipeline, folds: int, fold: int, config: TrainConfig
 ) -> _FoldResult:
     """A worker process's fold: it reads the dataset itself (cheaper than sending the pictures over a pipe)."""
-    return _run_fold(load_dataset(Path(dataset_path), complete_only=True), pipeline, folds, fold, config)
+    dataset = load_dataset(Path(dataset_path), complete_only=True)
+    return _run_fold(_PipelineData.of(dataset, pipeline, config), pipeline, folds, fold, config)
 
 
 def cross_validate(
@@ -126,8 +138,9 @@ def cross_validate(
             for future in as_completed(futures):
                 record(future.result())
     else:
+        data = _PipelineData.of(dataset, pipeline, config)
         for fold in range(folds):
-            record(_run_fold(dataset, pipeline, folds, fold, config))
+            record(_run_fold(data, pipeline, folds, fold, config))
     results.sort(key=lambda result: result.fold)
     seconds = sum(result.seconds for result in results)
     return CrossValidation(pipeline, folds, predictions, fold_of, seconds, [result.epochs for result in results])
@@ -233,14 +246,12 @@ def pose_noise_floor_mm(scene: VisionScene, randomisation: Randomisation, draws:
     (one that also sees the table's edges might, in principle, correct for the pose).
     """
     rng = np.random.default_rng(seed)
-    look_yaw, look_pitch = scene.config.look_at_table_head_rad
+    still = draw_scene(np.random.default_rng(seed), Randomisation.fixed_camera(), scene.config)
+    nominal_eye_m, nominal_rotation = scene.camera_pose(still)  # a fixed-camera draw sits in the nominal pose
     errors = []
     for _ in range(draws):
         draw = draw_scene(rng, randomisation, scene.config)
-        nominal = replace(draw, head_rad=(look_yaw, look_pitch), camera_offset_m=(0.0, 0.0, 0.0))
-        nominal = replace(nominal, camera_rotation_rad=(0.0, 0.0, 0.0))
         eye_m, rotation = scene.camera_pose(draw)
-        nominal_eye_m, nominal_rotation = scene.camera_pose(nominal)
         object_m = np.array([*draw.table_xy_m, OBJECT_MID_HEIGHT_Z_M])
         seen_as = nominal_rotation @ (rotation.T @ (object_m - eye_m))  # the same pixel, read as the nominal camera
         along = (OBJECT_MID_HEIGHT_Z_M - nominal_eye_m[2]) / seen_as[2]

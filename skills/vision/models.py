@@ -244,7 +244,7 @@ def train(
     `train_keypoints` (N, 2, 2) teaches a `KeypointCnn`'s first two keypoints the object's top and bottom.
     """
     generator = seed_torch(config.seed, config.threads)
-    guided = isinstance(model, KeypointCnn) and train_keypoints is not None
+    guided = model if isinstance(model, KeypointCnn) and train_keypoints is not None else None
     model.set_statistics(train_inputs if isinstance(model, FeatureMlp) else None, train_targets)
     y_train = model.standardise_targets(train_targets)
     y_validation = model.standardise_targets(validation_targets)
@@ -268,9 +268,8 @@ def train(
         for start in range(0, len(order), config.batch_size):
             batch = order[start : start + config.batch_size]
             optimiser.zero_grad()
-            if guided:
-                assert isinstance(model, KeypointCnn) and train_keypoints is not None
-                outputs, points = model.forward_with_keypoints(train_inputs[batch])
+            if guided is not None and train_keypoints is not None:
+                outputs, points = guided.forward_with_keypoints(train_inputs[batch])
                 loss = nn.functional.mse_loss(outputs, y_train[batch])
                 loss = loss + config.keypoint_loss * nn.functional.mse_loss(points[:, :2], train_keypoints[batch])
             else:
