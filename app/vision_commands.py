@@ -31,8 +31,11 @@ def _command_line(context: typer.Context) -> str:
         node = node.parent
     parts = ["nicol-app", *names]
     for name, value in context.params.items():
-        if value is not None:
-            parts += [f"--{name.replace('_', '-')}", shlex.quote(str(value))]
+        option = f"--{name.replace('_', '-')}"
+        if isinstance(value, bool):
+            parts += [option] if value else []  # a flag: there when set
+        elif value is not None:
+            parts += [option, shlex.quote(str(value))]
     return " ".join(parts)
 
 
@@ -141,9 +144,12 @@ def vision_train(
     plateau_patience: Annotated[
         int, typer.Option("--plateau-patience", help="epochs without improvement before the step shrinks (0: never)")
     ] = 0,
+    cosine: Annotated[
+        bool, typer.Option("--cosine", help="the step falls along a half cosine to zero over --max-epochs")
+    ] = False,
     keypoint_loss: Annotated[
         float, typer.Option("--keypoint-loss", help="weight of the keypoint CNN's object-keypoint loss")
-    ] = 100.0,
+    ] = 10.0,
     architecture: Annotated[
         str, typer.Option("--architecture", help="cnn-xy's model: paper (the paper's CNN) or keypoints")
     ] = "paper",
@@ -173,6 +179,7 @@ def vision_train(
         seed,
         threads,
         plateau_patience=plateau_patience,
+        cosine=cosine,
         keypoint_loss=keypoint_loss,
         architecture=architecture,
     )
@@ -240,8 +247,10 @@ def bench_vision(
     workers: Annotated[int, typer.Option("--workers", help="dataset worker processes (default: all cores)")] = 0,
     max_epochs: Annotated[int, typer.Option("--max-epochs", help="per fold end-to-end CNN")] = 200,
     patience: Annotated[int, typer.Option("--patience", help="end-to-end CNN")] = 10,
-    xy_max_epochs: Annotated[int, typer.Option("--xy-max-epochs", help="per fold keypoint CNN")] = 100,
-    xy_patience: Annotated[int, typer.Option("--xy-patience", help="keypoint CNN")] = 15,
+    xy_max_epochs: Annotated[
+        int, typer.Option("--xy-max-epochs", help="per fold keypoint CNN (its cosine step spans them)")
+    ] = 60,
+    xy_patience: Annotated[int, typer.Option("--xy-patience", help="keypoint CNN")] = 60,
     xy_architecture: Annotated[
         str,
         typer.Option(
@@ -252,10 +261,6 @@ def bench_vision(
         float | None,
         typer.Option("--xy-learning-rate", help="Adam step of the picture -> x, y CNN (default 3e-3; paper: 1e-4)"),
     ] = None,
-    xy_plateau_patience: Annotated[
-        int,
-        typer.Option("--xy-plateau-patience", help="keypoint CNN: stalled epochs before the step shrinks"),
-    ] = 3,
     mlp_learning_rate: Annotated[float, typer.Option("--mlp-learning-rate", help="Adam step of the MLP")] = 1e-3,
     mlp_max_epochs: Annotated[int, typer.Option("--mlp-max-epochs", help="per fold MLP (its epochs are cheap)")] = 1000,
     mlp_patience: Annotated[int, typer.Option("--mlp-patience")] = 50,
@@ -265,6 +270,13 @@ def bench_vision(
     threads: Annotated[int, typer.Option("--threads", help="torch CPU threads for training")] = 1,
     jobs: Annotated[int, typer.Option("--jobs", help="folds trained at once, each in its own process")] = 1,
     markdown: Annotated[Path | None, typer.Option("--markdown", help="also write the tables as Markdown")] = None,
+    pipelines: Annotated[
+        str,
+        typer.Option(
+            "--pipelines",
+            help="comma-separated subset of cnn-joints, mlp-xy, cnn-xy (the x, y ones need no joint labels)",
+        ),
+    ] = "cnn-joints,mlp-xy,cnn-xy",
 ) -> None:
     """The paper's three tables with ours beside them, plus dataset, training and inference times."""
     from nicol.skills.ik.base import solver_names
@@ -272,6 +284,7 @@ def bench_vision(
     from nicol.skills.vision.evaluate import (
         GraspChecker,
         cross_validate,
+        graspable_samples,
         grasps_from_joints,
         grasps_through_solver,
         inference_times,
@@ -283,7 +296,7 @@ def bench_vision(
     from nicol.skills.vision.locate import Locator
     from nicol.skills.vision.models import TrainConfig
     from nicol.skills.vision.scene import Randomisation, VisionScene, draw_scene
-    from nicol.skills.vision.training import ARCHITECTURES
+    from nicol.skills.vision.training import ARCHITECTURES, PIPELINES
 
     def say(text: str) -> None:
         _stderr.print(text)
@@ -292,6 +305,14 @@ def bench_vision(
         raise ConfigError(
             f"unknown architecture {xy_architecture!r}; choose {' or '.join(ARCHITECTURES)}", field="--xy-architecture"
         )
+    chosen = [name.strip() for name in pipelines.split(",") if name.strip()]
+    unknown = [name for name in chosen if name not in PIPELINES]
+    if unknown or not chosen:
+        raise ConfigError(
+            f"unknown pipeline {', '.join(unknown) or '(none given)'}; choose from {', '.join(PIPELINES)}",
+            field="--pipelines",
+        )
+    xy_pipelines = [name for name in ("mlp-xy", "cnn-xy") if name in chosen]
     titles = {**_PIPELINE_TITLES, "cnn-xy": f"{_XY_CNN_NAMES[xy_architecture]} image -> x, y -> IK"}
 
     lines: list[str] = [f"Command: `{_command_line(ctx)}`", ""]
@@ -308,8 +329,11 @@ def bench_vision(
         worker_s = float(manifest["totals"]["worker_seconds"])
         rate = f"{totals_s / worker_s:.2f} samples/s per worker (from its manifest)"
     rejected = len(data.rejected_reason)
+    presets = {"deployment": Randomisation(), "fixed camera, the paper's": Randomisation.fixed_camera()}
+    condition = next((name for name, preset in presets.items() if preset == data.spec.randomisation), "custom")
     lines += [
-        f"Dataset: {len(data)} samples (8 active joints, labels: {data.spec.solver}), {rejected} draws rejected "
+        f"Dataset: {len(data)} samples (8 active joints, labels: {data.spec.solver}, randomisation: {condition}), "
+        f"{rejected} draws rejected "
         f"({int((data.rejected_reason == 0).sum())} without an IK solution, {int((data.rejected_reason == 1).sum())} "
         f"not seen); generation {rate}.",
         "",
@@ -317,7 +341,9 @@ def bench_vision(
     checker = GraspChecker()
     results = {}
     train_seconds = {}
-    for pipeline in ("cnn-joints", "mlp-xy", "cnn-xy"):
+    for pipeline in PIPELINES:
+        if pipeline not in chosen:
+            continue
         if pipeline == "mlp-xy":
             config = TrainConfig(mlp_learning_rate, 35, mlp_max_epochs, mlp_patience, seed, threads)
         elif pipeline == "cnn-xy":
@@ -329,7 +355,7 @@ def bench_vision(
                 xy_patience,
                 seed,
                 threads,
-                plateau_patience=0 if paper_cnn else xy_plateau_patience,
+                cosine=not paper_cnn,
                 architecture=xy_architecture,
             )
         else:  # the paper's CNN with the paper's step
@@ -337,14 +363,13 @@ def bench_vision(
         cv = cross_validate(data, pipeline, folds, config, progress=say, dataset_path=dataset or out, jobs=jobs)
         results[pipeline] = cv
         train_seconds[pipeline] = cv.train_seconds
-    rng = np.random.default_rng(seed)
-    grasp_index = rng.permutation(len(data))[: min(ik_samples, len(data))]
+    grasp_index = graspable_samples(data, min(ik_samples, len(data)), seed, say)
     true_xy = data.table_xy_m
 
     lines += ["Transformation error (object x, y on the table; out-of-fold predictions of all samples):", ""]
     lines += ["| pipeline | paper median | ours mean | ours median | ours within 10 mm | target (median) |"]
     lines += ["|---|---|---|---|---|---|"]
-    for pipeline in ("mlp-xy", "cnn-xy"):
+    for pipeline in xy_pipelines:
         error = transformation_error(results[pipeline].predictions, true_xy)
         target = _TARGET_MEDIAN_MM[pipeline]
         met = "met" if error.median_mm <= target else "not met"
@@ -363,7 +388,7 @@ def bench_vision(
         "| pipeline | solver | solved | position mean / median | orientation mean / median | grasp accuracy | paper |"
     ]
     lines += ["|---|---|---|---|---|---|---|"]
-    for pipeline in ("mlp-xy", "cnn-xy"):
+    for pipeline in xy_pipelines:
         predicted = results[pipeline].predictions[grasp_index]
         for name in solver_names():
             outcome = grasps_through_solver(checker, name, predicted, true_xy[grasp_index], ik_budget_s, seed, say)
@@ -376,13 +401,15 @@ def bench_vision(
                 f"{outcome.stat(outcome.orientation_errors_deg, np.median):.2f} deg | {outcome.accuracy_pct:.2f} % | "
                 f"{paper} |"
             ]
-    e2e = grasps_from_joints(checker, results["cnn-joints"].predictions, true_xy)
-    lines += [
-        f"| {titles['cnn-joints']} | - (joints straight to FK, all {len(true_xy)} samples) | - | "
-        f"{e2e.stat(e2e.position_errors_mm, np.mean):.1f} / {e2e.stat(e2e.position_errors_mm, np.median):.1f} mm | "
-        f"{e2e.stat(e2e.orientation_errors_deg, np.mean):.1f} / {e2e.stat(e2e.orientation_errors_deg, np.median):.1f}"
-        f" deg | {e2e.accuracy_pct:.2f} % | 0.01 % (mean position error 0.42 m) |",
-    ]
+    if "cnn-joints" in results:
+        e2e = grasps_from_joints(checker, results["cnn-joints"].predictions, true_xy)
+        lines += [
+            f"| {titles['cnn-joints']} | - (joints straight to FK, all {len(true_xy)} samples) | - | "
+            f"{e2e.stat(e2e.position_errors_mm, np.mean):.1f} / {e2e.stat(e2e.position_errors_mm, np.median):.1f} mm"
+            f" | {e2e.stat(e2e.orientation_errors_deg, np.mean):.1f} / "
+            f"{e2e.stat(e2e.orientation_errors_deg, np.median):.1f} deg | {e2e.accuracy_pct:.2f} % | "
+            "0.01 % (mean position error 0.42 m) |",
+        ]
     # Inference on fresh frames, with the shipped models.
     locator = Locator()
     scene = VisionScene()

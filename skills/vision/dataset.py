@@ -134,7 +134,7 @@ def grasp_target(table_xy_m: tuple[float, float]) -> IKTarget:
     return IKTarget("right", (table_xy_m[0], table_xy_m[1], OBJECT_MID_HEIGHT_Z_M), GRASP_QUATERNION_XYZW)
 
 
-class _Labeller:
+class GraspLabeller:
     """Grasp joints for a table position: a fresh solver per sample, seeded from that sample's stream."""
 
     def __init__(self, spec: DatasetSpec) -> None:
@@ -180,7 +180,7 @@ def make_shard(spec: DatasetSpec, shard: int, out_dir: str) -> ShardSummary:
     started = time.perf_counter()
     scene = _scene()
     detector = ColourDetector()
-    labeller = _Labeller(spec)
+    labeller = GraspLabeller(spec)
     columns: dict[str, list[Any]] = {
         k: [] for k in ("images", "table_xy_m", "joints_rad", "ik_errors", "detector_px", "scene", "sample_index")
     }

@@ -16,7 +16,7 @@ import multiprocessing
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +32,8 @@ from nicol.skills.ik.base import (
     IKTolerance,
     make_solver,
 )
-from nicol.skills.vision.dataset import Dataset, grasp_target, load_dataset
+from nicol.skills.ik.gaikpy import NAME as GAIKPY_NAME
+from nicol.skills.vision.dataset import Dataset, GraspLabeller, grasp_target, load_dataset
 from nicol.skills.vision.detector import ColourDetector
 from nicol.skills.vision.locate import LOCATE_PIPELINES, Locator, ObjectNotFoundError
 from nicol.skills.vision.models import TrainConfig, kfold_splits
@@ -237,6 +238,33 @@ def grasps_through_solver(
         return GraspOutcome(solver_name, len(true_xy_m), 0, 0, np.zeros(0), np.zeros(0))
     position, orientation = checker.errors(np.stack(joints), np.asarray(solved_true))
     return GraspOutcome(solver_name, len(true_xy_m), len(joints), settled, position, orientation)
+
+
+def graspable_samples(
+    dataset: Dataset, count: int, seed: int, progress: Progress | None = None
+) -> npt.NDArray[np.int64]:
+    """`count` samples, in a seeded random order, whose true position the arm can grasp.
+
+    A grasp the arm cannot make at the true position fails whatever the vision did, so only those are asked. A
+    labelled dataset holds only such positions; in an unlabelled one (`--solver none`) GAIKPy checks each drawn
+    position as `dataset make` labels one (its tolerance and IK budget, a random stream seeded from the sample).
+    """
+    order = np.random.default_rng(seed).permutation(len(dataset))
+    if not np.isnan(dataset.joints_rad).any():
+        return order[:count]
+    spec = replace(dataset.spec, solver=GAIKPY_NAME)
+    labeller = GraspLabeller(spec)
+    chosen: list[int] = []
+    for checked, index in enumerate(order, start=1):
+        if len(chosen) == count:
+            break
+        rng = np.random.default_rng(np.random.SeedSequence([spec.seed, int(dataset.sample_index[index]), 0]))
+        xy = dataset.table_xy_m[index]
+        if labeller.solve((float(xy[0]), float(xy[1])), rng) is not None:
+            chosen.append(int(index))
+        if progress is not None and checked % 100 == 0:
+            progress(f"graspable positions: {len(chosen)} of {checked} checked")
+    return np.asarray(chosen, dtype=np.int64)
 
 
 def pose_noise_floor_mm(scene: VisionScene, randomisation: Randomisation, draws: int, seed: int) -> FloatArray:

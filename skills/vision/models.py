@@ -4,7 +4,7 @@
   hyperopt result: conv 32 filters 3x3, conv 8 filters 5x5, dense 256, dense 160. The paper gives no strides; each
   conv here is followed by 2x2 max pooling, without which the first dense layer alone would hold 10.7 M weights
   (43 MB) instead of 0.56 M, too big to ship with the code.
-- `KeypointCnn`: a 96 x 64 picture -> table x, y through learnt keypoints (the x, y pipeline's CNN, see its class).
+- `KeypointCnn`: a 96 x 64 picture -> the object's top and bottom in it, coarse then fine -> table x, y (see its class).
 - `FeatureMlp`: the colour detector's 6 numbers -> one dense layer of 180 ReLU units -> table x, y.
 
 Inputs and targets are standardised with statistics of the training split, kept in the model's buffers so a saved
@@ -94,58 +94,117 @@ class ImageCnn(_Standardised):
 
 
 class KeypointCnn(_Standardised):
-    """A 96 x 64 picture -> table x, y through learnt image keypoints (a spatial soft-argmax).
+    """A 96 x 64 picture -> table x, y through the object's top and bottom in the picture, found coarse then fine.
 
-    Why not the paper's CNN for x, y: its pooling and dense layers must learn where things are from scratch, and
-    the object is 1-3 pixels wide. Here two convolutions make `keypoints` heat maps at half resolution; each map's
-    softmax-weighted mean pixel is a keypoint with sub-pixel precision, and an MLP (dense 160) maps the keypoints to
-    the table. The first two keypoints are also taught the object's top and bottom in the picture (`keypoint_loss`),
-    which the colour detector measured on the full frame for every sample: the maps find the object within a few
-    epochs instead of a hundred. 9.0 k weights instead of 0.56 M.
+    Why not the paper's CNN for x, y: its pooling and dense layers must learn where things are from scratch, and the
+    object is 1-3 pixels wide; it stays at 4-5 mm. Here the work is split the way a keypoint detector splits it:
+    1. `coarse`: a full-resolution map (conv 3x3, 8 filters, conv 1x1) whose highest pixel is the object's top,
+       trained as a choice among the picture's 6,144 pixels;
+    2. `fine`: a 16 x 16 crop around that pixel through a small CNN (conv 3x3 twice, pooling, conv 3x3, dense 128)
+       that places the top and the bottom to a twentieth of a pixel, trained on where the colour detector found them
+       in the full frame; during training the crop is shifted at random by up to 3 pixels, so the fine CNN never
+       relies on the coarse one being exact;
+    3. `head`: an MLP (dense 160, 160) from the two keypoints to the table.
+    Outside training the fine CNN looks at nine crops, shifted by a pixel each way, and the keypoints are their mean:
+    its errors differ from crop to crop, and in trials the mean took 0.3-0.4 mm off the median error.
     """
 
-    def __init__(self, outputs: int, keypoints: int = 16, channels: int = 16) -> None:
+    CROP_PX = 16
+    CROP_JITTER_PX = 3
+    CROP_SHIFTS_PX = tuple((dx, dy) for dy in (-1, 0, 1) for dx in (-1, 0, 1))
+
+    def __init__(self, outputs: int, channels: int = 32) -> None:
         super().__init__(1, outputs)
         _, height, width = IMAGE_SHAPE
-        self.features = nn.Sequential(
-            nn.Conv2d(IMAGE_SHAPE[0], channels, 4, stride=2, padding=1),
+        crop = self.CROP_PX
+        self.coarse = nn.Sequential(nn.Conv2d(IMAGE_SHAPE[0], 8, 3, padding=1), nn.ReLU(), nn.Conv2d(8, 1, 1))
+        self.fine = nn.Sequential(
+            nn.Conv2d(IMAGE_SHAPE[0], channels, 3, padding=1),
             nn.ReLU(),
             nn.Conv2d(channels, channels, 3, padding=1),
             nn.ReLU(),
-            nn.Conv2d(channels, keypoints, 1),
+            nn.MaxPool2d(2),
+            nn.Conv2d(channels, channels, 3, padding=1),
+            nn.ReLU(),
+            nn.Flatten(),
+            nn.Linear(channels * (crop // 2) ** 2, 128),
+            nn.ReLU(),
+            nn.Linear(128, 4),
         )
-        map_height, map_width = height // 2, width // 2
-        # Pixel centres of the maps in the picture's normalised coordinates, -1 (left, top) .. 1 (right, bottom).
-        xs = (torch.arange(map_width, dtype=torch.float32) + 0.5) / map_width * 2 - 1
-        ys = (torch.arange(map_height, dtype=torch.float32) + 0.5) / map_height * 2 - 1
-        self.register_buffer("map_x", xs.repeat(map_height))
-        self.register_buffer("map_y", ys.repeat_interleave(map_width))
-        self.head = nn.Sequential(nn.Linear(2 * keypoints, 160), nn.ReLU(), nn.Linear(160, outputs))
+        self.head = nn.Sequential(nn.Linear(4, 160), nn.ReLU(), nn.Linear(160, 160), nn.ReLU(), nn.Linear(160, outputs))
+        self.register_buffer("picture_centre_px", torch.tensor([width / 2, height / 2] * 2), persistent=False)
+        self.register_buffer("crop_offsets", torch.arange(crop), persistent=False)
 
-    map_x: torch.Tensor
-    map_y: torch.Tensor
+    picture_centre_px: torch.Tensor
+    crop_offsets: torch.Tensor
+
+    def coarse_logits(self, images: torch.Tensor) -> torch.Tensor:
+        """(N, height * width): how much each pixel looks like the object's top."""
+        logits: torch.Tensor = self.coarse(images).flatten(1)
+        return logits
+
+    def top_pixel(self, images: torch.Tensor) -> torch.Tensor:
+        """(N, 2) integer x, y of the coarse map's highest pixel."""
+        width = IMAGE_SHAPE[2]
+        index = self.coarse_logits(images).argmax(1)
+        return torch.stack([index % width, index // width], 1)
+
+    def refine(self, images: torch.Tensor, around_px: torch.Tensor) -> torch.Tensor:
+        """(N, S, 2, 2) top and bottom x, y [picture pixels] from crops centred on `around_px` (N, S, 2 integers)."""
+        half = self.CROP_PX // 2
+        padded = nn.functional.pad(images, (half, half, half, half), mode="replicate").permute(0, 2, 3, 1)
+        origin = around_px - half  # each crop's top-left pixel in the picture
+        # Beyond the padding (a shifted crop at the border) the outermost padded pixel repeats.
+        columns = (origin[..., 0:1] + half + self.crop_offsets).clamp(0, padded.shape[2] - 1)[:, :, None, :]
+        rows = (origin[..., 1:2] + half + self.crop_offsets).clamp(0, padded.shape[1] - 1)[:, :, :, None]
+        sample = torch.arange(len(images), device=images.device)[:, None, None, None]
+        patches = padded[sample, rows, columns]  # N, S, crop, crop, channels
+        crops = patches.flatten(0, 1).permute(0, 3, 1, 2)
+        offsets: torch.Tensor = self.fine(crops).reshape(*around_px.shape[:2], 2, 2)  # -1 .. 1 across the crop
+        return origin[:, :, None, :].float() + (offsets + 1.0) * half
 
     def keypoints(self, images: torch.Tensor) -> torch.Tensor:
-        """(N, keypoints, 2): each map's expected x, y in normalised picture coordinates."""
-        weights = torch.softmax(self.features(images).flatten(2), dim=2)
-        return torch.stack([(weights * self.map_x).sum(2), (weights * self.map_y).sum(2)], dim=2)
+        """(N, 2, 2): the object's top and bottom x, y in picture pixels (pixel centres at .5), the mean of 9 crops."""
+        shifts = torch.tensor(self.CROP_SHIFTS_PX, device=images.device)
+        return self.refine(images, self.top_pixel(images)[:, None, :] + shifts).mean(1)
 
-    def forward_with_keypoints(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        points = self.keypoints(images)
-        result: torch.Tensor = self.head(points.flatten(1))
-        return result, points
+    def table_xy(self, keypoints_px: torch.Tensor) -> torch.Tensor:
+        result: torch.Tensor = self.head((keypoints_px.flatten(1) - self.picture_centre_px) / (IMAGE_SHAPE[1] / 2))
+        return result
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
-        return self.forward_with_keypoints(images)[0]
+        return self.table_xy(self.keypoints(images))
+
+    def guided_loss(
+        self,
+        images: torch.Tensor,
+        keypoints_px: torch.Tensor,
+        standardised_targets: torch.Tensor,
+        keypoint_weight: float,
+        generator: torch.Generator,
+    ) -> torch.Tensor:
+        """The three stages' losses: the top's pixel, both keypoints from a shifted crop, the table x, y."""
+        _, height, width = IMAGE_SHAPE
+        top = keypoints_px[:, 0].floor().long()
+        top = torch.stack([top[:, 0].clamp(0, width - 1), top[:, 1].clamp(0, height - 1)], 1)
+        coarse = nn.functional.cross_entropy(self.coarse_logits(images), top[:, 1] * width + top[:, 0])
+        shift = torch.randint(-self.CROP_JITTER_PX, self.CROP_JITTER_PX + 1, top.shape, generator=generator)
+        found = self.refine(images, (top + shift)[:, None, :])[:, 0]
+        fine = nn.functional.smooth_l1_loss(found, keypoints_px, beta=0.05)
+        table = nn.functional.mse_loss(self.table_xy(found), standardised_targets)
+        return coarse + keypoint_weight * fine + table
 
 
 def object_keypoints(detector_px: npt.ArrayLike, frame_size_px: tuple[int, int]) -> torch.Tensor:
-    """The detector's top and bottom centres (N, 6 numbers in full-frame pixels) as (N, 2, 2) normalised coordinates."""
+    """The detector's top and bottom centres (N, 6 numbers in full-frame pixels) in 96 x 64 picture pixels (N, 2, 2).
+
+    Both are continuous coordinates whose pixel centres sit at .5, as area averaging maps one frame onto the other.
+    """
     numbers = torch.tensor(np.asarray(detector_px, dtype=np.float32))
     width, height = frame_size_px
-    scale = torch.tensor([width, height], dtype=torch.float32)
+    scale = torch.tensor([IMAGE_SHAPE[2] / width, IMAGE_SHAPE[1] / height], dtype=torch.float32)
     centres = torch.stack([numbers[:, 0:2], numbers[:, 3:5]], dim=1)
-    return centres / scale * 2 - 1
+    return (centres + 0.5) * scale
 
 
 class FeatureMlp(_Standardised):
@@ -179,7 +238,11 @@ class TrainConfig:
     # (0: a constant step, the paper's).
     plateau_patience: int = 0
     plateau_factor: float = 0.3
-    keypoint_loss: float = 100.0  # weight of the keypoint CNN's object-keypoint loss
+    # The step falls along a half cosine from `learning_rate` to zero over `max_epochs`, batch by batch, and the
+    # last epoch's weights are kept: the step ends settled there, whereas the best validation MSE can be an early
+    # epoch's, picked by the one or two validation pictures whose object the coarse map missed.
+    cosine: bool = False
+    keypoint_loss: float = 10.0  # weight of the keypoint CNN's object-keypoint loss
     # The picture -> x, y model: the paper's CNN or the keypoint CNN (the end-to-end pipeline always uses the paper's).
     architecture: str = "paper"
 
@@ -239,12 +302,14 @@ def train(
     on_epoch: Callable[[int, float, float], None] | None = None,
     train_keypoints: torch.Tensor | None = None,
 ) -> TrainResult:
-    """Adam on the MSE of standardised targets; keeps the weights of the best validation epoch.
+    """Adam on the MSE of standardised targets; keeps the weights of the best validation epoch (the last with `cosine`).
 
-    `train_keypoints` (N, 2, 2) teaches a `KeypointCnn`'s first two keypoints the object's top and bottom.
+    `train_keypoints` (N, 2, 2, `object_keypoints`) teach a `KeypointCnn` where the object's top and bottom are.
     """
     generator = seed_torch(config.seed, config.threads)
-    guided = model if isinstance(model, KeypointCnn) and train_keypoints is not None else None
+    guided = model if isinstance(model, KeypointCnn) else None
+    if guided is not None and train_keypoints is None:
+        raise VisionError("the keypoint CNN learns from the object's keypoints: give train_keypoints")
     model.set_statistics(train_inputs if isinstance(model, FeatureMlp) else None, train_targets)
     y_train = model.standardise_targets(train_targets)
     y_validation = model.standardise_targets(validation_targets)
@@ -254,6 +319,12 @@ def train(
             optimiser, factor=config.plateau_factor, patience=config.plateau_patience
         )
         if config.plateau_patience > 0
+        else None
+    )
+    batches = -(-len(train_inputs) // config.batch_size)
+    cosine = (
+        torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, T_max=config.max_epochs * batches)
+        if config.cosine
         else None
     )
     started = clock()
@@ -269,13 +340,15 @@ def train(
             batch = order[start : start + config.batch_size]
             optimiser.zero_grad()
             if guided is not None and train_keypoints is not None:
-                outputs, points = guided.forward_with_keypoints(train_inputs[batch])
-                loss = nn.functional.mse_loss(outputs, y_train[batch])
-                loss = loss + config.keypoint_loss * nn.functional.mse_loss(points[:, :2], train_keypoints[batch])
+                loss = guided.guided_loss(
+                    train_inputs[batch], train_keypoints[batch], y_train[batch], config.keypoint_loss, generator
+                )
             else:
                 loss = nn.functional.mse_loss(model(train_inputs[batch]), y_train[batch])
             loss.backward()  # type: ignore[no-untyped-call]
             optimiser.step()
+            if cosine is not None:
+                cosine.step()
             running += float(loss.detach()) * len(batch)
         validation = _loss(model, validation_inputs, y_validation, config.batch_size)
         if plateau is not None:
@@ -285,11 +358,16 @@ def train(
         result.epochs = epoch
         if on_epoch is not None:
             on_epoch(epoch, running / len(order), validation)
+        if config.cosine:
+            continue  # the whole schedule runs; its last epoch is kept
         if validation < best_loss:
             best_loss, best_epoch = validation, epoch
             best_state = {k: v.clone() for k, v in model.state_dict().items()}
         elif epoch - best_epoch >= config.patience:
             break
+    if config.cosine:
+        best_loss, best_epoch = result.validation_loss[-1], result.epochs
+        best_state = model.state_dict()
     model.load_state_dict(best_state)
     model.eval()
     result.best_epoch = best_epoch

@@ -2,8 +2,8 @@
 
 - `cnn-joints`: eye picture -> the 8 joints of the labelling solver's grasp (the paper's end-to-end CNN).
 - `mlp-xy`: the colour detector's 6 numbers -> table x, y (the modular pipeline's learnt part).
-- `cnn-xy`: eye picture -> table x, y (the paper's CNN, or the keypoint CNN guided by the object keypoints the
-  detector measured: `TrainConfig.architecture`).
+- `cnn-xy`: eye picture -> table x, y (the paper's CNN, or the keypoint CNN taught the object's top and bottom
+  where the detector measured them on the full frame: `TrainConfig.architecture`).
 """
 
 from __future__ import annotations

@@ -2,18 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from nicol.skills.ik.base import IKSolver, IKTolerance
+from nicol.skills.vision import dataset as dataset_module
 from nicol.skills.vision import evaluate as evaluate_module
-from nicol.skills.vision.dataset import DatasetSpec, load_dataset, make_dataset
+from nicol.skills.vision.dataset import Dataset, DatasetSpec, load_dataset, make_dataset
 from nicol.skills.vision.evaluate import (
     SOLVE_TOLERANCE,
     GraspChecker,
     cross_validate,
+    graspable_samples,
     grasps_through_solver,
     pose_noise_floor_mm,
     transformation_error,
@@ -78,3 +81,23 @@ def test_the_pose_noise_floor_is_zero_for_a_fixed_camera_and_millimetres_for_a_j
         scene.close()
     assert fixed.max() < 1e-6
     assert 0.5 < float(np.median(jittered)) < 5.0
+
+
+def test_grasps_are_asked_only_where_the_arm_reaches_the_true_position(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, scripted_solver: type[IKSolver]
+) -> None:
+    make_dataset(DatasetSpec(samples=12, seed=8, shard_size=12, solver="none"), tmp_path)
+    data = load_dataset(tmp_path)
+    near = scripted_solver(lambda target, tolerance: target.position_m[0] < 0.6)  # the arm reaches x < 0.6 m
+    monkeypatch.setattr(dataset_module, "labelling_solver", lambda name, joints, rng: near)
+    chosen = graspable_samples(data, 3, seed=0)
+    assert len(chosen) == 3 and (data.table_xy_m[chosen, 0] < 0.6).all()
+    order = np.random.default_rng(0).permutation(12)
+    assert chosen.tolist() == [int(i) for i in order if data.table_xy_m[i, 0] < 0.6][:3]  # the seeded order kept
+    labelled = _as_labelled(data)
+    assert graspable_samples(labelled, 3, seed=0).tolist() == order[:3].tolist()  # labels: all reachable
+
+
+def _as_labelled(data: Dataset) -> Dataset:
+    """The same samples as if an IK solver had labelled them."""
+    return dataclasses.replace(data, joints_rad=np.zeros((len(data), 8)))

@@ -15,7 +15,7 @@ from nicol.skills.vision.locate import WEIGHTS_DIR, Location, Locator, ObjectNot
 from nicol.skills.vision.scene import Randomisation, VisionScene, draw_scene
 
 # The accuracy the shipped models are held to on fresh scenes (docs/benchmarks.md has the measured figures).
-CNN_TOLERANCE_M = 0.030
+CNN_TOLERANCE_M = 0.010
 COLOUR_TOLERANCE_M = 0.010
 
 
