@@ -139,7 +139,9 @@ def vision_train(
     learning_rate: Annotated[float, typer.Option("--learning-rate", help="Adam step size")] = 1e-4,
     batch_size: Annotated[int, typer.Option("--batch-size")] = 35,
     max_epochs: Annotated[int, typer.Option("--max-epochs")] = 200,
-    patience: Annotated[int, typer.Option("--patience", help="epochs without improvement before stopping")] = 10,
+    patience: Annotated[
+        int, typer.Option("--patience", help="epochs without improvement before stopping (not with --cosine)")
+    ] = 10,
     threads: Annotated[int, typer.Option("--threads", help="torch CPU threads")] = 1,
     plateau_patience: Annotated[
         int, typer.Option("--plateau-patience", help="epochs without improvement before the step shrinks (0: never)")
@@ -250,7 +252,9 @@ def bench_vision(
     xy_max_epochs: Annotated[
         int, typer.Option("--xy-max-epochs", help="per fold keypoint CNN (its cosine step spans them)")
     ] = 60,
-    xy_patience: Annotated[int, typer.Option("--xy-patience", help="keypoint CNN")] = 60,
+    xy_patience: Annotated[
+        int, typer.Option("--xy-patience", help="paper CNN (the keypoint CNN's cosine step runs all its epochs)")
+    ] = 15,
     xy_architecture: Annotated[
         str,
         typer.Option(

@@ -101,8 +101,8 @@ class KeypointCnn(_Standardised):
     1. `coarse`: a full-resolution map (conv 3x3, 8 filters, conv 1x1) whose highest pixel is the object's top,
        trained as a choice among the picture's 6,144 pixels;
     2. `fine`: a 16 x 16 crop around that pixel through a small CNN (conv 3x3 twice, pooling, conv 3x3, dense 128)
-       that places the top and the bottom to a twentieth of a pixel, trained on where the colour detector found them
-       in the full frame; during training the crop is shifted at random by up to 3 pixels, so the fine CNN never
+       that places the top and the bottom to a few hundredths of a pixel, trained on where the colour detector found
+       them in the full frame; during training the crop is shifted at random by up to 3 pixels, so the fine CNN never
        relies on the coarse one being exact;
     3. `head`: an MLP (dense 160, 160) from the two keypoints to the table.
     Outside training the fine CNN looks at nine crops, shifted by a pixel each way, and the keypoints are their mean:
