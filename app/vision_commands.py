@@ -370,17 +370,18 @@ def bench_vision(
     grasp_index = graspable_samples(data, min(ik_samples, len(data)), seed, say)
     true_xy = data.table_xy_m
 
-    lines += ["Transformation error (object x, y on the table; out-of-fold predictions of all samples):", ""]
-    lines += ["| pipeline | paper median | ours mean | ours median | ours within 10 mm | target (median) |"]
-    lines += ["|---|---|---|---|---|---|"]
-    for pipeline in xy_pipelines:
-        error = transformation_error(results[pipeline].predictions, true_xy)
-        target = _TARGET_MEDIAN_MM[pipeline]
-        met = "met" if error.median_mm <= target else "not met"
-        lines += [
-            f"| {titles[pipeline]} | {_PAPER_TRANSFORMATION_MEDIAN[pipeline]} | {error.mean_mm:.2f} mm | "
-            f"{error.median_mm:.2f} mm | {error.within_10mm_pct:.2f} % | <= {target} mm ({met}) |"
-        ]
+    if xy_pipelines:  # the end-to-end CNN answers joints, not a position
+        lines += ["Transformation error (object x, y on the table; out-of-fold predictions of all samples):", ""]
+        lines += ["| pipeline | paper median | ours mean | ours median | ours within 10 mm | target (median) |"]
+        lines += ["|---|---|---|---|---|---|"]
+        for pipeline in xy_pipelines:
+            error = transformation_error(results[pipeline].predictions, true_xy)
+            target = _TARGET_MEDIAN_MM[pipeline]
+            met = "met" if error.median_mm <= target else "not met"
+            lines += [
+                f"| {titles[pipeline]} | {_PAPER_TRANSFORMATION_MEDIAN[pipeline]} | {error.mean_mm:.2f} mm | "
+                f"{error.median_mm:.2f} mm | {error.within_10mm_pct:.2f} % | <= {target} mm ({met}) |"
+            ]
     lines += [
         "",
         f"Grasps through IK and forward kinematics ({len(grasp_index)} grasps per row, {ik_budget_s} s per "
