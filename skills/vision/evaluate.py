@@ -38,7 +38,7 @@ from nicol.skills.vision.detector import ColourDetector
 from nicol.skills.vision.locate import LOCATE_PIPELINES, Locator, ObjectNotFoundError
 from nicol.skills.vision.models import TrainConfig, kfold_splits
 from nicol.skills.vision.scene import GRASP_ROTATION, OBJECT_MID_HEIGHT_Z_M, Randomisation, VisionScene, draw_scene
-from nicol.skills.vision.training import Pipeline, errors_m, fit, pipeline_data, pipeline_keypoints, predict_batched
+from nicol.skills.vision.training import Pipeline, fit, pipeline_data, pipeline_keypoints, predict_batched
 
 FloatArray = npt.NDArray[np.float64]
 Progress = Callable[[str], None]
@@ -87,7 +87,8 @@ def _run_fold(data: _PipelineData, pipeline: Pipeline, folds: int, fold: int, co
     train_index, test_index = kfold_splits(len(data.targets), folds, config.seed)[fold]
     fitted = fit(pipeline, data.inputs, data.targets, train_index, config, data.keypoints)
     predictions = predict_batched(fitted.model, data.inputs[test_index])
-    error = errors_m(pipeline, fitted.model, data.inputs[test_index], data.targets[test_index])
+    # The fold's error from these predictions: running the model over the test part again would double its cost.
+    error = np.linalg.norm(predictions - data.targets[test_index].numpy(), axis=1)
     return _FoldResult(
         fold, test_index, predictions, fitted.result.seconds, fitted.result.epochs, float(np.median(error))
     )
