@@ -186,14 +186,40 @@ class HumanSensor(abc.ABC):
         """The latest estimate."""
 
 
+# Event kinds that are incidents: the study log and the run's summary list every one of them.
+INCIDENT_KINDS = frozenset(
+    {
+        "dropped",  # the hand lost the object it held
+        "off_table",  # an object left the table top (knocked off, fell)
+        "knocked_over",  # an object no hand holds was moved or tipped
+        "bus_error",  # a bus transfer failed (subject: the bus, detail: the servo and the error)
+        "bus_fault",  # a bus was marked faulted and its parts stopped
+        "clipped",  # safety changed a command (limits, speed caps, workspace fence)
+        "estop",  # the e-stop engaged (detail: why)
+    }
+)
+
+
 @dataclass(frozen=True)
 class RobotEvent:
-    """Something a backend noticed: an object grasped, slipped or dropped, the person taking hold, a pull."""
+    """Something a backend noticed: an object grasped, slipped or dropped, the person taking hold, a pull; or an
+    incident (`INCIDENT_KINDS`)."""
 
     time_s: float
     kind: str
     subject: str
     detail: str = ""
+
+
+@dataclass(frozen=True)
+class ObjectState:
+    """What a backend knows of one declared object: where it is, whether it stands upright on the table."""
+
+    name: str
+    position_m: tuple[float, float, float]
+    upright: bool
+    on_table: bool
+    held_by: Side | None = None
 
 
 class Robot(abc.ABC):
@@ -223,6 +249,14 @@ class Robot(abc.ABC):
             arm.stop()
         self.head.stop()
         self.speaker.stop()
+
+    def estop_reason(self) -> str | None:
+        """Why the e-stop is engaged, or None. While engaged the robot refuses every new motion and utterance."""
+        return None
+
+    def object_states(self) -> dict[str, ObjectState]:
+        """The declared objects as the backend sees them (the simulator knows them all; a real robot may not)."""
+        return {}
 
     def subscribe(self, listener: Callable[[RobotEvent], None]) -> None:
         """Be told of every event the backend notices (the study log records them)."""
