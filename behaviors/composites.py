@@ -1,23 +1,30 @@
 """Composites and decorators: py_trees' own where they fit; clock-aware ones where py_trees reads the wall clock.
 
 py_trees' `Timeout` uses `time.monotonic()`, which would make a sim run depend on the CPU; the timeout here reads
-the robot's clock, so a scenario times out at the same tick on every run. `repeat` takes its count from the
-blackboard when it starts (`times: $rounds`).
+the robot's clock, so a scenario times out at the same tick on every run. `timeout`, `retry` and `repeat` may
+take their number from the blackboard when they start (`times: $rounds`); a key holding something else fails the
+decorator with one line saying so.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any, Literal
+from collections.abc import Iterator, Sequence
+from typing import Annotated, Any, Literal
 
 import py_trees
 from py_trees.behaviour import Behaviour
 from py_trees.common import ParallelPolicy, Status
-from pydantic import Field
+from pydantic import AfterValidator, Field, StrictInt
 
-from nicol.behaviors.context import resolve
 from nicol.behaviors.leaf import ContextNode
-from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec
+from nicol.behaviors.registry import (
+    CountOrKey,
+    NodeParams,
+    NodeRegistry,
+    NodeSpec,
+    Param,
+    PositiveNumberOrKey,
+)
 
 
 class SequenceParams(NodeParams):
@@ -35,16 +42,31 @@ class ParallelParams(NodeParams):
     synchronise: bool = Field(True, description="stop ticking children that already succeeded")
 
 
+def _repeat_count(times: int) -> int:
+    if times == 0 or times < -1:
+        raise ValueError("times is a whole number >= 1, or -1 to repeat until failure")
+    return times
+
+
+REPEAT_COUNT = Annotated[StrictInt, AfterValidator(_repeat_count)]
+
+
 class TimeoutParams(NodeParams):
-    duration_s: float = Field(gt=0, description="fail the child if it runs longer than this, on the robot's clock [s]")
+    duration_s: PositiveNumberOrKey = Field(
+        description="fail the child if it runs longer than this, on the robot's clock [s] (a number or `$key`)"
+    )
 
 
 class RetryParams(NodeParams):
-    attempts: int = Field(2, ge=1, description="how many times the child may run before the retry fails")
+    attempts: CountOrKey = Field(
+        2, description="how many times the child may run before the retry fails (a number or `$key`)"
+    )
 
 
 class RepeatParams(NodeParams):
-    times: int | str = Field(description="successes needed (a number or `$key`); -1 repeats until failure")
+    times: Annotated[int | str, Param(REPEAT_COUNT, "a whole number >= 1, or -1 (until failure)")] = Field(
+        description="successes needed (a number or `$key`); -1 repeats until failure"
+    )
 
 
 class PlainDecoratorParams(NodeParams):
@@ -55,13 +77,30 @@ class GuardParams(NodeParams):
     pass
 
 
-class ClockTimeout(ContextNode, py_trees.decorators.Decorator):
-    def __init__(self, name: str, child: Behaviour, duration_s: float) -> None:
+class ParamsDecorator(ContextNode, py_trees.decorators.Decorator):
+    """A decorator whose parameters may be `$key`: read when it starts; one that does not do fails it at once."""
+
+    def __init__(self, name: str, child: Behaviour, params: NodeParams) -> None:
         super().__init__(name=name, child=child)
-        self.duration_s = duration_s
+        self.params = params
+
+    def tick(self) -> Iterator[Behaviour]:
+        if self.status is not Status.RUNNING and not self.resolve_parameters():
+            self.stop(Status.FAILURE)
+            self.feedback_message = self.refused or ""
+            yield self
+            return
+        yield from super().tick()
+
+
+class ClockTimeout(ParamsDecorator):
+    def __init__(self, name: str, child: Behaviour, params: TimeoutParams) -> None:
+        super().__init__(name, child, params)
+        self.duration_s = 0.0
         self.deadline_s = 0.0
 
     def initialise(self) -> None:
+        self.duration_s = float(self.values["duration_s"])
         self.deadline_s = self.context.now_s() + self.duration_s
         self.feedback_message = ""
 
@@ -73,17 +112,57 @@ class ClockTimeout(ContextNode, py_trees.decorators.Decorator):
         return self.decorated.status
 
 
-class BlackboardRepeat(ContextNode, py_trees.decorators.Repeat):
-    def __init__(self, name: str, child: Behaviour, times: int | str) -> None:
-        super().__init__(name=name, child=child, num_success=-1)
-        self.times = times
+class BlackboardRepeat(ParamsDecorator):
+    """py_trees' `Repeat` with its count read when it starts: the child's nth success is the repeat's."""
+
+    def __init__(self, name: str, child: Behaviour, params: RepeatParams) -> None:
+        super().__init__(name, child, params)
+        self.num_success = -1
+        self.success = 0
 
     def initialise(self) -> None:
-        count = resolve(self.times, self.context.blackboard)
-        if isinstance(count, bool) or not isinstance(count, int):
-            raise TypeError(f"{self.name}: repeat needs a whole number of times, got {count!r}")
-        self.num_success = count
+        self.num_success = int(self.values["times"])
         self.success = 0
+
+    def update(self) -> Status:
+        status = self.decorated.status
+        if status is Status.SUCCESS:
+            self.success += 1
+            status = Status.SUCCESS if self.success == self.num_success else Status.RUNNING
+        self.feedback_message = (
+            f"{self.success} of {self._total()} done"
+            if status is not Status.FAILURE
+            else (f"failed after {self.success} of {self._total()}")
+        )
+        return status
+
+    def _total(self) -> str:
+        return "unlimited" if self.num_success < 0 else str(self.num_success)
+
+
+class BlackboardRetry(ParamsDecorator):
+    """py_trees' `Retry` with its attempts read when it starts: a failure runs the child again until they are used."""
+
+    def __init__(self, name: str, child: Behaviour, params: RetryParams) -> None:
+        super().__init__(name, child, params)
+        self.num_failures = 1
+        self.failures = 0
+
+    def initialise(self) -> None:
+        self.num_failures = int(self.values["attempts"])
+        self.failures = 0
+
+    def update(self) -> Status:
+        status = self.decorated.status
+        if status is Status.FAILURE:
+            self.failures += 1
+            if self.failures < self.num_failures:
+                self.feedback_message = f"attempt {self.failures} of {self.num_failures} failed"
+                return Status.RUNNING
+            self.feedback_message = f"all {self.num_failures} attempts failed"
+            return Status.FAILURE
+        self.feedback_message = f"attempt {self.failures + 1} of {self.num_failures}"
+        return status
 
 
 class Guard(py_trees.decorators.Decorator):
@@ -195,15 +274,15 @@ def _parallel(label: str, params: ParallelParams, children: Sequence[Behaviour])
 
 
 def _timeout(label: str, params: TimeoutParams, children: Sequence[Behaviour]) -> Behaviour:
-    return ClockTimeout(label, children[0], params.duration_s)
+    return ClockTimeout(label, children[0], params)
 
 
 def _retry(label: str, params: RetryParams, children: Sequence[Behaviour]) -> Behaviour:
-    return py_trees.decorators.Retry(label, children[0], num_failures=params.attempts)
+    return BlackboardRetry(label, children[0], params)
 
 
 def _repeat(label: str, params: RepeatParams, children: Sequence[Behaviour]) -> Behaviour:
-    return BlackboardRepeat(label, children[0], params.times)
+    return BlackboardRepeat(label, children[0], params)
 
 
 def _inverter(label: str, params: PlainDecoratorParams, children: Sequence[Behaviour]) -> Behaviour:

@@ -6,13 +6,24 @@ Nodes get the context in `setup()`, never in `__init__`, so a tree can be built 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
 from typing import Any
 
 import py_trees
 
-from nicol.behaviors.registry import BLACKBOARD_REF
+from nicol.behaviors.registry import (
+    BLACKBOARD_REF,
+    WORLD_OBJECT,
+    WRITES,
+    NodeParams,
+    TextKey,
+    field_marker,
+    param_of,
+    parse_text,
+    suggestion,
+    text_fields,
+)
 from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import Robot
 from nicol.skills.toolbox import Skills
@@ -22,6 +33,10 @@ _RUN_NUMBERS = itertools.count(1)
 
 class ScenarioRuntimeError(NicolError):
     """A running scenario met something its checks could not see before it started (a key never written)."""
+
+
+class ParameterValueError(ScenarioRuntimeError):
+    """A `$key` parameter whose blackboard value the node cannot take, found when the node starts: one line."""
 
 
 @dataclass(frozen=True)
@@ -104,6 +119,84 @@ def resolve(value: Any, blackboard: Blackboard) -> Any:
     return value
 
 
+def format_value(value: Any) -> str:
+    """A blackboard value as a person reads it in a sentence: 3 (not 3.0), [0.55, -0.35], true, text as it is."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if value is None:
+        return "null"
+    if hasattr(value, "tolist"):  # numpy arrays and scalars
+        return format_value(value.tolist())
+    if isinstance(value, float):
+        if value.is_integer() and abs(value) < 1e15:
+            return str(int(value))
+        return repr(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(format_value(item) for item in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{format_value(key)}: {format_value(item)}" for key, item in value.items()) + "}"
+    return str(value)
+
+
+def fill_text(text: str, blackboard: Blackboard) -> str:
+    """A text parameter with each `${key}` replaced by the key's value (`$$` is a `$`); a whole `$key` is its value."""
+    whole = BLACKBOARD_REF.match(text)
+    if whole:
+        return format_value(blackboard.get(whole.group(1)))
+    try:
+        parts = parse_text(text)
+    except ValueError:  # refused by the checks before the run; kept as written if a caller skipped them
+        return text
+    return "".join(format_value(blackboard.get(part.key)) if isinstance(part, TextKey) else part for part in parts)
+
+
+def resolve_params(
+    params: NodeParams, blackboard: Blackboard, node: str, world_objects: Collection[str] = ()
+) -> dict[str, Any]:
+    """A node's parameters with every `$key` and `${key}` filled in and each blackboard value checked.
+
+    A value the parameter cannot take (a `$key` holding text where a number belongs, a name no object has)
+    raises ParameterValueError with one line naming the node, the parameter, the key and the value.
+    `world_objects`, when known, are the objects a name must be one of.
+    """
+    resolved: dict[str, Any] = {}
+    texts = set(text_fields(type(params)))
+    for name, info in type(params).model_fields.items():
+        if name == "name":
+            continue
+        raw = getattr(params, name)
+        if field_marker(info, WRITES):
+            resolved[name] = raw
+            continue
+        if name in texts and isinstance(raw, str):
+            resolved[name] = fill_text(raw, blackboard)
+            continue
+        value = resolve(raw, blackboard)
+        whole = BLACKBOARD_REF.match(raw) if isinstance(raw, str) else None
+        param = param_of(info)
+        if whole is not None and param is not None:
+            try:
+                value = param.check_value(value)
+            except ValueError as error:
+                raise ParameterValueError(f"{node}: {name} is {raw}, which holds {_shown(value)}: {error}") from None
+        if world_objects and field_marker(info, WORLD_OBJECT) and isinstance(value, str) and value not in world_objects:
+            known = sorted(world_objects)
+            came = f" ({raw})" if whole is not None else ""
+            raise ParameterValueError(
+                f"{node}: {name}{came} names no object in the world: {value!r}{suggestion(value, known)} "
+                f"(objects: {', '.join(known)})"
+            )
+        resolved[name] = value
+    return resolved
+
+
+def _shown(value: Any) -> str:
+    text = repr(value) if isinstance(value, str) else format_value(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 @dataclass
 class ScenarioContext:
     robot: Robot
@@ -114,3 +207,7 @@ class ScenarioContext:
 
     def now_s(self) -> float:
         return self.robot.clock.now_s()
+
+    def world_objects(self) -> frozenset[str]:
+        """The names of the objects the backend knows (empty where it knows none, as on a real robot)."""
+        return frozenset(self.robot.object_states())

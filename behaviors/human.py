@@ -7,111 +7,121 @@ a sim person's pull or for the real hand's current change.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Literal
+from typing import Any
 
 import numpy as np
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 from pydantic import Field
 
-from nicol.behaviors.context import resolve
 from nicol.behaviors.leaf import ContextNode
-from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec
+from nicol.behaviors.registry import (
+    ArmOrKey,
+    NodeParams,
+    NodeRegistry,
+    NodeSpec,
+    ObjectNameOrKey,
+    PositiveNumberOrKey,
+    WorldPointOrKey,
+    world_object_field,
+)
 from nicol.hardware.interfaces import holds
-
-ArmName = Literal["right", "left"]
 
 
 class WaitForTakeParams(NodeParams):
-    arm: ArmName = Field("right", description="the hand holding the object")
+    arm: ArmOrKey = Field("right", description="the hand holding the object")
 
 
 class HoldingParams(NodeParams):
-    arm: ArmName = Field("right", description="which hand")
-    object: str | None = Field(None, description="the object it must hold (any object when left out)")
+    arm: ArmOrKey = Field("right", description="which hand")
+    object: ObjectNameOrKey | None = world_object_field(None, "the object it must hold (any object when left out)")
 
 
 class PersonHandNearParams(NodeParams):
-    point_m: tuple[float, float, float] | str = Field(
+    point_m: WorldPointOrKey = Field(
         "$handover_point", description="where the hand should be [m, world] (a point or `$key`)"
     )
-    radius_m: float = Field(0.15, gt=0, description="how near counts [m]")
+    radius_m: PositiveNumberOrKey = Field(0.15, description="how near counts [m]")
 
 
 class PersonSeenParams(NodeParams):
     pass
 
 
-class WaitForTake(ContextNode):
+class HumanNode(ContextNode):
+    """A condition or wait on the person: its parameters are read when it starts; `check` answers each tick."""
+
+    def __init__(self, label: str, params: NodeParams) -> None:
+        super().__init__(label)
+        self.params = params
+
+    def initialise(self) -> None:
+        self.resolve_parameters()
+
+    def update(self) -> Status:
+        if self.refused is not None:
+            self.feedback_message = self.refused
+            return Status.FAILURE
+        status, self.feedback_message = self.check(self.values)
+        return status
+
+    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
+        raise NotImplementedError
+
+
+class WaitForTake(HumanNode):
     """Running until the person pulls the held object; fails at once when nothing is held any more."""
 
-    def __init__(self, label: str, arm: ArmName) -> None:
-        super().__init__(label)
-        self.arm = arm
-
-    def update(self) -> Status:
-        hand = self.context.robot.hands[self.arm]
+    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
+        arm = values["arm"]
+        hand = self.context.robot.hands[arm]
         if hand.pulled:
-            self.feedback_message = "the person has taken hold"
-            return Status.SUCCESS
+            return Status.SUCCESS, "the person has taken hold"
         if hand.holding() is None:
-            self.feedback_message = f"the {self.arm} hand holds nothing"
-            return Status.FAILURE
-        self.feedback_message = "waiting for the person to take it"
-        return Status.RUNNING
+            return Status.FAILURE, f"the {arm} hand holds nothing"
+        return Status.RUNNING, "waiting for the person to take it"
 
 
-class Holding(ContextNode):
-    def __init__(self, label: str, arm: ArmName, object_name: str | None) -> None:
-        super().__init__(label)
-        self.arm = arm
-        self.object_name = object_name
-
-    def update(self) -> Status:
-        held = self.context.robot.hands[self.arm].holding()
-        self.feedback_message = f"holding {held}" if held else "holding nothing"
-        return Status.SUCCESS if holds(held, self.object_name) else Status.FAILURE
+class Holding(HumanNode):
+    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
+        held = self.context.robot.hands[values["arm"]].holding()
+        message = f"holding {held}" if held else "holding nothing"
+        return (Status.SUCCESS if holds(held, values["object"]) else Status.FAILURE), message
 
 
-class PersonHandNear(ContextNode):
-    def __init__(self, label: str, point_m: tuple[float, float, float] | str, radius_m: float) -> None:
-        super().__init__(label)
-        self.point_m = point_m
-        self.radius_m = radius_m
-
-    def update(self) -> Status:
-        point = np.asarray(resolve(self.point_m, self.context.blackboard), dtype=float)
+class PersonHandNear(HumanNode):
+    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
+        point = np.asarray(values["point_m"], dtype=float)
         state = self.context.robot.human_sensor.sense()
         distances = [float(np.linalg.norm(hand - point)) for hand in state.hand_positions_m.values()]
         if not distances:
-            self.feedback_message = "no hand in view"
-            return Status.FAILURE
+            return Status.FAILURE, "no hand in view"
         nearest = min(distances)
-        self.feedback_message = f"nearest hand {nearest:.2f} m away"
-        return Status.SUCCESS if nearest <= self.radius_m else Status.FAILURE
+        return (Status.SUCCESS if nearest <= float(values["radius_m"]) else Status.FAILURE), (
+            f"nearest hand {nearest:.2f} m away"
+        )
 
 
-class PersonSeen(ContextNode):
-    def update(self) -> Status:
+class PersonSeen(HumanNode):
+    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
         seen = self.context.robot.human_sensor.sense().face_position_m is not None
-        self.feedback_message = "a face is in view" if seen else "nobody in view"
-        return Status.SUCCESS if seen else Status.FAILURE
+        return (Status.SUCCESS if seen else Status.FAILURE), ("a face is in view" if seen else "nobody in view")
 
 
 def _wait_for_take(label: str, params: WaitForTakeParams, children: Sequence[Behaviour]) -> Behaviour:
-    return WaitForTake(label, params.arm)
+    return WaitForTake(label, params)
 
 
 def _holding(label: str, params: HoldingParams, children: Sequence[Behaviour]) -> Behaviour:
-    return Holding(label, params.arm, params.object)
+    return Holding(label, params)
 
 
 def _person_hand_near(label: str, params: PersonHandNearParams, children: Sequence[Behaviour]) -> Behaviour:
-    return PersonHandNear(label, params.point_m, params.radius_m)
+    return PersonHandNear(label, params)
 
 
 def _person_seen(label: str, params: PersonSeenParams, children: Sequence[Behaviour]) -> Behaviour:
-    return PersonSeen(label)
+    return PersonSeen(label, params)
 
 
 def register(registry: NodeRegistry) -> None:

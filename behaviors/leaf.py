@@ -13,7 +13,7 @@ from typing import Any, Generic, TypeVar
 import py_trees
 from py_trees.common import Status
 
-from nicol.behaviors.context import ScenarioContext, resolve
+from nicol.behaviors.context import ParameterValueError, ScenarioContext, resolve_params
 from nicol.behaviors.registry import NodeParams
 from nicol.hardware.errors import NicolError
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
@@ -29,9 +29,31 @@ SKILL_TO_TREE_STATUS = {
 
 
 class ContextNode(py_trees.behaviour.Behaviour):
-    """A node that needs the scenario context; `setup(context=...)` hands it over."""
+    """A node that needs the scenario context; `setup(context=...)` hands it over.
+
+    A node built with its parameters reads them with `resolve_parameters()` when it starts: `values` then holds
+    them with every `$key` and `${key}` filled in, or `refused` says in one line why a blackboard value does not do.
+    """
 
     _context: ScenarioContext | None = None
+    params: NodeParams | None = None
+    values: dict[str, Any]
+    refused: str | None = None
+
+    def resolve_parameters(self) -> bool:
+        """Fill in the parameters from the blackboard; False (the reason in `refused` and the feedback) if one fails."""
+        self.refused = None
+        self.values = {}
+        if self.params is None:
+            return True
+        context = self.context
+        try:
+            self.values = resolve_params(self.params, context.blackboard, self.name, context.world_objects())
+        except ParameterValueError as error:
+            self.refused = str(error)
+            self.feedback_message = self.refused
+            return False
+        return True
 
     def setup(self, **kwargs: Any) -> None:
         context = kwargs.get("context")
@@ -50,6 +72,7 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
     """Runs one skill call per activation. Subclasses say how to start it and what its result writes."""
 
     node_type = "leaf"
+    params: ParamsT
 
     def __init__(self, label: str, params: ParamsT) -> None:
         super().__init__(label)
@@ -74,13 +97,17 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
 
     def initialise(self) -> None:
         context = self.context
-        resolved = {key: resolve(value, context.blackboard) for key, value in self.params.model_dump().items()}
-        resolved.pop("name", None)
+        if not self.resolve_parameters():
+            raw = {key: value for key, value in self.params.model_dump().items() if key != "name"}
+            context.events.record("leaf_start", node=self.name, type=self.node_type, params=_jsonable(raw))
+            self.action = FinishedAction(self.name, failure=self.refused or "")
+            return
+        resolved = self.values
         context.events.record("leaf_start", node=self.name, type=self.node_type, params=_jsonable(resolved))
         try:
             self.action = self.start(resolved)
         except NicolError as error:  # a refused command (out of reach, bad target) is a failure, not a crash
-            self.action = FinishedAction(self.name, failure=str(error))
+            self.action = FinishedAction(self.name, failure=_one_line(str(error)))
         cue = self.cue(resolved)
         if cue is not None and self.action.status is not SkillStatus.FAILED:
             context.events.record("cue", node=self.name, **_jsonable(cue))
@@ -95,7 +122,7 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
                 return Status.FAILURE
             for key, value in self.outputs(self.action.value).items():
                 self.context.blackboard.set(key, value)
-        self.feedback_message = self.action.reason or status.value
+        self.feedback_message = _one_line(self.action.reason) if self.action.reason else status.value
         return SKILL_TO_TREE_STATUS[status]
 
     def terminate(self, new_status: Status) -> None:
@@ -108,6 +135,11 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
             "leaf_end", node=self.name, type=self.node_type, status=action.status.value, reason=action.reason
         )
         self.action = None
+
+
+def _one_line(text: str) -> str:
+    """A failure's reason as the one line a summary shows (a multi-line message is joined)."""
+    return " ".join(text.split())
 
 
 def _jsonable(value: Any) -> Any:

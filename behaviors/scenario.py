@@ -19,15 +19,26 @@ from __future__ import annotations
 
 import difflib
 import hashlib
-from collections.abc import Hashable, Iterator, Sequence
+from collections.abc import Hashable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import py_trees
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from nicol.behaviors.registry import KEY_REGEX, NodeParams, NodeRegistry, NodeSpec, default_registry
+from nicol.behaviors.registry import (
+    BLACKBOARD_REF,
+    KEY_REGEX,
+    VISION_OBJECT,
+    WORLD_OBJECT,
+    NodeParams,
+    NodeRegistry,
+    NodeSpec,
+    default_registry,
+    field_marker,
+    suggestion,
+)
 from nicol.hardware.config_loader import (
     ConfigFileError,
     ConfigIssue,
@@ -35,7 +46,8 @@ from nicol.hardware.config_loader import (
     load_yaml_data,
     model_from_data,
 )
-from nicol.hardware.sim.config import ObjectConfig, PersonConfig
+from nicol.hardware.errors import ConfigError
+from nicol.hardware.sim.config import ObjectConfig, PersonConfig, SimConfig
 from nicol.skills.toolbox import SkillsConfig
 
 SUBTREE = "subtree"
@@ -51,6 +63,22 @@ class WorldConfig(BaseModel):
 
     objects: list[ObjectConfig] | None = Field(None, description="objects on the table (default: the grasp object)")
     person: PersonConfig | None = Field(None, description="the simulated person and their script")
+
+    @field_validator("objects")
+    @classmethod
+    def _unique_names(cls, objects: list[ObjectConfig] | None) -> list[ObjectConfig] | None:
+        names = [item.name for item in objects or []]
+        twice = sorted({name for name in names if names.count(name) > 1})
+        if twice:
+            raise ValueError(f"object names must be unique: {', '.join(twice)} used twice")
+        return objects
+
+    def object_names(self) -> list[str]:
+        """The objects a scenario's nodes may name: those declared, else the simulator's default ones."""
+        objects = self.objects
+        if objects is None:
+            objects = SimConfig.model_fields["objects"].get_default(call_default_factory=True)
+        return [item.name for item in objects or []]
 
 
 class ScenarioHeader(BaseModel):
@@ -100,6 +128,14 @@ class NodeDef:
     label: str
     where: Where
     field_path: str
+    source_map: SourceMap | None = None  # the file the node was written in, for a parameter's own position
+    data_path: tuple[Hashable, ...] = ()  # the node's path in that file (its type key last)
+
+    def issue(self, parameter: str, message: str) -> ConfigIssue:
+        """A problem with one parameter, at the line it was written on (the node's own, for a shorthand)."""
+        if self.source_map is None:
+            return ConfigIssue(self.where.source, self.where.line, self.where.column, self.field_path, message)
+        return self.source_map.issue((*self.data_path, parameter), message)
 
     def walk(self) -> Iterator[NodeDef]:
         yield self
@@ -158,7 +194,18 @@ class _Parser:
     def _include(
         self, name: str, folder: Path, source_map: SourceMap, at: tuple[Hashable, ...], stack: tuple[Path, ...]
     ) -> None:
-        path = (folder / name).resolve()
+        """Read an included file: only inside the including file's folder tree, and never echo a file that is not
+        a scenario library (its name and line only)."""
+        if Path(name).is_absolute():
+            message = f"included file {name!r} is an absolute path; name a file in or below this file's folder"
+            self.issues.append(source_map.issue(at, message))
+            return
+        home = folder.resolve()
+        path = (home / name).resolve()
+        if not path.is_relative_to(home):
+            message = f"included file {name!r} is outside this file's folder; name a file in or below it"
+            self.issues.append(source_map.issue(at, message))
+            return
         if path in stack:
             chain = " -> ".join(item.name for item in (*stack[stack.index(path) :], path))
             self.issues.append(source_map.issue(at, f"the file includes itself ({chain})"))
@@ -166,8 +213,22 @@ class _Parser:
         if not path.is_file():
             self.issues.append(source_map.issue(at, f"included file {name!r} does not exist (looked in {folder})"))
             return
+        shown = str(_shown_name(source_map.source_name, name))
         try:
-            document = load_yaml_data(path, source_name=str(Path(name) if not Path(name).is_absolute() else path))
+            document = load_yaml_data(path, source_name=shown)
+        except ConfigFileError as error:
+            first = error.issues[0]
+            message = f"included file {name!r} is not a scenario library: it does not parse as YAML"
+            self.issues.append(ConfigIssue(first.source, first.line, first.column, "", message))
+            return
+        except ConfigError:
+            self.issues.append(source_map.issue(at, f"included file {name!r} cannot be read as YAML text"))
+            return
+        if not _looks_like_a_library(document.data):
+            message = f"included file {name!r} is not a scenario library (a mapping with `subtrees:`)"
+            self.issues.append(ConfigIssue(shown, 1, 1, "", message))
+            return
+        try:
             model_from_data(document.data, LibraryHeader, document.source_map)
         except ConfigFileError as error:
             self.issues.extend(error.issues)
@@ -219,7 +280,7 @@ class _Parser:
         if isinstance(label, str):
             params = params.model_copy(update={"name": label})
         label = params.name or _default_label(spec, params)
-        return NodeDef(spec, params, children, label, where, source_map.field_name(node_path))
+        return NodeDef(spec, params, children, label, where, source_map.field_name(node_path), source_map, node_path)
 
     def _split(
         self, spec: NodeSpec, value: Any, source_map: SourceMap, path: tuple[Hashable, ...]
@@ -269,7 +330,8 @@ class _Parser:
         source = self.subtrees.get(name)
         if source is None:
             known = ", ".join(sorted(self.subtrees)) or "none defined"
-            self.issues.append(source_map.issue(path, f"unknown subtree {name!r} (known: {known})"))
+            hint = suggestion(name, sorted(self.subtrees))
+            self.issues.append(source_map.issue(path, f"unknown subtree {name!r}{hint} (known: {known})"))
             return None
         if name in using:
             chain = " -> ".join((*using[using.index(name) :], name))
@@ -283,6 +345,16 @@ class _Parser:
         if node is not None and node.params.name is None:
             node.label = name
         return node
+
+
+def _shown_name(including: str, name: str) -> Path:
+    """How an included file is named in messages: beside the file that includes it, as that one is named."""
+    return Path(including).parent / name if including else Path(name)
+
+
+def _looks_like_a_library(data: Any) -> bool:
+    """A mapping holding `subtrees:` or `include:`: a scenario library, whose mistakes may be shown in full."""
+    return isinstance(data, dict) and ("subtrees" in data or "include" in data)
 
 
 def _kind(value: Any) -> str:
@@ -314,6 +386,34 @@ def check_blackboard(root: NodeDef, initial_keys: Sequence[str]) -> list[ConfigI
                 )
         written.update(node.spec.writes(node.params))
     return issues
+
+
+def check_names(nodes: Iterable[NodeDef], world: WorldConfig) -> list[ConfigIssue]:
+    """Names the parameter models cannot judge alone: objects against the scenario's world (every field marked
+    `world_object`) and against what the shipped vision models know (`vision_object`). A `$key` waits for the run."""
+    objects = world.object_names()
+    issues: list[ConfigIssue] = []
+    for node in nodes:
+        for name, info in type(node.params).model_fields.items():
+            value = getattr(node.params, name)
+            if not isinstance(value, str) or BLACKBOARD_REF.match(value):
+                continue
+            if field_marker(info, WORLD_OBJECT) and value not in objects:
+                listed = ", ".join(objects) or "none"
+                message = f"no object {value!r} in the world{suggestion(value, objects)} (world.objects: {listed})"
+                issues.append(node.issue(name, message))
+            elif field_marker(info, VISION_OBJECT) and value not in vision_objects():
+                known = vision_objects()
+                message = f"no vision model knows an object named {value!r} (they know: {', '.join(known)})"
+                issues.append(node.issue(name, message))
+    return issues
+
+
+def vision_objects() -> tuple[str, ...]:
+    """The objects the shipped vision models were trained on (read from the locator, loaded only when asked)."""
+    from nicol.skills.vision.locate import KNOWN_OBJECTS
+
+    return tuple(KNOWN_OBJECTS)
 
 
 def required_capabilities(node: NodeDef) -> frozenset[str]:
@@ -366,9 +466,16 @@ def load_scenario(
     parser = _Parser(registry)
     parser.add_library(document.data, document.source_map, path.parent, (path.resolve(),))
     root = parser.node(document.data["tree"], document.source_map, ("tree",), ())
+    spare: list[NodeDef] = []
     for name in sorted(set(parser.subtrees) - parser.used):  # check what no tree uses yet, too
-        parser._subtree(name, document.source_map, ("subtrees", name), ())
+        unused = parser._subtree(name, document.source_map, ("subtrees", name), ())
+        if unused is not None:
+            spare.append(unused)
     issues = list(parser.issues)
+    nodes = [node for part in spare for node in part.walk()]
+    if root is not None:
+        nodes[:0] = root.walk()
+    issues.extend(check_names(_unique_nodes(nodes), header.world))
     if root is not None:
         for name in header.blackboard:
             if not _valid_key(name):
@@ -384,6 +491,16 @@ def load_scenario(
     assert root is not None
     digest = hashlib.sha256(text).hexdigest()
     return Scenario(header, root, path, digest, [str(path.resolve()), *parser.files])
+
+
+def _unique_nodes(nodes: Iterable[NodeDef]) -> Iterator[NodeDef]:
+    """Each node written once: a subtree used twice is checked once."""
+    seen: set[tuple[str, int, int]] = set()
+    for node in nodes:
+        spot = (node.where.source, node.where.line, node.where.column)
+        if spot not in seen:
+            seen.add(spot)
+            yield node
 
 
 def _valid_key(key: str) -> bool:

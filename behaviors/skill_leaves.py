@@ -8,15 +8,29 @@ where an object of the paper's size has its middle.
 
 from __future__ import annotations
 
+import typing
 from collections.abc import Callable, Sequence
-from typing import Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
 from py_trees.behaviour import Behaviour
-from pydantic import Field
+from pydantic import Field, StrictFloat, StrictInt
 
 from nicol.behaviors.leaf import ActionLeaf
-from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec, output_key
+from nicol.behaviors.registry import (
+    POINT,
+    ArmOrKey,
+    FlagOrKey,
+    NodeParams,
+    NodeRegistry,
+    NodeSpec,
+    ObjectNameOrKey,
+    Param,
+    TablePointOrKey,
+    Text,
+    output_key,
+    world_object_field,
+)
 from nicol.face.presets import PRESET_NAMES
 from nicol.hardware.errors import NicolError
 from nicol.hardware.model.parts import Side
@@ -24,7 +38,7 @@ from nicol.hardware.sim.config import TABLE_TOP_Z_M
 from nicol.skills.action import FinishedAction, SkillAction
 from nicol.skills.gaze import GazeTarget
 from nicol.skills.motion import GraspObject
-from nicol.skills.toolbox import Skills
+from nicol.skills.toolbox import Skills, SkillsConfig
 
 GRASP_OBJECT_MID_HEIGHT_M = 0.07
 PERSON_TARGETS: dict[str, Callable[[Skills], GazeTarget]] = {
@@ -64,11 +78,20 @@ def _target_text(value: Any) -> str:
     return value if isinstance(value, str) else str(np.round(np.asarray(value, dtype=float), 3).tolist())
 
 
-GazeTargetParam = str | tuple[float, float, float] | tuple[float, float]
+PERSON_TARGET_NAMES: tuple[str, ...] = tuple(PERSON_TARGETS)
+PIPELINE_NAMES: tuple[str, ...] = typing.get_args(SkillsConfig.model_fields["vision_pipeline"].annotation)
+ExpressionOrKey = Annotated[str, Param(str, "an expression", names=PRESET_NAMES, kind="expression")]
+PipelineOrKey = Annotated[str, Param(str, "a vision pipeline", names=PIPELINE_NAMES, kind="vision pipeline")]
+
+
+GazeTargetParam = Annotated[
+    str | tuple[float, ...],
+    Param(POINT, "a point [x, y, z] or table [x, y] [m]", names=PERSON_TARGET_NAMES, kind="gaze target"),
+]
 
 
 class SayParams(NodeParams):
-    text: str = Field(min_length=1, description="what NICOL says (a `$key` says a blackboard value)")
+    text: Text = Field(min_length=1, description="what NICOL says; `${key}` in it says a blackboard value")
 
 
 class LookAtParams(NodeParams):
@@ -78,16 +101,18 @@ class LookAtParams(NodeParams):
 
 
 class ShowExpressionParams(NodeParams):
-    expression: str = Field(description=f"one of {', '.join(PRESET_NAMES)}")
-    morph_steps: int = Field(4, ge=1, le=100, description="ticks the morph from the current face takes")
+    expression: ExpressionOrKey = Field(description=f"one of {', '.join(PRESET_NAMES)}")
+    morph_steps: Annotated[int | str, Param(Annotated[StrictInt, Field(ge=1, le=100)], "a whole number 1..100")] = (
+        Field(4, description="ticks the morph from the current face takes")
+    )
 
 
 class SayLeaf(ActionLeaf[SayParams]):
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.social.say(str(params["text"]))
+        return self.context.skills.social.say(params["text"])
 
     def cue(self, params: dict[str, Any]) -> dict[str, Any]:
-        return {"cue": "utterance", "text": str(params["text"])}
+        return {"cue": "utterance", "text": params["text"]}
 
 
 class LookAtLeaf(ActionLeaf[LookAtParams]):
@@ -108,55 +133,63 @@ class FollowLeaf(ActionLeaf[LookAtParams]):
 
 class ShowExpressionLeaf(ActionLeaf[ShowExpressionParams]):
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.social.show_expression(str(params["expression"]), int(params["morph_steps"]))
+        return self.context.skills.social.show_expression(params["expression"], int(params["morph_steps"]))
 
     def cue(self, params: dict[str, Any]) -> dict[str, Any]:
         return {"cue": "expression", "expression": str(params["expression"])}
 
 
-ArmName = Literal["right", "left"]
-Point = tuple[float, float, float] | tuple[float, float]
-
-
 class ObjectParams(NodeParams):
     """An upright object on the table: its name, where it stands, and its size (default: the paper's object)."""
 
-    arm: ArmName = Field("right", description="which hand")
-    object: str = Field("grasp_object", description="the object's name")
-    at: tuple[float, float] | str = Field(
+    arm: ArmOrKey = Field("right", description="which hand")
+    object: ObjectNameOrKey = world_object_field("grasp_object", "the object's name (one of `world.objects`)")
+    at: TablePointOrKey = Field(
         "$object_position", description="where it stands: table [x, y] [m] or `$key` (what locate wrote)"
     )
-    height_m: float = Field(0.14, gt=0, le=0.5, description="the object's height [m]")
-    radius_m: float = Field(0.03, gt=0, le=0.2, description="half its width [m]")
+    height_m: Annotated[float | str, Param(Annotated[StrictFloat, Field(gt=0, le=0.5)], "a height 0..0.5 m")] = Field(
+        0.14, description="the object's height [m]"
+    )
+    radius_m: Annotated[float | str, Param(Annotated[StrictFloat, Field(gt=0, le=0.2)], "a radius 0..0.2 m")] = Field(
+        0.03, description="half its width [m]"
+    )
 
 
 class PlaceParams(ObjectParams):
-    to: tuple[float, float] | str = Field(description="where to stand it: table [x, y] [m] or `$key`")
+    to: TablePointOrKey = Field(description="where to stand it: table [x, y] [m] or `$key`")
 
 
 class ArmParams(NodeParams):
-    arm: ArmName = Field("right", description="which arm")
+    arm: ArmOrKey = Field("right", description="which arm")
 
 
 class LiftParams(ArmParams):
-    height_m: float = Field(0.10, gt=0, le=0.4, description="how far up [m]")
+    height_m: Annotated[float | str, Param(Annotated[StrictFloat, Field(gt=0, le=0.4)], "a height 0..0.4 m")] = Field(
+        0.10, description="how far up [m]"
+    )
 
 
 class HandoverParams(ArmParams):
-    toward_person: bool = Field(True, description="offer toward the person's hand when it is seen")
+    toward_person: FlagOrKey = Field(True, description="offer toward the person's hand when it is seen")
     output: str = output_key("handover_point", "where the hand ends up [m, world]")
 
 
 class PointAtParams(NodeParams):
     target: GazeTargetParam = Field(description="person_face, person_hand, [x, y, z] or table [x, y] [m]")
-    arm: ArmName | None = Field(None, description="which arm (default: the one on the target's side)")
+    arm: ArmOrKey | None = Field(None, description="which arm (default: the one on the target's side)")
 
 
 class LocateParams(NodeParams):
-    object: str = Field("grasp_object", description="what to look for")
-    pipeline: Literal["cnn", "colour"] | None = Field(None, description="cnn or colour (default: the scenario's)")
+    object: ObjectNameOrKey = world_object_field(
+        "grasp_object", "what to look for (an object of `world.objects` a vision model knows)", vision=True
+    )
+    pipeline: PipelineOrKey | None = Field(
+        None, description=f"{' or '.join(PIPELINE_NAMES)} (default: the scenario's `skills.vision_pipeline`)"
+    )
     output: str = output_key("object_position", "the object's table [x, y] [m]")
-    min_confidence: float = Field(0.0, ge=0, le=1, description="fail when the answer is less sure than this")
+    min_confidence: Annotated[float | str, Param(Annotated[StrictFloat, Field(ge=0, le=1)], "a number 0..1")] = Field(
+        0.0, description="fail when the answer is less sure than this"
+    )
 
 
 def _grasp_object(params: dict[str, Any], where: str = "at") -> GraspObject:
@@ -232,7 +265,7 @@ class HandoverLeaf(ActionLeaf[HandoverParams]):
         return self.context.skills.motion.move_to_handover_pose(side, person_hand)
 
     def outputs(self, value: Any) -> dict[str, Any]:
-        side: Side = self.params.arm
+        side = _side(self.values)
         joints = self.context.robot.arms[side].read_positions()
         position, _ = self.context.skills.motion.chains[side].pose(joints)
         return {self.params.output: [round(float(item), 4) for item in position]}
@@ -262,8 +295,8 @@ class LocateLeaf(ActionLeaf[LocateParams]):
         return self.context.skills.locate(str(params["object"]), params["pipeline"])
 
     def refusal(self, value: Any) -> str | None:
-        if value.confidence < self.params.min_confidence:
-            return f"only {value.confidence:.2f} sure where {self.params.object} is"
+        if value.confidence < float(self.values["min_confidence"]):
+            return f"only {value.confidence:.2f} sure where {self.values['object']} is"
         return None
 
     def outputs(self, value: Any) -> dict[str, Any]:

@@ -4,20 +4,32 @@ from __future__ import annotations
 
 import operator
 from collections.abc import Callable, Sequence
-from typing import Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
-from pydantic import Field, model_validator
+from pydantic import Field, StrictFloat
 
-from nicol.behaviors.context import resolve
+from nicol.behaviors.context import format_value
 from nicol.behaviors.leaf import ContextNode
-from nicol.behaviors.registry import KEY_PATTERN, NodeParams, NodeRegistry, NodeSpec
+from nicol.behaviors.registry import (
+    KEY_PATTERN,
+    NodeParams,
+    NodeRegistry,
+    NodeSpec,
+    NumberOrKey,
+    Param,
+    PointOrKey,
+    PositiveNumberOrKey,
+    Text,
+)
 
 
 class WaitParams(NodeParams):
-    duration_s: float | str = Field(description="how long to wait on the robot's clock [s] (a number or `$key`)")
+    duration_s: Annotated[float | str, Param(Annotated[StrictFloat, Field(ge=0)], "a number >= 0 [s]")] = Field(
+        description="how long to wait on the robot's clock [s] (a number or `$key`)"
+    )
 
 
 class SetParams(NodeParams):
@@ -27,10 +39,9 @@ class SetParams(NodeParams):
 
 class AddParams(NodeParams):
     key: str = Field(pattern=KEY_PATTERN, description="blackboard key holding a number")
-    amount: float = Field(1, description="added to the key's value (negative to count down)")
+    amount: NumberOrKey = Field(1, description="added to the key's value (negative to count down)")
 
 
-Comparison = Literal["==", "!=", "<", "<=", ">", ">="]
 COMPARE: dict[str, Callable[[Any, Any], bool]] = {
     "==": operator.eq,
     "!=": operator.ne,
@@ -43,22 +54,24 @@ COMPARE: dict[str, Callable[[Any, Any], bool]] = {
 
 class CheckParams(NodeParams):
     value: Any = Field(description="what to test, usually `$key`")
-    op: Comparison = Field("==", description="comparison")
+    op: Annotated[str, Param(str, "a comparison", names=tuple(COMPARE), kind="comparison")] = Field(
+        "==", description="comparison: " + ", ".join(COMPARE)
+    )
     against: Any = Field(True, description="the other side of the comparison (a value or `$key`)")
 
 
 class NearParams(NodeParams):
-    a: Any = Field(description="a point [x, y] or [x, y, z] [m], usually `$key`")
-    b: Any = Field(description="the other point, the same size")
-    within_m: float = Field(0.01, gt=0, description="how close counts [m]")
+    a: PointOrKey = Field(description="a point [x, y] or [x, y, z] [m], usually `$key`")
+    b: PointOrKey = Field(description="the other point, the same size")
+    within_m: PositiveNumberOrKey = Field(0.01, description="how close counts [m]")
 
 
 class FailParams(NodeParams):
-    reason: str = Field("failed on purpose", description="why, for the log and the summary")
+    reason: Text = Field("failed on purpose", description="why, for the log and the summary; `${key}` is filled in")
 
 
 class NoteParams(NodeParams):
-    message: str = Field(description="a line for the study log")
+    message: Text = Field(description="a line for the study log; `${key}` in it is filled in")
 
 
 class SucceedParams(NodeParams):
@@ -66,112 +79,118 @@ class SucceedParams(NodeParams):
 
 
 class Wait(ContextNode):
-    def __init__(self, label: str, duration_s: float | str) -> None:
+    def __init__(self, label: str, params: WaitParams) -> None:
         super().__init__(label)
-        self.duration_s = duration_s
+        self.params = params
         self.until_s = 0.0
 
     def initialise(self) -> None:
-        duration = resolve(self.duration_s, self.context.blackboard)
-        self.until_s = self.context.now_s() + float(duration)
+        if self.resolve_parameters():
+            self.until_s = self.context.now_s() + float(self.values["duration_s"])
 
     def update(self) -> Status:
+        if self.refused is not None:
+            self.feedback_message = self.refused
+            return Status.FAILURE
         left = self.until_s - self.context.now_s()
         self.feedback_message = f"{max(left, 0.0):.2f} s left"
         return Status.SUCCESS if left <= 1e-9 else Status.RUNNING
 
 
 class Instant(ContextNode):
-    """A node that finishes on its first tick with what `act` answers."""
+    """A node that finishes on its first tick with what `act` answers, given its resolved parameters."""
 
-    def __init__(self, label: str, act: Callable[[ContextNode], tuple[Status, str]]) -> None:
+    def __init__(
+        self, label: str, params: NodeParams, act: Callable[[ContextNode, dict[str, Any]], tuple[Status, str]]
+    ) -> None:
         super().__init__(label)
+        self.params = params
         self._act = act
 
+    def initialise(self) -> None:
+        self.resolve_parameters()
+
     def update(self) -> Status:
-        status, message = self._act(self)
+        if self.refused is not None:
+            self.feedback_message = self.refused
+            return Status.FAILURE
+        status, message = self._act(self, self.values)
         self.feedback_message = message
         return status
 
 
 def _set(label: str, params: SetParams, children: Sequence[Behaviour]) -> Behaviour:
-    def act(node: ContextNode) -> tuple[Status, str]:
-        value = resolve(params.value, node.context.blackboard)
-        node.context.blackboard.set(params.key, value)
-        return Status.SUCCESS, f"{params.key} = {value!r}"
+    def act(node: ContextNode, values: dict[str, Any]) -> tuple[Status, str]:
+        node.context.blackboard.set(params.key, values["value"])
+        return Status.SUCCESS, f"{params.key} = {format_value(values['value'])}"
 
-    return Instant(label, act)
+    return Instant(label, params, act)
 
 
 def _add(label: str, params: AddParams, children: Sequence[Behaviour]) -> Behaviour:
-    def act(node: ContextNode) -> tuple[Status, str]:
-        value = node.context.blackboard.get(params.key) + params.amount
-        if float(value).is_integer() and float(params.amount).is_integer():
+    def act(node: ContextNode, values: dict[str, Any]) -> tuple[Status, str]:
+        current = node.context.blackboard.get(params.key)
+        amount = float(values["amount"])
+        if isinstance(current, bool) or not isinstance(current, int | float):
+            return Status.FAILURE, f"{node.name}: cannot add to {params.key}, which holds {format_value(current)!r}"
+        value: float = current + amount
+        if float(value).is_integer() and amount.is_integer():
             value = int(value)
         node.context.blackboard.set(params.key, value)
-        return Status.SUCCESS, f"{params.key} = {value!r}"
+        return Status.SUCCESS, f"{params.key} = {format_value(value)}"
 
-    return Instant(label, act)
+    return Instant(label, params, act)
 
 
 def _check(label: str, params: CheckParams, children: Sequence[Behaviour]) -> Behaviour:
-    def act(node: ContextNode) -> tuple[Status, str]:
-        left = resolve(params.value, node.context.blackboard)
-        right = resolve(params.against, node.context.blackboard)
+    def act(node: ContextNode, values: dict[str, Any]) -> tuple[Status, str]:
+        left, right, op = values["value"], values["against"], values["op"]
+        shown = f"{format_value(left)} {op} {format_value(right)}"
         try:
-            holds = COMPARE[params.op](left, right)
+            holds = bool(COMPARE[op](left, right))
         except TypeError:
-            return Status.FAILURE, f"cannot compare {left!r} {params.op} {right!r}"
-        return (Status.SUCCESS if holds else Status.FAILURE), f"{left!r} {params.op} {right!r}: {holds}"
+            return Status.FAILURE, f"cannot compare {shown}"
+        return (Status.SUCCESS if holds else Status.FAILURE), f"{shown}: {format_value(holds)}"
 
-    return Instant(label, act)
+    return Instant(label, params, act)
 
 
 def _near(label: str, params: NearParams, children: Sequence[Behaviour]) -> Behaviour:
-    def act(node: ContextNode) -> tuple[Status, str]:
-        try:
-            a = np.asarray(resolve(params.a, node.context.blackboard), dtype=float)
-            b = np.asarray(resolve(params.b, node.context.blackboard), dtype=float)
-            distance_m = float(np.linalg.norm(a - b))
-        except (TypeError, ValueError):
-            return Status.FAILURE, f"cannot measure between {params.a!r} and {params.b!r}"
-        holds = distance_m <= params.within_m
+    def act(node: ContextNode, values: dict[str, Any]) -> tuple[Status, str]:
+        a = np.asarray(values["a"], dtype=float)
+        b = np.asarray(values["b"], dtype=float)
+        if a.shape != b.shape:
+            return Status.FAILURE, f"cannot measure between {format_value(a)} and {format_value(b)}: sizes differ"
+        distance_m = float(np.linalg.norm(a - b))
+        holds = distance_m <= float(values["within_m"])
         return (Status.SUCCESS if holds else Status.FAILURE), f"{distance_m * 1000:.1f} mm apart"
 
-    return Instant(label, act)
+    return Instant(label, params, act)
 
 
 def _succeed(label: str, params: SucceedParams, children: Sequence[Behaviour]) -> Behaviour:
-    return Instant(label, lambda node: (Status.SUCCESS, "done"))
+    return Instant(label, params, lambda node, values: (Status.SUCCESS, "done"))
 
 
 def _fail(label: str, params: FailParams, children: Sequence[Behaviour]) -> Behaviour:
-    return Instant(label, lambda node: (Status.FAILURE, params.reason))
+    return Instant(label, params, lambda node, values: (Status.FAILURE, " ".join(values["reason"].split())))
 
 
 def _note(label: str, params: NoteParams, children: Sequence[Behaviour]) -> Behaviour:
-    def act(node: ContextNode) -> tuple[Status, str]:
-        node.context.events.record("note", node=node.name, message=params.message)
-        return Status.SUCCESS, params.message
+    def act(node: ContextNode, values: dict[str, Any]) -> tuple[Status, str]:
+        node.context.events.record("note", node=node.name, message=values["message"])
+        return Status.SUCCESS, values["message"]
 
-    return Instant(label, act)
+    return Instant(label, params, act)
 
 
 def _wait(label: str, params: WaitParams, children: Sequence[Behaviour]) -> Behaviour:
-    return Wait(label, params.duration_s)
-
-
-class _CheckWait(WaitParams):
-    @model_validator(mode="after")
-    def _not_negative(self) -> _CheckWait:
-        if isinstance(self.duration_s, int | float) and self.duration_s < 0:
-            raise ValueError("duration_s must not be negative")
-        return self
+    return Wait(label, params)
 
 
 def register(registry: NodeRegistry) -> None:
     specs = [
-        NodeSpec("wait", "leaf", "Wait for a time on the robot's clock.", _CheckWait, _wait,
+        NodeSpec("wait", "leaf", "Wait for a time on the robot's clock.", WaitParams, _wait,
                  shorthand="duration_s"),
         NodeSpec("set", "leaf", "Write a value to the blackboard.", SetParams, _set,
                  extra_writes=lambda params: [params.key]),

@@ -61,10 +61,7 @@ def test_unknown_nodes_and_keys_are_named_with_a_suggestion(write: Write) -> Non
 
 def test_a_wrong_type_or_range_names_the_field(write: Write) -> None:
     path = write("scenario: s\ntree:\n  timeout:\n    duration_s: soon\n    child: {succeed: }\n")
-    assert _errors(path) == [
-        "scenario.yaml:4:5: tree.timeout.duration_s: Input should be a valid number, unable to parse string as a number"
-        ", got 'soon'"
-    ]
+    assert _errors(path) == ["scenario.yaml:4:5: tree.timeout.duration_s: expected a number > 0 or `$key`, got 'soon'"]
 
 
 def test_a_missing_child_and_an_empty_list_are_refused(write: Write) -> None:
@@ -114,7 +111,9 @@ def test_unknown_subtree_and_missing_include(write: Write) -> None:
 
 def test_an_unused_subtree_is_checked_too(write: Write) -> None:
     path = write("scenario: s\nsubtrees:\n  spare: {wait: -2}\ntree: {succeed: }\n")
-    assert _errors(path) == ["scenario.yaml:3:11: subtrees.spare.wait: Value error, duration_s must not be negative"]
+    assert _errors(path) == [
+        "scenario.yaml:3:11: subtrees.spare.wait.duration_s: Input should be greater than or equal to 0, got -2"
+    ]
 
 
 def test_a_node_the_backend_lacks_is_refused(write: Write) -> None:
