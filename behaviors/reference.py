@@ -10,7 +10,14 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from nicol.behaviors.registry import NodeKind, NodeRegistry, NodeSpec
+from nicol.behaviors.registry import (
+    KEY_REFERENCE_PATTERN,
+    WORLD_OBJECT,
+    NodeKind,
+    NodeRegistry,
+    NodeSpec,
+    text_fields,
+)
 from nicol.behaviors.scenario import SUBTREE, ScenarioHeader
 
 NODE_REF = {"$ref": "#/$defs/node"}
@@ -82,6 +89,9 @@ def scenario_schema(registry: NodeRegistry) -> dict[str, Any]:
     return {"$schema": "https://json-schema.org/draft/2020-12/schema", **header, "$defs": defs}
 
 
+_BOUNDS = (("exclusiveMinimum", ">"), ("minimum", ">="), ("exclusiveMaximum", "<"), ("maximum", "<="))
+
+
 def _type_text(info: dict[str, Any]) -> str:
     if "anyOf" in info:
         return " or ".join(_type_text(option) for option in info["anyOf"])
@@ -89,14 +99,20 @@ def _type_text(info: dict[str, Any]) -> str:
         return " or ".join(json.dumps(value) for value in info["enum"])
     if "const" in info:
         return json.dumps(info["const"])
+    if info.get("pattern") == KEY_REFERENCE_PATTERN:
+        return "`$key`"
     if info.get("type") == "array":
         items = info.get("prefixItems")
         if items:
             return "[" + ", ".join(_type_text(item) for item in items) + "]"
-        return f"list of {_type_text(info.get('items', {}))}"
+        sizes = {info.get("minItems"), info.get("maxItems")} - {None}
+        count = "-".join(str(size) for size in sorted(sizes)) + " " if sizes else ""
+        return f"list of {count}{_type_text(info.get('items', {}))}"
     if "$ref" in info:
         return str(info["$ref"]).rsplit("/", 1)[-1]
-    return str(info.get("type", "any"))
+    text = str(info.get("type", "any"))
+    bounds = [f"{sign} {info[key]:g}" for key, sign in _BOUNDS if isinstance(info.get(key), int | float)]
+    return f"{text} ({', '.join(bounds)})" if bounds else text
 
 
 def node_reference(registry: NodeRegistry) -> str:
@@ -114,15 +130,21 @@ def node_reference(registry: NodeRegistry) -> str:
             lines += [f"### `{name}`", "", spec.summary, ""]
             schema = spec.params.model_json_schema()
             required = set(schema.get("required", []))
+            texts = set(text_fields(spec.params))
             rows = []
             for field_name, info in schema.get("properties", {}).items():
                 if field_name == "name":
                     continue
                 default = "required" if field_name in required else json.dumps(info.get("default"))
                 note = info.get("description", "")
+                shown = _type_text(info)
+                if field_name in texts:
+                    shown = "text with `${key}`, or `$key`"
+                elif info.get(WORLD_OBJECT):
+                    shown = "object name or `$key`"
                 if info.get("writes"):
                     note += " (blackboard key written)"
-                rows.append(f"| `{field_name}` | {_type_text(info)} | {default} | {note} |")
+                rows.append(f"| `{field_name}` | {shown} | {default} | {note} |")
             for child_field in spec.child_fields:
                 what = "list of nodes" if child_field == "children" else "node"
                 needed = "optional" if child_field in spec.optional_children else "required"
@@ -141,8 +163,10 @@ def node_reference(registry: NodeRegistry) -> str:
     lines += [
         "## Blackboard",
         "",
-        "Any parameter written as `$key` is read from the blackboard when the node starts; a scenario is refused",
-        "when a key is read before any node (or the file's `blackboard:` section) writes it.",
+        "A parameter whose type lists `$key` may be written as `$key`: it is read from the blackboard when the node",
+        "starts, and a value the parameter cannot take fails the node with one line naming the key and the value.",
+        "In text (`say`, `note`, `fail`) each `${key}` is filled in (`$$` writes a `$`). A scenario is refused when",
+        "a key is read before any node (or the file's `blackboard:` section) writes it.",
         "",
     ]
     return "\n".join(lines)

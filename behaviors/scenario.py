@@ -462,7 +462,10 @@ def load_scenario(
     registry = registry or default_registry()
     text = path.read_bytes() if path.is_file() else b""
     document = load_yaml_data(path)
-    header = model_from_data(document.data, ScenarioHeader, document.source_map)
+    try:
+        header = model_from_data(document.data, ScenarioHeader, document.source_map)
+    except ConfigFileError as error:
+        raise ConfigFileError([_with_pipeline_hint(issue, document.data) for issue in error.issues]) from None
     parser = _Parser(registry)
     parser.add_library(document.data, document.source_map, path.parent, (path.resolve(),))
     root = parser.node(document.data["tree"], document.source_map, ("tree",), ())
@@ -491,6 +494,19 @@ def load_scenario(
     assert root is not None
     digest = hashlib.sha256(text).hexdigest()
     return Scenario(header, root, path, digest, [str(path.resolve()), *parser.files])
+
+
+def _with_pipeline_hint(issue: ConfigIssue, data: Any) -> ConfigIssue:
+    """`skills.vision_pipeline: cnnn` answered like a node's `pipeline:`: with the nearest name."""
+    skills = data.get("skills") if isinstance(data, dict) else None
+    value = skills.get("vision_pipeline") if isinstance(skills, dict) else None
+    if issue.field != "skills.vision_pipeline" or not isinstance(value, str):
+        return issue
+    from nicol.behaviors.skill_leaves import PIPELINE_NAMES
+
+    known = ", ".join(PIPELINE_NAMES)
+    message = f"unknown vision pipeline {value!r}{suggestion(value, PIPELINE_NAMES)} (known: {known})"
+    return ConfigIssue(issue.source, issue.line, issue.column, issue.field, message)
 
 
 def _unique_nodes(nodes: Iterable[NodeDef]) -> Iterator[NodeDef]:

@@ -97,6 +97,13 @@ def test_an_unknown_name_is_refused_with_a_suggestion(write: Write, node: str, e
     assert expected in error, error
 
 
+def test_the_scenarios_vision_pipeline_gets_a_suggestion(write: Write) -> None:
+    path = write("scenario: s\nskills: {vision_pipeline: colur}\ntree: {succeed: }\n")
+    assert _errors(path) == [
+        "2:10: skills.vision_pipeline: unknown vision pipeline 'colur'; did you mean 'colour'? (known: cnn, colour)"
+    ]
+
+
 def test_show_expression_joy_is_refused_before_nicol_speaks(write: Write) -> None:
     path = write("scenario: s\ntree:\n  sequence:\n    - say: Hello\n    - show_expression: joy\n")
     from nicol.app.runner import ScenarioRun

@@ -1,4 +1,4 @@
-# expect: 5:5: tree.retry.attempts: Input should be a valid integer
+# expect: 5:5: tree.retry.attempts: expected a whole number >= 1 or `$key`, got 'twice'
 scenario: wrong type
 tree:
   retry:
