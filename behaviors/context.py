@@ -153,13 +153,16 @@ def fill_text(text: str, blackboard: Blackboard) -> str:
 
 
 def resolve_params(
-    params: NodeParams, blackboard: Blackboard, node: str, world_objects: Collection[str] = ()
+    params: NodeParams,
+    blackboard: Blackboard,
+    node: str,
+    world_objects: Callable[[], Collection[str]] | None = None,
 ) -> dict[str, Any]:
     """A node's parameters with every `$key` and `${key}` filled in and each blackboard value checked.
 
     A value the parameter cannot take (a `$key` holding text where a number belongs, a name no object has)
     raises ParameterValueError with one line naming the node, the parameter, the key and the value.
-    `world_objects`, when known, are the objects a name must be one of.
+    `world_objects`, asked only for a node that names objects, answers the objects the backend knows (none: any).
     """
     resolved: dict[str, Any] = {}
     texts = set(text_fields(type(params)))
@@ -181,15 +184,28 @@ def resolve_params(
                 value = param.check_value(value)
             except ValueError as error:
                 raise ParameterValueError(f"{node}: {name} is {raw}, which holds {_shown(value)}: {error}") from None
-        if world_objects and field_marker(info, WORLD_OBJECT) and isinstance(value, str) and value not in world_objects:
-            known = sorted(world_objects)
-            came = f" ({raw})" if whole is not None else ""
-            raise ParameterValueError(
-                f"{node}: {name}{came} names no object in the world: {value!r}{suggestion(value, known)} "
-                f"(objects: {', '.join(known)})"
-            )
+        if world_objects is not None and field_marker(info, WORLD_OBJECT):
+            _check_objects(node, name, raw, value, world_objects)
         resolved[name] = value
     return resolved
+
+
+def _check_objects(node: str, name: str, raw: Any, value: Any, world_objects: Callable[[], Collection[str]]) -> None:
+    """An object name (or list of names) a `$key` or a changed world made: one the backend does not know fails."""
+    if isinstance(value, str):
+        names = [value]
+    elif isinstance(value, list | tuple):
+        names = [item for item in value if isinstance(item, str)]
+    else:
+        return
+    known = sorted(world_objects()) if names else []
+    for item in names if known else []:
+        if item not in known:
+            came = f" ({raw})" if isinstance(raw, str) and BLACKBOARD_REF.match(raw) else ""
+            raise ParameterValueError(
+                f"{node}: {name}{came} names no object in the world: {item!r}{suggestion(item, known)} "
+                f"(objects: {', '.join(known)})"
+            )
 
 
 def _shown(value: Any) -> str:

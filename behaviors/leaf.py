@@ -48,7 +48,7 @@ class ContextNode(py_trees.behaviour.Behaviour):
             return True
         context = self.context
         try:
-            self.values = resolve_params(self.params, context.blackboard, self.name, context.world_objects())
+            self.values = resolve_params(self.params, context.blackboard, self.name, context.world_objects)
         except ParameterValueError as error:
             self.refused = str(error)
             self.feedback_message = self.refused

@@ -105,8 +105,8 @@ def _type_text(info: dict[str, Any]) -> str:
         items = info.get("prefixItems")
         if items:
             return "[" + ", ".join(_type_text(item) for item in items) + "]"
-        sizes = {info.get("minItems"), info.get("maxItems")} - {None}
-        count = "-".join(str(size) for size in sorted(sizes)) + " " if sizes else ""
+        sizes = sorted({size for size in (info.get("minItems"), info.get("maxItems")) if isinstance(size, int)})
+        count = "-".join(str(size) for size in sizes) + " " if sizes else ""
         return f"list of {count}{_type_text(info.get('items', {}))}"
     if "$ref" in info:
         return str(info["$ref"]).rsplit("/", 1)[-1]

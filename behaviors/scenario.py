@@ -395,17 +395,20 @@ def check_names(nodes: Iterable[NodeDef], world: WorldConfig) -> list[ConfigIssu
     issues: list[ConfigIssue] = []
     for node in nodes:
         for name, info in type(node.params).model_fields.items():
-            value = getattr(node.params, name)
-            if not isinstance(value, str) or BLACKBOARD_REF.match(value):
-                continue
-            if field_marker(info, WORLD_OBJECT) and value not in objects:
-                listed = ", ".join(objects) or "none"
-                message = f"no object {value!r} in the world{suggestion(value, objects)} (world.objects: {listed})"
-                issues.append(node.issue(name, message))
-            elif field_marker(info, VISION_OBJECT) and value not in vision_objects():
-                known = vision_objects()
-                message = f"no vision model knows an object named {value!r} (they know: {', '.join(known)})"
-                issues.append(node.issue(name, message))
+            given = getattr(node.params, name)
+            values = [given] if isinstance(given, str) else list(given) if isinstance(given, list | tuple) else []
+            for value in values:
+                if not isinstance(value, str) or BLACKBOARD_REF.match(value):
+                    continue
+                if field_marker(info, WORLD_OBJECT) and value not in objects:
+                    listed = ", ".join(objects) or "none"
+                    hint = suggestion(value, objects)
+                    issues.append(node.issue(name, f"no object {value!r} in the world{hint} (world.objects: {listed})"))
+                elif field_marker(info, VISION_OBJECT) and value not in vision_objects():
+                    known = ", ".join(vision_objects())
+                    issues.append(
+                        node.issue(name, f"no vision model knows an object named {value!r} (they know: {known})")
+                    )
     return issues
 
 

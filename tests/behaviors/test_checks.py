@@ -287,6 +287,14 @@ def test_a_key_holding_the_wrong_value_fails_the_node_with_one_line(
     assert expected in message and "\n" not in message, message
 
 
+def test_a_key_naming_an_object_the_backend_lacks_fails_the_node(tree_of: TreeOf, write: Write) -> None:
+    tree = tree_of(write("scenario: s\nblackboard: {o: cupp}\ntree:\n  holding: {arm: right, object: $o}\n"))
+    tree.robot.object_states = lambda: {"cup": None}  # the objects this backend knows
+    assert tree.tick() is Status.FAILURE
+    expected = "holding 'right': object ($o) names no object in the world: 'cupp'; did you mean 'cup'? (objects: cup)"
+    assert tree.root.feedback_message == expected
+
+
 def test_a_failed_leaf_records_its_one_line_reason(tree_of: TreeOf, write: Write) -> None:
     tree = tree_of(write("scenario: s\nblackboard: {p: [1, 2, 3, 4, 5]}\ntree:\n  look_at: $p\n"))
     assert tree.tick() is Status.FAILURE
