@@ -13,7 +13,7 @@ from typing import Any, Generic, TypeVar
 import py_trees
 from py_trees.common import Status
 
-from nicol.behaviors.context import ParameterValueError, ScenarioContext, resolve_params
+from nicol.behaviors.context import ParameterValueError, ScenarioContext, ScenarioRuntimeError, resolve_params
 from nicol.behaviors.registry import NodeParams
 from nicol.hardware.errors import NicolError
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
@@ -49,8 +49,8 @@ class ContextNode(py_trees.behaviour.Behaviour):
         context = self.context
         try:
             self.values = resolve_params(self.params, context.blackboard, self.name, context.world_objects)
-        except ParameterValueError as error:
-            self.refused = str(error)
+        except ScenarioRuntimeError as error:  # a value it cannot take, or a key a skipped branch never wrote
+            self.refused = str(error) if isinstance(error, ParameterValueError) else f"{self.name}: {error}"
             self.feedback_message = self.refused
             return False
         return True

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import difflib
 import re
+import typing
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -37,6 +38,7 @@ from pydantic.json_schema import JsonSchemaValue
 from pydantic_core import CoreSchema, PydanticCustomError, core_schema
 
 from nicol.hardware.errors import NicolError
+from nicol.hardware.model.parts import Side
 
 NodeKind = Literal["leaf", "composite", "decorator"]
 KEY_NAME = r"[A-Za-z_][A-Za-z0-9_]*"
@@ -184,7 +186,7 @@ def _two_or_three(point: tuple[float, ...]) -> tuple[float, ...]:
 
 POINT = Annotated[tuple[StrictFloat, ...], AfterValidator(_two_or_three)]
 PointOrKey = Annotated[tuple[float, ...] | str, Param(POINT, "a point [x, y, z] or table [x, y] [m]")]
-ARM_NAMES: tuple[str, ...] = ("right", "left")
+ARM_NAMES: tuple[str, ...] = typing.get_args(Side)
 ArmOrKey = Annotated[str, Param(str, "right or left", names=ARM_NAMES, kind="arm")]
 ObjectNameOrKey = Annotated[str, Param(str, "an object's name")]
 

@@ -465,6 +465,9 @@ def load_scenario(
     registry = registry or default_registry()
     text = path.read_bytes() if path.is_file() else b""
     document = load_yaml_data(path)
+    if not (isinstance(document.data, dict) and ({"scenario", "tree"} & set(document.data))):
+        message = "not a scenario file (a mapping with `scenario:` and `tree:`)"  # its content is never echoed
+        raise ConfigFileError([ConfigIssue(document.source_map.source_name, 1, 1, "", message)])
     try:
         header = model_from_data(document.data, ScenarioHeader, document.source_map)
     except ConfigFileError as error:

@@ -198,6 +198,11 @@ def test_an_included_file_that_is_no_scenario_is_not_echoed(tmp_path: Path, cont
     assert "notes.txt:" in text and "is not a scenario library" in text
 
 
+@pytest.mark.parametrize("content", ["", "root:x:0:0:secret-words:/root:/bin/bash\n", "password: secret-words\n"])
+def test_a_checked_file_that_is_no_scenario_is_not_echoed(write: Write, content: str) -> None:
+    assert _errors(write(content)) == ["1:1: : not a scenario file (a mapping with `scenario:` and `tree:`)"]
+
+
 def test_an_included_binary_file_is_one_line_at_the_include(tmp_path: Path) -> None:
     (tmp_path / "blob.yaml").write_bytes(b"\xff\xfe\x00secret")
     path = tmp_path / "scenario.yaml"
@@ -293,6 +298,18 @@ def test_a_key_naming_an_object_the_backend_lacks_fails_the_node(tree_of: TreeOf
     assert tree.tick() is Status.FAILURE
     expected = "holding 'right': object ($o) names no object in the world: 'cupp'; did you mean 'cup'? (objects: cup)"
     assert tree.root.feedback_message == expected
+
+
+def test_a_key_a_skipped_branch_never_wrote_fails_the_node(tree_of: TreeOf, write: Write) -> None:
+    path = write(
+        "scenario: s\nblackboard: {go: false}\ntree:\n  sequence:\n    - selector:\n"
+        "        - sequence: [{check: {value: $go}}, {set: {key: d, value: 1}}]\n        - succeed:\n"
+        "    - wait: $d\n"
+    )
+    tree = tree_of(path)
+    assert tree.run()[0] is Status.FAILURE
+    wait = next(node for node in tree.root.iterate() if node.name == "wait '$d'")
+    assert wait.feedback_message == "wait '$d': blackboard key 'd' was read before any node wrote it"
 
 
 def test_a_failed_leaf_records_its_one_line_reason(tree_of: TreeOf, write: Write) -> None:
