@@ -128,6 +128,8 @@ class Param:
 
     def check_value(self, value: Any) -> Any:
         """A blackboard value checked against the value type (no `$key` this time); ValueError says why not."""
+        if hasattr(value, "tolist"):  # numpy arrays and scalars a skill may have written
+            value = value.tolist()
         if isinstance(value, str):
             try:
                 self._check_text(value)

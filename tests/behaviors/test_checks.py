@@ -8,6 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from py_trees.common import Status
 
@@ -322,6 +323,12 @@ def test_a_failed_leaf_records_its_one_line_reason(tree_of: TreeOf, write: Write
 def test_a_key_holding_the_right_value_runs(tree_of: TreeOf, write: Write) -> None:
     tree = tree_of(write("scenario: s\nblackboard: {d: 0.3, n: 2}\ntree:\n  repeat: {times: $n, child: {wait: $d}}\n"))
     assert tree.run() == (Status.SUCCESS, 8)  # 4 ticks of 0.1 s per wait
+
+
+def test_a_point_a_skill_wrote_as_an_array_is_taken(tree_of: TreeOf, write: Write) -> None:
+    tree = tree_of(write("scenario: s\nblackboard: {a: [0, 0]}\ntree:\n  near: {a: $a, b: [0.5, -0.3]}\n"))
+    tree.blackboard.set("a", np.array([0.5, -0.3]))
+    assert tree.tick() is Status.SUCCESS
 
 
 def test_blackboard_refs_are_whole_values_only() -> None:
