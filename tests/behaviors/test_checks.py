@@ -224,37 +224,49 @@ def _parameters() -> list[tuple[NodeSpec, str]]:
     return found
 
 
-PARAMETERS = _parameters()
-
-
 def _takes_any_text(spec: NodeSpec, field_name: str) -> bool:
     info = spec.params.model_fields[field_name]
-    extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
     named = param_of(info)
     return (
         info.annotation is Any  # set's value, check's sides: anything, a `$key` copies
         or field_name in text_fields(spec.params)
-        or bool(extra.get("world_object"))  # a name checked against the world by the loader
+        or _marked(spec, field_name, "world_object")  # a name checked against the world by the loader
         or (named is not None and named.takes_text and not named.names)
     )
 
 
-@pytest.mark.parametrize(("spec", "field_name"), PARAMETERS, ids=[f"{s.name}.{f}" for s, f in PARAMETERS])
+def _marked(spec: NodeSpec, field_name: str, marker: str) -> bool:
+    extra = spec.params.model_fields[field_name].json_schema_extra
+    return isinstance(extra, dict) and bool(extra.get(marker))
+
+
+def _read_when_started(spec: NodeSpec, field_name: str) -> bool:
+    """Not chosen when the tree is built (a composite's memory) and not a key name (set's key, an output)."""
+    info = spec.params.model_fields[field_name]
+    return spec.kind != "composite" and not _marked(spec, field_name, "writes") and "pattern" not in str(info.metadata)
+
+
+STRICT = [(spec, name) for spec, name in _parameters() if not _takes_any_text(spec, name)]
+FROM_THE_BLACKBOARD = [(spec, name) for spec, name in _parameters() if _read_when_started(spec, name)]
+
+
+@pytest.mark.parametrize(("spec", "field_name"), STRICT, ids=[f"{s.name}.{f}" for s, f in STRICT])
 def test_no_parameter_takes_just_any_text(spec: NodeSpec, field_name: str) -> None:
-    if _takes_any_text(spec, field_name):
-        pytest.skip("free text or a name the loader checks")
     errors = _validation_errors(spec, {field_name: "some words"})
     assert field_name in errors, f"{spec.name}.{field_name} accepted 'some words'"
 
 
-@pytest.mark.parametrize(("spec", "field_name"), PARAMETERS, ids=[f"{s.name}.{f}" for s, f in PARAMETERS])
+@pytest.mark.parametrize(
+    ("spec", "field_name"), FROM_THE_BLACKBOARD, ids=[f"{s.name}.{f}" for s, f in FROM_THE_BLACKBOARD]
+)
 def test_every_parameter_read_when_the_node_starts_takes_a_key(spec: NodeSpec, field_name: str) -> None:
-    info = spec.params.model_fields[field_name]
-    extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
-    if spec.kind == "composite" or extra.get("writes") or "pattern" in str(info.metadata):
-        pytest.skip("chosen when the tree is built, or names a key to write")
     assert field_name not in _validation_errors(spec, {field_name: "$some_key"})
     assert field_name in _validation_errors(spec, {field_name: "$"}) or _takes_any_text(spec, field_name)
+
+
+def test_the_parameter_lists_cover_the_registry() -> None:
+    assert len(STRICT) >= 30 and len(FROM_THE_BLACKBOARD) >= 40
+    assert ("wait", "duration_s") in [(spec.name, name) for spec, name in STRICT]
 
 
 def _validation_errors(spec: NodeSpec, data: dict[str, Any]) -> set[str]:
