@@ -22,6 +22,7 @@ from nicol.behaviors.registry import (
     param_of,
     parse_text,
     suggestion,
+    takes_none,
     text_fields,
 )
 from nicol.hardware.errors import NicolError
@@ -179,7 +180,7 @@ def resolve_params(
         value = resolve(raw, blackboard)
         whole = BLACKBOARD_REF.match(raw) if isinstance(raw, str) else None
         param = param_of(info)
-        if whole is not None and param is not None:
+        if whole is not None and param is not None and not (value is None and takes_none(info)):
             try:
                 value = param.check_value(value)
             except ValueError as error:

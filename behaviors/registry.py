@@ -154,11 +154,20 @@ def _without_key(message: str) -> str:
 
 
 def param_of(info: Any) -> Param | None:
-    """The `Param` metadata of a model field, if it has one."""
+    """The `Param` metadata of a model field, if it has one (also inside `X | None`)."""
     for item in getattr(info, "metadata", ()):
         if isinstance(item, Param):
             return item
+    for member in typing.get_args(getattr(info, "annotation", None)):
+        for item in getattr(member, "__metadata__", ()):
+            if isinstance(item, Param):
+                return item
     return None
+
+
+def takes_none(info: Any) -> bool:
+    """Whether a model field may be left as None (`arm: ArmOrKey | None`)."""
+    return type(None) in typing.get_args(getattr(info, "annotation", None))
 
 
 def field_marker(info: Any, marker: str) -> bool:

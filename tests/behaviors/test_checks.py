@@ -294,6 +294,8 @@ def _validation_errors(spec: NodeSpec, data: dict[str, Any]) -> set[str]:
         ("show_expression: $d", "joy", "expression is $d, which holds 'joy': unknown expression"),
         ("release: $d", "up", "arm is $d, which holds 'up': unknown arm"),
         ("holding: {arm: $d}", "7", "arm is $d, which holds 7: "),
+        ("point_at: {target: person_face, arm: $d}", "up", "arm is $d, which holds 'up': unknown arm"),
+        ("locate: {pipeline: $d}", "cnnn", "pipeline is $d, which holds 'cnnn': unknown vision pipeline"),
     ],
 )
 def test_a_key_holding_the_wrong_value_fails_the_node_with_one_line(
