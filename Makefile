@@ -10,9 +10,10 @@ MODULE_DIRS := app behaviors skills hardware face
 
 .PHONY: run test lint typecheck setup system-packages bench wheel-check clean
 
+# --overwrite: `make run` again replaces the last run's log and WAVs (a bare `nicol-app run` never does).
 run: setup
 	$(BIN)/nicol-app run scenarios/handover.yaml --log $(OUT)/handover.jsonl --out-dir $(OUT)/handover \
-		--snapshot $(OUT)/handover.png
+		--snapshot $(OUT)/handover.png --overwrite
 
 test: setup lint typecheck
 	$(BIN)/pytest

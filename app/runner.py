@@ -8,58 +8,196 @@ events in between:
     with ScenarioRun(Path("scenarios/handover.yaml"), seed=3) as run:
         run.tick_until(lambda r: r.blackboard.get("object_position") is not None)
         summary = run.run()
+
+A run is study-grade: the log is written from the first instant (a set-up that fails still leaves a header and
+a summary saying why), every wall time counts from one start instant, each incident (`INCIDENT_KINDS`, e-stops,
+stops) is recorded as it happens and listed in the summary, an engaged e-stop or a stop request (SIGTERM,
+SIGHUP: `stop_on_signals`) ends the run at the next safe point, and a failed run names the node whose failure
+made the root fail.
 """
 
 from __future__ import annotations
 
+import itertools
+import re
+import signal
+import threading
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
 from pathlib import Path
-from types import TracebackType
+from types import FrameType, TracebackType
 from typing import Any
 
 import numpy as np
 import py_trees
+from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
 from nicol.app.backends import BackendOptions, backend_named
-from nicol.app.study_log import StudyFields, StudyLog
+from nicol.app.study_log import StudyFields, StudyLog, refuse_existing_log
 from nicol.behaviors.context import Blackboard, EventRecord, ScenarioContext, ScenarioEvent
 from nicol.behaviors.registry import NodeRegistry, default_registry
 from nicol.behaviors.scenario import Scenario, WorldConfig, build_tree, load_scenario
-from nicol.hardware.errors import NicolError
-from nicol.hardware.interfaces import Robot, RobotEvent
+from nicol.hardware.errors import ConfigError, NicolError
+from nicol.hardware.interfaces import INCIDENT_KINDS, Robot, RobotEvent
 from nicol.hardware.sim.config import CamerasConfig
 from nicol.skills.toolbox import Skills
 
 HUMAN_EVENT_PREFIX = "person_"
 HUMAN_EVENT_KINDS = frozenset({"pulled"})
+RUN_OUTPUT_FILES = "*.wav"  # what a run leaves in its output folder: one WAV per utterance
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
+SETUP_FAILED = "setup_failed"
+
+
+def utc_now() -> datetime:
+    return datetime.now(UTC)
+
+
+def one_line(error: BaseException) -> str:
+    """An error's message on one line (its first), or its type when it has none."""
+    if isinstance(error, KeyboardInterrupt):
+        return "stopped by Ctrl-C during set-up"
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    return lines[0] if lines else type(error).__name__
+
+
+@dataclass(frozen=True)
+class Incident:
+    """Something that went wrong in the world or with the robot (`INCIDENT_KINDS`), or a stop of the run."""
+
+    sim_time_s: float
+    kind: str
+    subject: str
+    detail: str = ""
 
 
 @dataclass(frozen=True)
 class RunSummary:
     scenario: str
-    status: str  # success, failure, timeout, stopped
+    status: str  # success, failure, timeout, stopped, estop, log_failed, setup_failed
     reason: str
     ticks: int
     sim_time_s: float
-    wall_time_s: float
+    wall_time_s: float  # since the run's start instant (the study log header's started_utc), as every record
+    setup_wall_time_s: float = 0.0  # the part of wall_time_s before the first tick (connect, loading models)
     cues: dict[str, int] = field(default_factory=dict)
     human_events: int = 0
+    failed_node: str | None = None  # the node whose failure made the root fail (label)
+    incidents: tuple[Incident, ...] = ()
 
     @property
     def exit_code(self) -> int:
+        if self.status == SETUP_FAILED:
+            return 2
         return 0 if self.status == "success" else 1
 
     @property
     def real_time_factor(self) -> float:
-        return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
+        """Sim time over the wall time spent ticking (set-up left out)."""
+        ticking_s = self.wall_time_s - self.setup_wall_time_s
+        return self.sim_time_s / ticking_s if ticking_s > 0 else float("inf")
 
     def as_dict(self) -> dict[str, Any]:
-        return {**asdict(self), "real_time_factor": round(self.real_time_factor, 2)}
+        factor = self.real_time_factor
+        return {**asdict(self), "real_time_factor": round(factor, 2) if factor != float("inf") else None}
+
+
+# --- output folders ----------------------------------------------------------------------------------------------
+def _slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]+", "-", name).strip("-.") or "scenario"
+
+
+def fresh_output_dir(root: Path, scenario: str, started_utc: datetime) -> Path:
+    """A folder of the run's own under `root`: `<scenario>-<UTC time>`, `-2`, `-3`... created exclusively."""
+    base = f"{_slug(scenario)}-{started_utc.astimezone(UTC).strftime('%Y%m%dT%H%M%SZ')}"
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        for number in itertools.count(1):
+            folder = root / (base if number == 1 else f"{base}-{number}")
+            try:
+                folder.mkdir()
+            except FileExistsError:
+                continue
+            return folder
+    except OSError as error:
+        raise ConfigError(f"cannot make the run's output folder: {error.strerror or error}", source=str(root),
+                          field="--out-dir") from None  # fmt: skip
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def claim_output_dir(folder: Path, *, overwrite: bool) -> Path:
+    """An explicit output folder: refused when it holds an earlier run's files, unless `overwrite` removes them."""
+    try:
+        if folder.exists() and not folder.is_dir():
+            raise ConfigError("is a file, not a folder", source=str(folder), field="--out-dir")
+        earlier = sorted(folder.glob(RUN_OUTPUT_FILES)) if folder.is_dir() else []
+        if earlier and not overwrite:
+            raise ConfigError(
+                f"already holds an earlier run's files ({earlier[0].name}, ...); leave --out-dir out for a fresh "
+                "folder, choose another, or pass --overwrite to replace them",
+                source=str(folder),
+                field="--out-dir",
+            )
+        for path in earlier:
+            path.unlink()
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ConfigError(f"cannot use the output folder: {error.strerror or error}", source=str(folder),
+                          field="--out-dir") from None  # fmt: skip
+    return folder
+
+
+# --- why a tree failed -------------------------------------------------------------------------------------------
+def failure_cause(root: Behaviour) -> Behaviour:
+    """The node whose failure made `root` fail: down the chain of failed children that caused each parent's.
+
+    py_trees keeps the child a composite ended on (`current_child`: a sequence's failing child, a selector's last,
+    a parallel's failing one); a decorator's is its child. The walk stops at a node that failed for a reason of
+    its own (a leaf, a timeout whose child was interrupted, an inverter of a success), so failures that an earlier
+    selector recovered from, or that an earlier round of a loop left, are never blamed.
+    """
+    node = root
+    while node.status is Status.FAILURE:
+        cause: Behaviour | None
+        if isinstance(node, py_trees.decorators.Decorator):
+            cause = node.decorated
+        elif isinstance(node, py_trees.composites.Composite):
+            cause = node.current_child
+        else:
+            cause = None
+        if cause is None or cause.status is not Status.FAILURE:
+            break
+        node = cause
+    return node
+
+
+# --- signals -----------------------------------------------------------------------------------------------------
+@contextmanager
+def stop_on_signals(run: ScenarioRun, signals: Sequence[int] = STOP_SIGNALS) -> Iterator[None]:
+    """While inside, SIGTERM and SIGHUP stop `run` as Ctrl-C does; the old handlers come back afterwards.
+
+    The handler only asks for the stop; the run acts on it at its next safe point (before or after a tree tick),
+    so a signal never cuts a bus transfer, a log line or the disconnect in half.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def request(number: int, frame: FrameType | None) -> None:
+        run.request_stop(f"stopped by {signal.Signals(number).name}")
+
+    previous = {number: signal.signal(number, request) for number in signals}
+    try:
+        yield
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
 
 
 class ScenarioRun:
@@ -76,12 +214,20 @@ class ScenarioRun:
         cameras: CamerasConfig | None = None,
         robot_config: Path | None = None,
         output_dir: Path | None = None,
+        output_root: Path | None = None,
         log_path: Path | None = None,
+        overwrite: bool = False,
         study: StudyFields | None = None,
         executor: Executor | None = None,
         registry: NodeRegistry | None = None,
         wall_clock: Callable[[], float] = time.perf_counter,
+        utc_clock: Callable[[], datetime] = utc_now,
     ) -> None:
+        """`output_dir`: the folder for speech WAVs (refused when it holds an earlier run's, unless `overwrite`);
+        `output_root`: make a fresh folder of the run's own under it instead. `log_path`: the study log (an
+        existing file is refused unless `overwrite`). `wall_clock` (seconds) and `utc_clock` are injected."""
+        if output_dir is not None and output_root is not None:
+            raise ValueError("give output_dir or output_root, not both")
         self.backend = backend_named(backend)
         self.scenario: Scenario = load_scenario(
             path, registry=registry or default_registry(), backend=backend, capabilities=self.backend.capabilities
@@ -89,61 +235,104 @@ class ScenarioRun:
         header = self.scenario.header
         self.seed = header.seed if seed is None else seed
         self.period_s = 1.0 / header.tick_rate_hz
-        self._options = BackendOptions(
-            seed=self.seed,
-            world=world or header.world,
-            robot_config=robot_config,
-            output_dir=output_dir,
-            cameras=cameras,
-        )
+        self._world = world or header.world
+        self._robot_config = robot_config
+        self._cameras = cameras
+        self._output_dir_asked = output_dir
+        self._output_root = output_root
+        self.output_dir: Path | None = None  # where this run's WAVs go, once started
         self._initial_blackboard = {**header.blackboard, **(blackboard or {})}
         self._executor = executor
         self._wall_clock = wall_clock
+        self._utc_clock = utc_clock
         self._log_path = log_path
+        self._overwrite = overwrite
         self._study = study or StudyFields()
         self._robot: Robot | None = None
         self._log: StudyLog | None = None
         self.ticks = 0
         self.status = Status.INVALID
         self.reason = ""
+        self.failed_node: str | None = None
         self._stopped = ""
-        self._wall_start_s = 0.0
+        self._stop_request = ""
+        self._log_failure_seen = False
+        self.log_failure: str | None = None  # why the study log could not be written, if it could not
+        self.started_utc: datetime | None = None
+        self._wall_origin_s = 0.0
+        self._setup_wall_s = 0.0
         self._last_statuses: dict[int, Status] = {}
         self._end_sim_time_s = 0.0
+        self._final: RunSummary | None = None
+        self.incidents: list[Incident] = []
+        self.events = EventRecord(self._sim_now_s)
 
     # --- lifecycle -----------------------------------------------------------------------------------------
     def start(self) -> ScenarioRun:
-        """Open the study log, connect the robot and set the tree up; on any failure the robot is disconnected."""
-        log = StudyLog(self._log_path, self._wall_clock) if self._log_path is not None else None
-        robot = self.backend.build(self._options)
+        """Refuse occupied outputs, open the log, connect the robot and set the tree up.
+
+        Refusals (an existing log, an output folder holding an earlier run's files) come before anything is
+        built or written. Once the log is open, a failing set-up still ends it with a `setup_failed` summary,
+        the robot is disconnected and the error goes on to the caller.
+        """
+        self._wall_origin_s = self._wall_clock()
+        self.started_utc = self._utc_clock().astimezone(UTC)
+        if self._log_path is not None:
+            refuse_existing_log(self._log_path, overwrite=self._overwrite)
+        if self._output_root is not None:
+            self.output_dir = fresh_output_dir(self._output_root, self.scenario.name, self.started_utc)
+        elif self._output_dir_asked is not None:
+            self.output_dir = claim_output_dir(self._output_dir_asked, overwrite=self._overwrite)
+        if self._log_path is not None:
+            self._log = StudyLog(self._log_path, self.wall_time_s, overwrite=self._overwrite)
+            self._write_header(self._log, self.started_utc)
+            self.events.listen(self._log.event)
+        built: Robot | None = None
         try:
-            robot.connect()
-        except BaseException:
-            if log is not None:
-                log.close()
-            raise
-        self._robot = robot
-        self._log = log
-        try:
-            self._set_up(robot)
-        except BaseException:
-            self._disconnect()
+            built = self.backend.build(self._backend_options())
+            built.connect()
+            self._robot, built = built, None
+            self._set_up(self._robot)
+        except BaseException as error:
+            self._stopped = SETUP_FAILED
+            self.status = Status.FAILURE
+            self.reason = one_line(error)
+            self._record_incident(SETUP_FAILED, "run", self.reason)
+            try:
+                if built is not None:  # connect failed part way: let the backend close what it opened
+                    built.disconnect()
+            except Exception:  # the connect error is the one to report
+                pass
+            finally:
+                self.close()
             raise
         return self
 
+    def _backend_options(self) -> BackendOptions:
+        return BackendOptions(
+            seed=self.seed,
+            world=self._world,
+            robot_config=self._robot_config,
+            output_dir=self.output_dir,
+            cameras=self._cameras,
+        )
+
+    def _write_header(self, log: StudyLog, started_utc: datetime) -> None:
+        log.header(
+            scenario=self.scenario.name,
+            scenario_file=str(self.scenario.path),
+            scenario_sha256=self.scenario.sha256,
+            seed=self.seed,
+            backend=self.backend.name,
+            study=self._study,
+            started_utc=started_utc,
+            extra={
+                "tick_rate_hz": self.scenario.header.tick_rate_hz,
+                "output_dir": None if self.output_dir is None else str(self.output_dir),
+            },
+        )
+
     def _set_up(self, robot: Robot) -> None:
-        self.events = EventRecord(robot.clock.now_s)
-        if self._log is not None:
-            self._log.header(
-                scenario=self.scenario.name,
-                scenario_file=str(self.scenario.path),
-                scenario_sha256=self.scenario.sha256,
-                seed=self.seed,
-                backend=self.backend.name,
-                study=self._study,
-                extra={"tick_rate_hz": self.scenario.header.tick_rate_hz},
-            )
-            self.events.listen(self._log.event)
         robot.subscribe(self._robot_event)
         self.blackboard = Blackboard(self._initial_blackboard)
         rng = np.random.default_rng(self.seed)
@@ -151,22 +340,9 @@ class ScenarioRun:
         self.context = ScenarioContext(robot, self.skills, self.blackboard, self.events, self.backend.capabilities)
         self.root = build_tree(self.scenario.root, self.backend.capabilities)
         self.tree = py_trees.trees.BehaviourTree(self.root)
-        self.tree.setup(context=self.context)  # slow one-time work (loading models) happens here, before timing
-        self._wall_start_s = self._wall_clock()
+        self.tree.setup(context=self.context)  # slow one-time work (loading models) happens here, before ticking
+        self._setup_wall_s = self.wall_time_s()
         self.events.record("status", node=self.root.name, status="started")
-
-    def _disconnect(self, *, with_summary: bool = False) -> None:
-        """Leave the robot safe and the log closed (with the run's summary when it ran), whatever was built."""
-        robot, self._robot = self._robot, None
-        try:
-            if robot is not None:
-                robot.disconnect()
-        finally:
-            if self._log is not None:
-                if with_summary:
-                    self._log.footer(self.summary().as_dict())
-                self._log.close()
-                self._log = None
 
     @property
     def robot(self) -> Robot:
@@ -183,16 +359,25 @@ class ScenarioRun:
         self.close()
 
     def close(self) -> None:
-        """Stop whatever still runs and disconnect (arms hold, speech stops); safe to call twice."""
-        robot = self._robot
-        if robot is None:
+        """Stop whatever still runs, disconnect (arms hold, speech stops), then write the summary through to the
+        disk and close the log; safe to call twice."""
+        if self._final is not None:
             return
-        self._end_sim_time_s = robot.clock.now_s()
+        robot, self._robot = self._robot, None
         try:
-            if self.tree.root.status is Status.RUNNING:
-                self.tree.interrupt()
+            if robot is not None:
+                try:
+                    self._end_sim_time_s = robot.clock.now_s()
+                    self._interrupt_tree()
+                finally:
+                    robot.disconnect()
         finally:
-            self._disconnect(with_summary=True)
+            self._final = self.summary()
+            log, self._log = self._log, None
+            if log is not None:
+                log.footer(self._final.as_dict())
+                log.close()
+                self.log_failure = log.failure
 
     # --- ticking -----------------------------------------------------------------------------------------
     @property
@@ -203,17 +388,32 @@ class ScenarioRun:
     def sim_time_s(self) -> float:
         return self.robot.clock.now_s()
 
+    def wall_time_s(self) -> float:
+        """Wall seconds since the run's start instant: the one origin of every wall time it records."""
+        return self._wall_clock() - self._wall_origin_s
+
+    def request_stop(self, reason: str) -> None:
+        """Ask for a stop at the next safe point (a signal handler calls this; the first reason wins)."""
+        if not self._stop_request:
+            self._stop_request = reason
+
     def tick(self) -> Status:
-        """One tick of the tree, then one period of robot time."""
-        if self.done:
+        """One tick of the tree, then one period of robot time; a stop request, an engaged e-stop or a log that
+        cannot be written ends the run before the tree ticks again."""
+        if self.done or self._stop_if_asked():
             return self.status
         self.tree.tick()
         self.ticks += 1
         self._record_status_changes()
+        if self._stop_if_asked():
+            return self.status
         self.robot.clock.advance(self.period_s)
         self.status = self.root.status
         if self.status is Status.FAILURE:
-            self.reason = self._failure_reason()
+            blamed = failure_cause(self.root)
+            self.failed_node = blamed.name
+            self.reason = f"{blamed.name}: {blamed.feedback_message}" if blamed.feedback_message else (
+                f"{blamed.name} failed")  # fmt: skip
         elif self.status is Status.RUNNING and self.sim_time_s > self.scenario.header.max_sim_time_s:
             self.stop(f"took longer than max_sim_time_s = {self.scenario.header.max_sim_time_s:g} s", kind="timeout")
         return self.status
@@ -235,6 +435,7 @@ class ScenarioRun:
                 self.tick()
                 if on_tick is not None:
                     on_tick(self)
+            self._stop_if_asked()
         except KeyboardInterrupt:
             self.stop("stopped by Ctrl-C", kind="stopped")
         return self.summary()
@@ -242,28 +443,50 @@ class ScenarioRun:
     def stop(self, reason: str, *, kind: str = "stopped") -> None:
         """E-stop: every part holds where it is, the tree is interrupted, the run ends with `reason`."""
         if self._robot is not None:
-            self._robot.stop_all()
-            if self.tree.root.status is Status.RUNNING:
-                self.tree.interrupt()
+            try:
+                self._robot.stop_all()
+            finally:
+                self._interrupt_tree()
         self._stopped = kind
         self.reason = reason
         self.status = Status.FAILURE
-        self.events.record("status", node=self.root.name, status=kind, reason=reason)
+        if kind != "estop" or not any(incident.kind == "estop" for incident in self.incidents):
+            self._record_incident(kind, "run", reason)
+        root = getattr(self, "root", None)
+        self.events.record("status", node=self.scenario.name if root is None else root.name, status=kind, reason=reason)
+
+    def _stop_if_asked(self) -> bool:
+        """Stop now when a stop was asked for, the e-stop is engaged or the log failed; True when stopped."""
+        if self.done:
+            return True
+        if self._stop_request:
+            self.stop(self._stop_request, kind="stopped")
+        elif (estop := self._robot.estop_reason() if self._robot is not None else None) is not None:
+            self.stop(f"e-stop: {estop}", kind="estop")
+        elif self._log is not None and self._log.failure is not None and not self._log_failure_seen:
+            self._log_failure_seen = True
+            self.stop(f"the study log cannot be written: {self._log.failure}", kind="log_failed")
+        return self.done
 
     def summary(self) -> RunSummary:
+        """The run so far; once closed, the summary that was written to the study log."""
+        if self._final is not None:
+            return self._final
         status = self._stopped or {Status.SUCCESS: "success", Status.FAILURE: "failure"}.get(self.status, "running")
         cues = Counter(str(event.fields.get("cue", "cue")) for event in self.events.of_kind("cue"))
         human = len(self.events.of_kind("human"))
-        sim_time_s = self._end_sim_time_s if self._robot is None else self.sim_time_s
         return RunSummary(
             scenario=self.scenario.name,
             status=status,
             reason=self.reason,
             ticks=self.ticks,
-            sim_time_s=round(sim_time_s, 6),
-            wall_time_s=round(self._wall_clock() - self._wall_start_s, 6),
+            sim_time_s=round(self._sim_now_s(), 6),
+            wall_time_s=round(self.wall_time_s(), 6),
+            setup_wall_time_s=round(self._setup_wall_s, 6),
             cues=dict(sorted(cues.items())),
             human_events=human,
+            failed_node=self.failed_node if status == "failure" else None,
+            incidents=tuple(self.incidents),
         )
 
     # --- what the test API reads ---------------------------------------------------------------------------
@@ -281,9 +504,24 @@ class ScenarioRun:
         raise KeyError(f"no node labelled {label!r}")
 
     # --- internals ---------------------------------------------------------------------------------------
+    def _sim_now_s(self) -> float:
+        return self._robot.clock.now_s() if self._robot is not None else self._end_sim_time_s
+
     def _robot_event(self, event: RobotEvent) -> None:
         human = event.kind.startswith(HUMAN_EVENT_PREFIX) or event.kind in HUMAN_EVENT_KINDS
         self.events.record("human" if human else "world", event=event.kind, subject=event.subject, detail=event.detail)
+        if event.kind in INCIDENT_KINDS:
+            self._record_incident(event.kind, event.subject, event.detail)
+
+    def _record_incident(self, kind: str, subject: str, detail: str) -> None:
+        incident = Incident(round(self._sim_now_s(), 6), kind, subject, detail)
+        self.incidents.append(incident)
+        self.events.record("incident", incident=kind, subject=subject, detail=detail)
+
+    def _interrupt_tree(self) -> None:
+        tree = getattr(self, "tree", None)  # absent when the set-up failed before the tree was built
+        if tree is not None and tree.root.status is Status.RUNNING:
+            tree.interrupt()
 
     def _record_status_changes(self) -> None:
         for node in self.root.iterate():
@@ -291,11 +529,3 @@ class ScenarioRun:
             if node.status is not before:
                 self._last_statuses[id(node)] = node.status
                 self.events.record("status", node=node.name, status=node.status.value, message=node.feedback_message)
-
-    def _failure_reason(self) -> str:
-        """The deepest failed node's message: why the tree failed, in the words of the node that failed."""
-        reason = ""
-        for node in self.root.iterate():
-            if node.status is Status.FAILURE and not node.children and node.feedback_message:
-                reason = f"{node.name}: {node.feedback_message}"
-        return reason or f"{self.root.name} failed"

@@ -7,6 +7,7 @@ configuration (with `file:line:col: message`).
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated
 
@@ -17,7 +18,7 @@ from rich.console import Console
 from rich.table import Table
 
 from nicol.app.backends import backend_named, backend_names
-from nicol.app.runner import RunSummary, ScenarioRun
+from nicol.app.runner import Incident, RunSummary, ScenarioRun, stop_on_signals
 from nicol.app.study_log import StudyFields
 from nicol.behaviors.reference import node_reference, scenario_schema
 from nicol.behaviors.registry import default_registry
@@ -25,6 +26,9 @@ from nicol.behaviors.scenario import build_tree, load_scenario
 from nicol.hardware.errors import ConfigError
 
 _console = Console(highlight=False, soft_wrap=True)
+_stderr = Console(stderr=True, highlight=False, soft_wrap=True)
+RUN_OUTPUT_ROOT = Path("out/run")  # each run without --out-dir makes a folder of its own under it
+SHOWN_INCIDENTS = 10
 BackendOption = Annotated[str, typer.Option("--backend", help="sim (default), emulated or real")]
 DRAWINGS = (".svg", ".png", ".dot", ".txt")
 SNAPSHOT_CAMERA = "overview"
@@ -35,27 +39,58 @@ def run(
     backend: BackendOption = "sim",
     seed: Annotated[int | None, typer.Option("--seed", help="random seed (default: the file's)")] = None,
     show: Annotated[bool, typer.Option("--show", help="draw the live tree in the terminal")] = False,
-    log: Annotated[Path | None, typer.Option("--log", help="write a study log (JSON lines)")] = None,
+    log: Annotated[
+        Path | None, typer.Option("--log", help="write a study log (JSON lines); an existing file is refused")
+    ] = None,
     participant: Annotated[str | None, typer.Option("--participant", help="study log: participant id")] = None,
     session: Annotated[str | None, typer.Option("--session", help="study log: session id")] = None,
     condition: Annotated[str | None, typer.Option("--condition", help="study log: experimental condition")] = None,
     robot_config: Annotated[Path | None, typer.Option("--robot-config", help="robot YAML (real backend)")] = None,
-    out_dir: Annotated[Path, typer.Option("--out-dir", help="where speech WAVs and pictures go")] = Path("out/run"),
+    out_dir: Annotated[
+        Path | None,
+        typer.Option(
+            "--out-dir",
+            help=f"where speech WAVs go (default: a new folder {RUN_OUTPUT_ROOT}/<scenario>-<UTC time> for each "
+            "run); a folder holding an earlier run's WAVs is refused",
+        ),
+    ] = None,
+    overwrite: Annotated[
+        bool,
+        typer.Option(
+            "--overwrite", help="replace an existing --log file and the WAVs an earlier run left in --out-dir"
+        ),
+    ] = False,
     snapshot: Annotated[
         Path | None, typer.Option("--snapshot", help="PNG of the scene at the end (a camera named overview)")
     ] = None,
 ) -> None:
-    """Run a scenario to its end and print a summary."""
+    """Run a scenario to its end and print a summary.
+
+    Ctrl-C, SIGTERM and SIGHUP stop the arms at once, write the summary and disconnect. Exit 0: success;
+    1: failed or stopped; 2: invalid input, or the set-up failed (the study log still ends with its summary).
+    """
     study = StudyFields(participant, session, condition)
-    with ScenarioRun(
-        scenario, backend=backend, seed=seed, log_path=log, study=study, robot_config=robot_config, output_dir=out_dir
-    ) as scenario_run:
+    scenario_run = ScenarioRun(
+        scenario,
+        backend=backend,
+        seed=seed,
+        log_path=log,
+        overwrite=overwrite,
+        study=study,
+        robot_config=robot_config,
+        output_dir=out_dir,
+        output_root=RUN_OUTPUT_ROOT if out_dir is None else None,
+    )
+    with stop_on_signals(scenario_run), scenario_run:
         _console.print(f"running [bold]{scenario_run.scenario.name}[/] on {backend} (seed {scenario_run.seed})")
         watcher = _TreeWatcher() if show else None
-        summary = scenario_run.run(on_tick=watcher)
+        scenario_run.run(on_tick=watcher)
         if snapshot is not None:
             _save_snapshot(scenario_run, snapshot)
-    _print_summary(summary, log, out_dir if backend == "sim" else None, snapshot)
+    summary = scenario_run.summary()
+    _print_summary(summary, log, scenario_run.output_dir if backend == "sim" else None, snapshot)
+    if scenario_run.log_failure is not None:
+        _stderr.print(f"warning: the study log is incomplete: {scenario_run.log_failure}", markup=False)
     raise typer.Exit(summary.exit_code)
 
 
@@ -87,11 +122,14 @@ class _TreeWatcher:
 def _print_summary(summary: RunSummary, log: Path | None, out_dir: Path | None, snapshot: Path | None) -> None:
     table = Table(title=f"{summary.scenario}: {summary.status}", show_header=False)
     table.add_row("status", summary.status + (f" ({summary.reason})" if summary.reason else ""))
+    if summary.failed_node is not None:
+        table.add_row("failed node", summary.failed_node)
     table.add_row("sim time", f"{summary.sim_time_s:.2f} s")
     table.add_row("wall time", f"{summary.wall_time_s:.2f} s ({summary.real_time_factor:.1f}x real time)")
     table.add_row("ticks", str(summary.ticks))
     table.add_row("cues", ", ".join(f"{kind} {count}" for kind, count in summary.cues.items()) or "none")
     table.add_row("human events", str(summary.human_events))
+    table.add_row("incidents", _incident_lines(summary.incidents))
     if log is not None:
         table.add_row("study log", str(log))
     if out_dir is not None and any(out_dir.glob("*.wav")):
@@ -99,6 +137,18 @@ def _print_summary(summary: RunSummary, log: Path | None, out_dir: Path | None, 
     if snapshot is not None:
         table.add_row("picture", str(snapshot))
     _console.print(table)
+
+
+def _incident_lines(incidents: Sequence[Incident]) -> str:
+    """One line per incident, the first `SHOWN_INCIDENTS`; the study log and the summary record hold them all."""
+    lines = [
+        f"t = {incident.sim_time_s:.2f} s  {incident.kind}  {incident.subject}"
+        + (f": {incident.detail}" if incident.detail else "")
+        for incident in incidents[:SHOWN_INCIDENTS]
+    ]
+    if len(incidents) > SHOWN_INCIDENTS:
+        lines.append(f"... and {len(incidents) - SHOWN_INCIDENTS} more (all in the summary record)")
+    return "\n".join(lines) or "none"
 
 
 def check(

@@ -1,15 +1,22 @@
 """The study log of an HRI experiment run: one JSON object per line, a header first, then every event.
 
-The header says exactly what ran (scenario file and its SHA-256, the version, seed, backend) and for whom
-(participant, session, condition), so a log can be matched to its data years later. Each event carries sim time
-(the robot's clock) and wall time since the start.
+The header says exactly what ran (scenario file and its SHA-256, the version, seed, backend), for whom
+(participant, session, condition) and when (`started_utc`), so a log can be matched to its data years later.
+Each record carries sim time (the robot's clock) and wall time since that one start instant; the summary too.
+
+A log is never lost: an existing file is never replaced unless asked (`overwrite`), the file is opened with
+exclusive creation so two runs cannot write into one, and the summary is flushed and fsync'd. A record that
+cannot be written never raises into the tick loop: the first failure is kept in `failure` for the runner,
+which stops the run and says why.
 """
 
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
+from datetime import datetime
 from importlib import metadata
 from pathlib import Path
 from typing import IO, Any
@@ -17,7 +24,7 @@ from typing import IO, Any
 from nicol.behaviors.context import ScenarioEvent
 from nicol.hardware.errors import ConfigError
 
-LOG_FORMAT_VERSION = 1
+LOG_FORMAT_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -36,23 +43,46 @@ def package_version() -> str:
         return "unknown"
 
 
+def refuse_existing_log(path: Path, *, overwrite: bool) -> None:
+    """Refuse a log path that already holds a file (unless `overwrite`), before anything is built."""
+    if overwrite:
+        return
+    if path.exists() or path.is_symlink():
+        raise ConfigError(
+            "the study log already exists; choose another --log or pass --overwrite to replace it", source=str(path)
+        )
+
+
 class StudyLog:
-    def __init__(self, path: Path, wall_clock: Callable[[], float]) -> None:
+    """One run's log file. `wall_time_s` gives seconds since the run's start instant (the one origin)."""
+
+    def __init__(self, path: Path, wall_time_s: Callable[[], float], *, overwrite: bool = False) -> None:
+        refuse_existing_log(path, overwrite=overwrite)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            self._file: IO[str] = path.open("w", encoding="utf-8")
+        except OSError as error:
+            raise ConfigError(f"cannot write the study log: {error.strerror or error}", source=str(path)) from None
+        try:
+            self._file: IO[str] = path.open("w" if overwrite else "x", encoding="utf-8")
+        except FileExistsError:
+            raise ConfigError(
+                "the study log already exists; choose another --log or pass --overwrite to replace it",
+                source=str(path),
+            ) from None
         except OSError as error:
             raise ConfigError(f"cannot write the study log: {error.strerror or error}", source=str(path)) from None
         self.path = path
-        self._wall_clock = wall_clock
-        self._wall_start_s = wall_clock()
+        self._wall_time_s = wall_time_s
+        self.failure: str | None = None  # the first write that failed, in one line
+        self._closed = False
 
     def header(self, *, scenario: str, scenario_file: str, scenario_sha256: str, seed: int, backend: str,
-               study: StudyFields, extra: dict[str, Any] | None = None) -> None:  # fmt: skip
+               study: StudyFields, started_utc: datetime, extra: dict[str, Any] | None = None) -> None:  # fmt: skip
         self._write(
             {
                 "type": "header",
                 "log_format": LOG_FORMAT_VERSION,
+                "started_utc": started_utc.isoformat(timespec="microseconds"),
                 "scenario": scenario,
                 "scenario_file": scenario_file,
                 "scenario_sha256": scenario_sha256,
@@ -71,20 +101,35 @@ class StudyLog:
             {
                 "type": event.kind,
                 "sim_time_s": round(event.sim_time_s, 6),
-                "wall_time_s": round(self._wall_clock() - self._wall_start_s, 6),
+                "wall_time_s": round(self._wall_time_s(), 6),
                 **event.fields,
             }
         )
 
     def footer(self, summary: dict[str, Any]) -> None:
-        self._write({"type": "summary", **summary})
+        """The summary, written through to the disk: a crash after this line loses nothing."""
+        self._write({"type": "summary", **summary}, sync=True)
 
-    def _write(self, record: dict[str, Any]) -> None:
-        self._file.write(json.dumps(record, default=str) + "\n")
-        self._file.flush()
+    def _write(self, record: dict[str, Any], *, sync: bool = False) -> None:
+        try:
+            self._file.write(json.dumps(record, default=str) + "\n")
+            self._file.flush()
+            if sync:
+                os.fsync(self._file.fileno())
+        except (OSError, ValueError, TypeError) as error:
+            if self.failure is None:
+                reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
+                self.failure = f"{self.path}: {reason or type(error).__name__}"
 
     def close(self) -> None:
-        self._file.close()
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._file.close()
+        except OSError as error:
+            if self.failure is None:
+                self.failure = f"{self.path}: {error.strerror or error}"
 
 
 def read_log(path: Path) -> list[dict[str, Any]]:
