@@ -147,3 +147,136 @@ def test_an_unwritable_study_log_is_refused_before_the_robot_starts(tmp_path: Pa
     blocker.write_text("")
     with pytest.raises(ConfigError, match="cannot write the study log"):
         ScenarioRun(_write(tmp_path, PERSON_STEPS), log_path=blocker / "run.jsonl").start()
+
+
+def test_incidents_are_logged_as_they_happen_and_listed_in_the_summary(tmp_path: Path) -> None:
+    from nicol.app.runner import Incident
+    from nicol.hardware.interfaces import RobotEvent
+
+    log = tmp_path / "run.jsonl"
+    path = _write(tmp_path, "scenario: placing\ntick_rate_hz: 20\ntree:\n  sequence: [{wait: 0.3}, {note: placed}]\n")
+    with ScenarioRun(path, log_path=log) as run:
+        run.tick()
+        at_s = run.sim_time_s
+        run.robot.publish(RobotEvent(at_s, "grasped", "cup", ""))  # not an incident
+        run.robot.publish(RobotEvent(at_s, "off_table", "mug", "knocked off the table while placing the cup"))
+        run.robot.publish(RobotEvent(at_s, "clipped", "right_arm", "joint2 target 2.1 rad clamped to 1.9 rad"))
+        summary = run.run()
+    assert summary.status == "success"  # the tree succeeded; what went wrong in the world is listed beside it
+    assert summary.incidents == (
+        Incident(round(at_s, 6), "off_table", "mug", "knocked off the table while placing the cup"),
+        Incident(round(at_s, 6), "clipped", "right_arm", "joint2 target 2.1 rad clamped to 1.9 rad"),
+    )
+    records = read_log(log)
+    logged = [(r["incident"], r["subject"], r["sim_time_s"]) for r in records if r["type"] == "incident"]
+    assert logged == [("off_table", "mug", pytest.approx(at_s)), ("clipped", "right_arm", pytest.approx(at_s))]
+    assert records.index(next(r for r in records if r["type"] == "incident")) < len(records) - 2  # as it happened
+    assert [incident["kind"] for incident in records[-1]["incidents"]] == ["off_table", "clipped"]
+
+
+def test_stops_and_timeouts_are_incidents(tmp_path: Path) -> None:
+    path = _write(tmp_path, "scenario: slow\nmax_sim_time_s: 0.2\ntree: {wait: 30}\n")
+    with ScenarioRun(path) as run:
+        summary = run.run()
+    assert [(incident.kind, incident.subject) for incident in summary.incidents] == [("timeout", "run")]
+    assert "max_sim_time_s" in summary.incidents[0].detail
+
+
+RECOVERED_THEN_FAILS = """\
+scenario: nobody takes it
+tick_rate_hz: 20
+tree:
+  sequence:
+    - name: find the object
+      selector:
+        - fail: the object is not in view
+        - set: {key: object_position, value: [0.55, -0.35]}
+    - name: wait for the person
+      timeout: {duration_s: 0.2, child: {wait: 5}}
+"""
+
+
+def test_a_failure_a_selector_recovered_from_is_never_blamed(tmp_path: Path) -> None:
+    with ScenarioRun(_write(tmp_path, RECOVERED_THEN_FAILS)) as run:
+        summary = run.run()
+        assert run.node("fail 'the object is not in view'").status.name == "FAILURE"  # stale, still there
+    assert summary.status == "failure" and summary.reason == "wait for the person: timed out after 0.2 s"
+    assert summary.failed_node == "wait for the person"
+
+
+def test_a_parallel_blames_its_failing_child_not_a_later_branch(tmp_path: Path) -> None:
+    text = """\
+scenario: parallel
+tick_rate_hz: 20
+tree:
+  parallel:
+    children:
+      - sequence: [{wait: 0.2}, {fail: the person left}]
+      - selector:
+          memory: false
+          children: [{fail: not seen yet}, {wait: 5}]
+"""
+    with ScenarioRun(_write(tmp_path, text)) as run:
+        summary = run.run()
+    assert summary.reason.endswith(": the person left") and summary.failed_node == "fail 'the person left'"
+
+
+def test_a_decorator_failing_for_its_own_reason_is_blamed(tmp_path: Path) -> None:
+    text = """\
+scenario: inverted
+tick_rate_hz: 20
+tree:
+  sequence:
+    - selector: [{fail: early}, {succeed: {}}]
+    - name: nobody there
+      inverter: {child: {succeed: {}}}
+"""
+    with ScenarioRun(_write(tmp_path, text)) as run:
+        summary = run.run()
+    assert summary.reason.startswith("nobody there") and summary.failed_node == "nobody there"
+
+
+def test_a_success_or_a_stop_blames_no_node(tmp_path: Path) -> None:
+    with ScenarioRun(_write(tmp_path, PERSON_STEPS)) as run:
+        assert run.run().failed_node is None
+    with ScenarioRun(_write(tmp_path, "scenario: slow\nmax_sim_time_s: 0.2\ntree: {wait: 30}\n")) as run:
+        assert run.run().failed_node is None
+
+
+def test_a_real_locate_failure_recovered_from_is_not_blamed_for_a_later_timeout(tmp_path: Path) -> None:
+    text = """\
+scenario: nobody takes it
+tick_rate_hz: 20
+skills: {vision_pipeline: colour}
+world: {objects: []}
+tree:
+  sequence:
+    - name: find the object
+      selector:
+        - locate: {object: grasp_object, output: object_position}
+        - set: {key: object_position, value: [0.55, -0.35]}
+    - name: wait for the person
+      timeout: {duration_s: 0.5, child: {wait: 5}}
+"""
+    with ScenarioRun(_write(tmp_path, text), log_path=tmp_path / "run.jsonl") as run:
+        summary = run.run()
+        assert run.node("locate 'grasp_object'").status.name == "FAILURE"
+    assert summary.reason == "wait for the person: timed out after 0.5 s"
+    assert summary.failed_node == "wait for the person"
+    footer = read_log(tmp_path / "run.jsonl")[-1]
+    assert footer["failed_node"] == "wait for the person" and footer["reason"] == summary.reason
+
+
+def test_the_handover_where_nobody_takes_the_object_blames_the_last_fallback(tmp_path: Path) -> None:
+    from nicol.behaviors.scenario import WorldConfig
+    from nicol.hardware.sim.config import PersonConfig, PersonStep, grasp_object
+
+    handover = Path(__file__).resolve().parents[2] / "scenarios" / "handover.yaml"
+    person = PersonConfig(
+        script=[PersonStep(action="reach_handover", robot_says="please take it"), PersonStep(action="withdraw")]
+    )
+    with ScenarioRun(handover, world=WorldConfig(objects=[grasp_object()], person=person)) as run:
+        summary = run.run()
+    assert summary.status == "failure"
+    assert summary.reason == "fail 'the person did not take the object': the person did not take the object"
+    assert summary.failed_node == "fail 'the person did not take the object'"

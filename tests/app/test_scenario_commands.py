@@ -109,3 +109,29 @@ def test_a_node_the_emulated_backend_lacks_is_refused_before_anything_moves(
     assert main(["check", str(path), "--backend", "emulated"]) == 2
     assert "node 'locate' needs cameras, which the emulated backend lacks" in capsys.readouterr().err
     assert main(["check", str(path), "--backend", "nowhere"]) == 2
+
+
+def test_run_shows_incidents_and_the_failed_node(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from nicol.app.runner import ScenarioRun
+    from nicol.hardware.interfaces import RobotEvent
+
+    tick = ScenarioRun.tick
+
+    def tick_and_knock_the_mug_off(run: ScenarioRun) -> object:
+        if run.ticks == 1:
+            for number in range(12):
+                run.robot.publish(RobotEvent(run.sim_time_s, "off_table", f"mug_{number}", "fell off the edge"))
+        return tick(run)
+
+    monkeypatch.setattr(ScenarioRun, "tick", tick_and_knock_the_mug_off)
+    path = tmp_path / "fails.yaml"
+    path.write_text(
+        "scenario: fails\ntree:\n  sequence:\n    - wait: 0.2\n    - name: put it down\n      fail: no free spot\n"
+    )
+    assert main(["run", str(path), "--out-dir", str(tmp_path / "out")]) == 1
+    out = " ".join(capsys.readouterr().out.split())
+    assert "failed node │ put it down" in out and "put it down: no free spot" in out
+    assert "t = 0.05 s off_table mug_0: fell off the edge" in out and "mug_9" in out and "mug_10" not in out
+    assert "... and 2 more" in out

@@ -1,0 +1,236 @@
+"""The study log is never lost: never overwritten, one time origin, a summary even when the set-up fails, flushed
+to the disk; and each run's outputs in a folder of its own."""
+
+from __future__ import annotations
+
+import itertools
+import os
+from datetime import UTC, datetime, timedelta, timezone
+from pathlib import Path
+
+import pytest
+
+from nicol.app.cli import main
+from nicol.app.runner import ScenarioRun
+from nicol.app.study_log import StudyLog, read_log
+from nicol.hardware.errors import ConfigError, NicolError
+from nicol.hardware.sim.robot import SimRobot
+
+SHORT = "scenario: short\ntick_rate_hz: 20\ntree:\n  sequence: [{wait: 0.2}, {note: done}]\n"
+SPEAKS = "scenario: speaks\ntick_rate_hz: 20\ntree:\n  sequence: [{say: Hello.}, {note: done}]\n"
+STARTED = datetime(2026, 3, 4, 5, 6, 7, 890000, tzinfo=UTC)
+
+
+def _write(tmp_path: Path, text: str, name: str = "scenario.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _counting_clock(step_s: float = 0.025) -> itertools.count[float]:
+    return itertools.count(100.0, step_s)
+
+
+def test_an_existing_log_is_refused_before_anything_is_built(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    log = tmp_path / "run.jsonl"
+    log.write_text('{"type": "header", "participant": "P01"}\n', encoding="utf-8")
+    built: list[bool] = []
+    monkeypatch.setattr(SimRobot, "connect", lambda robot: built.append(True))
+    out = tmp_path / "out"
+    assert main(["run", str(_write(tmp_path, SHORT)), "--log", str(log), "--out-dir", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "already exists" in err and "--overwrite" in err and str(log) in " ".join(err.split())
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert log.read_text(encoding="utf-8") == '{"type": "header", "participant": "P01"}\n'
+    assert built == [] and not out.exists()
+
+
+def test_overwrite_replaces_an_existing_log(tmp_path: Path) -> None:
+    log = tmp_path / "run.jsonl"
+    log.write_text("an earlier run\n", encoding="utf-8")
+    assert main(["run", str(_write(tmp_path, SHORT)), "--log", str(log), "--out-dir", str(tmp_path / "o"),
+                 "--overwrite"]) == 0  # fmt: skip
+    records = read_log(log)
+    assert records[0]["type"] == "header" and records[-1]["type"] == "summary"
+
+
+def test_the_log_is_created_exclusively_so_a_racing_run_cannot_overwrite_it(tmp_path: Path) -> None:
+    log = tmp_path / "run.jsonl"
+    first = StudyLog(log, lambda: 0.0)
+    with pytest.raises(ConfigError, match="already exists"):
+        StudyLog(log, lambda: 0.0)
+    first.close()
+    link = tmp_path / "link.jsonl"
+    link.symlink_to(tmp_path / "elsewhere.jsonl")  # a dangling link would be followed by a plain open("w")
+    with pytest.raises(ConfigError, match="already exists"):
+        StudyLog(link, lambda: 0.0)
+    assert not (tmp_path / "elsewhere.jsonl").exists()
+
+
+def test_the_header_has_the_start_in_utc_and_every_wall_time_counts_from_it(tmp_path: Path) -> None:
+    log = tmp_path / "run.jsonl"
+    ticks = _counting_clock()
+    local = STARTED.astimezone(timezone(timedelta(hours=2)))  # a local clock is written in UTC
+    with ScenarioRun(_write(tmp_path, SHORT), log_path=log, wall_clock=lambda: next(ticks), utc_clock=lambda: local):
+        pass
+    header, *events, summary = read_log(log)
+    assert header["started_utc"] == "2026-03-04T05:06:07.890000+00:00"
+    assert datetime.fromisoformat(header["started_utc"]) == STARTED
+    walls = [event["wall_time_s"] for event in events]
+    assert walls == sorted(walls) and walls[0] > 0
+    assert summary["type"] == "summary" and summary["wall_time_s"] > walls[-1]
+    # one clock read per record after the origin: the summary is the last reading of the same clock
+    assert summary["wall_time_s"] == pytest.approx(walls[-1] + 0.025)
+    assert 0 < summary["setup_wall_time_s"] < walls[-1]
+
+
+def test_a_connect_that_fails_still_leaves_a_header_and_a_summary(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def no_port(robot: SimRobot) -> None:
+        raise NicolError("cannot open DYNAMIXEL bus /dev/ttyUSB9: no such port\n(second line)")
+
+    monkeypatch.setattr(SimRobot, "connect", no_port)
+    log = tmp_path / "run.jsonl"
+    with pytest.raises(NicolError, match="ttyUSB9"):
+        ScenarioRun(_write(tmp_path, SHORT), log_path=log).start()
+    header, *_, summary = read_log(log)
+    assert header["type"] == "header" and header["scenario"] == "short"
+    assert summary["type"] == "summary" and summary["status"] == "setup_failed" and summary["ticks"] == 0
+    assert summary["reason"] == "cannot open DYNAMIXEL bus /dev/ttyUSB9: no such port"
+    assert [incident["kind"] for incident in summary["incidents"]] == ["setup_failed"]
+
+
+def test_a_tree_set_up_that_fails_is_summarised_and_the_robot_disconnected(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import py_trees
+
+    disconnected: list[bool] = []
+    real_disconnect = SimRobot.disconnect
+
+    def recording_disconnect(robot: SimRobot) -> None:
+        disconnected.append(True)
+        real_disconnect(robot)
+
+    def broken_setup(tree: object, **kwargs: object) -> None:
+        raise NicolError("node 'locate': cannot load the vision model weights/colour.pt")
+
+    monkeypatch.setattr(SimRobot, "disconnect", recording_disconnect)
+    monkeypatch.setattr(py_trees.trees.BehaviourTree, "setup", broken_setup)
+    log = tmp_path / "run.jsonl"
+    with pytest.raises(NicolError, match="vision model"):
+        ScenarioRun(_write(tmp_path, SHORT), log_path=log).start()
+    summary = read_log(log)[-1]
+    assert summary["status"] == "setup_failed" and "cannot load the vision model" in summary["reason"]
+    assert disconnected == [True]
+
+
+def test_the_cli_shows_one_line_for_a_bad_robot_config_and_the_log_says_why(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    config = tmp_path / "robot.yaml"
+    config.write_text("arms: [1\n", encoding="utf-8")
+    log = tmp_path / "run.jsonl"
+    args = ["run", str(_write(tmp_path, SHORT)), "--backend", "real", "--robot-config", str(config)]
+    assert main([*args, "--log", str(log)]) == 2
+    err = capsys.readouterr().err
+    assert "robot.yaml:2" in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    header, *_, summary = read_log(log)
+    assert header["backend"] == "real" and summary["status"] == "setup_failed" and "robot.yaml:2" in summary["reason"]
+
+
+def test_the_summary_is_synced_to_the_disk(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    synced: list[int] = []
+    real_fsync = os.fsync
+
+    def recording_fsync(descriptor: int) -> None:
+        synced.append(descriptor)
+        real_fsync(descriptor)
+
+    monkeypatch.setattr(os, "fsync", recording_fsync)
+    log = tmp_path / "run.jsonl"
+    with ScenarioRun(_write(tmp_path, SHORT), log_path=log) as run:
+        run.run()
+        assert synced == []  # events are flushed; the one sync is at the summary
+    assert len(synced) == 1 and read_log(log)[-1]["type"] == "summary"
+
+
+class _FullDisk:
+    """A log file whose writes fail from the n-th on, as on a full disk."""
+
+    def __init__(self, inner: object, fail_from: int) -> None:
+        self.inner = inner
+        self.writes = 0
+        self.fail_from = fail_from
+
+    def write(self, text: str) -> int:
+        self.writes += 1
+        if self.writes >= self.fail_from:
+            raise OSError(28, "No space left on device")
+        return self.inner.write(text)  # type: ignore[attr-defined, no-any-return]
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self.inner, name)
+
+
+def test_a_log_that_cannot_be_written_stops_the_run_safely_and_says_so(tmp_path: Path) -> None:
+    log = tmp_path / "run.jsonl"
+    path = _write(
+        tmp_path, "scenario: long\ntick_rate_hz: 20\ntree:\n  sequence: [{wait: 0.1}, {note: hi}, {wait: 30}]\n"
+    )
+    with ScenarioRun(path, log_path=log) as run:
+        handle = run.robot.arms["right"].move_to([1.0, 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0])
+        run.tick()
+        assert run._log is not None
+        run._log._file = _FullDisk(run._log._file, fail_from=1)  # type: ignore[assignment]
+        summary = run.run(max_ticks=50)  # the failing write raises nowhere into the tick loop
+    assert summary.status == "log_failed" and "No space left on device" in summary.reason
+    assert summary.ticks == 3 and handle.status.value == "cancelled"  # stopped on the tick of the first lost record
+    assert run.log_failure is not None and "No space left on device" in run.log_failure
+
+
+def test_each_run_without_out_dir_gets_a_fresh_folder(tmp_path: Path) -> None:
+    path = _write(tmp_path, SPEAKS)
+    folders = []
+    for _ in range(2):
+        with ScenarioRun(path, output_root=tmp_path / "out" / "run", utc_clock=lambda: STARTED) as run:
+            run.run()
+            folders.append(run.output_dir)
+    assert folders == [tmp_path / "out/run/speaks-20260304T050607Z", tmp_path / "out/run/speaks-20260304T050607Z-2"]
+    for folder in folders:
+        assert folder is not None and sorted(p.name for p in folder.iterdir()) == ["say_001.wav"]
+
+
+def test_the_cli_default_out_dir_never_mixes_runs(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    path = _write(tmp_path, "scenario: two words\ntick_rate_hz: 20\ntree: {say: Hello.}\n")
+    assert main(["run", str(path)]) == 0
+    assert main(["run", str(path), "--log", "run.jsonl"]) == 0
+    folders = sorted((tmp_path / "out" / "run").iterdir())
+    assert len(folders) == 2 and all(folder.name.startswith("two-words-20") for folder in folders)
+    assert all([p.name for p in folder.iterdir()] == ["say_001.wav"] for folder in folders)
+    assert read_log(tmp_path / "run.jsonl")[0]["output_dir"] == str(Path("out/run") / folders[1].name)
+    assert "say_*.wav" in capsys.readouterr().out
+
+
+def test_an_out_dir_holding_an_earlier_runs_wavs_is_refused_unless_overwrite(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "say_009.wav").write_bytes(b"RIFF")
+    (out / "notes.txt").write_text("mine")
+    path = _write(tmp_path, SPEAKS)
+    assert main(["run", str(path), "--out-dir", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--out-dir" in err and "earlier run" in err and len(err.strip().splitlines()) == 1
+    assert (out / "say_009.wav").exists()
+    assert main(["run", str(path), "--out-dir", str(out), "--overwrite"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "say_001.wav"]  # the stale WAV is gone
+    with pytest.raises(ConfigError, match="not a folder"):
+        ScenarioRun(path, output_dir=out / "notes.txt").start()
