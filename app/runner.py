@@ -197,7 +197,7 @@ def stop_on_signals(run: ScenarioRun, signals: Sequence[int] = STOP_SIGNALS) -> 
         yield
     finally:
         for number, handler in previous.items():
-            signal.signal(number, handler)
+            signal.signal(number, signal.SIG_DFL if handler is None else handler)  # None: set outside Python
 
 
 class ScenarioRun:
@@ -412,8 +412,7 @@ class ScenarioRun:
         if self.status is Status.FAILURE:
             blamed = failure_cause(self.root)
             self.failed_node = blamed.name
-            self.reason = f"{blamed.name}: {blamed.feedback_message}" if blamed.feedback_message else (
-                f"{blamed.name} failed")  # fmt: skip
+            self.reason = f"{blamed.name}: {blamed.feedback_message or 'failed'}"
         elif self.status is Status.RUNNING and self.sim_time_s > self.scenario.header.max_sim_time_s:
             self.stop(f"took longer than max_sim_time_s = {self.scenario.header.max_sim_time_s:g} s", kind="timeout")
         return self.status
