@@ -125,7 +125,11 @@ def _print_summary(summary: RunSummary, log: Path | None, out_dir: Path | None, 
     if summary.failed_node is not None:
         table.add_row("failed node", summary.failed_node)
     table.add_row("sim time", f"{summary.sim_time_s:.2f} s")
-    table.add_row("wall time", f"{summary.wall_time_s:.2f} s ({summary.real_time_factor:.1f}x real time)")
+    table.add_row(
+        "wall time",
+        f"{summary.wall_time_s:.2f} s (set-up {summary.setup_wall_time_s:.2f} s, then "
+        f"{summary.real_time_factor:.1f}x real time)",
+    )
     table.add_row("ticks", str(summary.ticks))
     table.add_row("cues", ", ".join(f"{kind} {count}" for kind, count in summary.cues.items()) or "none")
     table.add_row("human events", str(summary.human_events))

@@ -43,10 +43,11 @@ def _started(log: Path) -> bool:
 
 
 def _child_env() -> dict[str, str]:
-    """The child imports the same `nicol` as this test process."""
-    package_root = Path(nicol.app.__file__).parent.parent.parent
+    """The child imports the same `nicol` as this test process (a tree of links, or the installed one)."""
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(package_root), env.get("PYTHONPATH")]))
+    package = Path(nicol.app.__file__).parent.parent
+    if package.name == "nicol":
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(package.parent), env.get("PYTHONPATH")]))
     return env
 
 
