@@ -16,9 +16,10 @@ import typer
 from PIL import Image
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
 from nicol.app.backends import backend_named, backend_names
-from nicol.app.runner import Incident, RunSummary, ScenarioRun, stop_on_signals
+from nicol.app.runner import RUN_OUTPUT_FILES, Incident, RunSummary, ScenarioRun, stop_on_signals
 from nicol.app.study_log import StudyFields
 from nicol.behaviors.reference import node_reference, scenario_schema
 from nicol.behaviors.registry import default_registry
@@ -120,26 +121,28 @@ class _TreeWatcher:
 
 
 def _print_summary(summary: RunSummary, log: Path | None, out_dir: Path | None, snapshot: Path | None) -> None:
-    table = Table(title=f"{summary.scenario}: {summary.status}", show_header=False)
-    table.add_row("status", summary.status + (f" ({summary.reason})" if summary.reason else ""))
+    """The run's summary as a table; what the run or the world wrote (reasons, details, paths) shown as plain text."""
+    table = Table(title=Text(f"{summary.scenario}: {summary.status}"), show_header=False)
+    rows = [("status", summary.status + (f" ({summary.reason})" if summary.reason else ""))]
     if summary.failed_node is not None:
-        table.add_row("failed node", summary.failed_node)
-    table.add_row("sim time", f"{summary.sim_time_s:.2f} s")
-    table.add_row(
-        "wall time",
-        f"{summary.wall_time_s:.2f} s (set-up {summary.setup_wall_time_s:.2f} s, then "
-        f"{summary.real_time_factor:.1f}x real time)",
-    )
-    table.add_row("ticks", str(summary.ticks))
-    table.add_row("cues", ", ".join(f"{kind} {count}" for kind, count in summary.cues.items()) or "none")
-    table.add_row("human events", str(summary.human_events))
-    table.add_row("incidents", _incident_lines(summary.incidents))
+        rows.append(("failed node", summary.failed_node))
+    rows += [
+        ("sim time", f"{summary.sim_time_s:.2f} s"),
+        ("wall time", f"{summary.wall_time_s:.2f} s (set-up {summary.setup_wall_time_s:.2f} s, then "
+                      f"{summary.real_time_factor:.1f}x real time)"),
+        ("ticks", str(summary.ticks)),
+        ("cues", ", ".join(f"{kind} {count}" for kind, count in summary.cues.items()) or "none"),
+        ("human events", str(summary.human_events)),
+        ("incidents", _incident_lines(summary.incidents)),
+    ]  # fmt: skip
     if log is not None:
-        table.add_row("study log", str(log))
-    if out_dir is not None and any(out_dir.glob("*.wav")):
-        table.add_row("speech", f"{out_dir}/say_*.wav")
+        rows.append(("study log", str(log)))
+    if out_dir is not None and any(out_dir.glob(RUN_OUTPUT_FILES)):
+        rows.append(("speech", f"{out_dir}/{RUN_OUTPUT_FILES}"))
     if snapshot is not None:
-        table.add_row("picture", str(snapshot))
+        rows.append(("picture", str(snapshot)))
+    for name, value in rows:
+        table.add_row(name, Text(value))
     _console.print(table)
 
 

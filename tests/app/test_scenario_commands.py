@@ -121,6 +121,7 @@ def test_run_shows_incidents_and_the_failed_node(
 
     def tick_and_knock_the_mug_off(run: ScenarioRun) -> object:
         if run.ticks == 1:
+            run.robot.publish(RobotEvent(run.sim_time_s, "bus_error", "[/dev/ttyUSB0]", "[bold]servo 3[/x]"))
             for number in range(12):
                 run.robot.publish(RobotEvent(run.sim_time_s, "off_table", f"mug_{number}", "fell off the edge"))
         return tick(run)
@@ -133,5 +134,6 @@ def test_run_shows_incidents_and_the_failed_node(
     assert main(["run", str(path), "--out-dir", str(tmp_path / "out")]) == 1
     out = " ".join(capsys.readouterr().out.split())
     assert "failed node │ put it down" in out and "put it down: no free spot" in out
-    assert "t = 0.05 s off_table mug_0: fell off the edge" in out and "mug_9" in out and "mug_10" not in out
-    assert "... and 2 more" in out
+    assert "t = 0.05 s bus_error [/dev/ttyUSB0]: [bold]servo 3[/x]" in out  # brackets never read as markup
+    assert "t = 0.05 s off_table mug_0: fell off the edge" in out and "mug_8" in out and "mug_9" not in out
+    assert "... and 3 more" in out

@@ -215,7 +215,7 @@ def test_the_cli_default_out_dir_never_mixes_runs(
     assert len(folders) == 2 and all(folder.name.startswith("two-words-20") for folder in folders)
     assert all([p.name for p in folder.iterdir()] == ["say_001.wav"] for folder in folders)
     assert read_log(tmp_path / "run.jsonl")[0]["output_dir"] == str(Path("out/run") / folders[1].name)
-    assert "say_*.wav" in capsys.readouterr().out
+    assert f"{Path('out/run') / folders[1].name}/*.wav" in capsys.readouterr().out
 
 
 def test_an_out_dir_holding_an_earlier_runs_wavs_is_refused_unless_overwrite(
