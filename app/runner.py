@@ -62,7 +62,7 @@ def utc_now() -> datetime:
 def one_line(error: BaseException) -> str:
     """An error's message on one line (its first), or its type when it has none."""
     if isinstance(error, KeyboardInterrupt):
-        return "stopped by Ctrl-C during set-up"
+        return "stopped by Ctrl-C"
     lines = [line.strip() for line in str(error).splitlines() if line.strip()]
     return lines[0] if lines else type(error).__name__
 
@@ -80,7 +80,7 @@ class Incident:
 @dataclass(frozen=True)
 class RunSummary:
     scenario: str
-    status: str  # success, failure, timeout, stopped, estop, log_failed, setup_failed
+    status: str  # success, failure, timeout, stopped, estop, log_failed, error, setup_failed
     reason: str
     ticks: int
     sim_time_s: float
@@ -294,10 +294,7 @@ class ScenarioRun:
             self._robot, built = built, None
             self._set_up(self._robot)
         except BaseException as error:
-            self._stopped = SETUP_FAILED
-            self.status = Status.FAILURE
-            self.reason = one_line(error)
-            self._record_incident(SETUP_FAILED, "run", self.reason)
+            self._end(SETUP_FAILED, one_line(error))
             try:
                 if built is not None:  # connect failed part way: let the backend close what it opened
                     built.disconnect()
@@ -356,13 +353,19 @@ class ScenarioRun:
     def __exit__(
         self, kind: type[BaseException] | None, error: BaseException | None, trace: TracebackType | None
     ) -> None:
-        self.close()
+        self.close(error)
 
-    def close(self) -> None:
+    def close(self, error: BaseException | None = None) -> None:
         """Stop whatever still runs, disconnect (arms hold, speech stops), then write the summary through to the
-        disk and close the log; safe to call twice."""
+        disk and close the log; safe to call twice. `error`: what ended the run early (status `error`, or
+        `stopped` for Ctrl-C), so the summary says why."""
         if self._final is not None:
             return
+        if error is not None and not self.done:
+            if isinstance(error, KeyboardInterrupt):
+                self._end("stopped", "stopped by Ctrl-C")
+            else:
+                self._end("error", one_line(error))
         robot, self._robot = self._robot, None
         try:
             if robot is not None:
@@ -441,15 +444,19 @@ class ScenarioRun:
 
     def stop(self, reason: str, *, kind: str = "stopped") -> None:
         """E-stop: every part holds where it is, the tree is interrupted, the run ends with `reason`."""
+        self._end(kind, reason, estop_reported=kind == "estop")
         if self._robot is not None:
             try:
                 self._robot.stop_all()
             finally:
                 self._interrupt_tree()
+
+    def _end(self, kind: str, reason: str, *, estop_reported: bool = False) -> None:
+        """Mark the run ended (before acting on the robot, so a fault while stopping cannot hide why it ended)."""
         self._stopped = kind
         self.reason = reason
         self.status = Status.FAILURE
-        if kind != "estop" or not any(incident.kind == "estop" for incident in self.incidents):
+        if not (estop_reported and any(incident.kind == "estop" for incident in self.incidents)):
             self._record_incident(kind, "run", reason)
         root = getattr(self, "root", None)
         self.events.record("status", node=self.scenario.name if root is None else root.name, status=kind, reason=reason)

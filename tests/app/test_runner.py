@@ -280,3 +280,32 @@ def test_the_handover_where_nobody_takes_the_object_blames_the_last_fallback(tmp
     assert summary.status == "failure"
     assert summary.reason == "fail 'the person did not take the object': the person did not take the object"
     assert summary.failed_node == "fail 'the person did not take the object'"
+
+
+def test_an_error_inside_the_run_ends_the_log_with_an_error_summary(tmp_path: Path) -> None:
+    log = tmp_path / "run.jsonl"
+    text = "scenario: reads too early\ntick_rate_hz: 20\ntree:\n  sequence: [{wait: 0.1}, {note: hi}]\n"
+    with pytest.raises(RuntimeError, match="a node broke"), ScenarioRun(_write(tmp_path, text), log_path=log) as run:
+        run.tick()
+        raise RuntimeError("a node broke\nwith a long trace")
+    summary = read_log(log)[-1]
+    assert summary["type"] == "summary" and summary["status"] == "error" and summary["reason"] == "a node broke"
+    assert run.summary().exit_code == 1
+
+
+def test_a_fault_while_stopping_still_leaves_the_reason_in_the_summary(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from nicol.hardware.errors import NicolError
+
+    def faulted() -> None:
+        raise NicolError("right_arm bus: no answer from servo 3")
+
+    log = tmp_path / "run.jsonl"
+    path = _write(tmp_path, "scenario: long\ntree: {wait: 30}\n")
+    with pytest.raises(NicolError, match="servo 3"), ScenarioRun(path, log_path=log) as run:
+        run.tick()
+        monkeypatch.setattr(run.robot, "stop_all", faulted)
+        run.stop("e-stop pressed")
+    summary = read_log(log)[-1]
+    assert summary["status"] == "stopped" and summary["reason"] == "e-stop pressed"
