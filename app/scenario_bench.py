@@ -75,7 +75,8 @@ def handover_runs(seeds: int, scenario: Path) -> list[tuple[int, str, float, flo
             world = _randomised_world(base, (x, y), rng)
             with ScenarioRun(scenario, seed=seed, world=world) as run:
                 summary = run.run()
-            results.append((seed, summary.status, summary.sim_time_s, summary.wall_time_s, summary.reason))
+            ticking_s = summary.wall_time_s - summary.setup_wall_time_s  # the set-up (models, world) left out
+            results.append((seed, summary.status, summary.sim_time_s, ticking_s, summary.reason))
             progress.advance(task)
     return results
 
