@@ -19,7 +19,10 @@ from nicol.hardware.sim.config import CamerasConfig, SimConfig, SpeakerConfig
 if TYPE_CHECKING:
     from nicol.hardware.real.config import RobotConfig
 
-SIM_CAPABILITIES = frozenset({"arms", "hands", "head", "face", "speaker", "cameras", "human_sensor", "sim_person"})
+# object_tracking: the backend knows where every declared object is and how it stands (`Robot.object_states()`).
+SIM_CAPABILITIES = frozenset(
+    {"arms", "hands", "head", "face", "speaker", "cameras", "human_sensor", "sim_person", "object_tracking"}
+)
 # The emulators model the buses and the face board; no camera, and a stand-in person (hardware/emulated/robot.py).
 EMULATED_CAPABILITIES = frozenset({"arms", "hands", "head", "face", "speaker", "human_sensor"})
 REAL_CAPABILITIES = frozenset({"arms", "hands", "head", "face", "speaker", "cameras", "human_sensor"})

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from nicol.hardware.errors import SimulationError
-from nicol.hardware.interfaces import Arm, Camera, Hand, Robot, RobotEvent
+from nicol.hardware.interfaces import Arm, Camera, Hand, ObjectState, Robot, RobotEvent
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, FACE_DISPLAY_LINK, SIDES, TABLE_CAMERA_FRAME, Side
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.hand import SimHand
@@ -72,6 +72,10 @@ class SimRobot(Robot):
         if found is None:
             raise SimulationError(f"no camera named {name!r}; the sim has {', '.join(CAMERA_NAMES)}")
         return found
+
+    def object_states(self) -> dict[str, ObjectState]:
+        """Every declared object, as the world sees it after the last physics step."""
+        return self.world.object_states()
 
     def __enter__(self) -> SimRobot:
         self.connect()

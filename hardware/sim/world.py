@@ -3,6 +3,15 @@
 Time advances only in `step()`, called by the sim clock when the tick runner advances it: a run is a function of
 its configuration and seed. Per step the world runs every registered controller (arms, head, hands, person),
 steps the physics, then checks grasps, pulls and drops, recording each as an event.
+
+Incidents (each reported once per occurrence, as the study log needs them):
+- `off_table`: an object no one holds has left the table top: its centre is outside the table's extent, or its
+  lowest point is more than `OFF_TABLE_DROP_M` below the top. Reported again only after it was back on the table.
+- `knocked_over`: an object no hand holds tips past `TIP_ANGLE_RAD`, or, resting upright, is moved more than
+  `KNOCK_DISTANCE_M` across the table. One disturbance is one report: the next needs the object to come to rest
+  first; a tipped object, however it rolls, is watched only for leaving the table until it stands upright again.
+Held objects are never incidents; neither is one released on the table (placed) while it settles, nor one the
+person has taken, until it rests on the table again. A dropped object's fall and landing are the drop's incident.
 """
 
 from __future__ import annotations
@@ -17,11 +26,12 @@ import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
 from nicol.hardware.errors import SimulationError
+from nicol.hardware.interfaces import ObjectState
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import SIDES, Side, arm_base_frame, arm_joint_names
 from nicol.hardware.native_output import quiet_native_output
 from nicol.hardware.sim.bodies import OBJECT_GROUP, Pose, RobotBodies, matrix_to_quaternion
-from nicol.hardware.sim.config import TABLE_TOP_Z_M, ObjectConfig, SimConfig
+from nicol.hardware.sim.config import TABLE_TOP_Z_M, TABLE_X_RANGE_M, TABLE_Y_RANGE_M, ObjectConfig, SimConfig
 
 FloatArray = npt.NDArray[np.float64]
 HOME_ARM_RAD: dict[Side, tuple[float, ...]] = {
@@ -30,6 +40,14 @@ HOME_ARM_RAD: dict[Side, tuple[float, ...]] = {
 }
 DROP_SPEED_M_S = 0.3  # an unheld object falling faster than this, clear of the table, has been dropped
 DROP_CLEARANCE_M = 0.03
+TIP_ANGLE_RAD = math.radians(30.0)  # an object leaning further than this from upright has tipped over
+UPRIGHT_AGAIN_RAD = math.radians(10.0)  # a tipped object standing this straight again may tip anew
+KNOCK_DISTANCE_M = 0.02  # a resting object no one holds moved this far across the table has been knocked
+SETTLED_SPEED_M_S = 0.01  # an object slower than this, turning slower than SETTLED_SPIN_RAD_S, for SETTLE_S
+SETTLED_SPIN_RAD_S = 0.2  # has come to rest (a rocking object is slow for a moment at each turn)
+SETTLE_S = 0.25
+ON_TABLE_TOLERANCE_M = 0.01  # an object whose lowest point is this close to the table top stands on it
+OFF_TABLE_DROP_M = 0.02  # an object whose lowest point is this far below the table top has left the table
 
 
 @dataclass(frozen=True)
@@ -48,9 +66,15 @@ class SimObject:
     body: int
     held_by: str | None = None  # "right" / "left" hand, or "person"
     was_held_by_robot: bool = False
-    off_table: bool = False
+    off_table: bool = False  # reported off the table (and not back on it since)
     position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # where it was after the last step (a cheap look-up)
+    orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)  # its quaternion (x, y, z, w) then
     push_n: tuple[float, float, float] | None = None  # a force [N, world] applied every step until cleared
+    rest_xy_m: tuple[float, float] | None = None  # where it came to rest, unheld (None: held, or still moving)
+    disturbed: bool = False  # a knock was reported and the object has not come to rest since
+    tipped: bool = False  # reported tipped over (and not upright since)
+    with_person: bool = False  # the person took it: theirs until it rests on the table again
+    still_s: float = 0.0  # how long it has been still, while watched for coming to rest
 
     def __post_init__(self) -> None:
         self.reach_m = self.config.bounding_radius_m  # cached: the hands ask every step
@@ -124,6 +148,7 @@ class SimWorld:
         self.client.setCollisionFilterGroupMask(body, -1, OBJECT_GROUP, 0xFFFF)
         position = self.client.getBasePositionAndOrientation(body)[0]
         sim_object = SimObject(item, body, position_m=(position[0], position[1], position[2]))
+        sim_object.rest_xy_m = (position[0], position[1])
         self.objects[item.name] = sim_object
         return sim_object
 
@@ -152,10 +177,29 @@ class SimWorld:
         self.client.resetBasePositionAndOrientation(sim_object.body, position, [0.0, 0.0, 0.0, 1.0])
         self.client.resetBaseVelocity(sim_object.body, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
         sim_object.position_m = (position[0], position[1], position[2])
+        sim_object.orientation = (0.0, 0.0, 0.0, 1.0)
+        sim_object.rest_xy_m = (position[0], position[1])  # set up anew: nothing about it is an incident
+        sim_object.disturbed = sim_object.tipped = sim_object.off_table = sim_object.with_person = False
 
     def push_object(self, name: str, force_n: tuple[float, float, float] | None) -> None:
         """Apply a steady force [N, world axes] at the object's centre every step (None stops it): a knock, a tug."""
         self.get_object(name).push_n = force_n
+
+    def object_state(self, name: str) -> ObjectState:
+        """Where an object is, whether it stands upright on the table, and which hand holds it."""
+        sim_object = self.get_object(name)
+        x, y, z = sim_object.position_m
+        hand = next((side for side in SIDES if side == sim_object.held_by), None)  # the person holds with no hand
+        return ObjectState(
+            name=name,
+            position_m=(float(x), float(y), float(z)),
+            upright=_tilt_rad(sim_object.orientation) < TIP_ANGLE_RAD,
+            on_table=_on_table(sim_object),
+            held_by=hand,
+        )
+
+    def object_states(self) -> dict[str, ObjectState]:
+        return {name: self.object_state(name) for name in self.objects}
 
     # --- stepping and events -------------------------------------------------------------------------------------
     def add_controller(self, controller: Controller, *, after_physics: bool = False) -> None:
@@ -195,12 +239,13 @@ class SimWorld:
         self.step_count += 1
         self.time_s = self.step_count * dt
         for sim_object in self.objects.values():
-            sim_object.position_m = pybullet.getBasePositionAndOrientation(
+            sim_object.position_m, sim_object.orientation = pybullet.getBasePositionAndOrientation(
                 sim_object.body, physicsClientId=self.client_id
-            )[0]
+            )
         for controller in self._post_step:
             controller(dt)
         self._check_drops()
+        self._check_incidents()
 
     def step_until(self, time_s: float) -> None:
         """Step until the physics clock reaches `time_s` (to the nearest step)."""
@@ -218,10 +263,75 @@ class SimWorld:
                 clearance = position[2] - sim_object.config.object_height_m / 2.0 - TABLE_TOP_Z_M
                 if velocity[2] < -DROP_SPEED_M_S and clearance > DROP_CLEARANCE_M:
                     sim_object.was_held_by_robot = False
+                    sim_object.disturbed = True  # one incident: how it lands is part of the drop
                     self.emit("dropped", name, f"falling at {-velocity[2]:.2f} m/s, {clearance:.2f} m above the table")
-            if position[2] < TABLE_TOP_Z_M - 0.2 and not sim_object.off_table:
-                sim_object.off_table = True
-                self.emit("fell_off_table", name)
+
+    def _check_incidents(self) -> None:
+        for name, sim_object in self.objects.items():
+            if sim_object.held_by is not None:
+                sim_object.rest_xy_m = None  # it will rest somewhere else once let go
+                sim_object.disturbed = False
+                sim_object.still_s = 0.0
+                sim_object.with_person = sim_object.held_by == "person"
+                continue
+            if sim_object.with_person:
+                if self._at_rest(sim_object) and _on_table(sim_object):
+                    sim_object.with_person = False  # put back on the table: watched again from where it rests
+                    sim_object.rest_xy_m = sim_object.position_m[:2]
+                    sim_object.tipped = _tilt_rad(sim_object.orientation) >= TIP_ANGLE_RAD
+                continue
+            self._check_off_table(name, sim_object)
+            if not sim_object.off_table:
+                self._check_knocked(name, sim_object)
+
+    def _check_off_table(self, name: str, sim_object: SimObject) -> None:
+        x, y, _ = sim_object.position_m
+        outside = not (TABLE_X_RANGE_M[0] <= x <= TABLE_X_RANGE_M[1] and TABLE_Y_RANGE_M[0] <= y <= TABLE_Y_RANGE_M[1])
+        below = _lowest_z_m(sim_object) < TABLE_TOP_Z_M - OFF_TABLE_DROP_M
+        if (outside or below) and not sim_object.off_table:
+            sim_object.off_table = True
+            sim_object.rest_xy_m = None
+            where = "beyond the table's edge" if outside else "below the table top"
+            self.emit("off_table", name, f"{where}, at x {x:.2f} y {y:.2f} z {sim_object.position_m[2]:.2f} m")
+        elif sim_object.off_table and _on_table(sim_object):
+            sim_object.off_table = False  # back on the table (put there): it may fall again
+
+    def _check_knocked(self, name: str, sim_object: SimObject) -> None:
+        tilt_rad = _tilt_rad(sim_object.orientation)
+        if sim_object.tipped:
+            # Lying knocked over, it is one incident however it rolls, until it stands upright again.
+            sim_object.tipped = tilt_rad > UPRIGHT_AGAIN_RAD
+            return
+        if tilt_rad >= TIP_ANGLE_RAD:
+            sim_object.tipped = True
+            sim_object.rest_xy_m = None
+            if not sim_object.disturbed:
+                sim_object.disturbed = True
+                self.emit("knocked_over", name, f"tipped over ({math.degrees(tilt_rad):.0f} deg from upright)")
+            return
+        rest = sim_object.rest_xy_m
+        if rest is None:
+            if self._at_rest(sim_object):
+                sim_object.rest_xy_m = sim_object.position_m[:2]
+                sim_object.disturbed = False
+            return
+        moved_m = math.dist(rest, sim_object.position_m[:2])
+        if moved_m > KNOCK_DISTANCE_M:
+            sim_object.rest_xy_m = None
+            if not sim_object.disturbed:
+                sim_object.disturbed = True
+                leaning = f", leaning {math.degrees(tilt_rad):.0f} deg" if tilt_rad > UPRIGHT_AGAIN_RAD else ""
+                self.emit("knocked_over", name, f"moved {moved_m * 1000:.0f} mm while no hand held it{leaning}")
+
+    def _at_rest(self, sim_object: SimObject) -> bool:
+        """Whether the object has been still for `SETTLE_S` (called every step while it is watched for it)."""
+        linear, angular = pybullet.getBaseVelocity(sim_object.body, physicsClientId=self.client_id)
+        still = math.hypot(*linear) < SETTLED_SPEED_M_S and math.hypot(*angular) < SETTLED_SPIN_RAD_S
+        sim_object.still_s = sim_object.still_s + self.config.timestep_s if still else 0.0
+        if sim_object.still_s + 1e-9 < SETTLE_S:
+            return False
+        sim_object.still_s = 0.0
+        return True
 
     def close(self) -> None:
         if self.client is not None:
@@ -293,6 +403,35 @@ def _create_object_body(client: BulletClient, item: ObjectConfig) -> int:
         raise SimulationError(f"pybullet could not create object {item.name!r}")
     client.changeDynamics(body, -1, lateralFriction=item.friction)
     return int(body)
+
+
+def _tilt_rad(orientation: tuple[float, float, float, float]) -> float:
+    """The angle between an object's own z axis and the world's (0 upright, pi/2 lying on its side)."""
+    x, y, _, _ = orientation
+    return math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y))))
+
+
+def _lowest_z_m(sim_object: SimObject) -> float:
+    """The height of the object's lowest point [m], from its shape, centre and orientation."""
+    x, y, z, w = sim_object.orientation
+    # The world-z row of the object's rotation matrix: how much each of its own axes points up.
+    up = (2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
+    item = sim_object.config
+    if item.shape == "box":
+        assert item.size_m is not None
+        reach_down = sum(0.5 * edge * abs(component) for edge, component in zip(item.size_m, up, strict=True))
+    else:
+        assert item.radius_m is not None
+        axis_up = min(1.0, abs(up[2]))
+        reach_down = 0.5 * item.object_height_m * axis_up + item.radius_m * math.sqrt(1.0 - axis_up * axis_up)
+    return float(sim_object.position_m[2]) - reach_down
+
+
+def _on_table(sim_object: SimObject) -> bool:
+    """Whether the object rests on the table top: its lowest point at the top, its centre over the table."""
+    x, y, _ = sim_object.position_m
+    over = TABLE_X_RANGE_M[0] <= x <= TABLE_X_RANGE_M[1] and TABLE_Y_RANGE_M[0] <= y <= TABLE_Y_RANGE_M[1]
+    return over and abs(_lowest_z_m(sim_object) - TABLE_TOP_Z_M) <= ON_TABLE_TOLERANCE_M
 
 
 def _yaw_matrix(yaw_rad: float) -> FloatArray:

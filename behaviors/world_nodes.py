@@ -1,0 +1,78 @@
+"""Nodes about the objects a scenario declares: does an object still stand on the table?
+
+They read `Robot.object_states()`, which a backend that tracks objects (the simulator) fills; the nodes need the
+`object_tracking` capability, so a scenario using them is refused before it runs on a robot that cannot tell.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from py_trees.behaviour import Behaviour
+from py_trees.common import Status
+from pydantic import Field
+
+from nicol.behaviors.leaf import ContextNode
+from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec
+from nicol.hardware.interfaces import ObjectState
+
+OBJECT_TRACKING = "object_tracking"
+
+
+class OnTableParams(NodeParams):
+    object: str = Field(
+        min_length=1,
+        description="a declared object (world.objects)",
+        json_schema_extra={"world_object": True},
+    )
+
+
+class OnTable(ContextNode):
+    """Succeeds while the object stands upright on the table top; fails with why not (a condition).
+
+    Why not, in the feedback: held by a hand, off the table, tipped over, or not an object this backend knows.
+    A condition answers on its first tick, so it fits a `guard`, an `if` or a `check` after a placing move.
+    """
+
+    def __init__(self, label: str, object_name: str) -> None:
+        super().__init__(label)
+        self.object_name = object_name
+
+    def update(self) -> Status:
+        state = self.context.robot.object_states().get(self.object_name)
+        standing, self.feedback_message = judge_on_table(self.object_name, state)
+        return Status.SUCCESS if standing else Status.FAILURE
+
+
+def judge_on_table(name: str, state: ObjectState | None) -> tuple[bool, str]:
+    """Whether an object stands upright on the table, and the words that say so or say why not."""
+    if state is None:
+        return False, f"{name} is unknown to this backend"
+    x, y, z = state.position_m
+    where = f"at x {x:.2f} y {y:.2f} z {z:.2f} m"
+    if state.held_by is not None:
+        return False, f"{name} is held by the {state.held_by} hand"
+    if not state.on_table:
+        return False, f"{name} is off the table ({where})"
+    if not state.upright:
+        return False, f"{name} has tipped over ({where})"
+    return True, f"{name} stands on the table ({where})"
+
+
+def _on_table(label: str, params: OnTableParams, children: Sequence[Behaviour]) -> Behaviour:
+    return OnTable(label, params.object)
+
+
+def register(registry: NodeRegistry) -> None:
+    tracking = frozenset({OBJECT_TRACKING})
+    registry.register(
+        NodeSpec(
+            "on_table",
+            "leaf",
+            "Succeed when the object stands upright on the table top (a condition); the reason says why not.",
+            OnTableParams,
+            _on_table,
+            requires=tracking,
+            shorthand="object",
+        )
+    )
