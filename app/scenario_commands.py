@@ -6,27 +6,28 @@ configuration (with `file:line:col: message`).
 
 from __future__ import annotations
 
+import atexit
 import json
 from pathlib import Path
 from typing import Annotated
 
-import py_trees
 import typer
 from PIL import Image
 from rich.console import Console
+from rich.live import Live
 from rich.table import Table
 
 from nicol.app.backends import backend_named, backend_names
 from nicol.app.runner import RunSummary, ScenarioRun
 from nicol.app.study_log import StudyFields
+from nicol.app.tree_display import StatusChanges, check_drawing_suffix, live_tree, write_drawing
 from nicol.behaviors.reference import node_reference, scenario_schema
 from nicol.behaviors.registry import default_registry
-from nicol.behaviors.scenario import build_tree, load_scenario
+from nicol.behaviors.scenario import load_scenario
 from nicol.hardware.errors import ConfigError
 
 _console = Console(highlight=False, soft_wrap=True)
 BackendOption = Annotated[str, typer.Option("--backend", help="sim (default), emulated or real")]
-DRAWINGS = (".svg", ".png", ".dot", ".txt")
 SNAPSHOT_CAMERA = "overview"
 
 
@@ -70,18 +71,30 @@ def _save_snapshot(scenario_run: ScenarioRun, out: Path) -> None:
 
 
 class _TreeWatcher:
-    """Prints the tree whenever what is running changes, so the display follows the scenario without flooding."""
+    """`run --show`: one line per status change (robot time, node, status, why it failed); on a terminal, the
+    tree below them as well, redrawn in place and opened only where it runs, so it stays one screen high."""
 
     def __init__(self) -> None:
-        self._last = ""
+        self._changes: StatusChanges | None = None
+        self._live: Live | None = None
 
     def __call__(self, scenario_run: ScenarioRun) -> None:
-        tip = scenario_run.tree.tip()
-        label = f"{tip.name if tip else ''}:{scenario_run.root.status.value}"
-        if label != self._last:
-            self._last = label
-            _console.print(f"[dim]t = {scenario_run.sim_time_s:7.2f} s[/]")
-            _console.print(py_trees.display.unicode_tree(scenario_run.root, show_status=True), markup=False)
+        root = scenario_run.root
+        if self._changes is None:
+            self._changes = StatusChanges(root)
+            if _console.is_terminal:
+                self._live = Live(console=_console, auto_refresh=False, vertical_overflow="crop")
+                self._live.start()
+                atexit.register(self._live.stop)  # a run ended by Ctrl-C is not called back once more
+        tick_time_s = max(0.0, scenario_run.sim_time_s - scenario_run.period_s)  # the clock moved on after the tick
+        lines = self._changes.lines(tick_time_s)
+        for line in lines:
+            _console.print(line, markup=False, highlight=False)
+        if self._live is not None and (lines or scenario_run.done):
+            self._live.update(live_tree(root, scenario_run.scenario.name), refresh=True)
+            if scenario_run.done:
+                self._live.stop()
+                atexit.unregister(self._live.stop)
 
 
 def _print_summary(summary: RunSummary, log: Path | None, out_dir: Path | None, snapshot: Path | None) -> None:
@@ -116,25 +129,9 @@ def show(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
     out: Annotated[Path, typer.Option("--out", help="tree.svg, tree.png, tree.dot or tree.txt")],
 ) -> None:
-    """Draw a scenario's tree without running it."""
-    suffix = out.suffix.lower()
-    if suffix not in DRAWINGS:
-        raise ConfigError(
-            f"cannot draw to {suffix or 'a file without a suffix'}; use {', '.join(DRAWINGS)}", field="--out"
-        )
-    root = build_tree(load_scenario(scenario).root)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    if suffix == ".txt":
-        out.write_text(py_trees.display.unicode_tree(root) + "\n", encoding="utf-8")
-    else:
-        graph = py_trees.display.dot_tree(root)
-        if suffix == ".dot":
-            out.write_text(graph.to_string(), encoding="utf-8")
-        else:
-            try:
-                graph.write(str(out), format=suffix[1:])
-            except FileNotFoundError:
-                raise ConfigError("drawing needs graphviz's `dot` (apt install graphviz)", field="--out") from None
+    """Draw a scenario's tree without running it: labels as written, the scenario's name as the title."""
+    check_drawing_suffix(out)
+    write_drawing(load_scenario(scenario), out)
     _console.print(f"wrote {out}")
 
 

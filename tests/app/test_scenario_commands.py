@@ -82,7 +82,7 @@ def test_run_shows_the_live_tree_and_the_summary(tmp_path: Path, capsys: pytest.
     path.write_text("scenario: shown\ntree:\n  sequence: [{wait: 0.1}, {note: hi}]\n")
     assert main(["run", str(path), "--show", "--out-dir", str(tmp_path / "out")]) == 0
     out = capsys.readouterr().out
-    assert "{-} sequence" in out and "wait 0.1" in out and "shown: success" in out
+    assert "sequence: running" in out and "wait 0.1: success" in out and "shown: success" in out
     failing = tmp_path / "fails.yaml"
     failing.write_text("scenario: fails\ntree: {fail: on purpose}\n")
     assert main(["run", str(failing), "--out-dir", str(tmp_path / "out")]) == 1
