@@ -82,7 +82,7 @@ class _TreeWatcher:
         root = scenario_run.root
         if self._changes is None:
             self._changes = StatusChanges(root)
-            if _console.is_terminal:
+            if _console.file.isatty():  # a terminal itself, not FORCE_COLOR's say-so: a piped log stays lines
                 self._live = Live(console=_console, auto_refresh=False, vertical_overflow="crop")
                 self._live.start()
                 atexit.register(self._live.stop)  # a run ended by Ctrl-C is not called back once more

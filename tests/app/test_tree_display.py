@@ -19,6 +19,7 @@ from nicol.behaviors.scenario import load_scenario
 LINE = re.compile(
     r"^ *\d+\.\d\d s  (?P<node>.+): (?P<status>running|success|failure|interrupted)(?: \((?P<why>.+)\))?$"
 )
+ANSI = re.compile(r"\x1b\[[0-9;]*m")
 SVG = "{http://www.w3.org/2000/svg}"
 # What py_trees' own displays and decorators print: symbols, status marks and bookkeeping.
 PY_TREES_WORDS = ("{-}", "-->", "-^-", "[o]", "/_/", "[✓]", "[✕]", "[*]", "success -> failure", "[status:",
@@ -38,6 +39,11 @@ tree:
 """
 
 
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
 def _write(tmp_path: Path, text: str, name: str = "scenario.yaml") -> Path:
     path = tmp_path / name
     path.write_text(text, encoding="utf-8")
@@ -46,7 +52,7 @@ def _write(tmp_path: Path, text: str, name: str = "scenario.yaml") -> Path:
 
 def _run_shown(tmp_path: Path, path: Path, capsys: pytest.CaptureFixture[str]) -> tuple[int, list[str]]:
     code = main(["run", str(path), "--show", "--out-dir", str(tmp_path / "out")])
-    out = capsys.readouterr().out.splitlines()
+    out = ANSI.sub("", capsys.readouterr().out).splitlines()
     return code, [line for line in out if LINE.match(line)]
 
 
@@ -71,7 +77,7 @@ def test_show_gives_the_reason_of_a_failure_and_none_of_py_trees_messages(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     code = main(["run", str(_write(tmp_path, REPEATED)), "--show", "--out-dir", str(tmp_path / "out")])
-    out = capsys.readouterr().out
+    out = ANSI.sub("", capsys.readouterr().out)  # (the summary table is coloured where FORCE_COLOR is set)
     assert code == 0
     assert not [word for word in PY_TREES_WORDS if word in out], out
     body = [line for line in out.splitlines() if line.strip() and not line.startswith(("running ", "greeting"))]
@@ -88,7 +94,7 @@ def test_show_gives_the_reason_of_a_failure_and_none_of_py_trees_messages(
 def test_show_on_a_terminal_draws_the_tree_in_place_opened_only_where_it_runs(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    screen = io.StringIO()
+    screen = _Terminal()
     terminal = Console(file=screen, force_terminal=True, width=100, height=30, color_system=None)
     monkeypatch.setattr(scenario_commands, "_console", terminal)
     path = _write(tmp_path, REPEATED)
