@@ -94,13 +94,18 @@ def tree_text(scenario: Scenario) -> str:
         branch = "└── " if last else "├── "
         note = _type_note(node)
         role_text = f"{role}: " if role else ""
-        lines.append(f"{prefix}{branch}{role_text}{display_label(node)}" + (f"  ({note})" if note else ""))
+        label = _one_line(display_label(node))
+        lines.append(f"{prefix}{branch}{role_text}{label}" + (f"  ({note})" if note else ""))
         inner = prefix + ("    " if last else "│   ")
         for index, (child, child_role) in enumerate(zip(node.children, _field_names(node), strict=True)):
             walk(child, inner, index == len(node.children) - 1, child_role)
 
     walk(scenario.root, "", True, "")
     return "\n".join(lines) + "\n"
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
 
 
 def _quoted(text: str) -> str:
@@ -179,8 +184,9 @@ def _render(graph: pydot.Dot, image_format: str) -> bytes:
 
 # --- the live view -----------------------------------------------------------------------------------------------
 def _from_py_trees(node: py_trees.behaviour.Behaviour) -> bool:
-    """py_trees' own classes, whose feedback narrates their bookkeeping rather than the scenario."""
-    return type(node).__module__.startswith("py_trees")
+    """Whether the node's `update` is py_trees' own (a subclass may inherit it), whose feedback narrates its
+    bookkeeping rather than the scenario."""
+    return str(type(node).update.__module__).startswith("py_trees")
 
 
 def _descendants(node: py_trees.behaviour.Behaviour) -> Iterator[py_trees.behaviour.Behaviour]:
@@ -207,9 +213,9 @@ def failure_reason(node: py_trees.behaviour.Behaviour) -> str:
 
 def status_line(time_s: float, node: py_trees.behaviour.Behaviour) -> str:
     """One line: robot time, the node, its new status, and why when it failed."""
-    line = f"{time_s:8.2f} s  {node.name}: {STATUS_WORDS[node.status]}"
+    line = f"{time_s:8.2f} s  {_one_line(node.name)}: {STATUS_WORDS[node.status]}"
     if node.status is Status.FAILURE:
-        reason = " ".join(failure_reason(node).split())
+        reason = _one_line(failure_reason(node))
         if reason:
             line += f" ({reason})"
     return line

@@ -35,6 +35,8 @@ tree:
       selector:
         - inverter: {child: {succeed: {}}}
         - retry: {attempts: 2, child: {fail: no luck}}
+        - repeat: {times: 2, child: {fail: never twice}}
+        - {name: "two\\nlines", fail: said on two lines}
         - note: done
 """
 
@@ -89,6 +91,8 @@ def test_show_gives_the_reason_of_a_failure_and_none_of_py_trees_messages(
     assert failures["fail 'no luck'"] == "no luck"
     assert failures["retry"] == "no luck"  # py_trees' retry explained by the node that failed under it
     assert failures["inverter"] == "succeed succeeded (inverted)"
+    assert failures["repeat"] == "never twice"  # a subclass that keeps py_trees' bookkeeping is explained too
+    assert failures["two lines"] == "said on two lines"  # a name over two lines still makes one line
 
 
 def test_show_on_a_terminal_draws_the_tree_in_place_opened_only_where_it_runs(
