@@ -286,7 +286,7 @@ class SimWorld:
 
     def _check_off_table(self, name: str, sim_object: SimObject) -> None:
         x, y, _ = sim_object.position_m
-        outside = not (TABLE_X_RANGE_M[0] <= x <= TABLE_X_RANGE_M[1] and TABLE_Y_RANGE_M[0] <= y <= TABLE_Y_RANGE_M[1])
+        outside = not _over_table(x, y)
         below = _lowest_z_m(sim_object) < TABLE_TOP_Z_M - OFF_TABLE_DROP_M
         if (outside or below) and not sim_object.off_table:
             sim_object.off_table = True
@@ -430,8 +430,11 @@ def _lowest_z_m(sim_object: SimObject) -> float:
 def _on_table(sim_object: SimObject) -> bool:
     """Whether the object rests on the table top: its lowest point at the top, its centre over the table."""
     x, y, _ = sim_object.position_m
-    over = TABLE_X_RANGE_M[0] <= x <= TABLE_X_RANGE_M[1] and TABLE_Y_RANGE_M[0] <= y <= TABLE_Y_RANGE_M[1]
-    return over and abs(_lowest_z_m(sim_object) - TABLE_TOP_Z_M) <= ON_TABLE_TOLERANCE_M
+    return _over_table(x, y) and abs(_lowest_z_m(sim_object) - TABLE_TOP_Z_M) <= ON_TABLE_TOLERANCE_M
+
+
+def _over_table(x_m: float, y_m: float) -> bool:
+    return TABLE_X_RANGE_M[0] <= x_m <= TABLE_X_RANGE_M[1] and TABLE_Y_RANGE_M[0] <= y_m <= TABLE_Y_RANGE_M[1]
 
 
 def _yaw_matrix(yaw_rad: float) -> FloatArray:

@@ -66,7 +66,8 @@ def test_an_object_pushed_off_the_table_is_reported_once_and_its_neighbour_not_a
 
 
 def test_a_tipped_object_is_knocked_over_once_and_lies_on_the_table() -> None:
-    with _robot(grasp_object((0.55, 0.2), name="bottle"), grasp_object((0.55, -0.3))) as robot:
+    block = ObjectConfig(name="block", shape="box", position_xy_m=(0.4, -0.5), size_m=(0.04, 0.06, 0.1), yaw_rad=0.5)
+    with _robot(grasp_object((0.55, 0.2), name="bottle"), grasp_object((0.55, -0.3)), block) as robot:
         incidents = _incidents(robot)
         _tilt(robot, "bottle", math.radians(40.0))  # past its tipping point: it falls on its side
         robot.clock.advance(2.0)
@@ -76,6 +77,7 @@ def test_a_tipped_object_is_knocked_over_once_and_lies_on_the_table() -> None:
     assert [event.kind for event in incidents] == ["knocked_over"]
     assert not states["bottle"].upright and states["bottle"].on_table  # lying on the table top
     assert states["grasp_object"].upright and states["grasp_object"].on_table
+    assert states["block"].upright and states["block"].on_table  # a box stands on its base, turned or not
 
 
 def test_a_slight_lean_or_nudge_is_no_incident_and_an_object_set_up_again_may_be_knocked_again() -> None:
