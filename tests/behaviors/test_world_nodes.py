@@ -10,6 +10,7 @@ import py_trees
 import pytest
 from py_trees.common import Status
 
+from nicol.app.backends import backend_named
 from nicol.behaviors.context import Blackboard, EventRecord, ScenarioContext
 from nicol.behaviors.registry import default_registry
 from nicol.behaviors.scenario import build_tree, load_scenario
@@ -83,8 +84,10 @@ def test_on_table_marks_its_object_for_the_world_check_and_needs_object_tracking
     assert isinstance(extra, dict) and extra.get("world_object") is True
     assert spec.requires == frozenset({OBJECT_TRACKING}) and spec.summary and OnTable.__doc__
     path = write("scenario: t\ntree: {on_table: cup}\n")
-    with pytest.raises(ConfigFileError, match="node 'on_table' needs object_tracking, which the emulated backend"):
-        load_scenario(path, backend="emulated", capabilities=frozenset({"arms", "hands"}))
+    for backend in ("emulated", "real"):  # the real drivers cannot tell where an object is
+        with pytest.raises(ConfigFileError, match=f"node 'on_table' needs object_tracking, which the {backend} back"):
+            load_scenario(path, backend=backend, capabilities=backend_named(backend).capabilities)
+    assert load_scenario(path, backend="sim", capabilities=backend_named("sim").capabilities).root.label
 
 
 def test_on_table_on_the_simulator_fails_once_the_object_is_pushed_off(write: Callable[..., Path]) -> None:
