@@ -132,7 +132,7 @@ class BlackboardRepeat(ParamsDecorator):
         self.feedback_message = (
             f"{self.success} of {self._total()} done"
             if status is not Status.FAILURE
-            else (f"failed after {self.success} of {self._total()}")
+            else _because(f"failed after {self.success} of {self._total()}", self.decorated)
         )
         return status
 
@@ -159,7 +159,7 @@ class BlackboardRetry(ParamsDecorator):
             if self.failures < self.num_failures:
                 self.feedback_message = f"attempt {self.failures} of {self.num_failures} failed"
                 return Status.RUNNING
-            self.feedback_message = f"all {self.num_failures} attempts failed"
+            self.feedback_message = _because(f"all {self.num_failures} attempts failed", self.decorated)
             return Status.FAILURE
         self.feedback_message = f"attempt {self.failures + 1} of {self.num_failures}"
         return status
@@ -338,3 +338,9 @@ def register(registry: NodeRegistry) -> None:
     ]  # fmt: skip
     for spec in specs:
         registry.register(spec)
+
+
+def _because(what: str, child: py_trees.behaviour.Behaviour) -> str:
+    """A decorator's failure with the reason its child gave, so a log line says why without a second look."""
+    reason = child.feedback_message.strip()
+    return f"{what}: {reason}" if reason else what

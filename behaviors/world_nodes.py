@@ -10,21 +10,15 @@ from collections.abc import Sequence
 
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
-from pydantic import Field
-
 from nicol.behaviors.leaf import ContextNode
-from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec
+from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec, ObjectNameOrKey, world_object_field
 from nicol.hardware.interfaces import ObjectState
 
 OBJECT_TRACKING = "object_tracking"
 
 
 class OnTableParams(NodeParams):
-    object: str = Field(
-        min_length=1,
-        description="a declared object (world.objects)",
-        json_schema_extra={"world_object": True},
-    )
+    object: ObjectNameOrKey = world_object_field(..., "a declared object (world.objects), or `$key`")
 
 
 class OnTable(ContextNode):
@@ -34,13 +28,20 @@ class OnTable(ContextNode):
     A condition answers on its first tick, so it fits a `guard`, an `if` or a `check` after a placing move.
     """
 
-    def __init__(self, label: str, object_name: str) -> None:
+    def __init__(self, label: str, params: OnTableParams) -> None:
         super().__init__(label)
-        self.object_name = object_name
+        self.params = params
+
+    def initialise(self) -> None:
+        self.resolve_parameters()
 
     def update(self) -> Status:
-        state = self.context.robot.object_states().get(self.object_name)
-        standing, self.feedback_message = judge_on_table(self.object_name, state)
+        if self.refused is not None:
+            self.feedback_message = self.refused
+            return Status.FAILURE
+        name = str(self.values["object"])
+        state = self.context.robot.object_states().get(name)
+        standing, self.feedback_message = judge_on_table(name, state)
         return Status.SUCCESS if standing else Status.FAILURE
 
 
@@ -60,7 +61,7 @@ def judge_on_table(name: str, state: ObjectState | None) -> tuple[bool, str]:
 
 
 def _on_table(label: str, params: OnTableParams, children: Sequence[Behaviour]) -> Behaviour:
-    return OnTable(label, params.object)
+    return OnTable(label, params)
 
 
 def register(registry: NodeRegistry) -> None:

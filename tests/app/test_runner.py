@@ -248,7 +248,7 @@ def test_a_real_locate_failure_recovered_from_is_not_blamed_for_a_later_timeout(
 scenario: nobody takes it
 tick_rate_hz: 20
 skills: {vision_pipeline: colour}
-world: {objects: []}
+world: {objects: [{name: grasp_object, shape: cylinder, position_xy_m: [0.4, 0.8], radius_m: 0.03, height_m: 0.14}]}  # out of view: the locate fails
 tree:
   sequence:
     - name: find the object

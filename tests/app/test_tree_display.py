@@ -89,9 +89,9 @@ def test_show_gives_the_reason_of_a_failure_and_none_of_py_trees_messages(
         match["node"]: match["why"] for match in map(LINE.match, shown) if match and match["status"] == "failure"
     }
     assert failures["fail 'no luck'"] == "no luck"
-    assert failures["retry"] == "no luck"  # py_trees' retry explained by the node that failed under it
+    assert failures["retry"] == "all 2 attempts failed: no luck"  # the project's retry, with its child's reason
     assert failures["inverter"] == "succeed succeeded (inverted)"
-    assert failures["repeat"] == "never twice"  # a subclass that keeps py_trees' bookkeeping is explained too
+    assert failures["repeat"] == "failed after 0 of 2: never twice"  # the project's repeat, with the reason
     assert failures["two lines"] == "said on two lines"  # a name over two lines still makes one line
 
 

@@ -23,6 +23,10 @@ from nicol.skills.toolbox import Skills
 
 from .conftest import ClockOnlyRobot
 
+# The scenarios declare their cup, as a researcher would: the checker holds object names to world.objects.
+CUP_WORLD = (
+    "world: {objects: [{name: cup, shape: cylinder, position_xy_m: [0.55, -0.35], radius_m: 0.03, height_m: 0.14}]}\n"
+)
 STANDING = ObjectState("cup", (0.55, -0.35, 0.87), upright=True, on_table=True)
 
 
@@ -63,19 +67,21 @@ def test_on_table_says_whether_the_object_stands_on_the_table_and_why_not(
     write: Callable[..., Path], state: ObjectState | None, status: Status, reason: str
 ) -> None:
     robot = TrackingRobot({} if state is None else {"cup": state})
-    root = _ticked(write("scenario: t\ntree: {on_table: cup}\n"), robot)
+    root = _ticked(write("scenario: t\n" + CUP_WORLD + "tree: {on_table: cup}\n"), robot)
     assert isinstance(root, OnTable)
     assert root.status is status and reason in root.feedback_message
 
 
 def test_on_table_takes_a_mapping_or_the_shorthand_and_a_name(write: Callable[..., Path]) -> None:
     path = write(
-        "scenario: t\ntree:\n  sequence:\n    - {on_table: {object: cup}}\n    - {name: still there, on_table: cup}\n"
+        "scenario: t\n"
+        + CUP_WORLD
+        + "tree:\n  sequence:\n    - {on_table: {object: cup}}\n    - {name: still there, on_table: cup}\n"
     )
     labels = [node.label for node in load_scenario(path).nodes()]
     assert labels == ["sequence", "on_table 'cup'", "still there"]
-    with pytest.raises(ConfigFileError, match=r"3:27: tree.on_table.arm: unknown key .arm."):
-        load_scenario(write("scenario: t\ntree:\n  on_table: {object: cup, arm: right}\n"))
+    with pytest.raises(ConfigFileError, match=r"4:27: tree.on_table.arm: unknown key .arm."):
+        load_scenario(write("scenario: t\n" + CUP_WORLD + "tree:\n  on_table: {object: cup, arm: right}\n"))
 
 
 def test_on_table_marks_its_object_for_the_world_check_and_needs_object_tracking(write: Callable[..., Path]) -> None:
@@ -83,7 +89,7 @@ def test_on_table_marks_its_object_for_the_world_check_and_needs_object_tracking
     extra = spec.params.model_fields["object"].json_schema_extra
     assert isinstance(extra, dict) and extra.get("world_object") is True
     assert spec.requires == frozenset({OBJECT_TRACKING}) and spec.summary and OnTable.__doc__
-    path = write("scenario: t\ntree: {on_table: cup}\n")
+    path = write("scenario: t\n" + CUP_WORLD + "tree: {on_table: cup}\n")
     for backend in ("emulated", "real"):  # the real drivers cannot tell where an object is
         with pytest.raises(ConfigFileError, match=f"node 'on_table' needs object_tracking, which the {backend} back"):
             load_scenario(path, backend=backend, capabilities=backend_named(backend).capabilities)
@@ -92,7 +98,7 @@ def test_on_table_marks_its_object_for_the_world_check_and_needs_object_tracking
 
 def test_on_table_on_the_simulator_fails_once_the_object_is_pushed_off(write: Callable[..., Path]) -> None:
     config = SimConfig(objects=[grasp_object((0.85, 0.5), name="cup")], person=PersonConfig(enabled=False))
-    path = write("scenario: t\ntree: {on_table: cup}\n")
+    path = write("scenario: t\n" + CUP_WORLD + "tree: {on_table: cup}\n")
     with SimRobot(config) as robot:
         root = _ticked(path, robot)
         assert root.status is Status.SUCCESS, root.feedback_message
