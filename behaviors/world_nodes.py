@@ -10,6 +10,7 @@ from collections.abc import Sequence
 
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
+
 from nicol.behaviors.leaf import ContextNode
 from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec, ObjectNameOrKey, world_object_field
 from nicol.hardware.interfaces import ObjectState

@@ -248,7 +248,8 @@ def test_a_real_locate_failure_recovered_from_is_not_blamed_for_a_later_timeout(
 scenario: nobody takes it
 tick_rate_hz: 20
 skills: {vision_pipeline: colour}
-world: {objects: [{name: grasp_object, shape: cylinder, position_xy_m: [0.4, 0.8], radius_m: 0.03, height_m: 0.14}]}  # out of view: the locate fails
+world:  # the object stands where the left eye cannot see it: the locate fails
+  objects: [{name: grasp_object, shape: cylinder, position_xy_m: [0.4, 0.8], radius_m: 0.03, height_m: 0.14}]
 tree:
   sequence:
     - name: find the object
