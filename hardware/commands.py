@@ -86,3 +86,10 @@ class CommandHandle(Generic[SentT]):
         handle = cls(description, sent)
         handle.succeed()
         return handle
+
+    @classmethod
+    def refused(cls, description: str, sent: SentT, reason: str) -> CommandHandle[SentT]:
+        """A command that never started (the e-stop, a faulted bus, the workspace fence): already failed."""
+        handle = cls(description, sent)
+        handle.fail(reason)
+        return handle

@@ -17,6 +17,7 @@ from nicol.face import FaceFrame
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.model.parts import Side
 from nicol.hardware.safety import GuardedTargets, JointTrajectory
+from nicol.hardware.workspace import EStop
 
 FloatArray = npt.NDArray[np.float64]
 UInt8Array = npt.NDArray[np.uint8]
@@ -145,7 +146,18 @@ class Utterance:
 
 
 class Speaker(abc.ABC):
-    """The head's speaker."""
+    """The head's speaker; `estop` is the robot's e-stop (set by the robot): while it is engaged, `say` is refused."""
+
+    estop: EStop | None = None
+
+    def refusal(self, text: str) -> CommandHandle[Utterance] | None:
+        """A failed handle for `text` while the e-stop is engaged (implementations return it from `say`), or None."""
+        reason = self.estop.refusal() if self.estop is not None else None
+        if reason is None:
+            return None
+        handle: CommandHandle[Utterance] = CommandHandle(f"say {text!r}", Utterance(text, 0.0))
+        handle.fail(reason)
+        return handle
 
     @abc.abstractmethod
     def say(self, text: str) -> CommandHandle[Utterance]:
@@ -243,8 +255,35 @@ class Robot(abc.ABC):
     def disconnect(self) -> None:
         """Stop every motion and leave the robot safe; always safe to call twice."""
 
-    def stop_all(self) -> None:
-        """E-stop: every part holds where it is, speech stops."""
+    @property
+    def estop(self) -> EStop:
+        """The robot's e-stop latch (`nicol.hardware.workspace.EStop`), one per robot."""
+        found = self.__dict__.get("_estop")
+        if found is None:
+            found = self.__dict__["_estop"] = EStop()
+        return found
+
+    @estop.setter
+    def estop(self, estop: EStop) -> None:
+        self.__dict__["_estop"] = estop
+
+    def stop_all(self, reason: str = "software e-stop") -> None:
+        """E-stop: latch, every part holds where it is, speech stops, one `estop` event is published; from then on
+        every new arm, hand and head motion and every utterance is refused (`e-stop: <reason>`) until disconnect."""
+        self.estop.trigger(reason)
+        self.enforce_estop()
+
+    def enforce_estop(self) -> None:
+        """Act on the e-stop once it is engaged (backends call it every tick: a button, a trigger from a thread)."""
+        reason = self.estop.poll()
+        if reason is None or self.estop.announce() is None:
+            return
+        self.halt_all(f"e-stop: {reason}")
+        self.publish(RobotEvent(self.clock.now_s(), "estop", "robot", reason))
+
+    def halt_all(self, reason: str) -> None:
+        """Every part holds where it is (running motions fail with `reason`, where the backend can say why) and
+        speech stops; backends override it to fail their commands with the reason."""
         for arm in self.arms.values():
             arm.stop()
         self.head.stop()
@@ -252,7 +291,7 @@ class Robot(abc.ABC):
 
     def estop_reason(self) -> str | None:
         """Why the e-stop is engaged, or None. While engaged the robot refuses every new motion and utterance."""
-        return None
+        return self.estop.reason
 
     def object_states(self) -> dict[str, ObjectState]:
         """The declared objects as the backend sees them (the simulator knows them all; a real robot may not)."""

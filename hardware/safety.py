@@ -1,13 +1,14 @@
 """Safety in the hardware layer: every command clamped to joint limits and speed caps, the clamp logged.
 
 Backends call `JointGuard.guard_targets` / `guard_speed` / `guard_trajectory` before anything moves and return
-what they sent, so a caller can always see what the robot really received.
+what they sent, so a caller can always see what the robot really received. Every change is logged and told to the
+guard's `on_clip` (the backends publish it as a `clipped` event: the part, and what was asked vs sent).
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +20,7 @@ from nicol.hardware.errors import CommandError
 FloatArray = npt.NDArray[np.float64]
 
 log = logging.getLogger("nicol.safety")
+ClipReport = Callable[[str, str], None]  # (part, what was asked vs what was sent)
 
 
 class SpeedCaps(BaseModel):
@@ -94,7 +96,7 @@ def close_targets(part: str, amount: float, thumb_share: float, open_rad: float,
 
 
 class JointGuard:
-    """Limits and speed cap of one part (an arm, a hand, the head)."""
+    """Limits and speed cap of one part (an arm, a hand, the head); `on_clip` hears of every change it makes."""
 
     def __init__(
         self,
@@ -103,6 +105,7 @@ class JointGuard:
         lower_rad: FloatArray,
         upper_rad: FloatArray,
         speed_cap_rad_s: float,
+        on_clip: ClipReport | None = None,
     ) -> None:
         if speed_cap_rad_s <= 0:
             raise CommandError(f"{part}: the speed cap must be positive, got {speed_cap_rad_s} rad/s")
@@ -111,6 +114,7 @@ class JointGuard:
         self.lower_rad = np.asarray(lower_rad, dtype=float)
         self.upper_rad = np.asarray(upper_rad, dtype=float)
         self.speed_cap_rad_s = speed_cap_rad_s
+        self.on_clip = on_clip
 
     def _as_vector(self, values: npt.ArrayLike) -> FloatArray:
         vector = np.asarray(values, dtype=float).reshape(-1)
@@ -121,16 +125,31 @@ class JointGuard:
             raise CommandError(f"{self.part}: non-finite target for {', '.join(bad)}")
         return vector
 
-    def guard_targets(self, targets_rad: npt.ArrayLike) -> GuardedTargets:
-        """Clamp targets into the joint limits; log every clamped joint."""
-        requested = self._as_vector(targets_rad)
+    def report(self, detail: str) -> None:
+        """Log a change safety made to a command (or a refusal) and tell `on_clip`."""
+        log.warning("%s: %s", self.part, detail)
+        if self.on_clip is not None:
+            self.on_clip(self.part, detail)
+
+    def _clamp(self, requested: FloatArray) -> tuple[FloatArray, list[str]]:
+        """Targets clipped into the limits, and what was asked and sent for each joint that changed."""
         sent = np.clip(requested, self.lower_rad, self.upper_rad)
+        changes = [
+            f"{name} target {asked:.4f} rad outside its limits, sent {got:.4f} rad"
+            for name, asked, got in zip(self.joint_names, requested, sent, strict=True)
+            if asked != got
+        ]
+        return sent, changes
+
+    def guard_targets(self, targets_rad: npt.ArrayLike) -> GuardedTargets:
+        """Clamp targets into the joint limits; log and report every clamped joint."""
+        requested = self._as_vector(targets_rad)
+        sent, changes = self._clamp(requested)
+        if changes:
+            self.report("; ".join(changes))
         clamped = tuple(
             name for name, asked, got in zip(self.joint_names, requested, sent, strict=True) if asked != got
         )
-        for name, asked, got in zip(self.joint_names, requested, sent, strict=True):
-            if asked != got:
-                log.warning("%s: %s target %.4f rad outside its limits, sent %.4f rad", self.part, name, asked, got)
         return GuardedTargets(sent, clamped)
 
     def guard_speed(self, speed_rad_s: float | None) -> float:
@@ -140,15 +159,15 @@ class JointGuard:
         if not np.isfinite(speed_rad_s) or speed_rad_s <= 0:
             raise CommandError(f"{self.part}: speed must be a positive number of rad/s, got {speed_rad_s}")
         if speed_rad_s > self.speed_cap_rad_s:
-            log.warning(
-                "%s: speed %.3f rad/s above the cap, sent %.3f rad/s", self.part, speed_rad_s, self.speed_cap_rad_s
-            )
+            self.report(f"speed {speed_rad_s:.3f} rad/s above the cap, sent {self.speed_cap_rad_s:.3f} rad/s")
             return self.speed_cap_rad_s
         return float(speed_rad_s)
 
     def guard_trajectory(self, trajectory: JointTrajectory, start_rad: FloatArray) -> JointTrajectory:
         """Clamp every waypoint and stretch any segment (from `start_rad`) that would exceed the speed cap."""
-        positions = np.array([self.guard_targets(row).targets_rad for row in trajectory.positions_rad])
+        rows = [self._clamp(self._as_vector(row)) for row in trajectory.positions_rad]
+        positions = np.array([sent for sent, _ in rows])
+        clamped = sorted({change.split(" ", 1)[0] for _, changes in rows for change in changes})
         previous_position = np.asarray(start_rad, dtype=float)
         previous_time = 0.0
         new_times = []
@@ -164,6 +183,14 @@ class JointGuard:
             previous_time += max(segment_s, 1e-9)
             new_times.append(previous_time)
             previous_position = row
+        changes = []
+        if clamped:
+            changes.append(f"waypoints of {', '.join(clamped)} clamped into the joint limits")
         if stretched:
-            log.warning("%s: trajectory slowed to respect the %.3f rad/s cap", self.part, self.speed_cap_rad_s)
+            changes.append(
+                f"slowed to respect the {self.speed_cap_rad_s:.3f} rad/s cap "
+                f"({trajectory.duration_s:.3f} s asked, {previous_time:.3f} s sent)"
+            )
+        if changes:
+            self.report("trajectory: " + "; ".join(changes))
         return JointTrajectory(np.array(new_times), positions)

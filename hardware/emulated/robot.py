@@ -78,6 +78,9 @@ class TimedSpeaker(Speaker):
     def say(self, text: str) -> CommandHandle[Utterance]:
         if not text.strip():
             raise CommandError("say needs some text")
+        refused = self.refusal(text)
+        if refused is not None:
+            return refused
         self.stop()
         words = len(re.findall(r"\w+", text))
         utterance = Utterance(text, SPEECH_PAUSE_S + 60.0 * words / SPEECH_WORDS_PER_MINUTE)

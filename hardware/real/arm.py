@@ -14,21 +14,29 @@ from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import Arm, ArmMove, Head
 from nicol.hardware.model.parts import HEAD_JOINTS, Side, arm_joint_names
 from nicol.hardware.model.table import load_table
-from nicol.hardware.real.config import ControlConfig, WorkspaceConfig
+from nicol.hardware.real.config import ControlConfig
 from nicol.hardware.real.motion import ServoMotion
 from nicol.hardware.real.servo_bus import JointServo, ServoBus
-from nicol.hardware.safety import JointGuard, JointTrajectory
-from nicol.hardware.workspace import EStop, WorkspaceFence
+from nicol.hardware.safety import ClipReport, JointGuard, JointTrajectory
+from nicol.hardware.workspace import EStop, WorkspaceConfig, WorkspaceFence
 
 FloatArray = npt.NDArray[np.float64]
 
 
-def joint_guard(part: str, servos: list[JointServo], speed_cap_rad_s: float) -> JointGuard:
-    """The model's joint limits, narrowed to each servo's reachable range."""
+def joint_guard(
+    part: str, servos: list[JointServo], speed_cap_rad_s: float, on_clip: ClipReport | None = None
+) -> JointGuard:
+    """The model's joint limits, narrowed to each servo's reachable range (and given to the servos, so their goal
+    ticks round toward the inside)."""
     names = [servo.name for servo in servos]
     lower, upper = load_table().limits(names)
     reach = np.array([servo.limits_rad for servo in servos])
-    return JointGuard(part, names, np.maximum(lower, reach[:, 0]), np.minimum(upper, reach[:, 1]), speed_cap_rad_s)
+    guard = JointGuard(
+        part, names, np.maximum(lower, reach[:, 0]), np.minimum(upper, reach[:, 1]), speed_cap_rad_s, on_clip
+    )
+    for servo, low, high in zip(servos, guard.lower_rad, guard.upper_rad, strict=True):
+        servo.joint_limits_rad = (float(low), float(high))
+    return guard
 
 
 def _buses_of(servos: list[JointServo], buses: dict[str, ServoBus]) -> list[ServoBus]:
@@ -49,22 +57,14 @@ class RealArm(Arm):
         control: ControlConfig,
         workspace: WorkspaceConfig,
         estop: EStop,
+        on_clip: ClipReport | None = None,
     ) -> None:
         self.side = side
         self.joint_names = arm_joint_names(side)
         self.servos = servos
-        self.guard = joint_guard(f"{side} arm", servos, speed_cap_rad_s)
-        self.fence = WorkspaceFence(
-            side,
-            table_top_z_m=workspace.table_top_z_m,
-            margin_m=workspace.table_margin_m,
-            frame_x_min_m=workspace.frame_x_min_m,
-        )
-        self.motion = ServoMotion(self.guard, servos, _buses_of(servos, buses), control, estop, self._fence_check)
-
-    def _fence_check(self, from_rad: FloatArray, to_rad: FloatArray) -> str | None:
-        violation = self.fence.entering(from_rad, to_rad)
-        return None if violation is None else f"{self.side} arm: {violation}"
+        self.guard = joint_guard(f"{side} arm", servos, speed_cap_rad_s, on_clip)
+        self.fence = WorkspaceFence.from_config(side, workspace)
+        self.motion = ServoMotion(self.guard, servos, _buses_of(servos, buses), control, estop, self.fence)
 
     def read_positions(self) -> FloatArray:
         return self.motion.positions()
@@ -97,10 +97,11 @@ class RealHead(Head):
         speed_cap_rad_s: float,
         control: ControlConfig,
         estop: EStop,
+        on_clip: ClipReport | None = None,
     ) -> None:
         self.joint_names = HEAD_JOINTS
         self.servos = servos
-        self.guard = joint_guard("head", servos, speed_cap_rad_s)
+        self.guard = joint_guard("head", servos, speed_cap_rad_s, on_clip)
         self.motion = ServoMotion(self.guard, servos, _buses_of(servos, buses), control, estop)
 
     def read(self) -> FloatArray:

@@ -28,6 +28,7 @@ from nicol.hardware.model.parts import HAND_DOF_NAMES, HEAD_JOINTS, SIDES, Side,
 from nicol.hardware.real.control_tables import MODEL_NAMES, ControlTable, control_table
 from nicol.hardware.real.dynamixel_bus import DEFAULT_BAUD_RATE, DEFAULT_REPLY_TIMEOUT_S, DEFAULT_RETRIES, MAX_SERVO_ID
 from nicol.hardware.safety import SpeedCaps
+from nicol.hardware.workspace import WorkspaceConfig
 
 EXAMPLE_CONFIG_NAME = "robot.example.yaml"
 SUPPORTED_BAUD_RATES = (57_600, 115_200, 1_000_000, 2_000_000, 3_000_000, 4_000_000)
@@ -103,18 +104,16 @@ class CameraDeviceConfig(_Strict):
     fps: float = Field(30.0, gt=0, le=240)
 
 
-class WorkspaceConfig(_Strict):
-    """The fence a commanded hand pose must stay inside (world frame, the table top flush with the robot's base)."""
-
-    table_top_z_m: float = Field(0.80, description="height of the table surface [m]")
-    table_margin_m: float = Field(0.03, ge=0, le=0.5, description="the hand stays this far above the table [m]")
-    frame_x_min_m: float = Field(0.05, description="the hand stays in front of this x, the robot's frame [m]")
-
-
 class ControlConfig(_Strict):
     period_s: float = Field(0.02, gt=0, le=0.2, description="control tick: one sync write + sync read per bus [s]")
     arrival_tolerance_rad: float = Field(0.02, gt=0, le=0.2, description="a move is done within this [rad]")
     settle_timeout_s: float = Field(2.0, gt=0, description="time a joint may lag after its setpoint arrived [s]")
+    finger_settle_timeout_s: float = Field(
+        1.0, gt=0, le=10.0, description="time a finger may lag after its setpoint arrived before the command fails [s]"
+    )
+    overrun_limit_s: float = Field(
+        0.5, gt=0, le=5.0, description="a bus whose reads overrun the control period this long in a row faults [s]"
+    )
 
 
 class RobotConfig(_Strict):
@@ -195,6 +194,14 @@ def check_robot_config(config: RobotConfig) -> list[tuple[EntryPath, str]]:
     if config.face_board_port is not None and config.face_board_port in ports:
         problems.append((("face_board_port",), f"port {config.face_board_port} is a DYNAMIXEL bus"))
     return problems
+
+
+def missing_ports(config: RobotConfig) -> list[tuple[str, str]]:
+    """(what uses it, port) for each configured serial device that is not present on this machine now."""
+    wanted = [(f"bus {name}", bus.port) for name, bus in config.buses.items()]
+    if config.face_board_port is not None:
+        wanted.append(("the face board", config.face_board_port))
+    return [(user, port) for user, port in wanted if not Path(port).exists()]
 
 
 def validate_robot_config(config: RobotConfig) -> RobotConfig:

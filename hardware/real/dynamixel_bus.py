@@ -5,6 +5,11 @@ the servo ID and the joint it drives. Communication failures (no reply, a corrup
 `BusCommunicationError` after a bounded number of retries; a servo that answers but flags a problem (the status
 packet's error byte, the alert bit with its Hardware Error Status: overload, overheating, voltage) raises
 `DeviceError`, never retried. Every wait is bounded by `reply_timeout_s` on the monotonic clock.
+
+A transfer never leaves the port unusable: the SDK's `is_using` flag is cleared after every SDK call, however it
+ended (an error, a KeyboardInterrupt or a signal's exception landing inside it), and bytes left on the line by an
+interrupted transfer or a reply that came after its timeout are dropped before the next request (`late_bytes`
+counts them), so a late reply is never read as the answer to a later request.
 """
 
 from __future__ import annotations
@@ -185,6 +190,8 @@ class DynamixelBus:
         self._port_handler: _BoundedPortHandler | None = None
         self._packet_handler: Any = PacketHandler(2.0)
         self.retries_used = 0  # how many attempts had to be repeated since opening (a health figure)
+        self.late_bytes = 0  # bytes found waiting before a request: replies that came after their timeout
+        self.reply_waits_s: dict[int, float] = {}  # the last sync read: how long each servo's reply took [s]
 
     # --- lifecycle -----------------------------------------------------------------------------------------------
     @property
@@ -288,6 +295,7 @@ class DynamixelBus:
         for dxl_id, value in values.items():
             group.addParam(dxl_id, list(register.encode(value)))
         for attempt in range(self.retries + 1):
+            self._drop_stale_input(self._handler())
             result = self._guarded(None, "sync write", group.txPacket)
             if result == COMM_SUCCESS:
                 return
@@ -299,22 +307,28 @@ class DynamixelBus:
             result=result,
         )
 
-    def sync_read(self, start_address: int, length: int, ids: Sequence[int]) -> dict[int, bytes]:
+    def sync_read(
+        self, start_address: int, length: int, ids: Sequence[int], *, retries: int | None = None
+    ) -> dict[int, bytes]:
         """One Sync Read of `length` bytes from `start_address` on each servo: id -> bytes.
 
         The SDK's GroupSyncRead sends the instruction; each status packet is then taken with the packet handler's
-        `readRx` so its error byte is checked too (GroupSyncRead itself drops it).
+        `readRx` so its error byte is checked too (GroupSyncRead itself drops it). `reply_waits_s` records how long
+        each reply took to arrive.
         """
         if not ids:
             return {}
         handler = self._handler()
+        tries = (self.retries if retries is None else retries) + 1
         group = GroupSyncRead(handler, self._packet_handler, start_address, length)
         for dxl_id in ids:
             group.addParam(dxl_id)
         first_failure: BusCommunicationError | None = None  # the first attempt's names the servo that began it
-        for attempt in range(self.retries + 1):
+        self.reply_waits_s = {}
+        for attempt in range(tries):
             if attempt:
                 self.retries_used += 1
+            self._drop_stale_input(handler)
             result = self._guarded(None, "sync read", group.txPacket)
             if result != COMM_SUCCESS:
                 first_failure = first_failure or BusCommunicationError(
@@ -326,12 +340,11 @@ class DynamixelBus:
             replies: dict[int, bytes] = {}
             for dxl_id in ids:
                 read_reply = functools.partial(self._packet_handler.readRx, handler, dxl_id, length)
+                waited_from_s = time.monotonic()
                 data, result, error = self._guarded(dxl_id, "sync read", read_reply)
+                self.reply_waits_s[dxl_id] = time.monotonic() - waited_from_s
                 if result != COMM_SUCCESS or len(data) < length:
-                    first_failure = first_failure or self._communication_error(
-                        dxl_id, "sync read", result, self.retries + 1
-                    )
-                    handler.is_using = False
+                    first_failure = first_failure or self._communication_error(dxl_id, "sync read", result, tries)
                     break
                 if error:
                     self._raise_device_error(dxl_id, "sync read", error)
@@ -380,19 +393,32 @@ class DynamixelBus:
         joint = self._joint(dxl_id)
         return f"{joint} (ID {dxl_id} on {self.port})" if joint else f"ID {dxl_id} on {self.port}"
 
+    def _drop_stale_input(self, handler: _BoundedPortHandler) -> None:
+        """Drop bytes nobody waits for (a reply after its timeout, the rest of an interrupted transfer)."""
+        try:
+            waiting = int(handler.ser.in_waiting)
+            if waiting:
+                handler.ser.reset_input_buffer()
+                self.late_bytes += waiting
+                log.debug("%s: dropped %d stale bytes", self.port, waiting)
+        except (serial.SerialException, OSError, termios.error):
+            pass  # the port failed: the request that follows says so
+
     def _guarded(self, dxl_id: int | None, doing: str, call: Callable[[], _T]) -> _T:
-        """Run one SDK call; a serial failure (the port vanished) becomes BusPortError."""
+        """Run one SDK call; a serial failure (the port vanished) becomes BusPortError. However the call ends (an
+        error, KeyboardInterrupt, a signal handler's exception inside the SDK), the port is left free for the next."""
         handler = self._handler()
         try:
             return call()
         except (serial.SerialException, OSError, termios.error) as error:
-            handler.is_using = False
             raise BusPortError(
                 f"{self._where(dxl_id)}: the port failed during {doing}: {port_failure_reason(error)} (unplugged?)",
                 port=self.port,
                 dxl_id=dxl_id,
                 joint=self._joint(dxl_id),
             ) from None
+        finally:
+            handler.is_using = False
 
     def _attempt(self, dxl_id: int, doing: str, call: SdkCall, retries: int | None, *, check_alert: bool = True) -> Any:
         """A request with a reply, repeated on communication failures up to the retry count."""
@@ -402,12 +428,12 @@ class DynamixelBus:
         for attempt in range(tries):
             if attempt:
                 self.retries_used += 1
+            self._drop_stale_input(handler)
             value, result, error = self._guarded(dxl_id, doing, lambda: call(handler))
             if result == COMM_SUCCESS:
                 if error and (check_alert or error & ~STATUS_ALERT_BIT):
                     self._raise_device_error(dxl_id, doing, error)
                 return value
-            handler.is_using = False
         raise self._communication_error(dxl_id, doing, result, tries)
 
     def _communication_error(self, dxl_id: int, doing: str, result: int, tries: int = 0) -> BusCommunicationError:

@@ -5,6 +5,8 @@ met the object and stops advancing, so its setpoint stays where the threshold wa
 that force instead of crushing. With `min_gripping_fingers` stopped that way the hand holds something. While it
 holds, a finger dragged open by `pull_opening_rad`, or a current risen by `pull_current_rise_ma` above the grip,
 means someone pulls the object (the handover's cue that the person has taken it): `pulled` turns true.
+A finger that has not followed its setpoint `finger_settle_timeout_s` after the setpoint arrived (an overloaded
+actuator that shut down, a jammed finger) fails the command, naming the finger and what its servo says.
 """
 
 from __future__ import annotations
@@ -19,9 +21,9 @@ from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import UNKNOWN_HELD_OBJECT, Hand
 from nicol.hardware.model.parts import HAND_DOF_NAMES, Side
 from nicol.hardware.real.config import ControlConfig, HandConfig
-from nicol.hardware.real.motion import bus_fault, refused
+from nicol.hardware.real.motion import bus_fault
 from nicol.hardware.real.servo_bus import JointServo, ServoBus
-from nicol.hardware.safety import GuardedTargets, JointGuard, close_targets, target_vector
+from nicol.hardware.safety import ClipReport, GuardedTargets, JointGuard, close_targets, target_vector
 from nicol.hardware.workspace import EStop
 
 FloatArray = npt.NDArray[np.float64]
@@ -44,6 +46,7 @@ class RealHand(Hand):
         control: ControlConfig,
         estop: EStop,
         events: EventSink | None = None,
+        on_clip: ClipReport | None = None,
     ) -> None:
         self.side = side
         self.dof_names = HAND_DOF_NAMES
@@ -54,14 +57,17 @@ class RealHand(Hand):
         self.estop = estop
         self.events = events
         self.guard = JointGuard(
-            f"{side} hand", list(HAND_DOF_NAMES), np.full(5, OPEN_RAD), np.full(5, CLOSED_RAD), speed_cap_rad_s
+            f"{side} hand", list(HAND_DOF_NAMES), np.full(5, OPEN_RAD), np.full(5, CLOSED_RAD), speed_cap_rad_s, on_clip
         )
+        for servo in servos:
+            servo.joint_limits_rad = (OPEN_RAD, CLOSED_RAD)
         self.setpoint = self.read()
         self._goal = self.setpoint.copy()
         self._blocked = np.zeros(5, dtype=bool)
         self._until_contact = False
         self._handle: CommandHandle[GuardedTargets] | None = None
         self._moving = False
+        self._settle_s = 0.0
         self._holding = False
         self._grip_positions: FloatArray | None = None
         self._grip_currents: FloatArray | None = None
@@ -95,17 +101,22 @@ class RealHand(Hand):
     def stop(self) -> None:
         self._halt("stopped", cancel=True)
 
+    def halt(self, reason: str) -> None:
+        """Stop where the fingers are (a grip holds on); the running command fails with the reason (the e-stop)."""
+        self._halt(reason)
+
     # --- commands ------------------------------------------------------------------------------------------------
     def _command(self, goal: FloatArray, until_contact: bool, description: str) -> CommandHandle[GuardedTargets]:
         guarded = self.guard.guard_targets(goal)
-        reason = f"e-stop: {self.estop.reason}" if self.estop.engaged else bus_fault([self.bus])
+        reason = self.estop.refusal() or bus_fault([self.bus])
         if reason is not None:
-            return refused(description, guarded, reason)
+            return CommandHandle.refused(description, guarded, reason)
         if self._handle is not None and not self._handle.done:
             self._handle.cancel("superseded by a new command")
         self._goal = guarded.targets_rad.copy()
         self._blocked[:] = False
         self._until_contact = until_contact
+        self._settle_s = 0.0
         if until_contact:
             self.pulled = False
         self._moving = True
@@ -137,7 +148,7 @@ class RealHand(Hand):
 
     # --- the control tick ------------------------------------------------------------------------------------------
     def update(self, now_s: float, dt_s: float) -> None:
-        reason = f"e-stop: {self.estop.reason}" if self.estop.engaged else bus_fault([self.bus])
+        reason = self.estop.refusal() or bus_fault([self.bus])
         if reason is not None:
             if self._moving:
                 self._halt(reason)
@@ -155,18 +166,22 @@ class RealHand(Hand):
         self.setpoint = np.where(self._blocked, self.setpoint, self.setpoint + delta)
         for servo, value in zip(self.servos, self.setpoint, strict=True):
             servo.goal_rad = float(value)
-        self._progress()
+        self._progress(dt_s)
 
-    def _progress(self) -> None:
+    def _progress(self, dt_s: float) -> None:
         handle = self._handle
         if handle is None or handle.done:
             return
         arrived = np.abs(self._goal - self.setpoint) < 1e-9
         free = ~self._blocked
         if np.all(arrived | self._blocked):
-            lagging = np.abs(self.read() - self.setpoint) > self.control.arrival_tolerance_rad
-            if np.any(lagging & free):
-                return  # the setpoint is there; the fingers still follow
+            lag = np.abs(self.read() - self.setpoint)
+            lagging = (lag > self.control.arrival_tolerance_rad) & free
+            if np.any(lagging):  # the setpoint is there; the fingers still follow, for a while
+                self._settle_s += dt_s
+                if self._settle_s > self.control.finger_settle_timeout_s + 1e-9:
+                    self._unsettled(lag, lagging)
+                return
             self._moving = False
             if self._until_contact and int(np.sum(self._blocked)) >= self.config.min_gripping_fingers:
                 self._holding = True
@@ -180,6 +195,16 @@ class RealHand(Hand):
         span = float(np.max(np.abs(handle.sent.targets_rad - OPEN_RAD))) or 1.0
         left = float(np.max(np.abs(self._goal - self.setpoint)[free])) if np.any(free) else 0.0
         handle.set_progress(1.0 - left / span)
+
+    def _unsettled(self, lag: FloatArray, lagging: npt.NDArray[np.bool_]) -> None:
+        """Fail the command naming the finger that lags most and what its servo says, and stop the hand."""
+        worst = int(np.argmax(np.where(lagging, lag, -1.0)))
+        why = self.bus.diagnose(self.servos[worst])
+        self.setpoint = self.read()  # hold where the fingers are: a jammed finger is not pushed on
+        self._halt(
+            f"{self.side} hand: {HAND_DOF_NAMES[worst]} is {lag[worst]:.2f} rad short of its setpoint "
+            f"{self.control.finger_settle_timeout_s:g} s after it arrived: {why}"
+        )
 
     def _watch_grip(self, currents: FloatArray) -> None:
         if self.pulled or self._grip_positions is None or self._grip_currents is None:

@@ -2,14 +2,15 @@
 
 The setpoint moves toward the goal no faster than the commanded speed (joints scaled to arrive together), or
 follows a trajectory's samples; each tick it becomes the servos' goal positions, while the profile velocity set at
-connect keeps the servos themselves under the part's speed cap. Every tick the motion first checks the part's buses:
-a bus error stops the part where it is and fails the running command with the error's message; so does the e-stop,
-and a setpoint that would enter the workspace fence.
+connect keeps the servos themselves under the part's speed cap. A command whose joint-space path would enter the
+workspace fence is refused when it is given (the simulator's check, the same words); every tick the motion then
+checks the part's buses: a bus error stops the part where it is and fails the running command with the error's
+message; so does the e-stop, and a setpoint that would enter the fence.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import TypeVar
 
 import numpy as np
@@ -20,11 +21,10 @@ from nicol.hardware.interfaces import ArmMove
 from nicol.hardware.real.config import ControlConfig
 from nicol.hardware.real.servo_bus import JointServo, ServoBus
 from nicol.hardware.safety import JointGuard, JointTrajectory
-from nicol.hardware.workspace import EStop
+from nicol.hardware.workspace import EStop, WorkspaceFence
 
 FloatArray = npt.NDArray[np.float64]
 SentT = TypeVar("SentT")
-FenceCheck = Callable[[FloatArray, FloatArray], str | None]  # (from, to) -> why `to` is refused, or None
 
 
 def bus_fault(buses: Sequence[ServoBus]) -> str | None:
@@ -37,13 +37,6 @@ def bus_fault(buses: Sequence[ServoBus]) -> str | None:
     return None
 
 
-def refused(description: str, sent: SentT, reason: str) -> CommandHandle[SentT]:
-    """A command that never started: its handle has already failed with the reason."""
-    handle: CommandHandle[SentT] = CommandHandle(description, sent)
-    handle.fail(reason)
-    return handle
-
-
 class ServoMotion:
     """The joints of one part (an arm, the head): goals, trajectories, stop, and the per-tick update."""
 
@@ -54,7 +47,7 @@ class ServoMotion:
         buses: Sequence[ServoBus],
         control: ControlConfig,
         estop: EStop,
-        fence: FenceCheck | None = None,
+        fence: WorkspaceFence | None = None,
     ) -> None:
         self.guard = guard
         self.servos = list(servos)
@@ -79,9 +72,7 @@ class ServoMotion:
         return np.array([servo.current_ma for servo in self.servos])
 
     def _blocked(self) -> str | None:
-        if self.estop.engaged:
-            return f"e-stop: {self.estop.reason}"
-        return bus_fault(self.buses)
+        return self.estop.refusal() or bus_fault(self.buses)
 
     def _replace(self, handle: CommandHandle[ArmMove] | CommandHandle[JointTrajectory]) -> None:
         if self._handle is not None and not self._handle.done:
@@ -95,9 +86,9 @@ class ServoMotion:
         speed = self.guard.guard_speed(speed_rad_s)
         description = f"{self.guard.part} move"
         sent = ArmMove(guarded, speed)
-        reason = self._blocked() or self._fence_reason(guarded.targets_rad)
+        reason = self._blocked() or self._fence_reason([guarded.targets_rad])
         if reason is not None:
-            return refused(description, sent, reason)
+            return CommandHandle.refused(description, sent, reason)
         handle: CommandHandle[ArmMove] = CommandHandle(description, sent, on_cancel=self.hold)
         self._replace(handle)
         self._trajectory = None
@@ -109,14 +100,9 @@ class ServoMotion:
     def follow(self, trajectory: JointTrajectory) -> CommandHandle[JointTrajectory]:
         sent = self.guard.guard_trajectory(trajectory, self.setpoint)
         description = f"{self.guard.part} trajectory"
-        reason = self._blocked()
-        if reason is None:
-            for row in sent.positions_rad:
-                reason = self._fence_reason(row)
-                if reason is not None:
-                    break
+        reason = self._blocked() or self._fence_reason(list(sent.positions_rad))
         if reason is not None:
-            return refused(description, sent, reason)
+            return CommandHandle.refused(description, sent, reason)
         handle: CommandHandle[JointTrajectory] = CommandHandle(description, sent, on_cancel=self.hold)
         self._replace(handle)
         self._trajectory = sent
@@ -126,10 +112,14 @@ class ServoMotion:
         self._goal = sent.positions_rad[-1].copy()
         return handle
 
-    def _fence_reason(self, target_rad: FloatArray) -> str | None:
+    def _fence_reason(self, waypoints: list[FloatArray]) -> str | None:
+        """Why the path from the setpoint through the waypoints is refused by the workspace fence, or None."""
         if self.fence is None:
             return None
-        return self.fence(self.positions(), target_rad)
+        reason = self.fence.path_refusal(self.setpoint, waypoints)
+        if reason is not None:
+            self.guard.report(f"refused: {reason}")
+        return reason
 
     def hold(self, *, at_measured: bool = False) -> None:
         """Freeze the setpoint (written on the next tick).
@@ -180,8 +170,9 @@ class ServoMotion:
             step = self._speed_rad_s * dt_s
             following = self._goal.copy() if largest <= step else previous + remaining * (step / largest)
         if self.fence is not None:
-            violation = self.fence(previous, following)
+            violation = self.fence.step_refusal(previous, following)
             if violation is not None:
+                self.guard.report(f"stopped: {violation}")
                 self.halt(violation)
                 return
         self.setpoint = np.clip(following, self.guard.lower_rad, self.guard.upper_rad)

@@ -89,4 +89,6 @@ workspace:
 control:
   period_s: 0.02  # [s] one sync write + sync read per bus
   arrival_tolerance_rad: 0.02
-  settle_timeout_s: 2.0
+  settle_timeout_s: 2.0  # [s] a joint may lag this long after its setpoint arrived
+  finger_settle_timeout_s: 1.0  # [s] a finger may lag this long after its setpoint arrived
+  overrun_limit_s: 0.5  # [s] a bus whose reads overrun the control period this long in a row faults

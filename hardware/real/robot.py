@@ -2,10 +2,13 @@
 
 The control loop is driven by the robot's clock: each `clock.advance(period)` lets the period pass (on the real
 robot: waits for the next deadline; on the emulated bus: moves the emulator's time) and then runs one control tick
-per control period: read every bus (one Sync Read per layout), poll the e-stop, let each part compute its setpoints
-(limits, speed caps and the workspace fence apply there), write every bus (one Sync Write per goal register).
-A bus error never escapes the tick: it stops the parts on that bus and fails their running commands with the
-error's message. `disconnect()` (also via `with`, also on Ctrl-C) holds every servo where it is and closes the ports.
+per control period: read every bus (one Sync Read per layout), act on the e-stop (`Robot.enforce_estop`: a button
+or a trigger from another thread), let each part compute its setpoints (limits, speed caps and the workspace fence
+apply there), write every bus (one Sync Write per goal register).
+A bus error never escapes the tick: the bus is marked faulted (`bus_fault`), the parts on it stop and fail their
+running commands with the error's message and refuse new ones until a probe finds the bus answering again; a dead
+bus is probed sparingly, so it does not slow the others (`ServoBus.tick_read`). `disconnect()` (also via `with`,
+also on Ctrl-C, even one landing inside a bus transfer) sends every servo a hold goal and closes the ports.
 """
 
 from __future__ import annotations
@@ -24,7 +27,6 @@ from nicol.hardware.model.parts import SIDES, Side
 from nicol.hardware.real.arm import RealArm, RealHead
 from nicol.hardware.real.camera import OpenCvCamera
 from nicol.hardware.real.config import JointConfig, RobotConfig, validate_robot_config
-from nicol.hardware.real.dynamixel_bus import BusError
 from nicol.hardware.real.face_board import FaceBoard, FaceBoardError
 from nicol.hardware.real.hand import RealHand
 from nicol.hardware.real.servo_bus import JointServo, ServoBus
@@ -136,9 +138,9 @@ class RealRobot(Robot):
         self._cameras_given = cameras
         self.time_source: TimeSource = time_source or WallTime()
         self.estop = estop or EStop()
+        self.speaker.estop = self.estop
         self.buses: dict[str, ServoBus] = {}
         self._connected = False
-        self._estop_handled = False
         self.ticks = 0
         self.clock = ControlClock(self.time_source, self.control_tick, config.control.period_s)
 
@@ -148,6 +150,15 @@ class RealRobot(Robot):
 
     def _event(self, kind: str, subject: str, detail: str = "") -> None:
         self.publish(RobotEvent(self.clock.now_s(), kind, subject, detail))
+
+    def _bus_events(self, bus_name: str) -> Callable[[str, str], None]:
+        def publish(kind: str, detail: str) -> None:
+            self._event(kind, self.config.buses[bus_name].port, detail)
+
+        return publish
+
+    def _clipped(self, part: str, detail: str) -> None:
+        self._event("clipped", part, detail)
 
     def _servos_by_bus(self) -> dict[str, list[JointServo]]:
         grouped: dict[str, list[JointServo]] = {}
@@ -166,7 +177,18 @@ class RealRobot(Robot):
         config = self.config
         caps = config.speed_caps
         grouped = self._servos_by_bus()
-        self.buses = {name: ServoBus(name, config.buses[name], servos) for name, servos in grouped.items()}
+        control = config.control
+        self.buses = {
+            name: ServoBus(
+                name,
+                config.buses[name],
+                servos,
+                control_period_s=control.period_s,
+                overrun_limit_s=control.overrun_limit_s,
+                events=self._bus_events(name),
+            )
+            for name, servos in grouped.items()
+        }
         speed_caps = {joint.name: caps.arm_speed_rad_s for _, joint in config.all_joints()}
         speed_caps.update({dof.name: caps.hand_speed_rad_s for side in SIDES for dof in config.hands[side].dofs})
         speed_caps.update({joint.name: caps.head_speed_rad_s for joint in config.head.joints})
@@ -187,6 +209,7 @@ class RealRobot(Robot):
             if opened_board:
                 self.face_board.disconnect()
             raise
+        self.estop.release()  # a new session: a button still pressed latches it again at the first tick
         self._connected = True
 
     def _open_cameras(self) -> dict[str, Camera]:
@@ -221,6 +244,7 @@ class RealRobot(Robot):
                 control=config.control,
                 workspace=config.workspace,
                 estop=self.estop,
+                on_clip=self._clipped,
             )
             hand_config = config.hands[side]
             self.real_hands[side] = RealHand(
@@ -232,6 +256,7 @@ class RealRobot(Robot):
                 control=config.control,
                 estop=self.estop,
                 events=self._event,
+                on_clip=self._clipped,
             )
         self.real_head = RealHead(
             servos_for(config.head.joints),
@@ -239,10 +264,14 @@ class RealRobot(Robot):
             speed_cap_rad_s=caps.head_speed_rad_s,
             control=config.control,
             estop=self.estop,
+            on_clip=self._clipped,
         )
         self.arms: dict[Side, Arm] = dict(self.real_arms)
         self.hands: dict[Side, Hand] = dict(self.real_hands)
         self.head = self.real_head
+
+    def _parts(self) -> list[RealArm | RealHand | RealHead]:
+        return [*self.real_arms.values(), *self.real_hands.values(), self.real_head]
 
     def control_tick(self, now_s: float, dt_s: float) -> None:
         """One control period: read all buses, e-stop, part updates, write all buses."""
@@ -250,55 +279,34 @@ class RealRobot(Robot):
             return
         self.ticks += 1
         for bus in self.buses.values():
-            self._bus_call(bus, bus.read_state, reading=True)
-        reason = self.estop.poll()
-        if reason is not None and not self._estop_handled:
-            self._estop_handled = True
-            self._event("estop", "robot", reason)
-            self.speaker.stop()
-        elif reason is None:
-            self._estop_handled = False
-        parts: list[RealArm | RealHand | RealHead] = [*self.real_arms.values(), *self.real_hands.values()]
-        parts.append(self.real_head)
+            bus.tick_read(now_s)
+        self.enforce_estop()
+        parts = self._parts()
         for part in parts:
             part.update(now_s, dt_s)
         newly_failed = False
-        for bus in self.buses.values():  # a bus with a device error still takes the hold goals
-            healthy = bus.fault is None
-            if not self._bus_call(bus, bus.write_goals, reading=False) and healthy:
+        for bus in self.buses.values():
+            if not bus.tick_write(now_s):
                 newly_failed = True
         if newly_failed:  # stop the parts on the failed bus at once, and hold them on the buses still working
             for part in parts:
                 part.update(now_s, 0.0)
             for bus in self.buses.values():
                 if bus.fault is None:
-                    self._bus_call(bus, bus.write_goals, reading=False)
+                    bus.tick_write(now_s)
         for ticker in self._tickers:
             ticker(now_s)
 
-    def _bus_call(self, bus: ServoBus, call: Callable[[], object], *, reading: bool) -> bool:
-        try:
-            call()
-        except BusError as error:
-            if bus.fault != str(error):
-                log.error("bus %s: %s", bus.name, error)
-                self._event("bus_error", bus.port, str(error))
-            bus.fault, bus.fault_error = str(error), error
-            return False
-        if reading and bus.fault is not None:
-            self._event("bus_recovered", bus.port, bus.fault)
-            bus.fault = bus.fault_error = None
-        return True
-
-    def stop_all(self) -> None:
-        """Every part holds where it is and speech stops (the e-stop latches too: see `estop`)."""
+    def halt_all(self, reason: str) -> None:
+        """Every part holds where it is, its running command failing with `reason`, and speech stops."""
         if not self._connected:
+            self.speaker.stop()
             return
         for arm in self.real_arms.values():
-            arm.stop()
+            arm.motion.halt(reason)
         for hand in self.real_hands.values():
-            hand.stop()
-        self.real_head.stop()
+            hand.halt(reason)
+        self.real_head.motion.halt(reason)
         self.speaker.stop()
 
     def disconnect(self) -> None:
@@ -307,7 +315,12 @@ class RealRobot(Robot):
             return
         try:
             try:
-                self.stop_all()
+                for arm in self.real_arms.values():
+                    arm.stop()
+                for hand in self.real_hands.values():
+                    hand.stop()
+                self.real_head.stop()
+                self.speaker.stop()
             finally:
                 self._connected = False
                 for bus in self.buses.values():

@@ -3,20 +3,33 @@
 A `ServoBus` owns a `DynamixelBus` and the joints on it. Parts (arms, hands, head) set goals in joint radians on
 their `JointServo`s; each tick the bus sends every changed goal in one Sync Write per goal register and reads every
 servo's position and current in one Sync Read per state layout. Joint radians become motor ticks here, with each
-joint's offset and direction, so nothing above this layer sees a tick.
+joint's offset and direction, so nothing above this layer sees a tick; a goal tick is rounded toward the inside of
+the joint's limits, never past them.
+
+Health (`tick_read` / `tick_write`, once per control tick): a transfer error marks the bus faulted (`fault` holds the
+reason, its parts stop and refuse commands). A faulted bus is not re-read with full retries every tick: it is
+probed with a single attempt, one tick later, then at doubling intervals up to `FAULT_PROBE_MAX_INTERVAL_S`, so a
+dead bus costs the other buses' control period almost nothing, and it recovers on the first clean probe. A bus
+whose reads overrun the control period for `overrun_limit_s` in a row (a servo answering late) is faulted too.
+Every outcome goes to `events(kind, detail)`: `bus_error` (rate-limited to one per `BUS_ERROR_EVENT_INTERVAL_S`
+per bus, the rest counted), `bus_fault`, `bus_recovered`.
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable, Sequence
+import time
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 from nicol.hardware.real.config import BusConfig, JointConfig
-from nicol.hardware.real.control_tables import ControlTable, Register
+from nicol.hardware.real.control_tables import ControlTable, Register, describe_hardware_error
 from nicol.hardware.real.dynamixel_bus import BusError, DeviceError, DynamixelBus, ServoLabel
 
 log = logging.getLogger("nicol.dynamixel")
+FAULT_PROBE_MAX_INTERVAL_S = 1.0  # a faulted bus is probed at least this often [s of robot time]
+BUS_ERROR_EVENT_INTERVAL_S = 1.0  # at most one bus_error event per bus in this long [s of robot time]
+BusEvents = Callable[[str, str], None]  # (kind, detail): the robot publishes them with the bus's port
 
 
 class JointServo:
@@ -30,11 +43,24 @@ class JointServo:
         self.position_rad = 0.0
         self.current_ma = 0.0
         self.goal_rad: float | None = None  # None: no goal set yet (nothing is written)
+        self.joint_limits_rad: tuple[float, float] | None = None  # the part's limits (its guard's), when known
         self._written_tick: int | None = None
 
     # joint <-> motor: motor_rad = direction * joint_rad + offset_rad
     def goal_tick(self, joint_rad: float) -> int:
-        return self.table.ticks_from_rad(self.config.direction * joint_rad + self.config.offset_rad)
+        """The motor tick nearest the joint angle that is within the joint's limits (rounding never crosses them)."""
+        tick = self.table.ticks_from_rad(self.config.direction * joint_rad + self.config.offset_rad)
+        if self.joint_limits_rad is None:
+            return tick
+        lower, upper = self.joint_limits_rad
+        inward = 0
+        if self.joint_rad_from_tick(tick) > upper:
+            inward = -self.config.direction
+        elif self.joint_rad_from_tick(tick) < lower:
+            inward = self.config.direction
+        if inward and self.table.min_tick <= tick + inward <= self.table.max_tick:
+            tick += inward
+        return tick
 
     def joint_rad_from_tick(self, tick: int) -> float:
         return (self.table.rad_from_ticks(tick) - self.config.offset_rad) * self.config.direction
@@ -55,9 +81,19 @@ class _StateLayout:
 
 
 class ServoBus:
-    """Every servo on one serial port; `fault` holds the last tick's error on it (None while healthy)."""
+    """Every servo on one serial port; `fault` says why the bus is faulted (None while healthy)."""
 
-    def __init__(self, name: str, config: BusConfig, servos: Iterable[JointServo]) -> None:
+    def __init__(
+        self,
+        name: str,
+        config: BusConfig,
+        servos: Iterable[JointServo],
+        *,
+        control_period_s: float = 0.02,
+        overrun_limit_s: float = 0.5,
+        events: BusEvents | None = None,
+        wall_clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.name = name
         self.config = config
         self.servos = list(servos)
@@ -72,6 +108,17 @@ class ServoBus:
         self.fault: str | None = None
         self.fault_error: BusError | None = None
         self.connected = False
+        self.control_period_s = control_period_s
+        self.overrun_limit_s = overrun_limit_s
+        self.events = events
+        self.wall_clock = wall_clock
+        self.last_read_s = 0.0  # how long the last read took [s, wall]
+        self.probes = 0  # single-attempt reads of the faulted bus since it faulted
+        self._probe_at_s = 0.0
+        self._probe_interval_s = 0.0
+        self._overrun_since_s: float | None = None
+        self._last_error_event_s: float | None = None
+        self._errors_unreported = 0
         self._state_layouts = self._layouts()
 
     @property
@@ -114,10 +161,11 @@ class ServoBus:
         servo.goal_rad = servo.position_rad
         bus.write(dxl_id, table.register("torque_enable"), 1)
 
-    def read_state(self) -> None:
+    def read_state(self, *, retries: int | None = None) -> None:
         """One Sync Read per state layout: every servo's present position [rad] and current [mA]."""
         for layout, servos in self._state_layouts:
-            replies = self.bus.sync_read(layout.start, layout.length, [servo.dxl_id for servo in servos])
+            ids = [servo.dxl_id for servo in servos]
+            replies = self.bus.sync_read(layout.start, layout.length, ids, retries=retries)
             for servo in servos:
                 data = replies[servo.dxl_id]
                 position = layout.position.decode(data[layout.position.address - layout.start :])
@@ -143,6 +191,112 @@ class ServoBus:
             servo._written_tick = tick
         return len(changed)
 
+    # --- health, once per control tick ---------------------------------------------------------------------------
+    def tick_read(self, now_s: float) -> None:
+        """Read the state (healthy), or probe the faulted bus once when a probe is due."""
+        if self.fault is not None and now_s + 1e-9 < self._probe_at_s:
+            return
+        probing = self.fault is not None
+        started_s = self.wall_clock()
+        try:
+            self.read_state(retries=0 if probing else None)
+        except BusError as error:
+            self.last_read_s = self.wall_clock() - started_s
+            self._failed(now_s, error)
+            return
+        self.last_read_s = took_s = self.wall_clock() - started_s
+        if probing:
+            if took_s <= self.config.reply_timeout_s:
+                self._recovered(now_s)
+            else:
+                self._failed(now_s, None, f"{self._slowest_reply()}: the probe took {took_s:.3f} s")
+            return
+        self._watch_overrun(now_s, took_s)
+
+    def tick_write(self, now_s: float) -> bool:
+        """Send the changed goals (a faulted bus too: a Sync Write needs no reply, so servos that still listen get
+        their hold goals); False when this write faulted a healthy bus."""
+        healthy = self.fault is None
+        try:
+            self.write_goals()
+        except BusError as error:
+            self._failed(now_s, error)
+            return not healthy
+        return True
+
+    def _watch_overrun(self, now_s: float, took_s: float) -> None:
+        if took_s <= self.control_period_s:
+            self._overrun_since_s = None
+            return
+        if self._overrun_since_s is None:
+            self._overrun_since_s = now_s
+        if now_s - self._overrun_since_s + self.control_period_s >= self.overrun_limit_s - 1e-9:
+            self._failed(
+                now_s,
+                None,
+                f"{self._slowest_reply()}: replies arrive late, the bus's reads took up to {took_s:.3f} s, over the "
+                f"{self.control_period_s:g} s control period for {self.overrun_limit_s:g} s",
+            )
+
+    def _slowest_reply(self) -> str:
+        waits = self.bus.reply_waits_s
+        if not waits:
+            return f"bus {self.port}"
+        dxl_id = max(waits, key=lambda key: waits[key])
+        joint = next((servo.name for servo in self.servos if servo.dxl_id == dxl_id), None)
+        return f"{joint} (ID {dxl_id} on {self.port})" if joint else f"ID {dxl_id} on {self.port}"
+
+    def _failed(self, now_s: float, error: BusError | None, message: str | None = None) -> None:
+        """A transfer failed (or overran): report it, mark the bus faulted, schedule the next probe."""
+        reason = str(error) if error is not None else str(message)
+        self._report_error(now_s, reason)
+        self._overrun_since_s = None
+        if self.fault is None:
+            log.error("bus %s: %s", self.name, reason)
+            self.fault, self.fault_error = reason, error
+            self.probes = 0
+            self._probe_interval_s = 0.0
+            if self.events is not None:
+                self.events("bus_fault", f"bus {self.name} faulted: {reason}")
+        else:
+            self.probes += 1
+        self._probe_interval_s = min(
+            FAULT_PROBE_MAX_INTERVAL_S, max(self.control_period_s, 2.0 * self._probe_interval_s)
+        )
+        self._probe_at_s = now_s + self._probe_interval_s
+
+    def _report_error(self, now_s: float, reason: str) -> None:
+        last = self._last_error_event_s
+        if last is not None and now_s - last < BUS_ERROR_EVENT_INTERVAL_S - 1e-9:
+            self._errors_unreported += 1
+            return
+        more = f" ({self._errors_unreported} more since the last report)" if self._errors_unreported else ""
+        self._last_error_event_s = now_s
+        self._errors_unreported = 0
+        if self.events is not None:
+            self.events("bus_error", f"bus {self.name}: {reason}{more}")
+
+    def _recovered(self, now_s: float) -> None:
+        log.warning("bus %s answers again after: %s", self.name, self.fault)
+        if self.events is not None:
+            self.events("bus_recovered", f"bus {self.name}: {self.fault}")
+        self.fault = self.fault_error = None
+        self._probe_interval_s = 0.0
+
+    def diagnose(self, servo: JointServo) -> str:
+        """What a servo that does not follow its goal says about itself: its hardware error, or its torque off."""
+        table, dxl_id = servo.table, servo.dxl_id
+        try:
+            if table.has("hardware_error_status"):
+                status = self.bus.read(dxl_id, table.register("hardware_error_status"), retries=0, check_alert=False)
+                if status:
+                    return f"it reports {describe_hardware_error(status)}"
+            if not self.bus.read(dxl_id, table.register("torque_enable"), retries=0, check_alert=False):
+                return "its torque is off: the actuator shut itself down (overload or overheating)"
+        except BusError as error:
+            return f"it could not be asked why: {error}"
+        return "it reports no error (blocked?)"
+
     def hold(self, servos: Sequence[JointServo] | None = None) -> None:
         """Goals at the latest measured positions (sent on the next write)."""
         for servo in servos if servos is not None else self.servos:
@@ -155,19 +309,32 @@ class ServoBus:
             return
         try:
             if self.connected:
-                try:
-                    self.read_state()
-                    self.hold()
-                    self.write_goals()
-                    self.read_state()  # a Sync Write has no reply: a round trip shows the holds have arrived
-                    if torque_off:
-                        for servo in self.servos:
-                            self.bus.write(servo.dxl_id, servo.table.register("torque_enable"), 0)
-                except BusError as error:
-                    log.warning("bus %s: could not leave the servos holding: %s", self.port, error)
+                self._leave_holding(torque_off=torque_off)
         finally:
             self.bus.close()
             self.connected = False
+
+    def _leave_holding(self, *, torque_off: bool) -> None:
+        """Hold goals for every servo, sent whatever else fails: where each was read now, else where it was last
+        read (a dead servo must not cost the others their holds)."""
+        try:
+            self.read_state(retries=0 if self.fault is not None else None)
+        except BusError as error:
+            log.warning("bus %s: holding where the servos were last read: %s", self.port, error)
+        self.hold()
+        for servo in self.servos:
+            servo._written_tick = None  # resend every hold: an interrupted tick may have left goals unsent
+        try:
+            self.write_goals()
+            self.read_state(retries=0)  # a Sync Write has no reply: a round trip shows the holds have arrived
+        except BusError as error:
+            log.warning("bus %s: the hold goals may not all have arrived: %s", self.port, error)
+        if torque_off:
+            for servo in self.servos:
+                try:
+                    self.bus.write(servo.dxl_id, servo.table.register("torque_enable"), 0)
+                except BusError as error:
+                    log.warning("bus %s: torque of %s left on: %s", self.port, servo.name, error)
 
     def _layouts(self) -> list[tuple[_StateLayout, list[JointServo]]]:
         grouped: dict[_StateLayout, list[JointServo]] = {}

@@ -79,6 +79,9 @@ class RealSpeaker(Speaker):
     def say(self, text: str) -> CommandHandle[Utterance]:
         if not text.strip():
             raise CommandError("say needs some text")
+        refused = self.refusal(text)
+        if refused is not None:
+            return refused
         self.stop()
         with self._lock:
             self._count += 1

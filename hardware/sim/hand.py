@@ -32,10 +32,11 @@ import pybullet
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import Hand
 from nicol.hardware.model.parts import HAND_DOF_NAMES, Side, hand_dof_joints, side_prefix
-from nicol.hardware.safety import GuardedTargets, JointGuard, close_targets, target_vector
+from nicol.hardware.safety import ClipReport, GuardedTargets, JointGuard, close_targets, target_vector
 from nicol.hardware.sim.bodies import Transform
 from nicol.hardware.sim.config import GraspConfig
 from nicol.hardware.sim.world import SimWorld
+from nicol.hardware.workspace import EStop
 
 FloatArray = npt.NDArray[np.float64]
 OPEN_RAD = -math.pi
@@ -51,13 +52,23 @@ _DOF_OF_FINGER = {"thumb": (0, 1), "index": (2,), "middle": (3,), "ring": (4,), 
 
 
 class SimHand(Hand):
-    def __init__(self, world: SimWorld, side: Side, speed_cap_rad_s: float, grasp: GraspConfig) -> None:
+    def __init__(
+        self,
+        world: SimWorld,
+        side: Side,
+        speed_cap_rad_s: float,
+        grasp: GraspConfig,
+        *,
+        estop: EStop | None = None,
+        on_clip: ClipReport | None = None,
+    ) -> None:
         self.world = world
         self.side = side
         self.dof_names = HAND_DOF_NAMES
         self.grasp_config = grasp
+        self.estop = estop or EStop()
         self.guard = JointGuard(
-            f"{side} hand", list(HAND_DOF_NAMES), np.full(5, OPEN_RAD), np.full(5, CLOSED_RAD), speed_cap_rad_s
+            f"{side} hand", list(HAND_DOF_NAMES), np.full(5, OPEN_RAD), np.full(5, CLOSED_RAD), speed_cap_rad_s, on_clip
         )
         prefix = side_prefix(side)
         self.body = world.bodies.hands[side]
@@ -102,6 +113,8 @@ class SimHand(Hand):
         )
 
     def open(self) -> CommandHandle[GuardedTargets]:
+        if self.estop.engaged:  # an e-stopped hand keeps its grip: nothing is dropped
+            return self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
         self.release()
         return self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
 
@@ -126,8 +139,17 @@ class SimHand(Hand):
         self.pulled = False
         self._pull_steps = 0
 
+    def halt(self, reason: str) -> None:
+        """Stop where the fingers are (a grip holds on); the running command fails with the reason (the e-stop)."""
+        if self._handle is not None and not self._handle.done:
+            self._handle.fail(reason)
+        self._hold()
+
     def _command(self, goal: FloatArray, until_contact: bool, description: str) -> CommandHandle[GuardedTargets]:
         guarded = self.guard.guard_targets(goal)
+        refusal = self.estop.refusal()
+        if refusal is not None:
+            return CommandHandle.refused(description, guarded, refusal)
         if self._handle is not None and not self._handle.done:
             self._handle.cancel("superseded by a new command")
         self._goal = guarded.targets_rad.copy()

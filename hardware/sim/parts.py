@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -28,12 +29,13 @@ from nicol.hardware.interfaces import (
 from nicol.hardware.model.geometry import FACE_DISPLAY_SIZE_M
 from nicol.hardware.model.parts import FACE_DISPLAY_LINK, HEAD_JOINTS, Side, arm_joint_names
 from nicol.hardware.model.urdf import cached_text_file
-from nicol.hardware.safety import JointGuard, JointTrajectory
+from nicol.hardware.safety import ClipReport, JointGuard, JointTrajectory
 from nicol.hardware.sim.bodies import matrix_to_quaternion
 from nicol.hardware.sim.config import CameraConfig
 from nicol.hardware.sim.person import SimPerson
 from nicol.hardware.sim.servo import JointServo
 from nicol.hardware.sim.world import SimWorld
+from nicol.hardware.workspace import EStop, WorkspaceConfig, WorkspaceFence
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -43,11 +45,12 @@ HEAD_MAX_FORCE_NM = (8.0, 8.0)
 
 
 class SimClock(Clock):
-    """The physics clock: advancing it steps the world."""
+    """The physics clock: advancing it steps the world (after `before_advance`: the robot acts on its e-stop)."""
 
-    def __init__(self, world: SimWorld) -> None:
+    def __init__(self, world: SimWorld, before_advance: Callable[[], None] | None = None) -> None:
         self.world = world
         self._target_s = world.time_s
+        self._before_advance = before_advance
 
     def now_s(self) -> float:
         return self.world.time_s
@@ -55,17 +58,33 @@ class SimClock(Clock):
     def advance(self, period_s: float) -> None:
         if period_s < 0:
             raise CommandError(f"the clock cannot go back: period {period_s} s")
+        if self._before_advance is not None:
+            self._before_advance()
         self._target_s += period_s
         self.world.step_until(self._target_s)
 
 
 class SimArm(Arm):
-    def __init__(self, world: SimWorld, side: Side, speed_cap_rad_s: float) -> None:
+    """An arm under the real driver's safety: the same limits, speed cap, workspace fence and e-stop."""
+
+    def __init__(
+        self,
+        world: SimWorld,
+        side: Side,
+        speed_cap_rad_s: float,
+        *,
+        estop: EStop | None = None,
+        workspace: WorkspaceConfig | None = None,
+        on_clip: ClipReport | None = None,
+    ) -> None:
         self.side = side
         self.joint_names = arm_joint_names(side)
         lower, upper = world.kinematics.limits(self.joint_names)
-        self.guard = JointGuard(f"{side} arm", self.joint_names, lower, upper, speed_cap_rad_s)
-        self.servo = JointServo(world, self.guard, ARM_MAX_FORCE_NM, position_gain=0.3)
+        self.guard = JointGuard(f"{side} arm", self.joint_names, lower, upper, speed_cap_rad_s, on_clip)
+        self.fence = WorkspaceFence.from_config(side, workspace or WorkspaceConfig())
+        self.servo = JointServo(
+            world, self.guard, ARM_MAX_FORCE_NM, position_gain=0.3, estop=estop, fence=self.fence.path_refusal
+        )
 
     def read_positions(self) -> FloatArray:
         return self.servo.read()
@@ -88,11 +107,18 @@ class SimArm(Arm):
 
 
 class SimHead(Head):
-    def __init__(self, world: SimWorld, speed_cap_rad_s: float) -> None:
+    def __init__(
+        self,
+        world: SimWorld,
+        speed_cap_rad_s: float,
+        *,
+        estop: EStop | None = None,
+        on_clip: ClipReport | None = None,
+    ) -> None:
         self.joint_names = HEAD_JOINTS
         lower, upper = world.kinematics.limits(list(HEAD_JOINTS))
-        self.guard = JointGuard("head", list(HEAD_JOINTS), lower, upper, speed_cap_rad_s)
-        self.servo = JointServo(world, self.guard, HEAD_MAX_FORCE_NM, position_gain=0.3)
+        self.guard = JointGuard("head", list(HEAD_JOINTS), lower, upper, speed_cap_rad_s, on_clip)
+        self.servo = JointServo(world, self.guard, HEAD_MAX_FORCE_NM, position_gain=0.3, estop=estop)
 
     def read(self) -> FloatArray:
         return self.servo.read()

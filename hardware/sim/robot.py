@@ -1,11 +1,16 @@
-"""NICOL on the simulator: every part over one `SimWorld`, built from a `SimConfig`."""
+"""NICOL on the simulator: every part over one `SimWorld`, built from a `SimConfig`.
+
+The safety is the real robot's: the same joint limits and speed caps, the same workspace fence over the sim's table
+(`WorkspaceFence`, the same words), changes published as `clipped` events, and the same latching e-stop
+(`Robot.stop_all`), acted on before every period the clock advances.
+"""
 
 from __future__ import annotations
 
 from nicol.hardware.errors import SimulationError
 from nicol.hardware.interfaces import Arm, Camera, Hand, Robot, RobotEvent
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, FACE_DISPLAY_LINK, SIDES, TABLE_CAMERA_FRAME, Side
-from nicol.hardware.sim.config import SimConfig
+from nicol.hardware.sim.config import TABLE_TOP_Z_M, SimConfig
 from nicol.hardware.sim.hand import SimHand
 from nicol.hardware.sim.parts import (
     OVERVIEW_EYE_M,
@@ -20,6 +25,7 @@ from nicol.hardware.sim.parts import (
 from nicol.hardware.sim.person import SimPerson
 from nicol.hardware.sim.speaker import SimSpeaker
 from nicol.hardware.sim.world import SimWorld
+from nicol.hardware.workspace import WorkspaceConfig
 
 CAMERA_NAMES = ("left_eye", "right_eye", "table", "overview", "face")
 
@@ -46,14 +52,25 @@ class SimRobot(Robot):
         world = SimWorld(config)
         self._world = world
         world.on_event(lambda event: self.publish(RobotEvent(event.time_s, event.kind, event.subject, event.detail)))
-        caps = config.speed_caps
-        self.clock = SimClock(world)
-        self.arms: dict[Side, Arm] = {side: SimArm(world, side, caps.arm_speed_rad_s) for side in SIDES}
-        self.sim_hands = {side: SimHand(world, side, caps.hand_speed_rad_s, config.grasp) for side in SIDES}
+        caps, estop = config.speed_caps, self.estop
+        estop.release()  # a new session
+        workspace = WorkspaceConfig(table_top_z_m=TABLE_TOP_Z_M)
+        self.clock = SimClock(world, before_advance=self.enforce_estop)
+        self.sim_arms = {
+            side: SimArm(world, side, caps.arm_speed_rad_s, estop=estop, workspace=workspace, on_clip=self._clipped)
+            for side in SIDES
+        }
+        self.arms: dict[Side, Arm] = dict(self.sim_arms)
+        self.sim_hands = {
+            side: SimHand(world, side, caps.hand_speed_rad_s, config.grasp, estop=estop, on_clip=self._clipped)
+            for side in SIDES
+        }
         self.hands: dict[Side, Hand] = dict(self.sim_hands)
-        self.head = SimHead(world, caps.head_speed_rad_s)
+        self.sim_head = SimHead(world, caps.head_speed_rad_s, estop=estop, on_clip=self._clipped)
+        self.head = self.sim_head
         self.face = SimFace(world)
         self.speaker = SimSpeaker(world, config.speaker)
+        self.speaker.estop = estop
         self.person = SimPerson(world, config.person) if config.person.enabled else None
         self.human_sensor = SimHumanSensor(world, self.person)
         cameras = config.cameras
@@ -66,6 +83,18 @@ class SimRobot(Robot):
             ),
             "face": SimCamera(world, "face", cameras.face, facing=FACE_DISPLAY_LINK),
         }
+
+    def _clipped(self, part: str, detail: str) -> None:
+        self.publish(RobotEvent(self.world.time_s, "clipped", part, detail))
+
+    def halt_all(self, reason: str) -> None:
+        """Every arm, hand and the head hold where they are, their running commands failing with `reason`."""
+        for arm in self.sim_arms.values():
+            arm.servo.halt(reason)
+        for hand in self.sim_hands.values():
+            hand.halt(reason)
+        self.sim_head.servo.halt(reason)
+        self.speaker.stop()
 
     def camera(self, name: str) -> Camera:
         found = self.cameras.get(name)
@@ -81,7 +110,10 @@ class SimRobot(Robot):
         if self._world is None:
             return
         try:
-            self.stop_all()
+            for arm in self.sim_arms.values():
+                arm.stop()
+            self.head.stop()
+            self.speaker.stop()
         finally:
             self._world.close()
             self._world = None

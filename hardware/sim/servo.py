@@ -4,11 +4,13 @@ pybullet's position motors chase the setpoint; the setpoint itself never moves f
 for `gain * (target - position) / dt` of joint speed, so the target sent is kept within `speed * dt / gain` of
 where the joint is: after a lag (a push, a heavy load) the joint catches up at the cap, never faster. Moves arrive
 together (every joint scaled to the slowest one). A part at rest with its target sent costs no calls per step.
+The safety the real driver applies applies here too: while the e-stop is engaged every command is refused, and an
+arm command whose joint-space path would enter the workspace fence is refused with the real driver's words.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -18,8 +20,10 @@ from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import ArmMove
 from nicol.hardware.safety import JointGuard, JointTrajectory
 from nicol.hardware.sim.world import SimWorld
+from nicol.hardware.workspace import EStop
 
 FloatArray = npt.NDArray[np.float64]
+PathCheck = Callable[[FloatArray, list[FloatArray]], str | None]  # (start, waypoints) -> why refused, or None
 
 ARRIVAL_TOLERANCE_RAD = 0.01
 SETTLE_TIMEOUT_S = 1.5  # after the setpoint arrives, how long the joints may take to follow before the move fails
@@ -33,9 +37,20 @@ class JointServo:
     cost would exceed the arithmetic at eight joints.
     """
 
-    def __init__(self, world: SimWorld, guard: JointGuard, max_force_nm: Sequence[float], position_gain: float) -> None:
+    def __init__(
+        self,
+        world: SimWorld,
+        guard: JointGuard,
+        max_force_nm: Sequence[float],
+        position_gain: float,
+        *,
+        estop: EStop | None = None,
+        fence: PathCheck | None = None,
+    ) -> None:
         self.world = world
         self.guard = guard
+        self.estop = estop or EStop()
+        self.fence = fence
         refs = [world.bodies.joint(name) for name in guard.joint_names]
         self.body = refs[0].body
         self.indices = [ref.index for ref in refs]
@@ -80,12 +95,23 @@ class JointServo:
         self._goal = list(knots[-1]) if knots else list(self._setpoint)
         self._segment = 0
 
+    def _refusal(self, waypoints: list[FloatArray]) -> str | None:
+        """Why a command is refused now: the e-stop, or its path entering the workspace fence."""
+        reason = self.estop.refusal()
+        if reason is None and self.fence is not None:
+            reason = self.fence(np.array(self._setpoint), waypoints)
+            if reason is not None:
+                self.guard.report(f"refused: {reason}")
+        return reason
+
     def move_to(self, targets_rad: npt.ArrayLike, speed_rad_s: float | None) -> CommandHandle[ArmMove]:
         guarded = self.guard.guard_targets(targets_rad)
         speed = self.guard.guard_speed(speed_rad_s)
-        handle: CommandHandle[ArmMove] = CommandHandle(
-            f"{self.guard.part} move", ArmMove(guarded, speed), on_cancel=self.hold
-        )
+        description = f"{self.guard.part} move"
+        reason = self._refusal([guarded.targets_rad])
+        if reason is not None:
+            return CommandHandle.refused(description, ArmMove(guarded, speed), reason)
+        handle: CommandHandle[ArmMove] = CommandHandle(description, ArmMove(guarded, speed), on_cancel=self.hold)
         goal = guarded.targets_rad.tolist()
         largest = max(abs(g - s) for g, s in zip(goal, self._setpoint, strict=True))
         self._speed_rad_s = speed
@@ -94,9 +120,11 @@ class JointServo:
 
     def follow(self, trajectory: JointTrajectory) -> CommandHandle[JointTrajectory]:
         sent = self.guard.guard_trajectory(trajectory, self.setpoint)
-        handle: CommandHandle[JointTrajectory] = CommandHandle(
-            f"{self.guard.part} trajectory", sent, on_cancel=self.hold
-        )
+        description = f"{self.guard.part} trajectory"
+        reason = self._refusal(list(sent.positions_rad))
+        if reason is not None:
+            return CommandHandle.refused(description, sent, reason)
+        handle: CommandHandle[JointTrajectory] = CommandHandle(description, sent, on_cancel=self.hold)
         self._speed_rad_s = self.guard.speed_cap_rad_s
         self._start_path(handle, sent.times_s.tolist(), sent.positions_rad.tolist())
         return handle
@@ -111,6 +139,12 @@ class JointServo:
     def stop(self) -> None:
         if self._handle is not None and not self._handle.done:
             self._handle.cancel("stopped")
+        self.hold()
+
+    def halt(self, reason: str) -> None:
+        """Stop because something went wrong (the e-stop): the running command fails with the reason."""
+        if self._handle is not None and not self._handle.done:
+            self._handle.fail(reason)
         self.hold()
 
     def _sample(self, time_s: float) -> list[float]:

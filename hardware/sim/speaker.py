@@ -65,6 +65,9 @@ class SimSpeaker(Speaker):
     def say(self, text: str) -> CommandHandle[Utterance]:
         if not text.strip():
             raise CommandError("say needs some text")
+        refused = self.refusal(text)
+        if refused is not None:
+            return refused
         self.stop()
         utterance = self._render(text, len(self.spoken) + 1)
         handle: CommandHandle[Utterance] = CommandHandle(f"say {text!r}", utterance, on_cancel=self._cut)

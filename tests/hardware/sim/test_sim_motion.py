@@ -27,7 +27,7 @@ def test_targets_outside_the_limits_are_clamped_logged_and_never_exceeded(
 ) -> None:
     arm = robot.arms["right"]
     lower, upper = robot.world.kinematics.limits(arm.joint_names)
-    asked = np.array([3.5, 2.5, 0.5, 0.2, 2.0, 0.0, 1.5, -1.5])  # joint1, 2, 5, 7, 8 beyond their limits
+    asked = np.array([3.5, -2.5, 1.25, -0.8, 2.0, -1.1, 1.5, -1.5])  # joint1, 2, 5, 7, 8 beyond; inside the fence
     with caplog.at_level(logging.WARNING, logger="nicol.safety"):
         handle = arm.move_to(asked, speed_rad_s=1.0)
     sent = handle.sent.targets.targets_rad
@@ -48,7 +48,7 @@ def test_targets_outside_the_limits_are_clamped_logged_and_never_exceeded(
 def test_speed_cap_holds_even_when_a_faster_move_is_asked(robot: SimRobot) -> None:
     arm = robot.arms["right"]
     cap = robot.config.speed_caps.arm_speed_rad_s
-    handle = arm.move_to([0.5, 0.8, -0.6, 1.0, 0.5, 0.5, 0.2, 0.1], speed_rad_s=10.0)
+    handle = arm.move_to([1.2, 0.8, -0.6, 1.0, 0.5, 0.5, 0.2, 0.1], speed_rad_s=10.0)
     assert handle.sent.speed_rad_s == cap
     previous, previous_s = arm.read_positions(), robot.clock.now_s()
     fastest = 0.0
@@ -69,7 +69,7 @@ def test_negative_speed_is_refused(robot: SimRobot) -> None:
 def test_trajectory_is_followed_and_slowed_to_the_cap(robot: SimRobot) -> None:
     arm = robot.arms["left"]
     start = arm.read_positions()
-    goal = start + np.array([0.8, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    goal = start + np.array([0.3, 0.8, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     handle = arm.follow(JointTrajectory(np.array([0.1, 0.2]), np.array([(start + goal) / 2, goal])))
     needed_s = 0.8 / robot.config.speed_caps.arm_speed_rad_s
     assert handle.sent.duration_s == pytest.approx(needed_s)
@@ -80,7 +80,7 @@ def test_trajectory_is_followed_and_slowed_to_the_cap(robot: SimRobot) -> None:
 
 def test_stop_cancels_the_move_and_holds(robot: SimRobot) -> None:
     arm = robot.arms["right"]
-    handle = arm.move_to([0.5, 0.8, -0.6, 1.0, 0.5, 0.5, 0.2, 0.1])
+    handle = arm.move_to([1.2, 0.8, -0.6, 1.0, 0.5, 0.5, 0.2, 0.1])
     robot.clock.advance(0.5)
     arm.stop()
     assert handle.status is CommandStatus.CANCELLED
@@ -99,8 +99,8 @@ def test_head_turns_within_its_limits(robot: SimRobot) -> None:
 
 def _record(seed: int) -> np.ndarray:
     with SimRobot(small_config(seed=seed)) as robot:
-        robot.arms["right"].move_to([0.5, 0.8, -0.6, 1.0, 0.5, 0.5, 0.2, 0.1])
-        robot.arms["left"].move_to([-0.5, 0.8, -0.6, 1.0, 0.5, 0.5, 0.2, 0.1])
+        robot.arms["right"].move_to([1.2, 0.8, -0.6, 1.0, 0.5, 0.5, 0.2, 0.1])
+        robot.arms["left"].move_to([-1.2, -0.8, 0.6, -1.0, -0.5, -0.5, -0.2, -0.1])
         samples = []
         for _ in range(60):
             robot.clock.advance(PERIOD_S)
