@@ -315,13 +315,14 @@ class ServoBus:
             self.connected = False
 
     def _leave_holding(self, *, torque_off: bool) -> None:
-        """Hold goals for every servo, sent whatever else fails: where each was read now, else where it was last
-        read (a dead servo must not cost the others their holds)."""
+        """Hold goals for every servo, sent whatever else fails: where each was read now, else the goals already
+        given (a stopped part's, at most one tick's step on), so a dead servo does not cost the others their holds."""
         try:
             self.read_state(retries=0 if self.fault is not None else None)
+            self.hold()
         except BusError as error:
-            log.warning("bus %s: holding where the servos were last read: %s", self.port, error)
-        self.hold()
+            log.warning("bus %s: holding at the last goals, the servos could not be read: %s", self.port, error)
+            self.hold([servo for servo in self.servos if servo.goal_rad is None])
         for servo in self.servos:
             servo._written_tick = None  # resend every hold: an interrupted tick may have left goals unsent
         try:
