@@ -7,6 +7,7 @@ costs is counted in the instructions its emulator receives, which the wall time 
 from __future__ import annotations
 
 import re
+import signal
 from collections.abc import Iterator
 
 import numpy as np
@@ -237,3 +238,36 @@ def test_a_dead_servo_does_not_cost_the_others_on_its_bus_their_hold_goals() -> 
     for servo in servos[:5]:
         assert servo.goal_writes()[-1].time_s == disconnect_s, servo.dxl_id  # a hold goal, sent at disconnect
         assert abs(servo.get("goal_position") - servo.get("present_position")) <= 1, servo.dxl_id
+
+
+class _Terminated(Exception):
+    """What a SIGTERM-style handler raises to end a run."""
+
+
+def test_a_signal_landing_inside_a_bus_transfer_leaves_every_servo_holding() -> None:
+    robot = build_emulated_robot()
+    servos = []
+    signaled_s = 0.0
+    previous = signal.signal(signal.SIGALRM, _raise_terminated)
+    try:
+        with pytest.raises(_Terminated), robot:
+            servos = [robot.nicol.servo(name) for name in arm_joint_names("right")[:6]]
+            robot.arms["right"].move_to(REACH)
+            _advance(robot, 0.3)
+            robot.nicol.servo("r_joint1").reply_delay_s = 0.08  # the driver waits inside the SDK for it ...
+            robot.nicol.servo("r_joint1").late_replies = 1
+            signaled_s = robot.nicol.time.now_s()
+            signal.setitimer(signal.ITIMER_REAL, 0.02)  # ... when the signal arrives
+            _advance(robot, 0.2)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+    assert not robot.is_connected
+    for servo in servos:
+        assert servo.torque_enabled
+        assert servo.get("goal_position") == servo.get("present_position"), servo.dxl_id
+        assert servo.goal_writes()[-1].time_s >= signaled_s  # the hold goal was sent at disconnect
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise _Terminated
