@@ -88,8 +88,10 @@ class RealHand(Hand):
         )
 
     def open(self) -> CommandHandle[GuardedTargets]:
-        self._release()
-        return self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
+        handle = self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
+        if not handle.done:  # a refused open (the e-stop, a faulted bus) keeps the grip
+            self._release()
+        return handle
 
     def close(self, amount: float = 1.0) -> CommandHandle[GuardedTargets]:
         goal = close_targets(f"{self.side} hand", amount, THUMB_CLOSE_SHARE, OPEN_RAD, CLOSED_RAD)

@@ -113,10 +113,10 @@ class SimHand(Hand):
         )
 
     def open(self) -> CommandHandle[GuardedTargets]:
-        if self.estop.engaged:  # an e-stopped hand keeps its grip: nothing is dropped
-            return self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
-        self.release()
-        return self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
+        handle = self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
+        if not handle.done:  # a refused open (the e-stop) keeps the grip: nothing is dropped
+            self.release()
+        return handle
 
     def close(self, amount: float = 1.0) -> CommandHandle[GuardedTargets]:
         goal = close_targets(f"{self.side} hand", amount, THUMB_ABDUCTION_CLOSE, OPEN_RAD, CLOSED_RAD)

@@ -106,3 +106,18 @@ def test_a_new_sim_session_starts_released() -> None:
     with robot:
         assert robot.estop_reason() is None
         assert robot.arms["right"].move_to(REACH["right"]).status is CommandStatus.RUNNING
+
+
+def test_an_estopped_hand_keeps_its_grip() -> None:
+    with build_emulated_robot() as robot:
+        events = _events(robot)
+        robot.nicol.place_object("right", contact_rad=0.2)
+        close = robot.hands["right"].close()
+        while not close.done:
+            robot.clock.advance(PERIOD_S)
+        assert close.succeeded and robot.hands["right"].holding() is not None
+        robot.stop_all("participant reached in")
+        opened = robot.hands["right"].open()
+        assert opened.status is CommandStatus.FAILED and opened.reason == "e-stop: participant reached in"
+        assert robot.hands["right"].holding() is not None
+        assert "released" not in [event.kind for event in events]
