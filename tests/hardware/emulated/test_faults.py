@@ -240,7 +240,7 @@ def test_a_dead_servo_does_not_cost_the_others_on_its_bus_their_hold_goals() -> 
         assert abs(servo.get("goal_position") - servo.get("present_position")) <= 1, servo.dxl_id
 
 
-class _Terminated(Exception):
+class _TerminatedError(Exception):
     """What a SIGTERM-style handler raises to end a run."""
 
 
@@ -250,7 +250,7 @@ def test_a_signal_landing_inside_a_bus_transfer_leaves_every_servo_holding() -> 
     signaled_s = 0.0
     previous = signal.signal(signal.SIGALRM, _raise_terminated)
     try:
-        with pytest.raises(_Terminated), robot:
+        with pytest.raises(_TerminatedError), robot:
             servos = [robot.nicol.servo(name) for name in arm_joint_names("right")[:6]]
             robot.arms["right"].move_to(REACH)
             _advance(robot, 0.3)
@@ -270,4 +270,4 @@ def test_a_signal_landing_inside_a_bus_transfer_leaves_every_servo_holding() -> 
 
 
 def _raise_terminated(signum: int, frame: object) -> None:
-    raise _Terminated
+    raise _TerminatedError
