@@ -268,22 +268,28 @@ class Robot(abc.ABC):
         self.__dict__["_estop"] = estop
 
     def stop_all(self, reason: str = "software e-stop") -> None:
-        """E-stop: latch, every part holds where it is, speech stops, one `estop` event is published; from then on
-        every new arm, hand and head motion and every utterance is refused (`e-stop: <reason>`) until disconnect."""
+        """E-stop: latch, every part holds where it is (running commands are cancelled with `e-stop: <reason>`),
+        speech stops, one `estop` event is published; from then on every new arm, hand and head motion and every
+        utterance is refused (a failed handle, `e-stop: <reason>`) until disconnect."""
         self.estop.trigger(reason)
-        self.enforce_estop()
+        self._act_on_estop(cancel=True)
 
     def enforce_estop(self) -> None:
-        """Act on the e-stop once it is engaged (backends call it every tick: a button, a trigger from a thread)."""
-        reason = self.estop.poll()
-        if reason is None or self.estop.announce() is None:
+        """Act on the e-stop once it is engaged; backends call it every tick, for a stop the program did not ask
+        for (a button, a trigger from another thread), so running commands fail with `e-stop: <reason>`."""
+        self.estop.poll()
+        self._act_on_estop(cancel=False)
+
+    def _act_on_estop(self, *, cancel: bool) -> None:
+        reason = self.estop.announce()
+        if reason is None:
             return
-        self.halt_all(f"e-stop: {reason}")
+        self.halt_all(f"e-stop: {reason}", cancel=cancel)
         self.publish(RobotEvent(self.clock.now_s(), "estop", "robot", reason))
 
-    def halt_all(self, reason: str) -> None:
-        """Every part holds where it is (running motions fail with `reason`, where the backend can say why) and
-        speech stops; backends override it to fail their commands with the reason."""
+    def halt_all(self, reason: str, *, cancel: bool = False) -> None:
+        """Every part holds where it is, its running command cancelled or failed with `reason` (backends override
+        this to say why; the default can only cancel), and speech stops."""
         for arm in self.arms.values():
             arm.stop()
         self.head.stop()

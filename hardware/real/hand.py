@@ -103,9 +103,10 @@ class RealHand(Hand):
     def stop(self) -> None:
         self._halt("stopped", cancel=True)
 
-    def halt(self, reason: str) -> None:
-        """Stop where the fingers are (a grip holds on); the running command fails with the reason (the e-stop)."""
-        self._halt(reason)
+    def halt(self, reason: str, *, cancel: bool = False) -> None:
+        """Stop where the fingers are (a grip holds on); the running command fails (or is cancelled) with the
+        reason (the e-stop)."""
+        self._halt(reason, cancel=cancel)
 
     # --- commands ------------------------------------------------------------------------------------------------
     def _command(self, goal: FloatArray, until_contact: bool, description: str) -> CommandHandle[GuardedTargets]:

@@ -297,16 +297,16 @@ class RealRobot(Robot):
         for ticker in self._tickers:
             ticker(now_s)
 
-    def halt_all(self, reason: str) -> None:
-        """Every part holds where it is, its running command failing with `reason`, and speech stops."""
-        if not self._connected:
-            self.speaker.stop()
-            return
-        for arm in self.real_arms.values():
-            arm.motion.halt(reason)
-        for hand in self.real_hands.values():
-            hand.halt(reason)
-        self.real_head.motion.halt(reason)
+    def halt_all(self, reason: str, *, cancel: bool = False) -> None:
+        """Every part holds where it is, its running command ending with `reason`, and speech stops."""
+        if self._connected:
+            for motion in [*(arm.motion for arm in self.real_arms.values()), self.real_head.motion]:
+                if cancel:
+                    motion.stop(reason)
+                else:
+                    motion.halt(reason)
+            for hand in self.real_hands.values():
+                hand.halt(reason, cancel=cancel)
         self.speaker.stop()
 
     def disconnect(self) -> None:

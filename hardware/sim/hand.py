@@ -139,10 +139,14 @@ class SimHand(Hand):
         self.pulled = False
         self._pull_steps = 0
 
-    def halt(self, reason: str) -> None:
-        """Stop where the fingers are (a grip holds on); the running command fails with the reason (the e-stop)."""
+    def halt(self, reason: str, *, cancel: bool = False) -> None:
+        """Stop where the fingers are (a grip holds on); the running command fails (or is cancelled) with the
+        reason (the e-stop)."""
         if self._handle is not None and not self._handle.done:
-            self._handle.fail(reason)
+            if cancel:
+                self._handle.cancel(reason)
+            else:
+                self._handle.fail(reason)
         self._hold()
 
     def _command(self, goal: FloatArray, until_contact: bool, description: str) -> CommandHandle[GuardedTargets]:

@@ -87,13 +87,13 @@ class SimRobot(Robot):
     def _clipped(self, part: str, detail: str) -> None:
         self.publish(RobotEvent(self.world.time_s, "clipped", part, detail))
 
-    def halt_all(self, reason: str) -> None:
-        """Every arm, hand and the head hold where they are, their running commands failing with `reason`."""
+    def halt_all(self, reason: str, *, cancel: bool = False) -> None:
+        """Every arm, hand and the head hold where they are, their running commands ending with `reason`."""
         for arm in self.sim_arms.values():
-            arm.servo.halt(reason)
+            arm.servo.halt(reason, cancel=cancel)
         for hand in self.sim_hands.values():
-            hand.halt(reason)
-        self.sim_head.servo.halt(reason)
+            hand.halt(reason, cancel=cancel)
+        self.sim_head.servo.halt(reason, cancel=cancel)
         self.speaker.stop()
 
     def camera(self, name: str) -> Camera:

@@ -141,10 +141,13 @@ class JointServo:
             self._handle.cancel("stopped")
         self.hold()
 
-    def halt(self, reason: str) -> None:
-        """Stop because something went wrong (the e-stop): the running command fails with the reason."""
+    def halt(self, reason: str, *, cancel: bool = False) -> None:
+        """Stop because of the e-stop: the running command fails (or is cancelled) with the reason."""
         if self._handle is not None and not self._handle.done:
-            self._handle.fail(reason)
+            if cancel:
+                self._handle.cancel(reason)
+            else:
+                self._handle.fail(reason)
         self.hold()
 
     def _sample(self, time_s: float) -> list[float]:

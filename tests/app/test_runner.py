@@ -85,7 +85,7 @@ def test_an_e_stop_holds_the_arms_and_ends_the_run(tmp_path: Path) -> None:
     path = _write(tmp_path, "scenario: long\ntree: {wait: 30}\n")
     with ScenarioRun(path) as run:
         arm = run.robot.arms["right"]
-        handle = arm.move_to([1.0, 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0])
+        handle = arm.move_to([1.2, 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0])
         run.tick()
         run.stop("e-stop pressed")
         held = arm.read_positions()
@@ -111,7 +111,7 @@ def test_ctrl_c_stops_the_arms_at_once_and_ends_with_a_message(tmp_path: Path) -
             raise KeyboardInterrupt
 
     with ScenarioRun(path) as run:
-        handle = run.robot.arms["left"].move_to([-1.0, 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0])
+        handle = run.robot.arms["left"].move_to([-1.2, 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0])
         summary = run.run(on_tick=press_ctrl_c)
     assert summary.status == "stopped" and summary.reason == "stopped by Ctrl-C" and summary.ticks == 3
     assert handle.status.value == "cancelled"

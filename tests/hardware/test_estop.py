@@ -49,8 +49,8 @@ def test_stop_all_stops_motion_and_speech_and_refuses_everything_new(robot: Robo
     assert robot.estop_reason() is None
     robot.stop_all("operator pressed stop")
     assert robot.estop_reason() == "operator pressed stop"
-    for handle in (arm, head, hand):
-        assert handle.status is CommandStatus.FAILED and handle.reason == "e-stop: operator pressed stop"
+    for handle in (arm, head, hand):  # the caller stopped them: cancelled, saying why
+        assert handle.status is CommandStatus.CANCELLED and handle.reason == "e-stop: operator pressed stop"
     assert speech.status is CommandStatus.CANCELLED
     refused = [
         robot.arms["left"].move_to(REACH["left"]),
@@ -81,7 +81,7 @@ def test_a_stop_triggered_from_another_thread_acts_before_the_next_period(robot:
     button = threading.Thread(target=robot.estop.trigger, args=("console stop",))
     button.start()
     button.join()
-    robot.clock.advance(PERIOD_S)
+    robot.clock.advance(PERIOD_S)  # a stop the program did not ask for: the running command fails
     assert move.status is CommandStatus.FAILED and move.reason == "e-stop: console stop"
     assert speech.status is CommandStatus.CANCELLED
     assert robot.speaker.say("again").reason == "e-stop: console stop"
