@@ -117,6 +117,7 @@ class ServoBus:
         self._probe_at_s = 0.0
         self._probe_interval_s = 0.0
         self._overrun_since_s: float | None = None
+        self._faulted_late = False  # the fault is replies arriving late (not a failed transfer)
         self._last_error_event_s: float | None = None
         self._errors_unreported = 0
         self._state_layouts = self._layouts()
@@ -206,7 +207,9 @@ class ServoBus:
             return
         self.last_read_s = took_s = self.wall_clock() - started_s
         if probing:
-            if took_s <= self.config.reply_timeout_s:
+            # A clean probe answers within the reply timeout; after late replies, within the control period.
+            allowed_s = self.control_period_s if self._faulted_late else self.config.reply_timeout_s
+            if took_s <= allowed_s:
                 self._recovered(now_s)
             else:
                 self._failed(now_s, None, f"{self._slowest_reply()}: the probe took {took_s:.3f} s")
@@ -216,12 +219,14 @@ class ServoBus:
     def tick_write(self, now_s: float) -> bool:
         """Send the changed goals (a faulted bus too: a Sync Write needs no reply, so servos that still listen get
         their hold goals); False when this write faulted a healthy bus."""
-        healthy = self.fault is None
         try:
             self.write_goals()
         except BusError as error:
+            if self.fault is not None:  # known: reported (rate-limited), the probes go on as planned
+                self._report_error(now_s, str(error))
+                return True
             self._failed(now_s, error)
-            return not healthy
+            return False
         return True
 
     def _watch_overrun(self, now_s: float, took_s: float) -> None:
@@ -252,6 +257,7 @@ class ServoBus:
         self._report_error(now_s, reason)
         self._overrun_since_s = None
         if self.fault is None:
+            self._faulted_late = error is None
             log.error("bus %s: %s", self.name, reason)
             self.fault, self.fault_error = reason, error
             self.probes = 0

@@ -134,7 +134,11 @@ def test_replies_late_within_the_timeout_overrun_the_tick_and_stop_the_part_with
     assert move.status is CommandStatus.FAILED
     assert "r_joint5 (ID 5" in move.reason and "replies arrive late" in move.reason, move.reason
     assert spent_s <= 1.0
-    assert len(_kinds(events, "bus_fault")) == 1
+    _advance(robot, 2.0)  # still late: the probes do not count it as answering
+    assert len(_kinds(events, "bus_fault")) == 1 and not _kinds(events, "bus_recovered")
+    robot.nicol.servo("r_joint5").reply_delay_s = 0.0
+    _advance(robot, 1.5)
+    assert _kinds(events, "bus_recovered")
 
 
 def test_an_overloaded_arm_servo_reports_its_hardware_error(robot: EmulatedRobot) -> None:
