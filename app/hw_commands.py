@@ -1,8 +1,10 @@
-"""`nicol-app hw scan` (which servos answer on a port) and `nicol-app bench bus` (the loop on emulated buses)."""
+"""`nicol-app hw scan` (which servos answer on a port) and `nicol-app bench bus` (the loop on emulated buses, and
+with `--fault` what a bus fault costs: how soon it stops the part, and the wall time of the ticks after it)."""
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Annotated
 
@@ -11,7 +13,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from nicol.hardware.emulated.robot import HOME_POSE_RAD, EmulatedNicol, build_emulated_robot
+from nicol.hardware.commands import CommandHandle
+from nicol.hardware.emulated.robot import HOME_POSE_RAD, EmulatedNicol, EmulatedRobot, build_emulated_robot
 from nicol.hardware.errors import ConfigError
 from nicol.hardware.model.parts import SIDES
 from nicol.hardware.real.config import JointConfig, default_robot_config
@@ -154,10 +157,94 @@ def measure_robot_tick(ticks: int, period_s: float = 0.02) -> tuple[float, float
     return float(np.median(times)), float(np.percentile(times, 95))
 
 
-def bench_bus(cycles: Annotated[int, typer.Option("--cycles", help="control cycles to time")] = 1000) -> None:
+FAULT_BENCH_REACH_RAD = (1.2, 0.3, -0.2, 0.5, 0.2, 0.1, 0.1, -0.1)
+FAULT_AT_S = 0.2
+
+
+def _silent(robot: EmulatedRobot) -> None:
+    robot.nicol.servo("r_joint2").silent = True
+
+
+def _late(robot: EmulatedRobot) -> None:
+    robot.nicol.servo("r_joint4").reply_delay_s = 0.3  # three times the emulated reply timeout
+
+
+def _slow(robot: EmulatedRobot) -> None:
+    robot.nicol.servo("r_joint5").reply_delay_s = 0.05  # within the reply timeout, over the control period
+
+
+def _corrupt(robot: EmulatedRobot) -> None:
+    robot.nicol.servo("r_joint3").corrupt_crc = True
+
+
+def _finger_overload(robot: EmulatedRobot) -> None:
+    robot.nicol.servo("index", "right").overload()
+
+
+BENCH_FAULTS: dict[str, Callable[[EmulatedRobot], None]] = {
+    "silent": _silent,
+    "late": _late,
+    "slow": _slow,
+    "corrupt": _corrupt,
+    "finger-overload": _finger_overload,
+}
+
+
+@dataclass(frozen=True)
+class FaultBenchResult:
+    """One fault switched on mid-move: when the command it breaks ended, and the wall time the ticks took."""
+
+    fault: str
+    robot_s: float
+    wall_s: float
+    healthy_wall_s: float  # the same ticks without the fault
+    detected_after_s: float | None  # robot time from the fault to the failed command; None: it never failed
+    reason: str
+
+
+def measure_fault(fault: str, robot_s: float = 4.0, period_s: float = 0.02) -> FaultBenchResult:
+    """The right arm reaching and the right hand closing on the emulators; `fault` at 0.2 s; `robot_s` of ticks."""
+    if fault not in BENCH_FAULTS:
+        raise ConfigError(f"unknown fault {fault!r}; choose one of {', '.join(BENCH_FAULTS)}", field="--fault")
+    healthy_wall_s = _run_with_fault(None, robot_s, period_s)[0]
+    wall_s, detected, reason = _run_with_fault(BENCH_FAULTS[fault], robot_s, period_s)
+    return FaultBenchResult(fault, robot_s, wall_s, healthy_wall_s, detected, reason)
+
+
+def _run_with_fault(
+    fault: Callable[[EmulatedRobot], None] | None, robot_s: float, period_s: float
+) -> tuple[float, float | None, str]:
+    """Wall time of the ticks, robot time from the fault to the first failed command, and its reason."""
+    with build_emulated_robot() as robot:
+        handles: list[CommandHandle[object]] = [
+            robot.arms["right"].move_to(FAULT_BENCH_REACH_RAD),  # type: ignore[list-item]
+            robot.hands["right"].close(),  # type: ignore[list-item]
+        ]
+        started = time.perf_counter()
+        failed_at_s: float | None = None
+        for tick in range(round(robot_s / period_s)):
+            if fault is not None and tick == round(FAULT_AT_S / period_s):
+                fault(robot)
+            robot.clock.advance(period_s)
+            if failed_at_s is None and any(handle.status.value == "failed" for handle in handles):
+                failed_at_s = robot.clock.now_s()
+        wall_s = time.perf_counter() - started
+        reason = next((handle.reason for handle in handles if handle.status.value == "failed"), "")
+    return wall_s, None if failed_at_s is None else failed_at_s - FAULT_AT_S, reason
+
+
+def bench_bus(
+    cycles: Annotated[int, typer.Option("--cycles", help="control cycles to time")] = 1000,
+    fault: Annotated[
+        str | None, typer.Option("--fault", help=f"time a fault instead: {', '.join(BENCH_FAULTS)}")
+    ] = None,
+) -> None:
     """Control-loop period for both arms + hands on the emulated buses, and the bytes a cycle puts on the wire."""
     if cycles < 1:
         raise ConfigError(f"must be at least 1, got {cycles}", field="--cycles")
+    if fault is not None:
+        _print_fault(measure_fault(fault))
+        return
     result = measure_bus_cycle(cycles)
     tick_median_s, tick_p95_s = measure_robot_tick(cycles)
     wire_s = result.wire_time_s()
@@ -173,3 +260,16 @@ def bench_bus(cycles: Annotated[int, typer.Option("--cycles", help="control cycl
     table.add_row("whole-robot control tick (5 buses, safety, parts), median", f"{tick_median_s * 1000:.2f} ms")
     table.add_row("whole-robot control tick, 95th percentile", f"{tick_p95_s * 1000:.2f} ms")
     _console.print(table)
+
+
+def _print_fault(result: FaultBenchResult) -> None:
+    table = Table(title=f"nicol-app bench bus --fault {result.fault} (switched on at {FAULT_AT_S:g} s, mid-move)")
+    table.add_column("measure")
+    table.add_column("result", justify="right")
+    detected = "never" if result.detected_after_s is None else f"{result.detected_after_s:.2f} s"
+    table.add_row("robot time from the fault to the failed command", detected)
+    table.add_row(f"wall time of {result.robot_s:g} s of robot time, with the fault", f"{result.wall_s:.2f} s")
+    table.add_row(f"wall time of {result.robot_s:g} s of robot time, no fault", f"{result.healthy_wall_s:.2f} s")
+    _console.print(table)
+    if result.reason:
+        _console.print(f"the command failed with: {result.reason}", soft_wrap=True)

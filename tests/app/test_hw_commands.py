@@ -70,3 +70,13 @@ def test_bus_benchmark_measures(capsys: pytest.CaptureFixture[str]) -> None:
     assert 0 < result.median_period_s < 1.0
     assert main(["bench", "bus", "--cycles", "5"]) == 0
     assert "bytes per cycle" in capsys.readouterr().out
+
+
+def test_the_fault_bench_times_a_silent_servo(capsys: pytest.CaptureFixture[str]) -> None:
+    from nicol.app.hw_commands import measure_fault
+
+    result = measure_fault("silent", robot_s=0.6)
+    assert result.detected_after_s is not None and result.detected_after_s <= 0.1
+    assert "r_joint2 (ID 2" in result.reason and result.wall_s > 0 and result.healthy_wall_s > 0
+    assert main(["bench", "bus", "--fault", "unheard-of"]) == 2
+    assert "--fault: unknown fault 'unheard-of'" in capsys.readouterr().err
