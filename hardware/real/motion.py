@@ -11,7 +11,6 @@ message; so does the e-stop, and a setpoint that would enter the fence.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -24,7 +23,6 @@ from nicol.hardware.safety import JointGuard, JointTrajectory
 from nicol.hardware.workspace import EStop, WorkspaceFence
 
 FloatArray = npt.NDArray[np.float64]
-SentT = TypeVar("SentT")
 
 
 def bus_fault(buses: Sequence[ServoBus]) -> str | None:
