@@ -32,10 +32,11 @@ import pybullet
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import Hand
 from nicol.hardware.model.parts import HAND_DOF_NAMES, Side, hand_dof_joints, side_prefix
-from nicol.hardware.safety import GuardedTargets, JointGuard, close_targets, target_vector
+from nicol.hardware.safety import ClipReport, GuardedTargets, JointGuard, close_targets, target_vector
 from nicol.hardware.sim.bodies import Transform
 from nicol.hardware.sim.config import GraspConfig
 from nicol.hardware.sim.world import SimWorld
+from nicol.hardware.workspace import EStop
 
 FloatArray = npt.NDArray[np.float64]
 OPEN_RAD = -math.pi
@@ -51,13 +52,23 @@ _DOF_OF_FINGER = {"thumb": (0, 1), "index": (2,), "middle": (3,), "ring": (4,), 
 
 
 class SimHand(Hand):
-    def __init__(self, world: SimWorld, side: Side, speed_cap_rad_s: float, grasp: GraspConfig) -> None:
+    def __init__(
+        self,
+        world: SimWorld,
+        side: Side,
+        speed_cap_rad_s: float,
+        grasp: GraspConfig,
+        *,
+        estop: EStop | None = None,
+        on_clip: ClipReport | None = None,
+    ) -> None:
         self.world = world
         self.side = side
         self.dof_names = HAND_DOF_NAMES
         self.grasp_config = grasp
+        self.estop = estop or EStop()
         self.guard = JointGuard(
-            f"{side} hand", list(HAND_DOF_NAMES), np.full(5, OPEN_RAD), np.full(5, CLOSED_RAD), speed_cap_rad_s
+            f"{side} hand", list(HAND_DOF_NAMES), np.full(5, OPEN_RAD), np.full(5, CLOSED_RAD), speed_cap_rad_s, on_clip
         )
         prefix = side_prefix(side)
         self.body = world.bodies.hands[side]
@@ -102,8 +113,10 @@ class SimHand(Hand):
         )
 
     def open(self) -> CommandHandle[GuardedTargets]:
-        self.release()
-        return self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
+        handle = self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
+        if not handle.done:  # a refused open (the e-stop) keeps the grip: nothing is dropped
+            self.release()
+        return handle
 
     def close(self, amount: float = 1.0) -> CommandHandle[GuardedTargets]:
         goal = close_targets(f"{self.side} hand", amount, THUMB_ABDUCTION_CLOSE, OPEN_RAD, CLOSED_RAD)
@@ -126,8 +139,21 @@ class SimHand(Hand):
         self.pulled = False
         self._pull_steps = 0
 
+    def halt(self, reason: str, *, cancel: bool = False) -> None:
+        """Stop where the fingers are (a grip holds on); the running command fails (or is cancelled) with the
+        reason (the e-stop)."""
+        if self._handle is not None and not self._handle.done:
+            if cancel:
+                self._handle.cancel(reason)
+            else:
+                self._handle.fail(reason)
+        self._hold()
+
     def _command(self, goal: FloatArray, until_contact: bool, description: str) -> CommandHandle[GuardedTargets]:
         guarded = self.guard.guard_targets(goal)
+        refusal = self.estop.refusal()
+        if refusal is not None:
+            return CommandHandle.refused(description, guarded, refusal)
         if self._handle is not None and not self._handle.done:
             self._handle.cancel("superseded by a new command")
         self._goal = guarded.targets_rad.copy()
