@@ -6,11 +6,21 @@ validates. This module joins the two: a pydantic error location (`("objects", 0,
 
 Nothing here knows about NICOL: robot configuration and scenarios both load through it. Models should set
 `extra="forbid"` so that a misspelt key is an error (reported with its line and the keys that are allowed).
+
+Every file is treated as possibly hostile, since a path on a command line (or in an `include:`) can name anything.
+A file is read through `nicol.hardware.files` (a regular file of at most `MAX_YAML_FILE_BYTES`), then the parser's
+event stream is checked before any Python object is built: nesting deeper than `MAX_YAML_DEPTH`, more than
+`MAX_YAML_NODES` values once aliases are counted as the size of what they name (a "billion laughs" file of a few
+hundred bytes names billions), an alias inside the collection it names (an endless structure), and any tag beyond
+plain YAML's (`!!python/...`, `!custom`) are each one error at file:line:col. Error messages never quote a file's
+lines: ruamel's source snippets and duplicate-key values are left out, and a document that is not a mapping is
+named by its kind, not by its text (a password file named by mistake is not printed back).
 """
 
 from __future__ import annotations
 
 import difflib
+import hashlib
 import re
 import types
 import typing
@@ -22,10 +32,23 @@ from typing import Any, NamedTuple, TypeVar
 import pydantic
 from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq, TaggedScalar
+from ruamel.yaml.constructor import DuplicateKeyError
 from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.events import (
+    AliasEvent,
+    CollectionEndEvent,
+    CollectionStartEvent,
+    MappingStartEvent,
+    NodeEvent,
+    ScalarEvent,
+    SequenceStartEvent,
+)
+from ruamel.yaml.nodes import ScalarNode
+from ruamel.yaml.reader import ReaderError
 from ruamel.yaml.scalarbool import ScalarBoolean
 
 from nicol.hardware.errors import ConfigError
+from nicol.hardware.files import BYTES_PER_MIB, FileRefusedError, NotTextError, format_size, read_bounded_text
 
 ModelT = TypeVar("ModelT", bound=pydantic.BaseModel)
 
@@ -37,6 +60,20 @@ _DICT_KEY_MARKER = "[key]"  # pydantic's location suffix for an error in a mappi
 _INPUT_REPR_MAX_CHARS = 60
 _LOOKS_LIKE_A_FILE_NAME = re.compile(r"[^\s:{}\[\],#]+\.ya?ml")  # a str source is YAML text, not a path
 _SUGGESTION_CUTOFF = 0.75  # difflib similarity above which an unknown key is probably a typo of an allowed one
+
+MAX_YAML_FILE_BYTES = 1 * BYTES_PER_MIB  # a scenario or robot file is a few KiB; 1 MiB is ~25,000 lines
+MAX_YAML_DEPTH = 64  # mappings and lists inside each other; the shipped scenarios reach 16
+MAX_YAML_NODES = 100_000  # scalars and collections once aliases are expanded; the shipped scenarios have < 400
+_YAML_TAG_PREFIX = "tag:yaml.org,2002:"
+_SCALAR_TAG_NAMES = ("str", "int", "float", "bool", "null", "timestamp", "merge")
+_PLAIN_TAGS: dict[type[NodeEvent], frozenset[str]] = {  # explicit tags allowed on each kind of node
+    ScalarEvent: frozenset(_YAML_TAG_PREFIX + name for name in _SCALAR_TAG_NAMES),
+    SequenceStartEvent: frozenset({_YAML_TAG_PREFIX + "seq"}),
+    MappingStartEvent: frozenset({_YAML_TAG_PREFIX + "map"}),
+}
+_NON_SPECIFIC_TAG = "!"  # `! value`: no tag, the value as written
+_MESSAGE_MAX_CHARS = 160  # a parser message longer than this is cut: it may be carrying a file's text
+_QUOTED_MAX_CHARS = 40  # a key, tag or alias name quoted in a message is cut to this
 
 
 def format_path(path: Iterable[Hashable]) -> str:
@@ -148,6 +185,7 @@ class YamlDocument(NamedTuple):
 
     data: Any
     source_map: SourceMap
+    sha256: str = ""  # of the bytes read (for a file) or of the text's UTF-8: what a study log records
 
 
 # --- loading -----------------------------------------------------------------------------------------------------
@@ -155,30 +193,165 @@ class YamlDocument(NamedTuple):
 
 def _read(source: Path | str, source_name: str | None) -> tuple[str, str]:
     if not isinstance(source, Path):
-        return source, source_name or TEXT_SOURCE_NAME
+        name = source_name or TEXT_SOURCE_NAME
+        if len(source) > MAX_YAML_FILE_BYTES and len(source.encode("utf-8")) > MAX_YAML_FILE_BYTES:
+            raise FileRefusedError(f"longer than the {format_size(MAX_YAML_FILE_BYTES)} limit for YAML", source=name)
+        return source, name
     name = source_name or str(source)
     try:
-        return source.read_text(encoding="utf-8"), name
-    except FileNotFoundError:
-        raise ConfigError("no such file", source=name) from None
-    except IsADirectoryError:
-        raise ConfigError("is a folder, not a YAML file", source=name) from None
-    except UnicodeDecodeError as error:
-        raise ConfigError(f"not UTF-8 text (bad byte at offset {error.start})", source=name) from None
-    except OSError as error:
-        raise ConfigError(f"cannot be read: {error.strerror or error}", source=name) from None
+        return read_bounded_text(source, MAX_YAML_FILE_BYTES, what="a YAML file", source_name=name), name
+    except NotTextError as error:
+        raise ConfigFileError([ConfigIssue(name, error.line or 1, error.column, "", error.problem)]) from None
+
+
+def _issue_at(mark: Any, source_name: str, message: str) -> ConfigFileError:
+    line, column = (mark.line + 1, mark.column + 1) if mark is not None else (1, 1)
+    return ConfigFileError([ConfigIssue(source_name, line, column, "", message)])
+
+
+def _short(text: str, limit: int) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _shown_tag(tag: str) -> str:
+    shown = "!!" + tag[len(_YAML_TAG_PREFIX) :] if tag.startswith(_YAML_TAG_PREFIX) else tag
+    return _short(shown, _QUOTED_MAX_CHARS)
+
+
+def _parser_words(error: MarkedYAMLError) -> str:
+    """What the parser says is wrong, without the file's text: no snippet, no duplicate key's values."""
+    problem = str(error.problem or "")
+    if isinstance(error, DuplicateKeyError):
+        problem = re.sub(r'\s+with value ".*', "", problem, flags=re.DOTALL)
+        key = re.fullmatch(r'found duplicate key "(.*)"', problem, flags=re.DOTALL)
+        if key is not None:
+            problem = f'found duplicate key "{_short(key.group(1), _QUOTED_MAX_CHARS)}"'
+    return problem
 
 
 def _syntax_error(error: MarkedYAMLError, source_name: str) -> ConfigFileError:
     mark = error.problem_mark or error.context_mark
-    line, column = (mark.line + 1, mark.column + 1) if mark is not None else (1, 1)
-    message = str(error.problem or error.context or "invalid YAML")
-    if error.problem and error.context:
+    problem = _parser_words(error)
+    message = problem or str(error.context or "invalid YAML")
+    if problem and error.context:
         context = str(error.context)
         if error.context_mark is not None and error.context_mark is not mark:
             context += f" started at line {error.context_mark.line + 1}, column {error.context_mark.column + 1}"
         message += f" ({context})"
-    return ConfigFileError([ConfigIssue(source_name, line, column, "", f"YAML syntax: {message}")])
+    return _issue_at(mark, source_name, f"YAML syntax: {_short(message, _MESSAGE_MAX_CHARS)}")
+
+
+def _reader_error(error: ReaderError, text: str, source_name: str) -> ConfigFileError:
+    """A character YAML does not allow (a NUL, most control characters): where it is, never the text around it."""
+    position = max(0, min(int(error.position), len(text)))
+    line = text.count("\n", 0, position) + 1
+    column = position - (text.rfind("\n", 0, position) + 1) + 1
+    character = error.character
+    code = ord(character) if isinstance(character, str) and len(character) == 1 else int(character or 0)
+    message = f"not YAML text: character U+{code:04X} is not allowed ({error.reason})"
+    return ConfigFileError([ConfigIssue(source_name, line, column, "", message)])
+
+
+class _Open:
+    """An anchored collection still being read: an alias to it would make the structure endless."""
+
+
+def _check_structure(text: str, source_name: str) -> None:
+    """Refuse deep nesting, alias bombs, alias loops and non-plain tags from the parser's events, before building.
+
+    An alias counts as the expanded size of what it names, so the count is what building would cost, in time
+    linear in the file's length however many times the aliases multiply.
+    """
+    expanded_nodes = 0
+    anchored: dict[str, int | _Open] = {}  # anchor -> expanded size of its node, or _Open while it is read
+    open_collections: list[tuple[str | None, int, _Open]] = []  # anchor, nodes before it, its open marker
+    for event in YAML(typ="rt").parse(text):
+        if isinstance(event, CollectionEndEvent):
+            anchor, before, marker = open_collections.pop()
+            if anchor is not None and anchored.get(anchor) is marker:
+                anchored[anchor] = expanded_nodes - before
+            continue
+        if not isinstance(event, NodeEvent):
+            continue  # stream and document start / end
+        if isinstance(event, AliasEvent):
+            size = anchored.get(event.anchor, 1)  # an undefined alias is the composer's to report
+            if isinstance(size, _Open):
+                name = _short(str(event.anchor), _QUOTED_MAX_CHARS)
+                raise _issue_at(event.start_mark, source_name, f"alias *{name} is inside what it names (endless)")
+            expanded_nodes += size
+        else:
+            tag = getattr(event, "tag", None)  # scalars and collection starts carry one
+            allowed = _PLAIN_TAGS.get(type(event), frozenset())
+            if tag is not None and str(tag) != _NON_SPECIFIC_TAG and str(tag) not in allowed:
+                kind = {ScalarEvent: "a value", SequenceStartEvent: "a list"}.get(type(event), "a mapping")
+                raise _issue_at(
+                    event.start_mark,
+                    source_name,
+                    f"tag {_shown_tag(str(tag))} on {kind} is not read: only plain YAML "
+                    "(text, numbers, true/false, null, dates, lists, mappings)",
+                )
+            if isinstance(event, CollectionStartEvent):
+                if len(open_collections) >= MAX_YAML_DEPTH:
+                    raise _issue_at(
+                        event.start_mark,
+                        source_name,
+                        f"nested more than {MAX_YAML_DEPTH} levels deep (mappings and lists inside each other)",
+                    )
+                marker = _Open()
+                open_collections.append((event.anchor, expanded_nodes, marker))
+                if event.anchor is not None:
+                    anchored[event.anchor] = marker
+            elif event.anchor is not None:
+                anchored[event.anchor] = 1
+            expanded_nodes += 1
+        if expanded_nodes > MAX_YAML_NODES:
+            raise _issue_at(
+                event.start_mark,
+                source_name,
+                f"more than {MAX_YAML_NODES:,} values once its aliases (*name) are expanded",
+            )
+
+
+def _bad_scalar(text: str, source_name: str) -> ConfigFileError | None:
+    """The first scalar whose value cannot be built (`!!int abc`, the date 2020-13-45), found after the load failed."""
+    yaml = YAML(typ="rt")
+    for event in yaml.parse(text):
+        if not isinstance(event, ScalarEvent):
+            continue
+        tag = event.ctag
+        if tag is None or str(tag) == _NON_SPECIFIC_TAG:
+            tag = yaml.resolver.resolve(ScalarNode, event.value, event.implicit)
+        node = ScalarNode(tag, event.value, event.start_mark, event.end_mark, style=event.style)
+        try:
+            yaml.constructor.construct_object(node, deep=True)
+        except (ValueError, KeyError, TypeError, ArithmeticError, YAMLError) as error:
+            reason = _short(str(error).splitlines()[0] if str(error) else type(error).__name__, _MESSAGE_MAX_CHARS)
+            message = f"cannot read this value as {_shown_tag(str(tag))}: {reason}"
+            return _issue_at(event.start_mark, source_name, message)
+    return None
+
+
+def _parse(text: str, source_name: str) -> Any:
+    """ruamel's round-trip nodes of a checked document; every failure is one ConfigFileError at its line."""
+    try:
+        _check_structure(text, source_name)
+        return YAML(typ="rt").load(text)
+    except MarkedYAMLError as error:
+        raise _syntax_error(error, source_name) from None
+    except ReaderError as error:
+        raise _reader_error(error, text, source_name) from None
+    except YAMLError as error:
+        first_line = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise ConfigFileError(
+            [ConfigIssue(source_name, 1, 1, "", f"YAML: {_short(first_line, _MESSAGE_MAX_CHARS)}")]
+        ) from None
+    except (ValueError, KeyError, TypeError, ArithmeticError) as error:
+        located = _bad_scalar(text, source_name)
+        if located is not None:
+            raise located from None
+        raise ConfigFileError(
+            [ConfigIssue(source_name, 1, 1, "", f"YAML value cannot be read ({type(error).__name__})")]
+        ) from None
 
 
 class _Builder:
@@ -241,12 +414,7 @@ def load_yaml_data(source: Path | str, *, source_name: str | None = None) -> Yam
     if isinstance(source, str) and _LOOKS_LIKE_A_FILE_NAME.fullmatch(source.strip()):
         raise TypeError(f"{source!r} looks like a file name; pass Path({source!r}) to load a file")
     text, name = _read(source, source_name)
-    try:
-        raw = YAML(typ="rt").load(text)
-    except MarkedYAMLError as error:
-        raise _syntax_error(error, name) from None
-    except YAMLError as error:
-        raise ConfigError(f"YAML: {error}", source=name) from None
+    raw = _parse(text, name)
     builder = _Builder()
     document_start = (1, 1)
     if isinstance(raw, CommentedMap | CommentedSeq) and raw.lc.line is not None:
@@ -254,7 +422,8 @@ def load_yaml_data(source: Path | str, *, source_name: str | None = None) -> Yam
     builder.key_positions[()] = document_start
     builder.value_positions[()] = document_start
     data = builder.plain(raw, (), document_start)
-    return YamlDocument(data, SourceMap(name, builder.key_positions, builder.value_positions))
+    digest = hashlib.sha256(text.encode("utf-8", errors="surrogatepass")).hexdigest()
+    return YamlDocument(data, SourceMap(name, builder.key_positions, builder.value_positions), digest)
 
 
 # --- validation ----------------------------------------------------------------------------------------------------
@@ -411,6 +580,15 @@ def _kind_of(value: Any) -> str:
     return f"{type(value).__name__} {_describe_input(value)}"
 
 
+def _document_kind(value: Any) -> str:
+    """What a whole document is, never quoting it: a file that is not a mapping is probably not meant for us."""
+    if value is None:
+        return "an empty document"
+    if isinstance(value, str):
+        return "plain text, not key: value lines"
+    return _kind_of(value) if isinstance(value, list | dict) else f"a single {type(value).__name__} value"
+
+
 def _message(error: Mapping[str, Any], missing: DataPath, walk: _TypeWalk, loc: Sequence[Hashable]) -> str:
     kind = error["type"]
     if kind == "missing":
@@ -430,7 +608,7 @@ def _message(error: Mapping[str, Any], missing: DataPath, walk: _TypeWalk, loc: 
         return text
     if kind in ("model_type", "dict_type"):
         value = error.get("input")
-        got = "an empty document" if value is None and not loc else _kind_of(value)
+        got = _kind_of(value) if loc else _document_kind(value)
         return f"expected a mapping (key: value), got {got}"
     if kind == "union_tag_invalid":
         context = error.get("ctx") or {}
