@@ -2,13 +2,23 @@
 
 from __future__ import annotations
 
+import hashlib
+import os
+import resource
+import subprocess
+import sys
+import time
 from pathlib import Path
 from typing import Annotated, Literal
 
 import pytest
 from pydantic import BaseModel, ConfigDict, Field
 
+from nicol.hardware import config_loader
 from nicol.hardware.config_loader import (
+    MAX_YAML_DEPTH,
+    MAX_YAML_FILE_BYTES,
+    MAX_YAML_NODES,
     ConfigFileError,
     format_path,
     load_yaml_data,
@@ -234,3 +244,207 @@ def test_a_sub_document_reports_its_lines_and_full_field_names() -> None:
         model_from_data(document.data["scene"], Scene, inner)
     assert str(caught.value).startswith("s.yaml:5:7: scene.items[0].mass_kg: ")
     assert inner.error(("missing",), "not here").line == 1
+
+
+# --- hostile and broken files: each is one error at file:line:col, refused before anything big is built ----------
+
+FAKE_SECRET_LINES = (
+    "operator:x:1001:1001:Hostile Fixture Secret Line One:/home/operator:/bin/sh",
+    "tokenkeeper:x:1002:1002:Hostile Fixture Secret Line Two:/var/lib/keeper:/bin/false",
+)
+
+
+def _file_error(tmp_path: Path, content: bytes | str, name: str = "hostile.yaml") -> ConfigFileError:
+    path = tmp_path / name
+    if isinstance(content, str):
+        path.write_text(content, encoding="utf-8")
+    else:
+        path.write_bytes(content)
+    with pytest.raises(ConfigFileError) as caught:
+        load_yaml_data(path)
+    assert len(str(caught.value).splitlines()) == 1
+    assert str(caught.value).startswith(f"{path}:")
+    return caught.value
+
+
+def billion_laughs(levels: int = 9, width: int = 9) -> str:
+    """Each anchor names `width` aliases of the one before: a few hundred bytes that expand to width**levels values."""
+    lines = [f"a0: &a0 [{', '.join(['lol'] * width)}]"]
+    for level in range(1, levels):
+        lines.append(f"a{level}: &a{level} [{', '.join([f'*a{level - 1}'] * width)}]")
+    return "\n".join(lines) + "\n"
+
+
+def test_an_alias_bomb_is_refused_at_the_alias_that_crosses_the_budget(tmp_path: Path) -> None:
+    text = billion_laughs()
+    assert len(text) < 500
+    started = time.perf_counter()
+    error = _file_error(tmp_path, text)
+    assert time.perf_counter() - started < 2.0
+    assert "aliases" in error.issues[0].message and f"{MAX_YAML_NODES:,}" in error.issues[0].message
+    assert error.line > 1  # where the expansion crosses the budget, not the top of the file
+
+
+def test_an_alias_bomb_is_refused_within_a_small_memory_limit(tmp_path: Path) -> None:
+    path = tmp_path / "laughs.yaml"
+    path.write_text(billion_laughs(levels=12), encoding="utf-8")
+    program = (
+        "import sys\n"
+        "from pathlib import Path\n"
+        "from nicol.hardware.config_loader import load_yaml_data\n"
+        "from nicol.hardware.errors import ConfigError\n"
+        "try:\n"
+        "    load_yaml_data(Path(sys.argv[1]))\n"
+        "except ConfigError as error:\n"
+        "    print(error)\n"
+        "    sys.exit(2)\n"
+    )
+
+    def limit_memory() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))  # 1 GiB of address space
+
+    import_root = Path(config_loader.__file__).parents[2]  # the folder that holds this `nicol`
+    done = subprocess.run(
+        [sys.executable, "-c", program, str(path)],
+        env={**os.environ, "PYTHONPATH": str(import_root)},
+        capture_output=True,
+        text=True,
+        timeout=60,
+        preexec_fn=limit_memory,
+        check=False,
+    )
+    assert done.returncode == 2, done.stderr
+    assert "aliases" in done.stdout and "Traceback" not in done.stderr
+
+
+def test_aliases_within_the_budget_still_expand(tmp_path: Path) -> None:
+    path = tmp_path / "shared.yaml"
+    path.write_text("base: &base {mass_kg: 1, name: a}\nitems: [*base, *base]\nmerged: {<<: *base, name: b}\n")
+    data = load_yaml_data(path).data
+    assert data["items"] == [{"mass_kg": 1, "name": "a"}] * 2
+    assert data["merged"] == {"mass_kg": 1, "name": "b"}
+    assert load_yaml_data(billion_laughs(levels=4, width=9)).data["a3"][8][8][8][8] == "lol"  # 9**4 values: fine
+
+
+def test_an_alias_inside_what_it_names_is_refused(tmp_path: Path) -> None:
+    error = _file_error(tmp_path, "loop: &loop\n  again: *loop\n")
+    assert (error.line, error.column) == (2, 10) and "inside what it names" in str(error)
+
+
+@pytest.mark.parametrize(
+    "nesting",
+    [
+        "[" * 500 + "]" * 500,  # flow style
+        "\n" + "".join("  " * level + f"- k{level}:\n" for level in range(500)),  # block style
+    ],
+    ids=["flow", "block"],
+)
+def test_deep_nesting_is_one_error_not_a_recursion_error(tmp_path: Path, nesting: str) -> None:
+    started = time.perf_counter()
+    error = _file_error(tmp_path, f"scenario: deep\ntree: {nesting}\n")
+    assert time.perf_counter() - started < 2.0
+    assert f"more than {MAX_YAML_DEPTH} levels" in str(error)
+    assert error.line >= 2
+
+
+def test_nesting_up_to_the_limit_loads() -> None:
+    depth = MAX_YAML_DEPTH - 1  # the document's own mapping is one level
+    data = load_yaml_data("tree: " + "[" * depth + "]" * depth + "\n").data["tree"]
+    for _ in range(depth - 1):
+        data = data[0]
+    assert data == []
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "column", "tag"),
+    [
+        ("rate_hz: 1\nitems: !!python/tuple [1, 2]\n", 2, 8, "!!python/tuple"),
+        ("rate_hz: !!python/object/apply:os.system [echo]\n", 1, 10, "!!python/object/apply:os.system"),
+        ("rate_hz: 1\ntitle: !custom x\n", 2, 8, "!custom"),
+        ("rate_hz: 1\nitems: !custom {a: 1}\n", 2, 8, "!custom"),
+        ("rate_hz: 1\ntitle: !!binary aGVsbG8=\n", 2, 8, "!!binary"),
+        ("rate_hz: 1\nitems: !!set {a, b}\n", 2, 8, "!!set"),
+        ("rate_hz: 1\ntitle: !!map [1]\n", 2, 8, "!!map"),
+    ],
+)
+def test_unknown_tags_on_any_node_are_an_error_at_their_place(
+    tmp_path: Path, text: str, line: int, column: int, tag: str
+) -> None:
+    error = _file_error(tmp_path, text)
+    assert (error.line, error.column) == (line, column)
+    assert f"tag {tag} " in str(error) and "only plain YAML" in str(error)
+
+
+def test_plain_yaml_tags_still_read() -> None:
+    data = load_yaml_data("a: !!str 5\nb: !!int '7'\nc: ! 3\nd: !!float 1\ne: !!seq [1]\nf: !!map {g: 1}\n").data
+    assert data == {"a": "5", "b": 7, "c": 3, "d": 1.0, "e": [1], "f": {"g": 1}}
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "column"),
+    [("rate_hz: 1\ntitle: !!int abc\n", 2, 8), ("rate_hz: 1\ntitle: 2020-13-45\n", 2, 8)],
+)
+def test_a_value_its_type_cannot_hold_is_an_error_at_its_place(
+    tmp_path: Path, text: str, line: int, column: int
+) -> None:
+    error = _file_error(tmp_path, text)
+    assert (error.line, error.column) == (line, column) and "cannot read this value" in str(error)
+
+
+def test_a_syntax_error_never_quotes_the_file(tmp_path: Path) -> None:
+    text = "\n".join(FAKE_SECRET_LINES) + "\nbroken: [unclosed: {\n"
+    error = _file_error(tmp_path, text, "passwd")
+    assert "YAML syntax" in str(error)
+    assert "Hostile Fixture" not in str(error) and "operator" not in str(error)
+
+
+def test_a_duplicate_key_names_the_key_but_not_the_values(tmp_path: Path) -> None:
+    error = _file_error(tmp_path, "rate_hz: 1\ntitle: Hostile Fixture Secret One\ntitle: Hostile Fixture Secret Two\n")
+    assert (error.line, error.column) == (3, 1) and 'found duplicate key "title"' in str(error)
+    assert "Hostile Fixture" not in str(error)
+
+
+def test_a_document_that_is_not_a_mapping_is_named_by_its_kind_not_its_text(tmp_path: Path) -> None:
+    path = tmp_path / "passwd"
+    path.write_text("\n".join(FAKE_SECRET_LINES) + "\n", encoding="utf-8")
+    with pytest.raises(ConfigFileError) as caught:
+        load_yaml_model(path, Scene)
+    assert str(caught.value) == f"{path}:1:1: expected a mapping (key: value), got plain text, not key: value lines"
+
+
+def test_non_utf8_bytes_name_the_offset_line_and_column(tmp_path: Path) -> None:
+    error = _file_error(tmp_path, b"rate_hz: 1\ntitle: caf\xe9 Hostile Fixture\n")
+    assert (error.line, error.column) == (2, 11)
+    assert "not UTF-8 text: byte 0xe9 at offset 21" in str(error) and "Hostile" not in str(error)
+
+
+def test_a_control_character_is_an_error_at_its_place(tmp_path: Path) -> None:
+    error = _file_error(tmp_path, b"rate_hz: 1\ntitle: a\x00b\n")
+    assert (error.line, error.column) == (2, 9) and "U+0000" in str(error)
+
+
+def test_files_that_are_not_regular_are_refused_before_reading(tmp_path: Path) -> None:
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)  # an open() without O_NONBLOCK would wait for a writer forever
+    for path, kind in ((Path("/dev/zero"), "character device"), (fifo, "named pipe"), (tmp_path, "folder")):
+        with pytest.raises(ConfigError) as caught:
+            load_yaml_model(path, Scene)
+        assert str(caught.value).startswith(f"{path}: ") and kind in str(caught.value)
+
+
+def test_a_file_over_the_size_limit_is_refused_before_parsing(tmp_path: Path) -> None:
+    path = tmp_path / "huge.yaml"
+    with path.open("wb") as sink:
+        sink.truncate(MAX_YAML_FILE_BYTES + 1)  # sparse: a file this size of NULs, never parsed
+    started = time.perf_counter()
+    with pytest.raises(ConfigError, match=r"larger than the 1 MiB limit for a YAML file"):
+        load_yaml_data(path)
+    assert time.perf_counter() - started < 1.0
+    with pytest.raises(ConfigError, match="limit"):
+        load_yaml_data("x: " + "y" * MAX_YAML_FILE_BYTES)
+
+
+def test_the_document_carries_the_digest_of_what_was_read(tmp_path: Path) -> None:
+    path = tmp_path / "scene.yaml"
+    path.write_bytes(GOOD.encode("utf-8"))
+    assert load_yaml_data(path).sha256 == hashlib.sha256(path.read_bytes()).hexdigest()
