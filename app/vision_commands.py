@@ -10,7 +10,6 @@ from typing import Annotated, Any
 
 import numpy as np
 import typer
-from PIL import Image, UnidentifiedImageError
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
@@ -206,14 +205,11 @@ def vision_locate(
 ) -> None:
     """Where the grasp object stands on the table, as JSON (exit 1 with found false when it is not seen)."""
     from nicol.skills.vision.locate import LOCATE_PIPELINES, Locator, ObjectNotFoundError
+    from nicol.skills.vision.pictures import read_picture
 
     if pipeline not in LOCATE_PIPELINES:
         raise ConfigError(f"unknown pipeline {pipeline!r}; choose cnn or colour", field="--pipeline")
-    try:
-        with Image.open(image) as opened:
-            frame = np.asarray(opened.convert("RGB"), dtype=np.uint8)
-    except (OSError, UnidentifiedImageError) as error:
-        raise ConfigError(f"cannot read the picture ({error})", source=str(image)) from None
+    frame = read_picture(image)  # bounded: a regular file whose header claims at most the largest camera frame
     locator = Locator(weights)
     try:
         location = locator.locate_frame(frame, pipeline)

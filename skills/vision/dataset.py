@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import os
 import time
+import zipfile
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
@@ -32,6 +33,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
+from nicol.hardware.files import BYTES_PER_MIB, open_regular_file, read_bounded_text
 from nicol.hardware.sim.config import SimConfig
 from nicol.skills.ik.base import IKSolver, IKTarget, IKTolerance, make_solver, solver_names
 from nicol.skills.ik.gaikpy import NAME as GAIKPY_NAME
@@ -241,14 +243,23 @@ def make_shard(spec: DatasetSpec, shard: int, out_dir: str) -> ShardSummary:
 # --- the manifest -----------------------------------------------------------------------------------------------
 
 
+MAX_MANIFEST_BYTES = 16 * BYTES_PER_MIB  # a manifest of 10,000 samples is ~50 KiB
+MAX_SHARD_FILE_BYTES = 4096 * BYTES_PER_MIB  # a shard of 100 samples is ~2 MiB; the bound is for what is not one
+
+
 def _read_manifest(folder: Path) -> dict[str, Any] | None:
     path = folder / MANIFEST
     if not path.exists():
         return None
+    text = read_bounded_text(path, MAX_MANIFEST_BYTES, what="a dataset manifest")
     try:
-        data: dict[str, Any] = json.loads(path.read_text())
+        data = json.loads(text)
     except json.JSONDecodeError as error:
         raise DatasetError(f"{path}:{error.lineno}: not valid JSON ({error.msg})") from None
+    except RecursionError:
+        raise DatasetError(f"{path}: not a dataset manifest (nested too deeply)") from None
+    if not isinstance(data, dict):
+        raise DatasetError(f"{path}: not a dataset manifest (expected a JSON object, got {type(data).__name__})")
     if data.get("format_version") != FORMAT_VERSION:
         raise DatasetError(f"{path}: format_version {data.get('format_version')!r}, expected {FORMAT_VERSION}")
     return data
@@ -426,10 +437,11 @@ def load_dataset(folder: Path, *, complete_only: bool = False) -> Dataset:
     for entry in entries:
         path = folder / entry["file"]
         try:
-            with np.load(path) as data:
+            shard = open_regular_file(path, MAX_SHARD_FILE_BYTES, what="a dataset shard")
+            with shard, np.load(shard) as data:
                 for key in data.files:
                     parts.setdefault(key, []).append(data[key])
-        except (OSError, ValueError) as error:
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
             raise DatasetError(f"{path}: unreadable shard ({error})") from None
     joined = {key: np.concatenate(values) for key, values in parts.items()}
     width, height = manifest.get("frame_size_px", (640, 480))

@@ -14,7 +14,9 @@ another for the batch order, deterministic kernels).
 
 from __future__ import annotations
 
+import io
 import json
+import pickle
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -26,6 +28,7 @@ import numpy.typing as npt
 import torch
 from torch import nn
 
+from nicol.hardware.files import BYTES_PER_MIB, read_bounded_bytes, read_bounded_text
 from nicol.skills.vision.detector import VisionError
 
 FloatArray = npt.NDArray[np.float64]
@@ -395,6 +398,10 @@ def validation_split(count: int, fraction: float, seed: int) -> tuple[npt.NDArra
 
 # --- files ------------------------------------------------------------------------------------------------------
 
+MAX_WEIGHTS_FILE_BYTES = 64 * BYTES_PER_MIB  # the shipped CNN's state dict is 1.2 MiB
+MAX_MODEL_CARD_BYTES = 1 * BYTES_PER_MIB  # a card is ~2 KiB of JSON
+_REASON_MAX_CHARS = 100  # torch's and json's messages are cut to this (torch's run to several paragraphs)
+
 
 @dataclass(frozen=True)
 class ModelCard:
@@ -418,21 +425,73 @@ def save_model(model: _Standardised, card: ModelCard, path: Path) -> None:
     path.with_suffix(".json").write_text(json.dumps(asdict(card), indent=2) + "\n")
 
 
+def _is_number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _card_problem(raw: object) -> str | None:
+    """What makes a parsed card unusable (the fields a locator reads), or None."""
+    if not isinstance(raw, dict):
+        return f"expected a JSON object, got {type(raw).__name__}"
+    for name, kind in (("kind", str), ("target", str), ("outputs", int)):
+        if not isinstance(raw.get(name), kind) or isinstance(raw.get(name), bool):
+            return f"{name!r} must be {'text' if kind is str else 'a whole number'}"
+    area = raw.get("trained_area_m")
+    if not isinstance(area, dict) or not all(
+        isinstance(area.get(axis), list | tuple) and len(area[axis]) == 2 and all(map(_is_number, area[axis]))
+        for axis in ("x", "y")
+    ):
+        return "'trained_area_m' must give x and y as [low, high] in metres"
+    size = raw.get("frame_size_px", [640, 480])
+    if not (isinstance(size, list | tuple) and len(size) == 2 and all(isinstance(v, int) and v > 0 for v in size)):
+        return "'frame_size_px' must be [width, height] in pixels"
+    return None
+
+
+def _first_line(error: BaseException) -> str:
+    text = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+    return text if len(text) <= _REASON_MAX_CHARS else text[: _REASON_MAX_CHARS - 3] + "..."
+
+
+def load_card(card_path: Path) -> ModelCard:
+    """A model card, read bounded (`MAX_MODEL_CARD_BYTES`) and checked; VisionError naming the file otherwise."""
+    text = read_bounded_text(card_path, MAX_MODEL_CARD_BYTES, what="a model card")
+    try:
+        raw = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise VisionError(f"{card_path}:{error.lineno}: not a model card (invalid JSON: {error.msg})") from None
+    except RecursionError:
+        raise VisionError(f"{card_path}: not a model card (nested too deeply)") from None
+    problem = _card_problem(raw)
+    if problem is not None:
+        raise VisionError(f"{card_path}: not a model card ({problem})")
+    try:
+        return ModelCard(**raw)
+    except TypeError as error:
+        raise VisionError(f"{card_path}: not a model card ({_first_line(error)})") from None
+
+
 def load_model(path: Path) -> tuple[_Standardised, ModelCard]:
-    """A saved model and its card; tensors only (`weights_only`), nothing fetched from anywhere."""
+    """A saved model and its card; tensors only (`weights_only`), nothing fetched from anywhere.
+
+    Both files are read bounded (`MAX_WEIGHTS_FILE_BYTES`, `MAX_MODEL_CARD_BYTES`) and must be regular files, so a
+    weights folder a user names cannot hang or flood the locator; a damaged file is one VisionError naming it.
+    """
     card_path = path.with_suffix(".json")
     if not path.exists() or not card_path.exists():
         raise VisionError(f"{path}: model weights or their card ({card_path.name}) missing")
-    try:
-        raw = json.loads(card_path.read_text())
-        card = ModelCard(**raw)
-    except (json.JSONDecodeError, TypeError) as error:
-        raise VisionError(f"{card_path}: not a model card ({error})") from None
+    card = load_card(card_path)
     model = build_model(card.kind, card.outputs, seed=0)
+    weights = read_bounded_bytes(path, MAX_WEIGHTS_FILE_BYTES, what="a weights file")
     try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
+        state = torch.load(io.BytesIO(weights), map_location="cpu", weights_only=True)
+    except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError, OSError, KeyError, AttributeError) as error:
+        raise VisionError(f"{path}: not a weights file ({_first_line(error)})") from None
+    try:
         model.load_state_dict(state)
-    except (RuntimeError, OSError, ValueError) as error:
-        raise VisionError(f"{path}: weights do not fit a {card.kind} with {card.outputs} outputs ({error})") from None
+    except (RuntimeError, TypeError, ValueError, AttributeError, KeyError) as error:
+        raise VisionError(
+            f"{path}: weights do not fit a {card.kind} with {card.outputs} outputs ({_first_line(error)})"
+        ) from None
     model.eval()
     return model, card

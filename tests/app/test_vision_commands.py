@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import shutil
+import struct
+import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -86,3 +91,99 @@ def test_bench_vision_runs_the_chosen_pipelines(tmp_path: Path, capsys: pytest.C
     capsys.readouterr()
     assert main([*bench, *small, "--pipelines", "mlp-xy,sonar"]) == 2
     assert "--pipelines" in capsys.readouterr().err
+
+
+# --- hostile and broken inputs: one line naming the file, exit 2, bounded in time ---------------------------------
+
+
+def _png_bomb(path: Path, width_px: int, height_px: int) -> Path:
+    """A valid 1-bit black PNG of a few hundred KiB that decodes to width x height pixels."""
+    row = b"\x00" * (1 + (width_px + 7) // 8)
+    packer = zlib.compressobj(9)
+    body = b"".join(packer.compress(row * min(1000, height_px - done)) for done in range(0, height_px, 1000))
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    header = struct.pack(">IIBBBBB", width_px, height_px, 1, 0, 0, 0, 0)
+    path.write_bytes(
+        b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", body + packer.flush()) + chunk(b"IEND", b"")
+    )
+    return path
+
+
+def _refused(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
+    started = time.perf_counter()
+    assert main(argv) == 2
+    assert time.perf_counter() - started < 5.0  # the locator's models load in about a second
+    err = capsys.readouterr().err.strip()
+    assert "Traceback" not in err and len(err.splitlines()) == 1, err
+    return err
+
+
+@pytest.mark.parametrize(("width_px", "height_px"), [(12_000, 10_250), (16_000, 12_000), (20_000, 20_000)])
+def test_locate_refuses_a_decompression_bomb_from_its_header(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], width_px: int, height_px: int
+) -> None:
+    bomb = _png_bomb(tmp_path / "bomb.png", width_px, height_px)
+    assert bomb.stat().st_size < 400 * 1024
+    err = _refused(["vision", "locate", "--image", str(bomb)], capsys)
+    assert f"{bomb}: the picture claims" in err
+
+
+def test_locate_refuses_a_truncated_picture(
+    pictures: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cut = tmp_path / "cut.png"
+    cut.write_bytes(pictures["object"].read_bytes()[:2000])
+    assert f"{cut}: the picture is truncated or damaged" in _refused(["vision", "locate", "--image", str(cut)], capsys)
+
+
+def test_locate_refuses_devices_pipes_and_folders(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    fifo = tmp_path / "frame.png"
+    os.mkfifo(fifo)
+    for path, kind in ((Path("/dev/zero"), "character device"), (fifo, "named pipe"), (tmp_path, "folder")):
+        err = _refused(["vision", "locate", "--image", str(path)], capsys)
+        assert f"{path}" in err and kind in err
+
+
+@pytest.mark.parametrize(
+    ("file_name", "content", "words"),
+    [
+        ("cnn_xy.pt", b"not weights", "not a weights file"),
+        ("cnn_xy.pt", b"", "not a weights file"),
+        ("cnn_xy.json", b'{"kind": "cnn", "outputs": 2, caf\xe9', "not UTF-8 text"),
+        ("cnn_xy.json", b"[" * 100_000 + b"]" * 100_000, "not a model card"),
+        ("cnn_xy.json", b'{"kind": "cnn"}', "not a model card"),
+        ("cnn_xy.json", b"[1, 2]", "not a model card (expected a JSON object"),
+    ],
+    ids=["garbage-weights", "empty-weights", "latin1-card", "deep-card", "short-card", "list-card"],
+)
+def test_locate_refuses_broken_weights_or_cards(
+    pictures: dict[str, Path],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    file_name: str,
+    content: bytes,
+    words: str,
+) -> None:
+    from nicol.skills.vision.locate import WEIGHTS_DIR
+
+    folder = tmp_path / "weights"
+    shutil.copytree(WEIGHTS_DIR, folder)
+    (folder / file_name).write_bytes(content)
+    err = _refused(["vision", "locate", "--image", str(pictures["object"]), "--weights", str(folder)], capsys)
+    assert f"{folder / file_name}" in err and words in err
+
+
+def test_locate_refuses_a_weights_file_that_is_a_pipe(
+    pictures: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from nicol.skills.vision.locate import WEIGHTS_DIR
+
+    folder = tmp_path / "weights"
+    shutil.copytree(WEIGHTS_DIR, folder)
+    (folder / "mlp_xy.pt").unlink()
+    os.mkfifo(folder / "mlp_xy.pt")
+    err = _refused(["vision", "locate", "--image", str(pictures["object"]), "--weights", str(folder)], capsys)
+    assert "mlp_xy.pt: is a named pipe" in err
