@@ -44,11 +44,12 @@ from ruamel.yaml.events import (
     SequenceStartEvent,
 )
 from ruamel.yaml.nodes import ScalarNode
+from ruamel.yaml.parser import RoundTripParser
 from ruamel.yaml.reader import ReaderError
 from ruamel.yaml.scalarbool import ScalarBoolean
 
 from nicol.hardware.errors import ConfigError
-from nicol.hardware.files import BYTES_PER_MIB, FileRefusedError, NotTextError, format_size, read_bounded_text
+from nicol.hardware.files import BYTES_PER_KIB, FileRefusedError, NotTextError, format_size, read_bounded_text
 
 ModelT = TypeVar("ModelT", bound=pydantic.BaseModel)
 
@@ -61,9 +62,11 @@ _INPUT_REPR_MAX_CHARS = 60
 _LOOKS_LIKE_A_FILE_NAME = re.compile(r"[^\s:{}\[\],#]+\.ya?ml")  # a str source is YAML text, not a path
 _SUGGESTION_CUTOFF = 0.75  # difflib similarity above which an unknown key is probably a typo of an allowed one
 
-MAX_YAML_FILE_BYTES = 1 * BYTES_PER_MIB  # a scenario or robot file is a few KiB; 1 MiB is ~25,000 lines
+# The limits bound a hostile file to seconds of parsing and megabytes of memory (ruamel's round-trip parser is pure
+# Python: each value costs about as much as 25 bytes of plain text), and stay far above any real file.
+MAX_YAML_FILE_BYTES = 256 * BYTES_PER_KIB  # a scenario or robot file is 2-6 KiB; 256 KiB is ~6,000 lines
 MAX_YAML_DEPTH = 64  # mappings and lists inside each other; the shipped scenarios reach 16
-MAX_YAML_NODES = 100_000  # scalars and collections once aliases are expanded; the shipped scenarios have < 400
+MAX_YAML_NODES = 10_000  # scalars and collections once aliases are expanded; the shipped scenarios have < 400
 _YAML_TAG_PREFIX = "tag:yaml.org,2002:"
 _SCALAR_TAG_NAMES = ("str", "int", "float", "bool", "null", "timestamp", "merge")
 _PLAIN_TAGS: dict[type[NodeEvent], frozenset[str]] = {  # explicit tags allowed on each kind of node
@@ -256,60 +259,85 @@ class _Open:
     """An anchored collection still being read: an alias to it would make the structure endless."""
 
 
-def _check_structure(text: str, source_name: str) -> None:
-    """Refuse deep nesting, alias bombs, alias loops and non-plain tags from the parser's events, before building.
+class _StructureCheck:
+    """Refuses deep nesting, alias bombs, alias loops and non-plain tags, one parser event at a time.
 
-    An alias counts as the expanded size of what it names, so the count is what building would cost, in time
-    linear in the file's length however many times the aliases multiply.
+    It sees every event the composer takes, before the composer builds a node from it and long before anything is
+    constructed, so a refused file costs no more than reading it up to the offending event. An alias counts as
+    the expanded size of what it names, so the count is what building would cost, in time linear in the file's
+    length however many times the aliases multiply.
     """
-    expanded_nodes = 0
-    anchored: dict[str, int | _Open] = {}  # anchor -> expanded size of its node, or _Open while it is read
-    open_collections: list[tuple[str | None, int, _Open]] = []  # anchor, nodes before it, its open marker
-    for event in YAML(typ="rt").parse(text):
+
+    def __init__(self, source_name: str) -> None:
+        self.source_name = source_name
+        self.expanded_nodes = 0
+        self.anchored: dict[str, int | _Open] = {}  # anchor -> expanded size of its node, or _Open while it is read
+        self.open_collections: list[tuple[str | None, int, _Open]] = []  # anchor, nodes before it, its marker
+
+    def see(self, event: Any) -> None:
         if isinstance(event, CollectionEndEvent):
-            anchor, before, marker = open_collections.pop()
-            if anchor is not None and anchored.get(anchor) is marker:
-                anchored[anchor] = expanded_nodes - before
-            continue
+            anchor, before, marker = self.open_collections.pop()
+            if anchor is not None and self.anchored.get(anchor) is marker:
+                self.anchored[anchor] = self.expanded_nodes - before
+            return
         if not isinstance(event, NodeEvent):
-            continue  # stream and document start / end
+            return  # stream and document start / end
         if isinstance(event, AliasEvent):
-            size = anchored.get(event.anchor, 1)  # an undefined alias is the composer's to report
+            size = self.anchored.get(event.anchor, 1)  # an undefined alias is the composer's to report
             if isinstance(size, _Open):
                 name = _short(str(event.anchor), _QUOTED_MAX_CHARS)
-                raise _issue_at(event.start_mark, source_name, f"alias *{name} is inside what it names (endless)")
-            expanded_nodes += size
+                raise _issue_at(event.start_mark, self.source_name, f"alias *{name} is inside what it names (endless)")
+            self.expanded_nodes += size
         else:
-            tag = getattr(event, "tag", None)  # scalars and collection starts carry one
-            allowed = _PLAIN_TAGS.get(type(event), frozenset())
-            if tag is not None and str(tag) != _NON_SPECIFIC_TAG and str(tag) not in allowed:
-                kind = {ScalarEvent: "a value", SequenceStartEvent: "a list"}.get(type(event), "a mapping")
-                raise _issue_at(
-                    event.start_mark,
-                    source_name,
-                    f"tag {_shown_tag(str(tag))} on {kind} is not read: only plain YAML "
-                    "(text, numbers, true/false, null, dates, lists, mappings)",
-                )
+            self._check_tag(event)
             if isinstance(event, CollectionStartEvent):
-                if len(open_collections) >= MAX_YAML_DEPTH:
+                if len(self.open_collections) >= MAX_YAML_DEPTH:
                     raise _issue_at(
                         event.start_mark,
-                        source_name,
+                        self.source_name,
                         f"nested more than {MAX_YAML_DEPTH} levels deep (mappings and lists inside each other)",
                     )
                 marker = _Open()
-                open_collections.append((event.anchor, expanded_nodes, marker))
+                self.open_collections.append((event.anchor, self.expanded_nodes, marker))
                 if event.anchor is not None:
-                    anchored[event.anchor] = marker
+                    self.anchored[event.anchor] = marker
             elif event.anchor is not None:
-                anchored[event.anchor] = 1
-            expanded_nodes += 1
-        if expanded_nodes > MAX_YAML_NODES:
+                self.anchored[event.anchor] = 1
+            self.expanded_nodes += 1
+        if self.expanded_nodes > MAX_YAML_NODES:
             raise _issue_at(
                 event.start_mark,
-                source_name,
+                self.source_name,
                 f"more than {MAX_YAML_NODES:,} values once its aliases (*name) are expanded",
             )
+
+    def _check_tag(self, event: NodeEvent) -> None:
+        tag = getattr(event, "tag", None)  # scalars and collection starts carry one
+        if tag is None or str(tag) == _NON_SPECIFIC_TAG or str(tag) in _PLAIN_TAGS.get(type(event), frozenset()):
+            return
+        kind = {ScalarEvent: "a value", SequenceStartEvent: "a list"}.get(type(event), "a mapping")
+        raise _issue_at(
+            event.start_mark,
+            self.source_name,
+            f"tag {_shown_tag(str(tag))} on {kind} is not read: only plain YAML "
+            "(text, numbers, true/false, null, dates, lists, mappings)",
+        )
+
+
+class _CheckedParser(RoundTripParser):
+    """ruamel's round-trip parser, showing each event to the loader's `_StructureCheck` as the composer takes it."""
+
+    def get_event(self) -> Any:
+        event = super().get_event()
+        self.loader.structure_check.see(event)
+        return event
+
+
+def _checked_yaml(source_name: str) -> YAML:
+    yaml = YAML(typ="rt")
+    yaml.Parser = _CheckedParser
+    yaml.structure_check = _StructureCheck(source_name)  # type: ignore[attr-defined]
+    return yaml
 
 
 def _bad_scalar(text: str, source_name: str) -> ConfigFileError | None:
@@ -334,8 +362,7 @@ def _bad_scalar(text: str, source_name: str) -> ConfigFileError | None:
 def _parse(text: str, source_name: str) -> Any:
     """ruamel's round-trip nodes of a checked document; every failure is one ConfigFileError at its line."""
     try:
-        _check_structure(text, source_name)
-        return YAML(typ="rt").load(text)
+        return _checked_yaml(source_name).load(text)
     except MarkedYAMLError as error:
         raise _syntax_error(error, source_name) from None
     except ReaderError as error:

@@ -26,6 +26,7 @@ from nicol.hardware.config_loader import (
     model_from_data,
 )
 from nicol.hardware.errors import ConfigError, NicolError
+from nicol.hardware.files import format_size
 
 
 class Box(BaseModel):
@@ -437,7 +438,7 @@ def test_a_file_over_the_size_limit_is_refused_before_parsing(tmp_path: Path) ->
     with path.open("wb") as sink:
         sink.truncate(MAX_YAML_FILE_BYTES + 1)  # sparse: a file this size of NULs, never parsed
     started = time.perf_counter()
-    with pytest.raises(ConfigError, match=r"larger than the 1 MiB limit for a YAML file"):
+    with pytest.raises(ConfigError, match=rf"larger than the {format_size(MAX_YAML_FILE_BYTES)} limit for a YAML file"):
         load_yaml_data(path)
     assert time.perf_counter() - started < 1.0
     with pytest.raises(ConfigError, match="limit"):
