@@ -13,8 +13,9 @@ event stream is checked before any Python object is built: nesting deeper than `
 `MAX_YAML_NODES` values once aliases are counted as the size of what they name (a "billion laughs" file of a few
 hundred bytes names billions), an alias inside the collection it names (an endless structure), and any tag beyond
 plain YAML's (`!!python/...`, `!custom`) are each one error at file:line:col. Error messages never quote a file's
-lines: ruamel's source snippets and duplicate-key values are left out, and a document that is not a mapping is
-named by its kind, not by its text (a password file named by mistake is not printed back).
+lines: ruamel's source snippets and duplicate-key values are left out, a document that is not a mapping is named
+by its kind, not by its text, and a mapping none of whose keys the model knows is "some other file", its keys not
+listed (a password or credentials file named by mistake is not printed back).
 """
 
 from __future__ import annotations
@@ -699,11 +700,37 @@ def _issues(
     return issues
 
 
+def _near_an_allowed_key(key: Hashable, allowed: Sequence[str]) -> bool:
+    if not isinstance(key, str):
+        return False
+    if key in allowed or any(name.startswith(f"{key}_") for name in allowed):
+        return True
+    return bool(difflib.get_close_matches(key, allowed, n=1, cutoff=_SUGGESTION_CUTOFF))
+
+
+def _foreign_document(data: Any, model: type[pydantic.BaseModel], source_map: SourceMap) -> ConfigFileError | None:
+    """A mapping none of whose keys the model knows, or nearly knows, is some other file: say so, quoting nothing.
+
+    Listing its keys one by one would print another program's file back (a credentials file, a config with
+    secrets) to whoever named it by mistake.
+    """
+    if not isinstance(data, dict) or not data or model.model_config.get("extra") != "forbid":
+        return None
+    allowed = sorted(_field_keys(model))
+    if any(_near_an_allowed_key(key, allowed) for key in data):
+        return None
+    message = f"none of its {len(data)} top-level keys is one this file takes (allowed: {', '.join(allowed)})"
+    return source_map.error((), f"{message}; is it the right file?")
+
+
 def model_from_data(data: Any, model: type[ModelT], source_map: SourceMap) -> ModelT:
     """Validate already-loaded data; every validation error becomes one line of a ConfigFileError."""
     try:
         return model.model_validate(data)
     except pydantic.ValidationError as error:
+        foreign = _foreign_document(data, model, source_map)
+        if foreign is not None:
+            raise foreign from error
         raise ConfigFileError(_issues(error, data, model, source_map)) from error
 
 

@@ -96,6 +96,19 @@ def test_an_included_file_that_is_not_a_scenario_is_never_printed(
         assert not any(marker in err for marker in SECRET_MARKERS), err
 
 
+def test_an_included_mapping_of_foreign_keys_is_never_printed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "secrets.yaml").write_text(
+        "operator_token: Hostile Fixture Secret Token\ntokenkeeper: {password: Hostile Fixture Secret}\n"
+    )
+    scenario = tmp_path / "main.yaml"
+    scenario.write_text("scenario: x\ninclude: [secrets.yaml]\ntree:\n  note: hi\n", encoding="utf-8")
+    err = _one_line_error(["check", str(scenario)], capsys)
+    assert "secrets.yaml:1:1: none of its 2 top-level keys" in err
+    assert not any(marker in err for marker in SECRET_MARKERS), err
+
+
 def test_a_non_utf8_include_names_the_byte_and_its_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     (tmp_path / "lib.yaml").write_bytes(b"subtrees:\n  hello: {note: caf\xe9}\n")
     scenario = tmp_path / "main.yaml"

@@ -449,3 +449,19 @@ def test_the_document_carries_the_digest_of_what_was_read(tmp_path: Path) -> Non
     path = tmp_path / "scene.yaml"
     path.write_bytes(GOOD.encode("utf-8"))
     assert load_yaml_data(path).sha256 == hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_a_mapping_of_unknown_keys_is_another_file_and_is_not_quoted(tmp_path: Path) -> None:
+    path = tmp_path / "credentials.yaml"
+    path.write_text("hostile_fixture_key_id: AKIAHOSTILEFIXTURE\nhostile_fixture_secret: s3cr3t-fixture\n")
+    with pytest.raises(ConfigFileError) as caught:
+        load_yaml_model(path, Scene)
+    assert str(caught.value) == (
+        f"{path}:1:1: none of its 2 top-level keys is one this file takes (allowed: items, rate_hz, title); "
+        "is it the right file?"
+    )
+
+
+def test_a_misspelt_key_beside_no_right_one_still_gets_its_suggestion() -> None:
+    assert "did you mean 'rate_hz'?" in str(_error("rate_hz_: 1\n"))
+    assert "unknown key 'colour'" in str(_error("rate_hz: 1\ncolour: red\n"))
