@@ -260,6 +260,14 @@ class _Open:
     """An anchored collection still being read: an alias to it would make the structure endless."""
 
 
+@dataclass
+class _OpenCollection:
+    anchor: str | None
+    nodes_before: int  # expanded values seen before it started: its size is the count at its end minus this
+    marker: _Open
+    child_height: int = 0  # the deepest child's nesting in collections, aliases expanded
+
+
 class _StructureCheck:
     """Refuses deep nesting, alias bombs, alias loops and non-plain tags, one parser event at a time.
 
@@ -272,38 +280,55 @@ class _StructureCheck:
     def __init__(self, source_name: str) -> None:
         self.source_name = source_name
         self.expanded_nodes = 0
-        self.anchored: dict[str, int | _Open] = {}  # anchor -> expanded size of its node, or _Open while it is read
-        self.open_collections: list[tuple[str | None, int, _Open]] = []  # anchor, nodes before it, its marker
+        # anchor -> (expanded size, expanded height in collections) of its node, or _Open while it is read
+        self.anchored: dict[str, tuple[int, int] | _Open] = {}
+        self.open_collections: list[_OpenCollection] = []
+
+    def _too_deep(self, event: Any) -> ConfigFileError:
+        return _issue_at(
+            event.start_mark,
+            self.source_name,
+            f"nested more than {MAX_YAML_DEPTH} levels deep (mappings and lists inside each other, aliases expanded)",
+        )
+
+    def _add_child(self, height: int) -> None:
+        if self.open_collections:
+            parent = self.open_collections[-1]
+            parent.child_height = max(parent.child_height, height)
 
     def see(self, event: Any) -> None:
         if isinstance(event, CollectionEndEvent):
-            anchor, before, marker = self.open_collections.pop()
-            if anchor is not None and self.anchored.get(anchor) is marker:
-                self.anchored[anchor] = self.expanded_nodes - before
+            closed = self.open_collections.pop()
+            height = closed.child_height + 1
+            if closed.anchor is not None and self.anchored.get(closed.anchor) is closed.marker:
+                self.anchored[closed.anchor] = (self.expanded_nodes - closed.nodes_before, height)
+            self._add_child(height)
             return
         if not isinstance(event, NodeEvent):
             return  # stream and document start / end
         if isinstance(event, AliasEvent):
-            size = self.anchored.get(event.anchor, 1)  # an undefined alias is the composer's to report
-            if isinstance(size, _Open):
+            named = self.anchored.get(event.anchor, (1, 0))  # an undefined alias is the composer's to report
+            if isinstance(named, _Open):
                 name = _short(str(event.anchor), _QUOTED_MAX_CHARS)
                 raise _issue_at(event.start_mark, self.source_name, f"alias *{name} is inside what it names (endless)")
+            size, height = named
+            if len(self.open_collections) + height > MAX_YAML_DEPTH:
+                raise self._too_deep(event)
             self.expanded_nodes += size
+            self._add_child(height)
         else:
             self._check_tag(event)
             if isinstance(event, CollectionStartEvent):
                 if len(self.open_collections) >= MAX_YAML_DEPTH:
-                    raise _issue_at(
-                        event.start_mark,
-                        self.source_name,
-                        f"nested more than {MAX_YAML_DEPTH} levels deep (mappings and lists inside each other)",
-                    )
-                marker = _Open()
-                self.open_collections.append((event.anchor, self.expanded_nodes, marker))
+                    raise self._too_deep(event)
+                opened = _OpenCollection(event.anchor, self.expanded_nodes, _Open())
+                self.open_collections.append(opened)
                 if event.anchor is not None:
-                    self.anchored[event.anchor] = marker
-            elif event.anchor is not None:
-                self.anchored[event.anchor] = 1
+                    self.anchored[event.anchor] = opened.marker
+            else:
+                if event.anchor is not None:
+                    self.anchored[event.anchor] = (1, 0)
+                self._add_child(0)
             self.expanded_nodes += 1
         if self.expanded_nodes > MAX_YAML_NODES:
             raise _issue_at(

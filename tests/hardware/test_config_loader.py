@@ -348,6 +348,13 @@ def test_deep_nesting_is_one_error_not_a_recursion_error(tmp_path: Path, nesting
     assert error.line >= 2
 
 
+def test_nesting_built_up_through_aliases_counts_as_deep(tmp_path: Path) -> None:
+    lines = ["a0: &a0 " + "[" * 40 + "]" * 40]  # each anchor holds the one before 40 levels down
+    lines += [f"a{n}: &a{n} " + "[" * 40 + f"*a{n - 1}" + "]" * 40 for n in range(1, 14)]
+    error = _file_error(tmp_path, "\n".join(lines) + "\n")
+    assert (error.line, error.column) == (2, 49) and f"more than {MAX_YAML_DEPTH} levels" in str(error)
+
+
 def test_nesting_up_to_the_limit_loads() -> None:
     depth = MAX_YAML_DEPTH - 1  # the document's own mapping is one level
     data = load_yaml_data("tree: " + "[" * depth + "]" * depth + "\n").data["tree"]
