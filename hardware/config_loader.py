@@ -25,6 +25,7 @@ import hashlib
 import re
 import types
 import typing
+import warnings
 from collections.abc import Hashable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +35,7 @@ import pydantic
 from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap, CommentedSeq, TaggedScalar
 from ruamel.yaml.constructor import DuplicateKeyError
-from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.error import MarkedYAMLError, YAMLError, YAMLFutureWarning, YAMLWarning
 from ruamel.yaml.events import (
     AliasEvent,
     CollectionEndEvent,
@@ -387,6 +388,13 @@ def _bad_scalar(text: str, source_name: str) -> ConfigFileError | None:
 
 def _parse(text: str, source_name: str) -> Any:
     """ruamel's round-trip nodes of a checked document; every failure is one ConfigFileError at its line."""
+    with warnings.catch_warnings():  # ruamel's warnings (a reused anchor) quote the file's lines on stderr
+        warnings.simplefilter("ignore", YAMLWarning)
+        warnings.simplefilter("ignore", YAMLFutureWarning)
+        return _parse_quietly(text, source_name)
+
+
+def _parse_quietly(text: str, source_name: str) -> Any:
     try:
         return _checked_yaml(source_name).load(text)
     except MarkedYAMLError as error:

@@ -8,6 +8,7 @@ import resource
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -325,6 +326,14 @@ def test_aliases_within_the_budget_still_expand(tmp_path: Path) -> None:
     assert data["items"] == [{"mass_kg": 1, "name": "a"}] * 2
     assert data["merged"] == {"mass_kg": 1, "name": "b"}
     assert load_yaml_data(billion_laughs(levels=4, width=9)).data["a3"][8][8][8][8] == "lol"  # 9**4 values: fine
+
+
+def test_a_reused_anchor_loads_without_printing_the_file(capfd: pytest.CaptureFixture[str]) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any warning would fail the load here, and would be printed in the CLI
+        data = load_yaml_data("a: &x Hostile Fixture One\nb: &x Hostile Fixture Two\nc: *x\n").data
+    assert data == {"a": "Hostile Fixture One", "b": "Hostile Fixture Two", "c": "Hostile Fixture Two"}
+    assert "Hostile" not in capfd.readouterr().err
 
 
 def test_an_alias_inside_what_it_names_is_refused(tmp_path: Path) -> None:
