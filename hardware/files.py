@@ -26,7 +26,7 @@ from nicol.hardware.errors import ConfigError
 BYTES_PER_KIB = 1024
 BYTES_PER_MIB = 1024 * 1024
 
-_OPEN_FLAGS = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_BINARY", 0)
+_OPEN_FLAGS = os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC  # a swapped-in tty never becomes ours
 _NOT_REGULAR = (
     (stat.S_ISDIR, "is a folder, not a file"),
     (stat.S_ISCHR, "is a character device, not a regular file"),

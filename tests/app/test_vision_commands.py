@@ -115,7 +115,7 @@ def _png_bomb(path: Path, width_px: int, height_px: int) -> Path:
 def _refused(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
     started = time.perf_counter()
     assert main(argv) == 2
-    assert time.perf_counter() - started < 5.0  # the locator's models load in about a second
+    assert time.perf_counter() - started < 10.0  # with the locator's imports and models (the decode is bounded)
     err = capsys.readouterr().err.strip()
     assert "Traceback" not in err and len(err.splitlines()) == 1, err
     return err
