@@ -12,6 +12,9 @@ from __future__ import annotations
 import functools
 import json
 import math
+import os
+import re
+import stat
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,16 +29,27 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from nicol.hardware.errors import ConfigError
 from nicol.hardware.model.parts import SIDES, Side
 from nicol.skills.ik import benchmark
-from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, make_solver, solver_names
+from nicol.skills.ik.base import PAPER, STRICT, IKError, IKResult, IKTarget, IKTolerance, solver_names
+from nicol.skills.ik.batch import CLOSEST_SOLVERS, BatchJob, solve_all
 from nicol.skills.ik.chain import ArmChain, check_target
-from nicol.skills.ik.gaikpy import NAME as GAIKPY
-from nicol.skills.ik.gaikpy import GAIKPyConfig, GAIKPySolver
+from nicol.skills.ik.gaikpy import NAME as GAIKPY_PAPER
+from nicol.skills.ik.gaikpy_fast import NAME as GAIKPY
 
 ik_app = typer.Typer(no_args_is_help=True, add_completion=False, help="Inverse kinematics for NICOL's arms.")
 _stdout = Console(highlight=False)
 _stderr = Console(stderr=True, highlight=False)
 
 EXIT_SKIPPED_LINES = 1
+CONFIGS = ("fast", "paper")
+
+
+# Bounds on a targets file: a line longer than this, or a file larger, is refused without being parsed or echoed.
+MAX_LINE_BYTES = 4096
+MAX_TARGETS_FILE_BYTES = 64 * 1024 * 1024
+MAX_NESTING = 8  # a target needs 2 levels; deeper is refused before json (whose parser recurses) sees it
+MAX_ID_CHARS = 200
+MAX_ID_INTEGER = 2**63
+_JSON_STRING_OR_BRACKET = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')
 
 
 @dataclass(frozen=True)
@@ -45,33 +59,78 @@ class TargetLine:
     target: IKTarget
 
 
+def _brief(value: object) -> str:
+    """A value for an error message, cut short so a hostile line is not echoed."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= MAX_ID_INTEGER:
+        return f"an integer of {len(str(abs(value)))} digits"
+    text = repr(value) if not isinstance(value, list | dict) else f"a JSON {type(value).__name__}"
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def nesting_depth(text: str) -> int:
+    """Deepest bracket nesting of a JSON text, brackets inside strings not counted; no recursion."""
+    depth = deepest = 0
+    for match in _JSON_STRING_OR_BRACKET.finditer(text):
+        token = match.group()
+        if token in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif token in "]}":
+            depth -= 1
+    return deepest
+
+
 def _numbers(value: object, count: int, field: str, where: str, line: int) -> tuple[float, ...]:
     if not isinstance(value, list) or len(value) != count:
         raise ConfigError(f"must be a list of {count} numbers", source=where, line=line, field=field)
     numbers = []
     for item in value:
-        if isinstance(item, bool) or not isinstance(item, int | float) or not math.isfinite(item):
+        if isinstance(item, bool) or not isinstance(item, int | float):
             raise ConfigError(f"must be a list of {count} finite numbers", source=where, line=line, field=field)
-        numbers.append(float(item))
+        try:
+            number = float(item)
+        except OverflowError:  # an integer too large for a float
+            number = math.inf
+        if not math.isfinite(number):
+            raise ConfigError(f"must be a list of {count} finite numbers", source=where, line=line, field=field)
+        numbers.append(number)
     return tuple(numbers)
+
+
+def _target_id(record: dict[str, Any], where: str, line: int) -> str | int:
+    if "id" not in record:
+        raise ConfigError("missing", source=where, line=line, field="id")
+    value = record["id"]
+    if isinstance(value, str) and len(value) <= MAX_ID_CHARS:
+        return value
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) < MAX_ID_INTEGER:
+        return value
+    raise ConfigError(
+        f"must be a string of at most {MAX_ID_CHARS} characters or an integer below 2**63, got {_brief(value)}",
+        source=where, line=line, field="id",
+    )  # fmt: skip
 
 
 def parse_target_line(text: str, where: str, line: int, chains: dict[Side, ArmChain]) -> TargetLine:
     """One input line as a checked target; raises ConfigError naming the file, line and field."""
+    if nesting_depth(text) > MAX_NESTING:
+        raise ConfigError(f"nested deeper than {MAX_NESTING} levels", source=where, line=line)
     try:
         record = json.loads(text)
     except json.JSONDecodeError as error:
         raise ConfigError(f"not JSON ({error.msg}, column {error.colno})", source=where, line=line) from None
+    except (ValueError, RecursionError):  # a number past Python's digit limit, say
+        raise ConfigError("not JSON this program accepts (a number too long?)", source=where, line=line) from None
     if not isinstance(record, dict):
         raise ConfigError("must be a JSON object", source=where, line=line)
     unknown = sorted(set(record) - {"id", "arm", "position", "orientation"})
     if unknown:
-        raise ConfigError(f"unknown field(s) {', '.join(unknown)}", source=where, line=line)
-    if "id" not in record:
-        raise ConfigError("missing", source=where, line=line, field="id")
+        names = ", ".join(_brief(name) for name in unknown[:5])
+        raise ConfigError(f"unknown field(s) {names}", source=where, line=line)
+    target_id = _target_id(record, where, line)
     arm = record.get("arm")
-    if arm not in SIDES:
-        raise ConfigError(f"must be 'right' or 'left', got {arm!r}", source=where, line=line, field="arm")
+    if not isinstance(arm, str) or arm not in SIDES:
+        raise ConfigError(f"must be 'right' or 'left', got {_brief(arm)}", source=where, line=line, field="arm")
     side: Side = "right" if arm == "right" else "left"
     if "position" not in record:
         raise ConfigError("missing", source=where, line=line, field="position")
@@ -85,21 +144,52 @@ def parse_target_line(text: str, where: str, line: int, chains: dict[Side, ArmCh
         check_target(chains[side], target)
     except IKError as error:
         raise ConfigError(str(error), source=where, line=line) from None
-    return TargetLine(line, record["id"], target)
+    return TargetLine(line, target_id, target)
+
+
+def read_target_bytes(path: Path) -> bytes:
+    """The file's bytes, refused with one line when it is not a regular file or is over the size limit."""
+    try:
+        with path.open("rb") as stream:
+            status = os.fstat(stream.fileno())
+            if not stat.S_ISREG(status.st_mode):
+                raise ConfigError("not a regular file (a device, pipe or directory): refused", source=str(path))
+            if status.st_size > MAX_TARGETS_FILE_BYTES:
+                raise ConfigError(
+                    f"{status.st_size} bytes, over the limit of {MAX_TARGETS_FILE_BYTES} bytes: split it",
+                    source=str(path),
+                )
+            content = stream.read(MAX_TARGETS_FILE_BYTES + 1)  # a file still growing stops at the limit
+    except IsADirectoryError:
+        raise ConfigError("not a regular file (a device, pipe or directory): refused", source=str(path)) from None
+    except OSError as error:
+        raise ConfigError(f"cannot read targets: {error.strerror}", source=str(path)) from None
+    if len(content) > MAX_TARGETS_FILE_BYTES:
+        raise ConfigError(f"over the limit of {MAX_TARGETS_FILE_BYTES} bytes: split it", source=str(path))
+    return content
+
+
+def _decoded_line(raw: bytes, where: str, line: int) -> str:
+    if len(raw) > MAX_LINE_BYTES:
+        raise ConfigError(f"{len(raw)} bytes long, longer than the limit of {MAX_LINE_BYTES}", source=where, line=line)
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ConfigError(
+            f"not UTF-8 (byte 0x{raw[error.start]:02x} at column {error.start + 1})", source=where, line=line
+        ) from None
 
 
 def read_targets(path: Path) -> tuple[list[TargetLine], list[ConfigError]]:
     """Every good line of a targets file, and the errors of the bad ones (blank lines are skipped silently)."""
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as error:
-        raise ConfigError(f"cannot read targets: {error.strerror}", source=str(path)) from None
+    content = read_target_bytes(path)
     chains: dict[Side, ArmChain] = {side: ArmChain(side) for side in SIDES}
     targets, errors = [], []
-    for number, text in enumerate(lines, start=1):
-        if not text.strip():
-            continue
+    for number, raw in enumerate(content.split(b"\n"), start=1):
         try:
+            text = _decoded_line(raw, str(path), number)
+            if not text.strip():
+                continue
             targets.append(parse_target_line(text, str(path), number, chains))
         except ConfigError as error:
             errors.append(error)
@@ -114,10 +204,28 @@ def answer_record(target_id: Any, result: IKResult) -> dict[str, Any]:
     return {
         "id": target_id,
         "joints": None if result.joints_rad is None else [float(value) for value in result.joints_rad],
+        "reached": result.reached,
         "time_s": result.time_s,
         "position_error_m": _finite_or_none(result.position_error_m),
         "orientation_error_deg": _finite_or_none(result.orientation_error_deg),
     }
+
+
+def parse_tolerance(text: str) -> IKTolerance:
+    """`strict` (TRAC-IK's 1e-5 m / 1e-5 rad), `paper` (10 mm / 20 deg) or `MM,DEG`."""
+    named = {"strict": STRICT, "paper": PAPER}
+    if text.strip().lower() in named:
+        return named[text.strip().lower()]
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise ConfigError(f"must be strict, paper or MM,DEG, got {text[:40]!r}", field="--tolerance")
+    try:
+        millimetres, degrees = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise ConfigError(f"must be strict, paper or MM,DEG, got {text[:40]!r}", field="--tolerance") from None
+    if not (math.isfinite(millimetres) and math.isfinite(degrees) and millimetres > 0 and degrees > 0):
+        raise ConfigError(f"MM and DEG must be positive finite numbers, got {text[:40]!r}", field="--tolerance")
+    return IKTolerance(millimetres / 1000.0, degrees)
 
 
 def _progress() -> Progress:
@@ -132,56 +240,73 @@ def _check_solver(name: str) -> None:
         raise ConfigError(f"unknown solver {name!r}; known: {', '.join(solver_names())}", field="--solver")
 
 
+def _solver_for(solver: str, config: str) -> str:
+    if config not in CONFIGS:
+        raise ConfigError(f"must be one of {', '.join(CONFIGS)}, got {config[:40]!r}", field="--config")
+    if config == "paper":
+        if solver not in (GAIKPY, GAIKPY_PAPER):
+            raise ConfigError("--config paper is GAIKPy's; leave --solver at gaikpy", field="--config")
+        return GAIKPY_PAPER
+    _check_solver(solver)
+    return solver
+
+
 @ik_app.command("solve")
 def solve(
     targets: Annotated[Path, typer.Option("--targets", help="JSON lines of targets")],
     out: Annotated[Path, typer.Option("--out", help="JSON lines of answers to write")],
     solver: Annotated[str, typer.Option("--solver", help="IK solver name")] = GAIKPY,
+    config: Annotated[str, typer.Option("--config", help="gaikpy: fast (default) or paper (the paper's GAIKPy)")] = (
+        "fast"
+    ),
+    tolerance: Annotated[
+        str, typer.Option("--tolerance", help="strict (1e-5 m, 1e-5 rad), paper (10 mm, 20 deg) or MM,DEG")
+    ] = "strict",
     budget_s: Annotated[float, typer.Option("--budget-s", min=0.001, help="time per target [s]")] = 1.0,
     seed: Annotated[int, typer.Option("--seed", help="random seed: same seed, same answers")] = 0,
-    workers: Annotated[int, typer.Option("--workers", min=1, help="gaikpy: parallel niches (processes)")] = 1,
-    closest: Annotated[bool, typer.Option("--closest", help="gaikpy: answer the closest pose if unreachable")] = False,
+    workers: Annotated[int, typer.Option("--workers", min=1, help="processes solving targets side by side")] = 1,
+    closest: Annotated[
+        bool, typer.Option("--closest", help="gaikpy: answer the nearest pose when none meets the tolerance")
+    ] = False,
 ) -> None:
-    """Solve every target of a file; answers keep the input order."""
-    _check_solver(solver)
-    if solver != GAIKPY and (workers != 1 or closest):
-        raise ConfigError("only the gaikpy solver has --workers and --closest", field="--solver")
+    """Solve every target of a file; answers keep the input order and are the same for any --workers."""
+    name = _solver_for(solver, config)
+    wanted = parse_tolerance(tolerance)
+    if closest and name not in CLOSEST_SOLVERS:
+        raise ConfigError(f"only {' and '.join(CLOSEST_SOLVERS)} answer the closest pose", field="--closest")
+    job = BatchJob(name, wanted, budget_s, seed, closest)
     good, bad = read_targets(targets)
     for error in bad:
         _stderr.print(f"[yellow]skipped[/] {escape(str(error))}", soft_wrap=True)
-    solvers: dict[Side, IKSolver] = {}
-    for side in SIDES:
-        rng = np.random.default_rng([seed, SIDES.index(side)])
-        if solver == GAIKPY:
-            solvers[side] = GAIKPySolver(side, rng, GAIKPyConfig(workers=workers, not_reachable_mode=closest))
-        else:
-            solvers[side] = make_solver(solver, side, rng)
     out.parent.mkdir(parents=True, exist_ok=True)
     reached = solved = 0
     started = time.perf_counter()
-    try:
-        with out.open("w", encoding="utf-8") as sink, _progress() as progress:
-            task = progress.add_task(f"{solver}", total=len(good))
-            for item in good:
-                try:
-                    result = solvers[item.target.side].solve(item.target, budget_s=budget_s)
-                except IKError as error:  # a target this solver cannot take (trac-ik: no orientation)
-                    bad.append(ConfigError(str(error), source=str(targets), line=item.line))
-                    _stderr.print(f"[yellow]skipped[/] {escape(str(bad[-1]))}", soft_wrap=True)
-                    progress.advance(task)
-                    continue
-                solved += 1
-                reached += result.reached
-                sink.write(json.dumps(answer_record(item.id, result)) + "\n")
-                progress.advance(task)
-    finally:
-        for instance in solvers.values():
-            instance.close()
+    with out.open("w", encoding="utf-8") as sink, _progress() as progress:
+        task = progress.add_task(name, total=len(good))
+        for answer in solve_all(job, [item.target for item in good], workers):
+            item = good[answer.index]
+            progress.advance(task)
+            if answer.result is None:  # a target this solver cannot take (trac-ik: no orientation)
+                bad.append(ConfigError(answer.refused or "refused", source=str(targets), line=item.line))
+                _stderr.print(f"[yellow]skipped[/] {escape(str(bad[-1]))}", soft_wrap=True)
+                continue
+            solved += 1
+            reached += answer.result.reached
+            sink.write(json.dumps(answer_record(item.id, answer.result)) + "\n")
     elapsed = time.perf_counter() - started
-    _stdout.print(f"{solver}: {reached}/{solved} reached in {elapsed:.2f} s; wrote {out}")
+    rate = solved / elapsed if elapsed > 0 else 0.0
+    _stdout.print(
+        f"{name}: {reached}/{solved} reached ({_tolerance_text(wanted)}) in {elapsed:.2f} s, {rate:.1f} targets/s "
+        f"on {workers} worker(s); wrote {out}",
+        soft_wrap=True,
+    )
     if bad:
         _stdout.print(f"{len(bad)} bad line(s) skipped")
         raise typer.Exit(EXIT_SKIPPED_LINES)
+
+
+def _tolerance_text(tolerance: IKTolerance) -> str:
+    return f"{tolerance.position_m * 1000:g} mm, {tolerance.orientation_deg:g} deg"
 
 
 def bench_ik(
@@ -203,8 +328,8 @@ def bench_ik(
     with _progress() as progress:
         for name in names:
             for set_name, set_targets, tolerance in (
-                ("grasp (paper criterion)", grasp, benchmark.PAPER),
-                ("random reachable (1e-5)", random_poses, benchmark.STRICT),
+                ("grasp (paper criterion)", grasp, PAPER),
+                ("random reachable (1e-5)", random_poses, STRICT),
             ):
                 task = progress.add_task(f"{name}: {set_name}", total=len(set_targets))
                 advance = functools.partial(progress.advance, task)

@@ -5,6 +5,7 @@ Importing the package registers every solver, so `make_solver(name, side, rng)` 
 
 from nicol.skills.ik import bio_ik as bio_ik
 from nicol.skills.ik import gaikpy as gaikpy
+from nicol.skills.ik import gaikpy_fast as gaikpy_fast
 from nicol.skills.ik import kdl as kdl
 from nicol.skills.ik import placo_ik as placo_ik
 from nicol.skills.ik import pybullet_ik as pybullet_ik

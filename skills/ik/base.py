@@ -48,6 +48,10 @@ class IKTolerance:
     orientation_deg: float = PAPER_ORIENTATION_TOLERANCE_DEG
 
 
+PAPER = IKTolerance()
+STRICT = IKTolerance(STRICT_TOLERANCE, math.degrees(STRICT_TOLERANCE))
+
+
 @dataclass(frozen=True)
 class IKResult:
     """What a solve gave: `joints_rad` (joint1..joint8) is None when nothing met the tolerance.

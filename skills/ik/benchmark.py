@@ -22,7 +22,7 @@ from PIL import Image, ImageDraw
 from scipy.spatial.transform import Rotation
 
 from nicol.hardware.model.parts import SIDES, Side
-from nicol.skills.ik.base import STRICT_TOLERANCE, IKResult, IKTarget, IKTolerance, make_solver
+from nicol.skills.ik.base import PAPER, IKResult, IKTarget, IKTolerance, make_solver
 from nicol.skills.ik.chain import TABLE_TOP_Z_M, ArmChain
 from nicol.skills.ik.gaikpy import GAIKPySolver
 
@@ -33,8 +33,6 @@ GRASP_AREA_X_M = (0.0, 1.0)
 GRASP_AREA_Y_M = (-1.0, 0.0)  # the right half of the table: the right arm's side
 # r_tool0's world rotation in the grasp pose (facts sheet); the left arm mirrors it in y.
 GRASP_ROTATION_RIGHT = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
-STRICT = IKTolerance(STRICT_TOLERANCE, math.degrees(STRICT_TOLERANCE))
-PAPER = IKTolerance()
 
 Progress = Callable[[], None]
 
@@ -213,7 +211,9 @@ def reachability_map(grid_points: int, budget_s: float, seed: int, progress: Pro
         grid = np.zeros((len(ys), len(xs)), dtype=bool)
         for row, y in enumerate(ys):
             for column, x in enumerate(xs):
-                grid[row, column] = solver.solve(grasp_target(float(x), float(y)), budget_s=budget_s).reached
+                grid[row, column] = solver.solve(
+                    grasp_target(float(x), float(y)), budget_s=budget_s, tolerance=PAPER
+                ).reached
                 if progress is not None:
                     progress()
         accepted[count] = grid

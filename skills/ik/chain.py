@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 from nicol.hardware.model.batch_fk import ChainFK, origin_transform
 from nicol.hardware.model.parts import Side, arm_joint_names, arm_tool_frame
 from nicol.hardware.model.table import load_table
-from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, IKTolerance, result_from_errors
+from nicol.skills.ik.base import STRICT, IKError, IKResult, IKSolver, IKTarget, IKTolerance, result_from_errors
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -79,6 +79,19 @@ class ArmChain:
                 pending = np.eye(4)
         self._tip_rotation = pending[:3, :3].copy()
         self._tip_offset = pending[:3, 3].copy()
+        self._kernel_arrays = (
+            np.ascontiguousarray(self._fixed_rotations),
+            np.ascontiguousarray(self._fixed_offsets),
+            np.ascontiguousarray(self._fixed_axes),
+            np.ascontiguousarray(self._fixed_skews),
+            np.ascontiguousarray(self._fixed_skews2),
+            np.ascontiguousarray(np.vstack([self._tip_rotation, self._tip_offset])),
+        )
+
+    def kernel_arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The chain for compiled kernels (`dls.py`): per joint the fixed rotation (dof, 3, 3), offset (dof, 3),
+        axis (dof, 3) and Rodrigues terms F K, F K^2 (dof, 3, 3); then the tip as 4 x 3 (rotation rows, offset)."""
+        return self._kernel_arrays
 
     def _fixed_then_joint(self, index: int, angle_rad: float) -> FloatArray:
         """The fixed rotation before joint `index` times the joint's own rotation, in one sum."""
@@ -185,10 +198,10 @@ class ChainSolver(IKSolver):
 
 
 def solve_goal(chain: ArmChain, target: IKTarget, tolerance: IKTolerance | None) -> tuple[Goal, IKTolerance]:
-    """What every solve starts from: the checked goal and the tolerance (the paper's criterion when None)."""
+    """What every solve starts from: the checked goal and the tolerance (TRAC-IK's strict 1e-5 when None)."""
     if target.side != chain.side:
         raise IKError(f"this solver is for the {chain.side} arm, the target is for the {target.side} arm")
-    return Goal(chain, target), tolerance or IKTolerance()
+    return Goal(chain, target), tolerance or STRICT
 
 
 class RestartSearch:

@@ -35,7 +35,7 @@ from nicol.skills.ik.refine import refine_slsqp
 FloatArray = npt.NDArray[np.float64]
 Clock = Callable[[], float]
 
-NAME = "gaikpy"
+NAME = "gaikpy-paper"  # the paper's configuration, for its tables; the default `gaikpy` is `gaikpy_fast.py`
 
 
 @dataclass(frozen=True)

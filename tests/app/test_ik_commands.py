@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 
 from nicol.app.cli import main
 from nicol.app.ik_commands import bench_ik, ik_app
+from nicol.skills.ik.base import IKTolerance
 from nicol.skills.ik.chain import ArmChain
 
 runner = CliRunner()
@@ -65,7 +66,7 @@ def test_solve_writes_one_answer_per_good_line_and_names_the_bad_ones(targets_fi
     answers = [json.loads(line) for line in out.read_text(encoding="utf-8").splitlines()]
     assert [answer["id"] for answer in answers] == ["a", 7, "e"]
     for answer in answers:
-        assert set(answer) == {"id", "joints", "time_s", "position_error_m", "orientation_error_deg"}
+        assert set(answer) == {"id", "joints", "reached", "time_s", "position_error_m", "orientation_error_deg"}
         assert len(answer["joints"]) == 8
         assert answer["position_error_m"] < 0.010 and answer["orientation_error_deg"] < 20.0
     again = tmp_path / "again.jsonl"
@@ -112,7 +113,9 @@ def test_unknown_solver_and_missing_file_are_user_errors(tmp_path: Path, capsys:
     path.write_text("")
     assert main(["ik", "solve", "--targets", str(path), "--out", out, "--solver", "ikfast"]) == 2
     assert "unknown solver 'ikfast'" in capsys.readouterr().err
-    assert main(["ik", "solve", "--targets", str(path), "--out", out, "--solver", "kdl", "--workers", "2"]) == 2
+    assert main(["ik", "solve", "--targets", str(path), "--out", out, "--solver", "kdl", "--closest"]) == 2
+    assert main(["ik", "solve", "--targets", str(path), "--out", out, "--solver", "kdl", "--config", "paper"]) == 2
+    assert main(["ik", "solve", "--targets", str(path), "--out", out, "--config", "quick"]) == 2
 
 
 def test_bench_prints_the_table_and_writes_the_map(tmp_path: Path) -> None:
@@ -127,3 +130,147 @@ def test_bench_prints_the_table_and_writes_the_map(tmp_path: Path) -> None:
     assert "reachability (2 x 2 grid" in result.output
     with Image.open(png) as image:
         assert image.width > 3 * 2 * 16
+
+
+# --- hostile targets files -----------------------------------------------------------------------------------------
+
+
+def hostile_file(tmp_path: Path, hostile: bytes) -> Path:
+    """A good line, the hostile one, another good line."""
+    path = tmp_path / "hostile.jsonl"
+    good_first = reachable_line("first", "right", 1).encode()
+    good_last = reachable_line("last", "left", 2).encode()
+    path.write_bytes(good_first + b"\n" + hostile + b"\n" + good_last + b"\n")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("hostile", "says"),
+    [
+        (b'{"id": 1, "arm": "right", "position": [' + b"9" * 400 + b", 0.0, 1.0]}", "position: must be"),
+        (b"[" * 100_000 + b"]" * 100_000, "longer than"),
+        (b"[" * 1_000 + b"]" * 1_000, "nested deeper than"),
+        (b'{"id": "\xff\xfe", "arm": "right", "position": [0.5, -0.3, 1.0]}', "not UTF-8"),
+        (b'{"id": ' + b"7" * 5000 + b', "arm": "right", "position": [0.5, -0.3, 1.0]}', "longer than"),
+        (b'{"id": ' + b"7" * 400 + b', "arm": "right", "position": [0.5, -0.3, 1.0]}', "id: must be"),
+        (b'{"id": 1, "arm": "' + b"x" * 3000 + b'", "position": [0.5, -0.3, 1.0]}', "arm: must be"),
+    ],
+    ids=[
+        "400-digit number",
+        "100k nested brackets",
+        "1000 nested brackets",
+        "not utf-8",
+        "5000-digit id",
+        "400-digit id",
+        "long arm",
+    ],
+)
+def test_a_hostile_line_is_reported_briefly_and_the_others_solved(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], hostile: bytes, says: str
+) -> None:
+    path = hostile_file(tmp_path, hostile)
+    out = tmp_path / "answers.jsonl"
+    code = main(["ik", "solve", "--targets", str(path), "--out", str(out), "--tolerance", "paper"])
+    captured = capsys.readouterr()
+    assert code == 1, captured
+    assert "Traceback" not in captured.err + captured.out
+    assert f"{path}:2: " in captured.err and says in captured.err
+    assert len(captured.err) < 600  # the hostile content is not echoed
+    assert [json.loads(line)["id"] for line in out.read_text().splitlines()] == ["first", "last"]
+
+
+def test_a_device_or_a_directory_is_refused_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = str(tmp_path / "a.jsonl")
+    for source in ("/dev/zero", str(tmp_path)):
+        assert main(["ik", "solve", "--targets", source, "--out", out]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and source in err and "not a regular file" in err
+
+
+def test_an_oversized_targets_file_is_refused_before_it_is_read(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from nicol.app import ik_commands
+
+    monkeypatch.setattr(ik_commands, "MAX_TARGETS_FILE_BYTES", 1000)
+    path = tmp_path / "big.jsonl"
+    path.write_text((reachable_line("a", "right", 1) + "\n") * 20)
+    assert main(["ik", "solve", "--targets", str(path), "--out", str(tmp_path / "a.jsonl")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "over the limit" in err and str(path) in err
+
+
+def test_nesting_depth_ignores_brackets_inside_strings() -> None:
+    from nicol.app.ik_commands import nesting_depth
+
+    assert nesting_depth('{"id": "[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[", "a": [[1]]}') == 3
+    assert nesting_depth('{"id": "\\"[[[[[[[[[[[[[[[[[[[[[[[[[[", "a": [1]}') == 2
+    assert nesting_depth("[" * 50 + "]" * 50) == 50
+
+
+# --- tolerance and reporting ---------------------------------------------------------------------------------------
+
+
+def test_solve_answers_at_the_strict_tolerance_by_default(tmp_path: Path) -> None:
+    path = tmp_path / "t.jsonl"
+    path.write_text(reachable_line("a", "right", 5) + "\n" + reachable_line("b", "left", 6) + "\n")
+    out = tmp_path / "a.jsonl"
+    result = runner.invoke(cli, ["ik", "solve", "--targets", str(path), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    for answer in map(json.loads, out.read_text().splitlines()):
+        assert answer["reached"] is True
+        assert answer["position_error_m"] <= 1e-5 and answer["orientation_error_deg"] <= np.degrees(1e-5)
+    assert "targets/s" in result.output
+
+
+@pytest.mark.parametrize(
+    ("value", "says"),
+    [("loose", "strict, paper or MM,DEG"), ("1,-2", "positive"), ("1,nan", "positive"), ("1,2,3", "MM,DEG")],
+)
+def test_a_bad_tolerance_is_a_user_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], value: str, says: str
+) -> None:
+    path = tmp_path / "t.jsonl"
+    path.write_text(reachable_line("a", "right", 5) + "\n")
+    assert main(["ik", "solve", "--targets", str(path), "--out", str(tmp_path / "a.jsonl"), "--tolerance", value]) == 2
+    err = capsys.readouterr().err
+    assert "--tolerance" in err and says in err
+
+
+def test_tolerance_in_millimetres_and_degrees_and_closest_reports_not_reached(tmp_path: Path) -> None:
+    from nicol.app.ik_commands import parse_tolerance
+
+    assert parse_tolerance("2.5,3") == IKTolerance(0.0025, 3.0)
+    assert parse_tolerance("paper") == IKTolerance(0.010, 20.0)
+    path = tmp_path / "t.jsonl"
+    path.write_text(json.dumps({"id": 1, "arm": "right", "position": [1.9, -1.2, 1.1], "orientation": [0, 0, 0, 1]}))
+    out = tmp_path / "a.jsonl"
+    result = runner.invoke(cli, ["ik", "solve", "--targets", str(path), "--out", str(out), "--closest",
+                                 "--budget-s", "0.2"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    answer = json.loads(out.read_text())
+    assert answer["reached"] is False and len(answer["joints"]) == 8 and answer["position_error_m"] > 0.3
+
+
+def test_two_workers_give_the_same_answers_in_the_same_order(tmp_path: Path) -> None:
+    path = tmp_path / "t.jsonl"
+    path.write_text("".join(reachable_line(index, ("right", "left")[index % 2], index) + "\n" for index in range(6)))
+    answers = []
+    for workers in ("1", "2"):
+        out = tmp_path / f"a{workers}.jsonl"
+        result = runner.invoke(cli, ["ik", "solve", "--targets", str(path), "--out", str(out), "--workers", workers])
+        assert result.exit_code == 0, result.output
+        assert f"on {workers} worker(s)" in result.output
+        answers.append([json.loads(line) for line in out.read_text().splitlines()])
+    assert [answer["id"] for answer in answers[1]] == list(range(6))
+    assert [answer["joints"] for answer in answers[0]] == [answer["joints"] for answer in answers[1]]
+
+
+def test_the_papers_configuration_is_still_there(tmp_path: Path) -> None:
+    path = tmp_path / "t.jsonl"
+    path.write_text(reachable_line("a", "right", 5) + "\n")
+    out = tmp_path / "a.jsonl"
+    result = runner.invoke(cli, ["ik", "solve", "--targets", str(path), "--out", str(out), "--config", "paper",
+                                 "--tolerance", "paper"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert result.output.startswith("gaikpy-paper: 1/1 reached (10 mm, 20 deg)")

@@ -7,7 +7,7 @@ import pytest
 
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import SIDES, Side
-from nicol.skills.ik.base import IKError, IKTarget, IKTolerance
+from nicol.skills.ik.base import STRICT, IKError, IKTarget, IKTolerance
 from nicol.skills.ik.chain import (
     ArmChain,
     Goal,
@@ -99,4 +99,4 @@ def test_a_solve_for_the_other_arm_is_refused_and_the_tolerance_defaults() -> No
     with pytest.raises(IKError, match="this solver is for the left arm, the target is for the right arm"):
         solve_goal(chain, IKTarget("right", (0.5, -0.3, 1.0)), None)
     _, tolerance = solve_goal(chain, IKTarget("left", (0.5, 0.3, 1.0)), None)
-    assert tolerance == IKTolerance()
+    assert tolerance == STRICT  # TRAC-IK's 1e-5 m, 1e-5 rad: precise unless told otherwise

@@ -11,11 +11,11 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import nicol.skills.ik  # registers the solvers
-from nicol.skills.ik.base import IKError, IKSolver, IKTarget, IKTolerance, make_solver, solver_names
-from nicol.skills.ik.benchmark import STRICT, random_reachable_targets
+from nicol.skills.ik.base import PAPER, STRICT, IKError, IKSolver, IKTarget, IKTolerance, make_solver, solver_names
+from nicol.skills.ik.benchmark import random_reachable_targets
 from nicol.skills.ik.chain import ArmChain, TargetRefusedError
 
-ALL_SOLVERS = ["bio-ik", "gaikpy", "kdl", "placo", "pybullet", "trac-ik"]
+ALL_SOLVERS = ["bio-ik", "gaikpy", "gaikpy-paper", "kdl", "placo", "pybullet", "trac-ik"]
 # TRAC-IK restarts from its own random generator in two racing threads: its answers are not repeatable.
 REPEATABLE = [name for name in ALL_SOLVERS if name != "trac-ik"]
 
@@ -34,7 +34,7 @@ def solve_all(name: str, seed: int, targets: list[IKTarget]) -> list[np.ndarray 
     solvers = {side: make_solver(name, side, np.random.default_rng(seed)) for side in ("right", "left")}
     answers = []
     for target in targets:
-        result = solvers[target.side].solve(target, budget_s=2.0)
+        result = solvers[target.side].solve(target, budget_s=2.0, tolerance=PAPER)
         assert result.solver == name
         assert result.reached, f"{name} missed {target}: {result}"
         assert result.joints_rad is not None
