@@ -5,8 +5,9 @@ real robot's tick stays short and a simulated run stays deterministic (the inlin
 trajectory through checked waypoints:
 - IK for the goal (GAIKPy by default, any registered solver), seeded with where the arm is;
 - for an approach (reach): first a pre-grasp pose drawn back along the approach direction (the palm's normal),
-  then the final straight line in task space, solved waypoint by waypoint from the previous one (SLSQP on the arm
-  chain, so the hand really moves on the line and the joints move continuously);
+  then the final straight line in task space, solved waypoint by waypoint warm-started from the previous one
+  (GAIKPy's compiled damped least squares on the arm chain, so the hand really moves on the line and the joints
+  move continuously; a few microseconds a waypoint);
 - every waypoint and the joint-space interpolation between them, at `check_step_rad`, checked against the model:
   no self-collision (the table and scaffold are links of the model, so an arm through the table counts) and the
   hand's frames above the table top by `table_clearance_m`;
@@ -36,9 +37,9 @@ from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import Side, arm_joint_names, arm_tool_frame, side_prefix
 from nicol.hardware.safety import JointTrajectory
 from nicol.skills.action import CommandAction, InlineExecutor, SkillAction, SkillStatus, WorkerAction
-from nicol.skills.ik.base import IKSolver, IKTarget, IKTolerance, make_solver
+from nicol.skills.ik.base import STRICT, IKSolver, IKTarget, IKTolerance, make_solver
 from nicol.skills.ik.chain import TABLE_TOP_Z_M, ArmChain, Goal
-from nicol.skills.ik.refine import refine_slsqp
+from nicol.skills.ik.dls import refine_dls
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -55,6 +56,7 @@ HANDOVER_GAP_M = 0.15
 HANDOVER_BOX_M = (np.array([0.45, -0.6, 0.95]), np.array([0.75, 0.6, 1.25]))
 POINTING_MIN_HEIGHT_M = 0.15  # a pointing hand stays this far above the table top
 POINTING_TOLERANCE = IKTolerance(0.02, 8.0)  # pointing needs the direction, not millimetres
+STRAIGHT_ITERATIONS = 200  # damped least-squares steps for one waypoint of a straight line (a few are used)
 
 
 # Where the arms start: raised forward, the hand above the table's far half, clear of the eyes' view of the table.
@@ -90,8 +92,10 @@ class MotionConfig(BaseModel):
     pointing_reach_m: float = Field(0.45, gt=0.1, le=0.8, description="hand distance from the shoulder when pointing")
     ik_solver: str = Field("gaikpy", description="IK solver for goals")
     ik_budget_s: float = Field(1.0, gt=0, description="time per IK solve [s]")
-    ik_position_m: float = Field(0.002, gt=0, description="IK position tolerance for motion goals [m]")
-    ik_orientation_deg: float = Field(2.0, gt=0, description="IK orientation tolerance for motion goals [deg]")
+    ik_position_m: float = Field(STRICT.position_m, gt=0, description="IK position tolerance for motion goals [m]")
+    ik_orientation_deg: float = Field(
+        STRICT.orientation_deg, gt=0, description="IK orientation tolerance for motion goals [deg]"
+    )
     park_rad: dict[Side, tuple[float, ...]] = Field(
         default_factory=lambda: dict(PARK_RAD), description="joint values `park` returns an arm to [rad]"
     )
@@ -408,7 +412,7 @@ class MotionSkills:
             share = step / count
             position = here[:3, 3] + share * (there[:3, 3] - here[:3, 3])
             target = pose_target(side, position, slerp([share]).as_matrix()[0])
-            joints, errors, _ = refine_slsqp(chain, Goal(chain, target), joints, self.tolerance, 200)
+            joints, errors, _ = refine_dls(chain, Goal(chain, target), joints, self.tolerance, STRAIGHT_ITERATIONS)
             if not Goal(chain, target).meets(*errors, self.tolerance):
                 raise MotionError(
                     f"the {side} hand cannot follow the straight line ({errors[0] * 1000:.1f} mm off at "

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from nicol.skills.ik.base import IKTolerance
+from nicol.skills.ik.base import IKTarget, IKTolerance
 from nicol.skills.ik.chain import ArmChain, Goal
 
 FloatArray = npt.NDArray[np.float64]
@@ -32,6 +32,7 @@ SMALLEST_DAMPING2 = 1e-12
 LARGEST_DAMPING2 = 1e2  # past it the refinement is stuck in a local minimum and gives up
 LARGEST_STEP_RAD = 0.6  # a longer step is scaled down: the linearisation does not hold that far
 ACTIVE_SET_PASSES = 3
+_REFERENCE_TARGET = {side: IKTarget(side, (0.5, 0.0, 1.0)) for side in ("right", "left")}  # any point will do
 # A refinement aims this far inside the tolerance, so a model that rounds differently still finds it met.
 AIM_SHARE = 0.1
 
@@ -334,3 +335,21 @@ def refine_dls(
     )  # fmt: skip
     joints = chain.clip(joints)
     return joints, goal.errors(*chain.pose(joints)), int(iterations)
+
+
+_warm = False
+
+
+def warm_up(chain: ArmChain) -> None:
+    """Load the compiled kernels now (about a second, once per process) rather than in the first solve, which may
+    be a scenario's first reach."""
+    global _warm
+    if _warm:
+        return
+    joints = np.zeros((1, chain.dof))
+    position, rotation, _ = goal_arrays(Goal(chain, _REFERENCE_TARGET[chain.side]))
+    refine_population(
+        joints, chain.kernel_arrays(), chain.lower_rad, chain.upper_rad, position, rotation, True, 1.0, 1.0, 1,
+        np.ones(1, dtype=np.bool_), np.empty((1, 2)),
+    )  # fmt: skip
+    _warm = True

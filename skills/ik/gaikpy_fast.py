@@ -75,6 +75,7 @@ class FastGAIKPySolver(ChainSolver):
     ) -> None:
         super().__init__(side, rng, clock, active_joints)
         self.config = config or FastGAIKPyConfig()
+        dls.warm_up(self.chain)
 
     def _fitness(self, errors: FloatArray, full_pose: bool) -> FloatArray:
         if not full_pose:
