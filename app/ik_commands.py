@@ -32,7 +32,7 @@ from nicol.skills.ik import benchmark
 from nicol.skills.ik.base import PAPER, STRICT, IKError, IKResult, IKTarget, IKTolerance, solver_names
 from nicol.skills.ik.batch import CLOSEST_SOLVERS, BatchJob, solve_all
 from nicol.skills.ik.chain import ArmChain, check_target
-from nicol.skills.ik.gaikpy import NAME as GAIKPY_PAPER
+from nicol.skills.ik.gaikpy import PAPER_NAME as GAIKPY_PAPER
 from nicol.skills.ik.gaikpy_fast import NAME as GAIKPY
 
 ik_app = typer.Typer(no_args_is_help=True, add_completion=False, help="Inverse kinematics for NICOL's arms.")

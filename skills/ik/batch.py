@@ -17,7 +17,7 @@ import numpy as np
 from nicol.hardware.model.parts import Side
 from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, IKTolerance, make_solver
 from nicol.skills.ik.chain import ChainSolver
-from nicol.skills.ik.gaikpy import NAME as GAIKPY_PAPER
+from nicol.skills.ik.gaikpy import PAPER_NAME as GAIKPY_PAPER
 from nicol.skills.ik.gaikpy import GAIKPyConfig, GAIKPySolver
 from nicol.skills.ik.gaikpy_fast import NAME as GAIKPY
 from nicol.skills.ik.gaikpy_fast import FastGAIKPyConfig, FastGAIKPySolver

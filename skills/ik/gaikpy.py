@@ -35,7 +35,8 @@ from nicol.skills.ik.refine import refine_slsqp
 FloatArray = npt.NDArray[np.float64]
 Clock = Callable[[], float]
 
-NAME = "gaikpy-paper"  # the paper's configuration, for its tables; the default `gaikpy` is `gaikpy_fast.py`
+NAME = "gaikpy"  # the name GAIKPy answers to: its fast configuration (`gaikpy_fast.py`)
+PAPER_NAME = "gaikpy-paper"  # this module: the paper's configuration, for its tables
 
 
 @dataclass(frozen=True)
@@ -209,7 +210,7 @@ def _run_task(task: _Task) -> _Outcome:
 class GAIKPySolver(ChainSolver):
     """GAIKPy for one arm. With `workers` > 1 a persistent process pool runs the niches; `close()` ends it."""
 
-    name = NAME
+    name = PAPER_NAME
 
     def __init__(
         self,
@@ -303,9 +304,9 @@ class GAIKPySolver(ChainSolver):
             orientation_error_deg=math.degrees(outcome.orientation_error_rad),
             iterations=outcome.generations,
             time_s=elapsed_s,
-            solver=NAME,
+            solver=PAPER_NAME,
             notes={"evaluations": float(outcome.evaluations), "niches": float(niches)},
         )
 
 
-register_solver(NAME, lambda side, rng: GAIKPySolver(side, rng))
+register_solver(PAPER_NAME, lambda side, rng: GAIKPySolver(side, rng))

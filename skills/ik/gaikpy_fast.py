@@ -27,11 +27,10 @@ from nicol.hardware.model.parts import Side
 from nicol.skills.ik import dls
 from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, register_solver
 from nicol.skills.ik.chain import ChainSolver, Goal, solve_goal
+from nicol.skills.ik.gaikpy import NAME as NAME
 
 FloatArray = npt.NDArray[np.float64]
 Clock = Callable[[], float]
-
-NAME = "gaikpy"
 
 
 @dataclass(frozen=True)

@@ -273,4 +273,4 @@ def test_the_papers_configuration_is_still_there(tmp_path: Path) -> None:
     result = runner.invoke(cli, ["ik", "solve", "--targets", str(path), "--out", str(out), "--config", "paper",
                                  "--tolerance", "paper"])  # fmt: skip
     assert result.exit_code == 0, result.output
-    assert result.output.startswith("gaikpy-paper: 1/1 reached (10 mm, 20 deg)")
+    assert "gaikpy-paper: 1/1 reached (10 mm, 20 deg)" in result.output

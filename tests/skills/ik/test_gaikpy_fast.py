@@ -73,7 +73,8 @@ def test_unreachable_answers_nothing_and_closest_answers_the_nearest_pose() -> N
     chain = ArmChain("right")
     position, _ = chain.pose(closest.joints_rad)
     assert np.linalg.norm(position - np.array(FAR.position_m)) == pytest.approx(closest.position_error_m)
-    assert closest.position_error_m <= missed.position_error_m + 1e-9 or closest.position_error_m < 1.0
+    assert closest.position_error_m > 0.3  # really out of reach
+    assert np.all(closest.joints_rad >= chain.lower_rad) and np.all(closest.joints_rad <= chain.upper_rad)
 
 
 def test_position_only_goal() -> None:
