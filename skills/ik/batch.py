@@ -7,14 +7,18 @@ processes, each building its solvers once.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
+import multiprocessing.pool
+import os
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from nicol.hardware.model.parts import Side
+from nicol.hardware.model.parts import SIDES, Side
 from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, IKTolerance, make_solver
 from nicol.skills.ik.chain import ChainSolver
 from nicol.skills.ik.gaikpy import PAPER_NAME as GAIKPY_PAPER
@@ -82,12 +86,31 @@ class _Solvers:
             solver.close()
 
 
+    def build_both(self) -> None:
+        """Build both arms' solvers now (a worker's start), so the first targets do not pay for it."""
+        for side in SIDES:
+            if side not in self._by_side:
+                self._by_side[side] = build_solver(self.job, side, np.random.default_rng(self.job.seed))
+
+
 _worker_solvers: _Solvers | None = None
+_worker_ready: threading.Barrier | None = None
+READY_TIMEOUT_S = 120.0
 
 
-def _start_worker(job: BatchJob) -> None:
-    global _worker_solvers
+def _start_worker(job: BatchJob, ready: threading.Barrier) -> None:
+    global _worker_solvers, _worker_ready
     _worker_solvers = _Solvers(job)
+    _worker_solvers.build_both()
+    _worker_ready = ready
+
+
+def _wait_ready(_: int) -> int:
+    """Returns once every worker has started and built its solvers (each takes one of these at the same time)."""
+    assert _worker_ready is not None
+    with contextlib.suppress(threading.BrokenBarrierError):
+        _worker_ready.wait(READY_TIMEOUT_S)
+    return os.getpid()
 
 
 def _solve_in_worker(item: tuple[int, IKTarget]) -> Answer:
@@ -95,22 +118,56 @@ def _solve_in_worker(item: tuple[int, IKTarget]) -> Answer:
     return _worker_solvers.solve(*item)
 
 
+class BatchSolver:
+    """Solves batches of targets with `workers` processes (1: in this process); a context manager.
+
+    Entering starts the processes and waits until each has built its solvers, so a timed batch measures solving.
+    """
+
+    def __init__(self, job: BatchJob, workers: int = 1) -> None:
+        if workers < 1:
+            raise IKError(f"workers must be >= 1, got {workers}")
+        self.job = job
+        self.workers = workers
+        self._pool: multiprocessing.pool.Pool | None = None
+        self._local: _Solvers | None = None
+
+    def __enter__(self) -> BatchSolver:
+        if self.workers == 1:
+            self._local = _Solvers(self.job)
+            self._local.build_both()
+            return self
+        context = multiprocessing.get_context("spawn")
+        ready = context.Barrier(self.workers)
+        self._pool = context.Pool(self.workers, initializer=_start_worker, initargs=(self.job, ready))
+        self._pool.map(_wait_ready, range(self.workers), chunksize=1)
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        if self._local is not None:
+            self._local.close()
+            self._local = None
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+    def solve(self, targets: Sequence[IKTarget]) -> Iterator[Answer]:
+        """Answers in the order of `targets`, as they come."""
+        items = list(enumerate(targets))
+        if self._pool is not None:
+            yield from self._pool.imap(_solve_in_worker, items, chunksize=CHUNK_TARGETS)
+            return
+        if self._local is None:
+            raise IKError("a BatchSolver solves inside its `with` block")
+        for item in items:
+            yield self._local.solve(*item)
+
+
 def solve_all(job: BatchJob, targets: Sequence[IKTarget], workers: int = 1) -> Iterator[Answer]:
-    """Answers in the order of `targets`, as they come."""
-    if workers < 1:
-        raise IKError(f"workers must be >= 1, got {workers}")
-    items = list(enumerate(targets))
-    if workers == 1 or len(items) <= 1:
-        solvers = _Solvers(job)
-        try:
-            for item in items:
-                yield solvers.solve(*item)
-        finally:
-            solvers.close()
-        return
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(min(workers, len(items)), initializer=_start_worker, initargs=(job,)) as pool:
-        yield from pool.imap(_solve_in_worker, items, chunksize=CHUNK_TARGETS)
+    """Answers in the order of `targets`, as they come, with `workers` processes started for them."""
+    with BatchSolver(job, max(1, min(workers, len(targets)))) as solver:
+        yield from solver.solve(targets)
 
 
 @dataclass(frozen=True)
@@ -124,16 +181,15 @@ class BatchTiming:
 
 
 def timed_batch(
-    job: BatchJob,
+    solver: BatchSolver,
     targets: Sequence[IKTarget],
-    workers: int,
     clock: Callable[[], float] = time.perf_counter,
     progress: Callable[[], None] | None = None,
 ) -> BatchTiming:
-    """Every answer and the wall time of the whole batch (process start included)."""
+    """Every answer and the wall time of the batch on a started solver (process start not included)."""
     started = clock()
     answers = []
-    for answer in solve_all(job, targets, workers):
+    for answer in solver.solve(targets):
         answers.append(answer)
         if progress is not None:
             progress()

@@ -21,8 +21,9 @@ import numpy.typing as npt
 from PIL import Image, ImageDraw
 from scipy.spatial.transform import Rotation
 
-from nicol.hardware.model.parts import SIDES, Side
-from nicol.skills.ik.base import PAPER, IKResult, IKTarget, IKTolerance, make_solver
+from nicol.hardware.model.kinematics import Kinematics
+from nicol.hardware.model.parts import SIDES, Side, arm_joint_names, arm_tool_frame
+from nicol.skills.ik.base import PAPER, STRICT, IKResult, IKTarget, IKTolerance, make_solver
 from nicol.skills.ik.chain import TABLE_TOP_Z_M, ArmChain
 from nicol.skills.ik.gaikpy import GAIKPySolver
 
@@ -80,6 +81,7 @@ class SolverRun:
     target_set: str
     tolerance: IKTolerance
     results: tuple[IKResult, ...]
+    targets: tuple[IKTarget, ...] = ()
 
 
 def run_solver(
@@ -102,7 +104,7 @@ def run_solver(
     finally:
         for solver in solvers.values():
             solver.close()
-    return SolverRun(name, target_set, tolerance, tuple(results))
+    return SolverRun(name, target_set, tolerance, tuple(results), tuple(targets))
 
 
 @dataclass(frozen=True)
@@ -241,3 +243,150 @@ def render_map(reach: ReachabilityMap, cell_px: int = 16) -> Image.Image:
                 py = top + (columns - 1 - column) * cell_px
                 draw.rectangle((px + 1, py + 1, px + cell_px - 2, py + cell_px - 2), fill=colour)
     return image
+
+
+# --- speed and precision against TRAC-IK, scored on an independent model -------------------------------------------
+
+BASELINE = "trac-ik"
+
+
+@dataclass(frozen=True)
+class Score:
+    """One answer measured on placo's model of the URDF (pinocchio), not on the `ArmChain` the solvers use."""
+
+    position_error_m: float
+    angle_rad: float  # the angle of the rotation between tool and goal
+    axis_angles_sum_deg: float  # the paper's measure: the angles between the x, y and z axes of tool and goal, summed
+    within_limits: bool
+
+    def meets_paper(self) -> bool:
+        return self.position_error_m <= PAPER.position_m and self.axis_angles_sum_deg <= PAPER.orientation_deg
+
+    def meets_strict(self) -> bool:
+        return self.position_error_m <= STRICT.position_m and math.degrees(self.angle_rad) <= STRICT.orientation_deg
+
+
+class IndependentScorer:
+    """Forward kinematics of the generated URDF through placo, and the joint limits of the kinematics table."""
+
+    def __init__(self) -> None:
+        self.kinematics = Kinematics()
+        self.limits = {side: self.kinematics.limits(arm_joint_names(side)) for side in SIDES}
+
+    def score(self, target: IKTarget, joints_rad: FloatArray | None) -> Score | None:
+        """None when there is no answer."""
+        if joints_rad is None:
+            return None
+        self.kinematics.set_arm(target.side, [float(value) for value in joints_rad])
+        pose = self.kinematics.frame_pose(arm_tool_frame(target.side))
+        position_error = float(np.linalg.norm(pose[:3, 3] - np.asarray(target.position_m)))
+        lower, upper = self.limits[target.side]
+        within = bool(np.all(joints_rad >= lower) and np.all(joints_rad <= upper))
+        if target.orientation_xyzw is None:
+            return Score(position_error, 0.0, 0.0, within)
+        goal = Rotation.from_quat(target.orientation_xyzw).as_matrix()
+        relative = goal.T @ pose[:3, :3]
+        angle = float(Rotation.from_matrix(relative).magnitude())
+        axis_cosines = np.clip(np.sum(goal * pose[:3, :3], axis=0), -1.0, 1.0)
+        return Score(position_error, angle, float(np.degrees(np.arccos(axis_cosines)).sum()), within)
+
+
+@dataclass(frozen=True)
+class SpeedRow:
+    """One solver on both sets, scored independently: success over the reachable targets, time per solve."""
+
+    solver: str
+    grasp_paper_pct: float
+    grasp_strict_pct: float
+    random_paper_pct: float
+    random_strict_pct: float
+    random_median_ms: float
+    random_p95_ms: float
+    grasp_median_ms: float  # over the reachable grasp targets
+    grasp_p95_ms: float
+    outside_limits: int  # answers with a joint outside its limits, both sets
+    batch_targets_per_s: float  # the random set with the batch's workers
+
+
+def _percent(flags: npt.NDArray[np.bool_]) -> float:
+    return 100.0 * float(flags.mean()) if len(flags) else math.nan
+
+
+def speed_rows(
+    grasp: dict[str, SolverRun],
+    random_runs: dict[str, SolverRun],
+    throughput: dict[str, float],
+    scorer: IndependentScorer,
+) -> tuple[list[SpeedRow], int]:
+    """The rows, and how many grasp targets are reachable (met the paper criterion for some solver)."""
+    scores: dict[str, dict[str, list[Score | None]]] = {"grasp": {}, "random": {}}
+    for set_name, runs in (("grasp", grasp), ("random", random_runs)):
+        for name, run in runs.items():
+            targets = run.targets
+            scores[set_name][name] = [
+                scorer.score(target, result.joints_rad) for target, result in zip(targets, run.results, strict=True)
+            ]
+
+    def flags(set_name: str, name: str, strict: bool) -> npt.NDArray[np.bool_]:
+        return np.array(
+            [s is not None and (s.meets_strict() if strict else s.meets_paper()) for s in scores[set_name][name]]
+        )
+
+    reachable = np.logical_or.reduce([flags("grasp", name, False) for name in grasp]) if grasp else np.zeros(0, bool)
+    rows = []
+    for name in random_runs:
+        random_times = np.array([result.time_s * 1000.0 for result in random_runs[name].results])
+        grasp_times = np.array([result.time_s * 1000.0 for result in grasp[name].results])[reachable]
+        outside = sum(1 for set_name in scores for s in scores[set_name][name] if s is not None and not s.within_limits)
+        rows.append(
+            SpeedRow(
+                solver=name,
+                grasp_paper_pct=_percent(flags("grasp", name, False)[reachable]),
+                grasp_strict_pct=_percent(flags("grasp", name, True)[reachable]),
+                random_paper_pct=_percent(flags("random", name, False)),
+                random_strict_pct=_percent(flags("random", name, True)),
+                random_median_ms=_stat(np.median, random_times),
+                random_p95_ms=_stat(lambda values: np.percentile(values, 95), random_times),
+                grasp_median_ms=_stat(np.median, grasp_times),
+                grasp_p95_ms=_stat(lambda values: np.percentile(values, 95), grasp_times),
+                outside_limits=outside,
+                batch_targets_per_s=throughput.get(name, math.nan),
+            )
+        )
+    return rows, int(reachable.sum())
+
+
+def speed_table(
+    rows: Sequence[SpeedRow], reachable_grasp: int, grasp_count: int, random_count: int, workers: int
+) -> str:
+    header = (
+        f"| solver | grasp, paper criterion ({reachable_grasp}/{grasp_count} reachable) | grasp at 1e-5 "
+        f"| random, paper criterion ({random_count}) | random at 1e-5 | random: median / p95 per solve [ms] "
+        f"| grasp (reachable): median / p95 [ms] | joints outside limits | batch, {workers} workers [targets/s] |\n"
+        "|---|---|---|---|---|---|---|---|---|\n"
+    )
+    lines = [
+        f"| {r.solver} | {r.grasp_paper_pct:.1f} % | {r.grasp_strict_pct:.1f} % | {r.random_paper_pct:.1f} % "
+        f"| {r.random_strict_pct:.1f} % | {r.random_median_ms:.2f} / {r.random_p95_ms:.2f} "
+        f"| {r.grasp_median_ms:.2f} / {r.grasp_p95_ms:.2f} | {r.outside_limits} | {r.batch_targets_per_s:.0f} |"
+        for r in rows
+    ]
+    return header + "\n".join(lines) + "\n"
+
+
+def ratio_lines(rows: Sequence[SpeedRow], baseline: str = BASELINE) -> list[str]:
+    """Each solver against the baseline of the same run: time and throughput ratios."""
+    base = next((row for row in rows if row.solver == baseline), None)
+    if base is None:
+        return []
+    lines = []
+    for row in rows:
+        if row.solver == baseline:
+            continue
+        lines.append(
+            f"{row.solver} / {baseline}: random median time x{row.random_median_ms / base.random_median_ms:.2f}, "
+            f"p95 x{row.random_p95_ms / base.random_p95_ms:.2f}, "
+            f"success at 1e-5 {row.random_strict_pct - base.random_strict_pct:+.1f} points, "
+            f"batch throughput x{row.batch_targets_per_s / base.batch_targets_per_s:.2f}"
+        )
+    return lines

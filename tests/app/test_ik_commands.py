@@ -118,15 +118,19 @@ def test_unknown_solver_and_missing_file_are_user_errors(tmp_path: Path, capsys:
     assert main(["ik", "solve", "--targets", str(path), "--out", out, "--config", "quick"]) == 2
 
 
-def test_bench_prints_the_table_and_writes_the_map(tmp_path: Path) -> None:
+def test_bench_prints_the_tables_and_writes_the_map(tmp_path: Path) -> None:
     app = typer.Typer()
     app.command()(bench_ik)
     png = tmp_path / "map.png"
-    result = runner.invoke(app, ["--targets", "2", "--solvers", "gaikpy,kdl", "--budget-s", "0.2", "--map-grid", "2",
-                                 "--map-budget-s", "0.05", "--map-out", str(png)])  # fmt: skip
+    options = ["--targets", "3", "--solvers", "gaikpy,trac-ik", "--budget-s", "0.2", "--map-grid", "2"]
+    options += ["--map-budget-s", "0.05", "--map-out", str(png), "--pickups", "1", "--workers", "1"]
+    result = runner.invoke(app, options)
     assert result.exit_code == 0, result.output
-    assert "| grasp (paper criterion)" in result.output and "| random reachable (1e-5)" in result.output
-    assert result.output.count("| gaikpy |") == 2 and result.output.count("| kdl |") == 2
+    assert "| grasp (strict: 1e-5 m, 1e-5 rad)" in result.output and "| random (strict" in result.output
+    assert result.output.count("| gaikpy |") == 3 and result.output.count("| trac-ik |") == 3
+    assert "Scored on an independent model" in result.output and "batch, 1 workers" in result.output
+    assert "gaikpy / trac-ik: random median time x" in result.output
+    assert "pick-up planning" in result.output
     assert "reachability (2 x 2 grid" in result.output
     with Image.open(png) as image:
         assert image.width > 3 * 2 * 16
@@ -273,4 +277,4 @@ def test_the_papers_configuration_is_still_there(tmp_path: Path) -> None:
     result = runner.invoke(cli, ["ik", "solve", "--targets", str(path), "--out", str(out), "--config", "paper",
                                  "--tolerance", "paper"])  # fmt: skip
     assert result.exit_code == 0, result.output
-    assert "gaikpy-paper: 1/1 reached (10 mm, 20 deg)" in result.output
+    assert "gaikpy-paper: 1/1 reached (paper: 10 mm, 20 deg)" in result.output
