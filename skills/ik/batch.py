@@ -85,7 +85,6 @@ class _Solvers:
         for solver in self._by_side.values():
             solver.close()
 
-
     def build_both(self) -> None:
         """Build both arms' solvers now (a worker's start), so the first targets do not pay for it."""
         for side in SIDES:
