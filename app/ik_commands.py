@@ -1,10 +1,15 @@
 """`nicol-app ik solve` (a batch of targets from JSON lines) and `nicol-app bench ik` (every solver, same targets).
 
 Input lines: {"id": ..., "arm": "right"|"left", "position": [x, y, z], "orientation": [qx, qy, qz, qw]}, the world
-pose of r_tool0 / l_tool0 ("orientation" may be left out for a position-only goal). Output lines: {"id": ...,
-"joints": [8 values] or null, "time_s": ..., "position_error_m": ..., "orientation_error_deg": ...}. A bad line (bad
-JSON, a missing or wrong field, a target under the table) is reported with its line number and skipped; the rest
-run, and the exit code is then 1.
+pose of r_tool0 / l_tool0 ("orientation" may be left out for a position-only goal); "id" a string or an integer.
+Output lines: {"id": ..., "joints": [8 values] or null, "reached": true|false, "time_s": ...,
+"position_error_m": ..., "orientation_error_deg": ...}. Every solve stops at TRAC-IK's tolerance (1e-5 m, 1e-5 rad)
+unless `--tolerance` says otherwise; `--closest` answers the nearest pose found when none meets it.
+
+A bad line (bad JSON, a missing or wrong field, a target under the table, not UTF-8, longer than `MAX_LINE_BYTES`,
+nested deeper than `MAX_NESTING`) is reported as file:line: what is wrong, without echoing the line, and skipped;
+the rest run, and the exit code is then 1. A targets file that is not a regular file (a device such as /dev/zero,
+a pipe, a directory) or is larger than `MAX_TARGETS_FILE_BYTES` is refused with one line, exit code 2.
 """
 
 from __future__ import annotations

@@ -149,3 +149,23 @@ def test_cancel_stops_the_arm(robot: SimRobot) -> None:
     for _ in range(30):
         robot.clock.advance(TICK_S)
     np.testing.assert_allclose(robot.arms["right"].read_positions(), held, atol=0.02)
+
+
+def test_straight_line_waypoints_are_warm_started_and_on_the_line_at_the_strict_tolerance(robot: SimRobot) -> None:
+    motion = MotionSkills(robot, np.random.default_rng(0))
+    assert motion.tolerance.position_m == 1e-5  # motion goals are precise unless configured otherwise
+    chain = ArmChain("right")
+    start = robot.arms["right"].read_positions()
+    here = pose_matrix(*chain.pose(start))
+    there = here.copy()
+    there[:3, 3] += [0.0, 0.0, 0.06]
+    waypoints = motion._straight("right", start, here, there)
+    assert len(waypoints) == motion.config.approach_waypoints
+    previous = start
+    for step, joints in enumerate(waypoints, start=1):
+        position, rotation = chain.pose(joints)
+        expected = here[:3, 3] + (there[:3, 3] - here[:3, 3]) * step / len(waypoints)
+        assert np.linalg.norm(position - expected) <= 1e-5
+        np.testing.assert_allclose(rotation, here[:3, :3], atol=1e-4)
+        assert np.max(np.abs(joints - previous)) < 0.1  # each waypoint near the one before: continuous joints
+        previous = joints
