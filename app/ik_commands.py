@@ -21,9 +21,10 @@ import os
 import re
 import stat
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, BinaryIO
 
 import numpy as np
 import typer
@@ -50,7 +51,8 @@ CONFIGS = ("fast", "paper")
 
 # Bounds on a targets file: a line longer than this, or a file larger, is refused without being parsed or echoed.
 MAX_LINE_BYTES = 4096
-MAX_TARGETS_FILE_BYTES = 64 * 1024 * 1024
+MAX_TARGETS_FILE_BYTES = 16 * 1024 * 1024  # about 100,000 targets
+MAX_REPORTED_ERRORS = 100  # bad lines shown one by one; the rest are counted
 MAX_NESTING = 8  # a target needs 2 levels; deeper is refused before json (whose parser recurses) sees it
 MAX_ID_CHARS = 200
 MAX_ID_INTEGER = 2**63
@@ -152,31 +154,41 @@ def parse_target_line(text: str, where: str, line: int, chains: dict[Side, ArmCh
     return TargetLine(line, target_id, target)
 
 
-def read_target_bytes(path: Path) -> bytes:
-    """The file's bytes, refused with one line when it is not a regular file or is over the size limit."""
-    try:
-        with path.open("rb") as stream:
-            status = os.fstat(stream.fileno())
-            if not stat.S_ISREG(status.st_mode):
-                raise ConfigError("not a regular file (a device, pipe or directory): refused", source=str(path))
-            if status.st_size > MAX_TARGETS_FILE_BYTES:
-                raise ConfigError(
-                    f"{status.st_size} bytes, over the limit of {MAX_TARGETS_FILE_BYTES} bytes: split it",
-                    source=str(path),
-                )
-            content = stream.read(MAX_TARGETS_FILE_BYTES + 1)  # a file still growing stops at the limit
-    except IsADirectoryError:
-        raise ConfigError("not a regular file (a device, pipe or directory): refused", source=str(path)) from None
-    except OSError as error:
-        raise ConfigError(f"cannot read targets: {error.strerror}", source=str(path)) from None
-    if len(content) > MAX_TARGETS_FILE_BYTES:
-        raise ConfigError(f"over the limit of {MAX_TARGETS_FILE_BYTES} bytes: split it", source=str(path))
-    return content
+def _refuse_unless_small_regular_file(path: Path, stream: BinaryIO) -> None:
+    status = os.fstat(stream.fileno())
+    if not stat.S_ISREG(status.st_mode):
+        raise ConfigError("not a regular file (a device, pipe or directory): refused", source=str(path))
+    if status.st_size > MAX_TARGETS_FILE_BYTES:
+        raise ConfigError(
+            f"{status.st_size} bytes, over the limit of {MAX_TARGETS_FILE_BYTES} bytes: split it", source=str(path)
+        )
 
 
-def _decoded_line(raw: bytes, where: str, line: int) -> str:
-    if len(raw) > MAX_LINE_BYTES:
-        raise ConfigError(f"{len(raw)} bytes long, longer than the limit of {MAX_LINE_BYTES}", source=where, line=line)
+def _raw_lines(path: Path, stream: BinaryIO) -> Iterator[bytes | int]:
+    """Each line's bytes, or the length of a line over `MAX_LINE_BYTES` (read past, never held); stops at the
+    size limit, so a file that grows while it is read is still bounded."""
+    total = 0
+    while True:
+        raw = stream.readline(MAX_LINE_BYTES + 1)
+        if not raw:
+            return
+        total += len(raw)
+        if len(raw) > MAX_LINE_BYTES and not raw.endswith(b"\n"):
+            length = len(raw)
+            while raw and not raw.endswith(b"\n") and total <= MAX_TARGETS_FILE_BYTES:
+                raw = stream.readline(MAX_LINE_BYTES + 1)
+                length += len(raw)
+                total += len(raw)
+            yield length
+        else:
+            yield raw.rstrip(b"\n").rstrip(b"\r")
+        if total > MAX_TARGETS_FILE_BYTES:
+            raise ConfigError(f"grew over the limit of {MAX_TARGETS_FILE_BYTES} bytes while read", source=str(path))
+
+
+def _decoded_line(raw: bytes | int, where: str, line: int) -> str:
+    if isinstance(raw, int):
+        raise ConfigError(f"{raw} bytes long, longer than the limit of {MAX_LINE_BYTES}", source=where, line=line)
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as error:
@@ -185,20 +197,38 @@ def _decoded_line(raw: bytes, where: str, line: int) -> str:
         ) from None
 
 
-def read_targets(path: Path) -> tuple[list[TargetLine], list[ConfigError]]:
+@dataclass(frozen=True)
+class TargetsFile:
+    """The good lines of a targets file, the first `MAX_REPORTED_ERRORS` bad ones, and how many were bad."""
+
+    targets: list[TargetLine]
+    errors: list[ConfigError]
+    bad_lines: int
+
+
+def read_targets(path: Path) -> TargetsFile:
     """Every good line of a targets file, and the errors of the bad ones (blank lines are skipped silently)."""
-    content = read_target_bytes(path)
     chains: dict[Side, ArmChain] = {side: ArmChain(side) for side in SIDES}
-    targets, errors = [], []
-    for number, raw in enumerate(content.split(b"\n"), start=1):
-        try:
-            text = _decoded_line(raw, str(path), number)
-            if not text.strip():
-                continue
-            targets.append(parse_target_line(text, str(path), number, chains))
-        except ConfigError as error:
-            errors.append(error)
-    return targets, errors
+    targets: list[TargetLine] = []
+    errors: list[ConfigError] = []
+    bad_lines = 0
+    try:
+        with path.open("rb") as stream:
+            _refuse_unless_small_regular_file(path, stream)
+            for number, raw in enumerate(_raw_lines(path, stream), start=1):
+                try:
+                    text = _decoded_line(raw, str(path), number)
+                    if text.strip():
+                        targets.append(parse_target_line(text, str(path), number, chains))
+                except ConfigError as error:
+                    bad_lines += 1
+                    if len(errors) < MAX_REPORTED_ERRORS:
+                        errors.append(error)
+    except IsADirectoryError:
+        raise ConfigError("not a regular file (a device, pipe or directory): refused", source=str(path)) from None
+    except OSError as error:
+        raise ConfigError(f"cannot read targets: {error.strerror}", source=str(path)) from None
+    return TargetsFile(targets, errors, bad_lines)
 
 
 def _finite_or_none(value: float) -> float | None:
@@ -280,9 +310,12 @@ def solve(
     if closest and name not in CLOSEST_SOLVERS:
         raise ConfigError(f"only {' and '.join(CLOSEST_SOLVERS)} answer the closest pose", field="--closest")
     job = BatchJob(name, wanted, budget_s, seed, closest)
-    good, bad = read_targets(targets)
+    read = read_targets(targets)
+    good, bad, bad_lines = read.targets, read.errors, read.bad_lines
     for error in bad:
         _stderr.print(f"[yellow]skipped[/] {escape(str(error))}", soft_wrap=True)
+    if bad_lines > len(bad):
+        _stderr.print(f"[yellow]skipped[/] {bad_lines - len(bad)} more bad line(s) of {targets}", soft_wrap=True)
     out.parent.mkdir(parents=True, exist_ok=True)
     reached = solved = 0
     started = time.perf_counter()
@@ -292,8 +325,9 @@ def solve(
             item = good[answer.index]
             progress.advance(task)
             if answer.result is None:  # a target this solver cannot take (trac-ik: no orientation)
-                bad.append(ConfigError(answer.refused or "refused", source=str(targets), line=item.line))
-                _stderr.print(f"[yellow]skipped[/] {escape(str(bad[-1]))}", soft_wrap=True)
+                bad_lines += 1
+                refused = ConfigError(answer.refused or "refused", source=str(targets), line=item.line)
+                _stderr.print(f"[yellow]skipped[/] {escape(str(refused))}", soft_wrap=True)
                 continue
             solved += 1
             reached += answer.result.reached
@@ -305,8 +339,8 @@ def solve(
         f"on {workers} worker(s); wrote {out}",
         soft_wrap=True,
     )
-    if bad:
-        _stdout.print(f"{len(bad)} bad line(s) skipped")
+    if bad_lines:
+        _stdout.print(f"{bad_lines} bad line(s) skipped")
         raise typer.Exit(EXIT_SKIPPED_LINES)
 
 

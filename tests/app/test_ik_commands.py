@@ -278,3 +278,26 @@ def test_the_papers_configuration_is_still_there(tmp_path: Path) -> None:
                                  "--tolerance", "paper"])  # fmt: skip
     assert result.exit_code == 0, result.output
     assert "gaikpy-paper: 1/1 reached (paper: 10 mm, 20 deg)" in result.output
+
+
+def test_many_bad_lines_are_counted_past_the_first_hundred(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "t.jsonl"
+    path.write_text("{bad\n" * 250 + reachable_line("good", "right", 1) + "\n")
+    out = tmp_path / "a.jsonl"
+    assert main(["ik", "solve", "--targets", str(path), "--out", str(out), "--tolerance", "paper"]) == 1
+    captured = capsys.readouterr()
+    assert captured.err.count("not JSON") == 100 and "150 more bad line(s)" in captured.err
+    assert "250 bad line(s) skipped" in captured.out
+    assert [json.loads(line)["id"] for line in out.read_text().splitlines()] == ["good"]
+
+
+def test_a_line_at_the_length_limit_is_read(tmp_path: Path) -> None:
+    from nicol.app.ik_commands import MAX_LINE_BYTES, read_targets
+
+    text = reachable_line("x", "right", 1)
+    padded = "{" + " " * (MAX_LINE_BYTES - len(text)) + text[1:]  # white space grows the line to the limit
+    assert len(padded) == MAX_LINE_BYTES
+    path = tmp_path / "t.jsonl"
+    path.write_text(padded + "\n" + padded + " \n")
+    read = read_targets(path)
+    assert len(read.targets) == 1 and read.bad_lines == 1
