@@ -1,10 +1,15 @@
 """`nicol-app ik solve` (a batch of targets from JSON lines) and `nicol-app bench ik` (every solver, same targets).
 
 Input lines: {"id": ..., "arm": "right"|"left", "position": [x, y, z], "orientation": [qx, qy, qz, qw]}, the world
-pose of r_tool0 / l_tool0 ("orientation" may be left out for a position-only goal). Output lines: {"id": ...,
-"joints": [8 values] or null, "time_s": ..., "position_error_m": ..., "orientation_error_deg": ...}. A bad line (bad
-JSON, a missing or wrong field, a target under the table) is reported with its line number and skipped; the rest
-run, and the exit code is then 1.
+pose of r_tool0 / l_tool0 ("orientation" may be left out for a position-only goal); "id" a string or an integer.
+Output lines: {"id": ..., "joints": [8 values] or null, "reached": true|false, "time_s": ...,
+"position_error_m": ..., "orientation_error_deg": ...}. Every solve stops at TRAC-IK's tolerance (1e-5 m, 1e-5 rad)
+unless `--tolerance` says otherwise; `--closest` answers the nearest pose found when none meets it.
+
+A bad line (bad JSON, a missing or wrong field, a target under the table, not UTF-8, longer than `MAX_LINE_BYTES`,
+nested deeper than `MAX_NESTING`) is reported as file:line: what is wrong, without echoing the line, and skipped;
+the rest run, and the exit code is then 1. A targets file that is not a regular file (a device such as /dev/zero,
+a pipe, a directory) or is larger than `MAX_TARGETS_FILE_BYTES` is refused with one line, exit code 2.
 """
 
 from __future__ import annotations
@@ -12,10 +17,14 @@ from __future__ import annotations
 import functools
 import json
 import math
+import os
+import re
+import stat
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, BinaryIO
 
 import numpy as np
 import typer
@@ -26,16 +35,28 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from nicol.hardware.errors import ConfigError
 from nicol.hardware.model.parts import SIDES, Side
 from nicol.skills.ik import benchmark
-from nicol.skills.ik.base import IKError, IKResult, IKSolver, IKTarget, make_solver, solver_names
+from nicol.skills.ik.base import PAPER, STRICT, IKError, IKResult, IKTarget, IKTolerance, solver_names
+from nicol.skills.ik.batch import CLOSEST_SOLVERS, BatchJob, BatchSolver, solve_all, timed_batch
 from nicol.skills.ik.chain import ArmChain, check_target
-from nicol.skills.ik.gaikpy import NAME as GAIKPY
-from nicol.skills.ik.gaikpy import GAIKPyConfig, GAIKPySolver
+from nicol.skills.ik.gaikpy import PAPER_NAME as GAIKPY_PAPER
+from nicol.skills.ik.gaikpy_fast import NAME as GAIKPY
 
 ik_app = typer.Typer(no_args_is_help=True, add_completion=False, help="Inverse kinematics for NICOL's arms.")
 _stdout = Console(highlight=False)
 _stderr = Console(stderr=True, highlight=False)
 
 EXIT_SKIPPED_LINES = 1
+CONFIGS = ("fast", "paper")
+
+
+# Bounds on a targets file: a line longer than this, or a file larger, is refused without being parsed or echoed.
+MAX_LINE_BYTES = 4096
+MAX_TARGETS_FILE_BYTES = 16 * 1024 * 1024  # about 100,000 targets
+MAX_REPORTED_ERRORS = 100  # bad lines shown one by one; the rest are counted
+MAX_NESTING = 8  # a target needs 2 levels; deeper is refused before json (whose parser recurses) sees it
+MAX_ID_CHARS = 200
+MAX_ID_INTEGER = 2**63
+_JSON_STRING_OR_BRACKET = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')
 
 
 @dataclass(frozen=True)
@@ -45,33 +66,78 @@ class TargetLine:
     target: IKTarget
 
 
+def _brief(value: object) -> str:
+    """A value for an error message, cut short so a hostile line is not echoed."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= MAX_ID_INTEGER:
+        return f"an integer of {len(str(abs(value)))} digits"
+    text = repr(value) if not isinstance(value, list | dict) else f"a JSON {type(value).__name__}"
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def nesting_depth(text: str) -> int:
+    """Deepest bracket nesting of a JSON text, brackets inside strings not counted; no recursion."""
+    depth = deepest = 0
+    for match in _JSON_STRING_OR_BRACKET.finditer(text):
+        token = match.group()
+        if token in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif token in "]}":
+            depth -= 1
+    return deepest
+
+
 def _numbers(value: object, count: int, field: str, where: str, line: int) -> tuple[float, ...]:
     if not isinstance(value, list) or len(value) != count:
         raise ConfigError(f"must be a list of {count} numbers", source=where, line=line, field=field)
     numbers = []
     for item in value:
-        if isinstance(item, bool) or not isinstance(item, int | float) or not math.isfinite(item):
+        if isinstance(item, bool) or not isinstance(item, int | float):
             raise ConfigError(f"must be a list of {count} finite numbers", source=where, line=line, field=field)
-        numbers.append(float(item))
+        try:
+            number = float(item)
+        except OverflowError:  # an integer too large for a float
+            number = math.inf
+        if not math.isfinite(number):
+            raise ConfigError(f"must be a list of {count} finite numbers", source=where, line=line, field=field)
+        numbers.append(number)
     return tuple(numbers)
+
+
+def _target_id(record: dict[str, Any], where: str, line: int) -> str | int:
+    if "id" not in record:
+        raise ConfigError("missing", source=where, line=line, field="id")
+    value = record["id"]
+    if isinstance(value, str) and len(value) <= MAX_ID_CHARS:
+        return value
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) < MAX_ID_INTEGER:
+        return value
+    raise ConfigError(
+        f"must be a string of at most {MAX_ID_CHARS} characters or an integer below 2**63, got {_brief(value)}",
+        source=where, line=line, field="id",
+    )  # fmt: skip
 
 
 def parse_target_line(text: str, where: str, line: int, chains: dict[Side, ArmChain]) -> TargetLine:
     """One input line as a checked target; raises ConfigError naming the file, line and field."""
+    if nesting_depth(text) > MAX_NESTING:
+        raise ConfigError(f"nested deeper than {MAX_NESTING} levels", source=where, line=line)
     try:
         record = json.loads(text)
     except json.JSONDecodeError as error:
         raise ConfigError(f"not JSON ({error.msg}, column {error.colno})", source=where, line=line) from None
+    except (ValueError, RecursionError):  # a number past Python's digit limit, say
+        raise ConfigError("not JSON this program accepts (a number too long?)", source=where, line=line) from None
     if not isinstance(record, dict):
         raise ConfigError("must be a JSON object", source=where, line=line)
     unknown = sorted(set(record) - {"id", "arm", "position", "orientation"})
     if unknown:
-        raise ConfigError(f"unknown field(s) {', '.join(unknown)}", source=where, line=line)
-    if "id" not in record:
-        raise ConfigError("missing", source=where, line=line, field="id")
+        names = ", ".join(_brief(name) for name in unknown[:5])
+        raise ConfigError(f"unknown field(s) {names}", source=where, line=line)
+    target_id = _target_id(record, where, line)
     arm = record.get("arm")
-    if arm not in SIDES:
-        raise ConfigError(f"must be 'right' or 'left', got {arm!r}", source=where, line=line, field="arm")
+    if not isinstance(arm, str) or arm not in SIDES:
+        raise ConfigError(f"must be 'right' or 'left', got {_brief(arm)}", source=where, line=line, field="arm")
     side: Side = "right" if arm == "right" else "left"
     if "position" not in record:
         raise ConfigError("missing", source=where, line=line, field="position")
@@ -85,25 +151,84 @@ def parse_target_line(text: str, where: str, line: int, chains: dict[Side, ArmCh
         check_target(chains[side], target)
     except IKError as error:
         raise ConfigError(str(error), source=where, line=line) from None
-    return TargetLine(line, record["id"], target)
+    return TargetLine(line, target_id, target)
 
 
-def read_targets(path: Path) -> tuple[list[TargetLine], list[ConfigError]]:
-    """Every good line of a targets file, and the errors of the bad ones (blank lines are skipped silently)."""
+def _refuse_unless_small_regular_file(path: Path, stream: BinaryIO) -> None:
+    status = os.fstat(stream.fileno())
+    if not stat.S_ISREG(status.st_mode):
+        raise ConfigError("not a regular file (a device, pipe or directory): refused", source=str(path))
+    if status.st_size > MAX_TARGETS_FILE_BYTES:
+        raise ConfigError(
+            f"{status.st_size} bytes, over the limit of {MAX_TARGETS_FILE_BYTES} bytes: split it", source=str(path)
+        )
+
+
+def _raw_lines(path: Path, stream: BinaryIO) -> Iterator[bytes | int]:
+    """Each line's bytes, or the length of a line over `MAX_LINE_BYTES` (read past, never held); stops at the
+    size limit, so a file that grows while it is read is still bounded."""
+    total = 0
+    while True:
+        raw = stream.readline(MAX_LINE_BYTES + 1)
+        if not raw:
+            return
+        total += len(raw)
+        if len(raw) > MAX_LINE_BYTES and not raw.endswith(b"\n"):
+            length = len(raw)
+            while raw and not raw.endswith(b"\n") and total <= MAX_TARGETS_FILE_BYTES:
+                raw = stream.readline(MAX_LINE_BYTES + 1)
+                length += len(raw)
+                total += len(raw)
+            yield length
+        else:
+            yield raw.rstrip(b"\n").rstrip(b"\r")
+        if total > MAX_TARGETS_FILE_BYTES:
+            raise ConfigError(f"grew over the limit of {MAX_TARGETS_FILE_BYTES} bytes while read", source=str(path))
+
+
+def _decoded_line(raw: bytes | int, where: str, line: int) -> str:
+    if isinstance(raw, int):
+        raise ConfigError(f"{raw} bytes long, longer than the limit of {MAX_LINE_BYTES}", source=where, line=line)
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ConfigError(
+            f"not UTF-8 (byte 0x{raw[error.start]:02x} at column {error.start + 1})", source=where, line=line
+        ) from None
+
+
+@dataclass(frozen=True)
+class TargetsFile:
+    """The good lines of a targets file, the first `MAX_REPORTED_ERRORS` bad ones, and how many were bad."""
+
+    targets: list[TargetLine]
+    errors: list[ConfigError]
+    bad_lines: int
+
+
+def read_targets(path: Path) -> TargetsFile:
+    """Every good line of a targets file, and the errors of the bad ones (blank lines are skipped silently)."""
+    chains: dict[Side, ArmChain] = {side: ArmChain(side) for side in SIDES}
+    targets: list[TargetLine] = []
+    errors: list[ConfigError] = []
+    bad_lines = 0
+    try:
+        with path.open("rb") as stream:
+            _refuse_unless_small_regular_file(path, stream)
+            for number, raw in enumerate(_raw_lines(path, stream), start=1):
+                try:
+                    text = _decoded_line(raw, str(path), number)
+                    if text.strip():
+                        targets.append(parse_target_line(text, str(path), number, chains))
+                except ConfigError as error:
+                    bad_lines += 1
+                    if len(errors) < MAX_REPORTED_ERRORS:
+                        errors.append(error)
+    except IsADirectoryError:
+        raise ConfigError("not a regular file (a device, pipe or directory): refused", source=str(path)) from None
     except OSError as error:
         raise ConfigError(f"cannot read targets: {error.strerror}", source=str(path)) from None
-    chains: dict[Side, ArmChain] = {side: ArmChain(side) for side in SIDES}
-    targets, errors = [], []
-    for number, text in enumerate(lines, start=1):
-        if not text.strip():
-            continue
-        try:
-            targets.append(parse_target_line(text, str(path), number, chains))
-        except ConfigError as error:
-            errors.append(error)
-    return targets, errors
+    return TargetsFile(targets, errors, bad_lines)
 
 
 def _finite_or_none(value: float) -> float | None:
@@ -114,10 +239,28 @@ def answer_record(target_id: Any, result: IKResult) -> dict[str, Any]:
     return {
         "id": target_id,
         "joints": None if result.joints_rad is None else [float(value) for value in result.joints_rad],
+        "reached": result.reached,
         "time_s": result.time_s,
         "position_error_m": _finite_or_none(result.position_error_m),
         "orientation_error_deg": _finite_or_none(result.orientation_error_deg),
     }
+
+
+def parse_tolerance(text: str) -> IKTolerance:
+    """`strict` (TRAC-IK's 1e-5 m / 1e-5 rad), `paper` (10 mm / 20 deg) or `MM,DEG`."""
+    named = {"strict": STRICT, "paper": PAPER}
+    if text.strip().lower() in named:
+        return named[text.strip().lower()]
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise ConfigError(f"must be strict, paper or MM,DEG, got {text[:40]!r}", field="--tolerance")
+    try:
+        millimetres, degrees = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise ConfigError(f"must be strict, paper or MM,DEG, got {text[:40]!r}", field="--tolerance") from None
+    if not (math.isfinite(millimetres) and math.isfinite(degrees) and millimetres > 0 and degrees > 0):
+        raise ConfigError(f"MM and DEG must be positive finite numbers, got {text[:40]!r}", field="--tolerance")
+    return IKTolerance(millimetres / 1000.0, degrees)
 
 
 def _progress() -> Progress:
@@ -132,92 +275,194 @@ def _check_solver(name: str) -> None:
         raise ConfigError(f"unknown solver {name!r}; known: {', '.join(solver_names())}", field="--solver")
 
 
+def _solver_for(solver: str, config: str) -> str:
+    if config not in CONFIGS:
+        raise ConfigError(f"must be one of {', '.join(CONFIGS)}, got {config[:40]!r}", field="--config")
+    if config == "paper":
+        if solver not in (GAIKPY, GAIKPY_PAPER):
+            raise ConfigError("--config paper is GAIKPy's; leave --solver at gaikpy", field="--config")
+        return GAIKPY_PAPER
+    _check_solver(solver)
+    return solver
+
+
 @ik_app.command("solve")
 def solve(
     targets: Annotated[Path, typer.Option("--targets", help="JSON lines of targets")],
     out: Annotated[Path, typer.Option("--out", help="JSON lines of answers to write")],
     solver: Annotated[str, typer.Option("--solver", help="IK solver name")] = GAIKPY,
+    config: Annotated[str, typer.Option("--config", help="gaikpy: fast (default) or paper (the paper's GAIKPy)")] = (
+        "fast"
+    ),
+    tolerance: Annotated[
+        str, typer.Option("--tolerance", help="strict (1e-5 m, 1e-5 rad), paper (10 mm, 20 deg) or MM,DEG")
+    ] = "strict",
     budget_s: Annotated[float, typer.Option("--budget-s", min=0.001, help="time per target [s]")] = 1.0,
     seed: Annotated[int, typer.Option("--seed", help="random seed: same seed, same answers")] = 0,
-    workers: Annotated[int, typer.Option("--workers", min=1, help="gaikpy: parallel niches (processes)")] = 1,
-    closest: Annotated[bool, typer.Option("--closest", help="gaikpy: answer the closest pose if unreachable")] = False,
+    workers: Annotated[int, typer.Option("--workers", min=1, help="processes solving targets side by side")] = 1,
+    closest: Annotated[
+        bool, typer.Option("--closest", help="gaikpy: answer the nearest pose when none meets the tolerance")
+    ] = False,
 ) -> None:
-    """Solve every target of a file; answers keep the input order."""
-    _check_solver(solver)
-    if solver != GAIKPY and (workers != 1 or closest):
-        raise ConfigError("only the gaikpy solver has --workers and --closest", field="--solver")
-    good, bad = read_targets(targets)
+    """Solve every target of a file; answers keep the input order and are the same for any --workers."""
+    name = _solver_for(solver, config)
+    wanted = parse_tolerance(tolerance)
+    if closest and name not in CLOSEST_SOLVERS:
+        raise ConfigError(f"only {' and '.join(CLOSEST_SOLVERS)} answer the closest pose", field="--closest")
+    job = BatchJob(name, wanted, budget_s, seed, closest)
+    read = read_targets(targets)
+    good, bad, bad_lines = read.targets, read.errors, read.bad_lines
     for error in bad:
         _stderr.print(f"[yellow]skipped[/] {escape(str(error))}", soft_wrap=True)
-    solvers: dict[Side, IKSolver] = {}
-    for side in SIDES:
-        rng = np.random.default_rng([seed, SIDES.index(side)])
-        if solver == GAIKPY:
-            solvers[side] = GAIKPySolver(side, rng, GAIKPyConfig(workers=workers, not_reachable_mode=closest))
-        else:
-            solvers[side] = make_solver(solver, side, rng)
+    if bad_lines > len(bad):
+        _stderr.print(f"[yellow]skipped[/] {bad_lines - len(bad)} more bad line(s) of {targets}", soft_wrap=True)
     out.parent.mkdir(parents=True, exist_ok=True)
     reached = solved = 0
     started = time.perf_counter()
-    try:
-        with out.open("w", encoding="utf-8") as sink, _progress() as progress:
-            task = progress.add_task(f"{solver}", total=len(good))
-            for item in good:
-                try:
-                    result = solvers[item.target.side].solve(item.target, budget_s=budget_s)
-                except IKError as error:  # a target this solver cannot take (trac-ik: no orientation)
-                    bad.append(ConfigError(str(error), source=str(targets), line=item.line))
-                    _stderr.print(f"[yellow]skipped[/] {escape(str(bad[-1]))}", soft_wrap=True)
-                    progress.advance(task)
-                    continue
-                solved += 1
-                reached += result.reached
-                sink.write(json.dumps(answer_record(item.id, result)) + "\n")
-                progress.advance(task)
-    finally:
-        for instance in solvers.values():
-            instance.close()
+    with out.open("w", encoding="utf-8") as sink, _progress() as progress:
+        task = progress.add_task(name, total=len(good))
+        for answer in solve_all(job, [item.target for item in good], workers):
+            item = good[answer.index]
+            progress.advance(task)
+            if answer.result is None:  # a target this solver cannot take (trac-ik: no orientation)
+                bad_lines += 1
+                refused = ConfigError(answer.refused or "refused", source=str(targets), line=item.line)
+                _stderr.print(f"[yellow]skipped[/] {escape(str(refused))}", soft_wrap=True)
+                continue
+            solved += 1
+            reached += answer.result.reached
+            sink.write(json.dumps(answer_record(item.id, answer.result)) + "\n")
     elapsed = time.perf_counter() - started
-    _stdout.print(f"{solver}: {reached}/{solved} reached in {elapsed:.2f} s; wrote {out}")
-    if bad:
-        _stdout.print(f"{len(bad)} bad line(s) skipped")
+    rate = solved / elapsed if elapsed > 0 else 0.0
+    _stdout.print(
+        f"{name}: {reached}/{solved} reached ({_tolerance_text(wanted)}) in {elapsed:.2f} s, {rate:.1f} targets/s "
+        f"on {workers} worker(s); wrote {out}",
+        soft_wrap=True,
+    )
+    if bad_lines:
+        _stdout.print(f"{bad_lines} bad line(s) skipped")
         raise typer.Exit(EXIT_SKIPPED_LINES)
+
+
+def _tolerance_text(tolerance: IKTolerance) -> str:
+    if tolerance == STRICT:
+        return "strict: 1e-5 m, 1e-5 rad"
+    if tolerance == PAPER:
+        return "paper: 10 mm, 20 deg"
+    return f"{tolerance.position_m * 1000:g} mm, {tolerance.orientation_deg:g} deg"
 
 
 def bench_ik(
     targets: Annotated[int, typer.Option("--targets", min=1, help="targets per set (grasp, random)")] = 200,
     solvers: Annotated[str, typer.Option("--solvers", help="comma-separated solver names; default all")] = "",
     budget_s: Annotated[float, typer.Option("--budget-s", min=0.001, help="time per solve [s]")] = 1.0,
+    tolerance: Annotated[
+        str, typer.Option("--tolerance", help="what every solve is asked: strict, paper or MM,DEG")
+    ] = "strict",
     seed: Annotated[int, typer.Option("--seed", help="seed of the targets and the solvers")] = 0,
+    workers: Annotated[int, typer.Option("--workers", min=1, help="processes of the batch throughput run")] = 2,
+    pickups: Annotated[int, typer.Option("--pickups", min=0, help="pick-ups whose planning is timed (0: none)")] = 5,
     map_grid: Annotated[int, typer.Option("--map-grid", min=0, help="map: grid points per side (0: none)")] = 12,
     map_budget_s: Annotated[float, typer.Option("--map-budget-s", min=0.001, help="map: time per solve [s]")] = 0.3,
     map_out: Annotated[Path, typer.Option("--map-out", help="reachability map PNG")] = Path("out/ik_reachability.png"),
 ) -> None:
-    """The paper's grasp targets and random reachable poses, every solver on the same targets; prints a table."""
+    """The paper's grasp targets and random reachable poses, every solver on the same targets; prints the tables.
+
+    Each solver solves both sets in this process (one core), answers scored again on an independent model (placo);
+    then the random set in a batch on `--workers` processes; ratios are against trac-ik in the same run.
+    """
     names = [name.strip() for name in solvers.split(",") if name.strip()] or solver_names()
     for name in names:
         _check_solver(name)
+    wanted = parse_tolerance(tolerance)
     grasp = benchmark.grasp_targets(targets, np.random.default_rng([seed, 1]))
     random_poses = benchmark.random_reachable_targets(targets, np.random.default_rng([seed, 2]))
-    runs = []
+    asked = _tolerance_text(wanted)
+    grasp_runs, random_runs = _bench_sets(names, grasp, random_poses, wanted, budget_s, seed, asked)
+    typer.echo(benchmark.markdown_table(benchmark.summarise([*grasp_runs.values(), *random_runs.values()])))
+    throughput = _bench_throughput(names, random_poses, wanted, budget_s, seed, workers)
+    rows, reachable = benchmark.speed_rows(grasp_runs, random_runs, throughput, benchmark.IndependentScorer())
+    typer.echo(f"Scored on an independent model (placo); every solve asked {asked}, {budget_s:g} s budget:")
+    typer.echo(benchmark.speed_table(rows, reachable, len(grasp), len(random_poses), workers))
+    for line in benchmark.ratio_lines(rows):
+        typer.echo(line)
+    if pickups > 0:
+        times_ms = pickup_planning_ms(pickups)
+        typer.echo(
+            f"pick-up planning (reach: pre-grasp IK, straight approach, path checks), {len(times_ms)} objects: "
+            f"median {np.median(times_ms):.1f} ms, max {np.max(times_ms):.1f} ms"
+        )
+    if map_grid > 0:
+        _bench_map(map_grid, map_budget_s, seed, map_out)
+
+
+def _bench_sets(
+    names: list[str],
+    grasp: list[IKTarget],
+    random_poses: list[IKTarget],
+    wanted: IKTolerance,
+    budget_s: float,
+    seed: int,
+    asked: str,
+) -> tuple[dict[str, benchmark.SolverRun], dict[str, benchmark.SolverRun]]:
+    grasp_runs: dict[str, benchmark.SolverRun] = {}
+    random_runs: dict[str, benchmark.SolverRun] = {}
     with _progress() as progress:
         for name in names:
-            for set_name, set_targets, tolerance in (
-                ("grasp (paper criterion)", grasp, benchmark.PAPER),
-                ("random reachable (1e-5)", random_poses, benchmark.STRICT),
-            ):
-                task = progress.add_task(f"{name}: {set_name}", total=len(set_targets))
+            for runs, set_name, set_targets in ((grasp_runs, "grasp", grasp), (random_runs, "random", random_poses)):
+                label = f"{set_name} ({asked})"
+                task = progress.add_task(f"{name}: {label}", total=len(set_targets))
                 advance = functools.partial(progress.advance, task)
-                runs.append(benchmark.run_solver(name, set_targets, tolerance, budget_s, seed, set_name, advance))
-    ordered = sorted(runs, key=lambda run: run.target_set)
-    typer.echo(benchmark.markdown_table(benchmark.summarise(ordered)))
-    if map_grid > 0:
-        with _progress() as progress:
-            task = progress.add_task("reachability map", total=map_grid * map_grid * len(benchmark.ACTIVE_JOINT_COUNTS))
-            reach = benchmark.reachability_map(map_grid, map_budget_s, seed, functools.partial(progress.advance, task))
-        map_out.parent.mkdir(parents=True, exist_ok=True)
-        benchmark.render_map(reach).save(map_out)
-        coverage = ", ".join(f"{n} joints {reach.coverage_pct(n):.1f} %" for n in benchmark.ACTIVE_JOINT_COUNTS)
-        _stdout.print(
-            f"reachability ({map_grid} x {map_grid} grid, {map_budget_s} s per solve): {coverage}; wrote {map_out}"
-        )
+                runs[name] = benchmark.run_solver(name, set_targets, wanted, budget_s, seed, label, advance)
+    return grasp_runs, random_runs
+
+
+def _bench_throughput(
+    names: list[str], random_poses: list[IKTarget], wanted: IKTolerance, budget_s: float, seed: int, workers: int
+) -> dict[str, float]:
+    """Targets per second of each solver on the random set, `workers` processes, after they have started."""
+    throughput = {}
+    with _progress() as progress:
+        for name in names:
+            task = progress.add_task(f"{name}: batch on {workers} workers", total=len(random_poses))
+            with BatchSolver(BatchJob(name, wanted, budget_s, seed), workers) as batch:
+                timing = timed_batch(batch, random_poses, progress=functools.partial(progress.advance, task))
+            throughput[name] = timing.targets_per_s
+    return throughput
+
+
+PICKUP_OBJECTS_XY_M = ((0.45, -0.30), (0.55, -0.25), (0.50, -0.40), (0.60, -0.35), (0.40, -0.20), (0.50, -0.15))
+
+
+def pickup_planning_ms(count: int) -> list[float]:
+    """Wall time of planning one pick-up's reach on the simulator (nothing moves): objects on the right half."""
+    from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
+    from nicol.hardware.sim.robot import SimRobot
+    from nicol.skills.action import SkillStatus
+    from nicol.skills.motion import GraspObject, MotionSkills
+
+    small = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
+    times_ms = []
+    with SimRobot(SimConfig(cameras=CamerasConfig(left_eye=small, right_eye=small))) as robot:
+        motion = MotionSkills(robot, np.random.default_rng(0))
+        for index in range(count):
+            x, y = PICKUP_OBJECTS_XY_M[index % len(PICKUP_OBJECTS_XY_M)]
+            started = time.perf_counter()
+            check = motion.check_reach("right", GraspObject("object", (x, y, 0.80), 0.14, 0.03))
+            status = check.poll()
+            times_ms.append((time.perf_counter() - started) * 1000.0)
+            if status is not SkillStatus.SUCCEEDED:
+                raise IKError(f"the pick-up at ({x}, {y}) could not be planned: {check.reason}")
+    return times_ms
+
+
+def _bench_map(map_grid: int, map_budget_s: float, seed: int, map_out: Path) -> None:
+    with _progress() as progress:
+        task = progress.add_task("reachability map", total=map_grid * map_grid * len(benchmark.ACTIVE_JOINT_COUNTS))
+        reach = benchmark.reachability_map(map_grid, map_budget_s, seed, functools.partial(progress.advance, task))
+    map_out.parent.mkdir(parents=True, exist_ok=True)
+    benchmark.render_map(reach).save(map_out)
+    coverage = ", ".join(f"{n} joints {reach.coverage_pct(n):.1f} %" for n in benchmark.ACTIVE_JOINT_COUNTS)
+    _stdout.print(
+        f"reachability ({map_grid} x {map_grid} grid, {map_budget_s} s per solve): {coverage}; wrote {map_out}"
+    )
