@@ -256,6 +256,7 @@ class ScenarioRun:
         self.failed_node: str | None = None
         self._stopped = ""
         self._stop_request = ""
+        self._stopping = False
         self._log_failure_seen = False
         self.log_failure: str | None = None  # why the study log could not be written, if it could not
         self.started_utc: datetime | None = None
@@ -446,9 +447,11 @@ class ScenarioRun:
         """E-stop: every part holds where it is, the tree is interrupted, the run ends with `reason`."""
         self._end(kind, reason, estop_reported=kind == "estop")
         if self._robot is not None:
+            self._stopping = True  # the e-stop this latches is this stop, already one incident
             try:
-                self._robot.stop_all()
+                self._robot.stop_all(reason)
             finally:
+                self._stopping = False
                 self._interrupt_tree()
 
     def _end(self, kind: str, reason: str, *, estop_reported: bool = False) -> None:
@@ -516,7 +519,7 @@ class ScenarioRun:
     def _robot_event(self, event: RobotEvent) -> None:
         human = event.kind.startswith(HUMAN_EVENT_PREFIX) or event.kind in HUMAN_EVENT_KINDS
         self.events.record("human" if human else "world", event=event.kind, subject=event.subject, detail=event.detail)
-        if event.kind in INCIDENT_KINDS:
+        if event.kind in INCIDENT_KINDS and not (event.kind == "estop" and self._stopping):
             self._record_incident(event.kind, event.subject, event.detail)
 
     def _record_incident(self, kind: str, subject: str, detail: str) -> None:

@@ -18,7 +18,6 @@ chosen backend cannot run, subtrees that use themselves and files that include t
 from __future__ import annotations
 
 import difflib
-import hashlib
 from collections.abc import Hashable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,6 +53,7 @@ SUBTREE = "subtree"
 IF_CAPABLE = "if_capable"  # chooses a branch by what the backend can do, when the tree is built
 NAME_KEY = "name"
 MAX_SUBTREE_DEPTH = 32
+MAX_INCLUDED_FILES = 64  # files one scenario may include, all levels together
 
 
 class WorldConfig(BaseModel):
@@ -174,6 +174,7 @@ class _Parser:
         self.subtrees: dict[str, _SubtreeSource] = {}
         self.used: set[str] = set()
         self.files: list[str] = []
+        self.loaded: set[Path] = set()
 
     # --- files and includes -----------------------------------------------------------------------------------
     def add_library(self, data: Any, source_map: SourceMap, folder: Path, include_stack: tuple[Path, ...]) -> None:
@@ -210,21 +211,26 @@ class _Parser:
             chain = " -> ".join(item.name for item in (*stack[stack.index(path) :], path))
             self.issues.append(source_map.issue(at, f"the file includes itself ({chain})"))
             return
-        if not path.is_file():
+        if not path.exists():
             self.issues.append(source_map.issue(at, f"included file {name!r} does not exist (looked in {folder})"))
             return
+        if path in self.loaded:  # two libraries including one file (a diamond) read it once
+            return
+        if len(self.loaded) >= MAX_INCLUDED_FILES:
+            message = f"more than {MAX_INCLUDED_FILES} included files; is an include repeated by mistake?"
+            self.issues.append(source_map.issue(at, message))
+            return
+        self.loaded.add(path)
         shown = str(_shown_name(source_map.source_name, name))
-        try:
+        try:  # the loader's messages never quote a file, so they can be shown for any file
             document = load_yaml_data(path, source_name=shown)
         except ConfigFileError as error:
-            first = error.issues[0]
-            message = f"included file {name!r} is not a scenario library: it does not parse as YAML"
-            self.issues.append(ConfigIssue(first.source, first.line, first.column, "", message))
+            self.issues.extend(error.issues)
             return
-        except ConfigError:
-            self.issues.append(source_map.issue(at, f"included file {name!r} cannot be read as YAML text"))
+        except ConfigError as error:  # refused whole (a device, a pipe, too large): said at the include
+            self.issues.append(source_map.issue(at, f"included file {name!r}: {error.message}"))
             return
-        if not _looks_like_a_library(document.data):
+        if not isinstance(document.data, dict):  # a mapping of other keys is named by the loader, unquoted
             message = f"included file {name!r} is not a scenario library (a mapping with `subtrees:`)"
             self.issues.append(ConfigIssue(shown, 1, 1, "", message))
             return
@@ -352,11 +358,6 @@ def _shown_name(including: str, name: str) -> Path:
     return Path(including).parent / name if including else Path(name)
 
 
-def _looks_like_a_library(data: Any) -> bool:
-    """A mapping holding `subtrees:` or `include:`: a scenario library, whose mistakes may be shown in full."""
-    return isinstance(data, dict) and ("subtrees" in data or "include" in data)
-
-
 def _kind(value: Any) -> str:
     if value is None:
         return "nothing"
@@ -463,7 +464,6 @@ def load_scenario(
 ) -> Scenario:
     """Read and check a scenario file; every problem found is listed in one ConfigFileError."""
     registry = registry or default_registry()
-    text = path.read_bytes() if path.is_file() else b""
     document = load_yaml_data(path)
     if not (isinstance(document.data, dict) and ({"scenario", "tree"} & set(document.data))):
         message = "not a scenario file (a mapping with `scenario:` and `tree:`)"  # its content is never echoed
@@ -498,8 +498,7 @@ def load_scenario(
         )
         raise ConfigFileError(_unique(issues))
     assert root is not None
-    digest = hashlib.sha256(text).hexdigest()
-    return Scenario(header, root, path, digest, [str(path.resolve()), *parser.files])
+    return Scenario(header, root, path, document.sha256, [str(path.resolve()), *parser.files])
 
 
 def _with_pipeline_hint(issue: ConfigIssue, data: Any) -> ConfigIssue:

@@ -11,6 +11,7 @@ class ConfigError(NicolError):
     """Configuration that cannot be used: the message names the file, line and field."""
 
     def __init__(self, message: str, *, source: str | None = None, line: int | None = None, field: str | None = None):
+        self.message = message  # without the place, for a caller that names the place itself
         self.source = source
         self.line = line
         self.field = field

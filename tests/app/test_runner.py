@@ -299,7 +299,7 @@ def test_a_fault_while_stopping_still_leaves_the_reason_in_the_summary(
 ) -> None:
     from nicol.hardware.errors import NicolError
 
-    def faulted() -> None:
+    def faulted(reason: str = "") -> None:
         raise NicolError("right_arm bus: no answer from servo 3")
 
     log = tmp_path / "run.jsonl"

@@ -85,7 +85,7 @@ def test_a_signal_inside_a_tick_stops_after_that_tick_and_the_old_handlers_come_
     with stop_on_signals(run), run:
         assert signal.getsignal(signal.SIGHUP) not in before  # else the signal below would end the test process
         arm = run.robot.arms["right"]
-        handle = arm.move_to([1.0, 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0])
+        handle = arm.move_to([1.2, 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0])
         tick_tree = run.tree.tick
 
         def tick_and_get_signalled() -> None:

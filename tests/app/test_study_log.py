@@ -182,7 +182,7 @@ def test_a_log_that_cannot_be_written_stops_the_run_safely_and_says_so(tmp_path:
         tmp_path, "scenario: long\ntick_rate_hz: 20\ntree:\n  sequence: [{wait: 0.1}, {note: hi}, {wait: 30}]\n"
     )
     with ScenarioRun(path, log_path=log) as run:
-        handle = run.robot.arms["right"].move_to([1.0, 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0])
+        handle = run.robot.arms["right"].move_to([1.2, 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0])
         run.tick()
         assert run._log is not None
         run._log._file = _FullDisk(run._log._file, fail_from=1)  # type: ignore[assignment]
