@@ -360,8 +360,8 @@ def test_a_file_two_libraries_include_is_read_once(tmp_path: Path) -> None:
     path.write_text("scenario: s\ninclude: [a.yaml, b.yaml]\ntree: {subtree: hello}\n")
     assert [Path(name).name for name in load_scenario(path).files] == [
         "scenario.yaml",
-        "common.yaml",
         "a.yaml",
+        "common.yaml",
         "b.yaml",
     ]
 
