@@ -25,7 +25,7 @@ app = typer.Typer(
 )
 register_commands(app)
 
-_stderr = Console(stderr=True, highlight=False)
+_stderr = Console(stderr=True, highlight=False, emoji=False)
 
 
 def main(argv: list[str] | None = None) -> int:

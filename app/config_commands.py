@@ -11,7 +11,7 @@ from rich.console import Console
 from nicol.hardware.real.config import example_config_text, load_robot_config, missing_ports
 
 config_app = typer.Typer(no_args_is_help=True)
-_console = Console(highlight=False)
+_console = Console(highlight=False, emoji=False)
 
 
 @config_app.command("check")

@@ -34,7 +34,7 @@ from nicol.skills.gaze import FollowAction, GazeSolution
 from nicol.skills.social import SocialSkills
 
 demo_app = typer.Typer(no_args_is_help=True)
-_console = Console(highlight=False, soft_wrap=True)  # paths stay whole on one line
+_console = Console(highlight=False, soft_wrap=True, emoji=False)  # paths stay whole on one line
 
 GREETING = "Hello, I am NICOL"
 TICK_S = 0.05  # the demo's control period [s]

@@ -22,7 +22,7 @@ from nicol.hardware.real.dynamixel_bus import DEFAULT_BAUD_RATE, MAX_SERVO_ID, D
 from nicol.hardware.real.servo_bus import JointServo, ServoBus
 
 hw_app = typer.Typer(no_args_is_help=True)
-_console = Console(highlight=False)
+_console = Console(highlight=False, emoji=False)
 
 BITS_PER_BYTE_8N1 = 10  # start bit, 8 data bits, stop bit
 BENCH_SPEED_CAP_RAD_S = 0.6  # every servo's speed register in the bus bench (it times the bytes, not the motion)

@@ -42,8 +42,8 @@ from nicol.skills.ik.gaikpy import PAPER_NAME as GAIKPY_PAPER
 from nicol.skills.ik.gaikpy_fast import NAME as GAIKPY
 
 ik_app = typer.Typer(no_args_is_help=True, add_completion=False, help="Inverse kinematics for NICOL's arms.")
-_stdout = Console(highlight=False)
-_stderr = Console(stderr=True, highlight=False)
+_stdout = Console(highlight=False, emoji=False)
+_stderr = Console(stderr=True, highlight=False, emoji=False)
 
 EXIT_SKIPPED_LINES = 1
 CONFIGS = ("fast", "paper")

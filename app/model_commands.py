@@ -98,7 +98,7 @@ def urdf(
 def info() -> None:
     """List every movable joint with its limits, and where the frames of interest are in the home pose."""
     table = load_table()
-    console = Console(highlight=False)
+    console = Console(highlight=False, emoji=False)
     joints = Table(title="Movable joints", title_justify="left")
     joints.add_column("part")
     joints.add_column("joint", no_wrap=True)

@@ -22,7 +22,7 @@ from nicol.app.runner import ScenarioRun
 from nicol.behaviors.scenario import WorldConfig, load_scenario
 from nicol.hardware.sim.config import PersonConfig, grasp_object
 
-_console = Console(highlight=False, soft_wrap=True)
+_console = Console(highlight=False, soft_wrap=True, emoji=False)
 HANDOVER = Path("scenarios/handover.yaml")
 # The paper's object area on the right half of the table, kept where the right arm grasps reliably.
 RANDOM_OBJECT_X_M = (0.40, 0.70)

@@ -28,8 +28,8 @@ from nicol.behaviors.registry import default_registry
 from nicol.behaviors.scenario import load_scenario
 from nicol.hardware.errors import ConfigError
 
-_console = Console(highlight=False, soft_wrap=True)
-_stderr = Console(stderr=True, highlight=False, soft_wrap=True)
+_console = Console(highlight=False, soft_wrap=True, emoji=False)
+_stderr = Console(stderr=True, highlight=False, soft_wrap=True, emoji=False)
 RUN_OUTPUT_ROOT = Path("out/run")  # each run without --out-dir makes a folder of its own under it
 SHOWN_INCIDENTS = 10
 BackendOption = Annotated[str, typer.Option("--backend", help="sim (default), emulated or real")]

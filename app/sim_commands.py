@@ -21,7 +21,7 @@ from nicol.hardware.sim.robot import CAMERA_NAMES, SimRobot
 
 sim_app = typer.Typer(no_args_is_help=True)
 bench_app = typer.Typer(no_args_is_help=True)
-_console = Console(highlight=False)
+_console = Console(highlight=False, emoji=False)
 
 SETTLE_S = 0.5  # let objects come to rest on the table before a picture
 

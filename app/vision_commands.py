@@ -17,8 +17,8 @@ from nicol.hardware.errors import ConfigError
 
 dataset_app = typer.Typer(no_args_is_help=True)
 vision_app = typer.Typer(no_args_is_help=True)
-_console = Console(highlight=False)
-_stderr = Console(stderr=True, highlight=False)
+_console = Console(highlight=False, emoji=False)
+_stderr = Console(stderr=True, highlight=False, emoji=False)
 
 
 def _command_line(context: typer.Context) -> str:

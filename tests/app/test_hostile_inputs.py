@@ -131,3 +131,11 @@ def test_the_installed_command_refuses_a_pipe_in_one_line(tmp_path: Path) -> Non
     )
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == [f"error: {fifo}: is a named pipe, not a regular file"]
+
+
+def test_an_error_naming_a_path_with_colon_words_prints_it_as_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "root:x:0:0.yaml"  # rich would turn :x: into an emoji
+    assert main(["check", str(path)]) == 2
+    assert "root:x:0:0.yaml" in capsys.readouterr().err
