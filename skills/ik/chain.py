@@ -24,6 +24,7 @@ FloatArray = npt.NDArray[np.float64]
 
 # The table top is flush with base_link at z = 0.80 m (facts sheet); a tool-frame target below it is refused.
 TABLE_TOP_Z_M = 0.80
+MAX_TARGET_DISTANCE_M = 10.0  # per coordinate
 
 
 class TargetRefusedError(IKError):
@@ -153,7 +154,7 @@ class Goal:
         self.position_m = np.asarray(target.position_m, dtype=float)
         self.rotation: FloatArray | None = None
         if target.orientation_xyzw is not None:
-            self.rotation = Rotation.from_quat(np.asarray(target.orientation_xyzw, dtype=float)).as_matrix()
+            self.rotation = Rotation.from_quat(unit_quaternion(target.orientation_xyzw)).as_matrix()
 
     @property
     def full_pose(self) -> bool:
@@ -280,19 +281,37 @@ def rotation_angle_rad(relative: FloatArray) -> float:
     return math.atan2(sin_angle, cos_angle)
 
 
+def unit_quaternion(xyzw: tuple[float, float, float, float]) -> FloatArray:
+    """The quaternion scaled to unit length without overflow (1e308 components) or underflow on the way."""
+    quaternion = np.asarray(xyzw, dtype=float)
+    scaled = quaternion / np.max(np.abs(quaternion))
+    unit: FloatArray = scaled / np.linalg.norm(scaled)
+    return unit
+
+
 def check_target(chain: ArmChain, target: IKTarget) -> None:
-    """Refuse targets no solve should start on: non-finite values, a zero quaternion, a point under the table."""
+    """Refuse targets no solve should start on: non-finite values, a zero quaternion, a point under the table or
+    with a coordinate beyond `MAX_TARGET_DISTANCE_M` (a unit mistake: no arm reaches a tenth of that)."""
     position = np.asarray(target.position_m, dtype=float)
     if position.shape != (3,) or not np.all(np.isfinite(position)):
         raise TargetRefusedError(f"target position must be 3 finite numbers [m], got {target.position_m!r}")
     if target.orientation_xyzw is not None:
         quaternion = np.asarray(target.orientation_xyzw, dtype=float)
-        if quaternion.shape != (4,) or not np.all(np.isfinite(quaternion)) or np.linalg.norm(quaternion) < 1e-9:
+        if quaternion.shape != (4,) or not np.all(np.isfinite(quaternion)) or np.max(np.abs(quaternion)) < 1e-9:
             raise TargetRefusedError(
                 f"target orientation must be a non-zero quaternion [qx, qy, qz, qw], got {target.orientation_xyzw!r}"
             )
+    if np.max(np.abs(position)) > MAX_TARGET_DISTANCE_M:
+        raise TargetRefusedError(
+            f"target position {_short(position)} m has a coordinate beyond +-{MAX_TARGET_DISTANCE_M:g} m (no arm "
+            "reaches a tenth of that): a unit mistake?"
+        )
     if position[2] < TABLE_TOP_Z_M:
         raise TargetRefusedError(
             f"target z {position[2]:.3f} m is under the table top (z {TABLE_TOP_Z_M:.2f} m): {chain.tool_frame} "
             "may not go there"
         )
+
+
+def _short(values: FloatArray) -> str:
+    return "[" + ", ".join(f"{value:.4g}" for value in values) + "]"

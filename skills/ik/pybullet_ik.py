@@ -21,7 +21,7 @@ from nicol.hardware.model.parts import Side
 from nicol.hardware.model.urdf import cached_urdf_path
 from nicol.hardware.native_output import quiet_native_output
 from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, register_solver
-from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, solve_goal
+from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, solve_goal, unit_quaternion
 
 FloatArray = npt.NDArray[np.float64]
 Clock = Callable[[], float]
@@ -81,7 +81,7 @@ class PyBulletSolver(ChainSolver):
             "residualThreshold": RESIDUAL_THRESHOLD,
         }
         if target.orientation_xyzw is not None:
-            arguments["targetOrientation"] = list(target.orientation_xyzw)
+            arguments["targetOrientation"] = [float(value) for value in unit_quaternion(target.orientation_xyzw)]
         answer = self.client.calculateInverseKinematics(self.body, self.tool_link, list(goal.position_m), **arguments)
         return self.chain.clip(np.asarray(answer, dtype=float)[self._arm_columns])
 

@@ -21,7 +21,7 @@ import pytracik
 from nicol.hardware.model.parts import Side
 from nicol.hardware.model.urdf import build_urdf
 from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, register_solver, result_from_errors
-from nicol.skills.ik.chain import ChainSolver, solve_goal
+from nicol.skills.ik.chain import ChainSolver, solve_goal, unit_quaternion
 from nicol.skills.ik.kdl import component_eps
 
 FloatArray = npt.NDArray[np.float64]
@@ -66,8 +66,7 @@ class TracIKSolver(ChainSolver):
             raise IKError("trac-ik solves full poses only: give the target an orientation")
         solver = self._solver(budget_s, component_eps(tolerance))
         seed = self.chain.start_joints(seed_rad, self.rng)
-        norm = float(np.linalg.norm(target.orientation_xyzw))
-        qx, qy, qz, qw = (value / norm for value in target.orientation_xyzw)
+        qx, qy, qz, qw = (float(value) for value in unit_quaternion(target.orientation_xyzw))
         x, y, z = target.position_m
         start = self.clock()
         answer = np.asarray(pytracik.ik(solver, seed, x, y, z, qx, qy, qz, qw), dtype=float)

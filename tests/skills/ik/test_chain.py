@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import SIDES, Side
@@ -16,6 +17,7 @@ from nicol.skills.ik.chain import (
     check_target,
     rotation_angle_rad,
     solve_goal,
+    unit_quaternion,
 )
 
 
@@ -100,3 +102,17 @@ def test_a_solve_for_the_other_arm_is_refused_and_the_tolerance_defaults() -> No
         solve_goal(chain, IKTarget("right", (0.5, -0.3, 1.0)), None)
     _, tolerance = solve_goal(chain, IKTarget("left", (0.5, 0.3, 1.0)), None)
     assert tolerance == STRICT  # TRAC-IK's 1e-5 m, 1e-5 rad: precise unless told otherwise
+
+
+def test_extreme_values_are_refused_or_scaled_without_overflow() -> None:
+    chain = ArmChain("right")
+    with pytest.raises(TargetRefusedError, match="a unit mistake"):
+        check_target(chain, IKTarget("right", (1e308, 1e308, 1e308)))
+    with pytest.raises(TargetRefusedError, match="a unit mistake"):
+        check_target(chain, IKTarget("right", (500.0, -300.0, 1000.0)))  # millimetres
+    with pytest.raises(TargetRefusedError, match="non-zero quaternion"):
+        check_target(chain, IKTarget("right", (0.5, -0.3, 1.0), (1e-200, 0.0, 0.0, 0.0)))
+    huge = IKTarget("right", (0.5, -0.3, 1.0), (1e308, 1e308, 0.0, 0.0))
+    check_target(chain, huge)
+    np.testing.assert_allclose(unit_quaternion((1e308, 1e308, 0.0, 0.0)), [2**-0.5, 2**-0.5, 0.0, 0.0])
+    np.testing.assert_allclose(Goal(chain, huge).rotation, Rotation.from_quat([1, 1, 0, 0]).as_matrix(), atol=1e-12)
