@@ -36,7 +36,7 @@ from nicol.hardware.errors import ConfigError
 from nicol.hardware.model.parts import SIDES, Side
 from nicol.skills.ik import benchmark
 from nicol.skills.ik.base import PAPER, STRICT, IKError, IKResult, IKTarget, IKTolerance, solver_names
-from nicol.skills.ik.batch import CLOSEST_SOLVERS, BatchJob, BatchSolver, solve_all, timed_batch
+from nicol.skills.ik.batch import CLOSEST_SOLVERS, BatchJob, BatchSolver, timed_batch
 from nicol.skills.ik.chain import ArmChain, check_target
 from nicol.skills.ik.gaikpy import PAPER_NAME as GAIKPY_PAPER
 from nicol.skills.ik.gaikpy_fast import NAME as GAIKPY
@@ -319,9 +319,10 @@ def solve(
     out.parent.mkdir(parents=True, exist_ok=True)
     reached = solved = 0
     started = time.perf_counter()
-    with out.open("w", encoding="utf-8") as sink, _progress() as progress:
+    batch = BatchSolver(job, max(1, min(workers, len(good))))
+    with batch, out.open("w", encoding="utf-8") as sink, _progress() as progress:  # workers start before the bar
         task = progress.add_task(name, total=len(good))
-        for answer in solve_all(job, [item.target for item in good], workers):
+        for answer in batch.solve([item.target for item in good]):
             item = good[answer.index]
             progress.advance(task)
             if answer.result is None:  # a target this solver cannot take (trac-ik: no orientation)
@@ -422,12 +423,11 @@ def _bench_throughput(
 ) -> dict[str, float]:
     """Targets per second of each solver on the random set, `workers` processes, after they have started."""
     throughput = {}
-    with _progress() as progress:
-        for name in names:
+    for name in names:
+        with BatchSolver(BatchJob(name, wanted, budget_s, seed), workers) as batch, _progress() as progress:
             task = progress.add_task(f"{name}: batch on {workers} workers", total=len(random_poses))
-            with BatchSolver(BatchJob(name, wanted, budget_s, seed), workers) as batch:
-                timing = timed_batch(batch, random_poses, progress=functools.partial(progress.advance, task))
-            throughput[name] = timing.targets_per_s
+            timing = timed_batch(batch, random_poses, progress=functools.partial(progress.advance, task))
+        throughput[name] = timing.targets_per_s
     return throughput
 
 

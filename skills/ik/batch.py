@@ -27,6 +27,9 @@ from nicol.skills.ik.gaikpy_fast import NAME as GAIKPY
 from nicol.skills.ik.gaikpy_fast import FastGAIKPyConfig, FastGAIKPySolver
 
 CLOSEST_SOLVERS = (GAIKPY, GAIKPY_PAPER)
+# fork starts a worker in a fraction of a second (spawn re-imports scipy, placo and the kernels: about 1.5 s each);
+# callers start a BatchSolver before any thread of their own (a progress bar) so nothing is forked mid-lock.
+START_METHOD = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
 CHUNK_TARGETS = 8  # targets a worker takes at a time: few enough to keep both cores busy to the end
 
 
@@ -121,6 +124,7 @@ class BatchSolver:
     """Solves batches of targets with `workers` processes (1: in this process); a context manager.
 
     Entering starts the processes and waits until each has built its solvers, so a timed batch measures solving.
+    Enter it before starting threads of your own (see `START_METHOD`).
     """
 
     def __init__(self, job: BatchJob, workers: int = 1) -> None:
@@ -136,7 +140,7 @@ class BatchSolver:
             self._local = _Solvers(self.job)
             self._local.build_both()
             return self
-        context = multiprocessing.get_context("spawn")
+        context = multiprocessing.get_context(START_METHOD)
         ready = context.Barrier(self.workers)
         self._pool = context.Pool(self.workers, initializer=_start_worker, initargs=(self.job, ready))
         self._pool.map(_wait_ready, range(self.workers), chunksize=1)
