@@ -30,6 +30,8 @@ Function = TypeVar("Function", bound=Callable[..., Any])
 INITIAL_DAMPING2 = 1e-3  # lambda^2 at the start of a refinement [m^2]
 SMALLEST_DAMPING2 = 1e-12
 LARGEST_DAMPING2 = 1e2  # past it the refinement is stuck in a local minimum and gives up
+DAMPING_SHRINK = 0.2  # lambda^2 after a step that lowered the error
+DAMPING_GROWTH = 8.0  # lambda^2 after a step that did not (the step is undone)
 LARGEST_STEP_RAD = 0.6  # a longer step is scaled down: the linearisation does not hold that far
 ACTIVE_SET_PASSES = 3
 _REFERENCE_TARGET = {side: IKTarget(side, (0.5, 0.0, 1.0)) for side in ("right", "left")}  # any point will do
@@ -180,7 +182,7 @@ def _dls_step(q: Any, jacobian: Any, error: Any, damping2: float, lower: Any, up
     solution = np.empty(6)
     for index in range(dof):
         step_out[index] = 0.0
-    for _ in range(3):
+    for _ in range(ACTIVE_SET_PASSES):
         for row in range(6):
             for column in range(row + 1):
                 total = 0.0
@@ -199,10 +201,10 @@ def _dls_step(q: Any, jacobian: Any, error: Any, damping2: float, lower: Any, up
                     total += jacobian[row, joint] * solution[row]
                 step_out[joint] = total
                 largest = max(largest, abs(total))
-        if largest > 0.6:
+        if largest > LARGEST_STEP_RAD:
             for joint in range(dof):
                 if not held[joint]:
-                    step_out[joint] *= 0.6 / largest
+                    step_out[joint] *= LARGEST_STEP_RAD / largest
         newly_held = False
         for joint in range(dof):
             if held[joint]:
@@ -248,7 +250,7 @@ def _refine(
     cost = 0.0
     for row in range(6):
         cost += error[row] * error[row]
-    damping2 = 1e-3
+    damping2 = INITIAL_DAMPING2
     iterations = 0
     while iterations < max_iterations:
         if position_error <= aim_position_m and angle <= aim_angle_rad:
@@ -266,11 +268,11 @@ def _refine(
             q[:] = trial
             error[:] = trial_error
             cost, position_error, angle = trial_cost, trial_position, trial_angle
-            damping2 = max(damping2 * 0.2, 1e-12)
+            damping2 = max(damping2 * DAMPING_SHRINK, SMALLEST_DAMPING2)
             _forward(q, chain, pose, jacobian, True)
         else:
-            damping2 *= 8.0
-            if damping2 > 1e2:
+            damping2 *= DAMPING_GROWTH
+            if damping2 > LARGEST_DAMPING2:
                 break
     return position_error, angle, iterations
 
