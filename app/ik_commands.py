@@ -14,6 +14,7 @@ a pipe, a directory) or is larger than `MAX_TARGETS_FILE_BYTES` is refused with 
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import math
@@ -47,6 +48,7 @@ _stderr = Console(stderr=True, highlight=False)
 
 EXIT_SKIPPED_LINES = 1
 CONFIGS = ("fast", "paper")
+THROUGHPUT_ROUNDS = 3
 
 
 # Bounds on a targets file: a line longer than this, or a file larger, is refused without being parsed or echoed.
@@ -370,7 +372,8 @@ def bench_ik(
     """The paper's grasp targets and random reachable poses, every solver on the same targets; prints the tables.
 
     Each solver solves both sets in this process (one core), answers scored again on an independent model (placo);
-    then the random set in a batch on `--workers` processes; ratios are against trac-ik in the same run.
+    then the random set in batches on `--workers` processes (the median of three rounds, the solvers taking turns);
+    ratios are against trac-ik in the same run.
     """
     names = [name.strip() for name in solvers.split(",") if name.strip()] or solver_names()
     for name in names:
@@ -421,14 +424,21 @@ def _bench_sets(
 def _bench_throughput(
     names: list[str], random_poses: list[IKTarget], wanted: IKTolerance, budget_s: float, seed: int, workers: int
 ) -> dict[str, float]:
-    """Targets per second of each solver on the random set, `workers` processes, after they have started."""
-    throughput = {}
-    for name in names:
-        with BatchSolver(BatchJob(name, wanted, budget_s, seed), workers) as batch, _progress() as progress:
-            task = progress.add_task(f"{name}: batch on {workers} workers", total=len(random_poses))
-            timing = timed_batch(batch, random_poses, progress=functools.partial(progress.advance, task))
-        throughput[name] = timing.targets_per_s
-    return throughput
+    """Targets per second of each solver on the random set, `workers` processes, after they have started: the
+    median of `THROUGHPUT_ROUNDS` rounds, the solvers taking turns, so a burst of load elsewhere hits all alike."""
+    rates: dict[str, list[float]] = {name: [] for name in names}
+    with contextlib.ExitStack() as stack:
+        batches = {
+            name: stack.enter_context(BatchSolver(BatchJob(name, wanted, budget_s, seed), workers)) for name in names
+        }
+        with _progress() as progress:
+            for round_index in range(THROUGHPUT_ROUNDS):
+                for name, batch in batches.items():
+                    task = progress.add_task(f"{name}: batch on {workers} workers, round {round_index + 1}",
+                                             total=len(random_poses))  # fmt: skip
+                    timing = timed_batch(batch, random_poses, progress=functools.partial(progress.advance, task))
+                    rates[name].append(timing.targets_per_s)
+    return {name: float(np.median(values)) for name, values in rates.items()}
 
 
 PICKUP_OBJECTS_XY_M = ((0.45, -0.30), (0.55, -0.25), (0.50, -0.40), (0.60, -0.35), (0.40, -0.20), (0.50, -0.15))
