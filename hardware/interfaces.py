@@ -9,6 +9,7 @@ from __future__ import annotations
 import abc
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -225,13 +226,20 @@ class RobotEvent:
 
 @dataclass(frozen=True)
 class ObjectState:
-    """What a backend knows of one declared object: where it is, whether it stands upright on the table."""
+    """What a backend knows of one declared object: where it is, whether it stands upright on the table.
+
+    `shape` and `size_m` (a cylinder's diameter, diameter, height; a box's edges x y z) let motion keep clear of
+    it; None where the backend does not know them. `yaw_rad` turns a box about the vertical.
+    """
 
     name: str
     position_m: tuple[float, float, float]
     upright: bool
     on_table: bool
     held_by: Side | None = None
+    shape: Literal["cylinder", "box"] | None = None
+    size_m: tuple[float, float, float] | None = None
+    yaw_rad: float = 0.0
 
 
 class Robot(abc.ABC):

@@ -13,7 +13,7 @@ from typing import Any
 from nicol.hardware.interfaces import Robot, holds
 from nicol.hardware.model.parts import Side
 from nicol.skills.action import CommandAction, FinishedAction, SkillAction
-from nicol.skills.motion import GraspObject, MotionSkills, SequenceAction
+from nicol.skills.motion import GraspObject, MotionError, MotionSkills, SequenceAction
 
 PLACE_HEIGHT_M = 0.01  # an object is let go this far above where it stands
 
@@ -41,6 +41,13 @@ class GraspSkills:
 
         return check
 
+    def _check_spot_clear(self, there: GraspObject) -> SkillAction[Any]:
+        try:
+            self.motion.check_place(there)
+        except MotionError as crowded:
+            return FinishedAction(f"find room for {there.name}", failure=str(crowded))
+        return FinishedAction(f"find room for {there.name}", value=there.name)
+
     def grasp(self, side: Side, item: GraspObject) -> SkillAction[Any]:
         """Open, reach the object (pre-grasp, straight approach), close until contact, and check it is held."""
         return SequenceAction(
@@ -62,7 +69,8 @@ class GraspSkills:
     def place(self, side: Side, item: GraspObject, base_m: tuple[float, float, float]) -> SkillAction[Any]:
         """Put the held object down standing at `base_m`: from above, straight down, let go, draw back.
 
-        The hand goes where it would grasp the object standing there, raised by `PLACE_HEIGHT_M`, so the object
+        A spot nearer another object than the motion's `place_gap_m` is refused, naming it. The hand goes where it
+        would grasp the object standing there, raised by `PLACE_HEIGHT_M`, so the object
         (held as it was grasped) ends just above the table top and settles on it when released.
         """
         there = GraspObject(item.name, base_m, item.height_m, item.half_width_m)
@@ -70,6 +78,7 @@ class GraspSkills:
             f"place {item.name} with the {side} hand",
             [
                 self._check_holding(side, item.name),
+                lambda: self._check_spot_clear(there),
                 lambda: self.motion.reach(side, there, approach=(0.0, 0.0, -1.0), lift_m=PLACE_HEIGHT_M),
                 lambda: self.release(side),
             ],

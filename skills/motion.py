@@ -10,7 +10,9 @@ trajectory through checked waypoints:
   move continuously; a few microseconds a waypoint);
 - every waypoint and the joint-space interpolation between them, at `check_step_rad`, checked against the model:
   no self-collision (the table and scaffold are links of the model, so an arm through the table counts) and the
-  hand's frames above the table top by `table_clearance_m`;
+  hand's frames above the table top by `table_clearance_m`; the forearm, hand and any held object (spheres along
+  their links, from FK) kept `object_clearance_m` clear of every other object the robot knows of
+  (`Robot.object_states()`, read when the plan starts; a backend that knows none leaves only the target known);
 - times from the speed: each segment takes as long as its largest joint change needs at `speed_rad_s` (the arm's
   own cap still applies in the hardware layer).
 A plan that fails any check fails the skill with the reason; nothing moves.
@@ -20,10 +22,10 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -31,10 +33,10 @@ from pydantic import BaseModel, ConfigDict, Field
 from scipy.spatial.transform import Rotation, Slerp
 
 from nicol.hardware.errors import NicolError
-from nicol.hardware.interfaces import Robot
+from nicol.hardware.interfaces import ObjectState, Robot
 from nicol.hardware.model.geometry import link_shapes
 from nicol.hardware.model.kinematics import Kinematics
-from nicol.hardware.model.parts import Side, arm_joint_names, arm_tool_frame, side_prefix
+from nicol.hardware.model.parts import SIDES, Side, arm_joint_names, arm_tool_frame, side_prefix
 from nicol.hardware.safety import JointTrajectory
 from nicol.skills.action import CommandAction, InlineExecutor, SkillAction, SkillStatus, WorkerAction
 from nicol.skills.ik.base import STRICT, IKSolver, IKTarget, IKTolerance, make_solver
@@ -51,12 +53,24 @@ GRASP_ROTATION: dict[Side, FloatArray] = {
 }
 PRE_GRASP_TOLERANCE = IKTolerance(0.010, 5.0)  # [m], [deg]
 HAND_CHECK_FRAMES = ("palm", "tool0", "Itip", "Mtip", "Rtip", "Ltip", "Ttip")
-# A handover toward a seen hand stops this far short of it along x, inside this box (robot's side of the table).
+# A handover toward a seen hand stops this far short of it along x, inside this box (robot's side of the table),
+# on the half of the arm in use: an arm does not offer across the body.
 HANDOVER_GAP_M = 0.15
-HANDOVER_BOX_M = (np.array([0.45, -0.6, 0.95]), np.array([0.75, 0.6, 1.25]))
+HANDOVER_BOX_M: dict[Side, tuple[FloatArray, FloatArray]] = {
+    "right": (np.array([0.45, -0.6, 0.95]), np.array([0.75, -0.2, 1.25])),
+    "left": (np.array([0.45, 0.2, 0.95]), np.array([0.75, 0.6, 1.25])),
+}
 POINTING_MIN_HEIGHT_M = 0.15  # a pointing hand stays this far above the table top
 POINTING_TOLERANCE = IKTolerance(0.02, 8.0)  # pointing needs the direction, not millimetres
 STRAIGHT_ITERATIONS = 200  # damped least-squares steps for one waypoint of a straight line (a few are used)
+# The links whose swept volume is checked against the objects on the table (suffixes after the side's prefix).
+SWEPT_LINKS = ("link6", "forearm", "palm", *(f"{finger}{part}" for finger in "IMRLT" for part in
+               ("proximal", "middle", "tip")))  # fmt: skip
+BOX_PROBE_CELLS = 5  # a box link (the palm) is covered by spheres over a grid of this many cells a side
+# An object whose shape the backend does not tell is taken as the paper's grasp object (diameter, diameter, height).
+UNKNOWN_OBJECT_SIZE_M = (0.06, 0.06, 0.14)
+# A probe point that starts nearer an object than the clearance (the hand that just let go) may not get nearer.
+CLOSER_TOLERANCE_M = 0.002
 
 
 # Where the arms start: raised forward, the hand above the table's far half, clear of the eyes' view of the table.
@@ -89,6 +103,10 @@ class MotionConfig(BaseModel):
     lift_m: float = Field(0.10, gt=0, le=0.4, description="how far lift raises the hand [m]")
     retract_m: float = Field(0.12, gt=0, le=0.4, description="how far retract draws the hand back [m]")
     via_lift_m: float = Field(0.20, gt=0, le=0.4, description="how high a reach goes when the direct path is blocked")
+    object_clearance_m: float = Field(
+        0.015, ge=0, le=0.2, description="arm, hand and held object stay this far from other objects [m]"
+    )
+    place_gap_m: float = Field(0.01, ge=0, le=0.2, description="least gap between a placed object and another [m]")
     pointing_reach_m: float = Field(0.45, gt=0.1, le=0.8, description="hand distance from the shoulder when pointing")
     ik_solver: str = Field("gaikpy", description="IK solver for goals")
     ik_budget_s: float = Field(1.0, gt=0, description="time per IK solve [s]")
@@ -118,6 +136,105 @@ class GraspObject:
     def centre_m(self) -> FloatArray:
         x, y, z = self.base_m
         return np.array([x, y, z + self.height_m / 2.0])
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """An object on the table the arm must keep clear of: an upright cylinder or a box turned by `yaw_rad`."""
+
+    name: str
+    shape: Literal["cylinder", "box"]
+    centre_m: tuple[float, float, float]
+    size_m: tuple[float, float, float]  # cylinder: diameter, diameter, height; box: edges x y z
+    yaw_rad: float = 0.0
+
+    @classmethod
+    def from_state(cls, state: ObjectState) -> Obstacle:
+        """As the backend sees it; one lying over (or of unknown shape) as an upright cylinder around all of it."""
+        size = state.size_m or UNKNOWN_OBJECT_SIZE_M
+        if state.shape is None or not state.upright:
+            across = float(np.linalg.norm(size)) if not state.upright else max(size[0], size[1])
+            height = across if not state.upright else size[2]
+            return cls(state.name, "cylinder", state.position_m, (across, across, height))
+        return cls(state.name, state.shape, state.position_m, size, state.yaw_rad)
+
+    def _local(self, points_m: FloatArray) -> FloatArray:
+        offset = np.asarray(points_m, dtype=float) - np.asarray(self.centre_m)
+        cos, sin = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+        x = cos * offset[..., 0] + sin * offset[..., 1]
+        y = -sin * offset[..., 0] + cos * offset[..., 1]
+        return np.stack([x, y, offset[..., 2]], axis=-1)
+
+    def distances_m(self, points_m: FloatArray) -> FloatArray:
+        """Signed distance of each point (N x 3, world) to the object's surface: negative inside [m]."""
+        local = self._local(points_m)
+        half = np.asarray(self.size_m) / 2.0
+        if self.shape == "cylinder":
+            gaps = np.stack([np.hypot(local[..., 0], local[..., 1]) - half[0], np.abs(local[..., 2]) - half[2]], -1)
+        else:
+            gaps = np.abs(local) - half
+        outside = np.linalg.norm(np.maximum(gaps, 0.0), axis=-1)
+        return np.asarray(outside + np.minimum(np.max(gaps, axis=-1), 0.0), dtype=float)
+
+    def footprint_distance_m(self, xy_m: tuple[float, float]) -> float:
+        """Distance from a table point to the object's footprint (negative inside) [m]."""
+        point = np.array([[xy_m[0], xy_m[1], self.centre_m[2]]])
+        return float(self.distances_m(point)[0]) if self.shape == "box" else float(
+            np.hypot(point[0, 0] - self.centre_m[0], point[0, 1] - self.centre_m[1]) - self.size_m[0] / 2.0
+        )
+
+
+@dataclass(frozen=True)
+class _Probe:
+    """Spheres fixed in one frame of the arm: centres (N x 3, homogeneous, frame coordinates) and radii [m]."""
+
+    frame: str
+    points: FloatArray
+    radii_m: FloatArray
+
+
+def _shape_probes(frame: str, shape: Any) -> _Probe | None:
+    """Spheres covering one link primitive: along a cylinder's axis, over a box's two larger faces' middle."""
+    rotation = Rotation.from_euler("xyz", shape.rpy_rad).as_matrix()
+    if shape.kind == "cylinder":
+        radius, length = shape.size
+        count = max(2, math.ceil(length / radius) + 1)
+        local = np.stack([np.zeros(count), np.zeros(count), np.linspace(-length / 2, length / 2, count)], -1)
+        radii = np.full(count, radius)
+    elif shape.kind == "box":
+        half = np.asarray(shape.size) / 2.0
+        thin = int(np.argmin(half))
+        wide = [axis for axis in range(3) if axis != thin]
+        cells = BOX_PROBE_CELLS
+        grid = [np.linspace(-half[axis] * (1 - 1 / cells), half[axis] * (1 - 1 / cells), cells) for axis in wide]
+        local = np.zeros((cells * cells, 3))
+        local[:, wide[0]], local[:, wide[1]] = (values.reshape(-1) for values in np.meshgrid(*grid))
+        cell_half_diagonal = float(np.hypot(half[wide[0]], half[wide[1]])) / cells
+        radii = np.full(cells * cells, float(np.hypot(cell_half_diagonal, half[thin])))
+    else:
+        return None
+    points = local @ rotation.T + np.asarray(shape.xyz_m)
+    return _Probe(frame, np.column_stack([points, np.ones(len(points))]), radii)
+
+
+def arm_probes(kinematics: Kinematics, side: Side) -> list[_Probe]:
+    """The spheres that stand for the side's forearm and hand in the object checks."""
+    prefix = side_prefix(side)
+    probes = []
+    for link in SWEPT_LINKS:
+        for shape in link_shapes(kinematics.table, prefix + link):
+            probe = _shape_probes(prefix + link, shape) if shape.collides else None
+            if probe is not None:
+                probes.append(probe)
+    return probes
+
+
+@dataclass(frozen=True)
+class _Scene:
+    """What one plan keeps clear of: the other objects, and the spheres of the arm (and what it holds)."""
+
+    obstacles: list[Obstacle]
+    probes: list[_Probe]
 
 
 def pose_matrix(position_m: npt.ArrayLike, rotation: npt.ArrayLike) -> FloatArray:
@@ -233,6 +350,69 @@ class MotionSkills:
             side: make_solver(self.config.ik_solver, side, rng) for side in ("right", "left")
         }
         self.tolerance = IKTolerance(self.config.ik_position_m, self.config.ik_orientation_deg)
+        self._arm_probes: dict[Side, list[_Probe]] = {side: arm_probes(self.kinematics, side) for side in SIDES}
+
+    # --- the other objects -----------------------------------------------------------------------------------------
+
+    def obstacles(self, exclude: Collection[str] = ()) -> list[Obstacle]:
+        """The objects on the table the robot knows of, but those held or named in `exclude` (the target)."""
+        return [
+            Obstacle.from_state(state)
+            for state in self.robot.object_states().values()
+            if state.name not in exclude and state.held_by is None and state.on_table
+        ]
+
+    def _held_probe(self, side: Side) -> _Probe | None:
+        """Spheres along the object the hand holds, as grasped (its axis along the tool's z, palm against it)."""
+        try:
+            held = self.robot.hands[side].holding()
+        except (NicolError, KeyError):
+            return None
+        state = self.robot.object_states().get(held or "")
+        if state is None:
+            return None
+        size = state.size_m or UNKNOWN_OBJECT_SIZE_M
+        half_width = max(size[0], size[1]) / 2.0
+        depth = palm_face_offset_m(self.kinematics, side) + half_width + self.config.grasp_clearance_m
+        count = max(2, math.ceil(size[2] / half_width) + 1)
+        heights = np.linspace(-size[2] / 2.0, size[2] / 2.0, count)
+        points = np.column_stack([np.full(count, depth), np.zeros(count), heights, np.ones(count)])
+        return _Probe(arm_tool_frame(side), points, np.full(count, half_width))
+
+    def _scene(self, side: Side, exclude: Collection[str] = ()) -> _Scene:
+        """What a plan for `side` keeps clear of, read once when it starts."""
+        held = self._held_probe(side)
+        probes = [*self._arm_probes[side], *([] if held is None else [held])]
+        return _Scene(self.obstacles(exclude), probes)
+
+    def check_place(self, item: GraspObject) -> None:
+        """Refuse a place whose spot is nearer another object than `place_gap_m`, naming it."""
+        xy = (item.base_m[0], item.base_m[1])
+        for obstacle in self.obstacles(exclude={item.name}):
+            gap = obstacle.footprint_distance_m(xy) - item.half_width_m
+            if gap < self.config.place_gap_m:
+                raise MotionError(
+                    f"placing {item.name} at [{xy[0]:.3f}, {xy[1]:.3f}] would put it {1000 * gap:.0f} mm from "
+                    f"{obstacle.name} (at least {1000 * self.config.place_gap_m:.0f} mm)"
+                )
+
+    def arm_for(self, goal: GraspObject) -> Side:
+        """The arm that can reach the object (the nearer shoulder first); the nearer one when neither can."""
+        centre = goal.centre_m
+        by_distance = sorted(
+            SIDES,
+            key=lambda side: float(
+                np.linalg.norm(self.kinematics.frame_pose(f"{side_prefix(side)}link2")[:3, 3] - centre)
+            ),
+        )
+        for side in by_distance:
+            plan, _ = self._reach_plan(side, goal, None, 0.0)
+            try:
+                plan()
+            except MotionError:
+                continue
+            return side
+        return by_distance[0]
 
     # --- goals -----------------------------------------------------------------------------------------------------
 
@@ -279,14 +459,20 @@ class MotionSkills:
         pre_grasp = final.copy()
         pre_grasp[:3, 3] -= unit * self.config.pre_grasp_m
 
+        exclude = {goal.name} if isinstance(goal, GraspObject) else set()
+
         def plan() -> JointTrajectory:
             start = self.robot.arms[side].read_positions()
+            scene = self._scene(side, exclude)
             # The pre-grasp pose is a way point: near enough will do, the straight approach is solved exactly.
             at_pre = self._solve(side, pre_grasp, start, "the pre-grasp pose", PRE_GRASP_TOLERANCE)
             line = self._straight(side, at_pre, pre_grasp, final)
             # When the straight joint path dips the hand or hits the body: go up, across above the goal, then down.
             return self._direct_or_detour(
-                side, [start, at_pre, *line], lambda: [start, *self._via_above(side, start, pre_grasp), at_pre, *line]
+                side,
+                [start, at_pre, *line],
+                lambda: [start, *self._via_above(side, start, pre_grasp), at_pre, *line],
+                scene,
             )
 
         return plan, what
@@ -305,14 +491,14 @@ class MotionSkills:
         return self._solve(side, up, joints, "the lifted pose on the way")
 
     def _direct_or_detour(
-        self, side: Side, direct: Sequence[FloatArray], detour: Callable[[], Sequence[FloatArray]]
+        self, side: Side, direct: Sequence[FloatArray], detour: Callable[[], Sequence[FloatArray]], scene: _Scene
     ) -> JointTrajectory:
         """The direct path when it passes the checks, else the detour; when both fail, the direct path's reason."""
         try:
-            return self._trajectory(side, direct)
+            return self._trajectory(side, direct, scene)
         except MotionError as blocked:
             try:
-                return self._trajectory(side, detour())
+                return self._trajectory(side, detour(), scene)
             except MotionError:
                 raise blocked from None
 
@@ -322,7 +508,9 @@ class MotionSkills:
         def plan() -> JointTrajectory:
             start = self.robot.arms[side].read_positions()
             goal = np.array(self.config.park_rad[side], dtype=float)
-            return self._direct_or_detour(side, [start, goal], lambda: [start, self._raised(side, start), goal])
+            return self._direct_or_detour(
+                side, [start, goal], lambda: [start, self._raised(side, start), goal], self._scene(side)
+            )
 
         return _PlanThenMove(f"park the {side} arm", self.robot, side, self.executor, plan)
 
@@ -342,13 +530,15 @@ class MotionSkills:
         else:
             seen = np.asarray(person_hand_m, dtype=float)
             short_of_the_hand = seen - np.array([HANDOVER_GAP_M, 0.0, 0.0])
-            position = np.clip(short_of_the_hand, HANDOVER_BOX_M[0], HANDOVER_BOX_M[1])
+            position = np.clip(short_of_the_hand, *HANDOVER_BOX_M[side])
 
         def plan() -> JointTrajectory:
             start = self.robot.arms[side].read_positions()
             _, rotation = self.chains[side].pose(start)
             joints = self._solve(side, pose_matrix(position, rotation), start, "the handover pose")
-            return self._trajectory(side, [start, joints])
+            return self._direct_or_detour(
+                side, [start, joints], lambda: [start, self._raised(side, start), joints], self._scene(side)
+            )
 
         return _PlanThenMove(f"offer with the {side} hand", self.robot, side, self.executor, plan)
 
@@ -373,7 +563,7 @@ class MotionSkills:
         def plan() -> JointTrajectory:
             start = self.robot.arms[arm].read_positions()
             joints = self._solve(arm, pose_matrix(position, rotation), start, "the pointing pose", POINTING_TOLERANCE)
-            return self._trajectory(arm, [start, joints])
+            return self._trajectory(arm, [start, joints], self._scene(arm))
 
         return _PlanThenMove(f"point with the {arm} hand", self.robot, arm, self.executor, plan)
 
@@ -385,7 +575,7 @@ class MotionSkills:
             here = pose_matrix(*self.chains[side].pose(start))
             there = here.copy()
             there[:3, 3] += offset(here)
-            return self._trajectory(side, [start, *self._straight(side, start, here, there)])
+            return self._trajectory(side, [start, *self._straight(side, start, here, there)], self._scene(side))
 
         return _PlanThenMove(f"{what} the {side} hand", self.robot, side, self.executor, plan)
 
@@ -421,22 +611,55 @@ class MotionSkills:
             waypoints.append(joints)
         return waypoints
 
-    def _trajectory(self, side: Side, waypoints: Sequence[FloatArray]) -> JointTrajectory:
-        """Check the path through the waypoints and time it at the configured speed."""
+    def _trajectory(self, side: Side, waypoints: Sequence[FloatArray], scene: _Scene | None = None) -> JointTrajectory:
+        """Check the path through the waypoints (clear of `scene`, default all the objects) and time it."""
+        scene = self._scene(side) if scene is None else scene
         other: Side = "left" if side == "right" else "right"
         other_joints = self.robot.arms[other].read_positions()
         self.kinematics.set_joints(dict(zip(arm_joint_names(other), other_joints, strict=True)))
+        self.kinematics.set_joints(dict(zip(arm_joint_names(side), waypoints[0], strict=True)))
+        # An object the hand starts nearer than the clearance (the one it just let go) may only be left behind.
+        at_start = self._clearances_m(scene)[0]
+        allowed = np.minimum(self.config.object_clearance_m, at_start - CLOSER_TOLERANCE_M)
         times, positions = [], []
         elapsed = 0.0
         for previous, current in itertools.pairwise(waypoints):
-            self._check_segment(side, previous, current)
+            self._check_segment(side, previous, current, scene, allowed)
             change = float(np.max(np.abs(current - previous)))
             elapsed += max(change / self.config.speed_rad_s, 0.05)
             times.append(elapsed)
             positions.append(current)
         return JointTrajectory(np.array(times), np.array(positions))
 
-    def _check_segment(self, side: Side, start: FloatArray, end: FloatArray) -> None:
+    def _clearances_m(self, scene: _Scene) -> tuple[FloatArray, list[str]]:
+        """Per obstacle: the least gap between the probe spheres (posed as the model is now) and it, and the frame."""
+        if not scene.obstacles:
+            return np.zeros(0), []
+        centres = np.concatenate(
+            [(self.kinematics.frame_pose(probe.frame) @ probe.points.T).T[:, :3] for probe in scene.probes]
+        )
+        radii = np.concatenate([probe.radii_m for probe in scene.probes])
+        frames = [probe.frame for probe in scene.probes for _ in probe.radii_m]
+        gaps, nearest = [], []
+        for obstacle in scene.obstacles:
+            distances = obstacle.distances_m(centres) - radii
+            index = int(np.argmin(distances))
+            gaps.append(float(distances[index]))
+            nearest.append(frames[index])
+        return np.array(gaps), nearest
+
+    def _check_segment(
+        self,
+        side: Side,
+        start: FloatArray,
+        end: FloatArray,
+        scene: _Scene | None = None,
+        allowed_m: FloatArray | None = None,
+    ) -> None:
+        """Each joint step of the segment: hand above the table, clear of `scene` by `allowed_m`, no self-collision."""
+        scene = scene or _Scene([], [])
+        if allowed_m is None:
+            allowed_m = np.full(len(scene.obstacles), self.config.object_clearance_m)
         steps = max(1, math.ceil(float(np.max(np.abs(end - start))) / self.config.check_step_rad))
         names = arm_joint_names(side)
         prefix = side_prefix(side)
@@ -449,6 +672,13 @@ class MotionSkills:
                     raise MotionError(
                         f"the {side} hand's {prefix + frame} would come within {1000 * (z - TABLE_TOP_Z_M):.0f} mm "
                         f"of the table top (clearance {1000 * self.config.table_clearance_m:.0f} mm)"
+                    )
+            gaps, frames = self._clearances_m(scene)
+            for obstacle, gap, frame, allowed in zip(scene.obstacles, gaps, frames, allowed_m, strict=True):
+                if gap < allowed:
+                    raise MotionError(
+                        f"the {side} arm's {frame} would come within {1000 * gap:.0f} mm of {obstacle.name} "
+                        f"(clearance {1000 * self.config.object_clearance_m:.0f} mm)"
                     )
             hits = self.kinematics.self_collisions()
             if hits:

@@ -196,6 +196,9 @@ class SimWorld:
             upright=_tilt_rad(sim_object.orientation) < TIP_ANGLE_RAD,
             on_table=_on_table(sim_object),
             held_by=hand,
+            shape=sim_object.config.shape,
+            size_m=_size_m(sim_object.config),
+            yaw_rad=_yaw_rad(sim_object.orientation),
         )
 
     def object_states(self) -> dict[str, ObjectState]:
@@ -409,6 +412,21 @@ def _tilt_rad(orientation: tuple[float, float, float, float]) -> float:
     """The angle between an object's own z axis and the world's (0 upright, pi/2 lying on its side)."""
     x, y, _, _ = orientation
     return math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y))))
+
+
+def _size_m(item: ObjectConfig) -> tuple[float, float, float]:
+    """A cylinder's diameter, diameter and height, or a box's edges [m]."""
+    if item.shape == "box":
+        assert item.size_m is not None
+        return item.size_m
+    assert item.radius_m is not None
+    return (2.0 * item.radius_m, 2.0 * item.radius_m, item.object_height_m)
+
+
+def _yaw_rad(orientation: tuple[float, float, float, float]) -> float:
+    """The turn of the object's own x axis about the vertical."""
+    x, y, z, w = orientation
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def _lowest_z_m(sim_object: SimObject) -> float:

@@ -69,7 +69,7 @@ def test_pick_up_hold_while_moving_and_place(robot: SimRobot) -> None:
 
 def test_grasp_closes_on_nothing_fails_with_the_reason(robot: SimRobot) -> None:
     skills = GraspSkills(robot, MotionSkills(robot, np.random.default_rng(0)))
-    ghost = GraspObject("ghost", (0.55, -0.15, 0.80), 0.14, 0.03)  # nothing stands there
+    ghost = GraspObject("ghost", (0.55, -0.05, 0.80), 0.14, 0.03)  # nothing stands there, clear of grasp_object
     grasp = skills.grasp("right", ghost)
     run(robot, grasp)
     assert grasp.status is SkillStatus.FAILED
