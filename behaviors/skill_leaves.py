@@ -18,6 +18,7 @@ from pydantic import Field, StrictFloat, StrictInt
 
 from nicol.behaviors.leaf import ActionLeaf
 from nicol.behaviors.registry import (
+    ARM_NAMES,
     POINT,
     ArmOrKey,
     FlagOrKey,
@@ -33,7 +34,8 @@ from nicol.behaviors.registry import (
 )
 from nicol.face.presets import PRESET_NAMES
 from nicol.hardware.errors import NicolError
-from nicol.hardware.model.parts import Side
+from nicol.hardware.interfaces import holds
+from nicol.hardware.model.parts import SIDES, Side
 from nicol.hardware.sim.config import TABLE_TOP_Z_M
 from nicol.skills.action import FinishedAction, SkillAction
 from nicol.skills.gaze import GazeTarget
@@ -139,10 +141,21 @@ class ShowExpressionLeaf(ActionLeaf[ShowExpressionParams]):
         return {"cue": "expression", "expression": str(params["expression"])}
 
 
+AUTO_ARM = "auto"
+ArmOrAutoOrKey = Annotated[str, Param(str, "right, left or auto", names=(*ARM_NAMES, AUTO_ARM), kind="arm")]
+
+
+def arm_output_field() -> Any:
+    return output_key("arm", "the blackboard key the arm used is written to when the node starts (right or left)")
+
+
 class ObjectParams(NodeParams):
     """An upright object on the table: its name, where it stands, and its size (default: the paper's object)."""
 
-    arm: ArmOrKey = Field("right", description="which hand")
+    arm: ArmOrAutoOrKey = Field(
+        "right", description="which hand; auto: the one that can reach the object (the nearer when both can)"
+    )
+    arm_output: str = arm_output_field()
     object: ObjectNameOrKey = world_object_field("grasp_object", "the object's name (one of `world.objects`)")
     at: TablePointOrKey = Field(
         "$object_position", description="where it stands: table [x, y] [m] or `$key` (what locate wrote)"
@@ -169,7 +182,9 @@ class LiftParams(ArmParams):
     )
 
 
-class HandoverParams(ArmParams):
+class HandoverParams(NodeParams):
+    arm: ArmOrAutoOrKey = Field("right", description="which arm; auto: the hand that holds an object (else right)")
+    arm_output: str = arm_output_field()
     toward_person: FlagOrKey = Field(True, description="offer toward the person's hand when it is seen")
     output: str = output_key("handover_point", "where the hand ends up [m, world]")
 
@@ -202,35 +217,71 @@ def _side(params: dict[str, Any]) -> Side:
     return "left" if params["arm"] == "left" else "right"
 
 
-class GraspLeaf(ActionLeaf[ObjectParams]):
+def _holding_side(leaf: ActionLeaf[Any], wanted: str | None = None) -> Side | None:
+    """The hand that holds `wanted` (or anything, when None); None when neither does."""
+    for side in SIDES:
+        held = leaf.context.robot.hands[side].holding()
+        if held is not None and (wanted is None or holds(held, wanted)):
+            return side
+    return None
+
+
+def _use_arm(leaf: ActionLeaf[Any], params: dict[str, Any], auto: Callable[[], Side]) -> Side:
+    """The arm the node uses (`auto` chooses it now), written to the params and to the node's `arm_output` key."""
+    side = auto() if params["arm"] == AUTO_ARM else _side(params)
+    params["arm"] = side
+    leaf.context.blackboard.set(params["arm_output"], side)
+    return side
+
+
+class _ObjectLeaf(ActionLeaf[ObjectParams]):
+    """A leaf about an object on the table: `arm: auto` takes the arm that can reach it."""
+
+    def _arm(self, params: dict[str, Any], item: GraspObject) -> Side:
+        return _use_arm(self, params, lambda: self.context.skills.motion.arm_for(item))
+
+
+class GraspLeaf(_ObjectLeaf):
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.grasping.grasp(_side(params), _grasp_object(params))
+        item = _grasp_object(params)
+        return self.context.skills.grasping.grasp(self._arm(params, item), item)
 
     def cue(self, params: dict[str, Any]) -> dict[str, Any]:
         return {"cue": "motion", "motion": "grasp", "arm": params["arm"], "object": params["object"]}
 
 
-class CanReachLeaf(ActionLeaf[ObjectParams]):
+class CanReachLeaf(_ObjectLeaf):
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.motion.check_reach(_side(params), _grasp_object(params))
+        item = _grasp_object(params)
+        return self.context.skills.motion.check_reach(self._arm(params, item), item)
 
 
 class PickUpLeaf(GraspLeaf):
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.grasping.pick_up(_side(params), _grasp_object(params))
+        item = _grasp_object(params)
+        return self.context.skills.grasping.pick_up(self._arm(params, item), item)
 
 
 class ReachLeaf(GraspLeaf):
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.motion.reach(_side(params), _grasp_object(params))
+        item = _grasp_object(params)
+        return self.context.skills.motion.reach(self._arm(params, item), item)
 
 
 class PlaceLeaf(ActionLeaf[PlaceParams]):
+    """`arm: auto` takes the hand that holds the object (the one that can reach the spot when neither does)."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         to = point_from(params["to"], "to")
-        return self.context.skills.grasping.place(
-            _side(params), _grasp_object(params), (float(to[0]), float(to[1]), TABLE_TOP_Z_M)
+        base = (float(to[0]), float(to[1]), TABLE_TOP_Z_M)
+        item = _grasp_object(params)
+        there = GraspObject(item.name, base, item.height_m, item.half_width_m)
+        side = _use_arm(
+            self,
+            params,
+            lambda: _holding_side(self, item.name) or self.context.skills.motion.arm_for(there),
         )
+        return self.context.skills.grasping.place(side, item, base)
 
     def cue(self, params: dict[str, Any]) -> dict[str, Any]:
         return {"cue": "motion", "motion": "place", "arm": params["arm"], "object": params["object"]}
@@ -258,7 +309,7 @@ class LiftLeaf(ActionLeaf[LiftParams]):
 
 class HandoverLeaf(ActionLeaf[HandoverParams]):
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        side = _side(params)
+        side = _use_arm(self, params, lambda: _holding_side(self) or "right")
         person_hand = None
         if params["toward_person"]:
             person_hand = self.context.robot.human_sensor.sense().hand_positions_m.get("right")

@@ -179,8 +179,10 @@ class Obstacle:
     def footprint_distance_m(self, xy_m: tuple[float, float]) -> float:
         """Distance from a table point to the object's footprint (negative inside) [m]."""
         point = np.array([[xy_m[0], xy_m[1], self.centre_m[2]]])
-        return float(self.distances_m(point)[0]) if self.shape == "box" else float(
-            np.hypot(point[0, 0] - self.centre_m[0], point[0, 1] - self.centre_m[1]) - self.size_m[0] / 2.0
+        return (
+            float(self.distances_m(point)[0])
+            if self.shape == "box"
+            else float(np.hypot(point[0, 0] - self.centre_m[0], point[0, 1] - self.centre_m[1]) - self.size_m[0] / 2.0)
         )
 
 

@@ -12,6 +12,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from nicol.hardware.model.parts import Side
 from nicol.hardware.safety import SpeedCaps
 from nicol.hardware.speech import VoiceConfig
 
@@ -22,6 +23,9 @@ TABLE_TOP_Z_M = 0.80
 
 Vector3 = tuple[float, float, float]
 Rgb = tuple[float, float, float]
+
+# Where the person expects each robot hand to offer an object: in front of it, on its own side [m, world].
+HANDOVER_ZONE_CENTRES_M: dict[Side, Vector3] = {"right": (0.75, -0.25, 1.05), "left": (0.75, 0.25, 1.05)}
 
 
 class _Strict(BaseModel):
@@ -138,9 +142,16 @@ class PersonConfig(_Strict):
     hand_rest_m: Vector3 = (1.2, -0.3, 0.95)
     hand_speed_m_s: float = Field(0.35, gt=0, le=3.0)
     grip_force_n: float = Field(25.0, gt=0, description="how hard the person's hand holds and pulls [N]")
-    handover_zone_centre_m: Vector3 = (0.75, -0.25, 1.05)
+    handover_zone_centre_m: Vector3 | None = Field(
+        None,
+        description="one handover zone for both robot hands [m, world]; None: one in front of each hand, on its side",
+    )
     handover_zone_radius_m: float = Field(0.15, gt=0)
     script: list[PersonStep] = Field(default_factory=list)
+
+    def handover_zone_m(self, side: Side) -> Vector3:
+        """Where the person expects the robot's `side` hand to offer an object."""
+        return self.handover_zone_centre_m or HANDOVER_ZONE_CENTRES_M[side]
 
     @field_validator("head_position_m", "hand_rest_m")
     @classmethod

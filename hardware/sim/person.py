@@ -12,7 +12,7 @@ import numpy as np
 import numpy.typing as npt
 import pybullet
 
-from nicol.hardware.model.parts import SIDES, arm_tool_frame
+from nicol.hardware.model.parts import SIDES, Side, arm_tool_frame
 from nicol.hardware.sim.config import PersonConfig, PersonStep
 from nicol.hardware.sim.world import SimEvent, SimWorld
 
@@ -71,7 +71,7 @@ class SimPerson:
         self._resting = False
 
     def reach_handover(self) -> None:
-        """Reach for the object in the robot's hand if it is in the zone, else to the zone's centre."""
+        """Reach for the object in the robot's hand if it is in its zone, else to the zone of the hand that holds."""
         self.move_hand(self._handover_target())
 
     def grab(self) -> bool:
@@ -111,19 +111,26 @@ class SimPerson:
         self.move_hand(self.config.hand_rest_m)
 
     # --- sensing helpers -----------------------------------------------------------------------------------------
-    def robot_hand_in_zone(self) -> bool:
-        centre = np.array(self.config.handover_zone_centre_m)
-        for side in SIDES:
-            tool = self.world.frame_pose(arm_tool_frame(side)).position_m
+    def robot_hand_in_zone(self, side: Side | None = None) -> bool:
+        """Whether a robot hand (`side`, or either) is inside its handover zone."""
+        for hand in SIDES if side is None else (side,):
+            tool = self.world.frame_pose(arm_tool_frame(hand)).position_m
+            centre = np.array(self.config.handover_zone_m(hand))
             if float(np.linalg.norm(tool - centre)) <= self.config.handover_zone_radius_m:
                 return True
         return False
 
     def _handover_target(self) -> FloatArray:
+        """The object a robot hand offers in its zone; else the zone of the hand that holds one (else the right's)."""
+        offering: Side = "right"
         for sim_object in self.world.objects.values():
-            if sim_object.held_by in SIDES and self.robot_hand_in_zone():
-                return self.world.object_pose(sim_object.config.name).position_m
-        return np.array(self.config.handover_zone_centre_m)
+            for side in SIDES:
+                if sim_object.held_by != side:
+                    continue
+                if self.robot_hand_in_zone(side):
+                    return self.world.object_pose(sim_object.config.name).position_m
+                offering = side
+        return np.array(self.config.handover_zone_m(offering))
 
     # --- per step ------------------------------------------------------------------------------------------------
     def _hear(self, event: SimEvent) -> None:
