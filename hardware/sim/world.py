@@ -146,8 +146,9 @@ class SimWorld:
             raise SimulationError(f"an object named {item.name!r} is already on the table")
         body = _create_object_body(self.client, item)
         self.client.setCollisionFilterGroupMask(body, -1, OBJECT_GROUP, 0xFFFF)
-        position = self.client.getBasePositionAndOrientation(body)[0]
+        position, orientation = self.client.getBasePositionAndOrientation(body)
         sim_object = SimObject(item, body, position_m=(position[0], position[1], position[2]))
+        sim_object.orientation = (orientation[0], orientation[1], orientation[2], orientation[3])
         sim_object.rest_xy_m = (position[0], position[1])
         self.objects[item.name] = sim_object
         return sim_object

@@ -1,0 +1,146 @@
+"""The other objects on the table are obstacles: paths keep clear of them, or the motion is refused naming one."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+
+from nicol.hardware.interfaces import ObjectState
+from nicol.hardware.sim.config import CameraConfig, CamerasConfig, ObjectConfig, SimConfig, grasp_object
+from nicol.hardware.sim.robot import SimRobot
+from nicol.skills.action import SkillAction, SkillStatus
+from nicol.skills.grasp import GraspSkills
+from nicol.skills.motion import GraspObject, MotionSkills, Obstacle
+
+TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
+CAMERAS = CamerasConfig(left_eye=TINY_CAMERA, right_eye=TINY_CAMERA, table=TINY_CAMERA, overview=TINY_CAMERA,
+                        face=TINY_CAMERA)  # fmt: skip
+TICK_S = 1.0 / 60.0
+INCIDENTS = ("knocked_over", "off_table", "disturbed", "tipped")
+
+
+def _robot(*objects: ObjectConfig) -> SimRobot:
+    return SimRobot(SimConfig(objects=list(objects), cameras=CAMERAS))
+
+
+@pytest.fixture
+def crowded() -> Iterator[SimRobot]:
+    """The grasp object at (0.55, -0.15) and a tall box standing between the right hand and it."""
+    box = ObjectConfig(name="box", shape="box", position_xy_m=(0.5, -0.45), size_m=(0.06, 0.06, 0.2))
+    with _robot(grasp_object((0.55, -0.15)), box) as robot:
+        yield robot
+
+
+def run(robot: SimRobot, action: SkillAction[Any], max_ticks: int = 1500) -> None:
+    for _ in range(max_ticks):
+        if action.poll() is not SkillStatus.RUNNING:
+            return
+        robot.clock.advance(TICK_S)
+    raise AssertionError(f"{action} still running after {max_ticks} ticks")
+
+
+def settle(robot: SimRobot, ticks: int = 60) -> None:
+    for _ in range(ticks):
+        robot.clock.advance(TICK_S)
+
+
+def _undisturbed(robot: SimRobot, name: str, before: ObjectState) -> None:
+    after = robot.object_states()[name]
+    assert after.upright and after.on_table
+    np.testing.assert_allclose(after.position_m, before.position_m, atol=0.005)
+    incidents = [event for event in robot.world.events if event.subject == name and event.kind in INCIDENTS]
+    assert not incidents
+
+
+def _item(robot: SimRobot, name: str = "grasp_object") -> GraspObject:
+    state = robot.object_states()[name]
+    assert state.size_m is not None
+    x, y, _ = state.position_m
+    return GraspObject(name, (x, y, 0.80), state.size_m[2], state.size_m[0] / 2.0)
+
+
+def test_object_states_carry_the_shape() -> None:
+    with _robot(grasp_object(), ObjectConfig(name="box", shape="box", position_xy_m=(0.4, 0.2), yaw_rad=0.5,
+                                             size_m=(0.1, 0.05, 0.2))) as robot:  # fmt: skip
+        states = robot.object_states()
+    assert states["grasp_object"].shape == "cylinder" and states["grasp_object"].size_m == (0.06, 0.06, 0.14)
+    assert states["box"].shape == "box" and states["box"].size_m == (0.1, 0.05, 0.2)
+    assert states["box"].yaw_rad == pytest.approx(0.5, abs=1e-3)
+
+
+def test_obstacle_distances_follow_the_shape() -> None:
+    cylinder = Obstacle("cup", "cylinder", (0.5, 0.0, 0.87), (0.06, 0.06, 0.14))
+    points = np.array([[0.5, 0.1, 0.87], [0.5, 0.0, 1.04], [0.5, 0.0, 0.87]])
+    np.testing.assert_allclose(cylinder.distances_m(points), [0.07, 0.10, -0.03], atol=1e-9)
+    turned = Obstacle("book", "box", (0.5, 0.0, 0.9), (0.2, 0.04, 0.2), yaw_rad=np.pi / 2)
+    np.testing.assert_allclose(turned.distances_m(np.array([[0.5, 0.15, 0.9], [0.6, 0.0, 0.9]])), [0.05, 0.08])
+    assert turned.footprint_distance_m((0.5, 0.2)) == pytest.approx(0.1)
+
+
+def test_a_reach_whose_direct_path_sweeps_through_another_object_goes_around(crowded: SimRobot) -> None:
+    box = crowded.object_states()["box"]
+    motion = MotionSkills(crowded, np.random.default_rng(0))
+    item = _item(crowded)
+    start = crowded.arms["right"].read_positions()
+    line = motion._straight("right", start, motion.grasp_pose("right", item), motion.grasp_pose("right", item))
+    with pytest.raises(Exception, match="box"):  # the straight joint path from where the arm is hits the box
+        pre = motion._solve("right", motion.grasp_pose("right", item, 0.1), start, "pre")
+        motion._trajectory("right", [start, pre, *line], motion._scene("right", exclude={"grasp_object"}))
+    grasp = GraspSkills(crowded, motion).grasp("right", item)
+    run(crowded, grasp)
+    assert grasp.status is SkillStatus.SUCCEEDED, grasp.reason
+    _undisturbed(crowded, "box", box)
+
+
+def test_a_reach_that_cannot_keep_clear_is_refused_naming_the_object() -> None:
+    box = ObjectConfig(name="tall_box", shape="box", position_xy_m=(0.5, -0.35), size_m=(0.06, 0.06, 0.2))
+    with _robot(grasp_object((0.55, -0.15)), box) as robot:
+        before = robot.object_states()["tall_box"]
+        start = robot.arms["right"].read_positions()
+        reach = MotionSkills(robot, np.random.default_rng(0)).reach("right", _item(robot))
+        assert reach.status is SkillStatus.FAILED
+        assert "tall_box" in reach.reason and "clearance" in reach.reason
+        settle(robot, 30)
+        np.testing.assert_allclose(robot.arms["right"].read_positions(), start, atol=1e-3)
+        _undisturbed(robot, "tall_box", before)
+
+
+@pytest.mark.parametrize("other_xy_m", [(0.50, -0.30), (0.45, -0.12)])
+def test_placing_next_to_another_object_leaves_it_standing_or_is_refused(other_xy_m: tuple[float, float]) -> None:
+    other = ObjectConfig(name="other", shape="cylinder", position_xy_m=other_xy_m, radius_m=0.03, height_m=0.14)
+    with _robot(grasp_object(), other) as robot:
+        before = robot.object_states()["other"]
+        skills = GraspSkills(robot, MotionSkills(robot, np.random.default_rng(0)))
+        item = _item(robot)
+        pick_up = skills.pick_up("right", item)
+        run(robot, pick_up)
+        assert pick_up.status is SkillStatus.SUCCEEDED, pick_up.reason
+        place = skills.place("right", item, (0.45, -0.25, 0.80))
+        run(robot, place)
+        settle(robot)
+        if place.status is SkillStatus.SUCCEEDED:
+            placed = robot.object_states()["grasp_object"]
+            assert placed.upright and placed.on_table
+        else:
+            assert "other" in place.reason, place.reason
+        _undisturbed(robot, "other", before)
+
+
+def test_a_spot_too_near_another_object_is_refused_before_anything_moves() -> None:
+    other = ObjectConfig(name="other", shape="cylinder", position_xy_m=(0.45, -0.19), radius_m=0.03, height_m=0.14)
+    with _robot(grasp_object(), other) as robot:
+        skills = GraspSkills(robot, MotionSkills(robot, np.random.default_rng(0)))
+        item = _item(robot)
+        pick_up = skills.pick_up("right", item)
+        run(robot, pick_up)
+        assert pick_up.status is SkillStatus.SUCCEEDED, pick_up.reason
+        held_at = robot.arms["right"].read_positions()
+        place = skills.place("right", item, (0.45, -0.25, 0.80))
+        run(robot, place)
+        assert place.status is SkillStatus.FAILED
+        assert "other" in place.reason and "mm from" in place.reason, place.reason
+        np.testing.assert_allclose(robot.arms["right"].read_positions(), held_at, atol=1e-3)
+        assert robot.hands["right"].holding() == "grasp_object"
