@@ -443,7 +443,8 @@ def pickup_planning_ms(count: int) -> list[float]:
 
     small = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
     times_ms = []
-    with SimRobot(SimConfig(cameras=CamerasConfig(left_eye=small, right_eye=small))) as robot:
+    # An empty table: the timed reach is to a stand-in object, which the declared grasp object would be in the way of.
+    with SimRobot(SimConfig(objects=[], cameras=CamerasConfig(left_eye=small, right_eye=small))) as robot:
         motion = MotionSkills(robot, np.random.default_rng(0))
         for index in range(count):
             x, y = PICKUP_OBJECTS_XY_M[index % len(PICKUP_OBJECTS_XY_M)]

@@ -193,6 +193,7 @@ class _Probe:
     frame: str
     points: FloatArray
     radii_m: FloatArray
+    label: str  # how a message names it: the link, or the held object
 
 
 def _shape_probes(frame: str, shape: Any) -> _Probe | None:
@@ -216,7 +217,7 @@ def _shape_probes(frame: str, shape: Any) -> _Probe | None:
     else:
         return None
     points = local @ rotation.T + np.asarray(shape.xyz_m)
-    return _Probe(frame, np.column_stack([points, np.ones(len(points))]), radii)
+    return _Probe(frame, np.column_stack([points, np.ones(len(points))]), radii, frame)
 
 
 def arm_probes(kinematics: Kinematics, side: Side) -> list[_Probe]:
@@ -379,7 +380,7 @@ class MotionSkills:
         count = max(2, math.ceil(size[2] / half_width) + 1)
         heights = np.linspace(-size[2] / 2.0, size[2] / 2.0, count)
         points = np.column_stack([np.full(count, depth), np.zeros(count), heights, np.ones(count)])
-        return _Probe(arm_tool_frame(side), points, np.full(count, half_width))
+        return _Probe(arm_tool_frame(side), points, np.full(count, half_width), f"held {state.name}")
 
     def _scene(self, side: Side, exclude: Collection[str] = ()) -> _Scene:
         """What a plan for `side` keeps clear of, read once when it starts."""
@@ -641,7 +642,7 @@ class MotionSkills:
             [(self.kinematics.frame_pose(probe.frame) @ probe.points.T).T[:, :3] for probe in scene.probes]
         )
         radii = np.concatenate([probe.radii_m for probe in scene.probes])
-        frames = [probe.frame for probe in scene.probes for _ in probe.radii_m]
+        frames = [probe.label for probe in scene.probes for _ in probe.radii_m]
         gaps, nearest = [], []
         for obstacle in scene.obstacles:
             distances = obstacle.distances_m(centres) - radii
