@@ -146,7 +146,7 @@ ArmOrAutoOrKey = Annotated[str, Param(str, "right, left or auto", names=(*ARM_NA
 
 
 def arm_output_field() -> Any:
-    return output_key("arm", "the blackboard key the arm used is written to when the node starts (right or left)")
+    return output_key("arm", "where the arm used (right or left) is written when the node starts")
 
 
 class ObjectParams(NodeParams):
@@ -169,6 +169,7 @@ class ObjectParams(NodeParams):
 
 
 class PlaceParams(ObjectParams):
+    arm: ArmOrAutoOrKey = Field("right", description="which hand; auto: the one that holds the object")
     to: TablePointOrKey = Field(description="where to stand it: table [x, y] [m] or `$key`")
 
 
