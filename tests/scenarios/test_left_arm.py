@@ -77,3 +77,37 @@ def test_auto_picks_the_arm_on_the_objects_side_and_later_nodes_use_it(
     assert summary.status == "success", summary.reason
     starts = [event.fields for event in run.events.events if event.kind == "cue" and event.fields.get("motion")]
     assert {fields["arm"] for fields in starts} == {expected}
+
+
+PICK_AND_PLACE = """
+scenario: pick_and_place_left
+tick_rate_hz: 20
+max_sim_time_s: 40
+seed: 0
+world:
+  objects:
+    - {name: grasp_object, shape: cylinder, position_xy_m: [0.55, 0.35], radius_m: 0.03, height_m: 0.14}
+    - {name: neighbour, shape: cylinder, position_xy_m: [0.45, 0.1], radius_m: 0.03, height_m: 0.14}
+tree:
+  sequence:
+    - pick_up: {arm: auto, object: grasp_object, at: [0.55, 0.35]}
+    - place: {arm: auto, object: grasp_object, at: [0.55, 0.35], to: [0.45, 0.22]}
+    - park: $arm
+"""
+
+
+def test_auto_places_with_the_hand_that_holds_and_leaves_the_neighbour_standing(tmp_path: Path) -> None:
+    path = tmp_path / "pick_and_place.yaml"
+    path.write_text(PICK_AND_PLACE)
+    with ScenarioRun(path) as run:
+        neighbour_before = _sim(run).object_states()["neighbour"]
+        summary = run.run()
+        states = _sim(run).object_states()
+        incidents = [event.kind for event in _sim(run).world.events if event.kind in ("knocked_over", "off_table")]
+    assert summary.status == "success", summary.reason
+    assert run.blackboard.get("arm") == "left"
+    placed = states["grasp_object"]
+    assert placed.upright and placed.on_table and abs(placed.position_m[0] - 0.45) < 0.02
+    assert abs(placed.position_m[1] - 0.22) < 0.02
+    assert states["neighbour"].upright and not incidents
+    assert abs(states["neighbour"].position_m[1] - neighbour_before.position_m[1]) < 0.005
