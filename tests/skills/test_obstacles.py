@@ -13,7 +13,7 @@ from nicol.hardware.sim.config import CameraConfig, CamerasConfig, ObjectConfig,
 from nicol.hardware.sim.robot import SimRobot
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.grasp import GraspSkills
-from nicol.skills.motion import GraspObject, MotionSkills, Obstacle
+from nicol.skills.motion import PRE_GRASP_TOLERANCE, GraspObject, MotionError, MotionSkills, Obstacle
 
 TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
 CAMERAS = CamerasConfig(left_eye=TINY_CAMERA, right_eye=TINY_CAMERA, table=TINY_CAMERA, overview=TINY_CAMERA,
@@ -85,10 +85,11 @@ def test_a_reach_whose_direct_path_sweeps_through_another_object_goes_around(cro
     motion = MotionSkills(crowded, np.random.default_rng(0))
     item = _item(crowded)
     start = crowded.arms["right"].read_positions()
-    line = motion._straight("right", start, motion.grasp_pose("right", item), motion.grasp_pose("right", item))
-    with pytest.raises(Exception, match="box"):  # the straight joint path from where the arm is hits the box
-        pre = motion._solve("right", motion.grasp_pose("right", item, 0.1), start, "pre")
-        motion._trajectory("right", [start, pre, *line], motion._scene("right", exclude={"grasp_object"}))
+    pre_grasp = motion.grasp_pose("right", item, back_off_m=motion.config.pre_grasp_m)
+    at_pre = motion._solve("right", pre_grasp, start, "the pre-grasp pose", PRE_GRASP_TOLERANCE)
+    line = motion._straight("right", at_pre, pre_grasp, motion.grasp_pose("right", item))
+    with pytest.raises(MotionError, match="of box"):  # the direct joint path from where the arm is hits the box
+        motion._trajectory("right", [start, at_pre, *line], motion._scene("right", exclude={"grasp_object"}))
     grasp = GraspSkills(crowded, motion).grasp("right", item)
     run(crowded, grasp)
     assert grasp.status is SkillStatus.SUCCEEDED, grasp.reason
