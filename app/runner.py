@@ -45,7 +45,7 @@ from nicol.behaviors.registry import NodeRegistry, default_registry
 from nicol.behaviors.scenario import Scenario, WorldConfig, build_tree, load_scenario
 from nicol.hardware.errors import ConfigError, NicolError
 from nicol.hardware.interfaces import INCIDENT_KINDS, Robot, RobotEvent
-from nicol.hardware.sim.config import CamerasConfig
+from nicol.hardware.sim.config import CamerasConfig, SimConfig
 from nicol.skills.toolbox import Skills
 
 HUMAN_EVENT_PREFIX = "person_"
@@ -334,7 +334,10 @@ class ScenarioRun:
         robot.subscribe(self._robot_event)
         self.blackboard = Blackboard(self._initial_blackboard)
         rng = np.random.default_rng(self.seed)
-        self.skills = Skills(robot, rng, self._executor, self.scenario.header.skills)
+        objects = self._world.objects
+        if objects is None:  # the simulator's default table: the paper's object
+            objects = SimConfig.model_fields["objects"].get_default(call_default_factory=True)
+        self.skills = Skills(robot, rng, self._executor, self.scenario.header.skills, objects=objects or ())
         self.context = ScenarioContext(robot, self.skills, self.blackboard, self.events, self.backend.capabilities)
         self.root = build_tree(self.scenario.root, self.backend.capabilities)
         self.tree = py_trees.trees.BehaviourTree(self.root)

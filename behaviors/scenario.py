@@ -389,9 +389,10 @@ def check_blackboard(root: NodeDef, initial_keys: Sequence[str]) -> list[ConfigI
     return issues
 
 
-def check_names(nodes: Iterable[NodeDef], world: WorldConfig) -> list[ConfigIssue]:
+def check_names(nodes: Iterable[NodeDef], world: WorldConfig, vision_pipeline: str = "describe") -> list[ConfigIssue]:
     """Names the parameter models cannot judge alone: objects against the scenario's world (every field marked
-    `world_object`) and against what the shipped vision models know (`vision_object`). A `$key` waits for the run."""
+    `world_object`), and, for a `vision_object` field of a node whose pipeline is a learned one (its `pipeline:` or
+    the scenario's `skills.vision_pipeline`), against what the shipped models know. A `$key` waits for the run."""
     objects = world.object_names()
     issues: list[ConfigIssue] = []
     for node in nodes:
@@ -406,11 +407,15 @@ def check_names(nodes: Iterable[NodeDef], world: WorldConfig) -> list[ConfigIssu
                     hint = suggestion(value, objects)
                     issues.append(node.issue(name, f"no object {value!r} in the world{hint} (world.objects: {listed})"))
                 elif field_marker(info, VISION_OBJECT) and value not in vision_objects():
-                    known = ", ".join(vision_objects())
-                    issues.append(
-                        node.issue(name, f"no vision model knows an object named {value!r} (they know: {known})")
-                    )
+                    pipeline = getattr(node.params, "pipeline", None) or vision_pipeline
+                    if pipeline in LEARNED_PIPELINE_NAMES:
+                        known = ", ".join(vision_objects())
+                        message = f"the {pipeline} pipeline's models know only {known}, not {value!r}"
+                        issues.append(node.issue(name, f"{message} (use pipeline: describe)"))
     return issues
+
+
+LEARNED_PIPELINE_NAMES = ("cnn", "colour")  # trained on the paper's object; `describe` finds any declared one
 
 
 def vision_objects() -> tuple[str, ...]:
@@ -484,7 +489,7 @@ def load_scenario(
     nodes = [node for part in spare for node in part.walk()]
     if root is not None:
         nodes[:0] = root.walk()
-    issues.extend(check_names(_unique_nodes(nodes), header.world))
+    issues.extend(check_names(_unique_nodes(nodes), header.world, header.skills.vision_pipeline))
     if root is not None:
         for name in header.blackboard:
             if not _valid_key(name):

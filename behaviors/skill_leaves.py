@@ -14,6 +14,7 @@ from typing import Annotated, Any
 
 import numpy as np
 from py_trees.behaviour import Behaviour
+from py_trees.common import Status
 from pydantic import Field, StrictFloat, StrictInt
 
 from nicol.behaviors.leaf import ActionLeaf
@@ -35,7 +36,7 @@ from nicol.face.presets import PRESET_NAMES
 from nicol.hardware.errors import NicolError
 from nicol.hardware.model.parts import Side
 from nicol.hardware.sim.config import TABLE_TOP_Z_M
-from nicol.skills.action import FinishedAction, SkillAction
+from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
 from nicol.skills.gaze import GazeTarget
 from nicol.skills.motion import GraspObject
 from nicol.skills.toolbox import Skills, SkillsConfig
@@ -179,10 +180,17 @@ class PointAtParams(NodeParams):
     arm: ArmOrKey | None = Field(None, description="which arm (default: the one on the target's side)")
 
 
+EYE_NAMES: tuple[str, ...] = ("left", "right")
+REGION_NAMES: tuple[str, ...] = ("table", "left", "right")
+EyeOrKey = Annotated[str, Param(str, "left or right", names=EYE_NAMES, kind="eye")]
+RegionOrKey = Annotated[str, Param(str, "table, left or right", names=REGION_NAMES, kind="region")]
+
+
 class LocateParams(NodeParams):
     object: ObjectNameOrKey = world_object_field(
-        "grasp_object", "what to look for (an object of `world.objects` a vision model knows)", vision=True
-    )
+        "grasp_object", "what to look for: an object of `world.objects` (the learned pipelines: the paper's object)",
+        vision=True,
+    )  # fmt: skip
     pipeline: PipelineOrKey | None = Field(
         None, description=f"{' or '.join(PIPELINE_NAMES)} (default: the scenario's `skills.vision_pipeline`)"
     )
@@ -190,6 +198,11 @@ class LocateParams(NodeParams):
     min_confidence: Annotated[float | str, Param(Annotated[StrictFloat, Field(ge=0, le=1)], "a number 0..1")] = Field(
         0.0, description="fail when the answer is less sure than this"
     )
+    near: TablePointOrKey | None = Field(
+        None, description="describe: look here first and take the fitting object closest to it (table [x, y] [m])"
+    )
+    region: RegionOrKey = Field("table", description="describe: where to scan: table, left or right half")
+    eye: EyeOrKey = Field("left", description="describe: which eye camera looks")
 
 
 def _grasp_object(params: dict[str, Any], where: str = "at") -> GraspObject:
@@ -287,12 +300,50 @@ class PointAtLeaf(ActionLeaf[PointAtParams]):
 
 
 class LocateLeaf(ActionLeaf[LocateParams]):
+    """Locate, and write the answer (or why there is none) to the study log as a `perception` event."""
+
+    _logged = True
+
     def setup(self, **kwargs: Any) -> None:
         super().setup(**kwargs)
-        _ = self.context.skills.locator  # load the models now, not in the middle of the scenario
+        if (self.params.pipeline or self.context.skills.config.vision_pipeline) in ("cnn", "colour"):
+            _ = self.context.skills.locator  # load the models now, not in the middle of the scenario
+
+    def initialise(self) -> None:
+        self._logged = False
+        super().initialise()
 
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.locate(str(params["object"]), params["pipeline"])
+        near = params.get("near")
+        near_xy = None if near is None else tuple(float(v) for v in point_from(near, "near")[:2])
+        return self.context.skills.locate(
+            str(params["object"]), params["pipeline"], eye=params["eye"], near_xy_m=near_xy, region=params["region"]
+        )
+
+    def update(self) -> Status:
+        status = super().update()
+        action = self.action
+        if action is not None and action.done and not self._logged:
+            self._logged = True
+            self._record(action)
+        return status
+
+    def _record(self, action: SkillAction[Any]) -> None:
+        chosen = self.values.get("pipeline") or self.context.skills.config.vision_pipeline
+        if action.status is SkillStatus.SUCCEEDED:
+            value = action.value
+            candidates = [[round(float(x), 4), round(float(y), 4), round(float(c), 3)] for x, y, c in value.candidates]
+            self.context.events.record(
+                "perception", node=self.name, object=value.object_name, found=True,
+                position_m=[round(float(value.x_m), 4), round(float(value.y_m), 4)],
+                confidence=round(float(value.confidence), 4), pipeline=value.pipeline, candidates=candidates,
+                refused=self.refusal(value),
+            )  # fmt: skip
+        else:
+            self.context.events.record(
+                "perception", node=self.name, object=str(self.values.get("object")), found=False,
+                position_m=None, confidence=0.0, pipeline=str(chosen), candidates=[], reason=action.reason,
+            )  # fmt: skip
 
     def refusal(self, value: Any) -> str | None:
         if value.confidence < float(self.values["min_confidence"]):
@@ -322,7 +373,7 @@ def register(registry: NodeRegistry) -> None:
                  LookAtParams, _leaf(FollowLeaf), requires=frozenset({"head"}), shorthand="target", cue="gaze"),
         NodeSpec("show_expression", "leaf", "Morph the LED face into an expression.", ShowExpressionParams,
                  _leaf(ShowExpressionLeaf), requires=frozenset({"face"}), shorthand="expression", cue="expression"),
-        NodeSpec("locate", "leaf", "Find the object on the table from the left eye; writes its table [x, y].",
+        NodeSpec("locate", "leaf", "Find a declared object anywhere on the table by its looks; writes its table [x, y].",
                  LocateParams, _leaf(LocateLeaf), requires=frozenset({"head", "cameras"}), shorthand="object"),
         NodeSpec("reach", "leaf", "Move the hand to grasp position at the object: pre-grasp, then straight in.",
                  ObjectParams, _leaf(ReachLeaf), requires=arms, cue="motion"),

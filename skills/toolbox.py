@@ -6,6 +6,7 @@ injected, so a sim run is the same for the same seed.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from concurrent.futures import Executor
 from functools import cached_property
 from typing import TYPE_CHECKING, Literal
@@ -14,7 +15,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from nicol.hardware.interfaces import Robot
-from nicol.skills.action import InlineExecutor, SkillAction
+from nicol.skills.action import FinishedAction, InlineExecutor, SkillAction
 from nicol.skills.grasp import GraspSkills
 from nicol.skills.motion import MotionConfig, MotionSkills
 from nicol.skills.social import SocialSkills
@@ -31,7 +32,11 @@ class SkillsConfig(BaseModel):
     ik_solver: str = Field("gaikpy", description="IK solver used by reach and grasp")
     ik_budget_s: float = Field(1.0, gt=0, description="time allowed per IK solve [s]")
     arm_speed_rad_s: float = Field(0.5, gt=0, description="largest joint speed of planned arm motions [rad/s]")
-    vision_pipeline: Literal["cnn", "colour"] = Field("cnn", description="how locate finds the object")
+    vision_pipeline: Literal["describe", "cnn", "colour"] = Field(
+        "describe",
+        description="how locate finds the object: describe (any declared object, by its shape, size and colours) "
+        "or the paper's learned cnn / colour (the paper's object only, right half of the table)",
+    )
 
 
 class Skills:
@@ -41,8 +46,11 @@ class Skills:
         rng: np.random.Generator,
         executor: Executor | None = None,
         config: SkillsConfig | None = None,
+        objects: Sequence[object] = (),
     ) -> None:
+        """`objects`: the declared objects (`world.objects` entries), which `locate` finds by their description."""
         self.robot = robot
+        self.objects = tuple(objects)
         self.rng = rng
         self.executor = executor or InlineExecutor()
         self.config = config or SkillsConfig()
@@ -74,8 +82,27 @@ class Skills:
 
         return Locator()
 
-    def locate(self, object_name: str, pipeline: Literal["cnn", "colour"] | None = None) -> SkillAction[Location]:
-        from nicol.skills.vision.locate import locate
+    def locate(
+        self,
+        object_name: str,
+        pipeline: Literal["describe", "cnn", "colour"] | None = None,
+        *,
+        eye: Literal["left", "right"] = "left",
+        near_xy_m: tuple[float, float] | None = None,
+        region: Literal["table", "left", "right"] = "table",
+    ) -> SkillAction[Location]:
+        from nicol.skills.vision.describe import ObjectLooks
+        from nicol.skills.vision.locate import DescribeRequest, locate
 
         chosen = pipeline or self.config.vision_pipeline
-        return locate(self.robot, object_name, self.locator, pipeline=chosen, executor=self.executor)
+        if chosen != "describe":
+            return locate(self.robot, object_name, self.locator, pipeline=chosen, executor=self.executor)
+        declared = {str(getattr(item, "name", "")): item for item in self.objects}
+        if object_name not in declared:
+            listed = ", ".join(declared) or "none"
+            return FinishedAction(
+                f"locate {object_name}", failure=f"no object {object_name!r} is declared (world.objects: {listed})"
+            )
+        request = DescribeRequest(ObjectLooks.from_declaration(declared[object_name]), eye=eye, near_xy_m=near_xy_m,
+                                  region=region)  # fmt: skip
+        return locate(self.robot, object_name, None, pipeline="describe", executor=self.executor, request=request)

@@ -26,12 +26,21 @@ import torch
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import ArmMove, Robot
 from nicol.skills.action import COMMAND_TO_SKILL_STATUS, FinishedAction, InlineExecutor, SkillAction, SkillStatus
+from nicol.skills.gaze import GazeSolver
+from nicol.skills.vision.describe import (
+    Candidate,
+    DescribedLocator,
+    ObjectLooks,
+    horizontal_fov_rad,
+    merge_candidates,
+)
 from nicol.skills.vision.detector import ColourDetector, Detection, VisionError, check_frame, downsample
 from nicol.skills.vision.models import ModelCard, images_to_tensor, load_model
 
 UInt8Array = npt.NDArray[np.uint8]
-LocatePipeline = Literal["cnn", "colour"]
-LOCATE_PIPELINES: tuple[LocatePipeline, ...] = ("cnn", "colour")
+LocatePipeline = Literal["describe", "cnn", "colour"]
+LOCATE_PIPELINES: tuple[LocatePipeline, ...] = ("describe", "cnn", "colour")
+LEARNED_PIPELINES: tuple[LocatePipeline, ...] = ("cnn", "colour")
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 CNN_WEIGHTS = "cnn_xy.pt"
 MLP_WEIGHTS = "mlp_xy.pt"
@@ -56,20 +65,25 @@ class Location:
     y_m: float
     confidence: float
     pipeline: LocatePipeline
-    cnn_xy_m: tuple[float, float]
-    colour_xy_m: tuple[float, float]
+    cnn_xy_m: tuple[float, float] | None = None
+    colour_xy_m: tuple[float, float] | None = None
+    candidates: tuple[tuple[float, float, float], ...] = ()  # describe: every fitting candidate's x, y, confidence
 
     def as_json(self) -> dict[str, object]:
-        return {
+        found: dict[str, object] = {
             "found": True,
             "object": self.object_name,
             "x_m": round(self.x_m, 5),
             "y_m": round(self.y_m, 5),
             "confidence": round(self.confidence, 4),
             "pipeline": self.pipeline,
-            "cnn_xy_m": [round(v, 5) for v in self.cnn_xy_m],
-            "colour_xy_m": [round(v, 5) for v in self.colour_xy_m],
         }
+        if self.cnn_xy_m is not None and self.colour_xy_m is not None:
+            found["cnn_xy_m"] = [round(v, 5) for v in self.cnn_xy_m]
+            found["colour_xy_m"] = [round(v, 5) for v in self.colour_xy_m]
+        if self.pipeline == "describe":
+            found["candidates"] = [[round(x, 4), round(y, 4), round(c, 3)] for x, y, c in self.candidates]
+        return found
 
 
 class Locator:
@@ -118,8 +132,8 @@ class Locator:
     ) -> Location:
         """The object's table position in a full eye frame taken in the look-at-table pose."""
         check_frame(frame_rgb)
-        if pipeline not in LOCATE_PIPELINES:
-            raise VisionError(f"unknown pipeline {pipeline!r}; choose {' or '.join(LOCATE_PIPELINES)}")
+        if pipeline not in LEARNED_PIPELINES:
+            raise VisionError(f"unknown learned pipeline {pipeline!r}; choose {' or '.join(LEARNED_PIPELINES)}")
         if object_name not in KNOWN_OBJECTS:
             raise ObjectNotFoundError(
                 f"no model knows an object named {object_name!r} (known: {', '.join(KNOWN_OBJECTS)})"
@@ -199,21 +213,189 @@ class LocateAction(SkillAction[Location]):
             self._future.cancel()
 
 
+Region = Literal["table", "left", "right"]
+# Head yaw and pitch [rad] of the looks a scan takes: straight down the table first (the eyes' wide field sees most
+# of it), then each half (positive yaw looks to the left, positive y).
+SCAN_HEAD_POSES_RAD: dict[Region, tuple[tuple[float, float], ...]] = {
+    "table": ((0.0, 0.9), (0.55, 0.95), (-0.55, 0.95)),
+    "left": ((0.45, 0.95),),
+    "right": ((-0.45, 0.95),),
+}
+TABLE_TOP_HEIGHT_M = 0.80
+
+
+@dataclass(frozen=True)
+class DescribeRequest:
+    """What `describe` looks for and where: the declared object, the eye, a hint, a part of the table."""
+
+    looks: ObjectLooks
+    eye: Literal["left", "right"] = "left"
+    near_xy_m: tuple[float, float] | None = None
+    region: Region = "table"
+
+
+def scan_head_poses(request: DescribeRequest, solver: GazeSolver) -> list[tuple[float, float]]:
+    """Head yaw and pitch for each look: at the hint first (when given), then the region's scan poses."""
+    poses: list[tuple[float, float]] = []
+    if request.near_xy_m is not None:
+        x, y = request.near_xy_m
+        solution = solver.solve(np.array([x, y, TABLE_TOP_HEIGHT_M + request.looks.height_m / 2.0]))
+        poses.append((solution.yaw_rad, solution.pitch_rad))
+    poses.extend(SCAN_HEAD_POSES_RAD[request.region])
+    return poses
+
+
+class DescribeLocateAction(SkillAction[Location]):
+    """Turn the head to each scan pose, take a frame, find the described object; decide when the looks are done.
+
+    With a hint (`near_xy_m`), the first look is at it and the closest fitting candidate answers as soon as one is
+    seen; without one, every look of the region is taken and more than one candidate is "ambiguous".
+    """
+
+    def __init__(self, robot: Robot, request: DescribeRequest, executor: Executor) -> None:
+        super().__init__(f"locate {request.looks.name} (describe)")
+        self._robot = robot
+        self._request = request
+        self._executor = executor
+        self._locator = _described_locator()
+        self._poses = scan_head_poses(request, _gaze_solver())
+        self._camera_name = f"{request.eye}_eye"
+        self._found: list[Candidate] = []
+        self._blobs = 0
+        self._head: CommandHandle[ArmMove] | None = None
+        self._future: Future[list[Candidate]] | None = None
+        self._look = 0
+        if self._camera_name not in robot.cameras:
+            self._fail(f"the robot has no {self._camera_name} camera")
+            return
+        self._turn()
+        self._step()
+
+    def _turn(self) -> None:
+        yaw, pitch = self._poses[self._look]
+        self._head = self._robot.head.move_to(yaw, pitch)
+
+    def _step(self) -> None:
+        while True:
+            if self._head is not None:
+                status = COMMAND_TO_SKILL_STATUS[self._head.status]
+                self._set_progress((self._look + 0.8 * self._head.progress) / len(self._poses))
+                if status is SkillStatus.RUNNING:
+                    return
+                if status is not SkillStatus.SUCCEEDED:
+                    self._fail(f"the head did not turn to look: {self._head.reason or status.value}")
+                    return
+                self._head = None
+                camera = self._robot.cameras[self._camera_name]
+                frame = camera.capture()
+                height, width = frame.shape[:2]
+                view = self._locator.eye_model.view(
+                    self._camera_name, self._robot.head.read(), width, height, horizontal_fov_rad(camera)
+                )
+                looks = self._request.looks
+                job: Callable[[], list[Candidate]] = lambda: self._search(frame, view, looks)  # noqa: E731
+                self._future = self._executor.submit(job)
+            assert self._future is not None
+            if not self._future.done():
+                return
+            error = self._future.exception()
+            if error is not None:
+                if isinstance(error, VisionError):
+                    self._fail(str(error))
+                    return
+                raise error
+            self._found = merge_candidates([*self._found, *self._future.result()])
+            self._future = None
+            hinted = self._request.near_xy_m is not None
+            if (hinted and self._found) or self._look + 1 >= len(self._poses):
+                self._decide()
+                return
+            self._look += 1
+            self._turn()
+
+    def _search(self, frame: UInt8Array, view: object, looks: ObjectLooks) -> list[Candidate]:
+        from nicol.skills.vision.describe import CameraView
+
+        assert isinstance(view, CameraView)
+        search = self._locator.search(frame, view, looks)
+        self._blobs += search.blobs_judged
+        return search.candidates
+
+    def _decide(self) -> None:
+        name = self._request.looks.name
+        found = self._found
+        if not found:
+            where = "on the table" if self._request.region == "table" else f"on the {self._request.region} half"
+            self._fail(f"{name} not found {where}: nothing {_describe(self._request.looks)} in view")
+            return
+        near = self._request.near_xy_m
+        if near is not None:
+            chosen = min(found, key=lambda c: math.hypot(c.x_m - near[0], c.y_m - near[1]))
+        elif len(found) > 1:
+            places = ", ".join(f"({c.x_m:.3f}, {c.y_m:.3f})" for c in found)
+            self._fail(f"{name} is ambiguous: {len(found)} objects fit its description, at {places} m; give `near:`")
+            return
+        else:
+            chosen = found[0]
+        candidates = tuple((c.x_m, c.y_m, c.confidence) for c in found)
+        self._succeed(Location(name, chosen.x_m, chosen.y_m, chosen.confidence, "describe", candidates=candidates))
+
+    def _on_cancel(self) -> None:
+        if self._head is not None:
+            self._head.cancel(self.reason)
+        if self._future is not None:
+            self._future.cancel()
+
+
+def _describe(looks: ObjectLooks) -> str:
+    colours = " over ".join(str([round(c, 2) for c in colour]) for colour, _, _ in reversed(looks.parts()))
+    return f"like a {colours} {looks.shape}"
+
+
+_SHARED: dict[str, object] = {}
+
+
+def _described_locator() -> DescribedLocator:
+    found = _SHARED.get("locator")
+    if not isinstance(found, DescribedLocator):
+        found = DescribedLocator()
+        _SHARED["locator"] = found
+    return found
+
+
+def _gaze_solver() -> GazeSolver:
+    found = _SHARED.get("gaze")
+    if not isinstance(found, GazeSolver):
+        found = GazeSolver()
+        _SHARED["gaze"] = found
+    return found
+
+
 def locate(
     robot: Robot,
     object_name: str,
-    locator: Locator,
+    locator: Locator | None,
     *,
     pipeline: LocatePipeline = "cnn",
     executor: Executor | None = None,
     head_rad: tuple[float, float] = LOOK_AT_TABLE_HEAD_RAD,
+    request: DescribeRequest | None = None,
 ) -> SkillAction[Location]:
-    """Start locating `object_name`; the action succeeds with a `Location` or fails saying why it is not found."""
+    """Start locating `object_name`; the action succeeds with a `Location` or fails saying why it is not found.
+
+    `describe` needs the `request` (the object's declared looks and where to look); the learned pipelines need the
+    shipped models (`locator`) and know only the paper's object.
+    """
+    if pipeline not in LOCATE_PIPELINES:
+        return FinishedAction(f"locate {object_name}", failure=f"unknown pipeline {pipeline!r}")
+    if pipeline == "describe":
+        if request is None:
+            return FinishedAction(f"locate {object_name}", failure=f"no object named {object_name!r} is declared")
+        return DescribeLocateAction(robot, request, executor or InlineExecutor())
     if object_name not in KNOWN_OBJECTS:
         return FinishedAction(
             f"locate {object_name}",
             failure=f"no model knows an object named {object_name!r} (known: {', '.join(KNOWN_OBJECTS)})",
         )
-    if pipeline not in LOCATE_PIPELINES:
-        return FinishedAction(f"locate {object_name}", failure=f"unknown pipeline {pipeline!r}")
+    assert locator is not None
     return LocateAction(robot, locator, object_name, pipeline, executor or InlineExecutor(), head_rad)

@@ -1,0 +1,434 @@
+"""Locate a declared object by its description: shape, size and colours, with no training per object.
+
+The scenario declares each object (`world.objects`: shape, size, top and bottom colour); on the robot the same
+declarations describe the real objects. One eye frame is searched like this:
+
+1. Segment each declared colour by hue (a per-colour hue tolerance, saturation and brightness floors that the
+   renderer's shading keeps above), so lighting changes brightness without changing which pixels match.
+2. Group the matching pixels into connected blobs; a two-coloured cylinder needs a top blob touching a bottom blob
+   (a single-coloured box or cylinder: one blob).
+3. Seed the table position by intersecting the ray through the blob's centroid with the plane at the object's
+   mid-height (the camera's pose comes from the head joints through the eye frame's forward kinematics; the
+   intrinsics from the camera's horizontal field of view).
+4. Refine it by Gauss-Newton: the declared shape is ray-cast into the blob's window (supersampled, so its
+   centroids move smoothly), and the table x, y is moved until the predicted centroid of each colour meets the
+   seen one to a fraction of a pixel.
+5. Judge the fit: seen pixels far outside the predicted silhouette mean the shape or size is not the declared one
+   (a decoy of the same colours), and the seen share of the predicted area is the confidence (a hand in front of
+   the object lowers it). The answer must stand on the table.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal, Protocol
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from nicol.hardware.model.batch_fk import ChainFK
+from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, HEAD_JOINTS
+from nicol.hardware.model.table import load_table
+from nicol.skills.vision.detector import VisionError, check_frame
+
+UInt8Array = npt.NDArray[np.uint8]
+FloatArray = npt.NDArray[np.float64]
+
+TABLE_TOP_Z_M = 0.80  # the table plate's top in the world (as the robot model places base_link)
+TABLE_X_RANGE_M = (0.0, 1.0)
+TABLE_Y_RANGE_M = (-1.0, 1.0)
+# Where the principal point lies from the frame's middle [px, right and down]: the simulator's renderer (an OpenGL
+# grid, rows counted from the bottom) puts it half a pixel right and up; a real eye gives it from its calibration.
+SIM_PRINCIPAL_OFFSET_PX = (0.5, -0.5)
+DEFAULT_EYE_FOV_RAD = 2.5  # NICOL's eye cameras: horizontal field of view of the rectified image
+HUE_TOLERANCE_DEG = 14.0  # a seen hue within this of the declared one matches (shading keeps hue)
+MIN_SATURATION_SHARE = 0.55  # a seen saturation at least this share of the declared one matches
+MIN_VALUE = 0.12  # darker pixels (shadow) match nothing
+MIN_DECLARED_SATURATION = 0.35  # a declared colour greyer than this cannot be told from the table by hue
+MIN_BLOB_PX = 6
+SUPERSAMPLE = 2  # rays per pixel side when the shape is ray-cast
+REFINE_ITERATIONS = 6
+REFINE_STEP_M = 0.0005
+MAX_EXCESS_SHARE = 0.2  # seen pixels outside the (dilated) predicted silhouette: more is another shape or size
+MIN_COVERAGE = 0.3  # below this share of the predicted area the blob is too little to be the object
+SAME_OBJECT_M = 0.02  # candidates closer than this are one object seen twice (two blobs, two head poses)
+
+
+class Camera(Protocol):
+    name: str
+    width_px: int
+    height_px: int
+
+
+@dataclass(frozen=True)
+class ObjectLooks:
+    """What a declared object looks like: shape, size and the colours a camera sees.
+
+    A cylinder shows its top colour on its upper half and its bottom colour on the lower half; a box shows one
+    colour all over, its bottom colour (as the simulator paints a box and as the paper's objects are made).
+    """
+
+    name: str
+    shape: Literal["cylinder", "box"]
+    height_m: float
+    radius_m: float = 0.0
+    size_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    yaw_rad: float = 0.0
+    top_colour_rgb: tuple[float, float, float] = (0.85, 0.1, 0.1)
+    bottom_colour_rgb: tuple[float, float, float] = (0.1, 0.25, 0.85)
+
+    @classmethod
+    def from_declaration(cls, item: object) -> ObjectLooks:
+        """From a `world.objects` entry (anything with ObjectConfig's fields)."""
+        shape = getattr(item, "shape")
+        if shape == "box":
+            size = tuple(float(v) for v in getattr(item, "size_m"))
+            return cls(str(getattr(item, "name")), "box", size[2], size_m=(size[0], size[1], size[2]),
+                       yaw_rad=float(getattr(item, "yaw_rad", 0.0)), top_colour_rgb=getattr(item, "top_colour_rgb"),
+                       bottom_colour_rgb=getattr(item, "bottom_colour_rgb"))  # fmt: skip
+        return cls(str(getattr(item, "name")), "cylinder", float(getattr(item, "height_m")),
+                   radius_m=float(getattr(item, "radius_m")), top_colour_rgb=getattr(item, "top_colour_rgb"),
+                   bottom_colour_rgb=getattr(item, "bottom_colour_rgb"))  # fmt: skip
+
+    def parts(self) -> list[tuple[tuple[float, float, float], float, float]]:
+        """(colour, lowest z, highest z above the table [m]) of each differently coloured part."""
+        h = self.height_m
+        if self.shape == "box" or _same_colour(self.top_colour_rgb, self.bottom_colour_rgb):
+            return [(self.bottom_colour_rgb, 0.0, h)]
+        return [(self.bottom_colour_rgb, 0.0, h / 2.0), (self.top_colour_rgb, h / 2.0, h)]
+
+    def description(self) -> tuple[object, ...]:
+        """Two objects with equal descriptions cannot be told apart by looking."""
+        colours = tuple(tuple(round(c, 3) for c in colour) for colour, _, _ in self.parts())
+        size = (round(self.radius_m, 4),) if self.shape == "cylinder" else tuple(round(v, 4) for v in self.size_m)
+        return (self.shape, round(self.height_m, 4), size, colours)
+
+
+def _same_colour(a: Sequence[float], b: Sequence[float]) -> bool:
+    return max(abs(x - y) for x, y in zip(a, b, strict=True)) < 1e-6
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """Where an eye camera is (world position [m], rotation: x right, y down, z ahead) and its pinhole model."""
+
+    position_m: FloatArray
+    rotation: FloatArray
+    width_px: int
+    height_px: int
+    horizontal_fov_rad: float
+    principal_offset_px: tuple[float, float] = SIM_PRINCIPAL_OFFSET_PX
+
+    @property
+    def centre_px(self) -> tuple[float, float]:
+        dx, dy = self.principal_offset_px
+        return self.width_px / 2.0 + dx, self.height_px / 2.0 + dy
+
+    @property
+    def focal_px(self) -> float:
+        return (self.width_px / 2.0) / math.tan(self.horizontal_fov_rad / 2.0)
+
+    def rays(self, u_px: FloatArray, v_px: FloatArray) -> FloatArray:
+        """World directions (N, 3) of the rays through pixel coordinates (pixel centres at +0.5)."""
+        f = self.focal_px
+        local = np.stack(
+            [(u_px - self.centre_px[0]) / f, (v_px - self.centre_px[1]) / f,
+             np.ones_like(u_px)], axis=-1  # fmt: skip
+        )
+        return np.asarray(local @ self.rotation.T, dtype=np.float64)
+
+    def project(self, points_m: FloatArray) -> FloatArray:
+        """Pixel coordinates (N, 2) of world points; points behind the camera get NaN."""
+        local = (np.atleast_2d(points_m) - self.position_m) @ self.rotation
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.where(local[:, 2] > 1e-6, local[:, 2], np.nan)
+            u = self.focal_px * local[:, 0] / z + self.centre_px[0]
+            v = self.focal_px * local[:, 1] / z + self.centre_px[1]
+        return np.stack([u, v], axis=-1)
+
+
+class EyeModel:
+    """The eye cameras' poses from the head joints (forward kinematics of the kinematics table)."""
+
+    def __init__(self) -> None:
+        table = load_table()
+        self._chains = {eye: ChainFK(frame, table) for eye, frame in EYE_CAMERA_FRAMES.items()}
+        for eye, chain in self._chains.items():
+            if tuple(chain.joint_names) != HEAD_JOINTS:
+                raise VisionError(f"the {eye} frame should hang on {HEAD_JOINTS}, not {chain.joint_names}")
+
+    def view(self, eye: str, head_rad: Sequence[float], width_px: int, height_px: int, fov_rad: float) -> CameraView:
+        pose = self._chains[eye].forward(np.asarray(head_rad, dtype=np.float64))
+        return CameraView(pose[:3, 3].copy(), pose[:3, :3].copy(), width_px, height_px, fov_rad)
+
+
+def horizontal_fov_rad(camera: object) -> float:
+    """A camera's horizontal field of view: from its configuration when it has one, else NICOL's eye."""
+    config = getattr(camera, "config", None)
+    value = getattr(config, "horizontal_fov_rad", None)
+    return float(value) if isinstance(value, int | float) else DEFAULT_EYE_FOV_RAD
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One blob that fits the description: where it stands, how much of it is seen, and its fit."""
+
+    x_m: float
+    y_m: float
+    confidence: float
+    excess_share: float
+    residual_px: float
+    pixels: int
+
+    def as_json(self) -> dict[str, object]:
+        return {
+            "position_m": [round(self.x_m, 4), round(self.y_m, 4)],
+            "confidence": round(self.confidence, 3),
+            "pixels": self.pixels,
+        }
+
+
+@dataclass
+class FrameSearch:
+    """What one frame showed: the candidates that fit, and how many blobs of the colours were judged."""
+
+    candidates: list[Candidate] = field(default_factory=list)
+    blobs_judged: int = 0
+
+
+def _hsv(frame_rgb: UInt8Array) -> FloatArray:
+    hsv = cv2.cvtColor(frame_rgb, cv2.COLOR_RGB2HSV_FULL)
+    return np.asarray(hsv, dtype=np.float64)
+
+
+def colour_mask(hsv_full: UInt8Array, colour_rgb: Sequence[float]) -> UInt8Array:
+    """Pixels (0 / 255) whose hue is within the tolerance of the declared colour's and that are saturated enough."""
+    r, g, b = (float(c) for c in colour_rgb)
+    declared = cv2.cvtColor(np.array([[[r, g, b]]], dtype=np.float32), cv2.COLOR_RGB2HSV)[0, 0]
+    hue_deg, saturation = float(declared[0]), float(declared[1])
+    if saturation < MIN_DECLARED_SATURATION:
+        raise VisionError(
+            f"colour {list(colour_rgb)} is too grey (saturation {saturation:.2f}, at least "
+            f"{MIN_DECLARED_SATURATION} needed) to be told from the table by its hue"
+        )
+    hue = hsv_full[:, :, 0].astype(np.int16)
+    centre = int(round(hue_deg * 256.0 / 360.0)) % 256
+    tolerance = int(round(HUE_TOLERANCE_DEG * 256.0 / 360.0))
+    distance = np.abs(((hue - centre + 128) % 256) - 128)
+    low_s = int(255 * MIN_SATURATION_SHARE * saturation)
+    ok = (distance <= tolerance) & (hsv_full[:, :, 1] >= low_s) & (hsv_full[:, :, 2] >= int(255 * MIN_VALUE))
+    return np.where(ok, 255, 0).astype(np.uint8)
+
+
+def _hit_heights(looks: ObjectLooks, xy_m: Sequence[float], origin: FloatArray, rays: FloatArray) -> FloatArray:
+    """Height above the table where each ray first meets the object, NaN where it misses."""
+    top = TABLE_TOP_Z_M + looks.height_m
+    ox, oy, oz = origin
+    dx, dy, dz = rays[:, 0], rays[:, 1], rays[:, 2]
+    best = np.full(len(rays), np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if looks.shape == "cylinder":
+            px, py = ox - xy_m[0], oy - xy_m[1]
+            a = dx * dx + dy * dy
+            bq = 2.0 * (px * dx + py * dy)
+            c = px * px + py * py - looks.radius_m**2
+            disc = bq * bq - 4.0 * a * c
+            t_side = (-bq - np.sqrt(np.where(disc >= 0, disc, np.nan))) / (2.0 * a)
+            z_side = oz + t_side * dz
+            side_ok = (t_side > 0) & (z_side >= TABLE_TOP_Z_M) & (z_side <= top)
+            best = np.where(side_ok, t_side, best)
+            t_cap = (top - oz) / dz
+            cx, cy = px + t_cap * dx, py + t_cap * dy
+            cap_ok = (t_cap > 0) & (cx * cx + cy * cy <= looks.radius_m**2)
+            best = np.where(cap_ok & (t_cap < best), t_cap, best)
+        else:
+            cos_y, sin_y = math.cos(looks.yaw_rad), math.sin(looks.yaw_rad)
+            rel = np.array([ox - xy_m[0], oy - xy_m[1], oz - (TABLE_TOP_Z_M + looks.height_m / 2.0)])
+            local_o = np.array([cos_y * rel[0] + sin_y * rel[1], -sin_y * rel[0] + cos_y * rel[1], rel[2]])
+            local_d = np.stack([cos_y * dx + sin_y * dy, -sin_y * dx + cos_y * dy, dz], axis=-1)
+            half = np.array(looks.size_m) / 2.0
+            t1 = (-half - local_o) / local_d
+            t2 = (half - local_o) / local_d
+            t_near = np.max(np.minimum(t1, t2), axis=1)
+            t_far = np.min(np.maximum(t1, t2), axis=1)
+            box_ok = (t_near <= t_far) & (t_near > 0)
+            best = np.where(box_ok, t_near, best)
+    z = oz + best * dz - TABLE_TOP_Z_M
+    return np.where(np.isfinite(best), z, np.nan)
+
+
+@dataclass(frozen=True)
+class _Window:
+    """A pixel window of the frame: its corner and size, and its supersampled rays."""
+
+    left: int
+    top: int
+    width: int
+    height: int
+    rays: FloatArray
+    centres_u: FloatArray  # pixel-centre coordinates of each window pixel (flattened), frame pixels
+    centres_v: FloatArray
+
+    @classmethod
+    def around(cls, view: CameraView, left: int, top: int, width: int, height: int) -> _Window:
+        s = SUPERSAMPLE
+        offsets = (np.arange(s) + 0.5) / s
+        us = (left + np.arange(width)[:, None] + offsets[None, :]).reshape(-1)
+        vs = (top + np.arange(height)[:, None] + offsets[None, :]).reshape(-1)
+        grid_u, grid_v = np.meshgrid(us, vs)
+        rays = view.rays(grid_u.reshape(-1), grid_v.reshape(-1))
+        cu, cv = np.meshgrid(left + np.arange(width) + 0.5, top + np.arange(height) + 0.5)
+        return cls(left, top, width, height, rays, cu.reshape(-1), cv.reshape(-1))
+
+    def predicted(self, looks: ObjectLooks, xy_m: Sequence[float], origin: FloatArray) -> list[FloatArray]:
+        """Per colour part, the share (0..1) of each window pixel the object's part covers."""
+        z = _hit_heights(looks, xy_m, origin, self.rays)
+        s = SUPERSAMPLE
+        shares = []
+        for _, low, high in looks.parts():
+            inside = (z >= low - 1e-9) & (z <= high + 1e-9)
+            cover = inside.reshape(self.height, s, self.width, s).mean(axis=(1, 3))
+            shares.append(cover.reshape(-1))
+        return shares
+
+
+def _centroid(weights: FloatArray, us: FloatArray, vs: FloatArray) -> tuple[float, float, float]:
+    total = float(weights.sum())
+    if total <= 0:
+        return math.nan, math.nan, 0.0
+    return float((weights * us).sum() / total), float((weights * vs).sum() / total), total
+
+
+class DescribedLocator:
+    """Finds declared objects in eye frames by their description (see the module docstring)."""
+
+    def __init__(self, eye_model: EyeModel | None = None) -> None:
+        self.eye_model = eye_model or EyeModel()
+
+    def search(self, frame_rgb: UInt8Array, view: CameraView, looks: ObjectLooks) -> FrameSearch:
+        """Every blob in the frame that fits the object's description, with its table position."""
+        check_frame(frame_rgb)
+        height, width = frame_rgb.shape[:2]
+        if (width, height) != (view.width_px, view.height_px):
+            raise VisionError(f"the frame is {width}x{height}, the camera model {view.width_px}x{view.height_px}")
+        hsv = np.asarray(cv2.cvtColor(frame_rgb, cv2.COLOR_RGB2HSV_FULL), dtype=np.uint8)
+        masks = [colour_mask(hsv, colour) for colour, _, _ in looks.parts()]
+        union = masks[0] if len(masks) == 1 else np.asarray(cv2.bitwise_or(masks[0], masks[1]), dtype=np.uint8)
+        count, labels, stats, centroids = cv2.connectedComponentsWithStats(union, connectivity=8)
+        found = FrameSearch()
+        for label in range(1, count):
+            area = int(stats[label, cv2.CC_STAT_AREA])
+            if area < MIN_BLOB_PX:
+                continue
+            found.blobs_judged += 1
+            candidate = self._judge(label, labels, stats[label], masks, view, looks)
+            if candidate is not None:
+                found.candidates.append(candidate)
+        return found
+
+    def _judge(
+        self,
+        label: int,
+        labels: npt.NDArray[np.int32],
+        stat: npt.NDArray[np.int32],
+        masks: list[UInt8Array],
+        view: CameraView,
+        looks: ObjectLooks,
+    ) -> Candidate | None:
+        x0, y0, w, h = (int(v) for v in stat[:4])
+        if x0 <= 0 or y0 <= 0 or x0 + w >= view.width_px or y0 + h >= view.height_px:
+            return None  # cut by the frame's border: another head pose sees all of it
+        margin = max(3, int(0.15 * max(w, h)))
+        left, top = max(0, x0 - margin), max(0, y0 - margin)
+        right, bottom = min(view.width_px, x0 + w + margin), min(view.height_px, y0 + h + margin)
+        blob = labels[top:bottom, left:right] == label
+        seen = [((mask[top:bottom, left:right] > 0) & blob).reshape(-1).astype(np.float64) for mask in masks]
+        if any(part.sum() < 2 for part in seen):
+            return None  # a two-coloured object shows both colours, touching
+        window = _Window.around(view, left, top, right - left, bottom - top)
+        observed = [_centroid(part, window.centres_u, window.centres_v) for part in seen]
+        blob_flat = blob.reshape(-1).astype(np.float64)
+        u0, v0, _ = _centroid(blob_flat, window.centres_u, window.centres_v)
+        xy = self._seed(view, looks, u0, v0)
+        if xy is None:
+            return None
+        origin = view.position_m
+        residual = self._residual(window, looks, xy, origin, observed)
+        jac: FloatArray | None = None
+        for iteration in range(REFINE_ITERATIONS):
+            if residual is None:
+                return None
+            if jac is None or iteration == 2:  # the Jacobian changes little near the answer: computed twice
+                jac = np.zeros((len(residual), 2))
+                for axis in range(2):
+                    moved = xy.copy()
+                    moved[axis] += REFINE_STEP_M
+                    shifted = self._residual(window, looks, moved, origin, observed)
+                    if shifted is None:
+                        return None
+                    jac[:, axis] = (shifted - residual) / REFINE_STEP_M
+            step, *_ = np.linalg.lstsq(jac, -residual, rcond=None)
+            step = np.clip(step, -0.02, 0.02)
+            xy = xy + step
+            residual = self._residual(window, looks, xy, origin, observed)
+            if float(np.max(np.abs(step))) < 2e-5:
+                break
+        if residual is None:
+            return None
+        shares = window.predicted(looks, xy, origin)
+        predicted_any = np.clip(sum(shares), 0.0, 1.0)
+        predicted_area = float(predicted_any.sum())
+        if predicted_area <= 0:
+            return None
+        near_silhouette = cv2.dilate((predicted_any > 0.0).astype(np.uint8).reshape(blob.shape), np.ones((3, 3)))
+        excess = float((blob & (near_silhouette == 0)).sum()) / max(1.0, float(blob.sum()))
+        covered = sum(float(np.minimum(part, share).sum()) for part, share in zip(seen, shares, strict=True))
+        coverage = min(1.0, covered / predicted_area)
+        if excess > MAX_EXCESS_SHARE or coverage < MIN_COVERAGE:
+            return None
+        if not _stands_on_table(float(xy[0]), float(xy[1])):
+            return None
+        return Candidate(float(xy[0]), float(xy[1]), coverage, excess, float(np.sqrt(np.mean(residual**2))),
+                         int(blob.sum()))  # fmt: skip
+
+    @staticmethod
+    def _seed(view: CameraView, looks: ObjectLooks, u_px: float, v_px: float) -> FloatArray | None:
+        ray = view.rays(np.array([u_px]), np.array([v_px]))[0]
+        if ray[2] >= -1e-9:
+            return None
+        t = (TABLE_TOP_Z_M + looks.height_m / 2.0 - view.position_m[2]) / ray[2]
+        point = view.position_m + t * ray
+        return np.array([point[0], point[1]])
+
+    @staticmethod
+    def _residual(
+        window: _Window,
+        looks: ObjectLooks,
+        xy: FloatArray,
+        origin: FloatArray,
+        observed: list[tuple[float, float, float]],
+    ) -> FloatArray | None:
+        shares = window.predicted(looks, xy, origin)
+        values = []
+        for share, (ou, ov, _) in zip(shares, observed, strict=True):
+            pu, pv, total = _centroid(share, window.centres_u, window.centres_v)
+            if total <= 0:
+                return None
+            values.extend([pu - ou, pv - ov])
+        return np.array(values)
+
+
+def _stands_on_table(x_m: float, y_m: float) -> bool:
+    return TABLE_X_RANGE_M[0] <= x_m <= TABLE_X_RANGE_M[1] and TABLE_Y_RANGE_M[0] <= y_m <= TABLE_Y_RANGE_M[1]
+
+
+def merge_candidates(candidates: Sequence[Candidate]) -> list[Candidate]:
+    """One candidate per object: those closer than `SAME_OBJECT_M` are the same object (the most sure one kept)."""
+    kept: list[Candidate] = []
+    for candidate in sorted(candidates, key=lambda c: -c.confidence):
+        if all(math.hypot(candidate.x_m - k.x_m, candidate.y_m - k.y_m) >= SAME_OBJECT_M for k in kept):
+            kept.append(candidate)
+    return kept

@@ -1,0 +1,98 @@
+"""`locate` by description on rendered sim frames: declared objects anywhere on the table, decoys, occlusion."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from nicol.hardware.sim.config import ObjectConfig, SimConfig, grasp_object
+from nicol.hardware.sim.robot import SimRobot
+from nicol.skills.action import SkillAction, SkillStatus
+from nicol.skills.toolbox import Skills
+from nicol.skills.vision.locate import Location
+
+TOLERANCE_M = 0.006
+GREEN = (0.1, 0.7, 0.2)
+RED = (0.85, 0.1, 0.1)
+
+
+def green_box(xy: tuple[float, float], name: str = "green_box") -> ObjectConfig:
+    return ObjectConfig(name=name, shape="box", position_xy_m=xy, size_m=(0.06, 0.06, 0.1), top_colour_rgb=GREEN,
+                        bottom_colour_rgb=GREEN)  # fmt: skip
+
+
+def run(robot: SimRobot, action: SkillAction[Location], limit_s: float = 8.0) -> SkillAction[Location]:
+    while not action.done and robot.clock.now_s() < limit_s:
+        robot.clock.advance(0.05)
+        action.poll()
+    return action
+
+
+def locate(objects: list[ObjectConfig], name: str, **options: object) -> SkillAction[Location]:
+    with SimRobot(SimConfig(objects=objects)) as robot:
+        skills = Skills(robot, np.random.default_rng(0), objects=objects)
+        return run(robot, skills.locate(name, **options))  # type: ignore[arg-type]
+
+
+def near(location: Location | None, xy: tuple[float, float]) -> bool:
+    assert location is not None
+    return math.hypot(location.x_m - xy[0], location.y_m - xy[1]) < TOLERANCE_M
+
+
+def test_a_declared_green_box_is_found_by_its_description() -> None:
+    action = locate([grasp_object((0.5, -0.3)), green_box((0.45, 0.3))], "green_box")
+    assert action.status is SkillStatus.SUCCEEDED, action.reason
+    assert near(action.value, (0.45, 0.3)) and action.value is not None
+    assert action.value.pipeline == "describe" and action.value.confidence > 0.8
+
+
+def test_two_objects_of_the_same_description_are_ambiguous_and_both_named() -> None:
+    decoy = grasp_object((0.4, -0.6), name="decoy")
+    action = locate([grasp_object((0.5, -0.3)), decoy], "grasp_object")
+    assert action.status is SkillStatus.FAILED
+    assert "ambiguous" in action.reason
+    assert "(0.500, -0.300)" in action.reason or "(0.499, -0.30" in action.reason or "-0.30" in action.reason
+    assert "(0.40" in action.reason or "(0.39" in action.reason
+
+
+def test_near_picks_the_closest_of_two_alike() -> None:
+    decoy = grasp_object((0.4, -0.6), name="decoy")
+    action = locate([grasp_object((0.5, -0.3)), decoy], "grasp_object", near_xy_m=(0.52, -0.28))
+    assert action.status is SkillStatus.SUCCEEDED, action.reason
+    assert near(action.value, (0.5, -0.3))
+    assert action.value is not None and len(action.value.candidates) >= 1
+
+
+def test_a_red_box_never_answers_for_the_red_and_blue_cylinder() -> None:
+    red_box = ObjectConfig(name="red_box", shape="box", position_xy_m=(0.5, 0.0), size_m=(0.06, 0.06, 0.1),
+                           top_colour_rgb=RED, bottom_colour_rgb=RED)  # fmt: skip
+    action = locate([grasp_object((0.5, -0.3)), red_box], "grasp_object")
+    assert action.status is SkillStatus.SUCCEEDED, action.reason
+    assert near(action.value, (0.5, -0.3))
+    alone = locate([red_box], "grasp_object")  # declared (below) but not on the table: no answer from the box
+    assert alone.status is SkillStatus.FAILED
+
+
+def test_an_object_on_the_left_half_is_found_with_either_eye() -> None:
+    cup = ObjectConfig(name="cup", shape="cylinder", position_xy_m=(0.45, 0.55), radius_m=0.035, height_m=0.1,
+                       top_colour_rgb=(0.9, 0.8, 0.1), bottom_colour_rgb=(0.9, 0.8, 0.1))  # fmt: skip
+    for eye in ("left", "right"):
+        action = locate([grasp_object((0.5, -0.3)), cup], "cup", eye=eye, region="left")
+        assert action.status is SkillStatus.SUCCEEDED, action.reason
+        assert near(action.value, (0.45, 0.55))
+
+
+def test_an_occluded_object_is_less_sure_and_min_confidence_refuses() -> None:
+    clear = locate([grasp_object((0.55, -0.3))], "grasp_object")
+    screen = ObjectConfig(name="screen", shape="box", position_xy_m=(0.47, -0.3), size_m=(0.02, 0.05, 0.09),
+                          top_colour_rgb=(0.6, 0.6, 0.6), bottom_colour_rgb=(0.6, 0.6, 0.6))  # fmt: skip
+    hidden = locate([grasp_object((0.55, -0.3)), screen], "grasp_object")
+    assert clear.status is SkillStatus.SUCCEEDED and hidden.status is SkillStatus.SUCCEEDED, hidden.reason
+    assert clear.value is not None and hidden.value is not None
+    assert hidden.value.confidence < clear.value.confidence - 0.15
+
+
+def test_an_undeclared_object_fails_naming_the_declared_ones() -> None:
+    action = locate([grasp_object((0.5, -0.3))], "teapot")
+    assert action.status is SkillStatus.FAILED and "teapot" in action.reason and "grasp_object" in action.reason
