@@ -102,7 +102,7 @@ def test_an_unknown_name_is_refused_with_a_suggestion(write: Write, node: str, e
 def test_the_scenarios_vision_pipeline_gets_a_suggestion(write: Write) -> None:
     path = write("scenario: s\nskills: {vision_pipeline: colur}\ntree: {succeed: }\n")
     assert _errors(path) == [
-        "2:10: skills.vision_pipeline: unknown vision pipeline 'colur'; did you mean 'colour'? (known: cnn, colour)"
+        "2:10: skills.vision_pipeline: unknown vision pipeline 'colur'; did you mean 'colour'? (known: describe, cnn, colour)"
     ]
 
 
@@ -119,8 +119,11 @@ def test_locate_an_object_no_model_knows_is_refused(write: Write) -> None:
     (error,) = _errors(write(_tree("locate: {object: cup}")))
     assert error.startswith("3:12: tree.locate.object: no object 'cup' in the world (world.objects: grasp_object)")
     world = WORLD_WITH_A_CUP
-    (error,) = _errors(write(_tree("locate: cup") + world))
-    assert error == "3:3: tree.locate.object: no vision model knows an object named 'cup' (they know: grasp_object)"
+    load_scenario(write(_tree("locate: cup") + world))  # describe (the default) finds any declared object
+    (error,) = _errors(write(_tree("locate: {object: cup, pipeline: cnn}") + world))
+    assert error == (
+        "3:12: tree.locate.object: the cnn pipeline's models know only grasp_object, not 'cup' (use pipeline: describe)"
+    )
 
 
 def test_the_vision_objects_come_from_the_locator() -> None:

@@ -10,7 +10,8 @@ from nicol.hardware.sim.config import ObjectConfig, SimConfig, grasp_object
 from nicol.hardware.sim.robot import SimRobot
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.toolbox import Skills
-from nicol.skills.vision.locate import Location
+from nicol.skills.vision.describe import EyeModel
+from nicol.skills.vision.locate import SCAN_HEAD_POSES_RAD, Location
 
 TOLERANCE_M = 0.006
 GREEN = (0.1, 0.7, 0.2)
@@ -83,14 +84,24 @@ def test_an_object_on_the_left_half_is_found_with_either_eye() -> None:
         assert near(action.value, (0.45, 0.55))
 
 
+def screen_between_eye_and(target_xy: tuple[float, float], share: float) -> ObjectConfig:
+    """A grey board on the line from the right-half look's left eye to the object's middle, as tall as that line."""
+    eye = EyeModel().view("left_eye", SCAN_HEAD_POSES_RAD["right"][0], 640, 480, 2.5).position_m
+    middle = np.array([*target_xy, 0.80 + 0.07])
+    at = eye + share * (middle - eye)
+    return ObjectConfig(name="screen", shape="box", position_xy_m=(float(at[0]), float(at[1])),
+                        size_m=(0.01, 0.012, float(at[2]) - 0.80 + 0.01), top_colour_rgb=(0.6, 0.6, 0.6),
+                        bottom_colour_rgb=(0.6, 0.6, 0.6))  # fmt: skip
+
+
 def test_an_occluded_object_is_less_sure_and_min_confidence_refuses() -> None:
-    clear = locate([grasp_object((0.55, -0.3))], "grasp_object")
-    screen = ObjectConfig(name="screen", shape="box", position_xy_m=(0.47, -0.3), size_m=(0.02, 0.05, 0.09),
-                          top_colour_rgb=(0.6, 0.6, 0.6), bottom_colour_rgb=(0.6, 0.6, 0.6))  # fmt: skip
-    hidden = locate([grasp_object((0.55, -0.3)), screen], "grasp_object")
+    target = (0.55, -0.3)
+    clear = locate([grasp_object(target)], "grasp_object", region="right")
+    hidden = locate([grasp_object(target), screen_between_eye_and(target, 0.8)], "grasp_object", region="right")
     assert clear.status is SkillStatus.SUCCEEDED and hidden.status is SkillStatus.SUCCEEDED, hidden.reason
     assert clear.value is not None and hidden.value is not None
-    assert hidden.value.confidence < clear.value.confidence - 0.15
+    assert clear.value.confidence > 0.9
+    assert hidden.value.confidence < clear.value.confidence - 0.1
 
 
 def test_an_undeclared_object_fails_naming_the_declared_ones() -> None:
