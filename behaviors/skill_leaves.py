@@ -315,7 +315,8 @@ class LocateLeaf(ActionLeaf[LocateParams]):
 
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         near = params.get("near")
-        near_xy = None if near is None else tuple(float(v) for v in point_from(near, "near")[:2])
+        near_point = None if near is None else point_from(near, "near")
+        near_xy = None if near_point is None else (float(near_point[0]), float(near_point[1]))
         return self.context.skills.locate(
             str(params["object"]), params["pipeline"], eye=params["eye"], near_xy_m=near_xy, region=params["region"]
         )
@@ -330,8 +331,8 @@ class LocateLeaf(ActionLeaf[LocateParams]):
 
     def _record(self, action: SkillAction[Any]) -> None:
         chosen = self.values.get("pipeline") or self.context.skills.config.vision_pipeline
-        if action.status is SkillStatus.SUCCEEDED:
-            value = action.value
+        value = action.value
+        if action.status is SkillStatus.SUCCEEDED and value is not None:
             candidates = [[round(float(x), 4), round(float(y), 4), round(float(c), 3)] for x, y, c in value.candidates]
             self.context.events.record(
                 "perception", node=self.name, object=value.object_name, found=True,
@@ -373,7 +374,7 @@ def register(registry: NodeRegistry) -> None:
                  LookAtParams, _leaf(FollowLeaf), requires=frozenset({"head"}), shorthand="target", cue="gaze"),
         NodeSpec("show_expression", "leaf", "Morph the LED face into an expression.", ShowExpressionParams,
                  _leaf(ShowExpressionLeaf), requires=frozenset({"face"}), shorthand="expression", cue="expression"),
-        NodeSpec("locate", "leaf", "Find a declared object anywhere on the table by its looks; writes its table [x, y].",
+        NodeSpec("locate", "leaf", "Find a declared object on the table by how it looks; writes its table [x, y].",
                  LocateParams, _leaf(LocateLeaf), requires=frozenset({"head", "cameras"}), shorthand="object"),
         NodeSpec("reach", "leaf", "Move the hand to grasp position at the object: pre-grasp, then straight in.",
                  ObjectParams, _leaf(ReachLeaf), requires=arms, cue="motion"),

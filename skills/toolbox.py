@@ -21,6 +21,7 @@ from nicol.skills.motion import MotionConfig, MotionSkills
 from nicol.skills.social import SocialSkills
 
 if TYPE_CHECKING:
+    from nicol.skills.vision.describe import ObjectDeclaration
     from nicol.skills.vision.locate import Location, Locator
 
 
@@ -46,7 +47,7 @@ class Skills:
         rng: np.random.Generator,
         executor: Executor | None = None,
         config: SkillsConfig | None = None,
-        objects: Sequence[object] = (),
+        objects: Sequence[ObjectDeclaration] = (),
     ) -> None:
         """`objects`: the declared objects (`world.objects` entries), which `locate` finds by their description."""
         self.robot = robot
@@ -97,7 +98,7 @@ class Skills:
         chosen = pipeline or self.config.vision_pipeline
         if chosen != "describe":
             return locate(self.robot, object_name, self.locator, pipeline=chosen, executor=self.executor)
-        declared = {str(getattr(item, "name", "")): item for item in self.objects}
+        declared = {item.name: item for item in self.objects}
         if object_name not in declared:
             listed = ", ".join(declared) or "none"
             return FinishedAction(

@@ -57,10 +57,30 @@ MIN_COVERAGE = 0.3  # below this share of the predicted area the blob is too lit
 SAME_OBJECT_M = 0.02  # candidates closer than this are one object seen twice (two blobs, two head poses)
 
 
-class Camera(Protocol):
-    name: str
-    width_px: int
-    height_px: int
+class ObjectDeclaration(Protocol):
+    """A declared object as a scenario's `world.objects` gives it (the fields of the world's ObjectConfig)."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def shape(self) -> str: ...
+    @property
+    def radius_m(self) -> float | None: ...
+    @property
+    def height_m(self) -> float | None: ...
+    @property
+    def size_m(self) -> tuple[float, float, float] | None: ...
+    @property
+    def yaw_rad(self) -> float: ...
+    @property
+    def top_colour_rgb(self) -> tuple[float, float, float]: ...
+    @property
+    def bottom_colour_rgb(self) -> tuple[float, float, float]: ...
+
+
+def _rgb(colour: Sequence[float]) -> tuple[float, float, float]:
+    r, g, b = (float(c) for c in colour)
+    return r, g, b
 
 
 @dataclass(frozen=True)
@@ -81,17 +101,19 @@ class ObjectLooks:
     bottom_colour_rgb: tuple[float, float, float] = (0.1, 0.25, 0.85)
 
     @classmethod
-    def from_declaration(cls, item: object) -> ObjectLooks:
-        """From a `world.objects` entry (anything with ObjectConfig's fields)."""
-        shape = getattr(item, "shape")
-        if shape == "box":
-            size = tuple(float(v) for v in getattr(item, "size_m"))
-            return cls(str(getattr(item, "name")), "box", size[2], size_m=(size[0], size[1], size[2]),
-                       yaw_rad=float(getattr(item, "yaw_rad", 0.0)), top_colour_rgb=getattr(item, "top_colour_rgb"),
-                       bottom_colour_rgb=getattr(item, "bottom_colour_rgb"))  # fmt: skip
-        return cls(str(getattr(item, "name")), "cylinder", float(getattr(item, "height_m")),
-                   radius_m=float(getattr(item, "radius_m")), top_colour_rgb=getattr(item, "top_colour_rgb"),
-                   bottom_colour_rgb=getattr(item, "bottom_colour_rgb"))  # fmt: skip
+    def from_declaration(cls, item: ObjectDeclaration) -> ObjectLooks:
+        """From a `world.objects` entry (the scenario's declaration, ObjectConfig's fields)."""
+        top, bottom = _rgb(item.top_colour_rgb), _rgb(item.bottom_colour_rgb)
+        if item.shape == "box":
+            if item.size_m is None:
+                raise VisionError(f"object {item.name!r}: a box needs size_m")
+            x, y, z = (float(v) for v in item.size_m)
+            return cls(item.name, "box", z, size_m=(x, y, z), yaw_rad=float(item.yaw_rad), top_colour_rgb=top,
+                       bottom_colour_rgb=bottom)  # fmt: skip
+        if item.height_m is None or item.radius_m is None:
+            raise VisionError(f"object {item.name!r}: a cylinder needs radius_m and height_m")
+        return cls(item.name, "cylinder", float(item.height_m), radius_m=float(item.radius_m), top_colour_rgb=top,
+                   bottom_colour_rgb=bottom)  # fmt: skip
 
     def parts(self) -> list[tuple[tuple[float, float, float], float, float]]:
         """(colour, lowest z, highest z above the table [m]) of each differently coloured part."""
@@ -134,10 +156,7 @@ class CameraView:
     def rays(self, u_px: FloatArray, v_px: FloatArray) -> FloatArray:
         """World directions (N, 3) of the rays through pixel coordinates (pixel centres at +0.5)."""
         f = self.focal_px
-        local = np.stack(
-            [(u_px - self.centre_px[0]) / f, (v_px - self.centre_px[1]) / f,
-             np.ones_like(u_px)], axis=-1  # fmt: skip
-        )
+        local = np.stack([(u_px - self.centre_px[0]) / f, (v_px - self.centre_px[1]) / f, np.ones_like(u_px)], axis=-1)
         return np.asarray(local @ self.rotation.T, dtype=np.float64)
 
     def project(self, points_m: FloatArray) -> FloatArray:
@@ -160,7 +179,9 @@ class EyeModel:
             if tuple(chain.joint_names) != HEAD_JOINTS:
                 raise VisionError(f"the {eye} frame should hang on {HEAD_JOINTS}, not {chain.joint_names}")
 
-    def view(self, eye: str, head_rad: Sequence[float], width_px: int, height_px: int, fov_rad: float) -> CameraView:
+    def view(
+        self, eye: str, head_rad: Sequence[float] | FloatArray, width_px: int, height_px: int, fov_rad: float
+    ) -> CameraView:
         pose = self._chains[eye].forward(np.asarray(head_rad, dtype=np.float64))
         return CameraView(pose[:3, 3].copy(), pose[:3, :3].copy(), width_px, height_px, fov_rad)
 
@@ -215,15 +236,15 @@ def colour_mask(hsv_full: UInt8Array, colour_rgb: Sequence[float]) -> UInt8Array
             f"{MIN_DECLARED_SATURATION} needed) to be told from the table by its hue"
         )
     hue = hsv_full[:, :, 0].astype(np.int16)
-    centre = int(round(hue_deg * 256.0 / 360.0)) % 256
-    tolerance = int(round(HUE_TOLERANCE_DEG * 256.0 / 360.0))
+    centre = round(hue_deg * 256.0 / 360.0) % 256
+    tolerance = round(HUE_TOLERANCE_DEG * 256.0 / 360.0)
     distance = np.abs(((hue - centre + 128) % 256) - 128)
     low_s = int(255 * MIN_SATURATION_SHARE * saturation)
     ok = (distance <= tolerance) & (hsv_full[:, :, 1] >= low_s) & (hsv_full[:, :, 2] >= int(255 * MIN_VALUE))
     return np.where(ok, 255, 0).astype(np.uint8)
 
 
-def _hit_heights(looks: ObjectLooks, xy_m: Sequence[float], origin: FloatArray, rays: FloatArray) -> FloatArray:
+def _hit_heights(looks: ObjectLooks, xy_m: FloatArray, origin: FloatArray, rays: FloatArray) -> FloatArray:
     """Height above the table where each ray first meets the object, NaN where it misses."""
     top = TABLE_TOP_Z_M + looks.height_m
     ox, oy, oz = origin
@@ -283,7 +304,7 @@ class _Window:
         cu, cv = np.meshgrid(left + np.arange(width) + 0.5, top + np.arange(height) + 0.5)
         return cls(left, top, width, height, rays, cu.reshape(-1), cv.reshape(-1))
 
-    def predicted(self, looks: ObjectLooks, xy_m: Sequence[float], origin: FloatArray) -> list[FloatArray]:
+    def predicted(self, looks: ObjectLooks, xy_m: FloatArray, origin: FloatArray) -> list[FloatArray]:
         """Per colour part, the share (0..1) of each window pixel the object's part covers."""
         z = _hit_heights(looks, xy_m, origin, self.rays)
         s = SUPERSAMPLE
@@ -317,7 +338,8 @@ class DescribedLocator:
         hsv = np.asarray(cv2.cvtColor(frame_rgb, cv2.COLOR_RGB2HSV_FULL), dtype=np.uint8)
         masks = [colour_mask(hsv, colour) for colour, _, _ in looks.parts()]
         union = masks[0] if len(masks) == 1 else np.asarray(cv2.bitwise_or(masks[0], masks[1]), dtype=np.uint8)
-        count, labels, stats, centroids = cv2.connectedComponentsWithStats(union, connectivity=8)
+        count, found_labels, stats, _ = cv2.connectedComponentsWithStats(union, connectivity=8)
+        labels = np.asarray(found_labels, dtype=np.int32)
         found = FrameSearch()
         for label in range(1, count):
             area = int(stats[label, cv2.CC_STAT_AREA])

@@ -16,6 +16,7 @@ import math
 from collections.abc import Callable
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Literal
 
@@ -28,6 +29,7 @@ from nicol.hardware.interfaces import ArmMove, Robot
 from nicol.skills.action import COMMAND_TO_SKILL_STATUS, FinishedAction, InlineExecutor, SkillAction, SkillStatus
 from nicol.skills.gaze import GazeSolver
 from nicol.skills.vision.describe import (
+    CameraView,
     Candidate,
     DescribedLocator,
     ObjectLooks,
@@ -292,9 +294,7 @@ class DescribeLocateAction(SkillAction[Location]):
                 view = self._locator.eye_model.view(
                     self._camera_name, self._robot.head.read(), width, height, horizontal_fov_rad(camera)
                 )
-                looks = self._request.looks
-                job: Callable[[], list[Candidate]] = lambda: self._search(frame, view, looks)  # noqa: E731
-                self._future = self._executor.submit(job)
+                self._future = self._executor.submit(partial(self._search, frame, view, self._request.looks))
             assert self._future is not None
             if not self._future.done():
                 return
@@ -313,10 +313,7 @@ class DescribeLocateAction(SkillAction[Location]):
             self._look += 1
             self._turn()
 
-    def _search(self, frame: UInt8Array, view: object, looks: ObjectLooks) -> list[Candidate]:
-        from nicol.skills.vision.describe import CameraView
-
-        assert isinstance(view, CameraView)
+    def _search(self, frame: UInt8Array, view: CameraView, looks: ObjectLooks) -> list[Candidate]:
         search = self._locator.search(frame, view, looks)
         self._blobs += search.blobs_judged
         return search.candidates

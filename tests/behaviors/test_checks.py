@@ -102,7 +102,8 @@ def test_an_unknown_name_is_refused_with_a_suggestion(write: Write, node: str, e
 def test_the_scenarios_vision_pipeline_gets_a_suggestion(write: Write) -> None:
     path = write("scenario: s\nskills: {vision_pipeline: colur}\ntree: {succeed: }\n")
     assert _errors(path) == [
-        "2:10: skills.vision_pipeline: unknown vision pipeline 'colur'; did you mean 'colour'? (known: describe, cnn, colour)"
+        "2:10: skills.vision_pipeline: unknown vision pipeline 'colur'; did you mean 'colour'? "
+        "(known: describe, cnn, colour)"
     ]
 
 
