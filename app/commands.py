@@ -21,6 +21,9 @@ def register_commands(app: typer.Typer) -> None:
     from nicol.app.scenario_bench import bench_scenario
 
     bench_app.command("scenario")(bench_scenario)
+    from nicol.app.objects_bench import bench_objects
+
+    bench_app.command("objects")(bench_objects)
     app.add_typer(model_app, name="model", help="The robot model: write NICOL's URDF.")
     app.add_typer(sim_app, name="sim", help="The pybullet simulator: render what a camera sees.")
     bench_app.command("ik")(bench_ik)

@@ -104,6 +104,7 @@ class Skills:
             return FinishedAction(
                 f"locate {object_name}", failure=f"no object {object_name!r} is declared (world.objects: {listed})"
             )
-        request = DescribeRequest(ObjectLooks.from_declaration(declared[object_name]), eye=eye, near_xy_m=near_xy_m,
-                                  region=region)  # fmt: skip
+        others = tuple(ObjectLooks.from_declaration(item) for name, item in declared.items() if name != object_name)
+        request = DescribeRequest(ObjectLooks.from_declaration(declared[object_name]), others, eye=eye,
+                                  near_xy_m=near_xy_m, region=region)  # fmt: skip
         return locate(self.robot, object_name, None, pipeline="describe", executor=self.executor, request=request)

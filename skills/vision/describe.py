@@ -54,6 +54,9 @@ REFINE_ITERATIONS = 6
 REFINE_STEP_M = 0.0005
 MAX_EXCESS_SHARE = 0.2  # seen pixels outside the (dilated) predicted silhouette: more is another shape or size
 MIN_COVERAGE = 0.3  # below this share of the predicted area the blob is too little to be the object
+SEED_MARGIN_M = 0.1  # a blob whose rough position is this far off the table is not judged further
+MAX_SIZE_RATIO = 2.0  # a blob wider than this many times the object's projected size is not the object
+PARTNER_RING_SHARE = 0.15  # this much of another object's other colour around a blob makes it that object's part
 SAME_OBJECT_M = 0.02  # candidates closer than this are one object seen twice (two blobs, two head poses)
 
 
@@ -121,6 +124,14 @@ class ObjectLooks:
         if self.shape == "box" or _same_colour(self.top_colour_rgb, self.bottom_colour_rgb):
             return [(self.bottom_colour_rgb, 0.0, h)]
         return [(self.bottom_colour_rgb, 0.0, h / 2.0), (self.top_colour_rgb, h / 2.0, h)]
+
+    @property
+    def footprint_radius_m(self) -> float:
+        return self.radius_m if self.shape == "cylinder" else 0.5 * math.hypot(self.size_m[0], self.size_m[1])
+
+    @property
+    def bounding_radius_m(self) -> float:
+        return math.hypot(self.footprint_radius_m, self.height_m / 2.0)
 
     def description(self) -> tuple[object, ...]:
         """Two objects with equal descriptions cannot be told apart by looking."""
@@ -329,8 +340,14 @@ class DescribedLocator:
     def __init__(self, eye_model: EyeModel | None = None) -> None:
         self.eye_model = eye_model or EyeModel()
 
-    def search(self, frame_rgb: UInt8Array, view: CameraView, looks: ObjectLooks) -> FrameSearch:
-        """Every blob in the frame that fits the object's description, with its table position."""
+    def search(
+        self, frame_rgb: UInt8Array, view: CameraView, looks: ObjectLooks, others: Sequence[ObjectLooks] = ()
+    ) -> FrameSearch:
+        """Every blob in the frame that fits the object's description, with its table position.
+
+        `others` are the other declared objects: a blob that is one part of another's two colours (the red top of a
+        red-over-blue cylinder, when a red box is asked for) is that object, not this one.
+        """
         check_frame(frame_rgb)
         height, width = frame_rgb.shape[:2]
         if (width, height) != (view.width_px, view.height_px):
@@ -340,13 +357,14 @@ class DescribedLocator:
         union = masks[0] if len(masks) == 1 else np.asarray(cv2.bitwise_or(masks[0], masks[1]), dtype=np.uint8)
         count, found_labels, stats, _ = cv2.connectedComponentsWithStats(union, connectivity=8)
         labels = np.asarray(found_labels, dtype=np.int32)
+        partners = _partner_masks(hsv, looks, others)
         found = FrameSearch()
         for label in range(1, count):
             area = int(stats[label, cv2.CC_STAT_AREA])
             if area < MIN_BLOB_PX:
                 continue
             found.blobs_judged += 1
-            candidate = self._judge(label, labels, stats[label], masks, view, looks)
+            candidate = self._judge(label, labels, stats[label], masks, view, looks, partners)
             if candidate is not None:
                 found.candidates.append(candidate)
         return found
@@ -359,14 +377,24 @@ class DescribedLocator:
         masks: list[UInt8Array],
         view: CameraView,
         looks: ObjectLooks,
+        partners: list[UInt8Array],
     ) -> Candidate | None:
         x0, y0, w, h = (int(v) for v in stat[:4])
         if x0 <= 0 or y0 <= 0 or x0 + w >= view.width_px or y0 + h >= view.height_px:
             return None  # cut by the frame's border: another head pose sees all of it
+        rough = self._seed(view, looks, x0 + w / 2.0, y0 + h / 2.0)
+        if rough is None or not _stands_on_table(float(rough[0]), float(rough[1]), SEED_MARGIN_M):
+            return None
+        distance_m = float(np.linalg.norm(np.array([*rough, TABLE_TOP_Z_M + looks.height_m / 2]) - view.position_m))
+        widest_px = 2.0 * looks.bounding_radius_m * view.focal_px / max(distance_m, 1e-3)
+        if max(w, h) > MAX_SIZE_RATIO * widest_px + 3:
+            return None  # far bigger than the object would look there: something else of its colours
         margin = max(3, int(0.15 * max(w, h)))
         left, top = max(0, x0 - margin), max(0, y0 - margin)
         right, bottom = min(view.width_px, x0 + w + margin), min(view.height_px, y0 + h + margin)
         blob = labels[top:bottom, left:right] == label
+        if _part_of_another(blob, [partner[top:bottom, left:right] for partner in partners]):
+            return None
         seen = [((mask[top:bottom, left:right] > 0) & blob).reshape(-1).astype(np.float64) for mask in masks]
         if any(part.sum() < 2 for part in seen):
             return None  # a two-coloured object shows both colours, touching
@@ -443,14 +471,42 @@ class DescribedLocator:
         return np.array(values)
 
 
-def _stands_on_table(x_m: float, y_m: float) -> bool:
-    return TABLE_X_RANGE_M[0] <= x_m <= TABLE_X_RANGE_M[1] and TABLE_Y_RANGE_M[0] <= y_m <= TABLE_Y_RANGE_M[1]
+def _stands_on_table(x_m: float, y_m: float, margin_m: float = 0.0) -> bool:
+    (x_low, x_high), (y_low, y_high) = TABLE_X_RANGE_M, TABLE_Y_RANGE_M
+    return x_low - margin_m <= x_m <= x_high + margin_m and y_low - margin_m <= y_m <= y_high + margin_m
 
 
-def merge_candidates(candidates: Sequence[Candidate]) -> list[Candidate]:
-    """One candidate per object: those closer than `SAME_OBJECT_M` are the same object (the most sure one kept)."""
+def _partner_masks(hsv: UInt8Array, looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[UInt8Array]:
+    """Masks of the colours that, beside one of this object's colours, would make another declared object."""
+    own = [colour for colour, _, _ in looks.parts()]
+    partners: list[tuple[float, float, float]] = []
+    for other in others:
+        colours = [colour for colour, _, _ in other.parts()]
+        if len(colours) != 2 or other.description() == looks.description():
+            continue
+        for mine, theirs in ((colours[0], colours[1]), (colours[1], colours[0])):
+            if any(_same_colour(mine, c) for c in own) and not any(_same_colour(theirs, c) for c in own):
+                if not any(_same_colour(theirs, p) for p in partners):
+                    partners.append(theirs)
+    return [colour_mask(hsv, colour) for colour in partners]
+
+
+def _part_of_another(blob: npt.NDArray[np.bool_], partners: list[UInt8Array]) -> bool:
+    """Whether a partner colour covers much of the ring around the blob (the blob is that object's other half)."""
+    if not partners:
+        return False
+    grown = cv2.dilate(blob.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    ring = grown & ~blob
+    ring_px = max(1, int(ring.sum()))
+    return any(float((ring & (partner > 0)).sum()) / ring_px > PARTNER_RING_SHARE for partner in partners)
+
+
+def merge_candidates(candidates: Sequence[Candidate], footprint_radius_m: float = 0.0) -> list[Candidate]:
+    """One candidate per object: two closer than the object's footprint (or `SAME_OBJECT_M`) are one object seen
+    twice (two looks, or two blobs of it), as two real objects cannot stand inside each other. The surest is kept."""
+    same_m = max(SAME_OBJECT_M, 1.8 * footprint_radius_m)
     kept: list[Candidate] = []
     for candidate in sorted(candidates, key=lambda c: -c.confidence):
-        if all(math.hypot(candidate.x_m - k.x_m, candidate.y_m - k.y_m) >= SAME_OBJECT_M for k in kept):
+        if all(math.hypot(candidate.x_m - k.x_m, candidate.y_m - k.y_m) >= same_m for k in kept):
             kept.append(candidate)
     return kept

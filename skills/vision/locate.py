@@ -13,7 +13,7 @@ answers: close to 1 when both see the object in the same place.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass
 from functools import partial
@@ -231,6 +231,7 @@ class DescribeRequest:
     """What `describe` looks for and where: the declared object, the eye, a hint, a part of the table."""
 
     looks: ObjectLooks
+    others: tuple[ObjectLooks, ...] = ()  # the other declared objects (a blob that is part of one is not this one)
     eye: Literal["left", "right"] = "left"
     near_xy_m: tuple[float, float] | None = None
     region: Region = "table"
@@ -304,7 +305,9 @@ class DescribeLocateAction(SkillAction[Location]):
                     self._fail(str(error))
                     return
                 raise error
-            self._found = merge_candidates([*self._found, *self._future.result()])
+            self._found = merge_candidates(
+                [*self._found, *self._future.result()], self._request.looks.footprint_radius_m
+            )
             self._future = None
             hinted = self._request.near_xy_m is not None
             if (hinted and self._found) or self._look + 1 >= len(self._poses):
@@ -314,34 +317,44 @@ class DescribeLocateAction(SkillAction[Location]):
             self._turn()
 
     def _search(self, frame: UInt8Array, view: CameraView, looks: ObjectLooks) -> list[Candidate]:
-        search = self._locator.search(frame, view, looks)
+        search = self._locator.search(frame, view, looks, self._request.others)
         self._blobs += search.blobs_judged
         return search.candidates
 
     def _decide(self) -> None:
-        name = self._request.looks.name
-        found = self._found
-        if not found:
-            where = "on the table" if self._request.region == "table" else f"on the {self._request.region} half"
-            self._fail(f"{name} not found {where}: nothing {_describe(self._request.looks)} in view")
-            return
-        near = self._request.near_xy_m
-        if near is not None:
-            chosen = min(found, key=lambda c: math.hypot(c.x_m - near[0], c.y_m - near[1]))
-        elif len(found) > 1:
-            places = ", ".join(f"({c.x_m:.3f}, {c.y_m:.3f})" for c in found)
-            self._fail(f"{name} is ambiguous: {len(found)} objects fit its description, at {places} m; give `near:`")
-            return
-        else:
-            chosen = found[0]
-        candidates = tuple((c.x_m, c.y_m, c.confidence) for c in found)
-        self._succeed(Location(name, chosen.x_m, chosen.y_m, chosen.confidence, "describe", candidates=candidates))
+        try:
+            self._succeed(decide(self._request, self._found))
+        except ObjectNotFoundError as error:
+            self._fail(str(error))
 
     def _on_cancel(self) -> None:
         if self._head is not None:
             self._head.cancel(self.reason)
         if self._future is not None:
             self._future.cancel()
+
+
+def decide(request: DescribeRequest, found: Sequence[Candidate]) -> Location:
+    """The answer from the candidates every look gave (merged): the only one, or the one nearest the hint.
+
+    None is "not found" and several without a hint are "ambiguous", naming each one's position (ObjectNotFoundError).
+    """
+    name = request.looks.name
+    if not found:
+        where = "on the table" if request.region == "table" else f"on the {request.region} half of the table"
+        raise ObjectNotFoundError(f"{name} not found {where}: nothing {_describe(request.looks)} in view")
+    near = request.near_xy_m
+    if near is not None:
+        chosen = min(found, key=lambda c: math.hypot(c.x_m - near[0], c.y_m - near[1]))
+    elif len(found) > 1:
+        places = ", ".join(f"({c.x_m:.3f}, {c.y_m:.3f})" for c in found)
+        raise ObjectNotFoundError(
+            f"{name} is ambiguous: {len(found)} objects fit its description, at {places} m; give `near:` to choose"
+        )
+    else:
+        chosen = found[0]
+    candidates = tuple((c.x_m, c.y_m, c.confidence) for c in found)
+    return Location(name, chosen.x_m, chosen.y_m, chosen.confidence, "describe", candidates=candidates)
 
 
 def _describe(looks: ObjectLooks) -> str:

@@ -1,0 +1,203 @@
+"""`nicol-app bench objects`: `locate` by description over random sim scenes of several declared objects.
+
+Each scene stands 2 to 5 objects (cylinders of two colours, boxes of one) of random sizes and colours from a palette
+of clearly distinct hues anywhere either arm reaches, all described differently (so every `locate` has one right
+answer). The head takes the whole-table scan's looks; every object is searched for in every look's frame, and the
+answer is decided as the skill decides it. Figures: position error per object found (median, 99th percentile),
+wrong answers (a position that is not the named object's), the found rate, and the time the search takes per
+`locate` on one core (frames and head motion excluded; the render time is given apart).
+
+One table per measure group (`TABLES`), so pick-up success can be added beside it as a second table.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Annotated
+
+import cv2
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from nicol.hardware.errors import ConfigError
+from nicol.hardware.model.parts import HEAD_JOINTS
+from nicol.hardware.sim.config import ObjectConfig, SimConfig
+from nicol.hardware.sim.robot import SimRobot
+from nicol.skills.vision.describe import Candidate, DescribedLocator, ObjectLooks, horizontal_fov_rad, merge_candidates
+from nicol.skills.vision.locate import SCAN_HEAD_POSES_RAD, DescribeRequest, ObjectNotFoundError, decide
+
+_console = Console(highlight=False, soft_wrap=True, emoji=False)
+
+# Clearly distinct hues (at least 25 degrees apart), saturated enough to tell from the table, the arms and skin.
+PALETTE_RGB: dict[str, tuple[float, float, float]] = {
+    "red": (0.85, 0.1, 0.1),
+    "orange": (0.95, 0.5, 0.05),
+    "yellow": (0.9, 0.85, 0.1),
+    "green": (0.1, 0.7, 0.2),
+    "cyan": (0.1, 0.75, 0.8),
+    "blue": (0.1, 0.25, 0.85),
+    "purple": (0.6, 0.15, 0.85),
+    "magenta": (0.9, 0.1, 0.6),
+}
+REACH_X_M = (0.30, 0.75)  # where either arm reaches on the table (right: y < 0, left: y > 0)
+REACH_Y_M = (-0.70, 0.70)
+MIN_SEPARATION_M = 0.15  # objects stand at least this far apart (centre to centre)
+WRONG_ANSWER_M = 0.02  # an answer farther than this from the named object is another object's or none's
+OBJECTS_PER_SCENE = (2, 5)
+
+
+@dataclass
+class Trial:
+    """One `locate`: its answer's error [m] (None: no answer), whether it was another object, the time [s]."""
+
+    error_m: float | None
+    wrong: bool
+    search_s: float
+    reason: str = ""
+
+
+@dataclass
+class ObjectsFigures:
+    trials: list[Trial] = field(default_factory=list)
+    render_s: list[float] = field(default_factory=list)
+    scenes: int = 0
+
+    @property
+    def errors_m(self) -> list[float]:
+        return [t.error_m for t in self.trials if t.error_m is not None and not t.wrong]
+
+
+def draw_scene(rng: np.random.Generator) -> list[ObjectConfig]:
+    """2-5 objects, each described differently, at least `MIN_SEPARATION_M` apart, where an arm reaches."""
+    count = int(rng.integers(OBJECTS_PER_SCENE[0], OBJECTS_PER_SCENE[1] + 1))
+    names = list(PALETTE_RGB)
+    placed: list[ObjectConfig] = []
+    seen: set[tuple[str, ...]] = set()
+    while len(placed) < count:
+        xy = (float(rng.uniform(*REACH_X_M)), float(rng.uniform(*REACH_Y_M)))
+        if any(math.dist(xy, other.position_xy_m) < MIN_SEPARATION_M for other in placed):
+            continue
+        shape = "cylinder" if rng.random() < 0.6 else "box"
+        top, bottom = (str(c) for c in rng.choice(names, size=2, replace=False))
+        key = (shape, top, bottom) if shape == "cylinder" else (shape, bottom)
+        if key in seen:
+            continue
+        seen.add(key)
+        name = f"object_{len(placed)}"
+        if shape == "cylinder":
+            item = ObjectConfig(name=name, shape="cylinder", position_xy_m=xy, radius_m=float(rng.uniform(0.025, 0.045)),
+                                height_m=float(rng.uniform(0.08, 0.18)), top_colour_rgb=PALETTE_RGB[top],
+                                bottom_colour_rgb=PALETTE_RGB[bottom])  # fmt: skip
+        else:
+            size = (float(rng.uniform(0.04, 0.08)), float(rng.uniform(0.04, 0.08)), float(rng.uniform(0.05, 0.15)))
+            item = ObjectConfig(name=name, shape="box", position_xy_m=xy, size_m=size,
+                                yaw_rad=float(rng.uniform(-math.pi, math.pi)), top_colour_rgb=PALETTE_RGB[bottom],
+                                bottom_colour_rgb=PALETTE_RGB[bottom])  # fmt: skip
+        placed.append(item)
+    return placed
+
+
+def measure_scene(
+    robot: SimRobot, objects: list[ObjectConfig], locator: DescribedLocator, into: ObjectsFigures
+) -> None:
+    """Put the scene on the table, take the scan's looks, locate every object from them."""
+    world = robot.world
+    for name in list(world.objects):
+        world.remove_object(name)
+    for item in objects:
+        world.add_object(item)
+    camera = robot.cameras["left_eye"]
+    frames = []
+    for yaw, pitch in SCAN_HEAD_POSES_RAD["table"]:
+        world.reset_joints(dict(zip(HEAD_JOINTS, (yaw, pitch), strict=True)))
+        start = time.perf_counter()
+        frame = camera.capture()
+        into.render_s.append(time.perf_counter() - start)
+        height, width = frame.shape[:2]
+        frames.append(
+            (frame, locator.eye_model.view("left_eye", (yaw, pitch), width, height, horizontal_fov_rad(camera)))
+        )
+    declared = [ObjectLooks.from_declaration(item) for item in objects]
+    for item, looks in zip(objects, declared, strict=True):
+        others = tuple(other for other in declared if other is not looks)
+        start = time.perf_counter()
+        found: list[Candidate] = []
+        for frame, view in frames:
+            seen = locator.search(frame, view, looks, others).candidates
+            found = merge_candidates([*found, *seen], looks.footprint_radius_m)
+        try:
+            answer = decide(DescribeRequest(looks, others), found)
+        except ObjectNotFoundError as error:
+            into.trials.append(Trial(None, False, time.perf_counter() - start, str(error)))
+            continue
+        elapsed = time.perf_counter() - start
+        error_m = math.dist((answer.x_m, answer.y_m), item.position_xy_m)
+        into.trials.append(Trial(error_m, error_m > WRONG_ANSWER_M, elapsed))
+    into.scenes += 1
+
+
+def run_bench(scenes: int, seed: int, progress: Callable[[int], None] | None = None) -> ObjectsFigures:
+    rng = np.random.default_rng(seed)
+    figures = ObjectsFigures()
+    locator = DescribedLocator()
+    cv2.setNumThreads(1)  # one core, as the targets are stated
+    with SimRobot(SimConfig(objects=[])) as robot:
+        for index in range(scenes):
+            measure_scene(robot, draw_scene(rng), locator, figures)
+            if progress is not None:
+                progress(index + 1)
+    return figures
+
+
+def _percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else math.nan
+
+
+def vision_table(figures: ObjectsFigures, scenes: int, seed: int) -> Table:
+    """Position error, wrong answers, found rate and time, each beside its target."""
+    trials = figures.trials
+    errors_mm = [e * 1000 for e in figures.errors_m]
+    found = sum(1 for t in trials if t.error_m is not None and not t.wrong)
+    wrong = sum(1 for t in trials if t.wrong)
+    times_ms = [t.search_s * 1000 for t in trials]
+    table = Table(title=f"nicol-app bench objects --scenes {scenes} --seed {seed}: locate by description "
+                        f"({len(trials)} locates in {figures.scenes} scenes)")  # fmt: skip
+    table.add_column("measure")
+    table.add_column("result", justify="right")
+    table.add_column("target", justify="right")
+    table.add_row("position error per object found, median", f"{statistics.median(errors_mm):.2f} mm"
+                  if errors_mm else "-", "<= 3 mm")  # fmt: skip
+    table.add_row("position error, 99th percentile", f"{_percentile(errors_mm, 99):.2f} mm", "<= 10 mm")
+    table.add_row("position error, largest", f"{max(errors_mm, default=math.nan):.2f} mm", "")
+    table.add_row("wrong answers (another object's position)", f"{wrong}", "0")
+    table.add_row("found (every scene unambiguous)", f"{100.0 * found / max(1, len(trials)):.1f} %", ">= 99 %")
+    table.add_row("search time per locate (3 looks), median", f"{statistics.median(times_ms):.1f} ms", "<= 20 ms")
+    table.add_row("search time per locate, 95th percentile", f"{_percentile(times_ms, 95):.1f} ms", "")
+    renders_ms = [r * 1000 for r in figures.render_s]
+    table.add_row("render of one eye frame (excluded above), median", f"{statistics.median(renders_ms):.1f} ms", "")
+    return table
+
+
+# Each table of the bench: a function of the figures. Pick-up success goes here as a second table.
+TABLES: list[Callable[[ObjectsFigures, int, int], Table]] = [vision_table]
+
+
+def bench_objects(
+    scenes: Annotated[int, typer.Option("--scenes", help="random scenes of 2-5 objects")] = 100,
+    seed: Annotated[int, typer.Option("--seed", help="seed of the scenes (the tuning used seeds below 100)")] = 2026,
+) -> None:
+    """Locate by description over random scenes: position error, wrong answers, found rate, time per locate."""
+    if scenes < 1:
+        raise ConfigError(f"must be at least 1, got {scenes}", field="--scenes")
+    figures = run_bench(scenes, seed)
+    for make in TABLES:
+        _console.print(make(figures, scenes, seed))
+    missed = [t.reason for t in figures.trials if t.error_m is None]
+    for reason in missed[:10]:
+        _console.print(f"not found: {reason}")
