@@ -91,9 +91,9 @@ def draw_scene(rng: np.random.Generator) -> list[ObjectConfig]:
         seen.add(key)
         name = f"object_{len(placed)}"
         if shape == "cylinder":
-            item = ObjectConfig(name=name, shape="cylinder", position_xy_m=xy, radius_m=float(rng.uniform(0.025, 0.045)),
-                                height_m=float(rng.uniform(0.08, 0.18)), top_colour_rgb=PALETTE_RGB[top],
-                                bottom_colour_rgb=PALETTE_RGB[bottom])  # fmt: skip
+            radius_m, height_m = float(rng.uniform(0.025, 0.045)), float(rng.uniform(0.08, 0.18))
+            item = ObjectConfig(name=name, shape="cylinder", position_xy_m=xy, radius_m=radius_m, height_m=height_m,
+                                top_colour_rgb=PALETTE_RGB[top], bottom_colour_rgb=PALETTE_RGB[bottom])  # fmt: skip
         else:
             size = (float(rng.uniform(0.04, 0.08)), float(rng.uniform(0.04, 0.08)), float(rng.uniform(0.05, 0.15)))
             item = ObjectConfig(name=name, shape="box", position_xy_m=xy, size_m=size,
@@ -126,7 +126,7 @@ def measure_scene(
     declared = [ObjectLooks.from_declaration(item) for item in objects]
     for item, looks in zip(objects, declared, strict=True):
         others = tuple(other for other in declared if other is not looks)
-        start = time.perf_counter()
+        start = time.process_time()
         found: list[Candidate] = []
         for frame, view in frames:
             seen = locator.search(frame, view, looks, others).candidates
@@ -134,9 +134,9 @@ def measure_scene(
         try:
             answer = decide(DescribeRequest(looks, others), found)
         except ObjectNotFoundError as error:
-            into.trials.append(Trial(None, False, time.perf_counter() - start, str(error)))
+            into.trials.append(Trial(None, False, time.process_time() - start, str(error)))
             continue
-        elapsed = time.perf_counter() - start
+        elapsed = time.process_time() - start
         error_m = math.dist((answer.x_m, answer.y_m), item.position_xy_m)
         into.trials.append(Trial(error_m, error_m > WRONG_ANSWER_M, elapsed))
     into.scenes += 1

@@ -246,13 +246,20 @@ def colour_mask(hsv_full: UInt8Array, colour_rgb: Sequence[float]) -> UInt8Array
             f"colour {list(colour_rgb)} is too grey (saturation {saturation:.2f}, at least "
             f"{MIN_DECLARED_SATURATION} needed) to be told from the table by its hue"
         )
-    hue = hsv_full[:, :, 0].astype(np.int16)
     centre = round(hue_deg * 256.0 / 360.0) % 256
     tolerance = round(HUE_TOLERANCE_DEG * 256.0 / 360.0)
-    distance = np.abs(((hue - centre + 128) % 256) - 128)
-    low_s = int(255 * MIN_SATURATION_SHARE * saturation)
-    ok = (distance <= tolerance) & (hsv_full[:, :, 1] >= low_s) & (hsv_full[:, :, 2] >= int(255 * MIN_VALUE))
-    return np.where(ok, 255, 0).astype(np.uint8)
+    low_s, low_v = int(255 * MIN_SATURATION_SHARE * saturation), int(255 * MIN_VALUE)
+    low, high = centre - tolerance, centre + tolerance
+    ranges = [(max(0, low), min(255, high))]
+    if low < 0:
+        ranges.append((256 + low, 255))  # the hue circle wraps (red)
+    if high > 255:
+        ranges.append((0, high - 256))
+    mask = np.zeros(hsv_full.shape[:2], dtype=np.uint8)
+    for hue_low, hue_high in ranges:
+        part = cv2.inRange(hsv_full, np.array([hue_low, low_s, low_v]), np.array([hue_high, 255, 255]))
+        mask = np.asarray(cv2.bitwise_or(mask, part), dtype=np.uint8)
+    return mask
 
 
 def _hit_heights(looks: ObjectLooks, xy_m: FloatArray, origin: FloatArray, rays: FloatArray) -> FloatArray:
@@ -352,11 +359,19 @@ class DescribedLocator:
         height, width = frame_rgb.shape[:2]
         if (width, height) != (view.width_px, view.height_px):
             raise VisionError(f"the frame is {width}x{height}, the camera model {view.width_px}x{view.height_px}")
-        hsv = np.asarray(cv2.cvtColor(frame_rgb, cv2.COLOR_RGB2HSV_FULL), dtype=np.uint8)
+        left, top, right, bottom = table_window(view, looks.height_m)
+        hsv = np.zeros((height, width, 3), dtype=np.uint8)  # outside the table's window: nothing matches
+        hsv[top:bottom, left:right] = cv2.cvtColor(frame_rgb[top:bottom, left:right], cv2.COLOR_RGB2HSV_FULL)
         masks = [colour_mask(hsv, colour) for colour, _, _ in looks.parts()]
         union = masks[0] if len(masks) == 1 else np.asarray(cv2.bitwise_or(masks[0], masks[1]), dtype=np.uint8)
-        count, found_labels, stats, _ = cv2.connectedComponentsWithStats(union, connectivity=8)
-        labels = np.asarray(found_labels, dtype=np.int32)
+        count, cropped_labels, stats, _ = cv2.connectedComponentsWithStats(
+            np.ascontiguousarray(union[top:bottom, left:right]), connectivity=8
+        )
+        labels = np.zeros((height, width), dtype=np.int32)
+        labels[top:bottom, left:right] = cropped_labels
+        stats = np.asarray(stats, dtype=np.int32).copy()
+        stats[:, 0] += left
+        stats[:, 1] += top
         partners = _partner_masks(hsv, looks, others)
         found = FrameSearch()
         for label in range(1, count):
@@ -408,10 +423,10 @@ class DescribedLocator:
         origin = view.position_m
         residual = self._residual(window, looks, xy, origin, observed)
         jac: FloatArray | None = None
-        for iteration in range(REFINE_ITERATIONS):
+        for _ in range(REFINE_ITERATIONS):
             if residual is None:
                 return None
-            if jac is None or iteration == 2:  # the Jacobian changes little near the answer: computed twice
+            if jac is None:  # the Jacobian changes little over the few millimetres the refinement moves
                 jac = np.zeros((len(residual), 2))
                 for axis in range(2):
                     moved = xy.copy()
@@ -424,7 +439,7 @@ class DescribedLocator:
             step = np.clip(step, -0.02, 0.02)
             xy = xy + step
             residual = self._residual(window, looks, xy, origin, observed)
-            if float(np.max(np.abs(step))) < 2e-5:
+            if float(np.max(np.abs(step))) < 5e-5:
                 break
         if residual is None:
             return None
@@ -476,6 +491,20 @@ def _stands_on_table(x_m: float, y_m: float, margin_m: float = 0.0) -> bool:
     return x_low - margin_m <= x_m <= x_high + margin_m and y_low - margin_m <= y_m <= y_high + margin_m
 
 
+def table_window(view: CameraView, object_height_m: float) -> tuple[int, int, int, int]:
+    """The frame's part (left, top, right, bottom) where an object standing on the table can show."""
+    corners = np.array([[x, y, TABLE_TOP_Z_M + z] for x in TABLE_X_RANGE_M for y in TABLE_Y_RANGE_M
+                        for z in (0.0, object_height_m)])  # fmt: skip
+    pixels = view.project(corners)
+    if not np.all(np.isfinite(pixels)):
+        return 0, 0, view.width_px, view.height_px  # a corner behind the camera: the table's outline is unbounded
+    left = int(np.clip(np.floor(pixels[:, 0].min()) - 2, 0, view.width_px))
+    right = int(np.clip(np.ceil(pixels[:, 0].max()) + 2, 0, view.width_px))
+    top = int(np.clip(np.floor(pixels[:, 1].min()) - 2, 0, view.height_px))
+    bottom = int(np.clip(np.ceil(pixels[:, 1].max()) + 2, 0, view.height_px))
+    return left, top, right, bottom
+
+
 def _partner_masks(hsv: UInt8Array, looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[UInt8Array]:
     """Masks of the colours that, beside one of this object's colours, would make another declared object."""
     own = [colour for colour, _, _ in looks.parts()]
@@ -485,9 +514,10 @@ def _partner_masks(hsv: UInt8Array, looks: ObjectLooks, others: Sequence[ObjectL
         if len(colours) != 2 or other.description() == looks.description():
             continue
         for mine, theirs in ((colours[0], colours[1]), (colours[1], colours[0])):
-            if any(_same_colour(mine, c) for c in own) and not any(_same_colour(theirs, c) for c in own):
-                if not any(_same_colour(theirs, p) for p in partners):
-                    partners.append(theirs)
+            mine_is_own = any(_same_colour(mine, c) for c in own)
+            theirs_is_new = not any(_same_colour(theirs, c) for c in [*own, *partners])
+            if mine_is_own and theirs_is_new:
+                partners.append(theirs)
     return [colour_mask(hsv, colour) for colour in partners]
 
 
