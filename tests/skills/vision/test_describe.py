@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 
@@ -53,8 +54,10 @@ def test_two_objects_of_the_same_description_are_ambiguous_and_both_named() -> N
     action = locate([grasp_object((0.5, -0.3)), decoy], "grasp_object")
     assert action.status is SkillStatus.FAILED
     assert "ambiguous" in action.reason
-    assert "(0.500, -0.300)" in action.reason or "(0.499, -0.30" in action.reason or "-0.30" in action.reason
-    assert "(0.40" in action.reason or "(0.39" in action.reason
+    named = [(float(x), float(y)) for x, y in re.findall(r"\((-?[0-9.]+), (-?[0-9.]+)\)", action.reason)]
+    assert len(named) == 2
+    for truth in ((0.5, -0.3), (0.4, -0.6)):
+        assert any(math.dist(place, truth) < TOLERANCE_M for place in named), (truth, named)
 
 
 def test_near_picks_the_closest_of_two_alike() -> None:
@@ -107,3 +110,12 @@ def test_an_occluded_object_is_less_sure_and_min_confidence_refuses() -> None:
 def test_an_undeclared_object_fails_naming_the_declared_ones() -> None:
     action = locate([grasp_object((0.5, -0.3))], "teapot")
     assert action.status is SkillStatus.FAILED and "teapot" in action.reason and "grasp_object" in action.reason
+
+
+def test_the_persons_blue_shirt_and_hand_never_answer_for_a_blue_box() -> None:
+    blue_box = ObjectConfig(name="blue_box", shape="box", position_xy_m=(0.5, 0.2), size_m=(0.06, 0.06, 0.1),
+                            top_colour_rgb=(0.1, 0.25, 0.85), bottom_colour_rgb=(0.1, 0.25, 0.85))  # fmt: skip
+    with SimRobot(SimConfig(objects=[grasp_object((0.5, -0.3))])) as robot:
+        skills = Skills(robot, np.random.default_rng(0), objects=[grasp_object((0.5, -0.3)), blue_box])
+        action = run(robot, skills.locate("blue_box"))
+    assert action.status is SkillStatus.FAILED and "not found" in action.reason
