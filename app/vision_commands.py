@@ -204,10 +204,10 @@ def vision_locate(
     weights: Annotated[Path | None, typer.Option("--weights", help="folder with cnn_xy.pt and mlp_xy.pt")] = None,
 ) -> None:
     """Where the grasp object stands on the table, as JSON (exit 1 with found false when it is not seen)."""
-    from nicol.skills.vision.locate import LOCATE_PIPELINES, Locator, ObjectNotFoundError
+    from nicol.skills.vision.locate import LEARNED_PIPELINES, Locator, ObjectNotFoundError
     from nicol.skills.vision.pictures import read_picture
 
-    if pipeline not in LOCATE_PIPELINES:
+    if pipeline not in LEARNED_PIPELINES:
         raise ConfigError(f"unknown pipeline {pipeline!r}; choose cnn or colour", field="--pipeline")
     frame = read_picture(image)  # bounded: a regular file whose header claims at most the largest camera frame
     locator = Locator(weights)

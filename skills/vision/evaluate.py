@@ -35,7 +35,7 @@ from nicol.skills.ik.base import (
 from nicol.skills.ik.gaikpy import NAME as GAIKPY_NAME
 from nicol.skills.vision.dataset import Dataset, GraspLabeller, grasp_target, load_dataset
 from nicol.skills.vision.detector import ColourDetector
-from nicol.skills.vision.locate import LOCATE_PIPELINES, Locator, ObjectNotFoundError
+from nicol.skills.vision.locate import LEARNED_PIPELINES, Locator, ObjectNotFoundError
 from nicol.skills.vision.models import TrainConfig, kfold_splits
 from nicol.skills.vision.scene import GRASP_ROTATION, OBJECT_MID_HEIGHT_Z_M, Randomisation, VisionScene, draw_scene
 from nicol.skills.vision.training import Pipeline, fit, pipeline_data, pipeline_keypoints, predict_batched
@@ -323,7 +323,7 @@ def shipped_accuracy(
 ) -> dict[str, tuple[FloatArray, int]]:
     """The shipped models' x, y errors [mm] on frames no dataset holds, and how many frames they did not find."""
     found: dict[str, tuple[FloatArray, int]] = {}
-    for pipeline in LOCATE_PIPELINES:
+    for pipeline in LEARNED_PIPELINES:
         errors, missed = [], 0
         for frame, truth in zip(frames, true_xy_m, strict=True):
             try:
