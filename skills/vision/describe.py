@@ -498,10 +498,12 @@ def table_window(view: CameraView, object_height_m: float) -> tuple[int, int, in
     pixels = view.project(corners)
     if not np.all(np.isfinite(pixels)):
         return 0, 0, view.width_px, view.height_px  # a corner behind the camera: the table's outline is unbounded
-    left = int(np.clip(np.floor(pixels[:, 0].min()) - 2, 0, view.width_px))
-    right = int(np.clip(np.ceil(pixels[:, 0].max()) + 2, 0, view.width_px))
-    top = int(np.clip(np.floor(pixels[:, 1].min()) - 2, 0, view.height_px))
-    bottom = int(np.clip(np.ceil(pixels[:, 1].max()) + 2, 0, view.height_px))
+    u_low, u_high = float(pixels[:, 0].min()), float(pixels[:, 0].max())
+    v_low, v_high = float(pixels[:, 1].min()), float(pixels[:, 1].max())
+    left = min(max(math.floor(u_low) - 2, 0), view.width_px)
+    right = min(max(math.ceil(u_high) + 2, 0), view.width_px)
+    top = min(max(math.floor(v_low) - 2, 0), view.height_px)
+    bottom = min(max(math.ceil(v_high) + 2, 0), view.height_px)
     return left, top, right, bottom
 
 
