@@ -401,6 +401,11 @@ def locate(
     if pipeline == "describe":
         if request is None:
             return FinishedAction(f"locate {object_name}", failure=f"no object named {object_name!r} is declared")
+        if request.region not in SCAN_HEAD_POSES_RAD:
+            known = ", ".join(SCAN_HEAD_POSES_RAD)
+            return FinishedAction(f"locate {object_name}", failure=f"region: unknown {request.region!r} ({known})")
+        if request.eye not in ("left", "right"):
+            return FinishedAction(f"locate {object_name}", failure=f"eye: unknown {request.eye!r} (left, right)")
         return DescribeLocateAction(robot, request, executor or InlineExecutor())
     if object_name not in KNOWN_OBJECTS:
         return FinishedAction(

@@ -119,3 +119,13 @@ def test_the_persons_blue_shirt_and_hand_never_answer_for_a_blue_box() -> None:
         skills = Skills(robot, np.random.default_rng(0), objects=[grasp_object((0.5, -0.3)), blue_box])
         action = run(robot, skills.locate("blue_box"))
     assert action.status is SkillStatus.FAILED and "not found" in action.reason
+
+
+def test_a_region_or_eye_from_the_blackboard_that_is_unknown_fails_clearly() -> None:
+    objects = [grasp_object((0.5, -0.3))]
+    with SimRobot(SimConfig(objects=objects)) as robot:
+        skills = Skills(robot, np.random.default_rng(0), objects=objects)
+        region = skills.locate("grasp_object", region="middle")  # type: ignore[arg-type]
+        eye = skills.locate("grasp_object", eye="third")  # type: ignore[arg-type]
+    assert region.status is SkillStatus.FAILED and "region: unknown 'middle'" in region.reason
+    assert eye.status is SkillStatus.FAILED and "eye: unknown 'third'" in eye.reason
