@@ -60,6 +60,8 @@ class Trial:
     wrong: bool
     search_s: float
     reason: str = ""
+    confidence: float = 0.0
+    scene: int = 0
 
 
 @dataclass
@@ -138,7 +140,7 @@ def measure_scene(
             continue
         elapsed = time.process_time() - start
         error_m = math.dist((answer.x_m, answer.y_m), item.position_xy_m)
-        into.trials.append(Trial(error_m, error_m > WRONG_ANSWER_M, elapsed))
+        into.trials.append(Trial(error_m, error_m > WRONG_ANSWER_M, elapsed, "", answer.confidence, into.scenes))
     into.scenes += 1
 
 
