@@ -1,13 +1,15 @@
-"""`locate(object)`: where the grasp object stands on the table, from one eye-camera picture.
+"""`locate(object)`: where an object stands on the table, from eye-camera pictures.
 
-The skill turns the head to the look-at-table pose the models were trained in, takes a left-eye frame, and runs a
-pipeline: the CNN (picture -> table x, y, the default) or the colour detector + MLP. Both models are shipped with
-the package and read from disk only.
+Three pipelines. `describe` (the default of `Skills`) finds any declared object by its declaration (shape, size,
+colours; `nicol.skills.vision.describe`): the head takes the looks of a scan (at a hint first, then the table or
+one half), every frame is searched, and the candidates decide: one is the answer, several are "ambiguous" unless a
+hint picks the nearest, none is "not found". Its confidence is the seen share of the object's expected outline.
 
-"Not found" is a failure, never a guess: the colour detector must see the object's red top and blue bottom (an
-empty table or a hidden object fails), and the answer must lie inside the area the models were trained on. The
-confidence is the agreement of the two independent pipelines, exp(-d / 10 mm) for a distance d between their
-answers: close to 1 when both see the object in the same place.
+The paper's learned pipelines, the CNN (picture -> table x, y) and the colour detector + MLP, know only the
+paper's object: the skill turns the head to the look-at-table pose the models were trained in and takes one
+left-eye frame. "Not found" is a failure, never a guess: the colour detector must see the object's red top and
+blue bottom, and the answer must lie inside the area the models were trained on. Their confidence is the agreement
+of the two, exp(-d / 10 mm) for a distance d between their answers.
 """
 
 from __future__ import annotations
