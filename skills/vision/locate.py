@@ -1,21 +1,24 @@
-"""`locate(object)`: where the grasp object stands on the table, from one eye-camera picture.
+"""`locate(object)`: where an object stands on the table, from eye-camera pictures.
 
-The skill turns the head to the look-at-table pose the models were trained in, takes a left-eye frame, and runs a
-pipeline: the CNN (picture -> table x, y, the default) or the colour detector + MLP. Both models are shipped with
-the package and read from disk only.
+Three pipelines. `describe` (the default of `Skills`) finds any declared object by its declaration (shape, size,
+colours; `nicol.skills.vision.describe`): the head takes the looks of a scan (at a hint first, then the table or
+one half), every frame is searched, and the candidates decide: one is the answer, several are "ambiguous" unless a
+hint picks the nearest, none is "not found". Its confidence is the seen share of the object's expected outline.
 
-"Not found" is a failure, never a guess: the colour detector must see the object's red top and blue bottom (an
-empty table or a hidden object fails), and the answer must lie inside the area the models were trained on. The
-confidence is the agreement of the two independent pipelines, exp(-d / 10 mm) for a distance d between their
-answers: close to 1 when both see the object in the same place.
+The paper's learned pipelines, the CNN (picture -> table x, y) and the colour detector + MLP, know only the
+paper's object: the skill turns the head to the look-at-table pose the models were trained in and takes one
+left-eye frame. "Not found" is a failure, never a guess: the colour detector must see the object's red top and
+blue bottom, and the answer must lie inside the area the models were trained on. Their confidence is the agreement
+of the two, exp(-d / 10 mm) for a distance d between their answers.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Literal
 
@@ -26,12 +29,22 @@ import torch
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import ArmMove, Robot
 from nicol.skills.action import COMMAND_TO_SKILL_STATUS, FinishedAction, InlineExecutor, SkillAction, SkillStatus
+from nicol.skills.gaze import GazeSolver
+from nicol.skills.vision.describe import (
+    CameraView,
+    Candidate,
+    DescribedLocator,
+    ObjectLooks,
+    horizontal_fov_rad,
+    merge_candidates,
+)
 from nicol.skills.vision.detector import ColourDetector, Detection, VisionError, check_frame, downsample
 from nicol.skills.vision.models import ModelCard, images_to_tensor, load_model
 
 UInt8Array = npt.NDArray[np.uint8]
-LocatePipeline = Literal["cnn", "colour"]
-LOCATE_PIPELINES: tuple[LocatePipeline, ...] = ("cnn", "colour")
+LocatePipeline = Literal["describe", "cnn", "colour"]
+LOCATE_PIPELINES: tuple[LocatePipeline, ...] = ("describe", "cnn", "colour")
+LEARNED_PIPELINES: tuple[LocatePipeline, ...] = ("cnn", "colour")
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 CNN_WEIGHTS = "cnn_xy.pt"
 MLP_WEIGHTS = "mlp_xy.pt"
@@ -56,20 +69,25 @@ class Location:
     y_m: float
     confidence: float
     pipeline: LocatePipeline
-    cnn_xy_m: tuple[float, float]
-    colour_xy_m: tuple[float, float]
+    cnn_xy_m: tuple[float, float] | None = None
+    colour_xy_m: tuple[float, float] | None = None
+    candidates: tuple[tuple[float, float, float], ...] = ()  # describe: every fitting candidate's x, y, confidence
 
     def as_json(self) -> dict[str, object]:
-        return {
+        found: dict[str, object] = {
             "found": True,
             "object": self.object_name,
             "x_m": round(self.x_m, 5),
             "y_m": round(self.y_m, 5),
             "confidence": round(self.confidence, 4),
             "pipeline": self.pipeline,
-            "cnn_xy_m": [round(v, 5) for v in self.cnn_xy_m],
-            "colour_xy_m": [round(v, 5) for v in self.colour_xy_m],
         }
+        if self.cnn_xy_m is not None and self.colour_xy_m is not None:
+            found["cnn_xy_m"] = [round(v, 5) for v in self.cnn_xy_m]
+            found["colour_xy_m"] = [round(v, 5) for v in self.colour_xy_m]
+        if self.pipeline == "describe":
+            found["candidates"] = [[round(x, 4), round(y, 4), round(c, 3)] for x, y, c in self.candidates]
+        return found
 
 
 class Locator:
@@ -118,8 +136,8 @@ class Locator:
     ) -> Location:
         """The object's table position in a full eye frame taken in the look-at-table pose."""
         check_frame(frame_rgb)
-        if pipeline not in LOCATE_PIPELINES:
-            raise VisionError(f"unknown pipeline {pipeline!r}; choose {' or '.join(LOCATE_PIPELINES)}")
+        if pipeline not in LEARNED_PIPELINES:
+            raise VisionError(f"unknown learned pipeline {pipeline!r}; choose {' or '.join(LEARNED_PIPELINES)}")
         if object_name not in KNOWN_OBJECTS:
             raise ObjectNotFoundError(
                 f"no model knows an object named {object_name!r} (known: {', '.join(KNOWN_OBJECTS)})"
@@ -199,21 +217,202 @@ class LocateAction(SkillAction[Location]):
             self._future.cancel()
 
 
+Region = Literal["table", "left", "right"]
+# Head yaw and pitch [rad] of the looks a scan takes: straight down the table first (the eyes' wide field sees most
+# of it), then each half (positive yaw looks to the left, positive y).
+SCAN_HEAD_POSES_RAD: dict[Region, tuple[tuple[float, float], ...]] = {
+    "table": ((0.0, 0.9), (0.55, 0.95), (-0.55, 0.95)),
+    "left": ((0.45, 0.95),),
+    "right": ((-0.45, 0.95),),
+}
+TABLE_TOP_HEIGHT_M = 0.80
+
+
+@dataclass(frozen=True)
+class DescribeRequest:
+    """What `describe` looks for and where: the declared object, the eye, a hint, a part of the table."""
+
+    looks: ObjectLooks
+    others: tuple[ObjectLooks, ...] = ()  # the other declared objects (a blob that is part of one is not this one)
+    eye: Literal["left", "right"] = "left"
+    near_xy_m: tuple[float, float] | None = None
+    region: Region = "table"
+
+
+def scan_head_poses(request: DescribeRequest, solver: GazeSolver) -> list[tuple[float, float]]:
+    """Head yaw and pitch for each look: at the hint first (when given), then the region's scan poses."""
+    poses: list[tuple[float, float]] = []
+    if request.near_xy_m is not None:
+        x, y = request.near_xy_m
+        solution = solver.solve(np.array([x, y, TABLE_TOP_HEIGHT_M + request.looks.height_m / 2.0]))
+        poses.append((solution.yaw_rad, solution.pitch_rad))
+    poses.extend(SCAN_HEAD_POSES_RAD[request.region])
+    return poses
+
+
+class DescribeLocateAction(SkillAction[Location]):
+    """Turn the head to each scan pose, take a frame, find the described object; decide when the looks are done.
+
+    With a hint (`near_xy_m`), the first look is at it and the closest fitting candidate answers as soon as one is
+    seen; without one, every look of the region is taken and more than one candidate is "ambiguous".
+    """
+
+    def __init__(self, robot: Robot, request: DescribeRequest, executor: Executor) -> None:
+        super().__init__(f"locate {request.looks.name} (describe)")
+        self._robot = robot
+        self._request = request
+        self._executor = executor
+        self._locator = _described_locator()
+        self._poses = scan_head_poses(request, _gaze_solver())
+        self._camera_name = f"{request.eye}_eye"
+        self._found: list[Candidate] = []
+        self._blobs = 0
+        self._head: CommandHandle[ArmMove] | None = None
+        self._future: Future[list[Candidate]] | None = None
+        self._look = 0
+        if self._camera_name not in robot.cameras:
+            self._fail(f"the robot has no {self._camera_name} camera")
+            return
+        self._turn()
+        self._step()
+
+    def _turn(self) -> None:
+        yaw, pitch = self._poses[self._look]
+        self._head = self._robot.head.move_to(yaw, pitch)
+
+    def _step(self) -> None:
+        while True:
+            if self._head is not None:
+                status = COMMAND_TO_SKILL_STATUS[self._head.status]
+                self._set_progress((self._look + 0.8 * self._head.progress) / len(self._poses))
+                if status is SkillStatus.RUNNING:
+                    return
+                if status is not SkillStatus.SUCCEEDED:
+                    self._fail(f"the head did not turn to look: {self._head.reason or status.value}")
+                    return
+                self._head = None
+                camera = self._robot.cameras[self._camera_name]
+                frame = camera.capture()
+                height, width = frame.shape[:2]
+                view = self._locator.eye_model.view(
+                    self._camera_name, self._robot.head.read(), width, height, horizontal_fov_rad(camera)
+                )
+                self._future = self._executor.submit(partial(self._search, frame, view, self._request.looks))
+            assert self._future is not None
+            if not self._future.done():
+                return
+            error = self._future.exception()
+            if error is not None:
+                if isinstance(error, VisionError):
+                    self._fail(str(error))
+                    return
+                raise error
+            self._found = merge_candidates(
+                [*self._found, *self._future.result()], self._request.looks.footprint_radius_m
+            )
+            self._future = None
+            hinted = self._request.near_xy_m is not None
+            if (hinted and self._found) or self._look + 1 >= len(self._poses):
+                self._decide()
+                return
+            self._look += 1
+            self._turn()
+
+    def _search(self, frame: UInt8Array, view: CameraView, looks: ObjectLooks) -> list[Candidate]:
+        search = self._locator.search(frame, view, looks, self._request.others)
+        self._blobs += search.blobs_judged
+        return search.candidates
+
+    def _decide(self) -> None:
+        try:
+            self._succeed(decide(self._request, self._found))
+        except ObjectNotFoundError as error:
+            self._fail(str(error))
+
+    def _on_cancel(self) -> None:
+        if self._head is not None:
+            self._head.cancel(self.reason)
+        if self._future is not None:
+            self._future.cancel()
+
+
+def decide(request: DescribeRequest, found: Sequence[Candidate]) -> Location:
+    """The answer from the candidates every look gave (merged): the only one, or the one nearest the hint.
+
+    None is "not found" and several without a hint are "ambiguous", naming each one's position (ObjectNotFoundError).
+    """
+    name = request.looks.name
+    if not found:
+        where = "on the table" if request.region == "table" else f"on the {request.region} half of the table"
+        raise ObjectNotFoundError(f"{name} not found {where}: nothing {_describe(request.looks)} in view")
+    near = request.near_xy_m
+    if near is not None:
+        chosen = min(found, key=lambda c: math.hypot(c.x_m - near[0], c.y_m - near[1]))
+    elif len(found) > 1:
+        places = ", ".join(f"({c.x_m:.3f}, {c.y_m:.3f})" for c in found)
+        raise ObjectNotFoundError(
+            f"{name} is ambiguous: {len(found)} objects fit its description, at {places} m; give `near:` to choose"
+        )
+    else:
+        chosen = found[0]
+    candidates = tuple((c.x_m, c.y_m, c.confidence) for c in found)
+    return Location(name, chosen.x_m, chosen.y_m, chosen.confidence, "describe", candidates=candidates)
+
+
+def _describe(looks: ObjectLooks) -> str:
+    colours = " over ".join(str([round(c, 2) for c in colour]) for colour, _, _ in reversed(looks.parts()))
+    return f"like a {colours} {looks.shape}"
+
+
+_SHARED: dict[str, object] = {}
+
+
+def _described_locator() -> DescribedLocator:
+    found = _SHARED.get("locator")
+    if not isinstance(found, DescribedLocator):
+        found = DescribedLocator()
+        _SHARED["locator"] = found
+    return found
+
+
+def _gaze_solver() -> GazeSolver:
+    found = _SHARED.get("gaze")
+    if not isinstance(found, GazeSolver):
+        found = GazeSolver()
+        _SHARED["gaze"] = found
+    return found
+
+
 def locate(
     robot: Robot,
     object_name: str,
-    locator: Locator,
+    locator: Locator | None,
     *,
     pipeline: LocatePipeline = "cnn",
     executor: Executor | None = None,
     head_rad: tuple[float, float] = LOOK_AT_TABLE_HEAD_RAD,
+    request: DescribeRequest | None = None,
 ) -> SkillAction[Location]:
-    """Start locating `object_name`; the action succeeds with a `Location` or fails saying why it is not found."""
+    """Start locating `object_name`; the action succeeds with a `Location` or fails saying why it is not found.
+
+    `describe` needs the `request` (the object's declared looks and where to look); the learned pipelines need the
+    shipped models (`locator`) and know only the paper's object.
+    """
+    if pipeline not in LOCATE_PIPELINES:
+        return FinishedAction(f"locate {object_name}", failure=f"unknown pipeline {pipeline!r}")
+    if pipeline == "describe":
+        if request is None:
+            return FinishedAction(f"locate {object_name}", failure=f"no object named {object_name!r} is declared")
+        if request.region not in SCAN_HEAD_POSES_RAD:
+            known = ", ".join(SCAN_HEAD_POSES_RAD)
+            return FinishedAction(f"locate {object_name}", failure=f"region: unknown {request.region!r} ({known})")
+        if request.eye not in ("left", "right"):
+            return FinishedAction(f"locate {object_name}", failure=f"eye: unknown {request.eye!r} (left, right)")
+        return DescribeLocateAction(robot, request, executor or InlineExecutor())
     if object_name not in KNOWN_OBJECTS:
         return FinishedAction(
             f"locate {object_name}",
             failure=f"no model knows an object named {object_name!r} (known: {', '.join(KNOWN_OBJECTS)})",
         )
-    if pipeline not in LOCATE_PIPELINES:
-        return FinishedAction(f"locate {object_name}", failure=f"unknown pipeline {pipeline!r}")
+    assert locator is not None
     return LocateAction(robot, locator, object_name, pipeline, executor or InlineExecutor(), head_rad)
