@@ -23,7 +23,7 @@ import json
 import os
 import time
 import zipfile
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -362,8 +362,7 @@ def make_dataset(
             on_shard(summary)
 
     if ray_address is not None:
-        for summary in _run_on_ray(spec, pending, folder, ray_address):
-            record(summary)
+        _run_on_ray(spec, pending, folder, ray_address, record)
     elif workers == 1:
         for shard in pending:
             record(make_shard(spec, shard, str(folder)))
@@ -381,20 +380,43 @@ def make_dataset(
     return GenerationReport(folder, len(made), kept, sum(s.samples for s in made), wall_s, manifest["totals"])
 
 
-def _run_on_ray(spec: DatasetSpec, shards: list[int], folder: Path, address: str) -> Iterator[ShardSummary]:
-    """The same worker function as Ray tasks; the output folder must be shared storage every node can write to."""
+def _run_on_ray(spec: DatasetSpec, shards: list[int], folder: Path, address: str, record: ProgressCallback) -> None:
+    """The same worker function as Ray tasks; the output folder must be shared storage every node can write to.
+
+    A process already connected to Ray (`ray.init` called by the user's script or a test) keeps its connection and
+    `address` is not used; otherwise this connects to `address` and disconnects when done, so a local instance it
+    started ("local") stops with it.
+    """
     try:
         import ray
     except ImportError:
         raise DatasetError(
             "--ray needs Ray, an optional extra: pip install 'nicol-app[ray]' (or leave --ray out)"
         ) from None
-    ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
-    remote = ray.remote(make_shard)
-    pending = [remote.remote(spec, shard, str(folder)) for shard in shards]
-    while pending:
-        finished, pending = ray.wait(pending, num_returns=1)
-        yield ray.get(finished[0])
+    connected_here = not ray.is_initialized()
+    if connected_here:
+        try:
+            ray.init(address=address, log_to_driver=False)
+        except (ConnectionError, ValueError) as error:
+            reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+            raise DatasetError(f"--ray {address}: no Ray cluster to use there ({reason})") from None
+    try:
+        remote = ray.remote(make_shard)
+        pending = [remote.remote(spec, shard, str(folder)) for shard in shards]
+        while pending:
+            finished, pending = ray.wait(pending, num_returns=1)
+            try:
+                summary: ShardSummary = ray.get(finished[0])
+            except ray.exceptions.RayTaskError as error:
+                for task in pending:
+                    ray.cancel(task)
+                if isinstance(error.cause, DatasetError):
+                    raise error.cause from None  # the worker's own one-line error, as the process pool gives it
+                raise
+            record(summary)
+    finally:
+        if connected_here:
+            ray.shutdown()
 
 
 # --- reading -----------------------------------------------------------------------------------------------------

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -115,18 +114,3 @@ def test_bad_specs_are_clear_errors(tmp_path: Path) -> None:
         DatasetSpec(samples=5, label_tolerance_m=0.0)
     with pytest.raises(DatasetError, match="only gaikpy labels with 7"):
         make_dataset(DatasetSpec(samples=1, solver="kdl", active_joints=7), tmp_path)
-
-
-@pytest.mark.skipif(importlib.util.find_spec("ray") is not None, reason="Ray is installed")
-def test_ray_without_the_extra_says_how_to_install_it(tmp_path: Path) -> None:
-    with pytest.raises(DatasetError, match=r"nicol-app\[ray\]"):
-        make_dataset(TINY, tmp_path, ray_address="auto")
-
-
-@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="Ray, an optional extra, is not installed")
-def test_ray_tasks_make_the_same_dataset_as_worker_processes(tmp_path: Path) -> None:
-    make_dataset(TINY, tmp_path / "ray", ray_address="local")  # a local Ray instance, started for the test
-    make_dataset(TINY, tmp_path / "pool", workers=1)
-    on_ray, in_pool = load_dataset(tmp_path / "ray", complete_only=True), load_dataset(tmp_path / "pool")
-    assert np.array_equal(on_ray.images, in_pool.images)
-    assert np.array_equal(on_ray.table_xy_m, in_pool.table_xy_m)

@@ -1,0 +1,90 @@
+"""Datasets on Ray: the same tasks on a local Ray instance make the same samples as the worker processes."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import psutil
+import pytest
+
+from nicol.skills.vision.dataset import DatasetError, DatasetSpec, load_dataset, make_dataset, shard_name
+
+ray = pytest.importorskip("ray", reason="Ray comes with the dev extra: pip install -e '.[dev]'")
+
+TINY = DatasetSpec(samples=6, seed=5, shard_size=2, solver="none")
+RAY_CPUS = 2
+PROCESS_EXIT_TIMEOUT_S = 20.0
+
+
+def _alive(process: psutil.Process) -> bool:
+    try:
+        return process.is_running() and process.status() != psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return False
+
+
+def _wait_until_gone(processes: list[psutil.Process], timeout_s: float) -> list[psutil.Process]:
+    """The processes still alive after up to `timeout_s` (Ray's processes exit a moment after `shutdown`)."""
+    deadline = time.monotonic() + timeout_s
+    alive = [p for p in processes if _alive(p)]
+    while alive and time.monotonic() < deadline:
+        psutil.wait_procs(alive, timeout=0.2)
+        alive = [p for p in alive if _alive(p)]
+    return alive
+
+
+@pytest.fixture(scope="module")
+def local_ray() -> Iterator[None]:
+    """A small Ray instance on this machine only, for this module; stopped with every process it started."""
+    ray.init(
+        address="local",
+        num_cpus=RAY_CPUS,
+        include_dashboard=False,
+        log_to_driver=False,
+        _node_ip_address="127.0.0.1",
+    )
+    try:
+        yield
+    finally:
+        started = psutil.Process().children(recursive=True)  # the Ray servers and their workers
+        assert started, "a local Ray instance runs in processes of its own"
+        ray.shutdown()
+        left = _wait_until_gone(started, PROCESS_EXIT_TIMEOUT_S)
+        assert not left, f"Ray left processes behind: {[(p.pid, p.name()) for p in left]}"
+
+
+def _shards(folder: Path) -> dict[str, dict[str, np.ndarray]]:
+    shards: dict[str, dict[str, np.ndarray]] = {}
+    for path in sorted(folder.glob("shard_*.npz")):
+        with np.load(path) as data:
+            shards[path.name] = {key: data[key] for key in data.files}
+    return shards
+
+
+def test_ray_tasks_make_the_same_dataset_as_worker_processes(tmp_path: Path, local_ray: None) -> None:
+    report = make_dataset(TINY, tmp_path / "ray", ray_address="unused: the process is already connected")
+    make_dataset(TINY, tmp_path / "pool", workers=2)
+    assert (report.made_shards, report.samples_made) == (3, 6)
+    on_ray, in_pool = _shards(tmp_path / "ray"), _shards(tmp_path / "pool")
+    assert list(on_ray) == [shard_name(i) for i in range(3)] == list(in_pool)
+    for name, arrays in on_ray.items():  # every array of every shard, value for value (NaN labels included)
+        assert arrays.keys() == in_pool[name].keys()
+        for key, values in arrays.items():
+            assert values.dtype == in_pool[name][key].dtype, (name, key)
+            assert np.array_equal(values, in_pool[name][key], equal_nan=values.dtype.kind == "f"), (name, key)
+    loaded = load_dataset(tmp_path / "ray", complete_only=True)
+    assert np.array_equal(loaded.sample_index, np.arange(6)) and loaded.images.shape == (6, 64, 96, 3)
+    manifest = json.loads((tmp_path / "ray" / "manifest.json").read_text())
+    assert manifest["complete"] and manifest["runs"][-1]["ray"] is not None
+    assert ray.is_initialized()  # a connection the caller made is the caller's to close
+
+
+def test_ray_without_the_extra_says_how_to_install_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if Ray were not installed
+    with pytest.raises(DatasetError, match=r"nicol-app\[ray\]"):
+        make_dataset(TINY, tmp_path, ray_address="auto")
