@@ -39,13 +39,13 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
 from nicol.app.backends import BackendOptions, backend_named
-from nicol.app.study_log import StudyFields, StudyLog, refuse_existing_log
+from nicol.app.study_log import StudyFields, StudyLog, refuse_existing_log, world_objects
 from nicol.behaviors.context import Blackboard, EventRecord, ScenarioContext, ScenarioEvent
 from nicol.behaviors.registry import NodeRegistry, default_registry
 from nicol.behaviors.scenario import Scenario, WorldConfig, build_tree, load_scenario
 from nicol.hardware.errors import ConfigError, NicolError
 from nicol.hardware.interfaces import INCIDENT_KINDS, Robot, RobotEvent
-from nicol.hardware.sim.config import CamerasConfig
+from nicol.hardware.sim.config import CamerasConfig, SimConfig
 from nicol.skills.toolbox import Skills
 
 HUMAN_EVENT_PREFIX = "person_"
@@ -293,6 +293,7 @@ class ScenarioRun:
             built = self.backend.build(self._backend_options())
             built.connect()
             self._robot, built = built, None
+            self._write_world(self._robot)
             self._set_up(self._robot)
         except BaseException as error:
             self._end(SETUP_FAILED, one_line(error))
@@ -329,6 +330,16 @@ class ScenarioRun:
                 "output_dir": None if self.output_dir is None else str(self.output_dir),
             },
         )
+
+    def _write_world(self, robot: Robot) -> None:
+        """The `world` record right after the header: each declared object and where it truly stands at the start.
+
+        A scenario that declares no objects has the simulator's default ones, on every backend.
+        """
+        if self._log is None:
+            return
+        declared = self._world.objects if self._world.objects is not None else SimConfig().objects
+        self._log.world(world_objects(declared, robot.object_states()), sim_time_s=self._sim_now_s())
 
     def _set_up(self, robot: Robot) -> None:
         robot.subscribe(self._robot_event)

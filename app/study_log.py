@@ -2,6 +2,9 @@
 
 The header says exactly what ran (scenario file and its SHA-256, the version, seed, backend), for whom
 (participant, session, condition) and when (`started_utc`), so a log can be matched to its data years later.
+Once the robot is connected a `world` record follows it: every declared object, its shape, size and colours, and
+its true pose as the backend knows it at the start (`pose_source` "backend"; "declared" where the backend does not
+know the object, the real robot for one: then the position is the declared table x, y and z is null).
 Each record carries sim time (the robot's clock) and wall time since that one start instant; the summary too.
 
 A log is never lost: an existing file is never replaced unless asked (`overwrite`), the file is opened with
@@ -14,7 +17,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from datetime import datetime
 from importlib import metadata
@@ -23,6 +26,8 @@ from typing import IO, Any
 
 from nicol.behaviors.context import ScenarioEvent
 from nicol.hardware.errors import ConfigError
+from nicol.hardware.interfaces import ObjectState
+from nicol.hardware.sim.config import ObjectConfig
 
 LOG_FORMAT_VERSION = 2
 
@@ -96,6 +101,17 @@ class StudyLog:
             }
         )
 
+    def world(self, objects: list[dict[str, Any]], *, sim_time_s: float) -> None:
+        """Where each declared object truly is when the run starts (`world_objects` makes the entries)."""
+        self._write(
+            {
+                "type": "world",
+                "sim_time_s": round(sim_time_s, 6),
+                "wall_time_s": round(self._wall_time_s(), 6),
+                "objects": objects,
+            }
+        )
+
     def event(self, event: ScenarioEvent) -> None:
         self._write(
             {
@@ -130,6 +146,38 @@ class StudyLog:
         except OSError as error:
             if self.failure is None:
                 self.failure = f"{self.path}: {error.strerror or error}"
+
+
+def world_objects(declared: Sequence[ObjectConfig], states: Mapping[str, ObjectState]) -> list[dict[str, Any]]:
+    """One `world` record entry per declared object: the declaration, and the backend's pose where it has one.
+
+    Yaw is the declared one: the backend places each object at its declared yaw and reports no orientation.
+    """
+    entries: list[dict[str, Any]] = []
+    for item in declared:
+        size: dict[str, Any] = (
+            {"radius_m": item.radius_m, "height_m": item.height_m}
+            if item.shape == "cylinder"
+            else {"size_m": list(item.size_m or ())}
+        )
+        state = states.get(item.name)
+        x_m, y_m = item.position_xy_m
+        entries.append(
+            {
+                "name": item.name,
+                "shape": item.shape,
+                "size": size,
+                "colours": {"top_rgb": list(item.top_colour_rgb), "bottom_rgb": list(item.bottom_colour_rgb)},
+                "mass_kg": item.mass_kg,
+                "position_m": [x_m, y_m, None] if state is None else [round(v, 6) for v in state.position_m],
+                "yaw_rad": item.yaw_rad,
+                "pose_source": "declared" if state is None else "backend",
+                "upright": None if state is None else state.upright,
+                "on_table": None if state is None else state.on_table,
+                "held_by": None if state is None else state.held_by,
+            }
+        )
+    return entries
 
 
 def read_log(path: Path) -> list[dict[str, Any]]:

@@ -14,6 +14,7 @@ from nicol.app.cli import main
 from nicol.app.runner import ScenarioRun
 from nicol.app.study_log import StudyLog, read_log
 from nicol.hardware.errors import ConfigError, NicolError
+from nicol.hardware.sim.config import TABLE_TOP_Z_M
 from nicol.hardware.sim.robot import SimRobot
 
 SHORT = "scenario: short\ntick_rate_hz: 20\ntree:\n  sequence: [{wait: 0.2}, {note: done}]\n"
@@ -234,3 +235,68 @@ def test_an_out_dir_holding_an_earlier_runs_wavs_is_refused_unless_overwrite(
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "say_001.wav"]  # the stale WAV is gone
     with pytest.raises(ConfigError, match="not a folder"):
         ScenarioRun(path, output_dir=out / "notes.txt").start()
+
+
+TWO_OBJECTS = """scenario: two_objects
+tick_rate_hz: 20
+world:
+  objects:
+    - {name: cup, shape: cylinder, position_xy_m: [0.45, 0.12], radius_m: 0.03, height_m: 0.14,
+       top_colour_rgb: [0.9, 0.8, 0.1], bottom_colour_rgb: [0.1, 0.7, 0.2]}
+    - {name: block, shape: box, position_xy_m: [0.6, -0.4], yaw_rad: 0.5, size_m: [0.04, 0.06, 0.1]}
+tree:
+  sequence: [{wait: 0.1}, {note: done}]
+"""
+
+
+def test_the_world_record_after_the_header_gives_each_declared_objects_true_pose(tmp_path: Path) -> None:
+    log = tmp_path / "run.jsonl"
+    with ScenarioRun(_write(tmp_path, TWO_OBJECTS), log_path=log) as run:
+        assert run._robot is not None
+        truth = run._robot.object_states()
+        run.run()
+    header, world, *_ = read_log(log)
+    assert header["type"] == "header" and world["type"] == "world"
+    assert world["sim_time_s"] == 0.0 and world["wall_time_s"] >= 0.0
+    cup, block = world["objects"]
+    assert cup == {
+        "name": "cup",
+        "shape": "cylinder",
+        "size": {"radius_m": 0.03, "height_m": 0.14},
+        "colours": {"top_rgb": [0.9, 0.8, 0.1], "bottom_rgb": [0.1, 0.7, 0.2]},
+        "mass_kg": 0.1,
+        "position_m": pytest.approx(list(truth["cup"].position_m), abs=1e-6),
+        "yaw_rad": 0.0,
+        "pose_source": "backend",
+        "upright": True,
+        "on_table": True,
+        "held_by": None,
+    }
+    assert cup["position_m"] == pytest.approx([0.45, 0.12, TABLE_TOP_Z_M + 0.07], abs=2e-3)  # standing on the table
+    assert block["name"] == "block" and block["shape"] == "box" and block["size"] == {"size_m": [0.04, 0.06, 0.1]}
+    assert block["colours"] == {"top_rgb": [0.85, 0.1, 0.1], "bottom_rgb": [0.1, 0.25, 0.85]}  # the defaults
+    assert block["position_m"] == pytest.approx([0.6, -0.4, TABLE_TOP_Z_M + 0.05], abs=2e-3)
+    assert block["yaw_rad"] == 0.5 and block["pose_source"] == "backend"
+
+
+def test_a_backend_that_knows_no_objects_logs_the_declarations_only(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(SimRobot, "object_states", lambda robot: {})  # as the real robot: no object tracking
+    log = tmp_path / "run.jsonl"
+    with ScenarioRun(_write(tmp_path, TWO_OBJECTS), log_path=log):
+        pass
+    world = read_log(log)[1]
+    assert [item["name"] for item in world["objects"]] == ["cup", "block"]
+    assert [item["position_m"] for item in world["objects"]] == [[0.45, 0.12, None], [0.6, -0.4, None]]
+    assert {item["pose_source"] for item in world["objects"]} == {"declared"}
+    assert world["objects"][1]["yaw_rad"] == 0.5 and world["objects"][0]["upright"] is None
+
+
+def test_a_scenario_without_objects_logs_the_default_grasp_object(tmp_path: Path) -> None:
+    log = tmp_path / "run.jsonl"
+    with ScenarioRun(_write(tmp_path, SHORT), log_path=log):
+        pass
+    world = read_log(log)[1]
+    assert [item["name"] for item in world["objects"]] == ["grasp_object"]
+    assert world["objects"][0]["pose_source"] == "backend"
