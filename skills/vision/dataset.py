@@ -412,6 +412,8 @@ def _run_on_ray(spec: DatasetSpec, shards: list[int], folder: Path, address: str
                     ray.cancel(task)
                 if isinstance(error.cause, DatasetError):
                     raise error.cause from None  # the worker's own one-line error, as the process pool gives it
+                if isinstance(error.cause, Exception):
+                    raise error.cause from error  # the worker's exception, as the process pool raises it
                 raise
             record(summary)
     finally:

@@ -300,3 +300,15 @@ def test_a_scenario_without_objects_logs_the_default_grasp_object(tmp_path: Path
     world = read_log(log)[1]
     assert [item["name"] for item in world["objects"]] == ["grasp_object"]
     assert world["objects"][0]["pose_source"] == "backend"
+
+
+def test_the_emulated_robot_knows_no_objects_so_its_world_record_holds_the_declarations(tmp_path: Path) -> None:
+    log = tmp_path / "run.jsonl"
+    with ScenarioRun(_write(tmp_path, TWO_OBJECTS), backend="emulated", log_path=log):
+        pass
+    header, world, *_ = read_log(log)
+    assert header["backend"] == "emulated" and world["type"] == "world"
+    assert [(item["name"], item["pose_source"], item["position_m"]) for item in world["objects"]] == [
+        ("cup", "declared", [0.45, 0.12, None]),
+        ("block", "declared", [0.6, -0.4, None]),
+    ]

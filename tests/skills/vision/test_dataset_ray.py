@@ -84,6 +84,31 @@ def test_ray_tasks_make_the_same_dataset_as_worker_processes(tmp_path: Path, loc
     assert ray.is_initialized()  # a connection the caller made is the caller's to close
 
 
+def test_a_failing_task_raises_the_workers_own_exception_as_the_process_pool_does(
+    tmp_path: Path, local_ray: None
+) -> None:
+    raised: list[type[BaseException]] = []
+    for folder, options in (("ray", {"ray_address": "unused"}), ("pool", {"workers": 2})):
+        (tmp_path / folder / shard_name(1)).mkdir(parents=True)  # shard 1 cannot be put in place: its task fails
+        with pytest.raises(OSError) as caught:
+            make_dataset(TINY, tmp_path / folder, **options)
+        raised.append(type(caught.value))
+    assert raised[0] is raised[1] is IsADirectoryError
+    assert make_dataset(TINY, tmp_path / "after", ray_address="unused").made_shards == 3  # Ray is still usable
+
+
+def test_no_ray_cluster_at_the_address_is_a_one_line_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    def no_cluster(**kwargs: object) -> None:
+        raise ConnectionError("Could not find any running Ray instance.\nPlease specify the one to connect to.")
+
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)  # a process not yet connected
+    monkeypatch.setattr(ray, "init", no_cluster)  # and no cluster there, as `ray.init("auto")` finds on this machine
+    with pytest.raises(
+        DatasetError, match=r"^--ray auto: no Ray cluster to use there \(Could not find any running Ray instance.\)$"
+    ):
+        make_dataset(TINY, tmp_path, ray_address="auto")
+
+
 def test_ray_without_the_extra_says_how_to_install_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "ray", None)  # as if Ray were not installed
     with pytest.raises(DatasetError, match=r"nicol-app\[ray\]"):
