@@ -39,14 +39,18 @@ def _wait_until_gone(processes: list[psutil.Process], timeout_s: float) -> list[
 
 
 @pytest.fixture(scope="module")
-def local_ray() -> Iterator[None]:
-    """A small Ray instance on this machine only, for this module; stopped with every process it started."""
+def local_ray(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """A small Ray instance on this machine only, for this module; stopped with every process it started.
+
+    Its session files go to pytest's temporary folder (a short path: Ray's sockets live there), not /tmp/ray.
+    """
     ray.init(
         address="local",
         num_cpus=RAY_CPUS,
         include_dashboard=False,
         log_to_driver=False,
         _node_ip_address="127.0.0.1",
+        _temp_dir=str(tmp_path_factory.mktemp("ray")),
     )
     try:
         yield
