@@ -38,25 +38,42 @@ def _wait_until_gone(processes: list[psutil.Process], timeout_s: float) -> list[
     return alive
 
 
+def _processes_of(session_root: Path) -> list[psutil.Process]:
+    """This process's children that belong to the Ray instance under `session_root`, and all of theirs.
+
+    Ray's servers name their session folder on their command line; its workers are their children. Other children
+    of the test process (a process pool's helpers) are left out.
+    """
+    found: list[psutil.Process] = []
+    for child in psutil.Process().children(recursive=True):
+        try:
+            if str(session_root) in " ".join(child.cmdline()):
+                found += [child, *child.children(recursive=True)]
+        except psutil.Error:
+            continue
+    return list({process.pid: process for process in found}.values())
+
+
 @pytest.fixture(scope="module")
 def local_ray(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
     """A small Ray instance on this machine only, for this module; stopped with every process it started.
 
     Its session files go to pytest's temporary folder (a short path: Ray's sockets live there), not /tmp/ray.
     """
+    session_root = tmp_path_factory.mktemp("ray")
     ray.init(
         address="local",
         num_cpus=RAY_CPUS,
         include_dashboard=False,
         log_to_driver=False,
         _node_ip_address="127.0.0.1",
-        _temp_dir=str(tmp_path_factory.mktemp("ray")),
+        _temp_dir=str(session_root),
     )
     try:
         yield
     finally:
-        started = psutil.Process().children(recursive=True)  # the Ray servers and their workers
-        assert started, "a local Ray instance runs in processes of its own"
+        started = _processes_of(session_root)  # the Ray servers and their workers
+        assert {"gcs_server", "raylet"} <= {process.name() for process in started}  # its own processes, found
         ray.shutdown()
         left = _wait_until_gone(started, PROCESS_EXIT_TIMEOUT_S)
         assert not left, f"Ray left processes behind: {[(p.pid, p.name()) for p in left]}"
