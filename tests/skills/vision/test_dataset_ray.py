@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
+import shutil
+import subprocess
 import sys
 import time
 from collections.abc import Iterator
@@ -18,6 +21,11 @@ ray = pytest.importorskip("ray", reason="Ray comes with the dev extra: pip insta
 
 TINY = DatasetSpec(samples=6, seed=5, shard_size=2, solver="none")
 RAY_CPUS = 2
+# Ray's servers listen on every interface, so its tests run in a network namespace of their own that has only the
+# loopback interface: the outer run starts this module again inside one (`unshare --net`, as root).
+LOOPBACK_ONLY_ENV = "NICOL_TEST_LOOPBACK_ONLY"
+INSIDE_OWN_NETWORK = os.environ.get(LOOPBACK_ONLY_ENV) == "1"
+INNER_RUN_TIMEOUT_S = 240
 PROCESS_EXIT_TIMEOUT_S = 20.0
 
 
@@ -60,6 +68,8 @@ def local_ray(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
 
     Its session files go to pytest's temporary folder (a short path: Ray's sockets live there), not /tmp/ray.
     """
+    if not INSIDE_OWN_NETWORK:
+        pytest.skip("runs inside a loopback-only network, through test_the_ray_tests_pass_on_a_loopback_only_network")
     session_root = tmp_path_factory.mktemp("ray")
     ray.init(
         address="local",
@@ -134,3 +144,23 @@ def test_ray_without_the_extra_says_how_to_install_it(tmp_path: Path, monkeypatc
     monkeypatch.setitem(sys.modules, "ray", None)  # as if Ray were not installed
     with pytest.raises(DatasetError, match=r"nicol-app\[ray\]"):
         make_dataset(TINY, tmp_path, ray_address="auto")
+
+
+@pytest.mark.skipif(INSIDE_OWN_NETWORK, reason="this is the run inside the loopback-only network")
+def test_the_ray_tests_pass_on_a_loopback_only_network() -> None:
+    """The local Ray instance's tests, in a network namespace whose only interface is the loopback."""
+    unshare, ip = shutil.which("unshare"), shutil.which("ip")
+    if unshare is None or ip is None or os.geteuid() != 0:
+        pytest.skip("a network namespace needs root, util-linux's unshare and iproute2's ip")
+    inner = f'{ip} link set lo up && exec "$0" -m pytest -p no:cacheprovider "$1" -k "not loopback_only"'
+    completed = subprocess.run(
+        [unshare, "--net", "sh", "-c", inner, sys.executable, __file__],
+        env={**os.environ, LOOPBACK_ONLY_ENV: "1"},
+        capture_output=True,
+        text=True,
+        timeout=INNER_RUN_TIMEOUT_S,
+        check=False,
+    )
+    report = completed.stdout + completed.stderr
+    assert completed.returncode == 0, report[-3000:]
+    assert "4 passed" in report and "skipped" not in report, report[-3000:]
