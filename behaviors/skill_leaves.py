@@ -393,9 +393,13 @@ class LocateLeaf(ActionLeaf[LocateParams]):
                 refused=self.refusal(value),
             )  # fmt: skip
         else:
+            from nicol.skills.vision.locate import DescribeLocateAction  # imports torch: only once a locate ran
+
+            seen = action.candidates_seen if isinstance(action, DescribeLocateAction) else ()
+            candidates = [[round(float(x), 4), round(float(y), 4), round(float(c), 3)] for x, y, c in seen]
             self.context.events.record(
                 "perception", node=self.name, object=str(self.values.get("object")), found=False,
-                position_m=None, confidence=0.0, pipeline=str(chosen), candidates=[], reason=action.reason,
+                position_m=None, confidence=0.0, pipeline=str(chosen), candidates=candidates, reason=action.reason,
             )  # fmt: skip
 
     def refusal(self, value: Any) -> str | None:

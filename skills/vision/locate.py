@@ -318,6 +318,12 @@ class DescribeLocateAction(SkillAction[Location]):
             self._look += 1
             self._turn()
 
+    @property
+    def candidates_seen(self) -> tuple[tuple[float, float, float], ...]:
+        """Every fitting candidate the looks found so far, [x, y] [m] and confidence: what an answer or a failure
+        ("ambiguous") was decided from, for the study log."""
+        return tuple((c.x_m, c.y_m, c.confidence) for c in self._found)
+
     def _search(self, frame: UInt8Array, view: CameraView, looks: ObjectLooks) -> list[Candidate]:
         search = self._locator.search(frame, view, looks, self._request.others)
         self._blobs += search.blobs_judged

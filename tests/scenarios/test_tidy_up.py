@@ -1,0 +1,72 @@
+"""The tidy-up scenario, tick by tick on the simulator: three objects found by description, picked with the arm that
+reaches each, two put in their trays and one handed over; and an ambiguous pair that NICOL says it cannot tell apart."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from nicol.app.runner import ScenarioRun
+from nicol.behaviors.scenario import WorldConfig, load_scenario
+from nicol.hardware.sim.config import ObjectConfig
+
+TIDY_UP = Path(__file__).resolve().parents[2] / "scenarios" / "tidy_up.yaml"
+TRAY_TOLERANCE_M = 0.02
+
+
+def _said(run: ScenarioRun) -> list[str]:
+    return [str(cue.fields["text"]) for cue in run.cues("utterance")]
+
+
+def _grasps(run: ScenarioRun) -> dict[str, str]:
+    """Which arm picked up which object, from the motion cues."""
+    return {
+        str(cue.fields["object"]): str(cue.fields["arm"])
+        for cue in run.cues("motion")
+        if cue.fields.get("motion") == "grasp"
+    }
+
+
+def test_every_object_is_found_and_tidied_with_the_arm_that_reaches_it() -> None:
+    with ScenarioRun(TIDY_UP) as run:
+        summary = run.run()
+        states = run.robot.object_states()
+        trays = {name: run.blackboard.get(f"{name}_tray") for name in ("green", "yellow")}
+    assert summary.status == "success", summary.reason
+    assert summary.incidents == ()
+    assert _grasps(run) == {"green_cylinder": "left", "yellow_cylinder": "right", "grasp_object": "left"}
+    for colour, tray in trays.items():
+        state = states[f"{colour}_cylinder"]
+        assert state.upright and state.on_table
+        assert np.hypot(state.position_m[0] - tray[0], state.position_m[1] - tray[1]) < TRAY_TOLERANCE_M
+    assert not states["grasp_object"].on_table  # the person has it
+    assert _said(run)[-1] == "That was 3 of 3. Thank you!"
+    found = [event.fields for event in run.events.of_kind("perception")]
+    assert [fields["object"] for fields in found] == ["green_cylinder", "yellow_cylinder", "grasp_object"]
+    assert all(fields["found"] and fields["pipeline"] == "describe" for fields in found)
+
+
+def test_two_yellow_cylinders_are_ambiguous_and_nicol_says_so_and_goes_on() -> None:
+    declared = load_scenario(TIDY_UP).header.world
+    assert declared.objects is not None
+    twin = next(item for item in declared.objects if item.name == "yellow_cylinder")
+    second = ObjectConfig(**{**twin.model_dump(), "name": "another_yellow_cylinder", "position_xy_m": (0.45, -0.55)})
+    world = WorldConfig(objects=[*declared.objects, second], person=declared.person)
+    with ScenarioRun(TIDY_UP, world=world) as run:
+        summary = run.run()
+        states = run.robot.object_states()
+    assert summary.status == "success", summary.reason
+    assert "I cannot tell which yellow cylinder you mean." in _said(run)
+    assert _said(run)[-1] == "That was 2 of 3. Thank you!"
+    yellow = next(
+        event.fields for event in run.events.of_kind("perception") if event.fields["object"] == "yellow_cylinder"
+    )
+    assert not yellow["found"] and "ambiguous" in str(yellow["reason"])
+    assert "2 objects fit its description" in str(yellow["reason"])
+    assert len(yellow["candidates"]) == 2  # the log says what the failure was decided from
+    assert "yellow_cylinder" not in _grasps(run)  # neither was touched
+    for name, (x, y) in (("yellow_cylinder", twin.position_xy_m), ("another_yellow_cylinder", (0.45, -0.55))):
+        state = states[name]
+        assert state.upright and np.hypot(state.position_m[0] - x, state.position_m[1] - y) < 0.005
+    assert summary.incidents == ()
