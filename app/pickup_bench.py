@@ -1,0 +1,360 @@
+"""Pick-up bench: over random table scenes, pick each object up with `arm: auto`, check it, put it back, park.
+
+It measures motion only: the skills are given each object's true position (from the simulator), not a vision
+estimate. Per object: `MotionSkills.arm_for` chooses the arm, `GraspSkills.pick_up` grasps and lifts, the hand
+must hold it after the lift, the other objects must stand where they stood (moved < `DISTURB_M`, upright, on the
+table, no `knocked_over` / `off_table` event), then `GraspSkills.place` puts it back and the arm parks. A pick-up
+that fails before the arm moved is a refusal, counted by its reason; one that fails after is a failure.
+
+Scenes are deterministic for a seed: `np.random.default_rng(seed)` draws them, and each scene's skills get their
+own generator from the same seed. A position is kept only when one arm can reach an object standing there alone
+(`MotionSkills.check_reach`, on an empty table), and at least `MIN_GAP_M` from the objects already placed.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from rich.table import Table
+
+from nicol.hardware.interfaces import ObjectState, RobotEvent, holds
+from nicol.hardware.model.parts import SIDES, Side
+from nicol.hardware.sim.config import TABLE_TOP_Z_M, CameraConfig, CamerasConfig, ObjectConfig, SimConfig
+from nicol.hardware.sim.robot import SimRobot
+from nicol.skills.action import SkillAction, SkillStatus
+from nicol.skills.motion import GraspObject, MotionSkills
+from nicol.skills.toolbox import Skills
+
+TICK_S = 1.0 / 20.0  # the runner's default tick period
+MAX_TICKS = 2400  # 120 s of robot time for one skill: far longer than any reach, lift, place or park takes
+SETTLE_TICKS = 10  # robot time after a place, for the object to come to rest before the checks
+DISTURB_M = 0.005  # another object moved further than this was disturbed
+MIN_GAP_M = 0.06  # least gap between two objects' footprints in a scene: room for the fingers
+OBJECT_COUNT = (2, 5)  # objects per scene, both included
+# Where positions are drawn before the reach check keeps or rejects them: a box round both arms' reach.
+AREA_X_M = (0.25, 0.80)
+AREA_Y_M = (-0.65, 0.65)
+MAX_DRAWS_PER_OBJECT = 40
+# Graspable sizes around the paper's cylinder (radius 0.03 m, height 0.14 m).
+CYLINDER_RADIUS_M = (0.025, 0.035)
+BOX_EDGE_M = (0.045, 0.065)
+HEIGHT_M = (0.10, 0.18)
+PALETTE_RGB: dict[str, tuple[float, float, float]] = {
+    "red": (0.85, 0.1, 0.1),
+    "green": (0.1, 0.7, 0.2),
+    "blue": (0.1, 0.25, 0.85),
+    "yellow": (0.9, 0.8, 0.1),
+    "orange": (0.95, 0.5, 0.1),
+    "purple": (0.55, 0.2, 0.7),
+    "white": (0.9, 0.9, 0.9),
+}
+INCIDENTS = ("knocked_over", "off_table")
+_TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
+_CAMERAS = CamerasConfig(
+    left_eye=_TINY_CAMERA, right_eye=_TINY_CAMERA, table=_TINY_CAMERA, overview=_TINY_CAMERA, face=_TINY_CAMERA
+)  # fmt: skip  (no camera is read: small images keep connect cheap)
+
+
+@dataclass
+class ArmFigures:
+    """What one arm did: pick-ups tried, held after the lift, refused or failed (by reason), objects disturbed."""
+
+    tried: int = 0
+    succeeded: int = 0
+    refused: Counter[str] = field(default_factory=Counter)
+    failed: Counter[str] = field(default_factory=Counter)
+    disturbed: int = 0
+    target_knocked: int = 0
+    placed_back: int = 0
+    pick_up_wall_s: list[float] = field(default_factory=list)
+
+    @property
+    def success_percent(self) -> float:
+        return 100.0 * self.succeeded / self.tried if self.tried else 0.0
+
+
+@dataclass
+class PickupFigures:
+    """The bench's result: per arm, and the scenes it ran (object names, shapes and positions, for a rerun)."""
+
+    scenes: int
+    seed: int
+    objects: int
+    per_arm: dict[Side, ArmFigures]
+    disturbances: list[str]
+    scene_objects: list[list[ObjectConfig]]
+    wall_time_s: float
+    skipped: list[str] = field(default_factory=list)  # objects not tried: already off the table or fallen
+
+    @property
+    def total(self) -> ArmFigures:
+        """Both arms together."""
+        both = ArmFigures()
+        for figures in self.per_arm.values():
+            both.tried += figures.tried
+            both.succeeded += figures.succeeded
+            both.refused.update(figures.refused)
+            both.failed.update(figures.failed)
+            both.disturbed += figures.disturbed
+            both.target_knocked += figures.target_knocked
+            both.placed_back += figures.placed_back
+            both.pick_up_wall_s += figures.pick_up_wall_s
+        return both
+
+    def comparable(self) -> dict[str, Any]:
+        """Everything but the wall times: equal for equal seeds."""
+        return {
+            "objects": [[config.model_dump() for config in scene] for scene in self.scene_objects],
+            "per_arm": {
+                side: (
+                    f.tried,
+                    f.succeeded,
+                    dict(f.refused),
+                    dict(f.failed),
+                    f.disturbed,
+                    f.target_knocked,
+                    f.placed_back,
+                )
+                for side, f in self.per_arm.items()
+            },
+            "disturbances": list(self.disturbances),
+            "skipped": list(self.skipped),
+        }
+
+
+def _footprint_half_m(config: ObjectConfig) -> tuple[float, float]:
+    if config.shape == "cylinder":
+        assert config.radius_m is not None
+        return config.radius_m, config.radius_m
+    assert config.size_m is not None
+    return config.size_m[0] / 2.0, config.size_m[1] / 2.0
+
+
+def footprint_gap_m(first: ObjectConfig, second: ObjectConfig) -> float:
+    """Gap between two upright, unturned footprints [m] (boxes as their rectangles, cylinders as circles)."""
+    dx = abs(first.position_xy_m[0] - second.position_xy_m[0])
+    dy = abs(first.position_xy_m[1] - second.position_xy_m[1])
+    (ax, ay), (bx, by) = _footprint_half_m(first), _footprint_half_m(second)
+    if first.shape == "cylinder" and second.shape == "cylinder":
+        return float(np.hypot(dx, dy)) - ax - bx
+    # A circle's square box overestimates the reach of a cylinder's corners: the gap is never overstated.
+    gap_x, gap_y = dx - ax - bx, dy - ay - by
+    if gap_x > 0 and gap_y > 0:
+        return float(np.hypot(gap_x, gap_y))
+    return max(gap_x, gap_y)
+
+
+def grasp_item(config: ObjectConfig, xy_m: tuple[float, float] | None = None) -> GraspObject:
+    """The object as the skills take it; its half width is its half depth along the hands' approach (world y)."""
+    x, y = config.position_xy_m if xy_m is None else xy_m
+    if config.shape == "cylinder":
+        assert config.radius_m is not None and config.height_m is not None
+        return GraspObject(config.name, (x, y, TABLE_TOP_Z_M), config.height_m, config.radius_m)
+    assert config.size_m is not None
+    return GraspObject(config.name, (x, y, TABLE_TOP_Z_M), config.size_m[2], config.size_m[1] / 2.0)
+
+
+def _random_object(rng: np.random.Generator, name: str, colour: str, xy_m: tuple[float, float]) -> ObjectConfig:
+    rgb = PALETTE_RGB[colour]
+    height = float(rng.uniform(*HEIGHT_M))
+    if rng.random() < 0.5:
+        return ObjectConfig(name=name, shape="cylinder", position_xy_m=xy_m, radius_m=float(rng.uniform(
+            *CYLINDER_RADIUS_M)), height_m=height, mass_kg=0.12, top_colour_rgb=rgb, bottom_colour_rgb=rgb)  # fmt: skip
+    edges = (float(rng.uniform(*BOX_EDGE_M)), float(rng.uniform(*BOX_EDGE_M)), height)
+    return ObjectConfig(name=name, shape="box", position_xy_m=xy_m, size_m=edges, mass_kg=0.12, top_colour_rgb=rgb,
+                        bottom_colour_rgb=rgb)  # fmt: skip
+
+
+def _reachable(probe: MotionSkills, item: GraspObject) -> bool:
+    """Whether one arm can reach the object standing alone on the table (the skills' own check)."""
+    for side in SIDES:
+        check = probe.check_reach(side, item)
+        while check.poll() is SkillStatus.RUNNING:
+            time.sleep(0.001)  # an inline executor never gets here; a threaded one finishes on its own
+        if check.status is SkillStatus.SUCCEEDED:
+            return True
+    return False
+
+
+def random_scene(
+    rng: np.random.Generator, probe: MotionSkills, object_count: tuple[int, int] = OBJECT_COUNT
+) -> list[ObjectConfig]:
+    """Upright objects of distinct colours, each reachable by one arm and `MIN_GAP_M` from the others."""
+    count = int(rng.integers(object_count[0], object_count[1] + 1))
+    colours = [str(colour) for colour in rng.choice(list(PALETTE_RGB), size=count, replace=False)]
+    kept: list[ObjectConfig] = []
+    for colour in colours:
+        for _ in range(MAX_DRAWS_PER_OBJECT):
+            xy = (round(float(rng.uniform(*AREA_X_M)), 3), round(float(rng.uniform(*AREA_Y_M)), 3))
+            candidate = _random_object(rng, f"{colour}_object", colour, xy)
+            if any(footprint_gap_m(candidate, other) < MIN_GAP_M for other in kept):
+                continue
+            if _reachable(probe, grasp_item(candidate)):
+                kept.append(candidate)
+                break
+    return kept
+
+
+def _run(robot: SimRobot, action: SkillAction[Any]) -> SkillStatus:
+    """Poll, then advance the robot's clock one tick, as the runner does, until the action ends."""
+    for _ in range(MAX_TICKS):
+        status = action.poll()
+        if status is not SkillStatus.RUNNING:
+            return status
+        robot.clock.advance(TICK_S)
+    action.cancel(f"still running after {MAX_TICKS * TICK_S:.0f} s of robot time")
+    return SkillStatus.CANCELLED
+
+
+def reason_kind(reason: str) -> str:
+    """A reason without its skill prefixes, numbers and object names, so reasons of one kind count together."""
+    text = re.sub(r"^(?:[^:(]*\b(?:left|right) (?:hand|arm): )+", "", reason)
+    text = re.sub(r"\b\w+_object\b", "<object>", text)
+    return re.sub(r"-?\d+(?:\.\d+)?", "#", text).strip() or "no reason given"
+
+
+def _disturbed(
+    before: dict[str, ObjectState], after: dict[str, ObjectState], incidents: list[RobotEvent], target: str
+) -> list[str]:
+    """The other objects that moved more than `DISTURB_M`, fell, left the table or had an incident."""
+    hit = {event.subject for event in incidents if event.kind in INCIDENTS and event.subject != target}
+    for name, was in before.items():
+        if name == target:
+            continue
+        now = after[name]
+        moved = float(np.linalg.norm(np.subtract(now.position_m, was.position_m)))
+        if moved >= DISTURB_M or (was.upright and not now.upright) or (was.on_table and not now.on_table):
+            hit.add(name)
+    return sorted(hit)
+
+
+def _pick_and_put_back(robot: SimRobot, skills: Skills, config: ObjectConfig, events: list[RobotEvent],
+                       figures: dict[Side, ArmFigures], disturbances: list[str], skipped: list[str],
+                       label: str) -> None:  # fmt: skip
+    """One object: auto arm, pick up, check held and the others, place back, park; figures go to its arm."""
+    states = robot.object_states()
+    if not (states[config.name].upright and states[config.name].on_table):
+        skipped.append(f"{label}: {config.name} was no longer standing on the table")
+        return
+    here = states[config.name].position_m
+    item = grasp_item(config, (here[0], here[1]))
+    seen = len(events)
+    start = time.perf_counter()
+    side = skills.motion.arm_for(item)
+    arm = figures[side]
+    arm.tried += 1
+    joints_before = robot.arms[side].read_positions()
+    pick_up = skills.grasping.pick_up(side, item)
+    status = _run(robot, pick_up)
+    arm.pick_up_wall_s.append(time.perf_counter() - start)
+    held = holds(robot.hands[side].holding(), config.name) and robot.object_states()[config.name].held_by == side
+    if status is SkillStatus.SUCCEEDED and held:
+        arm.succeeded += 1
+    else:
+        why = pick_up.reason or ("the hand does not hold it after the lift" if status is SkillStatus.SUCCEEDED else "")
+        moved = not np.allclose(robot.arms[side].read_positions(), joints_before, atol=1e-3)
+        (arm.failed if moved else arm.refused)[reason_kind(why or status.value)] += 1
+    hit = _disturbed(states, robot.object_states(), events[seen:], config.name)
+    if held:
+        place = skills.grasping.place(side, item, item.base_m)
+        if _run(robot, place) is SkillStatus.SUCCEEDED:
+            for _ in range(SETTLE_TICKS):
+                robot.clock.advance(TICK_S)
+            placed = robot.object_states()[config.name]
+            arm.placed_back += int(placed.upright and placed.on_table and robot.hands[side].holding() is None)
+    if robot.hands[side].holding() is not None:
+        _run(robot, skills.grasping.release(side))
+    _run(robot, skills.motion.park(side))
+    hit = sorted(set(hit) | set(_disturbed(states, robot.object_states(), events[seen:], config.name)))
+    knocked = [event for event in events[seen:] if event.subject == config.name and event.kind in INCIDENTS]
+    arm.target_knocked += int(bool(knocked))
+    arm.disturbed += len(hit)
+    disturbances += [f"{label}: picking {config.name} with the {side} arm disturbed {name}" for name in hit]
+
+
+def pickup_bench(scenes: int, seed: int, *, object_count: tuple[int, int] = OBJECT_COUNT) -> PickupFigures:
+    """Run `scenes` random scenes from `seed` (`object_count` objects each, both included); every object of each
+    is picked up in turn, then put back."""
+    if scenes < 1 or not 1 <= object_count[0] <= object_count[1] <= len(PALETTE_RGB):
+        raise ValueError(f"scenes must be >= 1 and object_count within 1..{len(PALETTE_RGB)}, got {scenes}, "
+                         f"{object_count}")  # fmt: skip
+    started = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    figures: dict[Side, ArmFigures] = {side: ArmFigures() for side in SIDES}
+    disturbances: list[str] = []
+    skipped: list[str] = []
+    scene_objects: list[list[ObjectConfig]] = []
+    with SimRobot(SimConfig(objects=[], cameras=_CAMERAS)) as empty:
+        probe = MotionSkills(empty, np.random.default_rng(seed))
+        for _ in range(scenes):
+            scene_objects.append(random_scene(rng, probe, object_count))
+    for index, objects in enumerate(scene_objects):
+        with SimRobot(SimConfig(objects=objects, cameras=_CAMERAS)) as robot:
+            events: list[RobotEvent] = []
+            robot.subscribe(events.append)
+            skills = Skills(robot, np.random.default_rng([seed, index]))
+            for config in objects:
+                _pick_and_put_back(robot, skills, config, events, figures, disturbances, skipped, f"scene {index}")
+    return PickupFigures(scenes, seed, sum(len(scene) for scene in scene_objects), figures, disturbances,
+                         scene_objects, time.perf_counter() - started, skipped)  # fmt: skip
+
+
+CAPTION = (
+    "Motion only: the skills get each object's true position from the simulator (no vision). Per object: `arm: "
+    "auto`, pick up, held after the lift, other objects undisturbed (< {disturb_mm:.0f} mm, upright, on the table, no "
+    "incident), put back, park. Refused: failed before the arm moved. {scenes} scenes of {objects} objects, seed "
+    "{seed}; targets: success >= 99 %, 0 disturbed."
+)
+
+
+def _reasons(counter: Counter[str]) -> str:
+    return "; ".join(f"{count}x {reason}" for reason, count in counter.most_common()) or "-"
+
+
+def pickup_rows(figures: PickupFigures) -> list[list[str]]:
+    """One row per arm and one for both: the cells of the table, shared by the rich and Markdown renderings."""
+    rows = []
+    for label, arm in [*figures.per_arm.items(), ("both", figures.total)]:
+        wall = arm.pick_up_wall_s
+        rows.append([
+            label, str(arm.tried), f"{arm.succeeded} ({arm.success_percent:.1f} %)",
+            f"{sum(arm.refused.values())}: {_reasons(arm.refused)}",
+            f"{sum(arm.failed.values())}: {_reasons(arm.failed)}",
+            str(arm.target_knocked), str(arm.disturbed), str(arm.placed_back),
+            f"{np.mean(wall):.1f} / {np.max(wall):.1f}" if wall else "-",
+        ])  # fmt: skip
+    return rows
+
+
+HEADERS = ["arm", "tried", "held after lift", "refused (by reason)", "failed (by reason)", "target knocked",
+           "others disturbed", "put back", "wall s per pick-up (mean / max)"]  # fmt: skip
+
+
+def pickup_caption(figures: PickupFigures) -> str:
+    return CAPTION.format(disturb_mm=DISTURB_M * 1000, scenes=figures.scenes, objects=figures.objects,
+                          seed=figures.seed)  # fmt: skip
+
+
+def pickup_table(figures: PickupFigures) -> Table:
+    """The figures as a rich table, captioned with what they measure."""
+    table = Table(title="Pick-up bench", caption=pickup_caption(figures))
+    for header in HEADERS:
+        table.add_column(header)
+    for row in pickup_rows(figures):
+        table.add_row(*row)
+    return table
+
+
+def pickup_markdown(figures: PickupFigures) -> str:
+    """The figures as a Markdown table with its caption, and the disturbances and skipped objects listed."""
+    lines = [f"*{pickup_caption(figures)}*", "", "| " + " | ".join(HEADERS) + " |",
+             "|" + "---|" * len(HEADERS)]  # fmt: skip
+    lines += ["| " + " | ".join(cell.replace("|", "/") for cell in row) + " |" for row in pickup_rows(figures)]
+    lines += [f"- {line}" for line in figures.disturbances + figures.skipped]
+    lines.append(f"\nWall time {figures.wall_time_s:.0f} s.")
+    return "\n".join(lines) + "\n"

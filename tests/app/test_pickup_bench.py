@@ -1,0 +1,55 @@
+"""The pick-up bench: one tiny scene through the real skills, its figures' structure, and the same run twice."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nicol.app.pickup_bench import (
+    HEADERS,
+    MIN_GAP_M,
+    PickupFigures,
+    footprint_gap_m,
+    pickup_bench,
+    pickup_markdown,
+    pickup_table,
+    reason_kind,
+)
+from nicol.hardware.sim.config import ObjectConfig
+
+
+def _check_structure(figures: PickupFigures) -> None:
+    assert figures.scenes == 1 and figures.objects == 2 and set(figures.per_arm) == {"right", "left"}
+    (scene,) = figures.scene_objects
+    assert len({config.name for config in scene}) == 2
+    assert footprint_gap_m(scene[0], scene[1]) >= MIN_GAP_M
+    total = figures.total
+    assert total.tried + len(figures.skipped) == 2
+    assert total.succeeded + sum(total.refused.values()) + sum(total.failed.values()) == total.tried
+    assert len(total.pick_up_wall_s) == total.tried and all(wall > 0 for wall in total.pick_up_wall_s)
+    assert total.disturbed == len(figures.disturbances)
+    assert total.placed_back <= total.succeeded
+
+
+def test_a_tiny_run_has_the_figures_and_is_the_same_for_the_same_seed() -> None:
+    first = pickup_bench(1, seed=3, object_count=(2, 2))
+    _check_structure(first)
+    second = pickup_bench(1, seed=3, object_count=(2, 2))
+    assert first.comparable() == second.comparable()
+    markdown = pickup_markdown(first)
+    assert "true position" in markdown and all(header in markdown for header in HEADERS)
+    assert markdown.count("\n| right |") == 1 and "| both |" in markdown
+    assert pickup_table(first).row_count == 3
+
+
+def test_gaps_follow_the_footprints() -> None:
+    cup = ObjectConfig(name="cup", shape="cylinder", position_xy_m=(0.5, 0.0), radius_m=0.03, height_m=0.14)
+    near = ObjectConfig(name="near", shape="cylinder", position_xy_m=(0.5, 0.1), radius_m=0.02, height_m=0.14)
+    box = ObjectConfig(name="box", shape="box", position_xy_m=(0.6, 0.0), size_m=(0.04, 0.06, 0.1))
+    assert np.isclose(footprint_gap_m(cup, near), 0.05)
+    assert np.isclose(footprint_gap_m(cup, box), 0.05)
+
+
+def test_reasons_of_one_kind_count_together() -> None:
+    first = "pick up red_object with the right hand: reach red_object with the right hand: no IK (closest 68.1 mm)"
+    second = "pick up blue_object with the left hand: reach blue_object with the left hand: no IK (closest 7 mm)"
+    assert reason_kind(first) == reason_kind(second) == "no IK (closest # mm)"
