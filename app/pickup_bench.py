@@ -71,6 +71,7 @@ class ArmFigures:
     disturbed: int = 0
     target_knocked: int = 0
     placed_back: int = 0
+    place_failed: Counter[str] = field(default_factory=Counter)
     pick_up_wall_s: list[float] = field(default_factory=list)
 
     @property
@@ -103,6 +104,7 @@ class PickupFigures:
             both.disturbed += figures.disturbed
             both.target_knocked += figures.target_knocked
             both.placed_back += figures.placed_back
+            both.place_failed.update(figures.place_failed)
             both.pick_up_wall_s += figures.pick_up_wall_s
         return both
 
@@ -171,14 +173,11 @@ def _random_object(rng: np.random.Generator, name: str, colour: str, xy_m: tuple
 
 
 def _reachable(probe: MotionSkills, item: GraspObject) -> bool:
-    """Whether one arm can reach the object standing alone on the table (the skills' own check)."""
-    for side in SIDES:
-        check = probe.check_reach(side, item)
-        while check.poll() is SkillStatus.RUNNING:
-            time.sleep(0.001)  # an inline executor never gets here; a threaded one finishes on its own
-        if check.status is SkillStatus.SUCCEEDED:
-            return True
-    return False
+    """Whether one arm can reach the object standing alone on the table (the skills' own check).
+
+    `probe` plans inline (its default executor), so the check has ended when `check_reach` returns.
+    """
+    return any(probe.check_reach(side, item).poll() is SkillStatus.SUCCEEDED for side in SIDES)
 
 
 def random_scene(
@@ -266,8 +265,13 @@ def _pick_and_put_back(robot: SimRobot, skills: Skills, config: ObjectConfig, ev
             for _ in range(SETTLE_TICKS):
                 robot.clock.advance(TICK_S)
             placed = robot.object_states()[config.name]
-            arm.placed_back += int(placed.upright and placed.on_table and robot.hands[side].holding() is None)
-    if robot.hands[side].holding() is not None:
+            standing = placed.upright and placed.on_table and robot.hands[side].holding() is None
+            arm.placed_back += int(standing)
+            if not standing:
+                arm.place_failed["placed, but not left standing on the table"] += 1
+        else:
+            arm.place_failed[reason_kind(place.reason or place.status.value)] += 1
+    if robot.hands[side].holding() is not None:  # a place that failed: let go where the hand is (counted above)
         _run(robot, skills.grasping.release(side))
     _run(robot, skills.motion.park(side))
     hit = sorted(set(hit) | set(_disturbed(states, robot.object_states(), events[seen:], config.name)))
@@ -307,8 +311,9 @@ def pickup_bench(scenes: int, seed: int, *, object_count: tuple[int, int] = OBJE
 CAPTION = (
     "Motion only: the skills get each object's true position from the simulator (no vision). Per object: `arm: "
     "auto`, pick up, held after the lift, other objects undisturbed (< {disturb_mm:.0f} mm, upright, on the table, no "
-    "incident), put back, park. Refused: failed before the arm moved. {scenes} scenes of {objects} objects, seed "
-    "{seed}; targets: success >= 99 %, 0 disturbed."
+    "incident), put back, park. Refused: failed before the arm moved; target incident: the object itself was "
+    "knocked over or left the table. Wall time per pick-up: choosing the arm, planning, grasp and lift. "
+    "{scenes} scenes of {objects} objects, seed {seed}; targets: success >= 99 %, 0 disturbed."
 )
 
 
@@ -325,13 +330,14 @@ def pickup_rows(figures: PickupFigures) -> list[list[str]]:
             label, str(arm.tried), f"{arm.succeeded} ({arm.success_percent:.1f} %)",
             f"{sum(arm.refused.values())}: {_reasons(arm.refused)}",
             f"{sum(arm.failed.values())}: {_reasons(arm.failed)}",
-            str(arm.target_knocked), str(arm.disturbed), str(arm.placed_back),
+            str(arm.target_knocked), str(arm.disturbed),
+            f"{arm.placed_back}" + (f" (not: {_reasons(arm.place_failed)})" if arm.place_failed else ""),
             f"{np.mean(wall):.1f} / {np.max(wall):.1f}" if wall else "-",
         ])  # fmt: skip
     return rows
 
 
-HEADERS = ["arm", "tried", "held after lift", "refused (by reason)", "failed (by reason)", "target knocked",
+HEADERS = ["arm", "tried", "held after lift", "refused (by reason)", "failed (by reason)", "target incident",
            "others disturbed", "put back", "wall s per pick-up (mean / max)"]  # fmt: skip
 
 
