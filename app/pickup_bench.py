@@ -91,6 +91,7 @@ class PickupFigures:
     scene_objects: list[list[ObjectConfig]]
     wall_time_s: float
     skipped: list[str] = field(default_factory=list)  # objects not tried: already off the table or fallen
+    min_gap_m: float = MIN_GAP_M
 
     @property
     def total(self) -> ArmFigures:
@@ -181,9 +182,12 @@ def _reachable(probe: MotionSkills, item: GraspObject) -> bool:
 
 
 def random_scene(
-    rng: np.random.Generator, probe: MotionSkills, object_count: tuple[int, int] = OBJECT_COUNT
+    rng: np.random.Generator,
+    probe: MotionSkills,
+    object_count: tuple[int, int] = OBJECT_COUNT,
+    min_gap_m: float = MIN_GAP_M,
 ) -> list[ObjectConfig]:
-    """Upright objects of distinct colours, each reachable by one arm and `MIN_GAP_M` from the others."""
+    """Upright objects of distinct colours, each reachable by one arm and `min_gap_m` from the others."""
     count = int(rng.integers(object_count[0], object_count[1] + 1))
     colours = [str(colour) for colour in rng.choice(list(PALETTE_RGB), size=count, replace=False)]
     kept: list[ObjectConfig] = []
@@ -191,7 +195,7 @@ def random_scene(
         for _ in range(MAX_DRAWS_PER_OBJECT):
             xy = (round(float(rng.uniform(*AREA_X_M)), 3), round(float(rng.uniform(*AREA_Y_M)), 3))
             candidate = _random_object(rng, f"{colour}_object", colour, xy)
-            if any(footprint_gap_m(candidate, other) < MIN_GAP_M for other in kept):
+            if any(footprint_gap_m(candidate, other) < min_gap_m for other in kept):
                 continue
             if _reachable(probe, grasp_item(candidate)):
                 kept.append(candidate)
@@ -211,8 +215,15 @@ def _run(robot: SimRobot, action: SkillAction[Any]) -> SkillStatus:
 
 
 def reason_kind(reason: str) -> str:
-    """A reason without its skill prefixes, numbers and object names, so reasons of one kind count together."""
-    text = re.sub(r"^(?:[^:(]*\b(?:left|right) (?:hand|arm): )+", "", reason)
+    """The failing step and its message, without numbers and object names, so reasons of one kind count together.
+
+    "pick up X with the right hand: lift the right hand: <message>" becomes "lift: <message>".
+    """
+    steps = re.match(r"^(?:([^:(]*?)(?: with)? the (?:left|right) (?:hand|arm): )+", reason)
+    text = reason
+    if steps is not None:
+        text = f"{steps.group(1).split(' ')[0]}: {reason[steps.end() :]}"
+    text = re.sub(r"^(?:\w+: )?hold \w+: ", "hold: ", text)  # the check after closing the hand
     text = re.sub(r"\b\w+_object\b", "<object>", text)
     return re.sub(r"-?\d+(?:\.\d+)?", "#", text).strip() or "no reason given"
 
@@ -281,12 +292,14 @@ def _pick_and_put_back(robot: SimRobot, skills: Skills, config: ObjectConfig, ev
     disturbances += [f"{label}: picking {config.name} with the {side} arm disturbed {name}" for name in hit]
 
 
-def pickup_bench(scenes: int, seed: int, *, object_count: tuple[int, int] = OBJECT_COUNT) -> PickupFigures:
-    """Run `scenes` random scenes from `seed` (`object_count` objects each, both included); every object of each
-    is picked up in turn, then put back."""
-    if scenes < 1 or not 1 <= object_count[0] <= object_count[1] <= len(PALETTE_RGB):
-        raise ValueError(f"scenes must be >= 1 and object_count within 1..{len(PALETTE_RGB)}, got {scenes}, "
-                         f"{object_count}")  # fmt: skip
+def pickup_bench(
+    scenes: int, seed: int, *, object_count: tuple[int, int] = OBJECT_COUNT, min_gap_m: float = MIN_GAP_M
+) -> PickupFigures:
+    """Run `scenes` random scenes from `seed` (`object_count` objects each, both included, at least `min_gap_m`
+    apart); every object of each is picked up in turn, then put back."""
+    if scenes < 1 or not 1 <= object_count[0] <= object_count[1] <= len(PALETTE_RGB) or min_gap_m < 0:
+        raise ValueError(f"scenes must be >= 1, object_count within 1..{len(PALETTE_RGB)} and min_gap_m >= 0, got "
+                         f"{scenes}, {object_count}, {min_gap_m}")  # fmt: skip
     started = time.perf_counter()
     rng = np.random.default_rng(seed)
     figures: dict[Side, ArmFigures] = {side: ArmFigures() for side in SIDES}
@@ -296,7 +309,7 @@ def pickup_bench(scenes: int, seed: int, *, object_count: tuple[int, int] = OBJE
     with SimRobot(SimConfig(objects=[], cameras=_CAMERAS)) as empty:
         probe = MotionSkills(empty, np.random.default_rng(seed))
         for _ in range(scenes):
-            scene_objects.append(random_scene(rng, probe, object_count))
+            scene_objects.append(random_scene(rng, probe, object_count, min_gap_m))
     for index, objects in enumerate(scene_objects):
         with SimRobot(SimConfig(objects=objects, cameras=_CAMERAS)) as robot:
             events: list[RobotEvent] = []
@@ -305,7 +318,7 @@ def pickup_bench(scenes: int, seed: int, *, object_count: tuple[int, int] = OBJE
             for config in objects:
                 _pick_and_put_back(robot, skills, config, events, figures, disturbances, skipped, f"scene {index}")
     return PickupFigures(scenes, seed, sum(len(scene) for scene in scene_objects), figures, disturbances,
-                         scene_objects, time.perf_counter() - started, skipped)  # fmt: skip
+                         scene_objects, time.perf_counter() - started, skipped, min_gap_m)  # fmt: skip
 
 
 CAPTION = (
@@ -313,7 +326,8 @@ CAPTION = (
     "auto`, pick up, held after the lift, other objects undisturbed (< {disturb_mm:.0f} mm, upright, on the table, no "
     "incident), put back, park. Refused: failed before the arm moved; target incident: the object itself was "
     "knocked over or left the table. Wall time per pick-up: choosing the arm, planning, grasp and lift. "
-    "{scenes} scenes of {objects} objects, seed {seed}; targets: success >= 99 %, 0 disturbed."
+    "{scenes} scenes of {objects} objects ({gap_mm:.0f} mm apart at least), seed {seed}; targets: success >= 99 %, "
+    "0 disturbed."
 )
 
 
@@ -343,7 +357,7 @@ HEADERS = ["arm", "tried", "held after lift", "refused (by reason)", "failed (by
 
 def pickup_caption(figures: PickupFigures) -> str:
     return CAPTION.format(disturb_mm=DISTURB_M * 1000, scenes=figures.scenes, objects=figures.objects,
-                          seed=figures.seed)  # fmt: skip
+                          seed=figures.seed, gap_mm=figures.min_gap_m * 1000)  # fmt: skip
 
 
 def pickup_table(figures: PickupFigures) -> Table:

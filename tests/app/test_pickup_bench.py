@@ -52,4 +52,8 @@ def test_gaps_follow_the_footprints() -> None:
 def test_reasons_of_one_kind_count_together() -> None:
     first = "pick up red_object with the right hand: reach red_object with the right hand: no IK (closest 68.1 mm)"
     second = "pick up blue_object with the left hand: reach blue_object with the left hand: no IK (closest 7 mm)"
-    assert reason_kind(first) == reason_kind(second) == "no IK (closest # mm)"
+    assert reason_kind(first) == reason_kind(second) == "reach: no IK (closest # mm)"
+    lift = "pick up red_object with the right hand: lift the right hand: the right arm's r_forearm would collide"
+    assert reason_kind(lift) == "lift: the right arm's r_forearm would collide"
+    held = "pick up red_object with the right hand: grasp red_object with the right hand: hold red_object: the "
+    assert reason_kind(held + "right hand closed on nothing") == "hold: the right hand closed on nothing"
