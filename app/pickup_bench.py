@@ -4,7 +4,8 @@ It measures motion only: the skills are given each object's true position (from 
 estimate. Per object: `MotionSkills.arm_for` chooses the arm, `GraspSkills.pick_up` grasps and lifts, the hand
 must hold it after the lift, the other objects must stand where they stood (moved < `DISTURB_M`, upright, on the
 table, no `knocked_over` / `off_table` event), then `GraspSkills.place` puts it back and the arm parks. A pick-up
-that fails before the arm moved is a refusal, counted by its reason; one that fails after is a failure.
+whose failing step is a plan the motion skills would not start (too near an object, no IK solution) is a refusal,
+counted by its reason; one that failed in the world (the hand closed on nothing, a motion stopped short) a failure.
 
 Scenes are deterministic for a seed: `np.random.default_rng(seed)` draws them, and each scene's skills get their
 own generator from the same seed. A position is kept only when one arm can reach an object standing there alone
@@ -54,6 +55,9 @@ PALETTE_RGB: dict[str, tuple[float, float, float]] = {
     "white": (0.9, 0.9, 0.9),
 }
 INCIDENTS = ("knocked_over", "off_table")
+# What a failure that happened in the world says (the rest are plans the motion skills would not start): the hand
+# closed on nothing, a motion stopped short of its goal (blocked), nothing held after the lift.
+PHYSICAL_FAILURES = ("hold: ", "short of its target", "does not hold it")
 _TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
 _CAMERAS = CamerasConfig(
     left_eye=_TINY_CAMERA, right_eye=_TINY_CAMERA, table=_TINY_CAMERA, overview=_TINY_CAMERA, face=_TINY_CAMERA
@@ -228,6 +232,11 @@ def reason_kind(reason: str) -> str:
     return re.sub(r"-?\d+(?:\.\d+)?", "#", text).strip() or "no reason given"
 
 
+def is_refusal(status: SkillStatus, kind: str) -> bool:
+    """A failed pick-up whose reason (from `reason_kind`) is a plan the motion skills would not start."""
+    return status is SkillStatus.FAILED and not any(sign in kind for sign in PHYSICAL_FAILURES)
+
+
 def _disturbed(
     before: dict[str, ObjectState], after: dict[str, ObjectState], incidents: list[RobotEvent], target: str
 ) -> list[str]:
@@ -258,7 +267,6 @@ def _pick_and_put_back(robot: SimRobot, skills: Skills, config: ObjectConfig, ev
     side = skills.motion.arm_for(item)
     arm = figures[side]
     arm.tried += 1
-    joints_before = robot.arms[side].read_positions()
     pick_up = skills.grasping.pick_up(side, item)
     status = _run(robot, pick_up)
     arm.pick_up_wall_s.append(time.perf_counter() - start)
@@ -267,8 +275,8 @@ def _pick_and_put_back(robot: SimRobot, skills: Skills, config: ObjectConfig, ev
         arm.succeeded += 1
     else:
         why = pick_up.reason or ("the hand does not hold it after the lift" if status is SkillStatus.SUCCEEDED else "")
-        moved = not np.allclose(robot.arms[side].read_positions(), joints_before, atol=1e-3)
-        (arm.failed if moved else arm.refused)[reason_kind(why or status.value)] += 1
+        kind = reason_kind(why or status.value)
+        (arm.refused if is_refusal(status, kind) else arm.failed)[kind] += 1
     hit = _disturbed(states, robot.object_states(), events[seen:], config.name)
     if held:
         place = skills.grasping.place(side, item, item.base_m)
@@ -324,8 +332,9 @@ def pickup_bench(
 CAPTION = (
     "Motion only: the skills get each object's true position from the simulator (no vision). Per object: `arm: "
     "auto`, pick up, held after the lift, other objects undisturbed (< {disturb_mm:.0f} mm, upright, on the table, no "
-    "incident), put back, park. Refused: failed before the arm moved; target incident: the object itself was "
-    "knocked over or left the table. Wall time per pick-up: choosing the arm, planning, grasp and lift. "
+    "incident), put back, park. Refused: a planned step (reach, lift) the motion skills would not start, with "
+    "their reason; failed: the hand closed on nothing or a motion stopped short; target incident: the object "
+    "itself was knocked over or left the table. Wall time per pick-up: choosing the arm, planning, grasp and lift. "
     "{scenes} scenes of {objects} objects ({gap_mm:.0f} mm apart at least), seed {seed}; targets: success >= 99 %, "
     "0 disturbed."
 )

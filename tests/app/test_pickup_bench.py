@@ -9,12 +9,14 @@ from nicol.app.pickup_bench import (
     MIN_GAP_M,
     PickupFigures,
     footprint_gap_m,
+    is_refusal,
     pickup_bench,
     pickup_markdown,
     pickup_table,
     reason_kind,
 )
 from nicol.hardware.sim.config import ObjectConfig
+from nicol.skills.action import SkillStatus
 
 
 def _check_structure(figures: PickupFigures) -> None:
@@ -57,3 +59,10 @@ def test_reasons_of_one_kind_count_together() -> None:
     assert reason_kind(lift) == "lift: the right arm's r_forearm would collide"
     held = "pick up red_object with the right hand: grasp red_object with the right hand: hold red_object: the "
     assert reason_kind(held + "right hand closed on nothing") == "hold: the right hand closed on nothing"
+
+
+def test_plans_not_started_are_refusals_and_what_happened_in_the_world_is_a_failure() -> None:
+    assert is_refusal(SkillStatus.FAILED, "reach: the right arm's r_forearm would come within # mm of <object>")
+    assert not is_refusal(SkillStatus.FAILED, "hold: the right hand closed on nothing, not '<object>'")
+    assert not is_refusal(SkillStatus.FAILED, "lift: r_joint# stopped # rad short of its target (blocked?)")
+    assert not is_refusal(SkillStatus.CANCELLED, "still running after # s of robot time")
