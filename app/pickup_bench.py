@@ -8,8 +8,10 @@ whose failing step is a plan the motion skills would not start (too near an obje
 counted by its reason; one that failed in the world (the hand closed on nothing, a motion stopped short) a failure.
 
 Scenes are deterministic for a seed: `np.random.default_rng(seed)` draws them, and each scene's skills get their
-own generator from the same seed. A position is kept only when one arm can reach an object standing there alone
-(`MotionSkills.check_reach`, on an empty table), and at least `MIN_GAP_M` from the objects already placed.
+own generator from the same seed; but for the IK solver's wall-clock budget (`ik_budget_s`): a solve that runs out
+of it on a loaded machine can end differently, so long runs may differ in a few pick-ups. A position is kept only
+when one arm can reach an object standing there alone (`MotionSkills.check_reach`, on an empty table), and at
+least `MIN_GAP_M` from the objects already placed.
 """
 
 from __future__ import annotations
