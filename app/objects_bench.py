@@ -186,20 +186,33 @@ def vision_table(figures: ObjectsFigures, scenes: int, seed: int) -> Table:
     return table
 
 
-# Each table of the bench: a function of the figures. Pick-up success goes here as a second table.
+# Each table of locating: a function of the figures. Pick-up success is a bench of its own (app/pickup_bench.py).
 TABLES: list[Callable[[ObjectsFigures, int, int], Table]] = [vision_table]
 
 
 def bench_objects(
     scenes: Annotated[int, typer.Option("--scenes", help="random scenes of 2-5 objects")] = 100,
     seed: Annotated[int, typer.Option("--seed", help="seed of the scenes (the tuning used seeds below 100)")] = 2026,
+    pickup_scenes: Annotated[
+        int, typer.Option("--pickup-scenes", help="random scenes for the pick-up table (0: locate only)")
+    ] = 50,
 ) -> None:
-    """Locate by description over random scenes: position error, wrong answers, found rate, time per locate."""
+    """Locate by description over random scenes (position error, wrong answers, found rate, time per locate), then
+    pick every object of other random scenes up with the arm that reaches it (success, refusals, others disturbed)."""
     if scenes < 1:
         raise ConfigError(f"must be at least 1, got {scenes}", field="--scenes")
+    if pickup_scenes < 0:
+        raise ConfigError(f"must be 0 or more, got {pickup_scenes}", field="--pickup-scenes")
     figures = run_bench(scenes, seed)
     for make in TABLES:
         _console.print(make(figures, scenes, seed))
     missed = [t.reason for t in figures.trials if t.error_m is None]
     for reason in missed[:10]:
         _console.print(f"not found: {reason}")
+    if pickup_scenes:
+        from nicol.app.pickup_bench import pickup_bench, pickup_table
+
+        pickups = pickup_bench(pickup_scenes, seed)
+        _console.print(pickup_table(pickups))
+        for disturbance in pickups.disturbances:
+            _console.print(f"disturbed: {disturbance}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from nicol.app.objects_bench import TABLES, draw_scene, run_bench
 
@@ -22,3 +23,13 @@ def test_one_scene_is_measured_and_tabled() -> None:
     assert all(not trial.wrong for trial in figures.trials)
     assert all(error < 0.01 for error in figures.errors_m)
     assert [make(figures, 1, 11).row_count for make in TABLES] == [8]
+
+
+def test_the_command_prints_both_tables_and_refuses_a_negative_count(capsys: pytest.CaptureFixture[str]) -> None:
+    from nicol.app.cli import main
+
+    assert main(["bench", "objects", "--scenes", "1", "--seed", "3", "--pickup-scenes", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "Pick-up bench" in out and "median" in out
+    assert main(["bench", "objects", "--scenes", "1", "--pickup-scenes", "-1"]) == 2
+    assert "--pickup-scenes: must be 0 or more" in capsys.readouterr().err
