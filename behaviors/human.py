@@ -14,7 +14,7 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 from pydantic import Field
 
-from nicol.behaviors.leaf import ContextNode
+from nicol.behaviors.leaf import ParamsNode
 from nicol.behaviors.registry import (
     ArmOrKey,
     NodeParams,
@@ -48,25 +48,8 @@ class PersonSeenParams(NodeParams):
     pass
 
 
-class HumanNode(ContextNode):
+class HumanNode(ParamsNode):
     """A condition or wait on the person: its parameters are read when it starts; `check` answers each tick."""
-
-    def __init__(self, label: str, params: NodeParams) -> None:
-        super().__init__(label)
-        self.params = params
-
-    def initialise(self) -> None:
-        self.resolve_parameters()
-
-    def update(self) -> Status:
-        if self.refused is not None:
-            self.feedback_message = self.refused
-            return Status.FAILURE
-        status, self.feedback_message = self.check(self.values)
-        return status
-
-    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
-        raise NotImplementedError
 
 
 class WaitForTake(HumanNode):

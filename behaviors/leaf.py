@@ -68,6 +68,29 @@ class ContextNode(py_trees.behaviour.Behaviour):
         return self._context
 
 
+class ParamsNode(ContextNode):
+    """A node that reads its parameters when it starts and answers each tick from them (`check`); a parameter it
+    cannot read (a `$key` holding the wrong value) fails it with that one-line reason instead."""
+
+    def __init__(self, label: str, params: NodeParams) -> None:
+        super().__init__(label)
+        self.params = params
+
+    def initialise(self) -> None:
+        self.resolve_parameters()
+
+    def update(self) -> Status:
+        if self.refused is not None:
+            self.feedback_message = self.refused
+            return Status.FAILURE
+        status, self.feedback_message = self.check(self.values)
+        return status
+
+    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
+        """The status and its reason, from the resolved parameters."""
+        raise NotImplementedError
+
+
 class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
     """Runs one skill call per activation. Subclasses say how to start it and what its result writes."""
 

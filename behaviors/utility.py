@@ -12,7 +12,7 @@ from py_trees.common import Status
 from pydantic import Field, StrictFloat
 
 from nicol.behaviors.context import format_value
-from nicol.behaviors.leaf import ContextNode
+from nicol.behaviors.leaf import ContextNode, ParamsNode
 from nicol.behaviors.registry import (
     KEY_PATTERN,
     NodeParams,
@@ -97,26 +97,17 @@ class Wait(ContextNode):
         return Status.SUCCESS if left <= 1e-9 else Status.RUNNING
 
 
-class Instant(ContextNode):
+class Instant(ParamsNode):
     """A node that finishes on its first tick with what `act` answers, given its resolved parameters."""
 
     def __init__(
         self, label: str, params: NodeParams, act: Callable[[ContextNode, dict[str, Any]], tuple[Status, str]]
     ) -> None:
-        super().__init__(label)
-        self.params = params
+        super().__init__(label, params)
         self._act = act
 
-    def initialise(self) -> None:
-        self.resolve_parameters()
-
-    def update(self) -> Status:
-        if self.refused is not None:
-            self.feedback_message = self.refused
-            return Status.FAILURE
-        status, message = self._act(self, self.values)
-        self.feedback_message = message
-        return status
+    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
+        return self._act(self, values)
 
 
 def _set(label: str, params: SetParams, children: Sequence[Behaviour]) -> Behaviour:

@@ -7,11 +7,12 @@ They read `Robot.object_states()`, which a backend that tracks objects (the simu
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
-from nicol.behaviors.leaf import ContextNode
+from nicol.behaviors.leaf import ParamsNode
 from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec, ObjectNameOrKey, world_object_field
 from nicol.hardware.interfaces import ObjectState
 
@@ -22,28 +23,17 @@ class OnTableParams(NodeParams):
     object: ObjectNameOrKey = world_object_field(..., "a declared object (world.objects), or `$key`")
 
 
-class OnTable(ContextNode):
+class OnTable(ParamsNode):
     """Succeeds while the object stands upright on the table top; fails with why not (a condition).
 
     Why not, in the feedback: held by a hand, off the table, tipped over, or not an object this backend knows.
     A condition answers on its first tick, so it fits a `guard`, an `if` or a `check` after a placing move.
     """
 
-    def __init__(self, label: str, params: OnTableParams) -> None:
-        super().__init__(label)
-        self.params = params
-
-    def initialise(self) -> None:
-        self.resolve_parameters()
-
-    def update(self) -> Status:
-        if self.refused is not None:
-            self.feedback_message = self.refused
-            return Status.FAILURE
-        name = str(self.values["object"])
-        state = self.context.robot.object_states().get(name)
-        standing, self.feedback_message = judge_on_table(name, state)
-        return Status.SUCCESS if standing else Status.FAILURE
+    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
+        name = str(values["object"])
+        standing, reason = judge_on_table(name, self.context.robot.object_states().get(name))
+        return (Status.SUCCESS if standing else Status.FAILURE), reason
 
 
 def judge_on_table(name: str, state: ObjectState | None) -> tuple[bool, str]:
