@@ -30,6 +30,6 @@ def test_the_command_prints_both_tables_and_refuses_a_negative_count(capsys: pyt
 
     assert main(["bench", "objects", "--scenes", "1", "--seed", "3", "--pickup-scenes", "1"]) == 0
     out = capsys.readouterr().out
-    assert "Pick-up bench" in out and "median" in out
+    assert "Motion only" in out and "| both |" in out and "median" in out
     assert main(["bench", "objects", "--scenes", "1", "--pickup-scenes", "-1"]) == 2
     assert "--pickup-scenes: must be 0 or more" in capsys.readouterr().err
