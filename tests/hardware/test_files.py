@@ -74,17 +74,16 @@ def test_a_socket_is_refused(tmp_path: Path) -> None:
         server.close()
 
 
-def test_a_file_that_cannot_be_opened_says_why(tmp_path: Path) -> None:
+def test_a_file_that_cannot_be_opened_says_why(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     path = tmp_path / "locked.txt"
     path.write_text("x")
-    path.chmod(0)
-    try:
-        if os.access(path, os.R_OK):
-            pytest.skip("running as a user who reads every file")
-        with pytest.raises(FileRefusedError, match="cannot be read: Permission denied"):
-            read_bounded_bytes(path, 1024)
-    finally:
-        path.chmod(0o600)
+
+    def refused(*args: object) -> int:  # what open(2) answers for a file without read permission (root reads all)
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(os, "open", refused)
+    with pytest.raises(FileRefusedError, match="cannot be read: Permission denied"):
+        read_bounded_bytes(path, 1024)
 
 
 def test_a_symbolic_link_to_a_regular_file_is_read(tmp_path: Path) -> None:

@@ -26,6 +26,12 @@ RAY_CPUS = 2
 LOOPBACK_ONLY_ENV = "NICOL_TEST_LOOPBACK_ONLY"
 INSIDE_OWN_NETWORK = os.environ.get(LOOPBACK_ONLY_ENV) == "1"
 INNER_RUN_TIMEOUT_S = 240
+UNSHARE, IP = shutil.which("unshare"), shutil.which("ip")
+CAN_MAKE_OWN_NETWORK = UNSHARE is not None and IP is not None and os.geteuid() == 0
+inside_own_network = pytest.mark.skipif(
+    not INSIDE_OWN_NETWORK,
+    reason="runs inside a loopback-only network, through test_the_ray_tests_pass_on_a_loopback_only_network",
+)
 PROCESS_EXIT_TIMEOUT_S = 20.0
 
 
@@ -68,8 +74,6 @@ def local_ray(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
 
     Its session files go to pytest's temporary folder (a short path: Ray's sockets live there), not /tmp/ray.
     """
-    if not INSIDE_OWN_NETWORK:
-        pytest.skip("runs inside a loopback-only network, through test_the_ray_tests_pass_on_a_loopback_only_network")
     session_root = tmp_path_factory.mktemp("ray")
     ray.init(
         address="local",
@@ -97,6 +101,7 @@ def _shards(folder: Path) -> dict[str, dict[str, np.ndarray]]:
     return shards
 
 
+@inside_own_network
 def test_ray_tasks_make_the_same_dataset_as_worker_processes(tmp_path: Path, local_ray: None) -> None:
     report = make_dataset(TINY, tmp_path / "ray", ray_address="unused: the process is already connected")
     make_dataset(TINY, tmp_path / "pool", workers=2)
@@ -115,6 +120,7 @@ def test_ray_tasks_make_the_same_dataset_as_worker_processes(tmp_path: Path, loc
     assert ray.is_initialized()  # a connection the caller made is the caller's to close
 
 
+@inside_own_network
 def test_a_failing_task_raises_the_workers_own_exception_as_the_process_pool_does(
     tmp_path: Path, local_ray: None
 ) -> None:
@@ -147,14 +153,13 @@ def test_ray_without_the_extra_says_how_to_install_it(tmp_path: Path, monkeypatc
 
 
 @pytest.mark.skipif(INSIDE_OWN_NETWORK, reason="this is the run inside the loopback-only network")
+@pytest.mark.skipif(not CAN_MAKE_OWN_NETWORK, reason="a network namespace needs root, util-linux's unshare and ip")
 def test_the_ray_tests_pass_on_a_loopback_only_network() -> None:
     """The local Ray instance's tests, in a network namespace whose only interface is the loopback."""
-    unshare, ip = shutil.which("unshare"), shutil.which("ip")
-    if unshare is None or ip is None or os.geteuid() != 0:
-        pytest.skip("a network namespace needs root, util-linux's unshare and iproute2's ip")
-    inner = f'{ip} link set lo up && exec "$0" -m pytest -p no:cacheprovider "$1" -k "not loopback_only"'
+    assert UNSHARE is not None and IP is not None
+    inner = f'{IP} link set lo up && exec "$0" -m pytest -p no:cacheprovider "$1" -k "not loopback_only"'
     completed = subprocess.run(
-        [unshare, "--net", "sh", "-c", inner, sys.executable, __file__],
+        [UNSHARE, "--net", "sh", "-c", inner, sys.executable, __file__],
         env={**os.environ, LOOPBACK_ONLY_ENV: "1"},
         capture_output=True,
         text=True,
