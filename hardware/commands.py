@@ -80,6 +80,13 @@ class CommandHandle(Generic[SentT]):
             self._status = CommandStatus.FAILED
             self._reason = reason
 
+    def end(self, reason: str, *, cancel: bool = False) -> None:
+        """End a running command early (a halt): cancelled when asked for, else failed; no effect once done."""
+        if cancel:
+            self.cancel(reason)
+        else:
+            self.fail(reason)
+
     @classmethod
     def completed(cls, description: str, sent: SentT) -> CommandHandle[SentT]:
         """An instant command (a face frame shown): already succeeded."""

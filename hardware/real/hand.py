@@ -142,11 +142,8 @@ class RealHand(Hand):
             servo.goal_rad = float(value)
 
     def _halt(self, reason: str, *, cancel: bool = False) -> None:
-        if self._handle is not None and not self._handle.done:
-            if cancel:
-                self._handle.cancel(reason)
-            else:
-                self._handle.fail(reason)
+        if self._handle is not None:
+            self._handle.end(reason, cancel=cancel)
         self._hold()
 
     # --- the control tick ------------------------------------------------------------------------------------------

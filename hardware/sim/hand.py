@@ -142,11 +142,8 @@ class SimHand(Hand):
     def halt(self, reason: str, *, cancel: bool = False) -> None:
         """Stop where the fingers are (a grip holds on); the running command fails (or is cancelled) with the
         reason (the e-stop)."""
-        if self._handle is not None and not self._handle.done:
-            if cancel:
-                self._handle.cancel(reason)
-            else:
-                self._handle.fail(reason)
+        if self._handle is not None:
+            self._handle.end(reason, cancel=cancel)
         self._hold()
 
     def _command(self, goal: FloatArray, until_contact: bool, description: str) -> CommandHandle[GuardedTargets]:

@@ -143,11 +143,8 @@ class JointServo:
 
     def halt(self, reason: str, *, cancel: bool = False) -> None:
         """Stop because of the e-stop: the running command fails (or is cancelled) with the reason."""
-        if self._handle is not None and not self._handle.done:
-            if cancel:
-                self._handle.cancel(reason)
-            else:
-                self._handle.fail(reason)
+        if self._handle is not None:
+            self._handle.end(reason, cancel=cancel)
         self.hold()
 
     def _sample(self, time_s: float) -> list[float]:
