@@ -13,7 +13,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from nicol.hardware.commands import CommandHandle
+from nicol.hardware.commands import CommandHandle, CommandStatus
 from nicol.hardware.emulated.robot import HOME_POSE_RAD, EmulatedNicol, EmulatedRobot, build_emulated_robot
 from nicol.hardware.errors import ConfigError
 from nicol.hardware.model.parts import SIDES
@@ -226,10 +226,10 @@ def _run_with_fault(
             if fault is not None and tick == round(FAULT_AT_S / period_s):
                 fault(robot)
             robot.clock.advance(period_s)
-            if failed_at_s is None and any(handle.status.value == "failed" for handle in handles):
+            if failed_at_s is None and any(handle.status is CommandStatus.FAILED for handle in handles):
                 failed_at_s = robot.clock.now_s()
         wall_s = time.perf_counter() - started
-        reason = next((handle.reason for handle in handles if handle.status.value == "failed"), "")
+        reason = next((handle.reason for handle in handles if handle.status is CommandStatus.FAILED), "")
     return wall_s, None if failed_at_s is None else failed_at_s - FAULT_AT_S, reason
 
 
