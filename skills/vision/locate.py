@@ -18,7 +18,7 @@ import math
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass
-from functools import partial
+from functools import cache, partial
 from pathlib import Path
 from typing import Literal
 
@@ -370,23 +370,16 @@ def _describe(looks: ObjectLooks) -> str:
     return f"like a {colours} {looks.shape}"
 
 
-_SHARED: dict[str, object] = {}
-
-
+@cache
 def _described_locator() -> DescribedLocator:
-    found = _SHARED.get("locator")
-    if not isinstance(found, DescribedLocator):
-        found = DescribedLocator()
-        _SHARED["locator"] = found
-    return found
+    """One locator for every describe-locate: building one reads the kinematics table."""
+    return DescribedLocator()
 
 
+@cache
 def _gaze_solver() -> GazeSolver:
-    found = _SHARED.get("gaze")
-    if not isinstance(found, GazeSolver):
-        found = GazeSolver()
-        _SHARED["gaze"] = found
-    return found
+    """One gaze solver for every describe-locate: building one reads the kinematics table."""
+    return GazeSolver()
 
 
 def locate(
