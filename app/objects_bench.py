@@ -30,7 +30,6 @@ from nicol.hardware.model.parts import HEAD_JOINTS
 from nicol.hardware.sim.config import ObjectConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.skills.vision.describe import Candidate, DescribedLocator, ObjectLooks, horizontal_fov_rad, merge_candidates
-from nicol.skills.vision.locate import SCAN_HEAD_POSES_RAD, DescribeRequest, ObjectNotFoundError, decide
 
 _console = Console(highlight=False, soft_wrap=True, emoji=False)
 
@@ -109,6 +108,9 @@ def measure_scene(
     robot: SimRobot, objects: list[ObjectConfig], locator: DescribedLocator, into: ObjectsFigures
 ) -> None:
     """Put the scene on the table, take the scan's looks, locate every object from them."""
+    # locate's module brings torch (the learned pipelines): imported when the bench runs, not when the CLI starts
+    from nicol.skills.vision.locate import SCAN_HEAD_POSES_RAD, DescribeRequest, ObjectNotFoundError, decide
+
     world = robot.world
     for name in list(world.objects):
         world.remove_object(name)
