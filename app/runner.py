@@ -45,7 +45,7 @@ from nicol.behaviors.registry import NodeRegistry, default_registry
 from nicol.behaviors.scenario import Scenario, WorldConfig, build_tree, load_scenario
 from nicol.hardware.errors import ConfigError, NicolError
 from nicol.hardware.interfaces import INCIDENT_KINDS, Robot, RobotEvent
-from nicol.hardware.sim.config import CamerasConfig, SimConfig
+from nicol.hardware.sim.config import CamerasConfig
 from nicol.skills.toolbox import Skills
 
 HUMAN_EVENT_PREFIX = "person_"
@@ -338,17 +338,14 @@ class ScenarioRun:
         """
         if self._log is None:
             return
-        declared = self._world.objects if self._world.objects is not None else SimConfig().objects
-        self._log.world(world_objects(declared, robot.object_states()), sim_time_s=self._sim_now_s())
+        self._log.world(world_objects(self._world.table_objects(), robot.object_states()), sim_time_s=self._sim_now_s())
 
     def _set_up(self, robot: Robot) -> None:
         robot.subscribe(self._robot_event)
         self.blackboard = Blackboard(self._initial_blackboard)
         rng = np.random.default_rng(self.seed)
-        objects = self._world.objects
-        if objects is None:  # the simulator's default table: the paper's object
-            objects = SimConfig.model_fields["objects"].get_default(call_default_factory=True)
-        self.skills = Skills(robot, rng, self._executor, self.scenario.header.skills, objects=objects or ())
+        objects = self._world.table_objects()
+        self.skills = Skills(robot, rng, self._executor, self.scenario.header.skills, objects=objects)
         self.context = ScenarioContext(robot, self.skills, self.blackboard, self.events, self.backend.capabilities)
         self.root = build_tree(self.scenario.root, self.backend.capabilities)
         self.tree = py_trees.trees.BehaviourTree(self.root)

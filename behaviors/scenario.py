@@ -73,12 +73,13 @@ class WorldConfig(BaseModel):
             raise ValueError(f"object names must be unique: {', '.join(twice)} used twice")
         return objects
 
+    def table_objects(self) -> list[ObjectConfig]:
+        """The objects on the table: those declared, else the simulator's default ones (the paper's object)."""
+        return list(self.objects) if self.objects is not None else SimConfig().objects
+
     def object_names(self) -> list[str]:
-        """The objects a scenario's nodes may name: those declared, else the simulator's default ones."""
-        objects = self.objects
-        if objects is None:
-            objects = SimConfig.model_fields["objects"].get_default(call_default_factory=True)
-        return [item.name for item in objects or []]
+        """The objects a scenario's nodes may name."""
+        return [item.name for item in self.table_objects()]
 
 
 class ScenarioHeader(BaseModel):
