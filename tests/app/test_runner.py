@@ -117,27 +117,19 @@ def test_ctrl_c_stops_the_arms_at_once_and_ends_with_a_message(tmp_path: Path) -
     assert handle.status.value == "cancelled"
 
 
-def test_a_set_up_that_fails_leaves_the_robot_disconnected(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_set_up_that_fails_leaves_the_robot_disconnected(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, sim_disconnects: list[bool]
+) -> None:
     import py_trees
-
-    from nicol.hardware.sim.robot import SimRobot
-
-    disconnected: list[bool] = []
-    real_disconnect = SimRobot.disconnect
-
-    def recording_disconnect(robot: SimRobot) -> None:
-        disconnected.append(True)
-        real_disconnect(robot)
 
     def broken_setup(tree: object, **kwargs: object) -> None:
         raise RuntimeError("a node could not load its model")
 
-    monkeypatch.setattr(SimRobot, "disconnect", recording_disconnect)
     monkeypatch.setattr(py_trees.trees.BehaviourTree, "setup", broken_setup)
     log = tmp_path / "run.jsonl"
     with pytest.raises(RuntimeError, match="could not load"):
         ScenarioRun(_write(tmp_path, PERSON_STEPS), log_path=log).start()
-    assert disconnected == [True]
+    assert sim_disconnects == [True]
 
 
 def test_an_unwritable_study_log_is_refused_before_the_robot_starts(tmp_path: Path) -> None:

@@ -105,28 +105,20 @@ def test_a_connect_that_fails_still_leaves_a_header_and_a_summary(
 
 
 def test_a_tree_set_up_that_fails_is_summarised_and_the_robot_disconnected(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, sim_disconnects: list[bool]
 ) -> None:
     import py_trees
-
-    disconnected: list[bool] = []
-    real_disconnect = SimRobot.disconnect
-
-    def recording_disconnect(robot: SimRobot) -> None:
-        disconnected.append(True)
-        real_disconnect(robot)
 
     def broken_setup(tree: object, **kwargs: object) -> None:
         raise NicolError("node 'locate': cannot load the vision model weights/colour.pt")
 
-    monkeypatch.setattr(SimRobot, "disconnect", recording_disconnect)
     monkeypatch.setattr(py_trees.trees.BehaviourTree, "setup", broken_setup)
     log = tmp_path / "run.jsonl"
     with pytest.raises(NicolError, match="vision model"):
         ScenarioRun(_write(tmp_path, SHORT), log_path=log).start()
     summary = read_log(log)[-1]
     assert summary["status"] == "setup_failed" and "cannot load the vision model" in summary["reason"]
-    assert disconnected == [True]
+    assert sim_disconnects == [True]
 
 
 def test_the_cli_shows_one_line_for_a_bad_robot_config_and_the_log_says_why(
