@@ -656,13 +656,10 @@ class MotionSkills:
         side: Side,
         start: FloatArray,
         end: FloatArray,
-        scene: _Scene | None = None,
-        allowed_m: FloatArray | None = None,
+        scene: _Scene,
+        allowed_m: FloatArray,
     ) -> None:
         """Each joint step of the segment: hand above the table, clear of `scene` by `allowed_m`, no self-collision."""
-        scene = scene or _Scene([], [])
-        if allowed_m is None:
-            allowed_m = np.full(len(scene.obstacles), self.config.object_clearance_m)
         steps = max(1, math.ceil(float(np.max(np.abs(end - start))) / self.config.check_step_rad))
         names = arm_joint_names(side)
         prefix = side_prefix(side)

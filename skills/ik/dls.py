@@ -222,6 +222,15 @@ def _dls_step(q: Any, jacobian: Any, error: Any, damping2: float, lower: Any, up
 
 
 @_compiled
+def _squared_norm6(vector: Any) -> float:
+    """The squared length of a 6-vector (the Levenberg-Marquardt cost of a pose error)."""
+    total = 0.0
+    for row in range(6):
+        total += vector[row] * vector[row]
+    return total
+
+
+@_compiled
 def _refine(
     q: Any,
     chain: Any,
@@ -247,9 +256,7 @@ def _refine(
     trial = np.empty(dof)
     _forward(q, chain, pose, jacobian, True)
     position_error, angle = _pose_error(pose, goal_position, goal_rotation, full_pose, error)
-    cost = 0.0
-    for row in range(6):
-        cost += error[row] * error[row]
+    cost = _squared_norm6(error)
     damping2 = INITIAL_DAMPING2
     iterations = 0
     while iterations < max_iterations:
@@ -261,9 +268,7 @@ def _refine(
             trial[joint] = min(max(q[joint] + step[joint], lower[joint]), upper[joint])
         _forward(trial, chain, pose, jacobian, False)
         trial_position, trial_angle = _pose_error(pose, goal_position, goal_rotation, full_pose, trial_error)
-        trial_cost = 0.0
-        for row in range(6):
-            trial_cost += trial_error[row] * trial_error[row]
+        trial_cost = _squared_norm6(trial_error)
         if trial_cost < cost:
             q[:] = trial
             error[:] = trial_error

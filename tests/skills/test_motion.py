@@ -14,7 +14,7 @@ from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.ik.chain import TABLE_TOP_Z_M, ArmChain
-from nicol.skills.motion import MotionConfig, MotionError, MotionSkills, pose_matrix
+from nicol.skills.motion import MotionConfig, MotionError, MotionSkills, _Scene, pose_matrix
 
 SMALL_CAMERA = CameraConfig(width_px=160, height_px=120, horizontal_fov_rad=2.5, near_m=0.03)
 TICK_S = 1.0 / 60.0
@@ -130,7 +130,7 @@ def test_paths_through_the_table_or_the_body_are_refused(robot: SimRobot) -> Non
             and _hand_above_table(kinematics)
         ):
             with pytest.raises(MotionError, match="would collide"):
-                motion._check_segment("right", joints, joints)
+                motion._check_segment("right", joints, joints, _Scene([], []), np.zeros(0))
             found_body = True
         if found_table and found_body:
             break
