@@ -156,8 +156,7 @@ def parse_target_line(text: str, where: str, line: int, chains: dict[Side, ArmCh
     return TargetLine(line, target_id, target)
 
 
-def _refuse_unless_small_regular_file(path: Path, stream: BinaryIO) -> None:
-    status = os.fstat(stream.fileno())
+def _refuse_unless_small_regular_file(path: Path, status: os.stat_result) -> None:
     if not stat.S_ISREG(status.st_mode):
         raise ConfigError("not a regular file (a device, pipe or directory): refused", source=str(path))
     if status.st_size > MAX_TARGETS_FILE_BYTES:
@@ -215,8 +214,9 @@ def read_targets(path: Path) -> TargetsFile:
     errors: list[ConfigError] = []
     bad_lines = 0
     try:
+        _refuse_unless_small_regular_file(path, os.stat(path))  # before opening: a pipe's open waits for a writer
         with path.open("rb") as stream:
-            _refuse_unless_small_regular_file(path, stream)
+            _refuse_unless_small_regular_file(path, os.fstat(stream.fileno()))
             for number, raw in enumerate(_raw_lines(path, stream), start=1):
                 try:
                     text = _decoded_line(raw, str(path), number)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -189,6 +191,18 @@ def test_a_device_or_a_directory_is_refused_with_one_line(tmp_path: Path, capsys
         assert main(["ik", "solve", "--targets", source, "--out", out]) == 2
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and source in err and "not a regular file" in err
+
+
+def test_a_named_pipe_is_refused_without_waiting_for_a_writer(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pipe = tmp_path / "targets.jsonl"
+    os.mkfifo(pipe)
+    started_s = time.monotonic()
+    assert main(["ik", "solve", "--targets", str(pipe), "--out", str(tmp_path / "a.jsonl")]) == 2
+    assert time.monotonic() - started_s < 5.0
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "not a regular file" in err
 
 
 def test_an_oversized_targets_file_is_refused_before_it_is_read(
