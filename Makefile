@@ -4,7 +4,7 @@ PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-APT_PACKAGES := espeak-ng libespeak-ng1 graphviz
+APT_PACKAGES := espeak-ng libespeak-ng1 graphviz chromium
 OUT ?= out
 MODULE_DIRS := app behaviors skills hardware face
 
@@ -20,10 +20,10 @@ test: setup lint typecheck
 
 setup: system-packages $(STAMP)
 
-# espeak-ng is what pyttsx3 drives on Linux, graphviz draws trees (`nicol-app show`); installed when missing
-# (root on the target machines, sudo elsewhere).
+# espeak-ng is what pyttsx3 drives on Linux, graphviz draws trees (`nicol-app show`), chromium is the browser the
+# console's tests drive; installed when missing (root on the target machines, sudo elsewhere).
 system-packages:
-	@if ! command -v espeak-ng >/dev/null 2>&1 || ! command -v dot >/dev/null 2>&1; then \
+	@if ! command -v espeak-ng >/dev/null 2>&1 || ! command -v dot >/dev/null 2>&1 || ! command -v chromium >/dev/null 2>&1; then \
 		SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
 		$$SUDO apt-get update -qq && \
 		DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $(APT_PACKAGES) >/dev/null; \
