@@ -1,4 +1,4 @@
-"""`nicol-app ik solve` and `nicol-app bench ik` through typer's runner and the real entry point."""
+"""`nicol-app ik solve` through typer's runner and the real entry point."""
 
 from __future__ import annotations
 
@@ -10,12 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import typer
-from PIL import Image
 from scipy.spatial.transform import Rotation
 from typer.testing import CliRunner
 
 from nicol.app.cli import main
-from nicol.app.ik_commands import bench_ik, ik_app
+from nicol.app.ik_commands import ik_app
 from nicol.skills.ik.base import IKTolerance
 from nicol.skills.ik.chain import ArmChain
 
@@ -118,24 +117,6 @@ def test_unknown_solver_and_missing_file_are_user_errors(tmp_path: Path, capsys:
     assert main(["ik", "solve", "--targets", str(path), "--out", out, "--solver", "kdl", "--closest"]) == 2
     assert main(["ik", "solve", "--targets", str(path), "--out", out, "--solver", "kdl", "--config", "paper"]) == 2
     assert main(["ik", "solve", "--targets", str(path), "--out", out, "--config", "quick"]) == 2
-
-
-def test_bench_prints_the_tables_and_writes_the_map(tmp_path: Path) -> None:
-    app = typer.Typer()
-    app.command()(bench_ik)
-    png = tmp_path / "map.png"
-    options = ["--targets", "3", "--solvers", "gaikpy,trac-ik", "--budget-s", "0.2", "--map-grid", "2"]
-    options += ["--map-budget-s", "0.05", "--map-out", str(png), "--pickups", "1", "--workers", "1"]
-    result = runner.invoke(app, options)
-    assert result.exit_code == 0, result.output
-    assert "| grasp (strict: 1e-5 m, 1e-5 rad)" in result.output and "| random (strict" in result.output
-    assert result.output.count("| gaikpy |") == 3 and result.output.count("| trac-ik |") == 3
-    assert "Scored on an independent model" in result.output and "batch, 1 workers" in result.output
-    assert "gaikpy / trac-ik: random median time x" in result.output
-    assert "pick-up planning" in result.output
-    assert "reachability (2 x 2 grid" in result.output
-    with Image.open(png) as image:
-        assert image.width > 3 * 2 * 16
 
 
 # --- hostile targets files -----------------------------------------------------------------------------------------

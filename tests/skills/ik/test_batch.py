@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from nicol.lab.ik.benchmark import random_reachable_targets
 from nicol.skills.ik.base import PAPER, STRICT, IKError, IKTarget
 from nicol.skills.ik.batch import BatchJob, BatchSolver, solve_all, timed_batch
-from nicol.skills.ik.benchmark import random_reachable_targets
 
 
 def test_answers_keep_the_order_and_do_not_depend_on_what_was_solved_before() -> None:

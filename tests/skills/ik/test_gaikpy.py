@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from nicol.lab.ik.benchmark import grasp_target, random_reachable_targets
 from nicol.skills.ik.base import STRICT, IKError, IKTarget, IKTolerance
-from nicol.skills.ik.benchmark import grasp_target, random_reachable_targets
 from nicol.skills.ik.chain import ArmChain, Goal
 from nicol.skills.ik.gaikpy import GAIKPyConfig, GAIKPySolver, _fitness, evolve
 

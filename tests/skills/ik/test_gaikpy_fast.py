@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from nicol.lab.ik.benchmark import random_reachable_targets
 from nicol.skills.ik import dls
 from nicol.skills.ik.base import STRICT, IKError, IKTarget
-from nicol.skills.ik.benchmark import random_reachable_targets
 from nicol.skills.ik.chain import ArmChain, Goal
 from nicol.skills.ik.gaikpy_fast import FastGAIKPyConfig, FastGAIKPySolver
 

@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import nicol.skills.ik  # registers the solvers
+from nicol.lab.ik.benchmark import random_reachable_targets
 from nicol.skills.ik.base import PAPER, STRICT, IKError, IKSolver, IKTarget, IKTolerance, make_solver, solver_names
-from nicol.skills.ik.benchmark import random_reachable_targets
 from nicol.skills.ik.chain import ArmChain, TargetRefusedError
 
 ALL_SOLVERS = ["bio-ik", "gaikpy", "gaikpy-paper", "kdl", "placo", "pybullet", "trac-ik"]

@@ -7,9 +7,9 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
+from nicol.lab.vision.scene import Randomisation, SceneDraw, VisionScene, draw_scene
 from nicol.skills.vision.detector import ColourDetector, VisionError
 from nicol.skills.vision.locate import Locator
-from nicol.skills.vision.scene import Randomisation, SceneDraw, VisionScene, draw_scene
 
 POSITIONS_M = [(0.35, -0.2), (0.55, -0.45), (0.7, -0.7), (0.45, -0.05), (0.8, -0.3)]
 

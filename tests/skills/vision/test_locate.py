@@ -9,10 +9,10 @@ import pytest
 
 from nicol.hardware.sim.config import SimConfig, grasp_object
 from nicol.hardware.sim.robot import SimRobot
+from nicol.lab.vision.scene import Randomisation, VisionScene, draw_scene
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.vision.detector import VisionError
 from nicol.skills.vision.locate import WEIGHTS_DIR, Location, Locator, ObjectNotFoundError, locate
-from nicol.skills.vision.scene import Randomisation, VisionScene, draw_scene
 
 # The accuracy the shipped models are held to on fresh scenes (docs/benchmarks.md has the measured figures).
 CNN_TOLERANCE_M = 0.010

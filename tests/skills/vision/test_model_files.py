@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from nicol.hardware.files import FileRefusedError
-from nicol.skills.vision.dataset import MANIFEST, DatasetError, load_dataset
+from nicol.lab.vision.dataset import MANIFEST, DatasetError, load_dataset
 from nicol.skills.vision.detector import VisionError
 from nicol.skills.vision.locate import CNN_WEIGHTS, WEIGHTS_DIR
 from nicol.skills.vision.models import MAX_MODEL_CARD_BYTES, MAX_WEIGHTS_FILE_BYTES, load_card, load_model

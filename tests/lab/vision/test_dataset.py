@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 
 from nicol.hardware.model.batch_fk import ChainFK
-from nicol.skills.ik.base import IKSolver, IKTolerance
-from nicol.skills.vision import dataset as dataset_module
-from nicol.skills.vision.dataset import (
+from nicol.lab.vision import dataset as dataset_module
+from nicol.lab.vision.dataset import (
     REJECT_NO_IK,
     DatasetError,
     DatasetSpec,
@@ -19,7 +18,8 @@ from nicol.skills.vision.dataset import (
     make_dataset,
     shard_name,
 )
-from nicol.skills.vision.scene import AREA_X_M, AREA_Y_M, GRASP_ROTATION, OBJECT_MID_HEIGHT_Z_M
+from nicol.lab.vision.scene import AREA_X_M, AREA_Y_M, GRASP_ROTATION, OBJECT_MID_HEIGHT_Z_M
+from nicol.skills.ik.base import IKSolver, IKTolerance
 
 TINY = DatasetSpec(samples=6, seed=5, shard_size=3, solver="none")
 

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from nicol.skills.ik.base import IKResult
-from nicol.skills.ik.benchmark import (
+from nicol.lab.ik.benchmark import (
     GRASP_ROTATION_RIGHT,
     PAPER,
     ReachabilityMap,
@@ -19,6 +18,7 @@ from nicol.skills.ik.benchmark import (
     render_map,
     summarise,
 )
+from nicol.skills.ik.base import IKResult
 from nicol.skills.ik.chain import TABLE_TOP_Z_M
 
 

@@ -17,7 +17,8 @@ import numpy as np
 import numpy.typing as npt
 import torch
 
-from nicol.skills.vision.dataset import Dataset
+from nicol.lab.vision.dataset import Dataset
+from nicol.lab.vision.scene import AREA_X_M, AREA_Y_M
 from nicol.skills.vision.detector import VisionError, normalise_features
 from nicol.skills.vision.models import (
     ModelCard,
@@ -31,7 +32,6 @@ from nicol.skills.vision.models import (
     train,
     validation_split,
 )
-from nicol.skills.vision.scene import AREA_X_M, AREA_Y_M
 
 FloatArray = npt.NDArray[np.float64]
 Pipeline = Literal["cnn-joints", "mlp-xy", "cnn-xy"]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from nicol.app.pickup_bench import (
+from nicol.hardware.sim.config import ObjectConfig
+from nicol.lab.pickup_bench import (
     HEADERS,
     MIN_GAP_M,
     PickupFigures,
@@ -15,7 +16,6 @@ from nicol.app.pickup_bench import (
     pickup_table,
     reason_kind,
 )
-from nicol.hardware.sim.config import ObjectConfig
 from nicol.skills.action import SkillStatus
 
 

@@ -35,11 +35,7 @@ from scipy.spatial.transform import Rotation
 
 from nicol.hardware.files import BYTES_PER_MIB, open_regular_file, read_bounded_text
 from nicol.hardware.sim.config import SimConfig
-from nicol.skills.ik.base import IKSolver, IKTarget, IKTolerance, make_solver, solver_names
-from nicol.skills.ik.gaikpy import NAME as GAIKPY_NAME
-from nicol.skills.ik.gaikpy import GAIKPySolver
-from nicol.skills.vision.detector import ColourDetector, VisionError
-from nicol.skills.vision.scene import (
+from nicol.lab.vision.scene import (
     GRASP_ROTATION,
     OBJECT_MID_HEIGHT_Z_M,
     SCENE_ROW_FIELDS,
@@ -48,6 +44,10 @@ from nicol.skills.vision.scene import (
     downsample,
     draw_scene,
 )
+from nicol.skills.ik.base import IKSolver, IKTarget, IKTolerance, make_solver, solver_names
+from nicol.skills.ik.gaikpy import NAME as GAIKPY_NAME
+from nicol.skills.ik.gaikpy import GAIKPySolver
+from nicol.skills.vision.detector import ColourDetector, VisionError
 
 FloatArray = npt.NDArray[np.float64]
 MANIFEST = "manifest.json"

@@ -8,11 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nicol.skills.ik.base import IKSolver, IKTolerance
-from nicol.skills.vision import dataset as dataset_module
-from nicol.skills.vision import evaluate as evaluate_module
-from nicol.skills.vision.dataset import Dataset, DatasetSpec, load_dataset, make_dataset
-from nicol.skills.vision.evaluate import (
+from nicol.lab.vision import dataset as dataset_module
+from nicol.lab.vision import evaluate as evaluate_module
+from nicol.lab.vision.dataset import Dataset, DatasetSpec, load_dataset, make_dataset
+from nicol.lab.vision.evaluate import (
     SOLVE_TOLERANCE,
     GraspChecker,
     cross_validate,
@@ -21,8 +20,9 @@ from nicol.skills.vision.evaluate import (
     pose_noise_floor_mm,
     transformation_error,
 )
+from nicol.lab.vision.scene import Randomisation, VisionScene
+from nicol.skills.ik.base import IKSolver, IKTolerance
 from nicol.skills.vision.models import TrainConfig
-from nicol.skills.vision.scene import Randomisation, VisionScene
 
 
 def test_a_grasp_through_ik_is_judged_against_the_true_position() -> None:

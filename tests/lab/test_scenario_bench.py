@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from nicol.app.scenario_bench import _randomised_world, fifty_node_tree, tick_overhead_ms
 from nicol.behaviors.scenario import load_scenario
+from nicol.lab.scenario_bench import _randomised_world, fifty_node_tree, tick_overhead_ms
 
 HANDOVER = Path(__file__).resolve().parents[2] / "scenarios" / "handover.yaml"
 

@@ -212,7 +212,7 @@ def bench_objects(
     for reason in missed[:10]:
         _console.print(f"not found: {reason}")
     if pickup_scenes:
-        from nicol.app.pickup_bench import pickup_bench, pickup_markdown
+        from nicol.lab.pickup_bench import pickup_bench, pickup_markdown
 
         pickups = pickup_bench(pickup_scenes, seed)
         _console.print(pickup_markdown(pickups), markup=False)  # its reasons are long: Markdown wraps, a grid cuts

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from nicol.skills.vision.dataset import Dataset, DatasetSpec, load_dataset, make_dataset
+from nicol.lab.vision.dataset import Dataset, DatasetSpec, load_dataset, make_dataset
+from nicol.lab.vision.training import errors_m, fit, model_kind, pipeline_data, pipeline_keypoints, train_and_save
 from nicol.skills.vision.detector import VisionError
 from nicol.skills.vision.models import (
     KeypointCnn,
@@ -22,7 +23,6 @@ from nicol.skills.vision.models import (
     save_model,
     train,
 )
-from nicol.skills.vision.training import errors_m, fit, model_kind, pipeline_data, pipeline_keypoints, train_and_save
 
 
 @pytest.fixture(scope="module")

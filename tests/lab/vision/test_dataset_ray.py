@@ -15,7 +15,7 @@ import numpy as np
 import psutil
 import pytest
 
-from nicol.skills.vision.dataset import DatasetError, DatasetSpec, load_dataset, make_dataset, shard_name
+from nicol.lab.vision.dataset import DatasetError, DatasetSpec, load_dataset, make_dataset, shard_name
 
 ray = pytest.importorskip("ray", reason="Ray comes with the dev extra: pip install -e '.[dev]'")
 

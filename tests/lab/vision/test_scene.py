@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from nicol.skills.vision.scene import Randomisation
+from nicol.lab.vision.scene import Randomisation
 
 
 def test_randomisation_presets_by_name() -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nicol.app.objects_bench import TABLES, draw_scene, run_bench
+from nicol.lab.objects_bench import TABLES, draw_scene, run_bench
 
 
 def test_scenes_are_unambiguous_and_on_reach() -> None:

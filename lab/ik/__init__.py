@@ -1,0 +1,1 @@
+"""Offline IK: the solver benchmark (the paper's grasp targets, random poses, the reachability map)."""
