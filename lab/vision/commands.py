@@ -8,7 +8,6 @@ import shlex
 from pathlib import Path
 from typing import Annotated, Any
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
@@ -18,6 +17,14 @@ from nicol.hardware.errors import ConfigError
 dataset_app = typer.Typer(no_args_is_help=True)
 _console = Console(highlight=False, emoji=False)
 _stderr = Console(stderr=True, highlight=False, emoji=False)
+
+# Options more than one command takes, declared once.
+Seed = Annotated[int, typer.Option("--seed", help="seed of every random draw: the same seed, the same result")]
+Workers = Annotated[int, typer.Option("--workers", help="dataset worker processes (default: all cores)")]
+IkBudget = Annotated[float, typer.Option("--ik-budget-s", help="IK time per target [s]")]
+MaxEpochs = Annotated[int, typer.Option("--max-epochs", help="most epochs (per fold in a bench)")]
+Patience = Annotated[int, typer.Option("--patience", help="epochs without improvement before stopping")]
+Threads = Annotated[int, typer.Option("--threads", help="torch CPU threads for training")]
 
 
 def _command_line(context: typer.Context) -> str:
@@ -42,11 +49,11 @@ def dataset_make(
     ctx: typer.Context,
     out: Annotated[Path, typer.Option("--out", help="dataset folder (made, or continued when it holds a run)")],
     samples: Annotated[int, typer.Option("--samples", help="accepted samples to make")] = 10000,
-    seed: Annotated[int, typer.Option("--seed", help="seed of every random draw")] = 0,
-    workers: Annotated[int, typer.Option("--workers", help="worker processes (default: all cores)")] = 0,
+    seed: Seed = 0,
+    workers: Workers = 0,
     active_joints: Annotated[int, typer.Option("--active-joints", help="6, 7 or 8 (as in the paper)")] = 8,
     solver: Annotated[str, typer.Option("--solver", help="IK solver of the joint labels, or 'none'")] = "gaikpy",
-    ik_budget_s: Annotated[float, typer.Option("--ik-budget-s", help="IK time per target [s]")] = 1.0,
+    ik_budget_s: IkBudget = 1.0,
     label_tolerance_mm: Annotated[
         float, typer.Option("--label-tolerance-mm", help="how close a label's grasp must be [mm]")
     ] = 1.0,
@@ -132,14 +139,12 @@ def vision_train(
     dataset: Annotated[Path, typer.Option("--dataset", help="dataset folder from `nicol-app dataset make`")],
     pipeline: Annotated[str, typer.Option("--pipeline", help="cnn-xy, mlp-xy or cnn-joints")] = "cnn-xy",
     out: Annotated[Path | None, typer.Option("--out", help="weights file (.pt; its card goes beside it)")] = None,
-    seed: Annotated[int, typer.Option("--seed", help="seed of the weights, the split and the batch order")] = 0,
+    seed: Seed = 0,
     learning_rate: Annotated[float, typer.Option("--learning-rate", help="Adam step size")] = 1e-4,
     batch_size: Annotated[int, typer.Option("--batch-size")] = 35,
-    max_epochs: Annotated[int, typer.Option("--max-epochs")] = 200,
-    patience: Annotated[
-        int, typer.Option("--patience", help="epochs without improvement before stopping (not with --cosine)")
-    ] = 10,
-    threads: Annotated[int, typer.Option("--threads", help="torch CPU threads")] = 1,
+    max_epochs: MaxEpochs = 200,
+    patience: Patience = 10,
+    threads: Threads = 1,
     plateau_patience: Annotated[
         int, typer.Option("--plateau-patience", help="epochs without improvement before the step shrinks (0: never)")
     ] = 0,
@@ -155,9 +160,9 @@ def vision_train(
 ) -> None:
     """Train one pipeline's model (90 / 10 early-stopping split, 10 % held out for the test figures)."""
     from nicol.lab.vision.dataset import load_dataset
+    from nicol.lab.vision.learn import TrainConfig
     from nicol.lab.vision.training import ARCHITECTURES, PIPELINES, train_and_save
     from nicol.skills.vision.locate import CNN_WEIGHTS, MLP_WEIGHTS, WEIGHTS_DIR
-    from nicol.skills.vision.models import TrainConfig
 
     if pipeline not in PIPELINES:
         raise ConfigError(f"unknown pipeline {pipeline!r}; choose {', '.join(PIPELINES)}", field="--pipeline")
@@ -195,20 +200,6 @@ def vision_train(
     )
 
 
-_PAPER_TRANSFORMATION_MEDIAN = {"mlp-xy": "3.43 mm (98.47 %)", "cnn-xy": "1.58 mm (99.98 %)"}
-_PAPER_ACCURACY = {
-    "mlp-xy": {"kdl": "90.52 %", "trac-ik": "90.29 %", "bio-ik": "89.60 %", "gaikpy": "92.85 %"},
-    "cnn-xy": {"kdl": "96.51 %", "trac-ik": "96.20 %", "bio-ik": "95.71 %", "gaikpy": "99.17 %"},
-}
-_PIPELINE_TITLES = {
-    "cnn-joints": "end-to-end CNN image -> joints",
-    "mlp-xy": "colour detector -> MLP -> x, y -> IK",
-    "cnn-xy": "CNN image -> x, y -> IK",
-}
-_XY_CNN_NAMES = {"paper": "CNN", "keypoints": "keypoint CNN"}
-_TARGET_MEDIAN_MM = {"mlp-xy": 3.0, "cnn-xy": 1.5}
-
-
 def bench_vision(
     ctx: typer.Context,
     samples: Annotated[int, typer.Option("--samples", help="dataset size (the paper: 10,000)")] = 1000,
@@ -217,214 +208,40 @@ def bench_vision(
     out: Annotated[Path, typer.Option("--out", help="where a made dataset goes (continued when there)")] = Path(
         "out/vision/bench-dataset"
     ),
-    seed: Annotated[int, typer.Option("--seed", help="seed of the dataset, the folds and the weights")] = 0,
-    workers: Annotated[int, typer.Option("--workers", help="dataset worker processes (default: all cores)")] = 0,
-    max_epochs: Annotated[int, typer.Option("--max-epochs", help="per fold end-to-end CNN")] = 200,
-    patience: Annotated[int, typer.Option("--patience", help="end-to-end CNN")] = 10,
-    xy_max_epochs: Annotated[
-        int, typer.Option("--xy-max-epochs", help="per fold keypoint CNN (its cosine step spans them)")
-    ] = 60,
-    xy_patience: Annotated[
-        int, typer.Option("--xy-patience", help="paper CNN (the keypoint CNN's cosine step runs all its epochs)")
-    ] = 15,
+    seed: Seed = 0,
+    workers: Workers = 0,
+    max_epochs: MaxEpochs = 200,
+    patience: Patience = 10,
+    xy_max_epochs: Annotated[int, typer.Option("--xy-max-epochs", help="per fold keypoint CNN (cosine step)")] = 60,
+    xy_patience: Annotated[int, typer.Option("--xy-patience", help="paper CNN (the keypoint CNN runs all)")] = 15,
     xy_architecture: Annotated[
-        str,
-        typer.Option(
-            "--xy-architecture", help="picture -> x, y model: keypoints (default) or paper (hours per fold on a CPU)"
-        ),
+        str, typer.Option("--xy-architecture", help="picture -> x, y: keypoints (default) or paper (hours a fold)")
     ] = "keypoints",
     xy_learning_rate: Annotated[
-        float | None,
-        typer.Option("--xy-learning-rate", help="Adam step of the picture -> x, y CNN (default 3e-3; paper: 1e-4)"),
+        float | None, typer.Option("--xy-learning-rate", help="Adam step of the x, y CNN (3e-3; paper: 1e-4)")
     ] = None,
     mlp_learning_rate: Annotated[float, typer.Option("--mlp-learning-rate", help="Adam step of the MLP")] = 1e-3,
     mlp_max_epochs: Annotated[int, typer.Option("--mlp-max-epochs", help="per fold MLP (its epochs are cheap)")] = 1000,
     mlp_patience: Annotated[int, typer.Option("--mlp-patience")] = 50,
     ik_samples: Annotated[int, typer.Option("--ik-samples", help="grasps per pipeline and solver")] = 200,
-    ik_budget_s: Annotated[float, typer.Option("--ik-budget-s", help="IK time per grasp target [s]")] = 1.0,
+    ik_budget_s: IkBudget = 1.0,
     frames: Annotated[int, typer.Option("--frames", help="frames timed for the inference figures")] = 100,
-    threads: Annotated[int, typer.Option("--threads", help="torch CPU threads for training")] = 1,
+    threads: Threads = 1,
     jobs: Annotated[int, typer.Option("--jobs", help="folds trained at once, each in its own process")] = 1,
     markdown: Annotated[Path | None, typer.Option("--markdown", help="also write the tables as Markdown")] = None,
     pipelines: Annotated[
-        str,
-        typer.Option(
-            "--pipelines",
-            help="comma-separated subset of cnn-joints, mlp-xy, cnn-xy (the x, y ones need no joint labels)",
-        ),
+        str, typer.Option("--pipelines", help="comma-separated subset of cnn-joints, mlp-xy, cnn-xy")
     ] = "cnn-joints,mlp-xy,cnn-xy",
 ) -> None:
     """The paper's three tables with ours beside them, plus dataset, training and inference times."""
-    from nicol.lab.vision.dataset import DatasetSpec, load_dataset, make_dataset
-    from nicol.lab.vision.evaluate import (
-        GraspChecker,
-        cross_validate,
-        graspable_samples,
-        grasps_from_joints,
-        grasps_through_solver,
-        inference_times,
-        pose_noise_floor_mm,
-        shipped_accuracy,
-        transformation_error,
-        wall_clock,
-    )
-    from nicol.lab.vision.scene import Randomisation, VisionScene, draw_scene
-    from nicol.lab.vision.training import ARCHITECTURES, PIPELINES
-    from nicol.skills.ik.base import solver_names
-    from nicol.skills.vision.locate import Locator
-    from nicol.skills.vision.models import TrainConfig
+    from nicol.lab.vision.bench import VisionBenchPlan, run
 
-    def say(text: str) -> None:
-        _stderr.print(text)
-
-    if xy_architecture not in ARCHITECTURES:
-        raise ConfigError(
-            f"unknown architecture {xy_architecture!r}; choose {' or '.join(ARCHITECTURES)}", field="--xy-architecture"
-        )
-    chosen = [name.strip() for name in pipelines.split(",") if name.strip()]
-    unknown = [name for name in chosen if name not in PIPELINES]
-    if unknown or not chosen:
-        raise ConfigError(
-            f"unknown pipeline {', '.join(unknown) or '(none given)'}; choose from {', '.join(PIPELINES)}",
-            field="--pipelines",
-        )
-    xy_pipelines = [name for name in ("mlp-xy", "cnn-xy") if name in chosen]
-    titles = {**_PIPELINE_TITLES, "cnn-xy": f"{_XY_CNN_NAMES[xy_architecture]} image -> x, y -> IK"}
-
-    lines: list[str] = [f"Command: `{_command_line(ctx)}`", ""]
-    if dataset is None:
-        spec = DatasetSpec(samples, seed, 100, 8, "gaikpy", ik_budget_s)
-        say(f"making {samples} samples in {out} ...")
-        report = make_dataset(spec, out, workers=workers or os.cpu_count() or 1, command=_command_line(ctx))
-        data = load_dataset(out, complete_only=True)
-        rate = f"{report.samples_per_s:.2f} samples/s ({report.samples_made} made now, {report.wall_s:.0f} s)"
-    else:
-        data = load_dataset(dataset, complete_only=True)
-        totals_s = data.spec.samples  # reported from the manifest below
-        manifest = json.loads((dataset / "manifest.json").read_text())
-        worker_s = float(manifest["totals"]["worker_seconds"])
-        rate = f"{totals_s / worker_s:.2f} samples/s per worker (from its manifest)"
-    rejected = len(data.rejected_reason)
-    presets = {"deployment": Randomisation(), "fixed camera, the paper's": Randomisation.fixed_camera()}
-    condition = next((name for name, preset in presets.items() if preset == data.spec.randomisation), "custom")
-    lines += [
-        f"Dataset: {len(data)} samples (8 active joints, labels: {data.spec.solver}, randomisation: {condition}), "
-        f"{rejected} draws rejected "
-        f"({int((data.rejected_reason == 0).sum())} without an IK solution, {int((data.rejected_reason == 1).sum())} "
-        f"not seen); generation {rate}.",
-        "",
-    ]
-    checker = GraspChecker()
-    results = {}
-    train_seconds = {}
-    for pipeline in PIPELINES:
-        if pipeline not in chosen:
-            continue
-        if pipeline == "mlp-xy":
-            config = TrainConfig(mlp_learning_rate, 35, mlp_max_epochs, mlp_patience, seed, threads)
-        elif pipeline == "cnn-xy":
-            paper_cnn = xy_architecture == "paper"
-            config = TrainConfig(
-                xy_learning_rate or (1e-4 if paper_cnn else 3e-3),
-                35,
-                xy_max_epochs,
-                xy_patience,
-                seed,
-                threads,
-                cosine=not paper_cnn,
-                architecture=xy_architecture,
-            )
-        else:  # the paper's CNN with the paper's step
-            config = TrainConfig(1e-4, 35, max_epochs, patience, seed, threads)
-        cv = cross_validate(data, pipeline, folds, config, progress=say, dataset_path=dataset or out, jobs=jobs)
-        results[pipeline] = cv
-        train_seconds[pipeline] = cv.train_seconds
-    grasp_index = graspable_samples(data, min(ik_samples, len(data)), seed, say)
-    true_xy = data.table_xy_m
-
-    if xy_pipelines:  # the end-to-end CNN answers joints, not a position
-        lines += ["Transformation error (object x, y on the table; out-of-fold predictions of all samples):", ""]
-        lines += ["| pipeline | paper median | ours mean | ours median | ours within 10 mm | target (median) |"]
-        lines += ["|---|---|---|---|---|---|"]
-        for pipeline in xy_pipelines:
-            error = transformation_error(results[pipeline].predictions, true_xy)
-            target = _TARGET_MEDIAN_MM[pipeline]
-            met = "met" if error.median_mm <= target else "not met"
-            lines += [
-                f"| {titles[pipeline]} | {_PAPER_TRANSFORMATION_MEDIAN[pipeline]} | {error.mean_mm:.2f} mm | "
-                f"{error.median_mm:.2f} mm | {error.within_10mm_pct:.2f} % | <= {target} mm ({met}) |"
-            ]
-    lines += [
-        "",
-        f"Grasps through IK and forward kinematics ({len(grasp_index)} grasps per row, {ik_budget_s} s per "
-        "target; success: position < 10 mm and orientation < 20 deg; solved: answers, in brackets those at the "
-        "paper's 10 mm / 20 deg after 1 mm / 1 deg failed):",
-        "",
-    ]
-    lines += [
-        "| pipeline | solver | solved | position mean / median | orientation mean / median | grasp accuracy | paper |"
-    ]
-    lines += ["|---|---|---|---|---|---|---|"]
-    for pipeline in xy_pipelines:
-        predicted = results[pipeline].predictions[grasp_index]
-        for name in solver_names():
-            outcome = grasps_through_solver(checker, name, predicted, true_xy[grasp_index], ik_budget_s, seed, say)
-            paper = _PAPER_ACCURACY[pipeline].get(name, "-")
-            lines += [
-                f"| {titles[pipeline]} | {name} | {outcome.solved}/{outcome.grasps} ({outcome.settled}) | "
-                f"{outcome.stat(outcome.position_errors_mm, np.mean):.2f} / "
-                f"{outcome.stat(outcome.position_errors_mm, np.median):.2f} mm | "
-                f"{outcome.stat(outcome.orientation_errors_deg, np.mean):.2f} / "
-                f"{outcome.stat(outcome.orientation_errors_deg, np.median):.2f} deg | {outcome.accuracy_pct:.2f} % | "
-                f"{paper} |"
-            ]
-    if "cnn-joints" in results:
-        e2e = grasps_from_joints(checker, results["cnn-joints"].predictions, true_xy)
-        lines += [
-            f"| {titles['cnn-joints']} | - (joints straight to FK, all {len(true_xy)} samples) | - | "
-            f"{e2e.stat(e2e.position_errors_mm, np.mean):.1f} / {e2e.stat(e2e.position_errors_mm, np.median):.1f} mm"
-            f" | {e2e.stat(e2e.orientation_errors_deg, np.mean):.1f} / "
-            f"{e2e.stat(e2e.orientation_errors_deg, np.median):.1f} deg | {e2e.accuracy_pct:.2f} % | "
-            "0.01 % (mean position error 0.42 m) |",
-        ]
-    # Inference on fresh frames, with the shipped models.
-    locator = Locator()
-    scene = VisionScene()
-    try:
-        frame_rng = np.random.default_rng(seed + 1)
-        draws = [draw_scene(frame_rng, Randomisation(), scene.config) for _ in range(frames)]
-        pictures = [scene.render(draw) for draw in draws]
-        floor_mm = pose_noise_floor_mm(scene, data.spec.randomisation, 2000, seed)
-    finally:
-        scene.close()
-    times = inference_times(locator.cnn, locator.mlp, pictures, wall_clock)
-    shipped = shipped_accuracy(locator, pictures, [draw.table_xy_m for draw in draws])
-    lines += [
-        "",
-        "| time | result | target |",
-        "|---|---|---|",
-        f"| inference, full frame -> 96 x 64 -> CNN (one thread, median of {frames} frames) | "
-        f"{times.cnn_ms:.2f} ms | <= 5 ms |",
-        f"| inference, full frame -> colour detector -> MLP (one thread) | {times.colour_ms:.2f} ms | <= 5 ms |",
-    ]
-    for name, (errors_mm, missed) in shipped.items():
-        median = f"{np.median(errors_mm):.2f}" if len(errors_mm) else "-"
-        mean = f"{np.mean(errors_mm):.2f}" if len(errors_mm) else "-"
-        lines += [
-            f"| shipped {name} model on {frames} fresh scenes: x, y error mean / median ({missed} not found) | "
-            f"{mean} / {median} mm | - |"
-        ]
-    lines += [
-        "| floor of the dataset's head and camera pose noise: a perfect object finder assuming the nominal camera, "
-        f"x, y error mean / median (2000 draws) | {floor_mm.mean():.2f} / {np.median(floor_mm):.2f} mm | - |"
-    ]
-    for pipeline, seconds in train_seconds.items():
-        epochs = results[pipeline].epochs
-        lines += [
-            f"| training {pipeline}, {folds} folds (epochs per fold {min(epochs)}-{max(epochs)}) | "
-            f"{seconds:.0f} s | - |"
-        ]
-    text = "\n".join(lines) + "\n"
+    plan = VisionBenchPlan(
+        samples, folds, dataset, out, seed, workers, max_epochs, patience, xy_max_epochs, xy_patience,
+        xy_architecture, xy_learning_rate, mlp_learning_rate, mlp_max_epochs, mlp_patience, ik_samples, ik_budget_s,
+        frames, threads, jobs, pipelines,
+    )  # fmt: skip
+    text = run(plan, _command_line(ctx), _stderr.print)
     _console.print(text, markup=False)
     if markdown is not None:
         markdown.parent.mkdir(parents=True, exist_ok=True)
