@@ -33,7 +33,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
-from nicol.hardware.files import BYTES_PER_MIB, open_regular_file, read_bounded_text
+from nicol.hardware.files import BYTES_PER_MIB, open_regular_file
 from nicol.hardware.sim.config import SimConfig
 from nicol.lab.vision.scene import (
     GRASP_ROTATION,
@@ -48,6 +48,7 @@ from nicol.skills.ik.base import IKSolver, IKTarget, IKTolerance, make_solver, s
 from nicol.skills.ik.gaikpy import NAME as GAIKPY_NAME
 from nicol.skills.ik.gaikpy import GAIKPySolver
 from nicol.skills.vision.detector import ColourDetector, VisionError
+from nicol.skills.vision.models import read_json_file
 
 FloatArray = npt.NDArray[np.float64]
 MANIFEST = "manifest.json"
@@ -251,13 +252,7 @@ def _read_manifest(folder: Path) -> dict[str, Any] | None:
     path = folder / MANIFEST
     if not path.exists():
         return None
-    text = read_bounded_text(path, MAX_MANIFEST_BYTES, what="a dataset manifest")
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise DatasetError(f"{path}:{error.lineno}: not valid JSON ({error.msg})") from None
-    except RecursionError:
-        raise DatasetError(f"{path}: not a dataset manifest (nested too deeply)") from None
+    data = read_json_file(path, MAX_MANIFEST_BYTES, "dataset manifest", DatasetError)
     if not isinstance(data, dict):
         raise DatasetError(f"{path}: not a dataset manifest (expected a JSON object, got {type(data).__name__})")
     if data.get("format_version") != FORMAT_VERSION:

@@ -26,6 +26,7 @@ import torch
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.parts import arm_tool_frame
 from nicol.lab.vision.dataset import Dataset, GraspLabeller, grasp_target, load_dataset
+from nicol.lab.vision.learn import TrainConfig, kfold_splits
 from nicol.lab.vision.scene import GRASP_ROTATION, OBJECT_MID_HEIGHT_Z_M, Randomisation, VisionScene, draw_scene
 from nicol.lab.vision.training import Pipeline, fit, pipeline_data, pipeline_keypoints, predict_batched
 from nicol.skills.ik.base import (
@@ -38,7 +39,6 @@ from nicol.skills.ik.base import (
 from nicol.skills.ik.gaikpy import NAME as GAIKPY_NAME
 from nicol.skills.vision.detector import ColourDetector
 from nicol.skills.vision.locate import LEARNED_PIPELINES, Locator, ObjectNotFoundError
-from nicol.skills.vision.models import TrainConfig, kfold_splits
 
 FloatArray = npt.NDArray[np.float64]
 Progress = Callable[[str], None]

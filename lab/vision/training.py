@@ -18,19 +18,16 @@ import numpy.typing as npt
 import torch
 
 from nicol.lab.vision.dataset import Dataset
+from nicol.lab.vision.learn import TrainConfig, TrainResult, train, validation_split
 from nicol.lab.vision.scene import AREA_X_M, AREA_Y_M
 from nicol.skills.vision.detector import VisionError, normalise_features
 from nicol.skills.vision.models import (
     ModelCard,
-    TrainConfig,
-    TrainResult,
     _Standardised,
     build_model,
     images_to_tensor,
     object_keypoints,
     save_model,
-    train,
-    validation_split,
 )
 
 FloatArray = npt.NDArray[np.float64]

@@ -1,4 +1,4 @@
-"""The networks in torch, their training (Adam, MSE, batch 35, early stopping) and their files.
+"""The networks in torch and their files (their training is the lab's: `nicol.lab.vision.learn`).
 
 - `ImageCnn`: a 96 x 64 RGB picture (values in [0, 1]) -> 8 joint values (the end-to-end pipeline). The paper's
   hyperopt result: conv 32 filters 3x3, conv 8 filters 5x5, dense 256, dense 160. The paper gives no strides; each
@@ -8,8 +8,7 @@
 - `FeatureMlp`: the colour detector's 6 numbers -> one dense layer of 180 ReLU units -> table x, y.
 
 Inputs and targets are standardised with statistics of the training split, kept in the model's buffers so a saved
-model carries them. Training is seeded and deterministic on the CPU (one seeded generator for the initial weights,
-another for the batch order, deterministic kernels).
+model carries them. `build_model` seeds the initial weights, so a model is a function of its seed.
 """
 
 from __future__ import annotations
@@ -17,9 +16,7 @@ from __future__ import annotations
 import io
 import json
 import pickle
-import time
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -227,50 +224,6 @@ def images_to_tensor(images: npt.NDArray[np.uint8]) -> torch.Tensor:
     return torch.from_numpy(np.ascontiguousarray(images.transpose(0, 3, 1, 2))).float() / 255.0
 
 
-@dataclass(frozen=True)
-class TrainConfig:
-    """The paper's optimiser settings; `patience` epochs without a better validation loss stop the training."""
-
-    learning_rate: float = 1e-4
-    batch_size: int = 35
-    max_epochs: int = 200
-    patience: int = 10
-    seed: int = 0
-    threads: int = 1
-    # After `plateau_patience` epochs without a better validation loss the step shrinks by `plateau_factor`
-    # (0: a constant step, the paper's).
-    plateau_patience: int = 0
-    plateau_factor: float = 0.3
-    # The step falls along a half cosine from `learning_rate` to zero over `max_epochs`, batch by batch, and the
-    # last epoch's weights are kept: the step ends settled there, whereas the best validation MSE can be an early
-    # epoch's, picked by the one or two validation pictures whose object the coarse map missed.
-    cosine: bool = False
-    keypoint_loss: float = 10.0  # weight of the keypoint CNN's object-keypoint loss
-    # The picture -> x, y model: the paper's CNN or the keypoint CNN (the end-to-end pipeline always uses the paper's).
-    architecture: str = "paper"
-
-
-@dataclass
-class TrainResult:
-    epochs: int
-    best_epoch: int
-    best_validation_loss: float
-    seconds: float
-    final_learning_rate: float = 0.0
-    train_loss: list[float] = field(default_factory=list)
-    validation_loss: list[float] = field(default_factory=list)
-
-
-def seed_torch(seed: int, threads: int) -> torch.Generator:
-    """Deterministic CPU torch: the global seed for weight initialisation, a generator for the batch order."""
-    torch.manual_seed(seed)
-    torch.use_deterministic_algorithms(True)
-    torch.set_num_threads(threads)
-    generator = torch.Generator()
-    generator.manual_seed(seed)
-    return generator
-
-
 def build_model(kind: str, outputs: int, seed: int) -> _Standardised:
     """A freshly initialised model, its weights a function of `seed` alone."""
     torch.manual_seed(seed)
@@ -281,119 +234,6 @@ def build_model(kind: str, outputs: int, seed: int) -> _Standardised:
     if kind == "keypoints":
         return KeypointCnn(outputs)
     raise VisionError(f"unknown model kind {kind!r}; choose cnn, keypoints or mlp")
-
-
-def _loss(model: nn.Module, inputs: torch.Tensor, targets: torch.Tensor, batch_size: int) -> float:
-    model.eval()
-    total = 0.0
-    with torch.no_grad():
-        for start in range(0, len(inputs), 512):
-            prediction = model(inputs[start : start + 512])
-            total += float(nn.functional.mse_loss(prediction, targets[start : start + 512], reduction="sum"))
-    return total / (len(inputs) * targets.shape[1])
-
-
-def train(
-    model: _Standardised,
-    train_inputs: torch.Tensor,
-    train_targets: torch.Tensor,
-    validation_inputs: torch.Tensor,
-    validation_targets: torch.Tensor,
-    config: TrainConfig,
-    *,
-    clock: Callable[[], float] = time.perf_counter,
-    on_epoch: Callable[[int, float, float], None] | None = None,
-    train_keypoints: torch.Tensor | None = None,
-) -> TrainResult:
-    """Adam on the MSE of standardised targets; keeps the weights of the best validation epoch (the last with `cosine`).
-
-    `train_keypoints` (N, 2, 2, `object_keypoints`) teach a `KeypointCnn` where the object's top and bottom are.
-    """
-    generator = seed_torch(config.seed, config.threads)
-    guided = model if isinstance(model, KeypointCnn) else None
-    if guided is not None and train_keypoints is None:
-        raise VisionError("the keypoint CNN learns from the object's keypoints: give train_keypoints")
-    model.set_statistics(train_inputs if isinstance(model, FeatureMlp) else None, train_targets)
-    y_train = model.standardise_targets(train_targets)
-    y_validation = model.standardise_targets(validation_targets)
-    optimiser = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
-    plateau = (
-        torch.optim.lr_scheduler.ReduceLROnPlateau(
-            optimiser, factor=config.plateau_factor, patience=config.plateau_patience
-        )
-        if config.plateau_patience > 0
-        else None
-    )
-    batches = -(-len(train_inputs) // config.batch_size)
-    cosine = (
-        torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, T_max=config.max_epochs * batches)
-        if config.cosine
-        else None
-    )
-    started = clock()
-    best_loss = float("inf")
-    best_state = {k: v.clone() for k, v in model.state_dict().items()}
-    best_epoch = 0
-    result = TrainResult(0, 0, best_loss, 0.0)
-    for epoch in range(1, config.max_epochs + 1):
-        model.train()
-        order = torch.randperm(len(train_inputs), generator=generator)
-        running = 0.0
-        for start in range(0, len(order), config.batch_size):
-            batch = order[start : start + config.batch_size]
-            optimiser.zero_grad()
-            if guided is not None and train_keypoints is not None:
-                loss = guided.guided_loss(
-                    train_inputs[batch], train_keypoints[batch], y_train[batch], config.keypoint_loss, generator
-                )
-            else:
-                loss = nn.functional.mse_loss(model(train_inputs[batch]), y_train[batch])
-            loss.backward()  # type: ignore[no-untyped-call]
-            optimiser.step()
-            if cosine is not None:
-                cosine.step()
-            running += float(loss.detach()) * len(batch)
-        validation = _loss(model, validation_inputs, y_validation, config.batch_size)
-        if plateau is not None:
-            plateau.step(validation)
-        result.train_loss.append(running / len(order))
-        result.validation_loss.append(validation)
-        result.epochs = epoch
-        if on_epoch is not None:
-            on_epoch(epoch, running / len(order), validation)
-        if config.cosine:
-            continue  # the whole schedule runs; its last epoch is kept
-        if validation < best_loss:
-            best_loss, best_epoch = validation, epoch
-            best_state = {k: v.clone() for k, v in model.state_dict().items()}
-        elif epoch - best_epoch >= config.patience:
-            break
-    if config.cosine:
-        best_loss, best_epoch = result.validation_loss[-1], result.epochs
-        best_state = model.state_dict()
-    model.load_state_dict(best_state)
-    model.eval()
-    result.best_epoch = best_epoch
-    result.best_validation_loss = best_loss
-    result.final_learning_rate = float(optimiser.param_groups[0]["lr"])
-    result.seconds = clock() - started
-    return result
-
-
-def kfold_splits(count: int, folds: int, seed: int) -> list[tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]]:
-    """(train, test) index pairs of a shuffled k-fold split; every sample is tested exactly once."""
-    if folds < 2 or folds > count:
-        raise VisionError(f"folds must be between 2 and the sample count ({count}), got {folds}")
-    order = np.random.default_rng(seed).permutation(count)
-    parts = np.array_split(order, folds)
-    return [(np.concatenate([p for j, p in enumerate(parts) if j != i]), parts[i]) for i in range(folds)]
-
-
-def validation_split(count: int, fraction: float, seed: int) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
-    """The paper's 90/10 split (fraction = 0.1): (train, validation) indices."""
-    order = np.random.default_rng(seed).permutation(count)
-    cut = max(1, round(count * fraction))
-    return order[cut:], order[:cut]
 
 
 # --- files ------------------------------------------------------------------------------------------------------
@@ -453,15 +293,21 @@ def _first_line(error: BaseException) -> str:
     return text if len(text) <= _REASON_MAX_CHARS else text[: _REASON_MAX_CHARS - 3] + "..."
 
 
+def read_json_file(path: Path, max_bytes: int, what: str, error: type[VisionError] = VisionError) -> Any:
+    """The JSON a file holds, read bounded (`max_bytes`); `error` naming the file (and line) when it is not JSON or
+    is nested deeper than the parser recurses."""
+    text = read_bounded_text(path, max_bytes, what=f"a {what}")
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as bad:
+        raise error(f"{path}:{bad.lineno}: not a {what} (invalid JSON: {bad.msg})") from None
+    except RecursionError:
+        raise error(f"{path}: not a {what} (nested too deeply)") from None
+
+
 def load_card(card_path: Path) -> ModelCard:
     """A model card, read bounded (`MAX_MODEL_CARD_BYTES`) and checked; VisionError naming the file otherwise."""
-    text = read_bounded_text(card_path, MAX_MODEL_CARD_BYTES, what="a model card")
-    try:
-        raw = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise VisionError(f"{card_path}:{error.lineno}: not a model card (invalid JSON: {error.msg})") from None
-    except RecursionError:
-        raise VisionError(f"{card_path}: not a model card (nested too deeply)") from None
+    raw = read_json_file(card_path, MAX_MODEL_CARD_BYTES, "model card")
     problem = _card_problem(raw)
     if problem is not None:
         raise VisionError(f"{card_path}: not a model card ({problem})")

@@ -20,9 +20,9 @@ from nicol.lab.vision.evaluate import (
     pose_noise_floor_mm,
     transformation_error,
 )
+from nicol.lab.vision.learn import TrainConfig
 from nicol.lab.vision.scene import Randomisation, VisionScene
 from nicol.skills.ik.base import IKSolver, IKTolerance
-from nicol.skills.vision.models import TrainConfig
 
 
 def test_a_grasp_through_ik_is_judged_against_the_true_position() -> None:

@@ -10,19 +10,10 @@ import pytest
 import torch
 
 from nicol.lab.vision.dataset import Dataset, DatasetSpec, load_dataset, make_dataset
+from nicol.lab.vision.learn import TrainConfig, kfold_splits, train
 from nicol.lab.vision.training import errors_m, fit, model_kind, pipeline_data, pipeline_keypoints, train_and_save
 from nicol.skills.vision.detector import VisionError
-from nicol.skills.vision.models import (
-    KeypointCnn,
-    ModelCard,
-    TrainConfig,
-    build_model,
-    kfold_splits,
-    load_model,
-    object_keypoints,
-    save_model,
-    train,
-)
+from nicol.skills.vision.models import KeypointCnn, ModelCard, build_model, load_model, object_keypoints, save_model
 
 
 @pytest.fixture(scope="module")
