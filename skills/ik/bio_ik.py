@@ -13,20 +13,16 @@ project's batched FK.
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
-from nicol.hardware.model.parts import Side
-from nicol.skills.ik.base import IKResult, IKTarget, IKTolerance, register_solver, result_from_errors
-from nicol.skills.ik.chain import ChainSolver, Goal, solve_goal
+from nicol.skills.ik.base import IKResult, register_solver, result_from_errors
+from nicol.skills.ik.chain import ConfiguredSolver, Goal, SolveRequest
 from nicol.skills.ik.kdl import twist_to_goal
 
 FloatArray = npt.NDArray[np.float64]
-Clock = Callable[[], float]
 
 NAME = "bio-ik"
 
@@ -51,20 +47,13 @@ class _Species:
     stalled: int = 0
 
 
-class BioIKSolver(ChainSolver):
+class BioIKSolver(ConfiguredSolver[BioIKConfig]):
     """The memetic evolution for one arm; deterministic for the same `rng` seed (budget aside)."""
 
     name = NAME
+    config_type = BioIKConfig
 
-    def __init__(
-        self,
-        side: Side,
-        rng: np.random.Generator,
-        config: BioIKConfig | None = None,
-        clock: Clock = time.perf_counter,
-    ) -> None:
-        super().__init__(side, rng, clock)
-        self.config = config or BioIKConfig()
+    def _prepare(self) -> None:
         self._span = self.chain.upper_rad - self.chain.lower_rad
 
     def _fitness(self, position_errors: FloatArray, angles: FloatArray) -> FloatArray:
@@ -107,14 +96,8 @@ class BioIKSolver(ChainSolver):
         clipped = self.chain.clip(genes)
         return clipped, clipped - species.genes[first]
 
-    def solve(
-        self,
-        target: IKTarget,
-        seed_rad: npt.ArrayLike | None = None,
-        budget_s: float = 1.0,
-        tolerance: IKTolerance | None = None,
-    ) -> IKResult:
-        goal, tolerance = solve_goal(self.chain, target, tolerance)
+    def _search(self, request: SolveRequest) -> IKResult:
+        _, goal, tolerance, seed_rad, budget_s = request
         config = self.config
         start_time = self.clock()
         seed = None if seed_rad is None else np.asarray(seed_rad, dtype=float)

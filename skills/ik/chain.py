@@ -7,9 +7,12 @@ same table placo and `ChainFK` use), so one pose with its 6 x 8 Jacobian is a fe
 
 from __future__ import annotations
 
+import abc
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Generic, NamedTuple, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -21,6 +24,7 @@ from nicol.hardware.model.table import load_table
 from nicol.skills.ik.base import STRICT, IKError, IKResult, IKSolver, IKTarget, IKTolerance, result_from_errors
 
 FloatArray = npt.NDArray[np.float64]
+ConfigT = TypeVar("ConfigT")
 
 # The table top is flush with base_link at z = 0.80 m (facts sheet); a tool-frame target below it is refused.
 TABLE_TOP_Z_M = 0.80
@@ -197,6 +201,53 @@ class ChainSolver(IKSolver):
         self.clock = clock
         self.chain = ArmChain(side, active_joints)
 
+    def solve(
+        self,
+        target: IKTarget,
+        seed_rad: npt.ArrayLike | None = None,
+        budget_s: float = 1.0,
+        tolerance: IKTolerance | None = None,
+    ) -> IKResult:
+        """The opening every chain solver shares (the target checked for this arm, the tolerance: strict when
+        None), then the solver's own search."""
+        goal, wanted = solve_goal(self.chain, target, tolerance)
+        return self._search(SolveRequest(target, goal, wanted, seed_rad, budget_s))
+
+    @abc.abstractmethod
+    def _search(self, request: SolveRequest) -> IKResult:
+        """Search up to `request.budget_s` for joints reaching `request.goal`, near `request.seed_rad` when given."""
+
+
+class ConfiguredSolver(ChainSolver, Generic[ConfigT]):
+    """A chain solver with settings (`config_type()` when none are given); `_prepare` sets up what else it needs."""
+
+    config_type: type[ConfigT]
+
+    def __init__(
+        self,
+        side: Side,
+        rng: np.random.Generator,
+        config: ConfigT | None = None,
+        clock: Callable[[], float] = time.perf_counter,
+        active_joints: int = 8,
+    ) -> None:
+        super().__init__(side, rng, clock, active_joints)
+        self.config: ConfigT = config or self.config_type()
+        self._prepare()
+
+    def _prepare(self) -> None:
+        """Once the chain and the settings are there: what the solver keeps beside them."""
+
+
+class SolveRequest(NamedTuple):
+    """One solve as a chain solver's search receives it: the target, its checked goal, the tolerance to meet."""
+
+    target: IKTarget
+    goal: Goal
+    tolerance: IKTolerance
+    seed_rad: npt.ArrayLike | None
+    budget_s: float
+
 
 def solve_goal(chain: ArmChain, target: IKTarget, tolerance: IKTolerance | None) -> tuple[Goal, IKTolerance]:
     """What every solve starts from: the checked goal and the tolerance (TRAC-IK's strict 1e-5 when None)."""
@@ -205,6 +256,7 @@ def solve_goal(chain: ArmChain, target: IKTarget, tolerance: IKTolerance | None)
     return Goal(chain, target), tolerance or STRICT
 
 
+@dataclass
 class RestartSearch:
     """The bookkeeping of a solve that restarts from random joints until the tolerance is met or the budget ends.
 
@@ -212,25 +264,19 @@ class RestartSearch:
     it came; results carry the iterations and attempts the solver counted here.
     """
 
-    def __init__(
-        self,
-        solver: str,
-        chain: ArmChain,
-        goal: Goal,
-        tolerance: IKTolerance,
-        clock: Callable[[], float],
-        budget_s: float,
-    ) -> None:
-        self.solver = solver
-        self.chain = chain
-        self.goal = goal
-        self.tolerance = tolerance
-        self.clock = clock
-        self.budget_s = budget_s
-        self.started_s = clock()
-        self.iterations = 0
-        self.attempts = 0
-        self.best_errors: tuple[float, float] = (math.inf, math.inf)
+    solver: str
+    chain: ArmChain
+    goal: Goal
+    tolerance: IKTolerance
+    clock: Callable[[], float]
+    budget_s: float
+    started_s: float = field(init=False)
+    iterations: int = 0
+    attempts: int = 0
+    best_errors: tuple[float, float] = (math.inf, math.inf)
+
+    def __post_init__(self) -> None:
+        self.started_s = self.clock()
 
     def check(self, joints_rad: FloatArray) -> IKResult | None:
         """The reached result when `joints_rad` meet the tolerance, else None (after noting how close they came)."""

@@ -29,7 +29,7 @@ import numpy.typing as npt
 
 from nicol.hardware.model.parts import Side
 from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, register_solver
-from nicol.skills.ik.chain import ArmChain, ChainSolver, Goal, solve_goal
+from nicol.skills.ik.chain import ArmChain, ConfiguredSolver, Goal, SolveRequest
 from nicol.skills.ik.refine import refine_slsqp
 
 FloatArray = npt.NDArray[np.float64]
@@ -207,21 +207,13 @@ def _run_task(task: _Task) -> _Outcome:
     )
 
 
-class GAIKPySolver(ChainSolver):
+class GAIKPySolver(ConfiguredSolver[GAIKPyConfig]):
     """GAIKPy for one arm. With `workers` > 1 a persistent process pool runs the niches; `close()` ends it."""
 
     name = PAPER_NAME
+    config_type = GAIKPyConfig
 
-    def __init__(
-        self,
-        side: Side,
-        rng: np.random.Generator,
-        config: GAIKPyConfig | None = None,
-        clock: Clock = time.perf_counter,
-        active_joints: int = 8,
-    ) -> None:
-        super().__init__(side, rng, clock, active_joints)
-        self.config = config or GAIKPyConfig()
+    def _prepare(self) -> None:
         self._pool: multiprocessing.pool.Pool | None = None
         self._stop: multiprocessing.synchronize.Event | None = None
 
@@ -239,14 +231,8 @@ class GAIKPySolver(ChainSolver):
             self._pool.join()
             self._pool = None
 
-    def solve(
-        self,
-        target: IKTarget,
-        seed_rad: npt.ArrayLike | None = None,
-        budget_s: float = 1.0,
-        tolerance: IKTolerance | None = None,
-    ) -> IKResult:
-        goal, tolerance = solve_goal(self.chain, target, tolerance)
+    def _search(self, request: SolveRequest) -> IKResult:
+        target, goal, tolerance, seed_rad, budget_s = request
         seed = None if seed_rad is None else np.asarray(seed_rad, dtype=float)
         start = self.clock()
         if self.config.workers == 1:

@@ -16,21 +16,17 @@ Deterministic for a generator seed and target, budgets aside: the deadline is ch
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
-from nicol.hardware.model.parts import Side
 from nicol.skills.ik import dls
-from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, register_solver
-from nicol.skills.ik.chain import ChainSolver, Goal, solve_goal
+from nicol.skills.ik.base import IKError, IKResult, IKTolerance, register_solver
+from nicol.skills.ik.chain import ConfiguredSolver, Goal, SolveRequest
 from nicol.skills.ik.gaikpy import NAME as NAME
 
 FloatArray = npt.NDArray[np.float64]
-Clock = Callable[[], float]
 
 
 @dataclass(frozen=True)
@@ -59,21 +55,13 @@ class FastGAIKPyConfig:
             raise IKError("GAIKPy needs refine_iterations, tournament_rounds and stall_generations >= 1")
 
 
-class FastGAIKPySolver(ChainSolver):
+class FastGAIKPySolver(ConfiguredSolver[FastGAIKPyConfig]):
     """The fast GAIKPy for one arm, in this process (batches use processes: `batch.py`)."""
 
     name = NAME
+    config_type = FastGAIKPyConfig
 
-    def __init__(
-        self,
-        side: Side,
-        rng: np.random.Generator,
-        config: FastGAIKPyConfig | None = None,
-        clock: Clock = time.perf_counter,
-        active_joints: int = 8,
-    ) -> None:
-        super().__init__(side, rng, clock, active_joints)
-        self.config = config or FastGAIKPyConfig()
+    def _prepare(self) -> None:
         dls.warm_up(self.chain)
 
     def _fitness(self, errors: FloatArray, full_pose: bool) -> FloatArray:
@@ -97,14 +85,8 @@ class FastGAIKPySolver(ChainSolver):
         immigrants = chain.random_joints(rng, config.immigrants)
         return np.ascontiguousarray(np.vstack([population[order[: config.elites]], chain.clip(children), immigrants]))
 
-    def solve(
-        self,
-        target: IKTarget,
-        seed_rad: npt.ArrayLike | None = None,
-        budget_s: float = 1.0,
-        tolerance: IKTolerance | None = None,
-    ) -> IKResult:
-        goal, tolerance = solve_goal(self.chain, target, tolerance)
+    def _search(self, request: SolveRequest) -> IKResult:
+        _, goal, tolerance, seed_rad, budget_s = request
         config, chain = self.config, self.chain
         start = self.clock()
         deadline = start + budget_s

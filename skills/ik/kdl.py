@@ -18,8 +18,8 @@ import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from nicol.hardware.model.parts import Side
-from nicol.skills.ik.base import IKResult, IKTarget, IKTolerance, register_solver
-from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, solve_goal
+from nicol.skills.ik.base import IKResult, IKTolerance, register_solver
+from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, SolveRequest
 
 FloatArray = npt.NDArray[np.float64]
 Clock = Callable[[], float]
@@ -79,14 +79,8 @@ class KDLSolver(ChainSolver):
             q = self.chain.clip(q + pinv_step(jacobian[rows], twist[rows]))
         return q, self.max_iterations
 
-    def solve(
-        self,
-        target: IKTarget,
-        seed_rad: npt.ArrayLike | None = None,
-        budget_s: float = 1.0,
-        tolerance: IKTolerance | None = None,
-    ) -> IKResult:
-        goal, tolerance = solve_goal(self.chain, target, tolerance)
+    def _search(self, request: SolveRequest) -> IKResult:
+        _, goal, tolerance, seed_rad, budget_s = request
         eps = component_eps(tolerance)
         search = RestartSearch(NAME, self.chain, goal, tolerance, self.clock, budget_s)
         return search.run(

@@ -17,8 +17,8 @@ import placo
 
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import Side
-from nicol.skills.ik.base import IKResult, IKTarget, IKTolerance, register_solver
-from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, solve_goal
+from nicol.skills.ik.base import IKResult, register_solver
+from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, SolveRequest
 
 FloatArray = npt.NDArray[np.float64]
 Clock = Callable[[], float]
@@ -70,14 +70,8 @@ class PlacoSolver(ChainSolver):
             self._position_task.configure("ik_position", "soft", 1.0)
             self._frame_task.configure("ik_pose", "soft", 0.0, 0.0)
 
-    def solve(
-        self,
-        target: IKTarget,
-        seed_rad: npt.ArrayLike | None = None,
-        budget_s: float = 1.0,
-        tolerance: IKTolerance | None = None,
-    ) -> IKResult:
-        goal, tolerance = solve_goal(self.chain, target, tolerance)
+    def _search(self, request: SolveRequest) -> IKResult:
+        _, goal, tolerance, seed_rad, budget_s = request
         self._use_goal(goal)
         search = RestartSearch(NAME, self.chain, goal, tolerance, self.clock, budget_s)
         start = self.chain.start_joints(seed_rad, self.rng)

@@ -20,8 +20,8 @@ from pybullet_utils.bullet_client import BulletClient
 from nicol.hardware.model.parts import Side
 from nicol.hardware.model.urdf import cached_urdf_path
 from nicol.hardware.native_output import quiet_native_output
-from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, register_solver
-from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, solve_goal, unit_quaternion
+from nicol.skills.ik.base import IKError, IKResult, IKTarget, register_solver
+from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, SolveRequest, unit_quaternion
 
 FloatArray = npt.NDArray[np.float64]
 Clock = Callable[[], float]
@@ -85,14 +85,8 @@ class PyBulletSolver(ChainSolver):
         answer = self.client.calculateInverseKinematics(self.body, self.tool_link, list(goal.position_m), **arguments)
         return self.chain.clip(np.asarray(answer, dtype=float)[self._arm_columns])
 
-    def solve(
-        self,
-        target: IKTarget,
-        seed_rad: npt.ArrayLike | None = None,
-        budget_s: float = 1.0,
-        tolerance: IKTolerance | None = None,
-    ) -> IKResult:
-        goal, tolerance = solve_goal(self.chain, target, tolerance)
+    def _search(self, request: SolveRequest) -> IKResult:
+        target, goal, tolerance, seed_rad, budget_s = request
         search = RestartSearch(NAME, self.chain, goal, tolerance, self.clock, budget_s)
         return search.run(
             self.chain.start_joints(seed_rad, self.rng),

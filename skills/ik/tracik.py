@@ -20,8 +20,8 @@ import pytracik
 
 from nicol.hardware.model.parts import Side
 from nicol.hardware.model.urdf import build_urdf
-from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, register_solver, result_from_errors
-from nicol.skills.ik.chain import ChainSolver, solve_goal, unit_quaternion
+from nicol.skills.ik.base import IKError, IKResult, register_solver, result_from_errors
+from nicol.skills.ik.chain import ChainSolver, SolveRequest, unit_quaternion
 from nicol.skills.ik.kdl import component_eps
 
 FloatArray = npt.NDArray[np.float64]
@@ -54,14 +54,8 @@ class TracIKSolver(ChainSolver):
             self._solvers[key] = solver
         return solver
 
-    def solve(
-        self,
-        target: IKTarget,
-        seed_rad: npt.ArrayLike | None = None,
-        budget_s: float = 1.0,
-        tolerance: IKTolerance | None = None,
-    ) -> IKResult:
-        goal, tolerance = solve_goal(self.chain, target, tolerance)
+    def _search(self, request: SolveRequest) -> IKResult:
+        target, goal, tolerance, seed_rad, budget_s = request
         if target.orientation_xyzw is None:
             raise IKError("trac-ik solves full poses only: give the target an orientation")
         solver = self._solver(budget_s, component_eps(tolerance))
