@@ -15,12 +15,12 @@ of the two, exp(-d / 10 mm) for a distance d between their answers.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, Future
+from collections.abc import Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from functools import cache, partial
 from pathlib import Path
-from typing import Literal
+from typing import Generic, Literal, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -28,7 +28,14 @@ import torch
 
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import ArmMove, Robot
-from nicol.skills.action import COMMAND_TO_SKILL_STATUS, FinishedAction, InlineExecutor, SkillAction, SkillStatus
+from nicol.skills.action import (
+    COMMAND_TO_SKILL_STATUS,
+    FinishedAction,
+    InlineExecutor,
+    SkillAction,
+    SkillStatus,
+    WorkerAction,
+)
 from nicol.skills.gaze import GazeSolver
 from nicol.skills.vision.describe import (
     CameraView,
@@ -42,6 +49,8 @@ from nicol.skills.vision.detector import ColourDetector, Detection, VisionError,
 from nicol.skills.vision.models import ModelCard, images_to_tensor, load_model
 
 UInt8Array = npt.NDArray[np.uint8]
+ValueT = TypeVar("ValueT")
+WorkT = TypeVar("WorkT")
 LocatePipeline = Literal["describe", "cnn", "colour"]
 LOCATE_PIPELINES: tuple[LocatePipeline, ...] = ("describe", "cnn", "colour")
 LEARNED_PIPELINES: tuple[LocatePipeline, ...] = ("cnn", "colour")
@@ -160,7 +169,40 @@ class Locator:
         return Location(object_name, chosen[0], chosen[1], confidence, pipeline, cnn_xy, colour_xy)
 
 
-class LocateAction(SkillAction[Location]):
+class _LookingAction(SkillAction[ValueT], Generic[ValueT, WorkT]):
+    """An action that turns the head, takes a frame once it is there and hands the frame's work to a `WorkerAction`."""
+
+    def __init__(self, description: str) -> None:
+        super().__init__(description)
+        self._head: CommandHandle[ArmMove] | None = None
+        self._work: WorkerAction[WorkT] | None = None
+
+    def _head_arrived(self, head: CommandHandle[ArmMove], failure: str) -> bool:
+        """True once the head is there; a head that failed fails this action with `failure` and its reason."""
+        status = COMMAND_TO_SKILL_STATUS[head.status]
+        if status is SkillStatus.RUNNING:
+            return False
+        if status is not SkillStatus.SUCCEEDED:
+            self._fail(f"{failure}: {head.reason or status.value}")
+            return False
+        return True
+
+    def _work_result(self, work: WorkerAction[WorkT]) -> WorkT | None:
+        """The work's result once it has one; work that failed fails this action with its reason."""
+        if work.poll() is SkillStatus.RUNNING:
+            return None
+        if work.status is not SkillStatus.SUCCEEDED:
+            self._fail(work.reason)
+        return work.value
+
+    def _on_cancel(self) -> None:
+        if self._head is not None:
+            self._head.cancel(self.reason)
+        if self._work is not None:
+            self._work.cancel(self.reason)
+
+
+class LocateAction(_LookingAction[Location, Location]):
     """Head to the look-at-table pose, then one frame through the locator (in the executor)."""
 
     def __init__(
@@ -178,18 +220,13 @@ class LocateAction(SkillAction[Location]):
         self._object = object_name
         self._pipeline = pipeline
         self._executor = executor
-        self._head: CommandHandle[ArmMove] | None = robot.head.move_to(*head_rad)
-        self._future: Future[Location] | None = None
+        self._head = robot.head.move_to(*head_rad)
         self._step()
 
     def _step(self) -> None:
         if self._head is not None:
-            status = COMMAND_TO_SKILL_STATUS[self._head.status]
             self._set_progress(0.8 * self._head.progress)
-            if status is SkillStatus.RUNNING:
-                return
-            if status is not SkillStatus.SUCCEEDED:
-                self._fail(f"head did not reach the look-at-table pose: {self._head.reason or status.value}")
+            if not self._head_arrived(self._head, "head did not reach the look-at-table pose"):
                 return
             self._head = None
             camera = self._robot.cameras.get(EYE_CAMERA)
@@ -197,24 +234,12 @@ class LocateAction(SkillAction[Location]):
                 self._fail(f"the robot has no {EYE_CAMERA} camera")
                 return
             frame = camera.capture()
-            job: Callable[[], Location] = lambda: self._locator.locate_frame(frame, self._pipeline, self._object)  # noqa: E731
-            self._future = self._executor.submit(job)
-        assert self._future is not None
-        if not self._future.done():
-            return
-        error = self._future.exception()
-        if error is None:
-            self._succeed(self._future.result())
-        elif isinstance(error, VisionError):
-            self._fail(str(error))
-        else:
-            raise error
-
-    def _on_cancel(self) -> None:
-        if self._head is not None:
-            self._head.cancel(self.reason)
-        if self._future is not None:
-            self._future.cancel()
+            job = partial(self._locator.locate_frame, frame, self._pipeline, self._object)
+            self._work = WorkerAction(self.description, self._executor, job)
+        assert self._work is not None
+        location = self._work_result(self._work)
+        if location is not None:
+            self._succeed(location)
 
 
 Region = Literal["table", "left", "right"]
@@ -250,7 +275,7 @@ def scan_head_poses(request: DescribeRequest, solver: GazeSolver) -> list[tuple[
     return poses
 
 
-class DescribeLocateAction(SkillAction[Location]):
+class DescribeLocateAction(_LookingAction[Location, list[Candidate]]):
     """Turn the head to each scan pose, take a frame, find the described object; decide when the looks are done.
 
     With a hint (`near_xy_m`), the first look is at it and the closest fitting candidate answers as soon as one is
@@ -267,8 +292,6 @@ class DescribeLocateAction(SkillAction[Location]):
         self._camera_name = f"{request.eye}_eye"
         self._found: list[Candidate] = []
         self._blobs = 0
-        self._head: CommandHandle[ArmMove] | None = None
-        self._future: Future[list[Candidate]] | None = None
         self._look = 0
         if self._camera_name not in robot.cameras:
             self._fail(f"the robot has no {self._camera_name} camera")
@@ -283,12 +306,8 @@ class DescribeLocateAction(SkillAction[Location]):
     def _step(self) -> None:
         while True:
             if self._head is not None:
-                status = COMMAND_TO_SKILL_STATUS[self._head.status]
                 self._set_progress((self._look + 0.8 * self._head.progress) / len(self._poses))
-                if status is SkillStatus.RUNNING:
-                    return
-                if status is not SkillStatus.SUCCEEDED:
-                    self._fail(f"the head did not turn to look: {self._head.reason or status.value}")
+                if not self._head_arrived(self._head, "the head did not turn to look"):
                     return
                 self._head = None
                 camera = self._robot.cameras[self._camera_name]
@@ -297,20 +316,14 @@ class DescribeLocateAction(SkillAction[Location]):
                 view = self._locator.eye_model.view(
                     self._camera_name, self._robot.head.read(), width, height, horizontal_fov_rad(camera)
                 )
-                self._future = self._executor.submit(partial(self._search, frame, view, self._request.looks))
-            assert self._future is not None
-            if not self._future.done():
+                job = partial(self._search, frame, view, self._request.looks)
+                self._work = WorkerAction(self.description, self._executor, job)
+            assert self._work is not None
+            seen = self._work_result(self._work)
+            if seen is None:
                 return
-            error = self._future.exception()
-            if error is not None:
-                if isinstance(error, VisionError):
-                    self._fail(str(error))
-                    return
-                raise error
-            self._found = merge_candidates(
-                [*self._found, *self._future.result()], self._request.looks.footprint_radius_m
-            )
-            self._future = None
+            self._found = merge_candidates([*self._found, *seen], self._request.looks.footprint_radius_m)
+            self._work = None
             hinted = self._request.near_xy_m is not None
             if (hinted and self._found) or self._look + 1 >= len(self._poses):
                 self._decide()
@@ -334,12 +347,6 @@ class DescribeLocateAction(SkillAction[Location]):
             self._succeed(decide(self._request, self._found))
         except ObjectNotFoundError as error:
             self._fail(str(error))
-
-    def _on_cancel(self) -> None:
-        if self._head is not None:
-            self._head.cancel(self.reason)
-        if self._future is not None:
-            self._future.cancel()
 
 
 def decide(request: DescribeRequest, found: Sequence[Candidate]) -> Location:
