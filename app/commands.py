@@ -20,10 +20,12 @@ def register_commands(app: typer.Typer) -> None:
     from nicol.app.hw_commands import bench_bus, hw_app
     from nicol.app.ik_commands import ik_app
     from nicol.app.model_commands import model_app
-    from nicol.app.sim_commands import bench_app, sim_app
-    from nicol.app.vision_commands import vision_app, vision_locate
+    from nicol.app.sim_commands import sim_app
+    from nicol.app.vision_commands import vision_locate
 
     lab = importlib.import_module(LAB_COMMANDS)
+    bench_app = typer.Typer(no_args_is_help=True)
+    vision_app = typer.Typer(no_args_is_help=True)
     scenario_commands.register(app)
     for name, bench in lab.BENCH_COMMANDS.items():
         bench_app.command(name)(bench)

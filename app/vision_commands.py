@@ -10,8 +10,6 @@ import typer
 
 from nicol.hardware.errors import ConfigError
 
-vision_app = typer.Typer(no_args_is_help=True)
-
 
 def vision_locate(
     image: Annotated[Path, typer.Option("--image", help="a left-eye picture in the look-at-table pose (PNG)")],

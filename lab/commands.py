@@ -14,10 +14,12 @@ import typer
 from nicol.lab.ik.commands import bench_ik
 from nicol.lab.objects_bench import bench_objects
 from nicol.lab.scenario_bench import bench_scenario
+from nicol.lab.sim_bench import bench_sim
 from nicol.lab.vision.commands import bench_vision, dataset_app, vision_train
 
-# `nicol-app bench NAME`, in the order `nicol-app bench --help` lists them (after `bench sim`).
+# `nicol-app bench NAME`, in the order `nicol-app bench --help` lists them.
 BENCH_COMMANDS: dict[str, Callable[..., None]] = {
+    "sim": bench_sim,
     "scenario": bench_scenario,
     "objects": bench_objects,
     "ik": bench_ik,
