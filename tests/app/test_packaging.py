@@ -24,7 +24,7 @@ from nicol.hardware.model.table import load_table
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 # What a fresh clone would not have: copying them would only slow the build down.
 NOT_SOURCE = (".git", ".venv", "build", "dist", "*.egg-info", "__pycache__", ".*_cache", ".typecheck", ".hypothesis")
-TOP_LEVEL_FOLDERS = ("app", "behaviors", "skills", "hardware", "face")
+TOP_LEVEL_FOLDERS = ("app", "behaviors", "skills", "hardware", "face", "lab")
 NOT_SHIPPED_SUFFIXES = (".md",)  # notes beside the code; anything else in a package folder must reach the wheel
 PIP_TIMEOUT_S = 120
 
