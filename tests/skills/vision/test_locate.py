@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from concurrent.futures import Executor, Future
+from typing import Any
 
 import numpy as np
 import pytest
@@ -95,3 +97,46 @@ def test_the_skill_fails_clearly_without_the_object(locator: Locator) -> None:
     with SimRobot(SimConfig(objects=[])) as robot:
         unknown = locate(robot, "teapot", locator)
         assert unknown.status is SkillStatus.FAILED and "teapot" in unknown.reason
+
+
+class _HeldExecutor(Executor):
+    """Keeps every job pending until `finish()`: the frame's work running elsewhere, as on a thread pool."""
+
+    def __init__(self) -> None:
+        self.jobs: list[tuple[Future[Any], Callable[[], Any]]] = []
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
+        future: Future[Any] = Future()
+        self.jobs.append((future, lambda: fn(*args, **kwargs)))
+        return future
+
+    def finish(self) -> None:
+        for future, job in self.jobs:
+            if future.set_running_or_notify_cancel():
+                future.set_result(job())
+
+
+def test_the_frame_is_worked_on_in_the_executor_and_a_cancel_drops_it(locator: Locator) -> None:
+    config = SimConfig(objects=[grasp_object((0.6, -0.4))])
+    with SimRobot(config) as robot:
+        held = _HeldExecutor()
+        action = locate(robot, "grasp_object", locator, executor=held)
+        _run(robot, action, limit_s=2.0)  # the head is there, the frame's job waits in the executor
+        assert action.status is SkillStatus.RUNNING and len(held.jobs) == 1
+        held.finish()
+        assert action.poll() is SkillStatus.SUCCEEDED and action.value is not None
+        cancelled = locate(robot, "grasp_object", locator, executor=(second := _HeldExecutor()))
+        _run(robot, cancelled, limit_s=4.0)
+        cancelled.cancel("the person left")
+        assert cancelled.status is SkillStatus.CANCELLED and second.jobs[0][0].cancelled()
+
+
+def test_an_error_in_the_frames_work_fails_the_skill_with_it(locator: Locator, monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken(*_: object) -> Location:
+        raise RuntimeError("the model file went away")
+
+    monkeypatch.setattr(locator, "locate_frame", broken)
+    with SimRobot(SimConfig(objects=[grasp_object((0.6, -0.4))])) as robot:
+        action = locate(robot, "grasp_object", locator)
+        _run(robot, action)
+        assert action.status is SkillStatus.FAILED and action.reason == "the model file went away"
