@@ -17,14 +17,7 @@ from py_trees.common import ParallelPolicy, Status
 from pydantic import AfterValidator, Field, StrictInt
 
 from nicol.behaviors.leaf import ContextNode
-from nicol.behaviors.registry import (
-    CountOrKey,
-    NodeParams,
-    NodeRegistry,
-    NodeSpec,
-    Param,
-    PositiveNumberOrKey,
-)
+from nicol.behaviors.specs import CountOrKey, NodeParams, NodeSpec, Param, PositiveNumberOrKey
 
 
 class SequenceParams(NodeParams):
@@ -93,7 +86,36 @@ class ParamsDecorator(ContextNode, py_trees.decorators.Decorator):
         yield from super().tick()
 
 
+class SequenceNode(py_trees.composites.Sequence):
+    """Run children in order; fail at the first that fails."""
+
+
+class SelectorNode(py_trees.composites.Selector):
+    """Try children in order; succeed at the first that succeeds."""
+
+
+class ParallelNode(py_trees.composites.Parallel):
+    """Tick all children together."""
+
+
+class InverterNode(py_trees.decorators.Inverter):
+    """Swap the child's success and failure."""
+
+
+class SucceedAnyway(py_trees.decorators.FailureIsSuccess):
+    """Report success even when the child fails."""
+
+
+class Until(py_trees.decorators.FailureIsRunning):
+    """Keep running until the child (a condition) succeeds."""
+
+
 class ClockTimeout(ParamsDecorator):
+    """Fail the child when it runs too long (robot clock).
+
+    The deadline is read off the robot's clock, not the wall clock, so a run times out at the same tick every time.
+    """
+
     def __init__(self, name: str, child: Behaviour, params: TimeoutParams) -> None:
         super().__init__(name, child, params)
         self.duration_s = 0.0
@@ -113,7 +135,10 @@ class ClockTimeout(ParamsDecorator):
 
 
 class BlackboardRepeat(ParamsDecorator):
-    """py_trees' `Repeat` with its count read when it starts: the child's nth success is the repeat's."""
+    """Run the child until it has succeeded `times` times.
+
+    py_trees' `Repeat` with its count read when it starts (`times: $rounds`): the child's nth success is the repeat's.
+    """
 
     def __init__(self, name: str, child: Behaviour, params: RepeatParams) -> None:
         super().__init__(name, child, params)
@@ -141,7 +166,10 @@ class BlackboardRepeat(ParamsDecorator):
 
 
 class BlackboardRetry(ParamsDecorator):
-    """py_trees' `Retry` with its attempts read when it starts: a failure runs the child again until they are used."""
+    """Run the child again after a failure, up to `attempts` runs.
+
+    py_trees' `Retry` with its attempts read when it starts: a failure runs the child again until they are used.
+    """
 
     def __init__(self, name: str, child: Behaviour, params: RetryParams) -> None:
         super().__init__(name, child, params)
@@ -166,7 +194,10 @@ class BlackboardRetry(ParamsDecorator):
 
 
 class Guard(py_trees.decorators.Decorator):
-    """Runs the child only while the condition succeeds; the condition is checked first on every tick."""
+    """Run the child while `condition` (a condition node) succeeds.
+
+    The condition is checked first on every tick; when it stops holding, the running child is stopped.
+    """
 
     def __init__(self, name: str, condition: Behaviour, child: Behaviour) -> None:
         super().__init__(name=name, child=child)
@@ -197,9 +228,10 @@ class Guard(py_trees.decorators.Decorator):
 
 
 class IfThenElse(py_trees.composites.Composite):
-    """Runs `condition` to its end, then `then` if it succeeded or `else` if it failed; answers the branch's result.
+    """Run `then` when `condition` succeeds, else `else` (no fall-through).
 
-    Unlike a selector of sequences, a failing `then` does not fall through to `else`. Without `else`, a failed
+    `condition` runs to its end first; the node answers the chosen branch's result. Unlike a selector of
+    sequences, a failing `then` does not fall through to `else`. Without `else`, a failed
     condition is success (nothing to do).
     """
 
@@ -257,11 +289,11 @@ def _if(label: str, params: IfParams, children: Sequence[Behaviour]) -> Behaviou
 
 
 def _sequence(label: str, params: SequenceParams, children: Sequence[Behaviour]) -> Behaviour:
-    return py_trees.composites.Sequence(label, memory=params.memory, children=list(children))
+    return SequenceNode(label, memory=params.memory, children=list(children))
 
 
 def _selector(label: str, params: SelectorParams, children: Sequence[Behaviour]) -> Behaviour:
-    return py_trees.composites.Selector(label, memory=params.memory, children=list(children))
+    return SelectorNode(label, memory=params.memory, children=list(children))
 
 
 def _parallel(label: str, params: ParallelParams, children: Sequence[Behaviour]) -> Behaviour:
@@ -270,7 +302,7 @@ def _parallel(label: str, params: ParallelParams, children: Sequence[Behaviour])
         policy = ParallelPolicy.SuccessOnAll(synchronise=params.synchronise)
     else:
         policy = ParallelPolicy.SuccessOnOne()
-    return py_trees.composites.Parallel(label, policy=policy, children=list(children))
+    return ParallelNode(label, policy=policy, children=list(children))
 
 
 def _timeout(label: str, params: TimeoutParams, children: Sequence[Behaviour]) -> Behaviour:
@@ -286,19 +318,23 @@ def _repeat(label: str, params: RepeatParams, children: Sequence[Behaviour]) -> 
 
 
 def _inverter(label: str, params: PlainDecoratorParams, children: Sequence[Behaviour]) -> Behaviour:
-    return py_trees.decorators.Inverter(label, children[0])
+    return InverterNode(label, children[0])
 
 
 def _succeed_anyway(label: str, params: PlainDecoratorParams, children: Sequence[Behaviour]) -> Behaviour:
-    return py_trees.decorators.FailureIsSuccess(label, children[0])
+    return SucceedAnyway(label, children[0])
 
 
 def _until(label: str, params: PlainDecoratorParams, children: Sequence[Behaviour]) -> Behaviour:
-    return py_trees.decorators.FailureIsRunning(label, children[0])
+    return Until(label, children[0])
 
 
-def _first_branch(label: str, params: PlainDecoratorParams, children: Sequence[Behaviour]) -> Behaviour:
-    return children[0]  # drawn without a backend; `build_tree` picks the branch a backend can run
+def _if_capable(label: str, params: PlainDecoratorParams, children: Sequence[Behaviour]) -> Behaviour:
+    """Run `child` where the backend can (cameras, a simulated person), else `otherwise`; chosen when the run starts.
+
+    It is no behaviour of its own: `build_tree` builds the branch the backend can run in its place.
+    """
+    return children[0]
 
 
 def _guard(label: str, params: GuardParams, children: Sequence[Behaviour]) -> Behaviour:
@@ -306,38 +342,24 @@ def _guard(label: str, params: GuardParams, children: Sequence[Behaviour]) -> Be
     return Guard(label, condition, child)
 
 
-def register(registry: NodeRegistry) -> None:
-    many = ("children",)
-    one = ("child",)
-    specs = [
-        NodeSpec("sequence", "composite", "Run children in order; fail at the first that fails.", SequenceParams,
-                 _sequence, child_fields=many),
-        NodeSpec("selector", "composite", "Try children in order; succeed at the first that succeeds.",
-                 SelectorParams, _selector, child_fields=many),
-        NodeSpec("parallel", "composite", "Tick all children together.", ParallelParams, _parallel,
-                 child_fields=many),
-        NodeSpec("if", "composite", "Run `then` when `condition` succeeds, else `else` (no fall-through).", IfParams,
-                 _if, child_fields=("condition", "then", "else"), optional_children=("else",)),
-        NodeSpec("timeout", "decorator", "Fail the child when it runs too long (robot clock).", TimeoutParams,
-                 _timeout, child_fields=one),
-        NodeSpec("retry", "decorator", "Run the child again after a failure, up to `attempts` runs.", RetryParams,
-                 _retry, child_fields=one),
-        NodeSpec("repeat", "decorator", "Run the child until it has succeeded `times` times.", RepeatParams,
-                 _repeat, child_fields=one),
-        NodeSpec("inverter", "decorator", "Swap the child's success and failure.", PlainDecoratorParams,
-                 _inverter, child_fields=one),
-        NodeSpec("succeed_anyway", "decorator", "Report success even when the child fails.", PlainDecoratorParams,
-                 _succeed_anyway, child_fields=one),
-        NodeSpec("until", "decorator", "Keep running until the child (a condition) succeeds.", PlainDecoratorParams,
-                 _until, child_fields=one),
-        NodeSpec("if_capable", "decorator", "Run `child` where the backend can (cameras, a simulated person), else "
-                 "`otherwise`; chosen when the run starts.", PlainDecoratorParams, _first_branch,
-                 child_fields=("child", "otherwise")),
-        NodeSpec("guard", "decorator", "Run the child while `condition` (a condition node) succeeds.", GuardParams,
-                 _guard, child_fields=("condition", "child")),
-    ]  # fmt: skip
-    for spec in specs:
-        registry.register(spec)
+_MANY = ("children",)
+_ONE = ("child",)
+NODE_SPECS: tuple[NodeSpec, ...] = (
+    NodeSpec("sequence", "composite", SequenceNode, SequenceParams, _sequence, child_fields=_MANY),
+    NodeSpec("selector", "composite", SelectorNode, SelectorParams, _selector, child_fields=_MANY),
+    NodeSpec("parallel", "composite", ParallelNode, ParallelParams, _parallel, child_fields=_MANY),
+    NodeSpec("if", "composite", IfThenElse, IfParams, _if, child_fields=("condition", "then", "else"),
+             optional_children=("else",)),
+    NodeSpec("timeout", "decorator", ClockTimeout, TimeoutParams, _timeout, child_fields=_ONE),
+    NodeSpec("retry", "decorator", BlackboardRetry, RetryParams, _retry, child_fields=_ONE),
+    NodeSpec("repeat", "decorator", BlackboardRepeat, RepeatParams, _repeat, child_fields=_ONE),
+    NodeSpec("inverter", "decorator", InverterNode, PlainDecoratorParams, _inverter, child_fields=_ONE),
+    NodeSpec("succeed_anyway", "decorator", SucceedAnyway, PlainDecoratorParams, _succeed_anyway, child_fields=_ONE),
+    NodeSpec("until", "decorator", Until, PlainDecoratorParams, _until, child_fields=_ONE),
+    NodeSpec("if_capable", "decorator", _if_capable, PlainDecoratorParams, _if_capable,
+             child_fields=("child", "otherwise")),
+    NodeSpec("guard", "decorator", Guard, GuardParams, _guard, child_fields=("condition", "child")),
+)  # fmt: skip
 
 
 def _because(what: str, child: py_trees.behaviour.Behaviour) -> str:

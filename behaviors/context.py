@@ -12,7 +12,7 @@ from typing import Any
 
 import py_trees
 
-from nicol.behaviors.registry import (
+from nicol.behaviors.specs import (
     BLACKBOARD_REF,
     WORLD_OBJECT,
     WRITES,

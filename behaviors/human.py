@@ -6,23 +6,21 @@ a sim person's pull or for the real hand's current change.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 from pydantic import Field
 
 from nicol.behaviors.leaf import ParamsNode
-from nicol.behaviors.registry import (
+from nicol.behaviors.specs import (
     ArmOrKey,
     NodeParams,
-    NodeRegistry,
     NodeSpec,
     ObjectNameOrKey,
     PositiveNumberOrKey,
     WorldPointOrKey,
+    leaf_spec,
     world_object_field,
 )
 from nicol.hardware.interfaces import holds
@@ -53,7 +51,10 @@ class HumanNode(ParamsNode):
 
 
 class WaitForTake(HumanNode):
-    """Running until the person pulls the held object; fails at once when nothing is held any more."""
+    """Wait until the person pulls the held object (contact and pull).
+
+    Running while the hand holds the object and nobody pulls; fails at once when nothing is held any more.
+    """
 
     def check(self, values: dict[str, Any]) -> tuple[Status, str]:
         arm = values["arm"]
@@ -66,6 +67,8 @@ class WaitForTake(HumanNode):
 
 
 class Holding(HumanNode):
+    """Succeed while the hand holds the object (a condition); with no object named, any object counts."""
+
     def check(self, values: dict[str, Any]) -> tuple[Status, str]:
         held = self.context.robot.hands[values["arm"]].holding()
         message = f"holding {held}" if held else "holding nothing"
@@ -73,6 +76,8 @@ class Holding(HumanNode):
 
 
 class PersonHandNear(HumanNode):
+    """Succeed when one of the person's hands is near a point; the feedback says how far the nearest one is."""
+
     def check(self, values: dict[str, Any]) -> tuple[Status, str]:
         point = np.asarray(values["point_m"], dtype=float)
         state = self.context.robot.human_sensor.sense()
@@ -86,39 +91,18 @@ class PersonHandNear(HumanNode):
 
 
 class PersonSeen(HumanNode):
+    """Succeed when the person's face is in view (a condition)."""
+
     def check(self, values: dict[str, Any]) -> tuple[Status, str]:
         seen = self.context.robot.human_sensor.sense().face_position_m is not None
         return (Status.SUCCESS if seen else Status.FAILURE), ("a face is in view" if seen else "nobody in view")
 
 
-def _wait_for_take(label: str, params: WaitForTakeParams, children: Sequence[Behaviour]) -> Behaviour:
-    return WaitForTake(label, params)
-
-
-def _holding(label: str, params: HoldingParams, children: Sequence[Behaviour]) -> Behaviour:
-    return Holding(label, params)
-
-
-def _person_hand_near(label: str, params: PersonHandNearParams, children: Sequence[Behaviour]) -> Behaviour:
-    return PersonHandNear(label, params)
-
-
-def _person_seen(label: str, params: PersonSeenParams, children: Sequence[Behaviour]) -> Behaviour:
-    return PersonSeen(label, params)
-
-
-def register(registry: NodeRegistry) -> None:
-    hands = frozenset({"hands"})
-    sensing = frozenset({"human_sensor"})
-    specs = [
-        NodeSpec("wait_for_take", "leaf", "Wait until the person pulls the held object (contact and pull).",
-                 WaitForTakeParams, _wait_for_take, requires=hands, shorthand="arm"),
-        NodeSpec("holding", "leaf", "Succeed while the hand holds the object (a condition).", HoldingParams,
-                 _holding, requires=hands, shorthand="arm"),
-        NodeSpec("person_hand_near", "leaf", "Succeed when one of the person's hands is near a point.",
-                 PersonHandNearParams, _person_hand_near, requires=sensing),
-        NodeSpec("person_seen", "leaf", "Succeed when the person's face is in view.", PersonSeenParams,
-                 _person_seen, requires=sensing),
-    ]  # fmt: skip
-    for spec in specs:
-        registry.register(spec)
+_HANDS = frozenset({"hands"})
+_SENSING = frozenset({"human_sensor"})
+NODE_SPECS: tuple[NodeSpec, ...] = (
+    leaf_spec("wait_for_take", WaitForTake, WaitForTakeParams, requires=_HANDS, shorthand="arm"),
+    leaf_spec("holding", Holding, HoldingParams, requires=_HANDS, shorthand="arm"),
+    leaf_spec("person_hand_near", PersonHandNear, PersonHandNearParams, requires=_SENSING),
+    leaf_spec("person_seen", PersonSeen, PersonSeenParams, requires=_SENSING),
+)

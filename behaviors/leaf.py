@@ -14,7 +14,7 @@ import py_trees
 from py_trees.common import Status
 
 from nicol.behaviors.context import ParameterValueError, ScenarioContext, ScenarioRuntimeError, resolve_params
-from nicol.behaviors.registry import NodeParams
+from nicol.behaviors.specs import NodeParams
 from nicol.hardware.errors import NicolError
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
 

@@ -9,27 +9,26 @@ where an object of the paper's size has its middle.
 from __future__ import annotations
 
 import typing
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Annotated, Any
 
 import numpy as np
-from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 from pydantic import Field, StrictFloat, StrictInt
 
 from nicol.behaviors.leaf import ActionLeaf
-from nicol.behaviors.registry import (
+from nicol.behaviors.specs import (
     ARM_NAMES,
     POINT,
     ArmOrKey,
     FlagOrKey,
     NodeParams,
-    NodeRegistry,
     NodeSpec,
     ObjectNameOrKey,
     Param,
     TablePointOrKey,
     Text,
+    leaf_spec,
     output_key,
     world_object_field,
 )
@@ -111,6 +110,8 @@ class ShowExpressionParams(NodeParams):
 
 
 class SayLeaf(ActionLeaf[SayParams]):
+    """Say something; succeeds when the speech has finished."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         return self.context.skills.social.say(params["text"])
 
@@ -119,6 +120,8 @@ class SayLeaf(ActionLeaf[SayParams]):
 
 
 class LookAtLeaf(ActionLeaf[LookAtParams]):
+    """Turn the head so the gaze meets a target (clamped at the head's limits)."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         return self.context.skills.social.look_at(gaze_target(self.context.skills, params["target"]))
 
@@ -127,6 +130,8 @@ class LookAtLeaf(ActionLeaf[LookAtParams]):
 
 
 class FollowLeaf(ActionLeaf[LookAtParams]):
+    """Keep the gaze on a moving target until interrupted (use in a parallel)."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         return self.context.skills.social.follow(gaze_target(self.context.skills, params["target"]))
 
@@ -135,6 +140,8 @@ class FollowLeaf(ActionLeaf[LookAtParams]):
 
 
 class ShowExpressionLeaf(ActionLeaf[ShowExpressionParams]):
+    """Morph the LED face into an expression."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         return self.context.skills.social.show_expression(params["expression"], int(params["morph_steps"]))
 
@@ -256,6 +263,8 @@ class _ObjectLeaf(ActionLeaf[ObjectParams]):
 
 
 class GraspLeaf(_ObjectLeaf):
+    """Open, reach the object, close until contact, check it is held."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         item = _grasp_object(params)
         return self.context.skills.grasping.grasp(self._arm(params, item), item)
@@ -265,25 +274,36 @@ class GraspLeaf(_ObjectLeaf):
 
 
 class CanReachLeaf(_ObjectLeaf):
+    """Succeed when the hand can reach the object (plans, does not move)."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         item = _grasp_object(params)
         return self.context.skills.motion.check_reach(self._arm(params, item), item)
 
 
 class PickUpLeaf(GraspLeaf):
+    """Grasp the object, then lift it off the table."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         item = _grasp_object(params)
         return self.context.skills.grasping.pick_up(self._arm(params, item), item)
 
 
-class ReachLeaf(GraspLeaf):
+class ReachLeaf(_ObjectLeaf):
+    """Move the hand to grasp position at the object: pre-grasp, then straight in."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         item = _grasp_object(params)
         return self.context.skills.motion.reach(self._arm(params, item), item)
 
+    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
+        return {"cue": "motion", "motion": "reach", "arm": params["arm"], "object": params["object"]}
+
 
 class PlaceLeaf(ActionLeaf[PlaceParams]):
-    """`arm: auto` takes the hand that holds the object (the one that can reach the spot when neither does)."""
+    """Stand the held object on the table at a point, let go, draw back.
+
+    `arm: auto` takes the hand that holds the object (the one that can reach the spot when neither does)."""
 
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         to = point_from(params["to"], "to")
@@ -302,26 +322,36 @@ class PlaceLeaf(ActionLeaf[PlaceParams]):
 
 
 class ReleaseLeaf(ActionLeaf[ArmParams]):
+    """Open the hand and draw it back."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         return self.context.skills.grasping.release(_side(params))
 
 
 class RetractLeaf(ActionLeaf[ArmParams]):
+    """Draw the hand straight back along the palm's normal."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         return self.context.skills.motion.retract(_side(params))
 
 
 class ParkLeaf(ActionLeaf[ArmParams]):
+    """Move the arm back to its park pose, out of the way and out of view."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         return self.context.skills.motion.park(_side(params))
 
 
 class LiftLeaf(ActionLeaf[LiftParams]):
+    """Raise the hand straight up."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         return self.context.skills.motion.lift(_side(params), float(params["height_m"]))
 
 
 class HandoverLeaf(ActionLeaf[HandoverParams]):
+    """Offer the held object in front of the person (toward the person's hand when it is seen)."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         side = _use_arm(self, params, lambda: _holding_side(self) or "right")
         person_hand = None
@@ -340,6 +370,8 @@ class HandoverLeaf(ActionLeaf[HandoverParams]):
 
 
 class PointAtLeaf(ActionLeaf[PointAtParams]):
+    """Point the hand at a target."""
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         target = gaze_target(self.context.skills, params["target"])
         point = target if isinstance(target, np.ndarray) else target.locate()
@@ -352,7 +384,10 @@ class PointAtLeaf(ActionLeaf[PointAtParams]):
 
 
 class LocateLeaf(ActionLeaf[LocateParams]):
-    """Locate, and write the answer (or why there is none) to the study log as a `perception` event."""
+    """Find a declared object on the table by how it looks; writes its table [x, y].
+
+    The answer (or why there is none) also goes to the study log as a `perception` event.
+    """
 
     _logged = True
 
@@ -411,49 +446,25 @@ class LocateLeaf(ActionLeaf[LocateParams]):
         return {self.params.output: [round(float(value.x_m), 4), round(float(value.y_m), 4)]}
 
 
-def _leaf(leaf: type[ActionLeaf[Any]]) -> Any:
-    def build(label: str, params: NodeParams, children: Sequence[Behaviour]) -> Behaviour:
-        return leaf(label, params)
-
-    return build
-
-
-def register(registry: NodeRegistry) -> None:
-    arms = frozenset({"arms"})
-    hands = frozenset({"hands"})
-    specs = [
-        NodeSpec("say", "leaf", "Say something; succeeds when the speech has finished.", SayParams, _leaf(SayLeaf),
-                 requires=frozenset({"speaker"}), shorthand="text", cue="utterance"),
-        NodeSpec("look_at", "leaf", "Turn the head so the gaze meets a target (clamped at the head's limits).",
-                 LookAtParams, _leaf(LookAtLeaf), requires=frozenset({"head"}), shorthand="target", cue="gaze"),
-        NodeSpec("follow", "leaf", "Keep the gaze on a moving target until interrupted (use in a parallel).",
-                 LookAtParams, _leaf(FollowLeaf), requires=frozenset({"head"}), shorthand="target", cue="gaze"),
-        NodeSpec("show_expression", "leaf", "Morph the LED face into an expression.", ShowExpressionParams,
-                 _leaf(ShowExpressionLeaf), requires=frozenset({"face"}), shorthand="expression", cue="expression"),
-        NodeSpec("locate", "leaf", "Find a declared object on the table by how it looks; writes its table [x, y].",
-                 LocateParams, _leaf(LocateLeaf), requires=frozenset({"head", "cameras"}), shorthand="object"),
-        NodeSpec("reach", "leaf", "Move the hand to grasp position at the object: pre-grasp, then straight in.",
-                 ObjectParams, _leaf(ReachLeaf), requires=arms, cue="motion"),
-        NodeSpec("can_reach", "leaf", "Succeed when the hand can reach the object (plans, does not move).",
-                 ObjectParams, _leaf(CanReachLeaf), requires=arms),
-        NodeSpec("grasp", "leaf", "Open, reach the object, close until contact, check it is held.", ObjectParams,
-                 _leaf(GraspLeaf), requires=arms | hands, cue="motion"),
-        NodeSpec("pick_up", "leaf", "Grasp the object, then lift it off the table.", ObjectParams, _leaf(PickUpLeaf),
-                 requires=arms | hands, cue="motion"),
-        NodeSpec("place", "leaf", "Stand the held object on the table at a point, let go, draw back.", PlaceParams,
-                 _leaf(PlaceLeaf), requires=arms | hands, cue="motion"),
-        NodeSpec("release", "leaf", "Open the hand and draw it back.", ArmParams, _leaf(ReleaseLeaf),
-                 requires=arms | hands, shorthand="arm"),
-        NodeSpec("park", "leaf", "Move the arm back to its park pose, out of the way and out of view.", ArmParams,
-                 _leaf(ParkLeaf), requires=arms, shorthand="arm"),
-        NodeSpec("lift", "leaf", "Raise the hand straight up.", LiftParams, _leaf(LiftLeaf), requires=arms,
-                 shorthand="arm"),
-        NodeSpec("retract", "leaf", "Draw the hand straight back along the palm's normal.", ArmParams,
-                 _leaf(RetractLeaf), requires=arms, shorthand="arm"),
-        NodeSpec("move_to_handover_pose", "leaf", "Offer the held object in front of the person.", HandoverParams,
-                 _leaf(HandoverLeaf), requires=arms | frozenset({"human_sensor"}), shorthand="arm", cue="motion"),
-        NodeSpec("point_at", "leaf", "Point the hand at a target.", PointAtParams, _leaf(PointAtLeaf),
-                 requires=arms, shorthand="target", cue="motion"),
-    ]  # fmt: skip
-    for spec in specs:
-        registry.register(spec)
+_ARMS = frozenset({"arms"})
+_HANDS = frozenset({"hands"})
+NODE_SPECS: tuple[NodeSpec, ...] = (
+    leaf_spec("say", SayLeaf, SayParams, requires=frozenset({"speaker"}), shorthand="text", cue="utterance"),
+    leaf_spec("look_at", LookAtLeaf, LookAtParams, requires=frozenset({"head"}), shorthand="target", cue="gaze"),
+    leaf_spec("follow", FollowLeaf, LookAtParams, requires=frozenset({"head"}), shorthand="target", cue="gaze"),
+    leaf_spec("show_expression", ShowExpressionLeaf, ShowExpressionParams, requires=frozenset({"face"}),
+              shorthand="expression", cue="expression"),
+    leaf_spec("locate", LocateLeaf, LocateParams, requires=frozenset({"head", "cameras"}), shorthand="object"),
+    leaf_spec("reach", ReachLeaf, ObjectParams, requires=_ARMS, cue="motion"),
+    leaf_spec("can_reach", CanReachLeaf, ObjectParams, requires=_ARMS),
+    leaf_spec("grasp", GraspLeaf, ObjectParams, requires=_ARMS | _HANDS, cue="motion"),
+    leaf_spec("pick_up", PickUpLeaf, ObjectParams, requires=_ARMS | _HANDS, cue="motion"),
+    leaf_spec("place", PlaceLeaf, PlaceParams, requires=_ARMS | _HANDS, cue="motion"),
+    leaf_spec("release", ReleaseLeaf, ArmParams, requires=_ARMS | _HANDS, shorthand="arm"),
+    leaf_spec("park", ParkLeaf, ArmParams, requires=_ARMS, shorthand="arm"),
+    leaf_spec("lift", LiftLeaf, LiftParams, requires=_ARMS, shorthand="arm"),
+    leaf_spec("retract", RetractLeaf, ArmParams, requires=_ARMS, shorthand="arm"),
+    leaf_spec("move_to_handover_pose", HandoverLeaf, HandoverParams, requires=_ARMS | frozenset({"human_sensor"}),
+              shorthand="arm", cue="motion"),
+    leaf_spec("point_at", PointAtLeaf, PointAtParams, requires=_ARMS, shorthand="target", cue="motion"),
+)  # fmt: skip

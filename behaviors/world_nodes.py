@@ -6,14 +6,12 @@ They read `Robot.object_states()`, which a backend that tracks objects (the simu
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
-from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
 from nicol.behaviors.leaf import ParamsNode
-from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec, ObjectNameOrKey, world_object_field
+from nicol.behaviors.specs import NodeParams, NodeSpec, ObjectNameOrKey, leaf_spec, world_object_field
 from nicol.hardware.interfaces import ObjectState
 
 OBJECT_TRACKING = "object_tracking"
@@ -24,7 +22,7 @@ class OnTableParams(NodeParams):
 
 
 class OnTable(ParamsNode):
-    """Succeeds while the object stands upright on the table top; fails with why not (a condition).
+    """Succeed when the object stands upright on the table top (a condition); the reason says why not.
 
     Why not, in the feedback: held by a hand, off the table, tipped over, or not an object this backend knows.
     A condition answers on its first tick, so it fits a `guard`, an `if` or a `check` after a placing move.
@@ -51,20 +49,6 @@ def judge_on_table(name: str, state: ObjectState | None) -> tuple[bool, str]:
     return True, f"{name} stands on the table ({where})"
 
 
-def _on_table(label: str, params: OnTableParams, children: Sequence[Behaviour]) -> Behaviour:
-    return OnTable(label, params)
-
-
-def register(registry: NodeRegistry) -> None:
-    tracking = frozenset({OBJECT_TRACKING})
-    registry.register(
-        NodeSpec(
-            "on_table",
-            "leaf",
-            "Succeed when the object stands upright on the table top (a condition); the reason says why not.",
-            OnTableParams,
-            _on_table,
-            requires=tracking,
-            shorthand="object",
-        )
-    )
+NODE_SPECS: tuple[NodeSpec, ...] = (
+    leaf_spec("on_table", OnTable, OnTableParams, requires=frozenset({OBJECT_TRACKING}), shorthand="object"),
+)

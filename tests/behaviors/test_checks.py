@@ -14,8 +14,9 @@ import pytest
 from py_trees.common import Status
 
 from nicol.app.cli import main
-from nicol.behaviors.registry import BLACKBOARD_REF, NodeSpec, default_registry, param_of, text_fields
+from nicol.behaviors.registry import default_registry
 from nicol.behaviors.scenario import MAX_INCLUDED_FILES, load_scenario, vision_objects
+from nicol.behaviors.specs import BLACKBOARD_REF, NodeSpec, param_of, text_fields
 from nicol.hardware.config_loader import ConfigFileError
 
 Write = Callable[..., Path]

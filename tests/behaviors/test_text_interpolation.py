@@ -11,8 +11,8 @@ import pytest
 from py_trees.common import Status
 
 from nicol.behaviors.context import format_value
-from nicol.behaviors.registry import parse_text, text_reads
 from nicol.behaviors.scenario import load_scenario
+from nicol.behaviors.specs import parse_text, text_reads
 from nicol.hardware.config_loader import ConfigFileError
 
 Write = Callable[..., Path]

@@ -1,0 +1,44 @@
+"""Timing nodes: wait on the robot's clock, so a scenario's pauses last the same ticks on every run."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from py_trees.common import Status
+from pydantic import Field, StrictFloat
+
+from nicol.behaviors.leaf import ContextNode
+from nicol.behaviors.specs import NodeParams, NodeSpec, Param, leaf_spec
+
+
+class WaitParams(NodeParams):
+    duration_s: Annotated[float | str, Param(Annotated[StrictFloat, Field(ge=0)], "a number >= 0 [s]")] = Field(
+        description="how long to wait on the robot's clock [s] (a number or `$key`)"
+    )
+
+
+class Wait(ContextNode):
+    """Wait for a time on the robot's clock.
+
+    The robot's clock is the physics clock in the simulator, so a wait never depends on how fast the CPU is.
+    """
+
+    def __init__(self, label: str, params: WaitParams) -> None:
+        super().__init__(label)
+        self.params = params
+        self.until_s = 0.0
+
+    def initialise(self) -> None:
+        if self.resolve_parameters():
+            self.until_s = self.context.now_s() + float(self.values["duration_s"])
+
+    def update(self) -> Status:
+        if self.refused is not None:
+            self.feedback_message = self.refused
+            return Status.FAILURE
+        left = self.until_s - self.context.now_s()
+        self.feedback_message = f"{max(left, 0.0):.2f} s left"
+        return Status.SUCCESS if left <= 1e-9 else Status.RUNNING
+
+
+NODE_SPECS: tuple[NodeSpec, ...] = (leaf_spec("wait", Wait, WaitParams, shorthand="duration_s"),)
