@@ -16,48 +16,32 @@ from nicol.behaviors.specs import parse_text, text_reads
 from nicol.hardware.config_loader import ConfigFileError
 
 Write = Callable[..., Path]
-TreeOf = Callable[..., Any]
+TreeFrom = Callable[..., Any]
 
 
-def _notes(tree: Any) -> list[str]:
-    return [str(event.fields["message"]) for event in tree.events.of_kind("note")]
+# the scenario's blackboard and notes -> the lines the notes wrote, in order
+NOTES = [
+    ("{round: 1, rounds: 3}", ['note: "Round ${round} of ${rounds}."', "add: {key: round}",
+                               'note: "Round ${ round } of ${rounds}."'], ["Round 1 of 3.", "Round 2 of 3."]),
+    ("{round: 3.0, where: [0.55, -0.35], ok: true, who: P07}",
+     ["note: $round", "note: $where", "note: $ok", "note: $who", 'note: "at ${where}, ${ok}"'],
+     ["3", "[0.55, -0.35]", "true", "P07", "at [0.55, -0.35], true"]),
+    ("{n: 2}", ['note: "costs $5, $$n is ${n}, $${n} stays"', "note: $$n"], ["costs $5, $n is 2, ${n} stays", "$n"]),
+]  # fmt: skip
 
 
-def test_keys_in_a_note_are_filled_in_when_it_starts(tree_of: TreeOf, write: Write) -> None:
-    path = write(
-        "scenario: s\nblackboard: {round: 1, rounds: 3}\ntree:\n  sequence:\n"
-        '    - note: "Round ${round} of ${rounds}."\n'
-        "    - add: {key: round}\n"
-        '    - note: "Round ${ round } of ${rounds}."\n'
-    )
-    tree = tree_of(path)
+@pytest.mark.parametrize(("blackboard", "steps", "lines"), NOTES, ids=["keys", "whole_values", "literal_dollar"])
+def test_keys_in_a_note_are_filled_in_when_it_starts(
+    tree_from: TreeFrom, blackboard: str, steps: list[str], lines: list[str]
+) -> None:
+    body = "".join(f"    - {step}\n" for step in steps)
+    tree = tree_from(f"scenario: s\nblackboard: {blackboard}\ntree:\n  sequence:\n{body}")
     assert tree.run()[0] is Status.SUCCESS
-    assert _notes(tree) == ["Round 1 of 3.", "Round 2 of 3."]
+    assert [str(event.fields["message"]) for event in tree.events.of_kind("note")] == lines
 
 
-def test_a_whole_value_key_logs_the_value(tree_of: TreeOf, write: Write) -> None:
-    path = write(
-        "scenario: s\nblackboard: {round: 3.0, where: [0.55, -0.35], ok: true, who: P07}\ntree:\n  sequence:\n"
-        "    - note: $round\n    - note: $where\n    - note: $ok\n    - note: $who\n"
-        '    - note: "at ${where}, ${ok}"\n'
-    )
-    tree = tree_of(path)
-    assert tree.run()[0] is Status.SUCCESS
-    assert _notes(tree) == ["3", "[0.55, -0.35]", "true", "P07", "at [0.55, -0.35], true"]
-
-
-def test_a_literal_dollar_is_written_twice(tree_of: TreeOf, write: Write) -> None:
-    path = write(
-        "scenario: s\nblackboard: {n: 2}\ntree:\n  sequence:\n"
-        '    - note: "costs $5, $$n is ${n}, $${n} stays"\n    - note: $$n\n'
-    )
-    tree = tree_of(path)
-    assert tree.run()[0] is Status.SUCCESS
-    assert _notes(tree) == ["costs $5, $n is 2, ${n} stays", "$n"]
-
-
-def test_fail_says_its_filled_in_reason(tree_of: TreeOf, write: Write) -> None:
-    tree = tree_of(write('scenario: s\nblackboard: {tries: 4}\ntree:\n  fail: "gave up after ${tries} tries"\n'))
+def test_fail_says_its_filled_in_reason(tree_from: TreeFrom) -> None:
+    tree = tree_from('scenario: s\nblackboard: {tries: 4}\ntree:\n  fail: "gave up after ${tries} tries"\n')
     assert tree.tick() is Status.FAILURE
     assert tree.root.feedback_message == "gave up after 4 tries"
 

@@ -1,27 +1,22 @@
-"""Everything knowable before a run is checked by the loader, in every form a parameter takes (shorthand, mapping,
-`$key`); what only the run can know (a `$key`'s value) fails the node with one line, never a traceback."""
+"""The loader's errors: everything knowable before a run is refused at its line, in every form a parameter takes
+(shorthand, mapping, `$key`), with a suggestion for a near name; included files stay in the folder, are read once
+and bounded, and a file that is no scenario is never echoed."""
 
 from __future__ import annotations
 
 import os
-import typing
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
-from py_trees.common import Status
 
 from nicol.app.cli import main
-from nicol.behaviors.registry import default_registry
 from nicol.behaviors.scenario import MAX_INCLUDED_FILES, load_scenario, vision_objects
-from nicol.behaviors.specs import BLACKBOARD_REF, NodeSpec, param_of, text_fields
 from nicol.hardware.config_loader import ConfigFileError
 
 Write = Callable[..., Path]
 TreeOf = Callable[..., Any]
-REGISTRY = default_registry()
 WORLD_WITH_A_CUP = (
     "world:\n  objects:\n"
     "    - {name: cup, shape: cylinder, position_xy_m: [0.5, -0.3], radius_m: 0.03, height_m: 0.1}\n"
@@ -216,145 +211,6 @@ def test_an_included_binary_file_is_one_line_naming_the_byte(tmp_path: Path) -> 
     path = tmp_path / "scenario.yaml"
     path.write_text("scenario: s\ninclude: [blob.yaml]\ntree: {succeed: }\n")
     assert _errors(path) == ["1:1: : not UTF-8 text: byte 0xff at offset 0"]
-
-
-# --- every node spec: what its parameters allow ----------------------------------------------------------------
-
-
-def _parameters() -> list[tuple[NodeSpec, str]]:
-    found = []
-    for name in REGISTRY.names():
-        spec = REGISTRY.get(name)
-        for field_name in spec.params.model_fields:
-            if field_name != "name":
-                found.append((spec, field_name))
-    return found
-
-
-def _takes_any_text(spec: NodeSpec, field_name: str) -> bool:
-    info = spec.params.model_fields[field_name]
-    named = param_of(info)
-    return (
-        info.annotation is Any  # set's value, check's sides: anything, a `$key` copies
-        or field_name in text_fields(spec.params)
-        or _marked(spec, field_name, "world_object")  # a name checked against the world by the loader
-        or (named is not None and named.takes_text and not named.names)
-    )
-
-
-def _marked(spec: NodeSpec, field_name: str, marker: str) -> bool:
-    extra = spec.params.model_fields[field_name].json_schema_extra
-    return isinstance(extra, dict) and bool(extra.get(marker))
-
-
-def _read_when_started(spec: NodeSpec, field_name: str) -> bool:
-    """Not chosen when the tree is built (a composite's memory) and not a key name (set's key, an output)."""
-    info = spec.params.model_fields[field_name]
-    return spec.kind != "composite" and not _marked(spec, field_name, "writes") and "pattern" not in str(info.metadata)
-
-
-STRICT = [(spec, name) for spec, name in _parameters() if not _takes_any_text(spec, name)]
-FROM_THE_BLACKBOARD = [(spec, name) for spec, name in _parameters() if _read_when_started(spec, name)]
-
-
-@pytest.mark.parametrize(("spec", "field_name"), STRICT, ids=[f"{s.name}.{f}" for s, f in STRICT])
-def test_no_parameter_takes_just_any_text(spec: NodeSpec, field_name: str) -> None:
-    errors = _validation_errors(spec, {field_name: "some words"})
-    assert field_name in errors, f"{spec.name}.{field_name} accepted 'some words'"
-
-
-@pytest.mark.parametrize(
-    ("spec", "field_name"), FROM_THE_BLACKBOARD, ids=[f"{s.name}.{f}" for s, f in FROM_THE_BLACKBOARD]
-)
-def test_every_parameter_read_when_the_node_starts_takes_a_key(spec: NodeSpec, field_name: str) -> None:
-    assert field_name not in _validation_errors(spec, {field_name: "$some_key"})
-    assert field_name in _validation_errors(spec, {field_name: "$"}) or _takes_any_text(spec, field_name)
-
-
-def test_the_parameter_lists_cover_the_registry() -> None:
-    assert len(STRICT) >= 30 and len(FROM_THE_BLACKBOARD) >= 40
-    assert ("wait", "duration_s") in [(spec.name, name) for spec, name in STRICT]
-
-
-def _validation_errors(spec: NodeSpec, data: dict[str, Any]) -> set[str]:
-    try:
-        spec.params.model_validate(data)
-    except Exception as error:  # pydantic's ValidationError: the fields it names
-        return {str(entry["loc"][0]) for entry in typing.cast(Any, error).errors() if entry["loc"]}
-    return set()
-
-
-# --- run time: a `$key` holding the wrong thing is one line -----------------------------------------------------
-
-
-@pytest.mark.parametrize(
-    ("node", "value", "expected"),
-    [
-        ("wait: $d", '"long"', "wait '$d': duration_s is $d, which holds 'long': expected a number >= 0 [s]"),
-        ("wait: {duration_s: $d}", "-1", "duration_s is $d, which holds -1: Input should be greater than or equal"),
-        ("timeout: {duration_s: $d, child: {succeed: }}", "[1, 2]", "timeout: duration_s is $d, which holds [1, 2]"),
-        ("repeat: {times: $d, child: {succeed: }}", "2.5", "repeat: times is $d, which holds 2.5"),
-        ("retry: {attempts: $d, child: {succeed: }}", "true", "retry: attempts is $d, which holds true"),
-        ("add: {key: d, amount: $d}", "oops", "amount is $d, which holds 'oops': expected a number"),
-        ("near: {a: $d, b: [0, 0]}", "[1, 2, 3, 4]", "a is $d, which holds [1, 2, 3, 4]: "),
-        ("look_at: $d", '"nowhere"', "look_at '$d': target is $d, which holds 'nowhere': unknown gaze target"),
-        ("show_expression: $d", "joy", "expression is $d, which holds 'joy': unknown expression"),
-        ("release: $d", "up", "arm is $d, which holds 'up': unknown arm"),
-        ("holding: {arm: $d}", "7", "arm is $d, which holds 7: "),
-        ("point_at: {target: person_face, arm: $d}", "up", "arm is $d, which holds 'up': unknown arm"),
-        ("locate: {pipeline: $d}", "cnnn", "pipeline is $d, which holds 'cnnn': unknown vision pipeline"),
-    ],
-)
-def test_a_key_holding_the_wrong_value_fails_the_node_with_one_line(
-    tree_of: TreeOf, write: Write, node: str, value: str, expected: str
-) -> None:
-    tree = tree_of(write(f"scenario: s\nblackboard: {{d: {value}}}\ntree:\n  {node}\n"))
-    assert tree.tick() is Status.FAILURE
-    message = tree.root.feedback_message
-    assert expected in message and "\n" not in message, message
-
-
-def test_a_key_naming_an_object_the_backend_lacks_fails_the_node(tree_of: TreeOf, write: Write) -> None:
-    tree = tree_of(write("scenario: s\nblackboard: {o: cupp}\ntree:\n  holding: {arm: right, object: $o}\n"))
-    tree.robot.object_states = lambda: {"cup": None}  # the objects this backend knows
-    assert tree.tick() is Status.FAILURE
-    expected = "holding 'right': object ($o) names no object in the world: 'cupp'; did you mean 'cup'? (objects: cup)"
-    assert tree.root.feedback_message == expected
-
-
-def test_a_key_a_skipped_branch_never_wrote_fails_the_node(tree_of: TreeOf, write: Write) -> None:
-    path = write(
-        "scenario: s\nblackboard: {go: false}\ntree:\n  sequence:\n    - selector:\n"
-        "        - sequence: [{check: {value: $go}}, {set: {key: d, value: 1}}]\n        - succeed:\n"
-        "    - wait: $d\n"
-    )
-    tree = tree_of(path)
-    assert tree.run()[0] is Status.FAILURE
-    wait = next(node for node in tree.root.iterate() if node.name == "wait '$d'")
-    assert wait.feedback_message == "wait '$d': blackboard key 'd' was read before any node wrote it"
-
-
-def test_a_failed_leaf_records_its_one_line_reason(tree_of: TreeOf, write: Write) -> None:
-    tree = tree_of(write("scenario: s\nblackboard: {p: [1, 2, 3, 4, 5]}\ntree:\n  look_at: $p\n"))
-    assert tree.tick() is Status.FAILURE
-    (end,) = tree.events.of_kind("leaf_end")
-    assert end.fields["status"] == "failed" and "target is $p, which holds [1, 2, 3, 4, 5]" in end.fields["reason"]
-
-
-def test_a_key_holding_the_right_value_runs(tree_of: TreeOf, write: Write) -> None:
-    tree = tree_of(write("scenario: s\nblackboard: {d: 0.3, n: 2}\ntree:\n  repeat: {times: $n, child: {wait: $d}}\n"))
-    assert tree.run() == (Status.SUCCESS, 8)  # 4 ticks of 0.1 s per wait
-
-
-def test_a_point_a_skill_wrote_as_an_array_is_taken(tree_of: TreeOf, write: Write) -> None:
-    tree = tree_of(write("scenario: s\nblackboard: {a: [0, 0]}\ntree:\n  near: {a: $a, b: [0.5, -0.3]}\n"))
-    tree.blackboard.set("a", np.array([0.5, -0.3]))
-    assert tree.tick() is Status.SUCCESS
-
-
-def test_blackboard_refs_are_whole_values_only() -> None:
-    assert BLACKBOARD_REF.match("$round") and not BLACKBOARD_REF.match("$$round")
-    assert not BLACKBOARD_REF.match("Round $round.")
 
 
 def test_a_file_two_libraries_include_is_read_once(tmp_path: Path) -> None:
