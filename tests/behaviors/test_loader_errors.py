@@ -23,9 +23,9 @@ WORLD_WITH_A_CUP = (
 )
 
 
-def _errors(path: Path) -> list[str]:
+def _errors(path: Path, **options: Any) -> list[str]:
     with pytest.raises(ConfigFileError) as caught:
-        load_scenario(path)
+        load_scenario(path, **options)
     return [f"{issue.line}:{issue.column}: {issue.field}: {issue.message}" for issue in caught.value.issues]
 
 
@@ -246,3 +246,81 @@ def test_an_included_named_pipe_is_refused_at_the_include_without_blocking(tmp_p
     path.write_text("scenario: s\ninclude: [pipe.yaml]\ntree: {succeed: }\n")
     with pytest.raises(ConfigFileError, match=r"2:11: include\[0\]: included file 'pipe.yaml': .*named pipe"):
         load_scenario(path)
+
+
+def test_unknown_nodes_and_keys_are_named_with_a_suggestion(write: Write) -> None:
+    path = write("scenario: s\ntree:\n  sequence:\n    - sey: hi\n    - wait: {duraton_s: 1}\n")
+    errors = _errors(path)
+    assert errors[0] == "4:7: tree.sequence[0].sey: unknown node 'sey'; did you mean 'set'?"
+    assert any(
+        "5:14: tree.sequence[1].wait.duraton_s: unknown key 'duraton_s', did you mean 'duration_s'?" in e
+        for e in errors
+    )
+
+
+def test_a_wrong_type_or_range_names_the_field(write: Write) -> None:
+    path = write("scenario: s\ntree:\n  timeout:\n    duration_s: soon\n    child: {succeed: }\n")
+    assert _errors(path) == ["4:5: tree.timeout.duration_s: expected a number > 0 or `$key`, got 'soon'"]
+
+
+def test_a_missing_child_and_an_empty_list_are_refused(write: Write) -> None:
+    path = write("scenario: s\ntree:\n  sequence:\n    - retry: {attempts: 2}\n    - selector: []\n")
+    errors = _errors(path)
+    assert errors[0].startswith("4:7: tree.sequence[0].retry: retry needs `child:`")
+    assert errors[1].startswith("5:7: tree.sequence[1].selector: selector needs a non-empty list")
+
+
+def test_a_node_with_two_keys_hints_at_indentation(write: Write) -> None:
+    path = write("scenario: s\ntree:\n  sequence:\n    - wait: 1\n      note: hi\n")
+    (error,) = _errors(path)
+    expected = "a node is a mapping with one key, its type (and optionally `name:`); got keys wait, note"
+    assert f"{expected} (is a child indented too far?)" in error
+
+
+def test_a_key_read_before_any_node_writes_it_is_refused(write: Write) -> None:
+    path = write(
+        "scenario: s\nblackboard: {a: 1}\ntree:\n  sequence:\n"
+        "    - check: {value: $a}\n    - check: {value: $position}\n    - set: {key: position, value: 1}\n"
+        "    - check: {value: $position}\n"
+    )
+    assert _errors(path) == [
+        "6:7: tree.sequence[1].check: blackboard key 'position' is read here before any node writes it"
+    ]
+
+
+def test_a_subtree_that_uses_itself_and_a_file_that_includes_itself(write: Write) -> None:
+    write("include: [b.yaml]\nsubtrees: {}\n", "a.yaml")
+    write("include: [a.yaml]\nsubtrees: {}\n", "b.yaml")
+    path = write(
+        "scenario: s\ninclude: [a.yaml]\nsubtrees:\n  loop:\n    sequence: [{subtree: loop}]\ntree: {subtree: loop}\n"
+    )
+    errors = _errors(path)
+    assert any("1:11: include[0]: the file includes itself (a.yaml -> b.yaml -> a.yaml)" in e for e in errors)
+    assert any(
+        "5:17: subtrees.loop.sequence[0].subtree: subtree 'loop' uses itself (loop -> loop)" in e for e in errors
+    )
+
+
+def test_unknown_subtree_and_missing_include(write: Write) -> None:
+    path = write("scenario: s\ninclude: [nowhere.yaml]\ntree: {subtree: greet}\n")
+    errors = _errors(path)
+    assert errors[0].startswith("2:11: include[0]: included file 'nowhere.yaml' does not exist")
+    assert errors[1] == "3:8: tree.subtree: unknown subtree 'greet' (known: none defined)"
+
+
+def test_an_unused_subtree_is_checked_too(write: Write) -> None:
+    path = write("scenario: s\nsubtrees:\n  spare: {wait: -2}\ntree: {succeed: }\n")
+    assert _errors(path) == ["3:11: subtrees.spare.wait.duration_s: Input should be greater than or equal to 0, got -2"]
+
+
+def test_a_node_the_backend_lacks_is_refused(write: Write) -> None:
+    path = write("scenario: s\ntree: {wait_for_take: right}\n")
+    assert _errors(path, backend="bare", capabilities=frozenset({"arms"})) == [
+        "2:8: tree.wait_for_take: node 'wait_for_take' needs hands, which the bare backend lacks"
+    ]
+
+
+def test_yaml_syntax_errors_keep_their_position(write: Write) -> None:
+    path = write("scenario: s\ntree:\n  sequence: [wait: 1\n")
+    (error,) = _errors(path)
+    assert error.startswith("4:1: : YAML syntax:")
