@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import io
 from collections.abc import Iterator
 from pathlib import Path
@@ -160,19 +159,6 @@ def test_send_shows_the_face_on_the_board(emulator: FaceBoardEmulator, art_file:
     assert np.array_equal(emulator.frame.mouth, frame_from_art(CUSTOM_ART).mouth)
 
 
-def _cli_importable() -> bool:
-    """cli.py mounts every room's commands; until all of them exist its import fails, and these tests wait for it."""
-    try:
-        importlib.import_module("nicol.app.cli")
-    except ModuleNotFoundError as missing:
-        return not (missing.name or "").startswith("nicol.app.") or missing.name == "nicol.app.face_commands"
-    return True
-
-
-needs_cli = pytest.mark.skipif(not _cli_importable(), reason="nicol.app.cli's sibling command modules are missing")
-
-
-@needs_cli
 def test_entry_point_shows_a_face(tmp_path: Path) -> None:
     from nicol.app.cli import main
 
@@ -181,7 +167,6 @@ def test_entry_point_shows_a_face(tmp_path: Path) -> None:
     assert out.is_file()
 
 
-@needs_cli
 def test_entry_point_turns_an_unknown_name_into_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
     from nicol.app.cli import main
 
@@ -191,7 +176,6 @@ def test_entry_point_turns_an_unknown_name_into_exit_2(capsys: pytest.CaptureFix
     assert "Traceback" not in captured.err
 
 
-@needs_cli
 def test_entry_point_board_missing_is_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
     from nicol.app.cli import main
 

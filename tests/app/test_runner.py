@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -118,18 +120,12 @@ def test_ctrl_c_stops_the_arms_at_once_and_ends_with_a_message(tmp_path: Path) -
 
 
 def test_a_set_up_that_fails_leaves_the_robot_disconnected(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, sim_disconnects: list[bool]
+    tmp_path: Path, failing_tree_setup: Callable[[Exception], None], sim_disconnects: list[tuple[Any, ...]]
 ) -> None:
-    import py_trees
-
-    def broken_setup(tree: object, **kwargs: object) -> None:
-        raise RuntimeError("a node could not load its model")
-
-    monkeypatch.setattr(py_trees.trees.BehaviourTree, "setup", broken_setup)
-    log = tmp_path / "run.jsonl"
+    failing_tree_setup(RuntimeError("a node could not load its model"))
     with pytest.raises(RuntimeError, match="could not load"):
-        ScenarioRun(_write(tmp_path, PERSON_STEPS), log_path=log).start()
-    assert sim_disconnects == [True]
+        ScenarioRun(_write(tmp_path, PERSON_STEPS), log_path=tmp_path / "run.jsonl").start()
+    assert len(sim_disconnects) == 1
 
 
 def test_an_unwritable_study_log_is_refused_before_the_robot_starts(tmp_path: Path) -> None:
@@ -196,36 +192,43 @@ def test_a_failure_a_selector_recovered_from_is_never_blamed(tmp_path: Path) -> 
     assert summary.failed_node == "wait for the person"
 
 
-def test_a_parallel_blames_its_failing_child_not_a_later_branch(tmp_path: Path) -> None:
-    text = """\
-scenario: parallel
-tick_rate_hz: 20
-tree:
-  parallel:
+# a tree that fails -> how the summary's reason starts and ends, and the node it blames
+BLAMED = [
+    (
+        """\
+parallel:
     children:
       - sequence: [{wait: 0.2}, {fail: the person left}]
       - selector:
           memory: false
           children: [{fail: not seen yet}, {wait: 5}]
-"""
-    with ScenarioRun(_write(tmp_path, text)) as run:
-        summary = run.run()
-    assert summary.reason.endswith(": the person left") and summary.failed_node == "fail 'the person left'"
-
-
-def test_a_decorator_failing_for_its_own_reason_is_blamed(tmp_path: Path) -> None:
-    text = """\
-scenario: inverted
-tick_rate_hz: 20
-tree:
-  sequence:
+""",
+        "",
+        ": the person left",
+        "fail 'the person left'",
+    ),
+    (
+        """\
+sequence:
     - selector: [{fail: early}, {succeed: {}}]
     - name: nobody there
       inverter: {child: {succeed: {}}}
-"""
-    with ScenarioRun(_write(tmp_path, text)) as run:
+""",
+        "nobody there",
+        "",
+        "nobody there",
+    ),
+]
+
+
+@pytest.mark.parametrize(("tree", "starts", "ends", "blamed"), BLAMED, ids=["parallel", "decorator"])
+def test_the_node_that_failed_for_its_own_reason_is_blamed(
+    tmp_path: Path, tree: str, starts: str, ends: str, blamed: str
+) -> None:
+    """A parallel blames its failing child, not a later branch; a decorator failing for its own reason is blamed."""
+    with ScenarioRun(_write(tmp_path, f"scenario: blame\ntick_rate_hz: 20\ntree:\n  {tree}")) as run:
         summary = run.run()
-    assert summary.reason.startswith("nobody there") and summary.failed_node == "nobody there"
+    assert summary.reason.startswith(starts) and summary.reason.endswith(ends) and summary.failed_node == blamed
 
 
 def test_a_success_or_a_stop_blames_no_node(tmp_path: Path) -> None:

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import itertools
 import os
+from collections.abc import Callable
 from datetime import UTC, datetime, timedelta, timezone
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -105,20 +107,15 @@ def test_a_connect_that_fails_still_leaves_a_header_and_a_summary(
 
 
 def test_a_tree_set_up_that_fails_is_summarised_and_the_robot_disconnected(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, sim_disconnects: list[bool]
+    tmp_path: Path, failing_tree_setup: Callable[[Exception], None], sim_disconnects: list[tuple[Any, ...]]
 ) -> None:
-    import py_trees
-
-    def broken_setup(tree: object, **kwargs: object) -> None:
-        raise NicolError("node 'locate': cannot load the vision model weights/colour.pt")
-
-    monkeypatch.setattr(py_trees.trees.BehaviourTree, "setup", broken_setup)
+    failing_tree_setup(NicolError("node 'locate': cannot load the vision model weights/colour.pt"))
     log = tmp_path / "run.jsonl"
     with pytest.raises(NicolError, match="vision model"):
         ScenarioRun(_write(tmp_path, SHORT), log_path=log).start()
     summary = read_log(log)[-1]
     assert summary["status"] == "setup_failed" and "cannot load the vision model" in summary["reason"]
-    assert sim_disconnects == [True]
+    assert len(sim_disconnects) == 1
 
 
 def test_the_cli_shows_one_line_for_a_bad_robot_config_and_the_log_says_why(
@@ -135,15 +132,8 @@ def test_the_cli_shows_one_line_for_a_bad_robot_config_and_the_log_says_why(
     assert header["backend"] == "real" and summary["status"] == "setup_failed" and "robot.yaml:2" in summary["reason"]
 
 
-def test_the_summary_is_synced_to_the_disk(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    synced: list[int] = []
-    real_fsync = os.fsync
-
-    def recording_fsync(descriptor: int) -> None:
-        synced.append(descriptor)
-        real_fsync(descriptor)
-
-    monkeypatch.setattr(os, "fsync", recording_fsync)
+def test_the_summary_is_synced_to_the_disk(tmp_path: Path, record_calls: Callable[[Any, str], list[Any]]) -> None:
+    synced = record_calls(os, "fsync")
     log = tmp_path / "run.jsonl"
     with ScenarioRun(_write(tmp_path, SHORT), log_path=log) as run:
         run.run()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -118,18 +117,6 @@ def test_an_unknown_arm_is_a_usage_error() -> None:
     assert "middle" in result.output
 
 
-_CLI_COMPLETE = all(
-    importlib.util.find_spec(f"nicol.app.{module}") is not None
-    for module in ("face_commands", "model_commands", "sim_commands")
-)
-
-
-needs_full_cli = pytest.mark.skipif(
-    not _CLI_COMPLETE, reason="app/commands.py mounts command modules that are not written yet"
-)
-
-
-@needs_full_cli
 def test_the_nicol_app_cli_turns_a_bad_joint_into_one_line_and_exit_2(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -143,14 +130,12 @@ def test_the_nicol_app_cli_turns_a_bad_joint_into_one_line_and_exit_2(
     assert "r_joint1 = 9 rad is outside its limits" in error_lines[0]
 
 
-@needs_full_cli
 def test_the_nicol_app_cli_exits_1_on_contact() -> None:
     from nicol.app.cli import main
 
     assert main(["model", "check-collisions", "--joints", "0,0,0,0,0,0,0,0"]) == 1
 
 
-@needs_full_cli
 def test_the_nicol_app_cli_exits_2_on_a_usage_error() -> None:
     from nicol.app.cli import main
 

@@ -143,5 +143,8 @@ def test_package_registers_on_import() -> None:
 def test_solvers_with_resources_close_twice_safely() -> None:
     for name in ALL_SOLVERS:
         solver = make_solver(name, "left", np.random.default_rng(0))
+        client = getattr(solver, "client", None)  # a solver's own physics client, where it has one
         solver.close()
         solver.close()
+        assert client is None or not client.isConnected(), f"{name} kept its physics client"
+        assert getattr(solver, "_pool", None) is None, f"{name} kept its worker processes"
