@@ -134,62 +134,63 @@ class ClockTimeout(ParamsDecorator):
         return self.decorated.status
 
 
-class BlackboardRepeat(ParamsDecorator):
+class _CountingDecorator(ParamsDecorator):
+    """A decorator that counts its child's outcomes up to a limit read when it starts (parameter `limit_param`)."""
+
+    limit_param = ""
+
+    def __init__(self, name: str, child: Behaviour, params: NodeParams) -> None:
+        super().__init__(name, child, params)
+        self.limit = 0
+        self.count = 0
+
+    def initialise(self) -> None:
+        self.limit = int(self.values[self.limit_param])
+        self.count = 0
+
+
+class BlackboardRepeat(_CountingDecorator):
     """Run the child until it has succeeded `times` times.
 
     py_trees' `Repeat` with its count read when it starts (`times: $rounds`): the child's nth success is the repeat's.
     """
 
-    def __init__(self, name: str, child: Behaviour, params: RepeatParams) -> None:
-        super().__init__(name, child, params)
-        self.num_success = -1
-        self.success = 0
-
-    def initialise(self) -> None:
-        self.num_success = int(self.values["times"])
-        self.success = 0
+    limit_param = "times"
 
     def update(self) -> Status:
         status = self.decorated.status
         if status is Status.SUCCESS:
-            self.success += 1
-            status = Status.SUCCESS if self.success == self.num_success else Status.RUNNING
+            self.count += 1
+            status = Status.SUCCESS if self.count == self.limit else Status.RUNNING
         self.feedback_message = (
-            f"{self.success} of {self._total()} done"
+            f"{self.count} of {self._total()} done"
             if status is not Status.FAILURE
-            else _because(f"failed after {self.success} of {self._total()}", self.decorated)
+            else _because(f"failed after {self.count} of {self._total()}", self.decorated)
         )
         return status
 
     def _total(self) -> str:
-        return "unlimited" if self.num_success < 0 else str(self.num_success)
+        return "unlimited" if self.limit < 0 else str(self.limit)
 
 
-class BlackboardRetry(ParamsDecorator):
+class BlackboardRetry(_CountingDecorator):
     """Run the child again after a failure, up to `attempts` runs.
 
     py_trees' `Retry` with its attempts read when it starts: a failure runs the child again until they are used.
     """
 
-    def __init__(self, name: str, child: Behaviour, params: RetryParams) -> None:
-        super().__init__(name, child, params)
-        self.num_failures = 1
-        self.failures = 0
-
-    def initialise(self) -> None:
-        self.num_failures = int(self.values["attempts"])
-        self.failures = 0
+    limit_param = "attempts"
 
     def update(self) -> Status:
         status = self.decorated.status
         if status is Status.FAILURE:
-            self.failures += 1
-            if self.failures < self.num_failures:
-                self.feedback_message = f"attempt {self.failures} of {self.num_failures} failed"
+            self.count += 1
+            if self.count < self.limit:
+                self.feedback_message = f"attempt {self.count} of {self.limit} failed"
                 return Status.RUNNING
-            self.feedback_message = _because(f"all {self.num_failures} attempts failed", self.decorated)
+            self.feedback_message = _because(f"all {self.limit} attempts failed", self.decorated)
             return Status.FAILURE
-        self.feedback_message = f"attempt {self.failures + 1} of {self.num_failures}"
+        self.feedback_message = f"attempt {self.count + 1} of {self.limit}"
         return status
 
 

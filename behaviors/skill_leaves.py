@@ -258,19 +258,25 @@ def _use_arm(leaf: ActionLeaf[Any], params: dict[str, Any], auto: Callable[[], S
 class _ObjectLeaf(ActionLeaf[ObjectParams]):
     """A leaf about an object on the table: `arm: auto` takes the arm that can reach it."""
 
+    motion: str | None = None  # the motion its cue names (the study log's `motion: grasp`); None: it makes no cue
+
     def _arm(self, params: dict[str, Any], item: GraspObject) -> Side:
         return _use_arm(self, params, lambda: self.context.skills.motion.arm_for(item))
+
+    def cue(self, params: dict[str, Any]) -> dict[str, Any] | None:
+        if self.motion is None:
+            return None
+        return {"cue": "motion", "motion": self.motion, "arm": params["arm"], "object": params["object"]}
 
 
 class GraspLeaf(_ObjectLeaf):
     """Open, reach the object, close until contact, check it is held."""
 
+    motion = "grasp"
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         item = _grasp_object(params)
         return self.context.skills.grasping.grasp(self._arm(params, item), item)
-
-    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
-        return {"cue": "motion", "motion": "grasp", "arm": params["arm"], "object": params["object"]}
 
 
 class CanReachLeaf(_ObjectLeaf):
@@ -292,12 +298,11 @@ class PickUpLeaf(GraspLeaf):
 class ReachLeaf(_ObjectLeaf):
     """Move the hand to grasp position at the object: pre-grasp, then straight in."""
 
+    motion = "reach"
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         item = _grasp_object(params)
         return self.context.skills.motion.reach(self._arm(params, item), item)
-
-    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
-        return {"cue": "motion", "motion": "reach", "arm": params["arm"], "object": params["object"]}
 
 
 class PlaceLeaf(ActionLeaf[PlaceParams]):
