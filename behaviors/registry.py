@@ -38,10 +38,10 @@ class NodeRegistry:
         return spec
 
     def get(self, name: str) -> NodeSpec:
-        spec = self.specs.get(name)
-        if spec is None:
-            raise RegistryError(f"unknown node {name!r}")
-        return spec
+        try:
+            return self.specs[name]
+        except KeyError:
+            raise RegistryError(f"unknown node {name!r}") from None
 
     def __contains__(self, name: object) -> bool:
         return name in self.specs
