@@ -38,10 +38,10 @@ class NodeRegistry:
         return spec
 
     def get(self, name: str) -> NodeSpec:
-        try:
-            return self.specs[name]
-        except KeyError:
-            raise RegistryError(f"unknown node {name!r}") from None
+        """The spec of a node by name; RegistryError for a name nobody registered."""
+        if name not in self.specs:
+            raise RegistryError(f"unknown node {name!r}")
+        return self.specs[name]
 
     def __contains__(self, name: object) -> bool:
         return name in self.specs
