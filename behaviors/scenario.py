@@ -27,7 +27,6 @@ import py_trees
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from nicol.behaviors.registry import NodeRegistry, default_registry
-from nicol.behaviors.skill_leaves import PIPELINE_NAMES
 from nicol.behaviors.specs import (
     BLACKBOARD_REF,
     KEY_REGEX,
@@ -513,6 +512,8 @@ def _with_pipeline_hint(issue: ConfigIssue, data: Any) -> ConfigIssue:
     value = skills.get("vision_pipeline") if isinstance(skills, dict) else None
     if issue.field != "skills.vision_pipeline" or not isinstance(value, str):
         return issue
+    from nicol.behaviors.skill_leaves import PIPELINE_NAMES  # the skill leaves import pybullet: only when asked
+
     known = ", ".join(PIPELINE_NAMES)
     message = f"unknown vision pipeline {value!r}{suggestion(value, PIPELINE_NAMES)} (known: {known})"
     return ConfigIssue(issue.source, issue.line, issue.column, issue.field, message)
