@@ -70,7 +70,8 @@ def test_a_leaf_starts_its_skill_once_polls_it_and_records_start_cue_and_end(
     assert harness.kinds() == ["leaf_start", "cue", "leaf_end"] if cue else ["leaf_start", "leaf_end"]
     if cue is not None:
         (recorded,) = harness.events.of_kind("cue")
-        assert recorded.fields == {"node": node, **cue}
+        expected = {"node": node, **cue}  # the record may carry more (when, where from): these must be there
+        assert {key: recorded.fields.get(key) for key in expected} == expected
     (end,) = harness.events.of_kind("leaf_end")
     assert end.fields["status"] == "succeeded"
 
