@@ -37,6 +37,7 @@ import numpy as np
 import py_trees
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
+from pydantic import ValidationError
 
 from nicol.app.backends import BackendOptions, backend_named
 from nicol.app.study_log import StudyFields, StudyLog, refuse_existing_log, world_objects
@@ -46,7 +47,7 @@ from nicol.behaviors.scenario import Scenario, WorldConfig, build_tree, load_sce
 from nicol.hardware.errors import ConfigError, NicolError
 from nicol.hardware.interfaces import INCIDENT_KINDS, Robot, RobotEvent
 from nicol.hardware.sim.config import CamerasConfig
-from nicol.skills.toolbox import Skills
+from nicol.skills.toolbox import Skills, SkillsConfig
 
 HUMAN_EVENT_PREFIX = "person_"
 HUMAN_EVENT_KINDS = frozenset({"pulled"})
@@ -106,6 +107,18 @@ class RunSummary:
     def as_dict(self) -> dict[str, Any]:
         factor = self.real_time_factor
         return {**asdict(self), "real_time_factor": round(factor, 2) if factor != float("inf") else None}
+
+
+def skills_with(base: SkillsConfig, overrides: dict[str, Any]) -> SkillsConfig:
+    """The scenario's skill settings with a study condition's overrides, checked as the file's are."""
+    if not overrides:
+        return base
+    try:
+        return SkillsConfig.model_validate({**base.model_dump(), **overrides})
+    except ValidationError as error:
+        first = error.errors()[0]
+        where = ".".join(str(part) for part in first["loc"])
+        raise ConfigError(str(first["msg"]), field=f"skills.{where}") from None
 
 
 # --- output folders ----------------------------------------------------------------------------------------------
@@ -218,6 +231,8 @@ class ScenarioRun:
         log_path: Path | None = None,
         overwrite: bool = False,
         study: StudyFields | None = None,
+        skills: dict[str, Any] | None = None,
+        header_extra: dict[str, Any] | None = None,
         executor: Executor | None = None,
         registry: NodeRegistry | None = None,
         wall_clock: Callable[[], float] = time.perf_counter,
@@ -225,7 +240,9 @@ class ScenarioRun:
     ) -> None:
         """`output_dir`: the folder for speech WAVs (refused when it holds an earlier run's, unless `overwrite`);
         `output_root`: make a fresh folder of the run's own under it instead. `log_path`: the study log (an
-        existing file is refused unless `overwrite`). `wall_clock` (seconds) and `utc_clock` are injected."""
+        existing file is refused unless `overwrite`). `blackboard` and `skills` override the header's (a study's
+        condition); `header_extra` adds fields to the log header. `wall_clock` (seconds) and `utc_clock` are
+        injected."""
         if output_dir is not None and output_root is not None:
             raise ValueError("give output_dir or output_root, not both")
         self.backend = backend_named(backend)
@@ -242,6 +259,9 @@ class ScenarioRun:
         self._output_root = output_root
         self.output_dir: Path | None = None  # where this run's WAVs go, once started
         self._initial_blackboard = {**header.blackboard, **(blackboard or {})}
+        self._blackboard_overrides = dict(blackboard or {})
+        self.skills_config = skills_with(header.skills, skills or {})
+        self._header_extra = dict(header_extra or {})
         self._executor = executor
         self._wall_clock = wall_clock
         self._utc_clock = utc_clock
@@ -287,7 +307,8 @@ class ScenarioRun:
         if self._log_path is not None:
             self._log = StudyLog(self._log_path, self.wall_time_s, overwrite=self._overwrite)
             self._write_header(self._log, self.started_utc)
-            self.events.listen(self._log.event)
+            log = self._log
+            self.events.listen(lambda event: log.event(event, tick=self.ticks))
         built: Robot | None = None
         try:
             built = self.backend.build(self._backend_options())
@@ -328,6 +349,9 @@ class ScenarioRun:
             extra={
                 "tick_rate_hz": self.scenario.header.tick_rate_hz,
                 "output_dir": None if self.output_dir is None else str(self.output_dir),
+                "blackboard_overrides": self._blackboard_overrides,
+                "skills": self.skills_config.model_dump(),
+                **self._header_extra,
             },
         )
 
@@ -345,7 +369,7 @@ class ScenarioRun:
         self.blackboard = Blackboard(self._initial_blackboard)
         rng = np.random.default_rng(self.seed)
         objects = self._world.table_objects()
-        self.skills = Skills(robot, rng, self._executor, self.scenario.header.skills, objects=objects)
+        self.skills = Skills(robot, rng, self._executor, self.skills_config, objects=objects)
         self.context = ScenarioContext(robot, self.skills, self.blackboard, self.events, self.backend.capabilities)
         self.root = build_tree(self.scenario.root, self.backend.capabilities)
         self.tree = py_trees.trees.BehaviourTree(self.root)
@@ -418,8 +442,8 @@ class ScenarioRun:
         if self.done or self._stop_if_asked():
             return self.status
         self.tree.tick()
-        self.ticks += 1
         self._record_status_changes()
+        self.ticks += 1  # records written during tree tick k (0-based) carry tick k; the clock's advance k + 1
         if self._stop_if_asked():
             return self.status
         self.robot.clock.advance(self.period_s)

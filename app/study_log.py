@@ -112,10 +112,13 @@ class StudyLog:
             }
         )
 
-    def event(self, event: ScenarioEvent) -> None:
+    def event(self, event: ScenarioEvent, *, tick: int | None = None) -> None:
+        """One event; `tick`: the tree tick it belongs to (records of tick k were written during the tree's k-th
+        tick, counted from 0, or during the clock's advance just before it)."""
         self._write(
             {
                 "type": event.kind,
+                **({} if tick is None else {"tick": tick}),
                 "sim_time_s": round(event.sim_time_s, 6),
                 "wall_time_s": round(self._wall_time_s(), 6),
                 **event.fields,

@@ -101,6 +101,8 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
         super().__init__(label)
         self.params = params
         self.action: SkillAction[Any] | None = None
+        self._cue_id: int | None = None  # the cue this activation emitted, until its end is recorded
+        self._cue_started = False
 
     @abc.abstractmethod
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
@@ -122,22 +124,27 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
         context = self.context
         if not self.resolve_parameters():
             raw = {key: value for key, value in self.params.model_dump().items() if key != "name"}
-            context.events.record("leaf_start", node=self.name, type=self.node_type, params=_jsonable(raw))
+            context.events.record("leaf_start", node=self.name, node_type=self.node_type, params=_jsonable(raw))
             self.action = FinishedAction(self.name, failure=self.refused or "")
             return
         resolved = self.values
-        context.events.record("leaf_start", node=self.name, type=self.node_type, params=_jsonable(resolved))
+        context.events.record("leaf_start", node=self.name, node_type=self.node_type, params=_jsonable(resolved))
         try:
             self.action = self.start(resolved)
         except NicolError as error:  # a refused command (out of reach, bad target) is a failure, not a crash
             self.action = FinishedAction(self.name, failure=_one_line(str(error)))
         cue = self.cue(resolved)
+        self._cue_id = None
         if cue is not None and self.action.status is not SkillStatus.FAILED:
-            context.events.record("cue", node=self.name, **_jsonable(cue))
+            self._cue_id = len(context.events.of_kind("cue")) + 1
+            self._cue_started = False
+            context.events.record("cue", node=self.name, cue_id=self._cue_id, **_jsonable(cue))
+            self._record_cue_timing()
 
     def update(self) -> Status:
         assert self.action is not None
         status = self.action.poll()
+        self._record_cue_timing()
         if status is SkillStatus.SUCCEEDED:
             refused = self.refusal(self.action.value)
             if refused is not None:
@@ -154,10 +161,28 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
             return
         if new_status is Status.INVALID and not action.done:
             action.cancel("interrupted by the tree")
+        self._record_cue_timing(ending=True)
         self.context.events.record(
-            "leaf_end", node=self.name, type=self.node_type, status=action.status.value, reason=action.reason
+            "leaf_end", node=self.name, node_type=self.node_type, status=action.status.value, reason=action.reason
         )
         self.action = None
+
+
+    def _record_cue_timing(self, *, ending: bool = False) -> None:
+        """`cue_started` when the robot reports it began the cue, `cue_ended` when it reports the cue reached (the
+        audio's end, the head on target, the last face frame shown, the motion's end) or the action ended: each
+        written at the tick it is seen, so a cue's times are those of the robot's clock, to one tick."""
+        action, cue_id = self.action, self._cue_id
+        if action is None or cue_id is None:
+            return
+        events = self.context.events
+        if not self._cue_started and action.started:
+            self._cue_started = True
+            events.record("cue_started", node=self.name, cue_id=cue_id)
+        if action.arrived or action.done or ending:
+            outcome = "reached" if action.arrived else action.status.value
+            events.record("cue_ended", node=self.name, cue_id=cue_id, outcome=outcome, reason=_one_line(action.reason))
+            self._cue_id = None
 
 
 def _one_line(text: str) -> str:

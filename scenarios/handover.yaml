@@ -11,6 +11,8 @@ max_sim_time_s: 180
 seed: 0
 skills:
   vision_pipeline: colour   # the colour detector + MLP: the most accurate shipped locator
+blackboard:
+  gaze_at_person: true      # false: NICOL never turns its head to the person (the gaze-off condition of a study)
 
 world:
   objects:
@@ -23,9 +25,14 @@ world:
       - {action: pull, after_s: 0.4, distance_m: 0.25}
 
 subtrees:
+  look_at_the_person:
+    if:
+      condition: {check: {value: $gaze_at_person, op: "==", against: true}}
+      then: {look_at: person_face}
+
   greet:
     sequence:
-      - look_at: person_face
+      - subtree: look_at_the_person
       - show_expression: {expression: neutral, morph_steps: 1}
       - show_expression: {expression: happiness, morph_steps: 6}
       - say: Hello! I will hand you the cup.
@@ -54,7 +61,7 @@ subtrees:
 
   offer:
     sequence:
-      - look_at: person_face
+      - subtree: look_at_the_person
       - move_to_handover_pose: {arm: right, output: handover_point}
       - show_expression: {expression: neutral, morph_steps: 3}
       - say: Please take it.

@@ -81,6 +81,18 @@ class SkillAction(abc.ABC, Generic[ValueT]):
         return self._progress
 
     @property
+    def started(self) -> bool:
+        """Whether the robot has begun what was asked (audio playing, a joint moving, a frame shown), as the
+        hardware reports it; the study log's cue timing reads this once per tick."""
+        return self._progress > 0.0 or self._status is SkillStatus.SUCCEEDED
+
+    @property
+    def arrived(self) -> bool:
+        """Whether what was asked has been reached (an utterance ended, the head on target); `follow` arrives on
+        target while it keeps running."""
+        return self._status is SkillStatus.SUCCEEDED
+
+    @property
     def result(self) -> SkillResult[ValueT]:
         return SkillResult(self._status, self._reason, self._value)
 
@@ -142,6 +154,10 @@ class CommandAction(SkillAction[ValueT]):
         self.handle = handle
         self._value_on_success = value
         self._step()
+
+    @property
+    def started(self) -> bool:
+        return self.handle.progress > 0.0 or self.handle.succeeded
 
     def _step(self) -> None:
         self._set_progress(self.handle.progress)

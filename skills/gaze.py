@@ -38,6 +38,9 @@ CLAMP_TOLERANCE_RAD = 1e-9
 ON_TARGET_RAD = 1e-8  # off-axis angle that counts as on target: 30 nm at 3 m
 
 
+ON_TARGET_DEG = 2.0  # a followed target counts as reached (for the study log's cue timing) this close [deg]
+
+
 class GazeError(NicolError):
     """A gaze request that cannot be used (a target that is not a finite 3-D point)."""
 
@@ -317,6 +320,7 @@ class FollowAction(SkillAction[GazeSolution]):
         self.clock = clock
         self.solution: GazeSolution | None = None
         self.error_deg = math.nan
+        self.on_target = False  # the measured gaze came within ON_TARGET_DEG of the target at least once
         self.re_aims = 0
         self._aim: tuple[float, float] | None = None
         self._last_seen_s = clock.now_s()
@@ -342,8 +346,18 @@ class FollowAction(SkillAction[GazeSolution]):
             self.re_aims += 1
         yaw, pitch = (float(value) for value in self.head.read())
         self.error_deg = self.solver.miss(yaw, pitch, point)[0]
+        if self.error_deg <= max(ON_TARGET_DEG, solution.error_deg + ON_TARGET_DEG):
+            self.on_target = True
         if self._handle is not None and self._handle.status is CommandStatus.FAILED:
             self._fail(f"the head could not follow: {self._handle.reason}")
+
+    @property
+    def started(self) -> bool:
+        return self.on_target or (self._handle is not None and (self._handle.progress > 0 or self._handle.succeeded))
+
+    @property
+    def arrived(self) -> bool:
+        return self.on_target
 
     def _on_cancel(self) -> None:
         self.head.stop()

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from concurrent.futures import Executor
 from functools import cached_property
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, Protocol
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -40,6 +40,13 @@ class SkillsConfig(BaseModel):
     )
 
 
+class LocateAnswers(Protocol):
+    """Where locate's answers come from instead of vision alone (a replay feeds the logged ones): given what was
+    asked and the action vision started, the action the leaf polls."""
+
+    def answer(self, object_name: str, looking: SkillAction[Location]) -> SkillAction[Location]: ...
+
+
 class Skills:
     def __init__(
         self,
@@ -55,6 +62,7 @@ class Skills:
         self.rng = rng
         self.executor = executor or InlineExecutor()
         self.config = config or SkillsConfig()
+        self.locate_answers: LocateAnswers | None = None  # None: what vision sees is the answer
 
     @cached_property
     def social(self) -> SocialSkills:
@@ -91,6 +99,18 @@ class Skills:
         eye: Literal["left", "right"] = "left",
         near_xy_m: tuple[float, float] | None = None,
         region: Literal["table", "left", "right"] = "table",
+    ) -> SkillAction[Location]:
+        looking = self._locate(object_name, pipeline, eye=eye, near_xy_m=near_xy_m, region=region)
+        return looking if self.locate_answers is None else self.locate_answers.answer(object_name, looking)
+
+    def _locate(
+        self,
+        object_name: str,
+        pipeline: Literal["describe", "cnn", "colour"] | None,
+        *,
+        eye: Literal["left", "right"],
+        near_xy_m: tuple[float, float] | None,
+        region: Literal["table", "left", "right"],
     ) -> SkillAction[Location]:
         from nicol.skills.vision.describe import ObjectLooks
         from nicol.skills.vision.locate import DescribeRequest, locate
