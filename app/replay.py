@@ -1,0 +1,330 @@
+"""`nicol-app replay LOG`: run a logged trial again on the simulator with the same seed and the logged inputs, and
+say whether the tree decided the same, tick for tick, or where it first did not.
+
+What a run decides on comes from outside the tree: the person, what perception answered, what an operator did.
+A replay feeds each back at its logged tick through one *input feeder* per log record kind (`FEEDERS`):
+
+- `perception` (locate's answer: object, found, position_m, confidence, pipeline, candidates, reason): the leaf's
+  locate still looks (the head moves as it did), but the action answers what the log says, at the logged tick.
+- `human` (person_step, pulled, ...): on a simulator log with the same seed the scripted person does it all again,
+  so the events are compared, not fed; a log from another backend has its person's steps replayed by the
+  simulated person at their ticks (its own script is switched off), a `pulled` as a grab and a pull.
+- operator actions join as one more entry of `FEEDERS` (`InputFeeder`: `attach` once the run has started, then
+  `before_tick` before each tree tick).
+
+What is compared, in order: every `status` change (node, status), `cue`, `cue_started`, `cue_ended`, `human` and
+`perception` record without its times; on a simulator log also the tick each came at (another backend's motions
+take their own time on the simulator, so only the order of decisions is compared there). A replay never touches a
+motor: it runs on the simulator (or on the bus emulators for an emulated log), whatever the log's backend was.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Protocol
+
+from nicol.app.runner import ScenarioRun
+from nicol.behaviors.context import ScenarioEvent
+from nicol.behaviors.scenario import load_scenario
+from nicol.hardware.errors import ConfigError
+from nicol.hardware.files import read_bounded_text
+from nicol.skills.action import SkillAction
+
+if TYPE_CHECKING:
+    from nicol.skills.vision.locate import Location
+
+COMPARED_KINDS = ("status", "cue", "cue_started", "cue_ended", "human", "perception", "operator")
+UNCOMPARED_FIELDS = frozenset({"type", "tick", "sim_time_s", "wall_time_s", "message", "reason", "candidates"})
+PERSON_ACTIONS = ("reach_handover", "grab", "pull", "withdraw", "release")
+PULL_DISTANCE_M = 0.25  # a logged pull does not say how far; the scripts' usual distance
+MAX_LOG_BYTES = 512 * 1024 * 1024
+
+
+class LogError(ConfigError):
+    """A study log that cannot be read or replayed: one line naming the file."""
+
+
+def read_records(path: Path) -> list[dict[str, Any]]:
+    """Every record of a study log; a line that is not a JSON object is an error naming its line."""
+    text = read_bounded_text(path, MAX_LOG_BYTES, what="a study log")
+    records: list[dict[str, Any]] = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except ValueError:
+            if number == len(text.splitlines()):  # a run cut off mid-line: the lines before it stand
+                break
+            raise LogError("not a JSON object", source=str(path), line=number) from None
+        if not isinstance(record, dict):
+            raise LogError("not a JSON object", source=str(path), line=number)
+        records.append(record)
+    if not records or records[0].get("type") != "header":
+        raise LogError("not a study log (its first line is not a header)", source=str(path))
+    return records
+
+
+@dataclass(frozen=True)
+class Step:
+    """One compared decision: the tick it came at (None where ticks are not compared), the node, what it was."""
+
+    tick: int | None
+    node: str
+    what: str
+
+    def shown(self) -> str:
+        return self.what
+
+
+def steps_of(records: Iterable[dict[str, Any]], *, with_ticks: bool) -> list[Step]:
+    steps: list[Step] = []
+    for record in records:
+        kind = record.get("type")
+        if kind not in COMPARED_KINDS:
+            continue
+        rest = {key: value for key, value in record.items() if key not in UNCOMPARED_FIELDS and key != "node"}
+        node = str(record.get("node", record.get("subject", "")))
+        tick = record.get("tick") if with_ticks else None
+        steps.append(Step(tick if isinstance(tick, int) else None, node, f"{kind} {json.dumps(rest, sort_keys=True)}"))
+    return steps
+
+
+@dataclass(frozen=True)
+class Divergence:
+    tick: int | None
+    node: str
+    logged: str
+    now: str
+
+    def __str__(self) -> str:
+        where = f"tick {self.tick}" if self.tick is not None else "in order"
+        return f"diverged at {where}, node {self.node!r}: logged {self.logged}; now {self.now}"
+
+
+def first_divergence(logged: list[Step], now: list[Step]) -> Divergence | None:
+    for index in range(max(len(logged), len(now))):
+        before = logged[index] if index < len(logged) else None
+        after = now[index] if index < len(now) else None
+        if before == after:
+            continue
+        ticks = [_tick(step) for step in (before, after) if step is not None]
+        first = before if before is not None else after
+        assert first is not None
+        return Divergence(
+            min(ticks) if min(ticks) != _NO_TICK else None,
+            first.node,
+            _describe(before, "nothing (the run had ended)"),
+            _describe(after, "nothing (the run ended)"),
+        )
+    return None
+
+
+_NO_TICK = 1 << 62
+
+
+def _tick(step: Step) -> int:
+    return step.tick if step.tick is not None else _NO_TICK
+
+
+def _describe(step: Step | None, absent: str) -> str:
+    if step is None:
+        return absent
+    at = f" at tick {step.tick}" if step.tick is not None else ""
+    return f"{step.node}: {step.what}{at}"
+
+
+# --- input feeders -------------------------------------------------------------------------------------------------
+class InputFeeder(Protocol):
+    """Feeds one kind of logged input back into a replay."""
+
+    def attach(self, run: ScenarioRun) -> None:
+        """Once the run has started (robot, skills and tree built), before its first tick."""
+
+    def before_tick(self, run: ScenarioRun, tick: int) -> None:
+        """Before tree tick `tick` (0-based): what the log says came in by then."""
+
+
+class FedLocateAction(SkillAction["Location"]):
+    """Locate as it ran, answering the logged answer: done once the looking is and the logged tick has come."""
+
+    def __init__(self, looking: SkillAction[Location], record: dict[str, Any], tick_now: Callable[[], int]) -> None:
+        super().__init__(f"replayed {looking.description}")
+        self._looking = looking
+        self._record = record
+        self._tick_now = tick_now
+        self._step()
+
+    def _step(self) -> None:
+        self._looking.poll()
+        self._set_progress(self._looking.progress)
+        tick = self._record.get("tick")
+        if not self._looking.done or (isinstance(tick, int) and self._tick_now() < tick):
+            return
+        from nicol.skills.vision.locate import Location  # torch: only once a locate ran
+
+        record = self._record
+        if record.get("found") and isinstance(record.get("position_m"), list):
+            x_m, y_m = (float(value) for value in record["position_m"][:2])
+            candidates = tuple(
+                (float(x), float(y), float(c)) for x, y, c in record.get("candidates") or [] if isinstance(x, float | int)
+            )
+            self._succeed(Location(str(record.get("object")), x_m, y_m, float(record.get("confidence", 0.0)),
+                                   record.get("pipeline", "describe"), candidates=candidates))  # fmt: skip
+        else:
+            self._fail(str(record.get("reason") or "not found (as logged)"))
+
+    def _on_cancel(self) -> None:
+        self._looking.cancel(self._reason)
+
+
+@dataclass
+class PerceptionFeeder:
+    """Locate's logged answers, in order per object."""
+
+    records: list[dict[str, Any]]
+    _run: ScenarioRun | None = None
+    unlogged: int = 0  # locates the log has no answer for (a changed tree asked more): vision answered
+
+    def attach(self, run: ScenarioRun) -> None:
+        self._run = run
+        run.skills.locate_answers = self
+
+    def before_tick(self, run: ScenarioRun, tick: int) -> None:
+        pass
+
+    def answer(self, object_name: str, looking: SkillAction[Location]) -> SkillAction[Location]:
+        for index, record in enumerate(self.records):
+            if record.get("object") == object_name:
+                del self.records[index]
+                run = self._run
+                return FedLocateAction(looking, record, (lambda: run.ticks) if run is not None else (lambda: 0))
+        self.unlogged += 1
+        return looking
+
+
+@dataclass
+class PersonFeeder:
+    """The person's logged steps, done by the simulated person at their ticks (logs from another backend)."""
+
+    records: list[dict[str, Any]]
+    active: bool = False
+    _person: Any = None
+
+    def attach(self, run: ScenarioRun) -> None:
+        self._person = getattr(run.robot, "person", None) if self.active else None
+
+    def before_tick(self, run: ScenarioRun, tick: int) -> None:
+        person = self._person
+        if person is None:
+            return
+        steps = any(record.get("event") == "person_step" for record in self.records)
+        while self.records and int(self.records[0].get("tick", 0)) <= tick:
+            record = self.records.pop(0)
+            event, subject = record.get("event"), record.get("subject")
+            if event == "person_step" and subject in PERSON_ACTIONS:
+                if subject == "pull":
+                    person.pull(PULL_DISTANCE_M)
+                else:
+                    getattr(person, str(subject))()
+            elif event == "pulled" and not steps:
+                person.grab()
+                person.pull(PULL_DISTANCE_M)
+
+
+FeederFactory = Callable[[list[dict[str, Any]], dict[str, Any]], InputFeeder]
+FEEDERS: dict[str, FeederFactory] = {
+    "perception": lambda records, header: PerceptionFeeder(records),
+    "human": lambda records, header: PersonFeeder(records, active=header.get("backend") != "sim"),
+}
+
+
+# --- replay --------------------------------------------------------------------------------------------------------
+@dataclass
+class ReplayResult:
+    log: Path
+    scenario: Path
+    identical: bool
+    divergence: Divergence | None
+    compared: int
+    ticks: int
+    status: str
+    against: bool = False
+    notes: list[str] = field(default_factory=list)
+
+    def line(self) -> str:
+        if self.identical:
+            what = "the changed tree decides" if self.against else "identical"
+            tail = " the same" if self.against else ""
+            return f"{self.log}: {what}{tail} ({self.compared} decisions over {self.ticks} ticks, {self.status})"
+        return f"{self.log}: {self.divergence}"
+
+
+def replay_log(
+    log: Path,
+    *,
+    against: Path | None = None,
+    scenario: Path | None = None,
+    backend: str | None = None,
+    make_run: Callable[..., ScenarioRun] = ScenarioRun,
+) -> ReplayResult:
+    """Replay `log`; `against`: a changed scenario's decisions on the same inputs; `scenario`: where the logged
+    scenario file is now, when it moved (its SHA-256 must still match)."""
+    records = read_records(log)
+    header = records[0]
+    logged_backend = str(header.get("backend", "sim"))
+    chosen_backend = backend or ("emulated" if logged_backend == "emulated" else "sim")
+    if chosen_backend == "real":
+        raise LogError("a replay never drives the real robot: use --backend sim or emulated", field="--backend")
+    path = against or scenario or Path(str(header.get("scenario_file", "")))
+    if not path.is_file():
+        raise LogError(f"the logged scenario {str(path)!r} is not there; give its place with --scenario",
+                       source=str(log))  # fmt: skip
+    loaded = load_scenario(path)
+    if against is None and loaded.sha256 != header.get("scenario_sha256"):
+        raise LogError(
+            f"{path} has changed since the log was written (SHA-256 {loaded.sha256[:12]}..., logged "
+            f"{str(header.get('scenario_sha256'))[:12]}...); pass --against {path} to see a changed tree's decisions",
+            source=str(log),
+        )
+    with_ticks = logged_backend == chosen_backend
+    feeders = [factory([r for r in records if r.get("type") == kind], header) for kind, factory in FEEDERS.items()]
+    world = None
+    if logged_backend != "sim" and chosen_backend == "sim" and loaded.header.world.person is not None:
+        person = loaded.header.world.person.model_copy(update={"script": []})
+        world = loaded.header.world.model_copy(update={"person": person})
+    skills = header.get("skills") if isinstance(header.get("skills"), dict) else None
+    overrides = header.get("blackboard_overrides") if isinstance(header.get("blackboard_overrides"), dict) else None
+    now: list[tuple[int, ScenarioEvent]] = []
+    with tempfile.TemporaryDirectory(prefix="nicol-replay-") as scratch:
+        run = make_run(path, backend=chosen_backend, seed=int(header.get("seed", 0)), blackboard=overrides,
+                       skills=skills, world=world, output_dir=Path(scratch))  # fmt: skip
+        run.events.listen(lambda event: now.append((run.ticks, event)))
+        with run:
+            for feeder in feeders:
+                feeder.attach(run)
+            while not run.done:
+                for feeder in feeders:
+                    feeder.before_tick(run, run.ticks)
+                run.tick()
+        summary = run.summary()
+    replayed = [{"type": event.kind, "tick": tick, **_plain(event.fields)} for tick, event in now]
+    logged_steps = steps_of(records, with_ticks=with_ticks)
+    now_steps = steps_of(replayed, with_ticks=with_ticks)
+    divergence = first_divergence(logged_steps, now_steps)
+    notes = []
+    for feeder in feeders:
+        if isinstance(feeder, PerceptionFeeder) and feeder.unlogged:
+            notes.append(f"{feeder.unlogged} locate(s) had no logged answer: vision answered")
+    return ReplayResult(log, path, divergence is None, divergence, len(logged_steps), summary.ticks, summary.status,
+                        against is not None, notes)  # fmt: skip
+
+
+def _plain(fields: dict[str, Any]) -> dict[str, Any]:
+    """Event fields as the log holds them (through JSON), so logged and replayed records compare alike."""
+    result: dict[str, Any] = json.loads(json.dumps(fields, default=str))
+    return result

@@ -1,0 +1,247 @@
+"""Where a study's trials live and what state each is in, and running a participant's session trial by trial.
+
+    <out>/<study>/<participant>/session-<n>/<k>-<condition>/log.jsonl     (k from 1; speech WAVs, pictures beside)
+    <out>/<study>/<participant>/session-<n>/<k>-<condition>.aborted-<m>/  (an attempt set aside, never removed)
+
+The state is read off the folders, never kept apart from them: a trial is `done` when its folder's log ends with
+a summary whose status is success, failure or timeout (the tree's own outcome), `aborted` when only set-aside
+attempts exist, `to do` otherwise. A run that ends any other way (Ctrl-C, SIGTERM, an e-stop, an error, a set-up
+that failed) is set aside at once as `.aborted-<m>`, so the next `study run` does that trial again; `--redo K`
+sets a done trial aside the same way and runs it again. Nothing is ever overwritten or deleted.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from nicol.app.runner import RunSummary, ScenarioRun, stop_on_signals
+from nicol.app.study.design import trial_order
+from nicol.app.study.spec import NAME_PATTERN, Study, check_participant
+from nicol.app.study_log import StudyFields
+from nicol.hardware.errors import ConfigError
+
+DONE_STATUSES = frozenset({"success", "failure", "timeout"})
+LOG_NAME = "log.jsonl"
+PICTURE_NAME = "end.png"
+PICTURE_CAMERA = "overview"
+MAX_SESSION = 10_000
+_ABORTED = re.compile(r"^(\d+)-(.+)\.aborted-(\d+)$")
+
+
+def session_dir(out: Path, study: Study, participant: str, session: int) -> Path:
+    return out / study.name / check_participant(participant) / f"session-{session}"
+
+
+def trial_dir(out: Path, study: Study, participant: str, session: int, number: int, condition: str) -> Path:
+    return session_dir(out, study, participant, session) / f"{number}-{condition}"
+
+
+def last_summary(log: Path) -> dict[str, Any] | None:
+    """The summary a log ends with, or None (no log, a run cut off before it, an unreadable last line)."""
+    try:
+        with log.open("rb") as handle:
+            handle.seek(0, os.SEEK_END)
+            size = handle.tell()
+            handle.seek(max(0, size - 65536))
+            tail = handle.read().decode("utf-8", "replace").splitlines()
+    except OSError:
+        return None
+    for line in reversed(tail):
+        if line.strip():
+            try:
+                record = json.loads(line)
+            except ValueError:
+                return None
+            return record if isinstance(record, dict) and record.get("type") == "summary" else None
+    return None
+
+
+@dataclass(frozen=True)
+class TrialState:
+    number: int
+    condition: str
+    state: str  # done, aborted, to do
+    status: str | None  # the summary's status of the kept attempt (done), or of the last aborted one
+    folder: Path | None  # the done attempt's folder
+    aborted: tuple[Path, ...] = ()
+
+
+def trial_states(out: Path, study: Study, participant: str, session: int) -> list[TrialState]:
+    folder = session_dir(out, study, participant, session)
+    states: list[TrialState] = []
+    for number, condition in enumerate(trial_order(study, participant), start=1):
+        kept = folder / f"{number}-{condition}"
+        aborted = tuple(sorted(folder.glob(f"{number}-{condition}.aborted-*"), key=_attempt_number))
+        summary = last_summary(kept / LOG_NAME) if kept.is_dir() else None
+        status = None if summary is None else str(summary.get("status"))
+        if status in DONE_STATUSES:
+            states.append(TrialState(number, condition, "done", status, kept, aborted))
+        elif aborted or kept.exists():
+            last = last_summary((aborted[-1] if aborted else kept) / LOG_NAME)
+            states.append(TrialState(number, condition, "aborted", None if last is None else str(last.get("status")),
+                                     None, aborted))  # fmt: skip
+        else:
+            states.append(TrialState(number, condition, "to do", None, None, aborted))
+    return states
+
+
+def _attempt_number(path: Path) -> int:
+    found = _ABORTED.match(path.name)
+    return int(found.group(3)) if found else 0
+
+
+def set_aside(folder: Path) -> Path:
+    """Rename a trial's folder to `<name>.aborted-<m>` (the next free m): kept, never overwritten."""
+    number = 1
+    while True:
+        target = folder.with_name(f"{folder.name}.aborted-{number}")
+        if not target.exists():
+            try:
+                folder.rename(target)
+            except OSError as error:
+                raise ConfigError(f"cannot set the attempt aside: {error.strerror or error}", source=str(folder))
+            return target
+        number += 1
+
+
+def participants_in(out: Path, study: Study) -> list[tuple[str, int]]:
+    """(participant, session) pairs with a folder under `out`, and the study's declared participants' session 1."""
+    found: set[tuple[str, int]] = set()
+    root = out / study.name
+    if root.is_dir():
+        for person in root.iterdir():
+            if not (person.is_dir() and re.fullmatch(NAME_PATTERN, person.name)):
+                continue
+            for session in person.iterdir():
+                matched = re.fullmatch(r"session-(\d+)", session.name)
+                if session.is_dir() and matched:
+                    found.add((person.name, int(matched.group(1))))
+    for person_id in study.spec.participants or []:
+        if not any(person == person_id for person, _ in found):
+            found.add((person_id, 1))
+    return sorted(found)
+
+
+@dataclass
+class TrialRun:
+    number: int
+    condition: str
+    folder: Path
+    summary: RunSummary
+    set_aside_to: Path | None = None
+
+
+@dataclass
+class SessionOptions:
+    backend: str = "sim"
+    robot_config: Path | None = None
+    fields: dict[str, str] | None = None
+    redo: int | None = None
+    picture: bool = True
+
+
+def run_session(
+    study: Study,
+    participant: str,
+    session: int,
+    out: Path,
+    options: SessionOptions,
+    *,
+    on_trial: Callable[[int, str, Path], None] | None = None,
+    make_run: Callable[..., ScenarioRun] = ScenarioRun,
+) -> list[TrialRun]:
+    """Run the session's trials that are not done (or trial `redo` again), in the design's order.
+
+    Stops at the first trial that does not end with the tree's own outcome (Ctrl-C, a signal, an e-stop, an
+    error): that attempt is set aside as aborted and the rest wait for the next `study run`.
+    """
+    check_participant(participant)
+    if not 1 <= session <= MAX_SESSION:
+        raise ConfigError(f"the session is a number 1..{MAX_SESSION}, got {session}", field="--session")
+    fields = study.log_fields(options.fields or {})
+    states = trial_states(out, study, participant, session)
+    if options.redo is not None:
+        if not 1 <= options.redo <= len(states):
+            raise ConfigError(f"{study.name} has trials 1..{len(states)}, not {options.redo}", field="--redo")
+        chosen = [states[options.redo - 1]]
+    else:
+        chosen = [state for state in states if state.state != "done"]
+    runs: list[TrialRun] = []
+    for state in chosen:
+        folder = trial_dir(out, study, participant, session, state.number, state.condition)
+        if folder.exists():  # a done trial redone, or an attempt cut off too hard to be set aside (power loss)
+            set_aside(folder)
+        if on_trial is not None:
+            on_trial(state.number, state.condition, folder)
+        try:
+            trial = _run_trial(study, participant, session, state.number, state.condition, folder, fields, options,
+                               make_run)  # fmt: skip
+        except BaseException:
+            if folder.exists():
+                set_aside(folder)
+            raise
+        runs.append(trial)
+        if trial.summary.status not in DONE_STATUSES:
+            trial.set_aside_to = set_aside(folder)
+            break
+    return runs
+
+
+def _run_trial(
+    study: Study,
+    participant: str,
+    session: int,
+    number: int,
+    condition_name: str,
+    folder: Path,
+    fields: dict[str, Any],
+    options: SessionOptions,
+    make_run: Callable[..., ScenarioRun],
+) -> TrialRun:
+    condition = study.condition(condition_name)
+    header = {
+        "study": {
+            "name": study.name,
+            "file": str(study.path),
+            "sha256": study.sha256,
+            "design": study.spec.design,
+            "trial": number,
+            "trials": study.trials,
+        },
+        **fields,
+    }
+    scenario_run = make_run(
+        condition.scenario_path,
+        backend=options.backend,
+        blackboard=condition.blackboard,
+        skills=condition.skills,
+        robot_config=options.robot_config,
+        output_dir=folder,
+        log_path=folder / LOG_NAME,
+        study=StudyFields(participant, str(session), condition.name),
+        header_extra=header,
+    )
+    folder.mkdir(parents=True, exist_ok=False)
+    try:
+        with stop_on_signals(scenario_run), scenario_run:
+            scenario_run.run()
+            if options.picture:
+                _save_picture(scenario_run, folder / PICTURE_NAME)
+    except KeyboardInterrupt:  # Ctrl-C in the set-up (the run itself stops on it): the summary says why
+        pass
+    return TrialRun(number, condition.name, folder, scenario_run.summary())
+
+
+def _save_picture(scenario_run: ScenarioRun, path: Path) -> None:
+    camera = scenario_run.robot.cameras.get(PICTURE_CAMERA)
+    if camera is None:
+        return
+    from PIL import Image
+
+    Image.fromarray(camera.capture()).save(path)
