@@ -37,3 +37,6 @@ def register_commands(app: typer.Typer) -> None:
     app.add_typer(hw_app, name="hw", help="The real robot's DYNAMIXEL buses: find the servos on a port.")
     app.add_typer(config_app, name="config", help="Robot configuration files: check one, print the example.")
     app.add_typer(demo_app, name="demo", help="Demos in the simulator: the social cues.")
+    from nicol.app.study.commands import register as register_study
+
+    register_study(app)

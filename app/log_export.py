@@ -92,7 +92,8 @@ def cue_timings(records: Iterable[dict[str, Any]]) -> list[CueTiming]:
             CueTiming(
                 cue_id, str(record.get("cue")), str(record.get("node", "")), cue_value(record),
                 float(record.get("sim_time_s", 0.0)), float(record.get("wall_time_s", 0.0)),
-                None if begin is None else float(begin["sim_time_s"]), None if begin is None else float(begin["wall_time_s"]),
+                None if begin is None else float(begin["sim_time_s"]),
+                None if begin is None else float(begin["wall_time_s"]),
                 None if end is None else float(end["sim_time_s"]), None if end is None else float(end["wall_time_s"]),
                 None if end is None else str(end.get("outcome")),
             )

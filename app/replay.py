@@ -171,7 +171,9 @@ class FedLocateAction(SkillAction["Location"]):
         if record.get("found") and isinstance(record.get("position_m"), list):
             x_m, y_m = (float(value) for value in record["position_m"][:2])
             candidates = tuple(
-                (float(x), float(y), float(c)) for x, y, c in record.get("candidates") or [] if isinstance(x, float | int)
+                (float(x), float(y), float(c))
+                for x, y, c in record.get("candidates") or []
+                if isinstance(x, float | int)
             )
             self._succeed(Location(str(record.get("object")), x_m, y_m, float(record.get("confidence", 0.0)),
                                    record.get("pipeline", "describe"), candidates=candidates))  # fmt: skip
@@ -197,12 +199,14 @@ class PerceptionFeeder:
     def before_tick(self, run: ScenarioRun, tick: int) -> None:
         pass
 
+    def _tick_now(self) -> int:
+        return self._run.ticks if self._run is not None else 0
+
     def answer(self, object_name: str, looking: SkillAction[Location]) -> SkillAction[Location]:
         for index, record in enumerate(self.records):
             if record.get("object") == object_name:
                 del self.records[index]
-                run = self._run
-                return FedLocateAction(looking, record, (lambda: run.ticks) if run is not None else (lambda: 0))
+                return FedLocateAction(looking, record, self._tick_now)
         self.unlogged += 1
         return looking
 

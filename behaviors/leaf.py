@@ -167,7 +167,6 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
         )
         self.action = None
 
-
     def _record_cue_timing(self, *, ending: bool = False) -> None:
         """`cue_started` when the robot reports it began the cue, `cue_ended` when it reports the cue reached (the
         audio's end, the head on target, the last face frame shown, the motion's end) or the action ended: each

@@ -105,7 +105,9 @@ def set_aside(folder: Path) -> Path:
             try:
                 folder.rename(target)
             except OSError as error:
-                raise ConfigError(f"cannot set the attempt aside: {error.strerror or error}", source=str(folder))
+                raise ConfigError(
+                    f"cannot set the attempt aside: {error.strerror or error}", source=str(folder)
+                ) from None
             return target
         number += 1
 

@@ -1,0 +1,204 @@
+"""`nicol-app study run | status | report`, `nicol-app log export | plot` and `nicol-app replay`.
+
+Exit codes: 0 done (every trial asked for ran to the tree's own outcome; a replay identical), 1 stopped or aborted
+(Ctrl-C, a signal, an e-stop; a replay that diverged), 2 invalid input (one line: file:line:col or the option).
+"""
+
+from __future__ import annotations
+
+from datetime import datetime
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+from nicol.hardware.errors import ConfigError
+
+DEFAULT_STUDIES = Path("studies")
+_console = Console(highlight=False, soft_wrap=True, emoji=False)
+
+study_app = typer.Typer(no_args_is_help=True)
+log_app = typer.Typer(no_args_is_help=True)
+
+StudyArgument = Annotated[Path, typer.Argument(help="study YAML file")]
+FromOption = Annotated[Path, typer.Option("--from", help="where the study's trials are (study run --out)")]
+
+
+def _fields(given: list[str]) -> dict[str, str]:
+    fields: dict[str, str] = {}
+    for item in given:
+        name, equals, value = item.partition("=")
+        if not equals or not name.strip():
+            raise ConfigError(f"expected NAME=VALUE, got {item!r}", field="--field")
+        fields[name.strip()] = value
+    return fields
+
+
+@study_app.command("run")
+def study_run(
+    study_file: StudyArgument,
+    participant: Annotated[str, typer.Option("--participant", help="participant id (a folder name, e.g. P07)")],
+    session: Annotated[int, typer.Option("--session", help="session number")] = 1,
+    backend: Annotated[str, typer.Option("--backend", help="sim (default), emulated or real")] = "sim",
+    out: Annotated[Path, typer.Option("--out", help="where trials go: <out>/<study>/<participant>/...")] = (
+        DEFAULT_STUDIES
+    ),
+    redo: Annotated[
+        int | None, typer.Option("--redo", help="run trial K again (the earlier attempt is kept as aborted)")
+    ] = None,
+    field: Annotated[list[str] | None, typer.Option("--field", help="a log field's value: NAME=VALUE")] = None,
+    robot_config: Annotated[Path | None, typer.Option("--robot-config", help="robot YAML (real backend)")] = None,
+) -> None:
+    """Run a participant's trials in the order the study's design gives them (those not done yet, or --redo K).
+
+    Ctrl-C stops the robot, marks the trial aborted (its folder kept as <k>-<condition>.aborted-<m>) and ends
+    the session without asking anything; the next `study run` starts with that trial again.
+    """
+    from nicol.app.backends import backend_named
+    from nicol.app.study.spec import check_participant, load_study
+    from nicol.app.study.trials import SessionOptions, run_session
+
+    check_participant(participant)
+    chosen = backend_named(backend)
+    study = load_study(study_file, backend=backend, capabilities=chosen.capabilities)
+    options = SessionOptions(backend=backend, robot_config=robot_config, fields=_fields(field or []), redo=redo)
+
+    def announce(number: int, condition: str, folder: Path) -> None:
+        _console.print(f"trial {number}/{study.trials}: {condition} -> {folder}", markup=False)
+
+    runs = run_session(study, participant, session, out, options, on_trial=announce)
+    if not runs:
+        _console.print(f"{participant} session {session}: every trial of {study.name} is done", markup=False)
+    for trial in runs:
+        summary = trial.summary
+        line = f"trial {trial.number} ({trial.condition}): {summary.status}"
+        if summary.reason:
+            line += f" ({summary.reason})"
+        if trial.set_aside_to is not None:
+            line += f"; kept as aborted in {trial.set_aside_to}"
+        _console.print(line, markup=False)
+    aborted = any(trial.set_aside_to is not None for trial in runs)
+    raise typer.Exit(1 if aborted else 0)
+
+
+@study_app.command("status")
+def study_status(study_file: StudyArgument, source: FromOption = DEFAULT_STUDIES) -> None:
+    """Each participant's session, trial by trial: done (and how it ended), aborted, or to do."""
+    from nicol.app.study.spec import load_study
+    from nicol.app.study.trials import participants_in, trial_states
+
+    study = load_study(study_file)
+    table = Table(title=Text(f"{study.name}: {study.trials} trials, design {study.spec.design}"))
+    table.add_column("participant")
+    table.add_column("session")
+    for number in range(1, study.trials + 1):
+        table.add_column(str(number))
+    found = participants_in(source, study)
+    for participant, session in found:
+        cells = []
+        for state in trial_states(source, study, participant, session):
+            shown = {"done": f"done ({state.status})", "aborted": "aborted", "to do": "to do"}[state.state]
+            cells.append(Text(f"{state.condition}: {shown}"))
+        table.add_row(Text(participant), Text(str(session)), *cells)
+    if not found:
+        _console.print(f"no trials of {study.name} under {source} yet", markup=False)
+        return
+    _console.print(table)
+
+
+@study_app.command("report")
+def study_report(
+    study_file: StudyArgument,
+    out: Annotated[Path, typer.Option("--out", help="the report's folder (report.md, trials.csv, plots)")],
+    source: FromOption = DEFAULT_STUDIES,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="replace an earlier report in --out")] = False,
+) -> None:
+    """Per condition: trials, success rate, durations and cue latencies (mean ± SD), as Markdown and plots."""
+    from nicol.app.study.report import write_report
+    from nicol.app.study.spec import load_study
+
+    page = write_report(load_study(study_file), source, out, overwrite=overwrite)
+    _console.print(f"report: {page}", markup=False)
+
+
+@log_app.command("export")
+def log_export(
+    logs: Annotated[list[Path], typer.Argument(help="study logs (JSON lines)")],
+    to: Annotated[str, typer.Option("--to", help="csv (one row per record) or elan (.eaf, one log)")],
+    out: Annotated[Path, typer.Option("--out", help="the file to write")],
+    video_start: Annotated[
+        str | None, typer.Option("--video-start", help="elan: the video's start (UTC ISO time) the tiers align to")
+    ] = None,
+    video: Annotated[Path | None, typer.Option("--video", help="elan: the video to link")] = None,
+    clock: Annotated[str, typer.Option("--clock", help="elan: wall (default: a video's time) or sim")] = "wall",
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="replace an existing --out")] = False,
+) -> None:
+    """Export study logs for analysis: CSV for pandas or R, ELAN to annotate beside the session's video."""
+    from nicol.app.log_export import export_csv, export_elan
+
+    if to == "csv":
+        rows = export_csv(logs, out, overwrite=overwrite)
+        _console.print(f"{out}: {rows} rows", markup=False)
+        return
+    if to != "elan":
+        raise ConfigError(f"unknown format {to!r}: csv or elan", field="--to")
+    if len(logs) != 1:
+        raise ConfigError("an ELAN file holds one session: give one log", field="--to elan")
+    if clock not in ("wall", "sim"):
+        raise ConfigError(f"unknown clock {clock!r}: wall or sim", field="--clock")
+    start = None
+    if video_start is not None:
+        try:
+            start = datetime.fromisoformat(video_start)
+        except ValueError:
+            raise ConfigError(f"not an ISO time: {video_start!r}", field="--video-start") from None
+    count = export_elan(logs[0], out, video_start_utc=start, video=video, clock=clock, overwrite=overwrite)
+    _console.print(f"{out}: {count} annotations", markup=False)
+
+
+@log_app.command("plot")
+def log_plot(
+    log: Annotated[Path, typer.Argument(help="a study log")],
+    out: Annotated[Path, typer.Option("--out", help="the picture (.png, .svg, .pdf)")],
+    clock: Annotated[str, typer.Option("--clock", help="sim (default: the robot's clock) or wall")] = "sim",
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="replace an existing --out")] = False,
+) -> None:
+    """A timeline per modality (speech, gaze, face, motion, person, operator) and the tree's status."""
+    from nicol.app.log_plot import plot_log
+
+    if clock not in ("wall", "sim"):
+        raise ConfigError(f"unknown clock {clock!r}: wall or sim", field="--clock")
+    bars = plot_log(log, out, clock=clock, overwrite=overwrite)
+    _console.print(f"{out}: {bars} bars", markup=False)
+
+
+def replay(
+    log: Annotated[Path, typer.Argument(help="the study log of the trial")],
+    against: Annotated[
+        Path | None, typer.Option("--against", help="a changed scenario: its decisions on the logged inputs")
+    ] = None,
+    scenario: Annotated[
+        Path | None, typer.Option("--scenario", help="where the logged scenario file is now (same SHA-256)")
+    ] = None,
+    backend: Annotated[
+        str | None, typer.Option("--backend", help="sim (default) or emulated; never the real robot")
+    ] = None,
+) -> None:
+    """Run a logged trial again on the simulator with its seed and logged inputs: identical, or the first
+    divergence (tick, node, logged vs now). Refused when the scenario changed, unless --against asks for it."""
+    from nicol.app.replay import replay_log
+
+    result = replay_log(log, against=against, scenario=scenario, backend=backend)
+    _console.print(result.line(), markup=False)
+    for note in result.notes:
+        _console.print(f"note: {note}", markup=False)
+    raise typer.Exit(0 if result.identical else 1)
+
+
+def register(app: typer.Typer) -> None:
+    app.add_typer(study_app, name="study", help="Studies: run participants' trials in a balanced order, report.")
+    app.add_typer(log_app, name="log", help="Study logs: export to CSV or ELAN, plot a timeline.")
+    app.command("replay")(replay)
