@@ -12,8 +12,8 @@ A replay feeds each back at its logged tick through one *input feeder* per log r
 - operator actions join as one more entry of `FEEDERS` (`InputFeeder`: `attach` once the run has started, then
   `before_tick` before each tree tick).
 
-What is compared, in order: every `status` change (node, status), `cue`, `cue_started`, `cue_ended`, `human` and
-`perception` record without its times; on a simulator log also the tick each came at (another backend's motions
+What is compared, in order: every `status` change (node, status), `cue`, `cue_started`, `cue_ended`, `human`
+(unless fed) and `perception` record without its times; on a simulator log also the tick each came at (another backend's motions
 take their own time on the simulator, so only the order of decisions is compared there). A replay never touches a
 motor: it runs on the simulator (or on the bus emulators for an emulated log), whatever the log's backend was.
 """
@@ -81,11 +81,13 @@ class Step:
         return self.what
 
 
-def steps_of(records: Iterable[dict[str, Any]], *, with_ticks: bool) -> list[Step]:
+def steps_of(records: Iterable[dict[str, Any]], *, with_ticks: bool, fed: Iterable[str] = ()) -> list[Step]:
+    """The compared decisions of a log's records; `fed`: kinds fed to the replay rather than reproduced by it."""
+    kinds = set(COMPARED_KINDS) - set(fed)
     steps: list[Step] = []
     for record in records:
         kind = record.get("type")
-        if kind not in COMPARED_KINDS:
+        if kind not in kinds:
             continue
         rest = {key: value for key, value in record.items() if key not in UNCOMPARED_FIELDS and key != "node"}
         node = str(record.get("node", record.get("subject", "")))
@@ -102,8 +104,8 @@ class Divergence:
     now: str
 
     def __str__(self) -> str:
-        where = f"tick {self.tick}" if self.tick is not None else "in order"
-        return f"diverged at {where}, node {self.node!r}: logged {self.logged}; now {self.now}"
+        where = f"at tick {self.tick}" if self.tick is not None else "in the order of decisions"
+        return f"diverged {where}, node {self.node!r}: logged {self.logged}; now {self.now}"
 
 
 def first_divergence(logged: list[Step], now: list[Step]) -> Divergence | None:
@@ -317,10 +319,12 @@ def replay_log(
                 run.tick()
         summary = run.summary()
     replayed = [{"type": event.kind, "tick": tick, **_plain(event.fields)} for tick, event in now]
-    logged_steps = steps_of(records, with_ticks=with_ticks)
-    now_steps = steps_of(replayed, with_ticks=with_ticks)
+    fed = () if logged_backend == "sim" else ("human",)  # the person's events were fed, not reproduced
+    logged_steps = steps_of(records, with_ticks=with_ticks, fed=fed)
+    now_steps = steps_of(replayed, with_ticks=with_ticks, fed=fed)
     divergence = first_divergence(logged_steps, now_steps)
-    notes = []
+    notes = [] if with_ticks else [f"a {logged_backend} log on the {chosen_backend}: the order of decisions is compared, "
+                                   "not their ticks (motions take their own time here)"]  # fmt: skip
     for feeder in feeders:
         if isinstance(feeder, PerceptionFeeder) and feeder.unlogged:
             notes.append(f"{feeder.unlogged} locate(s) had no logged answer: vision answered")
