@@ -1,0 +1,123 @@
+"""Trial folders: the design's order, nothing ever overwritten, --redo and Ctrl-C keep the attempt as aborted."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from nicol.app.runner import ScenarioRun
+from nicol.app.study.spec import load_study
+from nicol.app.study.trials import SessionOptions, run_session, trial_states
+from nicol.app.study_log import read_log
+from nicol.hardware.errors import ConfigError
+
+SCENARIO = """\
+scenario: tiny
+blackboard: {fail_it: false}
+tree:
+  sequence:
+    - wait: 0.1
+    - if:
+        condition: {check: {value: $fail_it, op: "==", against: true}}
+        then: {fail: asked to fail}
+"""
+STUDY = """\
+study: pilot
+conditions:
+  - {name: pass, scenario: tiny.yaml}
+  - {name: fail, scenario: tiny.yaml, blackboard: {fail_it: true}}
+design: latin_square
+trials_per_participant: 4
+log_fields: {site: lab-2, experimenter: null}
+"""
+FIELDS = {"experimenter": "AB"}
+
+
+@pytest.fixture
+def study_path(tmp_path: Path) -> Path:
+    (tmp_path / "tiny.yaml").write_text(SCENARIO, encoding="utf-8")
+    path = tmp_path / "pilot.yaml"
+    path.write_text(STUDY, encoding="utf-8")
+    return path
+
+
+def _options(**changes: Any) -> SessionOptions:
+    return SessionOptions(fields=FIELDS, picture=False, **changes)
+
+
+def test_a_session_runs_each_trial_into_its_folder_with_the_study_in_every_header(
+    study_path: Path, tmp_path: Path
+) -> None:
+    study = load_study(study_path)
+    out = tmp_path / "out"
+    runs = run_session(study, "P02", 3, out, _options())
+    assert [(run.number, run.condition, run.summary.status) for run in runs] == [
+        (1, "fail", "failure"), (2, "pass", "success"), (3, "fail", "failure"), (4, "pass", "success")
+    ]  # fmt: skip
+    session = out / "pilot" / "P02" / "session-3"
+    assert sorted(path.name for path in session.iterdir()) == ["1-fail", "2-pass", "3-fail", "4-pass"]
+    header = read_log(session / "1-fail" / "log.jsonl")[0]
+    assert header["participant"] == "P02" and header["session"] == "3" and header["condition"] == "fail"
+    assert header["study"]["name"] == "pilot" and header["study"]["trial"] == 1 and header["study"]["trials"] == 4
+    assert header["site"] == "lab-2" and header["experimenter"] == "AB"
+    assert header["blackboard_overrides"] == {"fail_it": True}
+    assert [state.state for state in trial_states(out, study, "P02", 3)] == ["done"] * 4
+    assert run_session(study, "P02", 3, out, _options()) == []  # nothing left to do, nothing rewritten
+
+
+def test_redo_keeps_the_first_attempt_as_aborted_and_never_overwrites(study_path: Path, tmp_path: Path) -> None:
+    study = load_study(study_path)
+    out = tmp_path / "out"
+    run_session(study, "P01", 1, out, _options())
+    session = out / "pilot" / "P01" / "session-1"
+    first = (session / "2-fail" / "log.jsonl").read_bytes()
+    runs = run_session(study, "P01", 1, out, _options(redo=2))
+    assert [run.number for run in runs] == [2]
+    assert (session / "2-fail.aborted-1" / "log.jsonl").read_bytes() == first
+    assert (session / "2-fail" / "log.jsonl").read_bytes() != first
+    run_session(study, "P01", 1, out, _options(redo=2))
+    assert (session / "2-fail.aborted-2").is_dir() and (session / "2-fail.aborted-1" / "log.jsonl").read_bytes() == first
+    states = trial_states(out, study, "P01", 1)
+    assert states[1].state == "done" and len(states[1].aborted) == 2
+    with pytest.raises(ConfigError, match="--redo: pilot has trials 1..4, not 5"):
+        run_session(study, "P01", 1, out, _options(redo=5))
+
+
+class _CtrlCAtTick(ScenarioRun):
+    """Ctrl-C pressed during the third tick of a trial."""
+
+    def tick(self) -> Any:
+        if self.ticks == 2:
+            raise KeyboardInterrupt
+        return super().tick()
+
+
+def test_ctrl_c_marks_the_trial_aborted_stops_the_session_and_the_next_run_resumes_there(
+    study_path: Path, tmp_path: Path
+) -> None:
+    study = load_study(study_path)
+    out = tmp_path / "out"
+    calls: list[int] = []
+
+    def make_run(*args: Any, **kwargs: Any) -> ScenarioRun:
+        calls.append(1)
+        return (_CtrlCAtTick if len(calls) == 2 else ScenarioRun)(*args, **kwargs)
+
+    runs = run_session(study, "P01", 1, out, _options(), make_run=make_run)
+    assert [(run.number, run.summary.status) for run in runs] == [(1, "success"), (2, "stopped")]
+    session = out / "pilot" / "P01" / "session-1"
+    assert runs[1].set_aside_to == session / "2-fail.aborted-1"
+    assert read_log(session / "2-fail.aborted-1" / "log.jsonl")[-1]["status"] == "stopped"
+    assert [state.state for state in trial_states(out, study, "P01", 1)] == ["done", "aborted", "to do", "to do"]
+    again = run_session(study, "P01", 1, out, _options())
+    assert [run.number for run in again] == [2, 3, 4]
+    assert [state.state for state in trial_states(out, study, "P01", 1)] == ["done"] * 4
+
+
+def test_a_missing_log_field_is_refused_before_anything_runs(study_path: Path, tmp_path: Path) -> None:
+    study = load_study(study_path)
+    with pytest.raises(ConfigError, match="--field experimenter=VALUE"):
+        run_session(study, "P01", 1, tmp_path / "out", SessionOptions(picture=False))
+    assert not (tmp_path / "out").exists()
