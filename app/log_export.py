@@ -271,6 +271,7 @@ def export_elan(
     annotations = elan_annotations(log, records, offset_s, clock=clock)
     eaf = pympi.Elan.Eaf(author="nicol-app")
     eaf.remove_tier("default")
+    eaf.header["TIME_UNITS"] = "milliseconds"  # the schema's default, written out for readers that want it said
     for tier in ELAN_TIERS:
         eaf.add_tier(tier)
     for item in annotations:

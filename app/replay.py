@@ -13,8 +13,8 @@ A replay feeds each back at its logged tick through one *input feeder* per log r
   `before_tick` before each tree tick).
 
 What is compared, in order: every `status` change (node, status), `cue`, `cue_started`, `cue_ended`, `human`
-(unless fed) and `perception` record without its times; on a simulator log also the tick each came at (another backend's motions
-take their own time on the simulator, so only the order of decisions is compared there). A replay never touches a
+(unless fed) and `perception` record without its times; on a simulator log also the tick each came at
+(another backend's motions take their own time on the simulator, so only the order of decisions is compared there). A replay never touches a
 motor: it runs on the simulator (or on the bus emulators for an emulated log), whatever the log's backend was.
 """
 
@@ -323,8 +323,10 @@ def replay_log(
     logged_steps = steps_of(records, with_ticks=with_ticks, fed=fed)
     now_steps = steps_of(replayed, with_ticks=with_ticks, fed=fed)
     divergence = first_divergence(logged_steps, now_steps)
-    notes = [] if with_ticks else [f"a {logged_backend} log on the {chosen_backend}: the order of decisions is compared, "
-                                   "not their ticks (motions take their own time here)"]  # fmt: skip
+    notes = []
+    if not with_ticks:
+        notes.append(f"a {logged_backend} log on the {chosen_backend}: the order of decisions is compared, not their "
+                     "ticks (motions take their own time here)")  # fmt: skip
     for feeder in feeders:
         if isinstance(feeder, PerceptionFeeder) and feeder.unlogged:
             notes.append(f"{feeder.unlogged} locate(s) had no logged answer: vision answered")

@@ -46,7 +46,7 @@ def test_a_good_study_loads_with_its_conditions_scenarios(tmp_path: Path) -> Non
     assert study.name == "pilot" and [c.name for c in study.conditions] == ["flag-on", "flag-off"]
     assert study.conditions[1].skills == {"arm_speed_rad_s": 0.3} and study.conditions[0].scenario.name == "tiny"
     assert study.log_fields({"experimenter": "AB"}) == {"site": "Hamburg", "experimenter": "AB"}
-    with pytest.raises(ConfigError, match="experimenter.*--field experimenter=VALUE"):
+    with pytest.raises(ConfigError, match=r"experimenter.*--field experimenter=VALUE"):
         study.log_fields({})
     with pytest.raises(ConfigError, match="'room' is not a log field"):
         study.log_fields({"room": "3", "experimenter": "AB"})

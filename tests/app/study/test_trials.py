@@ -78,10 +78,12 @@ def test_redo_keeps_the_first_attempt_as_aborted_and_never_overwrites(study_path
     assert (session / "2-fail.aborted-1" / "log.jsonl").read_bytes() == first
     assert (session / "2-fail" / "log.jsonl").read_bytes() != first
     run_session(study, "P01", 1, out, _options(redo=2))
-    assert (session / "2-fail.aborted-2").is_dir() and (session / "2-fail.aborted-1" / "log.jsonl").read_bytes() == first
+    assert (session / "2-fail.aborted-2").is_dir() and (
+        session / "2-fail.aborted-1" / "log.jsonl"
+    ).read_bytes() == first
     states = trial_states(out, study, "P01", 1)
     assert states[1].state == "done" and len(states[1].aborted) == 2
-    with pytest.raises(ConfigError, match="--redo: pilot has trials 1..4, not 5"):
+    with pytest.raises(ConfigError, match=r"--redo: pilot has trials 1\.\.4, not 5"):
         run_session(study, "P01", 1, out, _options(redo=5))
 
 
