@@ -14,8 +14,9 @@ A replay feeds each back at its logged tick through one *input feeder* per log r
 
 What is compared, in order: every `status` change (node, status), `cue`, `cue_started`, `cue_ended`, `human`
 (unless fed) and `perception` record without its times; on a simulator log also the tick each came at
-(another backend's motions take their own time on the simulator, so only the order of decisions is compared there). A replay never touches a
-motor: it runs on the simulator (or on the bus emulators for an emulated log), whatever the log's backend was.
+(another backend's motions take their own time on the simulator, so only the order of decisions is compared there).
+A replay never touches a motor: it runs on the simulator (or on the bus emulators for an emulated log), whatever
+the log's backend was.
 """
 
 from __future__ import annotations
