@@ -149,6 +149,21 @@ class Study:
         return fields
 
 
+def _kind(value: Any) -> str:
+    """A blackboard value's kind as a person names it: a condition's value must be of the scenario's kind."""
+    if isinstance(value, bool):
+        return "a flag (true / false)"
+    if isinstance(value, int | float):
+        return "a number"
+    if isinstance(value, str):
+        return "text"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, dict):
+        return "a mapping"
+    return "null" if value is None else type(value).__name__
+
+
 def check_participant(participant: str) -> str:
     """A participant id from the command line: it names a folder, so no separators, dots or odd characters."""
     if not _NAME.fullmatch(participant):
@@ -184,11 +199,14 @@ def load_study(path: Path, *, backend: str | None = None, capabilities: frozense
             continue
         scenario = load_scenario(scenario_path, backend=backend, capabilities=capabilities)
         header = scenario.header
-        for key in item.blackboard:
+        for key, value in item.blackboard.items():
             if key not in header.blackboard:
                 known = ", ".join(header.blackboard) or "none"
                 issues.append(where.issue((*at, "blackboard", key), f"{scenario.name} has no blackboard key {key!r} "
                                           f"(its keys: {known})"))  # fmt: skip
+            elif _kind(value) != _kind(header.blackboard[key]) and header.blackboard[key] is not None:
+                issues.append(where.issue((*at, "blackboard", key), f"{scenario.name} holds {_kind(header.blackboard[key])} "
+                                          f"in {key!r}, not {_kind(value)}"))  # fmt: skip
         for key in item.skills:
             if key not in SkillsConfig.model_fields:
                 issues.append(where.issue((*at, "skills", key), f"no skill setting {key!r} (settings: "

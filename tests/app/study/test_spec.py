@@ -60,6 +60,8 @@ def test_a_good_study_loads_with_its_conditions_scenarios(tmp_path: Path) -> Non
          "study.yaml:7:5: conditions[1].scenario: no scenario file 'gone.yaml'"),
         (("blackboard: {flag: false}", "blackboard: {flg: false}"),
          "study.yaml:8:18: conditions[1].blackboard.flg: tiny has no blackboard key 'flg' (its keys: flag, rounds)"),
+        (("blackboard: {flag: false}", "blackboard: {flag: 'no'}"),
+         "study.yaml:8:18: conditions[1].blackboard.flag: tiny holds a flag (true / false) in 'flag', not text"),
         (("{arm_speed_rad_s: 0.3}", "{arm_speed_rad_s: -1}"), "study.yaml:9:14: conditions[1].skills.arm_speed_rad_s:"),
         (("{arm_speed_rad_s: 0.3}", "{arm_speed: 1}"), "conditions[1].skills.arm_speed: no skill setting 'arm_speed'"),
         (("name: flag-off", "name: ../up"), "study.yaml:6:5: conditions[1].name: "),
