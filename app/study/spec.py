@@ -204,9 +204,9 @@ def load_study(path: Path, *, backend: str | None = None, capabilities: frozense
                 known = ", ".join(header.blackboard) or "none"
                 issues.append(where.issue((*at, "blackboard", key), f"{scenario.name} has no blackboard key {key!r} "
                                           f"(its keys: {known})"))  # fmt: skip
-            elif _kind(value) != _kind(header.blackboard[key]) and header.blackboard[key] is not None:
-                issues.append(where.issue((*at, "blackboard", key), f"{scenario.name} holds {_kind(header.blackboard[key])} "
-                                          f"in {key!r}, not {_kind(value)}"))  # fmt: skip
+            elif _kind(value) != (kind := _kind(header.blackboard[key])) and header.blackboard[key] is not None:
+                issues.append(where.issue((*at, "blackboard", key), f"{scenario.name} holds {kind} in {key!r}, not "
+                                          f"{_kind(value)}"))  # fmt: skip
         for key in item.skills:
             if key not in SkillsConfig.model_fields:
                 issues.append(where.issue((*at, "skills", key), f"no skill setting {key!r} (settings: "
