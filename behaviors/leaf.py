@@ -136,7 +136,7 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
         cue = self.cue(resolved)
         self._cue_id = None
         if cue is not None and self.action.status is not SkillStatus.FAILED:
-            self._cue_id = len(context.events.of_kind("cue")) + 1
+            self._cue_id = len(context.events.events) + 1  # the cue record's number in the run's record: unique
             self._cue_started = False
             context.events.record("cue", node=self.name, cue_id=self._cue_id, **_jsonable(cue))
             self._record_cue_timing()

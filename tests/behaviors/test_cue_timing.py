@@ -36,7 +36,8 @@ def _run(tmp_path: Path) -> tuple[ScenarioRun, list[dict[str, object]]]:
     with run:
 
         def check(r: ScenarioRun) -> None:
-            ended = {event.fields["cue_id"] for event in r.events.of_kind("cue_ended")}
+            ids = [event.fields["cue_id"] for event in r.events.of_kind("cue")]
+            ended = [ids.index(event.fields["cue_id"]) + 1 for event in r.events.of_kind("cue_ended")]
             if 1 in ended and "gaze" not in seen:  # the head is on the person's face when its cue ends
                 solver = r.skills.social.solver
                 face = r.skills.social.person_face().locate()
@@ -53,9 +54,12 @@ def _run(tmp_path: Path) -> tuple[ScenarioRun, list[dict[str, object]]]:
 
 def test_each_cue_is_asked_started_and_ended_on_both_clocks(tmp_path: Path) -> None:
     _, records = _run(tmp_path)
-    asked = {r["cue_id"]: r for r in records if r["type"] == "cue"}
-    started = {r["cue_id"]: r for r in records if r["type"] == "cue_started"}
-    ended = {r["cue_id"]: r for r in records if r["type"] == "cue_ended"}
+    ids = [r["cue_id"] for r in records if r["type"] == "cue"]
+    assert len(set(ids)) == 3 and ids == sorted(ids)
+    number = {cue_id: ids.index(cue_id) + 1 for cue_id in ids}  # 1, 2, 3 in the order asked
+    asked = {number[r["cue_id"]]: r for r in records if r["type"] == "cue"}
+    started = {number[r["cue_id"]]: r for r in records if r["type"] == "cue_started"}
+    ended = {number[r["cue_id"]]: r for r in records if r["type"] == "cue_ended"}
     assert [asked[number]["cue"] for number in (1, 2, 3)] == ["gaze", "expression", "utterance"]
     assert set(started) == set(ended) == {1, 2, 3}
     for number in (1, 2, 3):
