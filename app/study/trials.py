@@ -31,6 +31,7 @@ LOG_NAME = "log.jsonl"
 PICTURE_NAME = "end.png"
 PICTURE_CAMERA = "overview"
 MAX_SESSION = 10_000
+MAX_SUMMARY_BYTES = 64 * 1024 * 1024
 _ABORTED = re.compile(r"^(\d+)-(.+)\.aborted-(\d+)$")
 
 
@@ -43,23 +44,32 @@ def trial_dir(out: Path, study: Study, participant: str, session: int, number: i
 
 
 def last_summary(log: Path) -> dict[str, Any] | None:
-    """The summary a log ends with, or None (no log, a run cut off before it, an unreadable last line)."""
+    """The summary a log ends with, or None (no log, a run cut off before it, an unreadable last line).
+
+    Read from the end, in a window that grows until it holds the whole last line (a summary listing many
+    incidents can be long), never more than `MAX_SUMMARY_BYTES`.
+    """
     try:
         with log.open("rb") as handle:
             handle.seek(0, os.SEEK_END)
             size = handle.tell()
-            handle.seek(max(0, size - 65536))
-            tail = handle.read().decode("utf-8", "replace").splitlines()
+            window = 65536
+            while True:
+                start = max(0, size - window)
+                handle.seek(start)
+                lines = [line for line in handle.read().splitlines() if line.strip()]
+                if start == 0 or len(lines) > 1 or window >= MAX_SUMMARY_BYTES:
+                    break
+                window *= 4
     except OSError:
         return None
-    for line in reversed(tail):
-        if line.strip():
-            try:
-                record = json.loads(line)
-            except ValueError:
-                return None
-            return record if isinstance(record, dict) and record.get("type") == "summary" else None
-    return None
+    if not lines:
+        return None
+    try:
+        record = json.loads(lines[-1].decode("utf-8", "replace"))
+    except ValueError:
+        return None
+    return record if isinstance(record, dict) and record.get("type") == "summary" else None
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -123,3 +124,16 @@ def test_a_missing_log_field_is_refused_before_anything_runs(study_path: Path, t
     with pytest.raises(ConfigError, match="--field experimenter=VALUE"):
         run_session(study, "P01", 1, tmp_path / "out", SessionOptions(picture=False))
     assert not (tmp_path / "out").exists()
+
+
+def test_a_long_summary_and_a_cut_off_log_are_read_for_what_they_are(tmp_path: Path) -> None:
+    from nicol.app.study.trials import last_summary
+
+    log = tmp_path / "log.jsonl"
+    incidents = [{"kind": "clipped", "detail": "x" * 100}] * 3000  # about 400 kB on one line
+    log.write_text('{"type": "header"}\n' + json.dumps({"type": "summary", "status": "success",
+                                                        "incidents": incidents}) + "\n")  # fmt: skip
+    summary = last_summary(log)
+    assert summary is not None and summary["status"] == "success"
+    log.write_text('{"type": "header"}\n{"type": "status", "tick": 3}\n{"type": "summ')
+    assert last_summary(log) is None
