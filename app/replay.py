@@ -39,7 +39,9 @@ if TYPE_CHECKING:
     from nicol.skills.vision.locate import Location
 
 COMPARED_KINDS = ("status", "cue", "cue_started", "cue_ended", "human", "perception", "operator")
-UNCOMPARED_FIELDS = frozenset({"type", "tick", "sim_time_s", "wall_time_s", "message", "reason", "candidates"})
+UNCOMPARED_FIELDS = frozenset(
+    {"type", "tick", "sim_time_s", "wall_time_s", "message", "reason", "candidates", "cue_id"}
+)
 PERSON_ACTIONS = ("reach_handover", "grab", "pull", "withdraw", "release")
 PULL_DISTANCE_M = 0.25  # a logged pull does not say how far; the scripts' usual distance
 MAX_LOG_BYTES = 512 * 1024 * 1024
@@ -243,11 +245,18 @@ class PersonFeeder:
                 person.pull(PULL_DISTANCE_M)
 
 
-FeederFactory = Callable[[list[dict[str, Any]], dict[str, Any]], InputFeeder]
+FeederFactory = Callable[[list[dict[str, Any]], dict[str, Any], str], InputFeeder]
+"""Makes a record kind's feeder from that kind's logged records, the log's header and the replay's backend."""
 FEEDERS: dict[str, FeederFactory] = {
-    "perception": lambda records, header: PerceptionFeeder(records),
-    "human": lambda records, header: PersonFeeder(records, active=header.get("backend") != "sim"),
+    "perception": lambda records, header, backend: PerceptionFeeder(records),
+    "human": lambda records, header, backend: PersonFeeder(records, active=feeds_person(header, backend)),
 }
+
+
+def feeds_person(header: dict[str, Any], backend: str) -> bool:
+    """Whether the replay plays the logged person's steps: a log from another backend replayed on the simulator
+    (a simulator log's scripted person, and the emulators' stand-in person, do it all again themselves)."""
+    return backend == "sim" and header.get("backend", "sim") != "sim"
 
 
 # --- replay --------------------------------------------------------------------------------------------------------
@@ -299,9 +308,10 @@ def replay_log(
             source=str(log),
         )
     with_ticks = logged_backend == chosen_backend
-    feeders = [factory([r for r in records if r.get("type") == kind], header) for kind, factory in FEEDERS.items()]
+    feeders = [factory([r for r in records if r.get("type") == kind], header, chosen_backend)
+               for kind, factory in FEEDERS.items()]  # fmt: skip
     world = None
-    if logged_backend != "sim" and chosen_backend == "sim" and loaded.header.world.person is not None:
+    if feeds_person(header, chosen_backend) and loaded.header.world.person is not None:
         person = loaded.header.world.person.model_copy(update={"script": []})
         world = loaded.header.world.model_copy(update={"person": person})
     skills = header.get("skills") if isinstance(header.get("skills"), dict) else None
@@ -320,7 +330,7 @@ def replay_log(
                 run.tick()
         summary = run.summary()
     replayed = [{"type": event.kind, "tick": tick, **_plain(event.fields)} for tick, event in now]
-    fed = () if logged_backend == "sim" else ("human",)  # the person's events were fed, not reproduced
+    fed = ("human",) if feeds_person(header, chosen_backend) else ()  # fed, not reproduced: not compared
     logged_steps = steps_of(records, with_ticks=with_ticks, fed=fed)
     now_steps = steps_of(replayed, with_ticks=with_ticks, fed=fed)
     divergence = first_divergence(logged_steps, now_steps)
