@@ -21,11 +21,12 @@ declarations describe the real objects. One eye frame is searched like this:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol, TypeVar, cast
 
 import cv2
+import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -36,6 +37,7 @@ from nicol.skills.vision.detector import VisionError, check_frame
 
 UInt8Array = npt.NDArray[np.uint8]
 FloatArray = npt.NDArray[np.float64]
+Function = TypeVar("Function", bound=Callable[..., Any])
 
 TABLE_TOP_Z_M = 0.80  # the table plate's top in the world (as the robot model places base_link)
 TABLE_X_RANGE_M = (0.0, 1.0)
@@ -262,41 +264,84 @@ def colour_mask(hsv_full: UInt8Array, colour_rgb: Sequence[float]) -> UInt8Array
     return mask
 
 
-def _hit_heights(looks: ObjectLooks, xy_m: FloatArray, origin: FloatArray, rays: FloatArray) -> FloatArray:
-    """Height above the table where each ray first meets the object, NaN where it misses."""
-    top = TABLE_TOP_Z_M + looks.height_m
-    ox, oy, oz = origin
-    dx, dy, dz = rays[:, 0], rays[:, 1], rays[:, 2]
-    best = np.full(len(rays), np.inf)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        if looks.shape == "cylinder":
-            px, py = ox - xy_m[0], oy - xy_m[1]
-            a = dx * dx + dy * dy
-            bq = 2.0 * (px * dx + py * dy)
-            c = px * px + py * py - looks.radius_m**2
-            disc = bq * bq - 4.0 * a * c
-            t_side = (-bq - np.sqrt(np.where(disc >= 0, disc, np.nan))) / (2.0 * a)
+def _compiled(function: Function) -> Function:
+    """numba, cached on disk (compiled once, then loaded); numpy's error model: a ray parallel to a face divides by
+    zero to an infinity, as in numpy."""
+    return cast(Function, numba.njit(cache=True, nogil=True, error_model="numpy")(function))
+
+
+@_compiled
+def _hit_height(ox: float, oy: float, oz: float, dx: float, dy: float, dz: float, shape: Any) -> float:
+    """Height above the table where one ray from (ox, oy, oz) first meets the object, NaN where it misses.
+
+    `shape`: (0 cylinder / 1 box, x, y, height, radius, half size x, half size y, cos yaw, sin yaw)."""
+    kind, x_m, y_m, height_m, radius_m, half_x, half_y, cos_yaw, sin_yaw = shape
+    top = TABLE_TOP_Z_M + height_m
+    best = math.inf
+    if kind == 0.0:
+        px, py = ox - x_m, oy - y_m
+        a = dx * dx + dy * dy
+        bq = 2.0 * (px * dx + py * dy)
+        c = px * px + py * py - radius_m * radius_m
+        disc = bq * bq - 4.0 * a * c
+        if disc >= 0.0 and a > 0.0:
+            t_side = (-bq - math.sqrt(disc)) / (2.0 * a)
             z_side = oz + t_side * dz
-            side_ok = (t_side > 0) & (z_side >= TABLE_TOP_Z_M) & (z_side <= top)
-            best = np.where(side_ok, t_side, best)
+            if t_side > 0.0 and TABLE_TOP_Z_M <= z_side <= top:
+                best = t_side
+        if dz != 0.0:
             t_cap = (top - oz) / dz
             cx, cy = px + t_cap * dx, py + t_cap * dy
-            cap_ok = (t_cap > 0) & (cx * cx + cy * cy <= looks.radius_m**2)
-            best = np.where(cap_ok & (t_cap < best), t_cap, best)
-        else:
-            cos_y, sin_y = math.cos(looks.yaw_rad), math.sin(looks.yaw_rad)
-            rel = np.array([ox - xy_m[0], oy - xy_m[1], oz - (TABLE_TOP_Z_M + looks.height_m / 2.0)])
-            local_o = np.array([cos_y * rel[0] + sin_y * rel[1], -sin_y * rel[0] + cos_y * rel[1], rel[2]])
-            local_d = np.stack([cos_y * dx + sin_y * dy, -sin_y * dx + cos_y * dy, dz], axis=-1)
-            half = np.array(looks.size_m) / 2.0
-            t1 = (-half - local_o) / local_d
-            t2 = (half - local_o) / local_d
-            t_near = np.max(np.minimum(t1, t2), axis=1)
-            t_far = np.min(np.maximum(t1, t2), axis=1)
-            box_ok = (t_near <= t_far) & (t_near > 0)
-            best = np.where(box_ok, t_near, best)
-    z = oz + best * dz - TABLE_TOP_Z_M
-    return np.where(np.isfinite(best), z, np.nan)
+            if t_cap > 0.0 and cx * cx + cy * cy <= radius_m * radius_m and t_cap < best:
+                best = t_cap
+    else:
+        rx, ry, rz = ox - x_m, oy - y_m, oz - (TABLE_TOP_Z_M + height_m / 2.0)
+        local_o = (cos_yaw * rx + sin_yaw * ry, -sin_yaw * rx + cos_yaw * ry, rz)
+        local_d = (cos_yaw * dx + sin_yaw * dy, -sin_yaw * dx + cos_yaw * dy, dz)
+        halves = (half_x, half_y, height_m / 2.0)
+        t_near, t_far = -math.inf, math.inf
+        for axis in range(3):
+            o, d, half = local_o[axis], local_d[axis], halves[axis]
+            if d == 0.0:
+                if abs(o) > half:
+                    return math.nan  # parallel to this slab and outside it
+                continue
+            t1, t2 = (-half - o) / d, (half - o) / d
+            t_near = max(t_near, min(t1, t2))
+            t_far = min(t_far, max(t1, t2))
+        if t_near <= t_far and t_near > 0.0:
+            best = t_near
+    if best == math.inf:
+        return math.nan
+    return oz + best * dz - TABLE_TOP_Z_M
+
+
+@_compiled
+def _cover_shares(
+    rays: Any, origin: Any, shape: Any, part_low: Any, part_high: Any, width: int, supersample: int, out: Any
+) -> None:
+    """Per colour part, the share (0..1) of each window pixel the part covers, into out (parts, pixels): the shape
+    ray-cast along every supersampled ray (rows of `rays`: the window's sub-pixel grid, row by row)."""
+    out[:] = 0.0
+    sub_width = width * supersample
+    weight = 1.0 / (supersample * supersample)
+    ox, oy, oz = origin[0], origin[1], origin[2]
+    for index in range(rays.shape[0]):
+        z = _hit_height(ox, oy, oz, rays[index, 0], rays[index, 1], rays[index, 2], shape)
+        if math.isnan(z):
+            continue
+        pixel = (index // sub_width // supersample) * width + (index % sub_width) // supersample
+        for part in range(part_low.shape[0]):
+            if part_low[part] - 1e-9 <= z <= part_high[part] + 1e-9:
+                out[part, pixel] += weight
+
+
+def _shape_parameters(looks: ObjectLooks, xy_m: FloatArray) -> tuple[float, ...]:
+    """The object's shape at a table position, as `_hit_height` takes it."""
+    kind = 0.0 if looks.shape == "cylinder" else 1.0
+    half_x, half_y = looks.size_m[0] / 2.0, looks.size_m[1] / 2.0
+    cos_yaw, sin_yaw = math.cos(looks.yaw_rad), math.sin(looks.yaw_rad)
+    return (kind, float(xy_m[0]), float(xy_m[1]), looks.height_m, looks.radius_m, half_x, half_y, cos_yaw, sin_yaw)
 
 
 @dataclass(frozen=True)
@@ -318,19 +363,19 @@ class _Window:
         us = (left + np.arange(width)[:, None] + offsets[None, :]).reshape(-1)
         vs = (top + np.arange(height)[:, None] + offsets[None, :]).reshape(-1)
         grid_u, grid_v = np.meshgrid(us, vs)
-        rays = view.rays(grid_u.reshape(-1), grid_v.reshape(-1))
+        rays = np.ascontiguousarray(view.rays(grid_u.reshape(-1), grid_v.reshape(-1)))
         cu, cv = np.meshgrid(left + np.arange(width) + 0.5, top + np.arange(height) + 0.5)
         return cls(left, top, width, height, rays, cu.reshape(-1), cv.reshape(-1))
 
-    def predicted(self, looks: ObjectLooks, xy_m: FloatArray, origin: FloatArray) -> list[FloatArray]:
-        """Per colour part, the share (0..1) of each window pixel the object's part covers."""
-        z = _hit_heights(looks, xy_m, origin, self.rays)
-        s = SUPERSAMPLE
-        shares = []
-        for _, low, high in looks.parts():
-            inside = (z >= low - 1e-9) & (z <= high + 1e-9)
-            cover = inside.reshape(self.height, s, self.width, s).mean(axis=(1, 3))
-            shares.append(cover.reshape(-1))
+    def predicted(self, looks: ObjectLooks, xy_m: FloatArray, origin: FloatArray) -> FloatArray:
+        """Per colour part (rows), the share (0..1) of each window pixel the object's part covers."""
+        parts = looks.parts()
+        low = np.array([part[1] for part in parts])
+        high = np.array([part[2] for part in parts])
+        shares = np.empty((len(parts), self.width * self.height))
+        shape = _shape_parameters(looks, xy_m)
+        _cover_shares(self.rays, np.ascontiguousarray(origin, dtype=np.float64), shape, low, high, self.width,
+                      SUPERSAMPLE, shares)  # fmt: skip
         return shares
 
 
@@ -361,25 +406,20 @@ class DescribedLocator:
             raise VisionError(f"the frame is {width}x{height}, the camera model {view.width_px}x{view.height_px}")
         left, top, right, bottom = table_window(view, looks.height_m)
         hsv = np.zeros((height, width, 3), dtype=np.uint8)  # outside the table's window: nothing matches
-        hsv[top:bottom, left:right] = cv2.cvtColor(frame_rgb[top:bottom, left:right], cv2.COLOR_RGB2HSV_FULL)
-        masks = [colour_mask(hsv, colour) for colour, _, _ in looks.parts()]
+        hsv_window = hsv[top:bottom, left:right]
+        hsv_window[:] = cv2.cvtColor(np.ascontiguousarray(frame_rgb[top:bottom, left:right]), cv2.COLOR_RGB2HSV_FULL)
+        window_masks = [colour_mask(hsv_window, colour) for colour, _, _ in looks.parts()]
+        masks = [_framed(mask, left, top, width, height) for mask in window_masks]
         union = masks[0] if len(masks) == 1 else np.asarray(cv2.bitwise_or(masks[0], masks[1]), dtype=np.uint8)
-        count, cropped_labels, stats, _ = cv2.connectedComponentsWithStats(
-            np.ascontiguousarray(union[top:bottom, left:right]), connectivity=8
-        )
-        labels = np.zeros((height, width), dtype=np.int32)
-        labels[top:bottom, left:right] = cropped_labels
-        stats = np.asarray(stats, dtype=np.int32).copy()
-        stats[:, 0] += left
-        stats[:, 1] += top
-        partners = _partner_masks(hsv, looks, others)
+        count, labels, stats = _blobs(union)
+        partners = _partner_colours(looks, others)
         found = FrameSearch()
         for label in range(1, count):
             area = int(stats[label, cv2.CC_STAT_AREA])
             if area < MIN_BLOB_PX:
                 continue
             found.blobs_judged += 1
-            candidate = self._judge(label, labels, stats[label], masks, view, looks, partners)
+            candidate = self._judge(label, labels, stats[label], masks, view, looks, (hsv, partners))
             if candidate is not None:
                 found.candidates.append(candidate)
         return found
@@ -392,7 +432,7 @@ class DescribedLocator:
         masks: list[UInt8Array],
         view: CameraView,
         looks: ObjectLooks,
-        partners: list[UInt8Array],
+        partners: tuple[UInt8Array, list[tuple[float, float, float]]],
     ) -> Candidate | None:
         x0, y0, w, h = (int(v) for v in stat[:4])
         if x0 <= 0 or y0 <= 0 or x0 + w >= view.width_px or y0 + h >= view.height_px:
@@ -408,7 +448,8 @@ class DescribedLocator:
         left, top = max(0, x0 - margin), max(0, y0 - margin)
         right, bottom = min(view.width_px, x0 + w + margin), min(view.height_px, y0 + h + margin)
         blob = labels[top:bottom, left:right] == label
-        if _part_of_another(blob, [partner[top:bottom, left:right] for partner in partners]):
+        hsv, partner_colours = partners  # masked only around the blob: most frames need no partner at all
+        if _part_of_another(blob, [colour_mask(hsv[top:bottom, left:right], c) for c in partner_colours]):
             return None
         seen = [((mask[top:bottom, left:right] > 0) & blob).reshape(-1).astype(np.float64) for mask in masks]
         if any(part.sum() < 2 for part in seen):
@@ -444,7 +485,7 @@ class DescribedLocator:
         if residual is None:
             return None
         shares = window.predicted(looks, xy, origin)
-        predicted_any = np.clip(sum(shares), 0.0, 1.0)
+        predicted_any = np.clip(shares.sum(axis=0), 0.0, 1.0)
         predicted_area = float(predicted_any.sum())
         if predicted_area <= 0:
             return None
@@ -507,8 +548,33 @@ def table_window(view: CameraView, object_height_m: float) -> tuple[int, int, in
     return left, top, right, bottom
 
 
-def _partner_masks(hsv: UInt8Array, looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[UInt8Array]:
-    """Masks of the colours that, beside one of this object's colours, would make another declared object."""
+def _framed(window_mask: UInt8Array, left: int, top: int, width: int, height: int) -> UInt8Array:
+    """A window's mask placed in a frame-sized one (nothing outside the window)."""
+    mask = np.zeros((height, width), dtype=np.uint8)
+    mask[top : top + window_mask.shape[0], left : left + window_mask.shape[1]] = window_mask
+    return mask
+
+
+def _blobs(mask: UInt8Array) -> tuple[int, npt.NDArray[np.int32], npt.NDArray[np.int32]]:
+    """Connected blobs (8-connected) of a frame's mask: their count (the background counted), labels and stats in
+    frame pixels. Labelled only inside the bounding box of the set pixels, as OpenCV's statistics take time in
+    proportion to the image, and the colours of one object are a small part of a frame."""
+    left, top, box_width, box_height = cv2.boundingRect(mask)
+    labels = np.zeros(mask.shape, dtype=np.int32)
+    if box_width == 0 or box_height == 0:
+        return 1, labels, np.zeros((1, 5), dtype=np.int32)
+    count, box_labels, stats, _ = cv2.connectedComponentsWithStats(
+        np.ascontiguousarray(mask[top : top + box_height, left : left + box_width]), connectivity=8
+    )
+    labels[top : top + box_height, left : left + box_width] = box_labels
+    stats = np.asarray(stats, dtype=np.int32).copy()
+    stats[:, 0] += left
+    stats[:, 1] += top
+    return int(count), labels, stats
+
+
+def _partner_colours(looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[tuple[float, float, float]]:
+    """The colours that, beside one of this object's colours, would make another declared object."""
     own = [colour for colour, _, _ in looks.parts()]
     partners: list[tuple[float, float, float]] = []
     for other in others:
@@ -520,7 +586,7 @@ def _partner_masks(hsv: UInt8Array, looks: ObjectLooks, others: Sequence[ObjectL
             theirs_is_new = not any(_same_colour(theirs, c) for c in [*own, *partners])
             if mine_is_own and theirs_is_new:
                 partners.append(theirs)
-    return [colour_mask(hsv, colour) for colour in partners]
+    return partners
 
 
 def _part_of_another(blob: npt.NDArray[np.bool_], partners: list[UInt8Array]) -> bool:
