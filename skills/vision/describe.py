@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, Literal, Protocol, TypeVar, cast
 
 import cv2
@@ -241,7 +242,19 @@ def _hsv(frame_rgb: UInt8Array) -> FloatArray:
 def colour_mask(hsv_full: UInt8Array, colour_rgb: Sequence[float]) -> UInt8Array:
     """Pixels (0 / 255) whose hue is within the tolerance of the declared colour's and that are saturated enough."""
     r, g, b = (float(c) for c in colour_rgb)
-    declared = cv2.cvtColor(np.array([[[r, g, b]]], dtype=np.float32), cv2.COLOR_RGB2HSV)[0, 0]
+    mask: UInt8Array | None = None
+    for low, high in _hsv_bounds((r, g, b)):
+        part = np.asarray(cv2.inRange(hsv_full, low, high), dtype=np.uint8)
+        mask = part if mask is None else np.asarray(cv2.bitwise_or(mask, part), dtype=np.uint8)
+    assert mask is not None  # one range at least
+    return mask
+
+
+@lru_cache(maxsize=256)
+def _hsv_bounds(colour_rgb: tuple[float, float, float]) -> tuple[tuple[UInt8Array, UInt8Array], ...]:
+    """The (low, high) HSV bounds of the pixels that match a declared colour: two where its hue range wraps (red).
+    Kept per colour, as every frame of every look asks again."""
+    declared = cv2.cvtColor(np.array([[colour_rgb]], dtype=np.float32), cv2.COLOR_RGB2HSV)[0, 0]
     hue_deg, saturation = float(declared[0]), float(declared[1])
     if saturation < MIN_DECLARED_SATURATION:
         raise VisionError(
@@ -257,11 +270,8 @@ def colour_mask(hsv_full: UInt8Array, colour_rgb: Sequence[float]) -> UInt8Array
         ranges.append((256 + low, 255))  # the hue circle wraps (red)
     if high > 255:
         ranges.append((0, high - 256))
-    mask = np.zeros(hsv_full.shape[:2], dtype=np.uint8)
-    for hue_low, hue_high in ranges:
-        part = cv2.inRange(hsv_full, np.array([hue_low, low_s, low_v]), np.array([hue_high, 255, 255]))
-        mask = np.asarray(cv2.bitwise_or(mask, part), dtype=np.uint8)
-    return mask
+    return tuple((np.array([h_low, low_s, low_v], np.uint8), np.array([h_high, 255, 255], np.uint8))
+                 for h_low, h_high in ranges)  # fmt: skip
 
 
 def _compiled(function: Function) -> Function:
@@ -405,34 +415,28 @@ class DescribedLocator:
         if (width, height) != (view.width_px, view.height_px):
             raise VisionError(f"the frame is {width}x{height}, the camera model {view.width_px}x{view.height_px}")
         left, top, right, bottom = table_window(view, looks.height_m)
-        hsv = np.zeros((height, width, 3), dtype=np.uint8)  # outside the table's window: nothing matches
-        hsv_window = hsv[top:bottom, left:right]
-        hsv_window[:] = cv2.cvtColor(np.ascontiguousarray(frame_rgb[top:bottom, left:right]), cv2.COLOR_RGB2HSV_FULL)
-        window_masks = [colour_mask(hsv_window, colour) for colour, _, _ in looks.parts()]
-        masks = [_framed(mask, left, top, width, height) for mask in window_masks]
-        union = masks[0] if len(masks) == 1 else np.asarray(cv2.bitwise_or(masks[0], masks[1]), dtype=np.uint8)
-        count, labels, stats = _blobs(union)
-        partners = _partner_colours(looks, others)
         found = FrameSearch()
+        if right <= left or bottom <= top:
+            return found  # the table is out of this frame
+        window_rgb = np.ascontiguousarray(frame_rgb[top:bottom, left:right])
+        hsv = np.asarray(cv2.cvtColor(window_rgb, cv2.COLOR_RGB2HSV_FULL), dtype=np.uint8)
+        masks = [colour_mask(hsv, colour) for colour, _, _ in looks.parts()]
+        union = masks[0] if len(masks) == 1 else np.asarray(cv2.bitwise_or(masks[0], masks[1]), dtype=np.uint8)
+        count, labels, stats = _blobs(_Placed(union, left, top))
+        seen = _Seen(_Placed(hsv, left, top), [_Placed(mask, left, top) for mask in masks], labels,
+                     _partner_colours(looks, others))  # fmt: skip
         for label in range(1, count):
             area = int(stats[label, cv2.CC_STAT_AREA])
             if area < MIN_BLOB_PX:
                 continue
             found.blobs_judged += 1
-            candidate = self._judge(label, labels, stats[label], masks, view, looks, (hsv, partners))
+            candidate = self._judge(label, stats[label], seen, view, looks)
             if candidate is not None:
                 found.candidates.append(candidate)
         return found
 
     def _judge(
-        self,
-        label: int,
-        labels: npt.NDArray[np.int32],
-        stat: npt.NDArray[np.int32],
-        masks: list[UInt8Array],
-        view: CameraView,
-        looks: ObjectLooks,
-        partners: tuple[UInt8Array, list[tuple[float, float, float]]],
+        self, label: int, stat: npt.NDArray[np.int32], seen: _Seen, view: CameraView, looks: ObjectLooks
     ) -> Candidate | None:
         x0, y0, w, h = (int(v) for v in stat[:4])
         if x0 <= 0 or y0 <= 0 or x0 + w >= view.width_px or y0 + h >= view.height_px:
@@ -445,53 +449,27 @@ class DescribedLocator:
         if max(w, h) > MAX_SIZE_RATIO * widest_px + 3:
             return None  # far bigger than the object would look there: something else of its colours
         margin = max(3, int(0.15 * max(w, h)))
-        left, top = max(0, x0 - margin), max(0, y0 - margin)
-        right, bottom = min(view.width_px, x0 + w + margin), min(view.height_px, y0 + h + margin)
-        blob = labels[top:bottom, left:right] == label
-        hsv, partner_colours = partners  # masked only around the blob: most frames need no partner at all
-        if _part_of_another(blob, [colour_mask(hsv[top:bottom, left:right], c) for c in partner_colours]):
+        box = (max(0, x0 - margin), max(0, y0 - margin), min(view.width_px, x0 + w + margin),
+               min(view.height_px, y0 + h + margin))  # fmt: skip
+        blob = seen.labels.cut(box) == label
+        hsv = seen.hsv.cut(box)  # partner colours are masked only around a blob: most frames need none
+        if _part_of_another(blob, [colour_mask(hsv, colour) for colour in seen.partner_colours]):
             return None
-        seen = [((mask[top:bottom, left:right] > 0) & blob).reshape(-1).astype(np.float64) for mask in masks]
-        if any(part.sum() < 2 for part in seen):
+        parts = [((mask.cut(box) > 0) & blob).reshape(-1).astype(np.float64) for mask in seen.masks]
+        if any(part.sum() < 2 for part in parts):
             return None  # a two-coloured object shows both colours, touching
-        window = _Window.around(view, left, top, right - left, bottom - top)
-        observed = [_centroid(part, window.centres_u, window.centres_v) for part in seen]
-        blob_flat = blob.reshape(-1).astype(np.float64)
-        u0, v0, _ = _centroid(blob_flat, window.centres_u, window.centres_v)
-        xy = self._seed(view, looks, u0, v0)
-        if xy is None:
+        window = _Window.around(view, box[0], box[1], box[2] - box[0], box[3] - box[1])
+        fit = self._refine(window, view, looks, blob, parts)
+        if fit is None:
             return None
-        origin = view.position_m
-        residual = self._residual(window, looks, xy, origin, observed)
-        jac: FloatArray | None = None
-        for _ in range(REFINE_ITERATIONS):
-            if residual is None:
-                return None
-            if jac is None:  # the Jacobian changes little over the few millimetres the refinement moves
-                jac = np.zeros((len(residual), 2))
-                for axis in range(2):
-                    moved = xy.copy()
-                    moved[axis] += REFINE_STEP_M
-                    shifted = self._residual(window, looks, moved, origin, observed)
-                    if shifted is None:
-                        return None
-                    jac[:, axis] = (shifted - residual) / REFINE_STEP_M
-            step, *_ = np.linalg.lstsq(jac, -residual, rcond=None)
-            step = np.clip(step, -0.02, 0.02)
-            xy = xy + step
-            residual = self._residual(window, looks, xy, origin, observed)
-            if float(np.max(np.abs(step))) < 5e-5:
-                break
-        if residual is None:
-            return None
-        shares = window.predicted(looks, xy, origin)
+        xy, residual, shares = fit
         predicted_any = np.clip(shares.sum(axis=0), 0.0, 1.0)
         predicted_area = float(predicted_any.sum())
         if predicted_area <= 0:
             return None
         near_silhouette = cv2.dilate((predicted_any > 0.0).astype(np.uint8).reshape(blob.shape), np.ones((3, 3)))
         excess = float((blob & (near_silhouette == 0)).sum()) / max(1.0, float(blob.sum()))
-        covered = sum(float(np.minimum(part, share).sum()) for part, share in zip(seen, shares, strict=True))
+        covered = sum(float(np.minimum(part, share).sum()) for part, share in zip(parts, shares, strict=True))
         coverage = min(1.0, covered / predicted_area)
         if excess > MAX_EXCESS_SHARE or coverage < MIN_COVERAGE:
             return None
@@ -499,6 +477,46 @@ class DescribedLocator:
             return None
         return Candidate(float(xy[0]), float(xy[1]), coverage, excess, float(np.sqrt(np.mean(residual**2))),
                          int(blob.sum()))  # fmt: skip
+
+    def _refine(
+        self,
+        window: _Window,
+        view: CameraView,
+        looks: ObjectLooks,
+        blob: npt.NDArray[np.bool_],
+        parts: list[FloatArray],
+    ) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+        """Gauss-Newton on the table x, y until each colour's predicted centroid meets the seen one: the position,
+        the residual [px] and the predicted shares there; None where the shape leaves the window."""
+        observed = [_centroid(part, window.centres_u, window.centres_v) for part in parts]
+        u0, v0, _ = _centroid(blob.reshape(-1).astype(np.float64), window.centres_u, window.centres_v)
+        xy = self._seed(view, looks, u0, v0)
+        if xy is None:
+            return None
+        origin = view.position_m
+        fit = self._residual(window, looks, xy, origin, observed)
+        inverse: FloatArray | None = None
+        for _ in range(REFINE_ITERATIONS):
+            if fit is None:
+                return None
+            if inverse is None:  # the Jacobian changes little over the few millimetres the refinement moves
+                jac = np.zeros((len(fit[0]), 2))
+                for axis in range(2):
+                    moved = xy.copy()
+                    moved[axis] += REFINE_STEP_M
+                    shifted = self._residual(window, looks, moved, origin, observed)
+                    if shifted is None:
+                        return None
+                    jac[:, axis] = (shifted[0] - fit[0]) / REFINE_STEP_M
+                inverse = np.asarray(np.linalg.pinv(jac), dtype=np.float64)
+            step = np.clip(-(inverse @ fit[0]), -0.02, 0.02)
+            xy = xy + step
+            fit = self._residual(window, looks, xy, origin, observed)
+            if float(np.max(np.abs(step))) < 5e-5:
+                break
+        if fit is None:
+            return None
+        return xy, fit[0], fit[1]
 
     @staticmethod
     def _seed(view: CameraView, looks: ObjectLooks, u_px: float, v_px: float) -> FloatArray | None:
@@ -516,7 +534,8 @@ class DescribedLocator:
         xy: FloatArray,
         origin: FloatArray,
         observed: list[tuple[float, float, float]],
-    ) -> FloatArray | None:
+    ) -> tuple[FloatArray, FloatArray] | None:
+        """The predicted minus the seen centroid of each colour [px], and the predicted shares they came from."""
         shares = window.predicted(looks, xy, origin)
         values = []
         for share, (ou, ov, _) in zip(shares, observed, strict=True):
@@ -524,7 +543,7 @@ class DescribedLocator:
             if total <= 0:
                 return None
             values.extend([pu - ou, pv - ov])
-        return np.array(values)
+        return np.array(values), shares
 
 
 def _stands_on_table(x_m: float, y_m: float, margin_m: float = 0.0) -> bool:
@@ -548,29 +567,55 @@ def table_window(view: CameraView, object_height_m: float) -> tuple[int, int, in
     return left, top, right, bottom
 
 
-def _framed(window_mask: UInt8Array, left: int, top: int, width: int, height: int) -> UInt8Array:
-    """A window's mask placed in a frame-sized one (nothing outside the window)."""
-    mask = np.zeros((height, width), dtype=np.uint8)
-    mask[top : top + window_mask.shape[0], left : left + window_mask.shape[1]] = window_mask
-    return mask
+@dataclass(frozen=True)
+class _Placed:
+    """A per-pixel array of a part of the frame, with where its corner lies in the frame [px]."""
+
+    array: npt.NDArray[Any]
+    left: int
+    top: int
+
+    def cut(self, box: tuple[int, int, int, int]) -> npt.NDArray[Any]:
+        """The box (left, top, right, bottom; frame pixels), zero where it leaves the array (nothing seen there)."""
+        left, top, right, bottom = box
+        height, width = self.array.shape[:2]
+        inside_left, inside_top = max(left, self.left), max(top, self.top)
+        inside_right, inside_bottom = min(right, self.left + width), min(bottom, self.top + height)
+        if (inside_left, inside_top, inside_right, inside_bottom) == box:
+            return self.array[top - self.top : bottom - self.top, left - self.left : right - self.left]
+        out = np.zeros((bottom - top, right - left, *self.array.shape[2:]), dtype=self.array.dtype)
+        if inside_right > inside_left and inside_bottom > inside_top:
+            out[inside_top - top : inside_bottom - top, inside_left - left : inside_right - left] = self.array[
+                inside_top - self.top : inside_bottom - self.top, inside_left - self.left : inside_right - self.left
+            ]
+        return out
 
 
-def _blobs(mask: UInt8Array) -> tuple[int, npt.NDArray[np.int32], npt.NDArray[np.int32]]:
-    """Connected blobs (8-connected) of a frame's mask: their count (the background counted), labels and stats in
-    frame pixels. Labelled only inside the bounding box of the set pixels, as OpenCV's statistics take time in
-    proportion to the image, and the colours of one object are a small part of a frame."""
-    left, top, box_width, box_height = cv2.boundingRect(mask)
-    labels = np.zeros(mask.shape, dtype=np.int32)
+@dataclass(frozen=True)
+class _Seen:
+    """What one frame's search sees: HSV, each colour's mask and the blobs' labels, each over its part of the
+    frame, and the colours that would make a blob another object's part."""
+
+    hsv: _Placed
+    masks: list[_Placed]
+    labels: _Placed
+    partner_colours: list[tuple[float, float, float]]
+
+
+def _blobs(mask: _Placed) -> tuple[int, _Placed, npt.NDArray[np.int32]]:
+    """Connected blobs (8-connected) of a mask: their count (the background counted), labels and stats (frame
+    pixels). Labelled only inside the bounding box of the set pixels, as OpenCV's statistics take time in proportion
+    to the image, and the colours of one object are a small part of a frame."""
+    left, top, box_width, box_height = cv2.boundingRect(mask.array)
     if box_width == 0 or box_height == 0:
-        return 1, labels, np.zeros((1, 5), dtype=np.int32)
-    count, box_labels, stats, _ = cv2.connectedComponentsWithStats(
-        np.ascontiguousarray(mask[top : top + box_height, left : left + box_width]), connectivity=8
+        return 1, _Placed(np.zeros((0, 0), dtype=np.int32), mask.left, mask.top), np.zeros((1, 5), dtype=np.int32)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(
+        np.ascontiguousarray(mask.array[top : top + box_height, left : left + box_width]), connectivity=8
     )
-    labels[top : top + box_height, left : left + box_width] = box_labels
     stats = np.asarray(stats, dtype=np.int32).copy()
-    stats[:, 0] += left
-    stats[:, 1] += top
-    return int(count), labels, stats
+    stats[:, 0] += mask.left + left
+    stats[:, 1] += mask.top + top
+    return int(count), _Placed(np.asarray(labels, dtype=np.int32), mask.left + left, mask.top + top), stats
 
 
 def _partner_colours(looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[tuple[float, float, float]]:
