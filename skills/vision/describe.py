@@ -346,6 +346,15 @@ def _cover_shares(
                 out[part, pixel] += weight
 
 
+def _warm_up() -> None:
+    """Compile (or load the compiled) ray casting now, so that no search pays for it (seconds, once)."""
+    cylinder = ObjectLooks("warm-up", "cylinder", 0.1, radius_m=0.03)
+    shares = np.empty((1, 1))
+    rays = np.array([[0.0, 0.0, -1.0]])
+    _cover_shares(rays, np.array([0.5, 0.0, 1.5]), _shape_parameters(cylinder, np.array([0.5, 0.0])),
+                  np.zeros(1), np.ones(1), 1, 1, shares)  # fmt: skip
+
+
 def _shape_parameters(looks: ObjectLooks, xy_m: FloatArray) -> tuple[float, ...]:
     """The object's shape at a table position, as `_hit_height` takes it."""
     kind = 0.0 if looks.shape == "cylinder" else 1.0
@@ -401,6 +410,7 @@ class DescribedLocator:
 
     def __init__(self, eye_model: EyeModel | None = None) -> None:
         self.eye_model = eye_model or EyeModel()
+        _warm_up()
 
     def search(
         self, frame_rgb: UInt8Array, view: CameraView, looks: ObjectLooks, others: Sequence[ObjectLooks] = ()

@@ -6,12 +6,25 @@ import math
 import re
 
 import numpy as np
+import pytest
 
 from nicol.hardware.sim.config import ObjectConfig, SimConfig, grasp_object
 from nicol.hardware.sim.robot import SimRobot
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.toolbox import Skills
-from nicol.skills.vision.describe import EyeModel
+from nicol.skills.vision.describe import (
+    TABLE_TOP_Z_M,
+    CameraView,
+    DescribedLocator,
+    EyeModel,
+    ObjectLooks,
+    _hit_height,
+    _Placed,
+    _shape_parameters,
+    _Window,
+    colour_mask,
+)
+from nicol.skills.vision.detector import VisionError
 from nicol.skills.vision.locate import SCAN_HEAD_POSES_RAD, Location
 
 TOLERANCE_M = 0.006
@@ -129,3 +142,85 @@ def test_a_region_or_eye_from_the_blackboard_that_is_unknown_fails_clearly() -> 
         eye = skills.locate("grasp_object", eye="third")  # type: ignore[arg-type]
     assert region.status is SkillStatus.FAILED and "region: unknown 'middle'" in region.reason
     assert eye.status is SkillStatus.FAILED and "eye: unknown 'third'" in eye.reason
+
+
+# The search's parts, on their own: the compiled ray casting, the cut of a window's arrays, a frame without the table.
+
+LOOKING_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])  # camera x: world x, ahead: down
+
+
+def marched_heights(looks: ObjectLooks, xy: tuple[float, float], origin: np.ndarray, rays: np.ndarray) -> np.ndarray:
+    """Height above the table of each ray's first point inside the object (NaN: none), by marching 0.2 mm steps."""
+    t = np.arange(0.3, 0.7, 0.0002)  # the objects below stand 0.4-0.6 m from the eye
+    points = origin[None, None, :] + t[None, :, None] * rays[:, None, :]
+    rel = points - np.array([xy[0], xy[1], TABLE_TOP_Z_M])
+    within_height = (rel[..., 2] >= 0.0) & (rel[..., 2] <= looks.height_m)
+    if looks.shape == "cylinder":
+        inside = within_height & (rel[..., 0] ** 2 + rel[..., 1] ** 2 <= looks.radius_m**2)
+    else:
+        cos_y, sin_y = math.cos(looks.yaw_rad), math.sin(looks.yaw_rad)
+        local_x = cos_y * rel[..., 0] + sin_y * rel[..., 1]
+        local_y = -sin_y * rel[..., 0] + cos_y * rel[..., 1]
+        half = np.array(looks.size_m) / 2.0
+        inside = within_height & (np.abs(local_x) <= half[0]) & (np.abs(local_y) <= half[1])
+    first = np.argmax(inside, axis=1)
+    heights = rel[np.arange(len(rays)), first, 2]
+    return np.where(inside.any(axis=1), heights, np.nan)
+
+
+def test_the_compiled_ray_casting_meets_a_marched_one_for_a_cylinder_and_a_turned_box() -> None:
+    origin = np.array([0.35, 0.05, 1.3])
+    rng = np.random.default_rng(5)
+    objects = [
+        ObjectLooks("cup", "cylinder", 0.12, radius_m=0.035),
+        ObjectLooks("box", "box", 0.09, size_m=(0.07, 0.04, 0.09), yaw_rad=0.6),
+    ]
+    for looks in objects:
+        xy = (0.5, -0.05)
+        target = np.array([xy[0], xy[1], TABLE_TOP_Z_M + looks.height_m / 2.0])
+        rays = (target - origin) + rng.uniform(-0.06, 0.06, size=(1000, 3))
+        rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+        shape = _shape_parameters(looks, np.array(xy))
+        cast = np.array([_hit_height(*origin, *ray, shape) for ray in rays])
+        marched = marched_heights(looks, xy, origin, rays)
+        agree = np.isnan(cast) == np.isnan(marched)
+        assert agree.mean() > 0.99, looks.shape  # only rays grazing the outline may disagree, by a step
+        both = ~np.isnan(cast) & ~np.isnan(marched)
+        assert both.sum() > 150 and (~np.isnan(cast)).sum() < len(rays) - 150  # hits and misses both tried
+        assert np.nanmax(np.abs(cast[both] - marched[both])) < 0.003
+
+
+def test_a_cylinders_top_seen_from_straight_above_covers_its_disc() -> None:
+    looks = ObjectLooks("cup", "cylinder", 0.1, radius_m=0.04, top_colour_rgb=RED, bottom_colour_rgb=GREEN)
+    view = CameraView(np.array([0.5, 0.0, 1.5]), LOOKING_DOWN, 640, 480, 1.0)
+    centre_u, centre_v = view.project(np.array([[0.5, 0.0, TABLE_TOP_Z_M + 0.1]]))[0]
+    window = _Window.around(view, int(centre_u) - 40, int(centre_v) - 40, 80, 80)
+    bottom, top = window.predicted(looks, np.array([0.5, 0.0]), view.position_m)
+    disc_px = math.pi * (0.04 * view.focal_px / 0.6) ** 2
+    assert abs(top.sum() - disc_px) < 0.01 * disc_px
+    assert bottom.sum() == 0.0  # the lower half hides under the top, seen from straight above
+    assert top.min() >= 0.0 and top.max() <= 1.0
+
+
+def test_a_windows_cut_is_zero_where_it_leaves_the_array() -> None:
+    placed = _Placed(np.arange(1, 13, dtype=np.int32).reshape(3, 4), left=10, top=20)
+    inside = placed.cut((11, 21, 13, 23))
+    assert inside.tolist() == [[6, 7], [10, 11]]
+    across = placed.cut((8, 19, 12, 22))
+    assert across.tolist() == [[0, 0, 0, 0], [0, 0, 1, 2], [0, 0, 5, 6]]
+    assert placed.cut((0, 0, 5, 5)).tolist() == [[0] * 5] * 5
+
+
+def test_a_frame_that_does_not_show_the_table_has_no_candidates() -> None:
+    ahead_x = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])  # looks along world x, over the table
+    view = CameraView(np.array([-3.0, 0.0, 3.0]), ahead_x, 640, 480, 0.5)
+    frame = np.full((480, 640, 3), 128, dtype=np.uint8)
+    found = DescribedLocator(EyeModel()).search(frame, view, ObjectLooks("cup", "cylinder", 0.1, radius_m=0.03))
+    assert found.candidates == [] and found.blobs_judged == 0
+
+
+def test_a_grey_colour_is_refused_every_time_it_is_asked_for() -> None:
+    hsv = np.zeros((4, 4, 3), dtype=np.uint8)
+    for _ in range(2):
+        with pytest.raises(VisionError, match="too grey"):
+            colour_mask(hsv, (0.5, 0.5, 0.52))
