@@ -5,7 +5,7 @@ of clearly distinct hues anywhere either arm reaches, all described differently 
 answer). The head takes the whole-table scan's looks; every object is searched for in every look's frame, and the
 answer is decided as the skill decides it. Figures: position error per object found (median, 99th percentile),
 wrong answers (a position that is not the named object's), the found rate, and the time the search takes per
-`locate` on one core (frames and head motion excluded; the render time is given apart).
+`locate` on one core (frames, head motion and the one-time compilation excluded; the render time is given apart).
 
 One table per measure group (`TABLES`), so pick-up success can be added beside it as a second table.
 """
@@ -150,6 +150,7 @@ def run_bench(scenes: int, seed: int, progress: Callable[[int], None] | None = N
     rng = np.random.default_rng(seed)
     figures = ObjectsFigures()
     locator = DescribedLocator()
+    locator.warm_up()  # the ray casting's compilation (or its load from the cache) is not a search's time
     cv2.setNumThreads(1)  # one core, as the targets are stated
     with SimRobot(SimConfig(objects=[])) as robot:
         for index in range(scenes):

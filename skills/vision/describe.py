@@ -347,7 +347,7 @@ def _cover_shares(
 
 
 def _warm_up() -> None:
-    """Compile (or load the compiled) ray casting now, so that no search pays for it (seconds, once)."""
+    """Run the ray casting once on one ray: numba compiles it (or loads it) on its first call."""
     cylinder = ObjectLooks("warm-up", "cylinder", 0.1, radius_m=0.03)
     shares = np.empty((1, 1))
     rays = np.array([[0.0, 0.0, -1.0]])
@@ -410,6 +410,12 @@ class DescribedLocator:
 
     def __init__(self, eye_model: EyeModel | None = None) -> None:
         self.eye_model = eye_model or EyeModel()
+
+    @staticmethod
+    def warm_up() -> None:
+        """Compile the ray casting, or load it compiled from the disk cache (about a second, once per process; a few
+        seconds the first time after an install). Otherwise the first search does it: a benchmark calls this before
+        it times, a skill lets its search thread pay it."""
         _warm_up()
 
     def search(
