@@ -11,8 +11,8 @@ declarations describe the real objects. One eye frame is searched like this:
    mid-height (the camera's pose comes from the head joints through the eye frame's forward kinematics; the
    intrinsics from the camera's horizontal field of view).
 4. Refine it by Gauss-Newton: the declared shape is ray-cast into the blob's window (supersampled, so its
-   centroids move smoothly), and the table x, y is moved until the predicted centroid of each colour meets the
-   seen one to a fraction of a pixel.
+   centroids move smoothly; compiled by numba, as it is most of a search's time), and the table x, y is moved until
+   the predicted centroid of each colour meets the seen one to a fraction of a pixel.
 5. Judge the fit: seen pixels far outside the predicted silhouette mean the shape or size is not the declared one
    (a decoy of the same colours), and the seen share of the predicted area is the confidence (a hand in front of
    the object lowers it). The answer must stand on the table.
