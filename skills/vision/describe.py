@@ -11,8 +11,8 @@ declarations describe the real objects. One eye frame is searched like this:
    mid-height (the camera's pose comes from the head joints through the eye frame's forward kinematics; the
    intrinsics from the camera's horizontal field of view).
 4. Refine it by Gauss-Newton: the declared shape is ray-cast into the blob's window (supersampled, so its
-   centroids move smoothly), and the table x, y is moved until the predicted centroid of each colour meets the
-   seen one to a fraction of a pixel.
+   centroids move smoothly; compiled by numba, as it is most of a search's time), and the table x, y is moved until
+   the predicted centroid of each colour meets the seen one to a fraction of a pixel.
 5. Judge the fit: seen pixels far outside the predicted silhouette mean the shape or size is not the declared one
    (a decoy of the same colours), and the seen share of the predicted area is the confidence (a hand in front of
    the object lowers it). The answer must stand on the table.
@@ -21,11 +21,13 @@ declarations describe the real objects. One eye frame is searched like this:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Literal, Protocol
+from functools import lru_cache
+from typing import Any, Literal, Protocol, TypeVar, cast
 
 import cv2
+import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -36,6 +38,7 @@ from nicol.skills.vision.detector import VisionError, check_frame
 
 UInt8Array = npt.NDArray[np.uint8]
 FloatArray = npt.NDArray[np.float64]
+Function = TypeVar("Function", bound=Callable[..., Any])
 
 TABLE_TOP_Z_M = 0.80  # the table plate's top in the world (as the robot model places base_link)
 TABLE_X_RANGE_M = (0.0, 1.0)
@@ -239,7 +242,19 @@ def _hsv(frame_rgb: UInt8Array) -> FloatArray:
 def colour_mask(hsv_full: UInt8Array, colour_rgb: Sequence[float]) -> UInt8Array:
     """Pixels (0 / 255) whose hue is within the tolerance of the declared colour's and that are saturated enough."""
     r, g, b = (float(c) for c in colour_rgb)
-    declared = cv2.cvtColor(np.array([[[r, g, b]]], dtype=np.float32), cv2.COLOR_RGB2HSV)[0, 0]
+    mask: UInt8Array | None = None
+    for low, high in _hsv_bounds((r, g, b)):
+        part = np.asarray(cv2.inRange(hsv_full, low, high), dtype=np.uint8)
+        mask = part if mask is None else np.asarray(cv2.bitwise_or(mask, part), dtype=np.uint8)
+    assert mask is not None  # one range at least
+    return mask
+
+
+@lru_cache(maxsize=256)
+def _hsv_bounds(colour_rgb: tuple[float, float, float]) -> tuple[tuple[UInt8Array, UInt8Array], ...]:
+    """The (low, high) HSV bounds of the pixels that match a declared colour: two where its hue range wraps (red).
+    Kept per colour, as every frame of every look asks again."""
+    declared = cv2.cvtColor(np.array([[colour_rgb]], dtype=np.float32), cv2.COLOR_RGB2HSV)[0, 0]
     hue_deg, saturation = float(declared[0]), float(declared[1])
     if saturation < MIN_DECLARED_SATURATION:
         raise VisionError(
@@ -255,48 +270,97 @@ def colour_mask(hsv_full: UInt8Array, colour_rgb: Sequence[float]) -> UInt8Array
         ranges.append((256 + low, 255))  # the hue circle wraps (red)
     if high > 255:
         ranges.append((0, high - 256))
-    mask = np.zeros(hsv_full.shape[:2], dtype=np.uint8)
-    for hue_low, hue_high in ranges:
-        part = cv2.inRange(hsv_full, np.array([hue_low, low_s, low_v]), np.array([hue_high, 255, 255]))
-        mask = np.asarray(cv2.bitwise_or(mask, part), dtype=np.uint8)
-    return mask
+    return tuple((np.array([h_low, low_s, low_v], np.uint8), np.array([h_high, 255, 255], np.uint8))
+                 for h_low, h_high in ranges)  # fmt: skip
 
 
-def _hit_heights(looks: ObjectLooks, xy_m: FloatArray, origin: FloatArray, rays: FloatArray) -> FloatArray:
-    """Height above the table where each ray first meets the object, NaN where it misses."""
-    top = TABLE_TOP_Z_M + looks.height_m
-    ox, oy, oz = origin
-    dx, dy, dz = rays[:, 0], rays[:, 1], rays[:, 2]
-    best = np.full(len(rays), np.inf)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        if looks.shape == "cylinder":
-            px, py = ox - xy_m[0], oy - xy_m[1]
-            a = dx * dx + dy * dy
-            bq = 2.0 * (px * dx + py * dy)
-            c = px * px + py * py - looks.radius_m**2
-            disc = bq * bq - 4.0 * a * c
-            t_side = (-bq - np.sqrt(np.where(disc >= 0, disc, np.nan))) / (2.0 * a)
+def _compiled(function: Function) -> Function:
+    """numba, cached on disk (compiled once, then loaded); numpy's error model: a ray parallel to a face divides by
+    zero to an infinity, as in numpy."""
+    return cast(Function, numba.njit(cache=True, nogil=True, error_model="numpy")(function))
+
+
+@_compiled
+def _hit_height(ox: float, oy: float, oz: float, dx: float, dy: float, dz: float, shape: Any) -> float:
+    """Height above the table where one ray from (ox, oy, oz) first meets the object, NaN where it misses.
+
+    `shape`: (0 cylinder / 1 box, x, y, height, radius, half size x, half size y, cos yaw, sin yaw)."""
+    kind, x_m, y_m, height_m, radius_m, half_x, half_y, cos_yaw, sin_yaw = shape
+    top = TABLE_TOP_Z_M + height_m
+    best = math.inf
+    if kind == 0.0:
+        px, py = ox - x_m, oy - y_m
+        a = dx * dx + dy * dy
+        bq = 2.0 * (px * dx + py * dy)
+        c = px * px + py * py - radius_m * radius_m
+        disc = bq * bq - 4.0 * a * c
+        if disc >= 0.0 and a > 0.0:
+            t_side = (-bq - math.sqrt(disc)) / (2.0 * a)
             z_side = oz + t_side * dz
-            side_ok = (t_side > 0) & (z_side >= TABLE_TOP_Z_M) & (z_side <= top)
-            best = np.where(side_ok, t_side, best)
+            if t_side > 0.0 and TABLE_TOP_Z_M <= z_side <= top:
+                best = t_side
+        if dz != 0.0:
             t_cap = (top - oz) / dz
             cx, cy = px + t_cap * dx, py + t_cap * dy
-            cap_ok = (t_cap > 0) & (cx * cx + cy * cy <= looks.radius_m**2)
-            best = np.where(cap_ok & (t_cap < best), t_cap, best)
-        else:
-            cos_y, sin_y = math.cos(looks.yaw_rad), math.sin(looks.yaw_rad)
-            rel = np.array([ox - xy_m[0], oy - xy_m[1], oz - (TABLE_TOP_Z_M + looks.height_m / 2.0)])
-            local_o = np.array([cos_y * rel[0] + sin_y * rel[1], -sin_y * rel[0] + cos_y * rel[1], rel[2]])
-            local_d = np.stack([cos_y * dx + sin_y * dy, -sin_y * dx + cos_y * dy, dz], axis=-1)
-            half = np.array(looks.size_m) / 2.0
-            t1 = (-half - local_o) / local_d
-            t2 = (half - local_o) / local_d
-            t_near = np.max(np.minimum(t1, t2), axis=1)
-            t_far = np.min(np.maximum(t1, t2), axis=1)
-            box_ok = (t_near <= t_far) & (t_near > 0)
-            best = np.where(box_ok, t_near, best)
-    z = oz + best * dz - TABLE_TOP_Z_M
-    return np.where(np.isfinite(best), z, np.nan)
+            if t_cap > 0.0 and cx * cx + cy * cy <= radius_m * radius_m and t_cap < best:
+                best = t_cap
+    else:
+        rx, ry, rz = ox - x_m, oy - y_m, oz - (TABLE_TOP_Z_M + height_m / 2.0)
+        local_o = (cos_yaw * rx + sin_yaw * ry, -sin_yaw * rx + cos_yaw * ry, rz)
+        local_d = (cos_yaw * dx + sin_yaw * dy, -sin_yaw * dx + cos_yaw * dy, dz)
+        halves = (half_x, half_y, height_m / 2.0)
+        t_near, t_far = -math.inf, math.inf
+        for axis in range(3):
+            o, d, half = local_o[axis], local_d[axis], halves[axis]
+            if d == 0.0:
+                if abs(o) > half:
+                    return math.nan  # parallel to this slab and outside it
+                continue
+            t1, t2 = (-half - o) / d, (half - o) / d
+            t_near = max(t_near, min(t1, t2))
+            t_far = min(t_far, max(t1, t2))
+        if t_near <= t_far and t_near > 0.0:
+            best = t_near
+    if best == math.inf:
+        return math.nan
+    return oz + best * dz - TABLE_TOP_Z_M
+
+
+@_compiled
+def _cover_shares(
+    rays: Any, origin: Any, shape: Any, part_low: Any, part_high: Any, width: int, supersample: int, out: Any
+) -> None:
+    """Per colour part, the share (0..1) of each window pixel the part covers, into out (parts, pixels): the shape
+    ray-cast along every supersampled ray (rows of `rays`: the window's sub-pixel grid, row by row)."""
+    out[:] = 0.0
+    sub_width = width * supersample
+    weight = 1.0 / (supersample * supersample)
+    ox, oy, oz = origin[0], origin[1], origin[2]
+    for index in range(rays.shape[0]):
+        z = _hit_height(ox, oy, oz, rays[index, 0], rays[index, 1], rays[index, 2], shape)
+        if math.isnan(z):
+            continue
+        pixel = (index // sub_width // supersample) * width + (index % sub_width) // supersample
+        for part in range(part_low.shape[0]):
+            if part_low[part] - 1e-9 <= z <= part_high[part] + 1e-9:
+                out[part, pixel] += weight
+
+
+def _warm_up() -> None:
+    """Run the ray casting once on one ray: numba compiles it (or loads it) on its first call."""
+    cylinder = ObjectLooks("warm-up", "cylinder", 0.1, radius_m=0.03)
+    shares = np.empty((1, 1))
+    rays = np.array([[0.0, 0.0, -1.0]])
+    _cover_shares(rays, np.array([0.5, 0.0, 1.5]), _shape_parameters(cylinder, np.array([0.5, 0.0])),
+                  np.zeros(1), np.ones(1), 1, 1, shares)  # fmt: skip
+
+
+def _shape_parameters(looks: ObjectLooks, xy_m: FloatArray) -> tuple[float, ...]:
+    """The object's shape at a table position, as `_hit_height` takes it."""
+    kind = 0.0 if looks.shape == "cylinder" else 1.0
+    half_x, half_y = looks.size_m[0] / 2.0, looks.size_m[1] / 2.0
+    cos_yaw, sin_yaw = math.cos(looks.yaw_rad), math.sin(looks.yaw_rad)
+    return (kind, float(xy_m[0]), float(xy_m[1]), looks.height_m, looks.radius_m, half_x, half_y, cos_yaw, sin_yaw)
 
 
 @dataclass(frozen=True)
@@ -318,19 +382,19 @@ class _Window:
         us = (left + np.arange(width)[:, None] + offsets[None, :]).reshape(-1)
         vs = (top + np.arange(height)[:, None] + offsets[None, :]).reshape(-1)
         grid_u, grid_v = np.meshgrid(us, vs)
-        rays = view.rays(grid_u.reshape(-1), grid_v.reshape(-1))
+        rays = np.ascontiguousarray(view.rays(grid_u.reshape(-1), grid_v.reshape(-1)))
         cu, cv = np.meshgrid(left + np.arange(width) + 0.5, top + np.arange(height) + 0.5)
         return cls(left, top, width, height, rays, cu.reshape(-1), cv.reshape(-1))
 
-    def predicted(self, looks: ObjectLooks, xy_m: FloatArray, origin: FloatArray) -> list[FloatArray]:
-        """Per colour part, the share (0..1) of each window pixel the object's part covers."""
-        z = _hit_heights(looks, xy_m, origin, self.rays)
-        s = SUPERSAMPLE
-        shares = []
-        for _, low, high in looks.parts():
-            inside = (z >= low - 1e-9) & (z <= high + 1e-9)
-            cover = inside.reshape(self.height, s, self.width, s).mean(axis=(1, 3))
-            shares.append(cover.reshape(-1))
+    def predicted(self, looks: ObjectLooks, xy_m: FloatArray, origin: FloatArray) -> FloatArray:
+        """Per colour part (rows), the share (0..1) of each window pixel the object's part covers."""
+        parts = looks.parts()
+        low = np.array([part[1] for part in parts])
+        high = np.array([part[2] for part in parts])
+        shares = np.empty((len(parts), self.width * self.height))
+        shape = _shape_parameters(looks, xy_m)
+        _cover_shares(self.rays, np.ascontiguousarray(origin, dtype=np.float64), shape, low, high, self.width,
+                      SUPERSAMPLE, shares)  # fmt: skip
         return shares
 
 
@@ -347,6 +411,13 @@ class DescribedLocator:
     def __init__(self, eye_model: EyeModel | None = None) -> None:
         self.eye_model = eye_model or EyeModel()
 
+    @staticmethod
+    def warm_up() -> None:
+        """Compile the ray casting, or load it compiled from the disk cache (about a second, once per process; a few
+        seconds the first time after an install). Otherwise the first search does it: a benchmark calls this before
+        it times, a skill lets its search thread pay it."""
+        _warm_up()
+
     def search(
         self, frame_rgb: UInt8Array, view: CameraView, looks: ObjectLooks, others: Sequence[ObjectLooks] = ()
     ) -> FrameSearch:
@@ -360,39 +431,28 @@ class DescribedLocator:
         if (width, height) != (view.width_px, view.height_px):
             raise VisionError(f"the frame is {width}x{height}, the camera model {view.width_px}x{view.height_px}")
         left, top, right, bottom = table_window(view, looks.height_m)
-        hsv = np.zeros((height, width, 3), dtype=np.uint8)  # outside the table's window: nothing matches
-        hsv[top:bottom, left:right] = cv2.cvtColor(frame_rgb[top:bottom, left:right], cv2.COLOR_RGB2HSV_FULL)
+        found = FrameSearch()
+        if right <= left or bottom <= top:
+            return found  # the table is out of this frame
+        window_rgb = np.ascontiguousarray(frame_rgb[top:bottom, left:right])
+        hsv = np.asarray(cv2.cvtColor(window_rgb, cv2.COLOR_RGB2HSV_FULL), dtype=np.uint8)
         masks = [colour_mask(hsv, colour) for colour, _, _ in looks.parts()]
         union = masks[0] if len(masks) == 1 else np.asarray(cv2.bitwise_or(masks[0], masks[1]), dtype=np.uint8)
-        count, cropped_labels, stats, _ = cv2.connectedComponentsWithStats(
-            np.ascontiguousarray(union[top:bottom, left:right]), connectivity=8
-        )
-        labels = np.zeros((height, width), dtype=np.int32)
-        labels[top:bottom, left:right] = cropped_labels
-        stats = np.asarray(stats, dtype=np.int32).copy()
-        stats[:, 0] += left
-        stats[:, 1] += top
-        partners = _partner_masks(hsv, looks, others)
-        found = FrameSearch()
+        count, labels, stats = _blobs(_Placed(union, left, top))
+        seen = _Seen(_Placed(hsv, left, top), [_Placed(mask, left, top) for mask in masks], labels,
+                     _partner_colours(looks, others))  # fmt: skip
         for label in range(1, count):
             area = int(stats[label, cv2.CC_STAT_AREA])
             if area < MIN_BLOB_PX:
                 continue
             found.blobs_judged += 1
-            candidate = self._judge(label, labels, stats[label], masks, view, looks, partners)
+            candidate = self._judge(label, stats[label], seen, view, looks)
             if candidate is not None:
                 found.candidates.append(candidate)
         return found
 
     def _judge(
-        self,
-        label: int,
-        labels: npt.NDArray[np.int32],
-        stat: npt.NDArray[np.int32],
-        masks: list[UInt8Array],
-        view: CameraView,
-        looks: ObjectLooks,
-        partners: list[UInt8Array],
+        self, label: int, stat: npt.NDArray[np.int32], seen: _Seen, view: CameraView, looks: ObjectLooks
     ) -> Candidate | None:
         x0, y0, w, h = (int(v) for v in stat[:4])
         if x0 <= 0 or y0 <= 0 or x0 + w >= view.width_px or y0 + h >= view.height_px:
@@ -405,52 +465,27 @@ class DescribedLocator:
         if max(w, h) > MAX_SIZE_RATIO * widest_px + 3:
             return None  # far bigger than the object would look there: something else of its colours
         margin = max(3, int(0.15 * max(w, h)))
-        left, top = max(0, x0 - margin), max(0, y0 - margin)
-        right, bottom = min(view.width_px, x0 + w + margin), min(view.height_px, y0 + h + margin)
-        blob = labels[top:bottom, left:right] == label
-        if _part_of_another(blob, [partner[top:bottom, left:right] for partner in partners]):
+        box = (max(0, x0 - margin), max(0, y0 - margin), min(view.width_px, x0 + w + margin),
+               min(view.height_px, y0 + h + margin))  # fmt: skip
+        blob = seen.labels.cut(box) == label
+        hsv = seen.hsv.cut(box)  # partner colours are masked only around a blob: most frames need none
+        if _part_of_another(blob, [colour_mask(hsv, colour) for colour in seen.partner_colours]):
             return None
-        seen = [((mask[top:bottom, left:right] > 0) & blob).reshape(-1).astype(np.float64) for mask in masks]
-        if any(part.sum() < 2 for part in seen):
+        parts = [((mask.cut(box) > 0) & blob).reshape(-1).astype(np.float64) for mask in seen.masks]
+        if any(part.sum() < 2 for part in parts):
             return None  # a two-coloured object shows both colours, touching
-        window = _Window.around(view, left, top, right - left, bottom - top)
-        observed = [_centroid(part, window.centres_u, window.centres_v) for part in seen]
-        blob_flat = blob.reshape(-1).astype(np.float64)
-        u0, v0, _ = _centroid(blob_flat, window.centres_u, window.centres_v)
-        xy = self._seed(view, looks, u0, v0)
-        if xy is None:
+        window = _Window.around(view, box[0], box[1], box[2] - box[0], box[3] - box[1])
+        fit = self._refine(window, view, looks, blob, parts)
+        if fit is None:
             return None
-        origin = view.position_m
-        residual = self._residual(window, looks, xy, origin, observed)
-        jac: FloatArray | None = None
-        for _ in range(REFINE_ITERATIONS):
-            if residual is None:
-                return None
-            if jac is None:  # the Jacobian changes little over the few millimetres the refinement moves
-                jac = np.zeros((len(residual), 2))
-                for axis in range(2):
-                    moved = xy.copy()
-                    moved[axis] += REFINE_STEP_M
-                    shifted = self._residual(window, looks, moved, origin, observed)
-                    if shifted is None:
-                        return None
-                    jac[:, axis] = (shifted - residual) / REFINE_STEP_M
-            step, *_ = np.linalg.lstsq(jac, -residual, rcond=None)
-            step = np.clip(step, -0.02, 0.02)
-            xy = xy + step
-            residual = self._residual(window, looks, xy, origin, observed)
-            if float(np.max(np.abs(step))) < 5e-5:
-                break
-        if residual is None:
-            return None
-        shares = window.predicted(looks, xy, origin)
-        predicted_any = np.clip(sum(shares), 0.0, 1.0)
+        xy, residual, shares = fit
+        predicted_any = np.clip(shares.sum(axis=0), 0.0, 1.0)
         predicted_area = float(predicted_any.sum())
         if predicted_area <= 0:
             return None
         near_silhouette = cv2.dilate((predicted_any > 0.0).astype(np.uint8).reshape(blob.shape), np.ones((3, 3)))
         excess = float((blob & (near_silhouette == 0)).sum()) / max(1.0, float(blob.sum()))
-        covered = sum(float(np.minimum(part, share).sum()) for part, share in zip(seen, shares, strict=True))
+        covered = sum(float(np.minimum(part, share).sum()) for part, share in zip(parts, shares, strict=True))
         coverage = min(1.0, covered / predicted_area)
         if excess > MAX_EXCESS_SHARE or coverage < MIN_COVERAGE:
             return None
@@ -458,6 +493,46 @@ class DescribedLocator:
             return None
         return Candidate(float(xy[0]), float(xy[1]), coverage, excess, float(np.sqrt(np.mean(residual**2))),
                          int(blob.sum()))  # fmt: skip
+
+    def _refine(
+        self,
+        window: _Window,
+        view: CameraView,
+        looks: ObjectLooks,
+        blob: npt.NDArray[np.bool_],
+        parts: list[FloatArray],
+    ) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+        """Gauss-Newton on the table x, y until each colour's predicted centroid meets the seen one: the position,
+        the residual [px] and the predicted shares there; None where the shape leaves the window."""
+        observed = [_centroid(part, window.centres_u, window.centres_v) for part in parts]
+        u0, v0, _ = _centroid(blob.reshape(-1).astype(np.float64), window.centres_u, window.centres_v)
+        xy = self._seed(view, looks, u0, v0)
+        if xy is None:
+            return None
+        origin = view.position_m
+        fit = self._residual(window, looks, xy, origin, observed)
+        inverse: FloatArray | None = None
+        for _ in range(REFINE_ITERATIONS):
+            if fit is None:
+                return None
+            if inverse is None:  # the Jacobian changes little over the few millimetres the refinement moves
+                jac = np.zeros((len(fit[0]), 2))
+                for axis in range(2):
+                    moved = xy.copy()
+                    moved[axis] += REFINE_STEP_M
+                    shifted = self._residual(window, looks, moved, origin, observed)
+                    if shifted is None:
+                        return None
+                    jac[:, axis] = (shifted[0] - fit[0]) / REFINE_STEP_M
+                inverse = np.asarray(np.linalg.pinv(jac), dtype=np.float64)
+            step = np.clip(-(inverse @ fit[0]), -0.02, 0.02)
+            xy = xy + step
+            fit = self._residual(window, looks, xy, origin, observed)
+            if float(np.max(np.abs(step))) < 5e-5:
+                break
+        if fit is None:
+            return None
+        return xy, fit[0], fit[1]
 
     @staticmethod
     def _seed(view: CameraView, looks: ObjectLooks, u_px: float, v_px: float) -> FloatArray | None:
@@ -475,7 +550,8 @@ class DescribedLocator:
         xy: FloatArray,
         origin: FloatArray,
         observed: list[tuple[float, float, float]],
-    ) -> FloatArray | None:
+    ) -> tuple[FloatArray, FloatArray] | None:
+        """The predicted minus the seen centroid of each colour [px], and the predicted shares they came from."""
         shares = window.predicted(looks, xy, origin)
         values = []
         for share, (ou, ov, _) in zip(shares, observed, strict=True):
@@ -483,7 +559,7 @@ class DescribedLocator:
             if total <= 0:
                 return None
             values.extend([pu - ou, pv - ov])
-        return np.array(values)
+        return np.array(values), shares
 
 
 def _stands_on_table(x_m: float, y_m: float, margin_m: float = 0.0) -> bool:
@@ -507,8 +583,59 @@ def table_window(view: CameraView, object_height_m: float) -> tuple[int, int, in
     return left, top, right, bottom
 
 
-def _partner_masks(hsv: UInt8Array, looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[UInt8Array]:
-    """Masks of the colours that, beside one of this object's colours, would make another declared object."""
+@dataclass(frozen=True)
+class _Placed:
+    """A per-pixel array of a part of the frame, with where its corner lies in the frame [px]."""
+
+    array: npt.NDArray[Any]
+    left: int
+    top: int
+
+    def cut(self, box: tuple[int, int, int, int]) -> npt.NDArray[Any]:
+        """The box (left, top, right, bottom; frame pixels), zero where it leaves the array (nothing seen there)."""
+        left, top, right, bottom = box
+        height, width = self.array.shape[:2]
+        inside_left, inside_top = max(left, self.left), max(top, self.top)
+        inside_right, inside_bottom = min(right, self.left + width), min(bottom, self.top + height)
+        if (inside_left, inside_top, inside_right, inside_bottom) == box:
+            return self.array[top - self.top : bottom - self.top, left - self.left : right - self.left]
+        out = np.zeros((bottom - top, right - left, *self.array.shape[2:]), dtype=self.array.dtype)
+        if inside_right > inside_left and inside_bottom > inside_top:
+            out[inside_top - top : inside_bottom - top, inside_left - left : inside_right - left] = self.array[
+                inside_top - self.top : inside_bottom - self.top, inside_left - self.left : inside_right - self.left
+            ]
+        return out
+
+
+@dataclass(frozen=True)
+class _Seen:
+    """What one frame's search sees: HSV, each colour's mask and the blobs' labels, each over its part of the
+    frame, and the colours that would make a blob another object's part."""
+
+    hsv: _Placed
+    masks: list[_Placed]
+    labels: _Placed
+    partner_colours: list[tuple[float, float, float]]
+
+
+def _blobs(mask: _Placed) -> tuple[int, _Placed, npt.NDArray[np.int32]]:
+    """Connected blobs (8-connected) of a mask: their count (the background counted), labels and stats (frame
+    pixels). Labelled only inside the bounding box of the set pixels, as OpenCV's statistics take time in proportion
+    to the image, and the colours of one object are a small part of a frame."""
+    left, top, box_width, box_height = cv2.boundingRect(mask.array)
+    if box_width == 0 or box_height == 0:
+        return 1, _Placed(np.zeros((0, 0), dtype=np.int32), mask.left, mask.top), np.zeros((1, 5), dtype=np.int32)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(
+        np.ascontiguousarray(mask.array[top : top + box_height, left : left + box_width]), connectivity=8
+    )
+    stats = np.asarray(stats, dtype=np.int32).copy()
+    stats[:, 0] += mask.left + left
+    stats[:, 1] += mask.top + top
+    return int(count), _Placed(np.asarray(labels, dtype=np.int32), mask.left + left, mask.top + top), stats
+
+
+def _partner_colours(looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[tuple[float, float, float]]:
+    """The colours that, beside one of this object's colours, would make another declared object."""
     own = [colour for colour, _, _ in looks.parts()]
     partners: list[tuple[float, float, float]] = []
     for other in others:
@@ -520,7 +647,7 @@ def _partner_masks(hsv: UInt8Array, looks: ObjectLooks, others: Sequence[ObjectL
             theirs_is_new = not any(_same_colour(theirs, c) for c in [*own, *partners])
             if mine_is_own and theirs_is_new:
                 partners.append(theirs)
-    return [colour_mask(hsv, colour) for colour in partners]
+    return partners
 
 
 def _part_of_another(blob: npt.NDArray[np.bool_], partners: list[UInt8Array]) -> bool:
