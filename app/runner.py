@@ -24,7 +24,7 @@ import signal
 import threading
 import time
 from collections import Counter
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Executor
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
@@ -39,13 +39,18 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
 from nicol.app.backends import BackendOptions, backend_named
+from nicol.app.operator import NodeView, OperatorRequest, OperatorView, check_applies, parse_request, running_node
 from nicol.app.study_log import StudyFields, StudyLog, refuse_existing_log, world_objects
 from nicol.behaviors.context import Blackboard, EventRecord, ScenarioContext, ScenarioEvent
+from nicol.behaviors.operator_nodes import OperatorError, open_decision
 from nicol.behaviors.registry import NodeRegistry, default_registry
 from nicol.behaviors.scenario import Scenario, WorldConfig, build_tree, load_scenario
+from nicol.behaviors.skill_leaves import LookAtParams, TargetError, gaze_target
+from nicol.face.presets import PRESET_NAMES
 from nicol.hardware.errors import ConfigError, NicolError
 from nicol.hardware.interfaces import INCIDENT_KINDS, Robot, RobotEvent
 from nicol.hardware.sim.config import CamerasConfig
+from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.toolbox import Skills
 
 HUMAN_EVENT_PREFIX = "person_"
@@ -267,6 +272,9 @@ class ScenarioRun:
         self._final: RunSummary | None = None
         self.incidents: list[Incident] = []
         self.events = EventRecord(self._sim_now_s)
+        self.paused = False  # operator pause: the tree does not tick (on the sim the robot's clock stops too)
+        self._operator_cues: list[SkillAction[Any]] = []  # what the operator started, polled once per tick
+        self._node_table: list[tuple[str, Behaviour, int]] | None = None
 
     # --- lifecycle -----------------------------------------------------------------------------------------
     def start(self) -> ScenarioRun:
@@ -417,7 +425,11 @@ class ScenarioRun:
         cannot be written ends the run before the tree ticks again."""
         if self.done or self._stop_if_asked():
             return self.status
+        if self.paused:
+            self._hold_paused()
+            return self.status
         self.tree.tick()
+        self._poll_operator_cues()
         self.ticks += 1
         self._record_status_changes()
         if self._stop_if_asked():
@@ -522,6 +534,150 @@ class ScenarioRun:
             if node.name == label:
                 return node
         raise KeyError(f"no node labelled {label!r}")
+
+    # --- operator actions (the console, scripts and tests) -----------------------------------------------
+    @property
+    def simulated_clock(self) -> bool:
+        """Whether the run's clock moves only when stepped (the simulator), so a pause stops the robot's time."""
+        return self.backend.name == "sim"
+
+    def operator(self, request: Mapping[str, Any]) -> dict[str, Any]:
+        """Apply one operator action now (call it between ticks, in the run's thread); every one is recorded as an
+        `operator` event with its arguments, the tick and what it changed (or why it was refused).
+
+        `request` is `{"action": "pause" | "resume" | "stop" | "estop" | "succeed" | "fail" | "skip" | "say" |
+        "expression" | "look_at" | "choose", "node" | "text" | "expression" | "target" | "option": ...}`;
+        OperatorError (one line) for an action that does not apply now.
+        """
+        try:
+            parsed = parse_request(request)
+            check_applies(parsed, self.operator_view())
+            changed = self._apply_operator(parsed)
+        except OperatorError as error:
+            action = request.get("action") if isinstance(request, Mapping) else None
+            self.events.record("operator", action=str(action), tick=self.ticks, refused=str(error))
+            raise
+        self.events.record("operator", **parsed.as_fields(), tick=self.ticks, changed=changed)
+        return {"ok": True, "action": parsed.action, "changed": changed}
+
+    def pause(self) -> dict[str, Any]:
+        return self.operator({"action": "pause"})
+
+    def resume(self) -> dict[str, Any]:
+        return self.operator({"action": "resume"})
+
+    def choose(self, option: str) -> dict[str, Any]:
+        """Answer the open `ask_operator` decision; the node takes it at its next tick."""
+        return self.operator({"action": "choose", "option": option})
+
+    def force(self, node: str, action: str = "succeed") -> dict[str, Any]:
+        """`succeed`, `fail` or `skip` the running leaf `node` (an id such as n12, or a label)."""
+        return self.operator({"action": action, "node": node})
+
+    def node_table(self) -> list[tuple[str, Behaviour, int]]:
+        """Every node of the tree in file order with its id (`n0` is the root) and depth."""
+        if self._node_table is None:
+            table: list[tuple[str, Behaviour, int]] = []
+
+            def walk(node: Behaviour, depth: int) -> None:
+                table.append((f"n{len(table)}", node, depth))
+                for child in node.children:
+                    walk(child, depth + 1)
+
+            walk(self.root, 0)
+            self._node_table = table
+        return self._node_table
+
+    def operator_view(self) -> OperatorView:
+        nodes = [
+            NodeView(node_id, node.name, node.status.name, not node.children) for node_id, node, _ in self.node_table()
+        ]
+        decision = open_decision(self.root)
+        return OperatorView(
+            done=self.done or self._robot is None,
+            paused=self.paused,
+            nodes=nodes,
+            decision_options=None if decision is None else decision.options,
+            expressions=PRESET_NAMES,
+        )
+
+    def _apply_operator(self, request: OperatorRequest) -> str:
+        """Do what the operator asked; the answer says what it changed, for the log."""
+        action, argument = request.action, request.argument
+        if action == "pause":
+            self.paused = True
+            if not self.simulated_clock:  # real time goes on: the arms and head hold where they are
+                for arm in self.robot.arms.values():
+                    arm.stop()
+                self.robot.head.stop()
+            return f"paused at {self.sim_time_s:.2f} s"
+        if action == "resume":
+            self.paused = False
+            return f"resumed at {self.sim_time_s:.2f} s"
+        if action == "stop":
+            self.request_stop("stopped by the operator")
+            return "the run stops at the next safe point"
+        if action == "estop":
+            self.robot.stop_all("operator e-stop")
+            return "e-stop engaged: every part holds"
+        if action in ("succeed", "fail", "skip"):
+            return self._force_node(running_node(self.operator_view(), str(argument)).id, action)
+        if action == "choose":
+            decision = open_decision(self.root)
+            if decision is None:
+                raise OperatorError("no decision is waiting for an answer")
+            decision.answer(str(argument))
+            return f"{decision.name}: {argument}"
+        return self._operator_cue(action, argument)
+
+    def _force_node(self, node_id: str, action: str) -> str:
+        """The leaf stops what it drives and returns the forced status at its next tick (skip: success, its
+        effect not had: what it drives is stopped and nothing it would write is written)."""
+        node = next(node for found_id, node, _ in self.node_table() if found_id == node_id)
+        status = Status.FAILURE if action == "fail" else Status.SUCCESS
+        how = {"succeed": "succeeded", "fail": "failed", "skip": "skipped"}[action]
+        running = getattr(node, "action", None)
+        if isinstance(running, SkillAction) and not running.done:
+            running.cancel(f"{how} by the operator")
+        message = f"{how} by the operator"
+
+        def forced() -> Status:
+            delattr(node, "update")  # its own update again for its next activation
+            node.feedback_message = message
+            return status
+
+        setattr(node, "update", forced)  # noqa: B010 (the instance's update, once)
+        return f"{node.name} ({node_id}) {how}"
+
+    def _operator_cue(self, action: str, argument: Any) -> str:
+        social = self.skills.social
+        started: SkillAction[Any]
+        if action == "say":
+            started, cue = social.say(str(argument)), {"cue": "utterance", "text": str(argument)}
+        elif action == "expression":
+            started, cue = social.show_expression(str(argument), 4), {"cue": "expression", "expression": argument}
+        else:
+            try:
+                target = LookAtParams.model_validate({"target": argument}).target
+                started = social.look_at(gaze_target(self.skills, target))
+            except (ValueError, TargetError) as error:
+                first = str(error).splitlines()
+                raise OperatorError(f"look_at: {first[-1].strip() if first else 'bad target'}") from None
+            shown = target if isinstance(target, str) else [round(float(v), 3) for v in target]
+            cue = {"cue": "gaze", "target": shown if isinstance(shown, str) else str(shown)}
+        if started.status is SkillStatus.FAILED:
+            raise OperatorError(f"{action}: {' '.join(started.reason.split())}")
+        self._operator_cues.append(started)
+        self.events.record("cue", node="operator", **cue, source="operator")
+        return f"{cue['cue']} started"
+
+    def _poll_operator_cues(self) -> None:
+        self._operator_cues = [action for action in self._operator_cues if action.poll() is SkillStatus.RUNNING]
+
+    def _hold_paused(self) -> None:
+        """A paused tick: the tree waits; a real robot's clock still runs its control ticks (the parts hold)."""
+        if not self.simulated_clock:
+            self.robot.clock.advance(self.period_s)
 
     # --- internals ---------------------------------------------------------------------------------------
     def _sim_now_s(self) -> float:

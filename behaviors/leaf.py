@@ -133,7 +133,7 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
             self.action = FinishedAction(self.name, failure=_one_line(str(error)))
         cue = self.cue(resolved)
         if cue is not None and self.action.status is not SkillStatus.FAILED:
-            context.events.record("cue", node=self.name, **_jsonable(cue))
+            context.events.record("cue", node=self.name, **_jsonable(cue), source="tree")
 
     def update(self) -> Status:
         assert self.action is not None

@@ -393,9 +393,9 @@ class NodeRegistry:
 
 def default_registry() -> NodeRegistry:
     """All nodes the project ships: composites, decorators, timing, blackboard and skill leaves."""
-    from nicol.behaviors import composites, human, skill_leaves, utility, world_nodes
+    from nicol.behaviors import composites, human, operator_nodes, skill_leaves, utility, world_nodes
 
     registry = NodeRegistry()
-    for module in (composites, utility, human, skill_leaves, world_nodes):
+    for module in (composites, utility, human, skill_leaves, world_nodes, operator_nodes):
         module.register(registry)
     return registry

@@ -1,0 +1,150 @@
+"""Decision points a person at the operator console answers: `ask_operator`.
+
+The node waits, on the robot's clock, for the operator's choice among its options and writes it to the blackboard;
+when nobody answers within `timeout_s` it takes its `default` (and says so in the log), so a scenario run without
+a console, or a test that never answers, goes on the same way every time. The runner hands an answer to the node
+between ticks (`ScenarioRun.choose`), never from another thread.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from py_trees.behaviour import Behaviour
+from py_trees.common import Status
+from pydantic import Field, ValidationInfo, field_validator
+
+from nicol.behaviors.leaf import ContextNode
+from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec, PositiveNumberOrKey, Text, output_key
+from nicol.hardware.errors import NicolError
+
+
+class OperatorError(NicolError):
+    """An operator action that does not apply now (no open decision, an option not offered): one line."""
+
+
+class AskOperatorParams(NodeParams):
+    question: Text = Field(min_length=1, description="what the operator is asked; `${key}` in it is filled in")
+    options: list[str] = Field(min_length=1, description="the answers offered (distinct, non-empty)")
+    output: str = output_key("answer", "blackboard key the chosen option is written to")
+    timeout_s: PositiveNumberOrKey = Field(20.0, description="how long to wait on the robot's clock [s]")
+    default: str | None = Field(None, description="taken when nobody answers in time (one of options; the first)")
+
+    @field_validator("options")
+    @classmethod
+    def _distinct(cls, options: list[str]) -> list[str]:
+        for option in options:
+            if not option.strip():
+                raise ValueError("an option is an empty text")
+        repeated = sorted({option for option in options if options.count(option) > 1})
+        if repeated:
+            raise ValueError(f"options repeat {', '.join(map(repr, repeated))}")
+        return options
+
+    @field_validator("default")
+    @classmethod
+    def _one_of_options(cls, default: str | None, info: ValidationInfo) -> str | None:
+        options = info.data.get("options")
+        if default is not None and options is not None and default not in options:
+            raise ValueError(f"{default!r} is not one of the options ({', '.join(options)})")
+        return default
+
+    @property
+    def default_option(self) -> str:
+        return self.default if self.default is not None else self.options[0]
+
+
+class AskOperator(ContextNode):
+    """Open a decision when it starts; succeed with the operator's answer, or with the default at the timeout."""
+
+    node_type = "leaf"
+    params: AskOperatorParams
+
+    def __init__(self, label: str, params: AskOperatorParams) -> None:
+        super().__init__(label)
+        self.params = params
+        self.question = params.question
+        self.deadline_s = 0.0
+        self._answer: str | None = None
+        self.is_open = False
+
+    @property
+    def options(self) -> list[str]:
+        return list(self.params.options)
+
+    def initialise(self) -> None:
+        self._answer = None
+        self.is_open = False
+        if not self.resolve_parameters():
+            return
+        self.question = str(self.values["question"])
+        timeout_s = float(self.values["timeout_s"])
+        self.deadline_s = self.context.now_s() + timeout_s
+        self.is_open = True
+        self.context.events.record(
+            "decision", node=self.name, state="open", question=self.question, options=self.options,
+            default=self.params.default_option, timeout_s=timeout_s, output=self.params.output,
+        )  # fmt: skip
+
+    def answer(self, option: str) -> None:
+        """The operator's choice, taken at this node's next tick; OperatorError when it cannot be."""
+        if not self.is_open or self.status is not Status.RUNNING:
+            raise OperatorError(f"{self.name} is not waiting for an answer")
+        if option not in self.params.options:
+            raise OperatorError(f"{option!r} is not an option of {self.name} ({', '.join(self.params.options)})")
+        self._answer = option
+
+    def update(self) -> Status:
+        if self.refused is not None:
+            self.feedback_message = self.refused
+            return Status.FAILURE
+        if self._answer is not None:
+            return self._close(self._answer, "operator")
+        left_s = self.deadline_s - self.context.now_s()
+        if left_s <= 1e-9:
+            return self._close(self.params.default_option, "default")
+        self.feedback_message = f"waiting for the operator ({left_s:.1f} s left): {self.question}"
+        return Status.RUNNING
+
+    def _close(self, option: str, source: str) -> Status:
+        self.is_open = False
+        self.context.blackboard.set(self.params.output, option)
+        self.context.events.record(
+            "decision", node=self.name, state="answered", question=self.question, option=option, source=source,
+            output=self.params.output,
+        )  # fmt: skip
+        self.feedback_message = f"{option} ({'the operator' if source == 'operator' else 'nobody answered: default'})"
+        return Status.SUCCESS
+
+    def terminate(self, new_status: Status) -> None:
+        if self.is_open and new_status is not Status.SUCCESS:
+            self.is_open = False
+            self.context.events.record("decision", node=self.name, state="closed", question=self.question,
+                                       reason=f"ended {new_status.value} before an answer")  # fmt: skip
+
+
+def _ask_operator(label: str, params: AskOperatorParams, children: Sequence[Behaviour]) -> Behaviour:
+    return AskOperator(label, params)
+
+
+def register(registry: NodeRegistry) -> None:
+    registry.register(
+        NodeSpec("ask_operator", "leaf", "Ask the operator at the console a question; writes the chosen option "
+                 "(the default when nobody answers within timeout_s).", AskOperatorParams, _ask_operator)
+    )  # fmt: skip
+
+
+def open_decision(root: Behaviour) -> AskOperator | None:
+    """The decision the operator can answer now: the first running `ask_operator` in the tree."""
+    for node in root.iterate():
+        if isinstance(node, AskOperator) and node.is_open and node.status is Status.RUNNING:
+            return node
+    return None
+
+
+def decision_view(node: AskOperator | None) -> dict[str, Any] | None:
+    if node is None:
+        return None
+    return {"node": node.name, "question": node.question, "options": node.options,
+            "default": node.params.default_option, "deadline_s": round(node.deadline_s, 3)}  # fmt: skip

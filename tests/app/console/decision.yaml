@@ -1,0 +1,19 @@
+# A small tree with a decision point, for the console's tests: greet, wait, ask, take the branch asked for.
+scenario: console_check
+tick_rate_hz: 20
+max_sim_time_s: 60
+tree:
+  sequence:
+    - say: Hello there.
+    - name: wait a moment
+      wait: 1.0
+    - name: ready?
+      ask_operator: {question: "Is the person ready?", options: ["yes", "no"], output: ready, timeout_s: 5, default: "no"}
+    - name: branch
+      selector:
+        - name: go on
+          sequence:
+            - check: {value: $ready, op: "==", against: "yes"}
+            - show_expression: happiness
+            - note: went on
+        - fail: the person was not ready
