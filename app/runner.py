@@ -537,6 +537,11 @@ class ScenarioRun:
 
     # --- operator actions (the console, scripts and tests) -----------------------------------------------
     @property
+    def connected(self) -> bool:
+        """Whether the robot is still connected (false before start and once the run has closed)."""
+        return self._robot is not None
+
+    @property
     def simulated_clock(self) -> bool:
         """Whether the run's clock moves only when stepped (the simulator), so a pause stops the robot's time."""
         return self.backend.name == "sim"

@@ -20,6 +20,7 @@ from rich.table import Table
 from rich.text import Text
 
 from nicol.app.backends import backend_named, backend_names
+from nicol.app.console.session import ConsoleOptions, ConsoleSession
 from nicol.app.runner import RUN_OUTPUT_FILES, Incident, RunSummary, ScenarioRun, stop_on_signals
 from nicol.app.study_log import StudyFields
 from nicol.app.tree_display import StatusChanges, check_drawing_suffix, live_tree, write_drawing
@@ -65,6 +66,20 @@ def run(
     snapshot: Annotated[
         Path | None, typer.Option("--snapshot", help="PNG of the scene at the end (a camera named overview)")
     ] = None,
+    console: Annotated[
+        bool, typer.Option("--console", help="serve the operator console (docs/console.md) while the run goes on")
+    ] = False,
+    console_port: Annotated[int, typer.Option("--console-port", help="the console's port (0: any free)")] = 8765,
+    console_host: Annotated[
+        str, typer.Option("--console-host", help="the console's address; any but loopback needs a token")
+    ] = "127.0.0.1",
+    console_token: Annotated[
+        str | None, typer.Option("--console-token", help="needed on every console request (generated off loopback)")
+    ] = None,
+    pace: Annotated[
+        float | None,
+        typer.Option("--pace", help="sim only: sim time per wall second (console default 1.0; 0: as fast as possible)"),
+    ] = None,
 ) -> None:
     """Run a scenario to its end and print a summary.
 
@@ -72,6 +87,17 @@ def run(
     1: failed or stopped; 2: invalid input, or the set-up failed (the study log still ends with its summary).
     """
     study = StudyFields(participant, session, condition)
+    live = ConsoleSession(ConsoleOptions(console, console_host, console_port, console_token, pace), backend,
+                          say=lambda line: _console.print(line, markup=False))  # fmt: skip
+    try:
+        _run_scenario(live, scenario, backend, seed, show, log, study, robot_config, out_dir, overwrite, snapshot)
+    finally:
+        live.close()
+
+
+def _run_scenario(live: ConsoleSession, scenario: Path, backend: str, seed: int | None, show: bool,
+                  log: Path | None, study: StudyFields, robot_config: Path | None, out_dir: Path | None,
+                  overwrite: bool, snapshot: Path | None) -> None:  # fmt: skip
     scenario_run = ScenarioRun(
         scenario,
         backend=backend,
@@ -86,7 +112,9 @@ def run(
     with stop_on_signals(scenario_run), scenario_run:
         _console.print(f"running [bold]{scenario_run.scenario.name}[/] on {backend} (seed {scenario_run.seed})")
         watcher = _TreeWatcher() if show else None
-        scenario_run.run(on_tick=watcher)
+        live.start(scenario_run)
+        scenario_run.run(on_tick=live.hook(watcher))
+        live.close(scenario_run)
         if snapshot is not None:
             _save_snapshot(scenario_run, snapshot)
     summary = scenario_run.summary()

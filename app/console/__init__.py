@@ -1,0 +1,1 @@
+"""The operator console: a small ASGI server and its page beside the tick loop, never blocking it."""

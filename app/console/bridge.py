@@ -1,0 +1,280 @@
+"""The thread-safe bridge between a run (its own thread, ticking the tree) and the console server (another).
+
+The run side, between ticks: `after_tick(run)` applies the operator actions the server queued, publishes a state
+snapshot at a bounded rate (only its references are taken on the tick; JSON is made off the tick when asked) and
+renders a camera picture only while a page is looking at it, at a few frames per second. Every log record is
+fanned out to the stream's clients as it is written. The server side never touches the tree: it reads the last
+snapshot, checks an operator request against it (4xx at once when it does not apply) and queues the rest.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import queue
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from nicol.app.operator import OperatorRequest, OperatorView, check_applies, parse_request
+from nicol.behaviors.context import ScenarioEvent
+from nicol.behaviors.operator_nodes import OperatorError, decision_view, open_decision
+from nicol.behaviors.skill_leaves import PERSON_TARGET_NAMES
+from nicol.face.frame import FaceFrame
+from nicol.face.presets import PRESET_NAMES
+
+if TYPE_CHECKING:
+    from nicol.app.runner import ScenarioRun
+
+STATE_INTERVAL_S = 0.1  # the snapshot is taken at most ten times a second (wall)
+FRAME_INTERVAL_S = 0.5  # each camera a page looks at is rendered at most twice a second (wall)
+FRAME_WANTED_S = 2.0  # a camera counts as looked at for this long after its last request
+RECENT_RECORDS = 300  # records a page that connects late is sent first
+CLIENT_QUEUE = 1000  # messages a slow client may fall behind before it is sent a fresh state instead
+SHOWN_CAMERAS = ("left_eye", "right_eye", "overview")
+TIMELINE_KINDS = frozenset({"cue", "human", "operator", "decision", "incident", "note"})
+MAX_VALUE_CHARS = 200
+
+
+def jsonable(value: Any) -> Any:
+    """A blackboard or record value as plain JSON (arrays as lists, long texts cut)."""
+    if isinstance(value, dict):
+        return {str(key): jsonable(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(item) for item in value[:50]]
+    if hasattr(value, "tolist"):
+        return jsonable(value.tolist())
+    if isinstance(value, float):
+        return round(value, 4)
+    if isinstance(value, str | int | bool) or value is None:
+        return value
+    text = str(value)
+    return text if len(text) <= MAX_VALUE_CHARS else text[: MAX_VALUE_CHARS - 3] + "..."
+
+
+def record_of(event: ScenarioEvent, wall_time_s: float) -> dict[str, Any]:
+    """A log record as the study log writes it."""
+    return {"type": event.kind, "sim_time_s": round(event.sim_time_s, 6), "wall_time_s": round(wall_time_s, 6),
+            **event.fields}  # fmt: skip
+
+
+@dataclass
+class _Client:
+    loop: asyncio.AbstractEventLoop
+    messages: asyncio.Queue[dict[str, Any]]
+    behind: bool = False
+
+
+@dataclass
+class Frame:
+    number: int
+    picture: np.ndarray
+
+
+@dataclass
+class _Snapshot:
+    state: dict[str, Any] = field(default_factory=dict)
+    view: OperatorView = field(default_factory=lambda: OperatorView(done=True, paused=False))
+    face: FaceFrame | None = None
+
+
+class ConsoleBridge:
+    def __init__(self, *, wall_clock: Callable[[], float] = time.monotonic, pace: float | None = None) -> None:
+        self._wall_clock = wall_clock
+        self._lock = threading.Lock()
+        self._snapshot = _Snapshot()
+        self._actions: queue.Queue[OperatorRequest] = queue.Queue()
+        self.action_arrived = threading.Event()
+        self._clients: list[_Client] = []
+        self._recent: deque[dict[str, Any]] = deque(maxlen=RECENT_RECORDS)
+        self._last_failure: dict[str, Any] | None = None
+        self._last_state_s = -float("inf")
+        self._frames: dict[str, Frame] = {}
+        self._frame_numbers = 0
+        self._wanted: dict[str, float] = {}
+        self._rendered_s: dict[str, float] = {}
+        self.camera_names: tuple[str, ...] = ()
+        self.pace = pace
+        self._wall_time_s: Callable[[], float] = lambda: 0.0
+        self.ended = False
+
+    # --- the run's side (its own thread, between ticks) -------------------------------------------------------
+    def attach(self, run: ScenarioRun) -> None:
+        """Listen to the run's records; call after the run has started."""
+        self._wall_time_s = run.wall_time_s
+        self.camera_names = tuple(name for name in SHOWN_CAMERAS if name in run.robot.cameras)
+        for event in run.events.events:
+            self._on_event(event)
+        run.events.listen(self._on_event)
+        self.publish(run, force=True)
+
+    def after_tick(self, run: ScenarioRun) -> None:
+        """Apply queued operator actions, then publish the state and any wanted picture; never waits."""
+        applied = self.apply_actions(run)
+        self.publish(run, force=applied or run.done)
+        self._render_wanted(run)
+
+    def apply_actions(self, run: ScenarioRun) -> bool:
+        applied = False
+        self.action_arrived.clear()
+        while True:
+            try:
+                request = self._actions.get_nowait()
+            except queue.Empty:
+                return applied
+            applied = True
+            with contextlib.suppress(OperatorError):  # refused now (the run moved on): recorded by the run
+                run.operator(request.as_fields())
+
+    def publish(self, run: ScenarioRun, *, force: bool = False) -> None:
+        now_s = self._wall_clock()
+        if not force and now_s - self._last_state_s < STATE_INTERVAL_S:
+            return
+        self._last_state_s = now_s
+        state = self._state_of(run)
+        view = run.operator_view()
+        face = run.robot.face.current if run.connected else self._snapshot.face
+        with self._lock:
+            self._snapshot = _Snapshot(state, view, face)
+            clients = list(self._clients)
+        for client in clients:
+            self._send(client, {"type": "state", "state": state})
+
+    def end(self, run: ScenarioRun) -> None:
+        """The run is over: a last state, then every stream is told so and closed."""
+        self.publish(run, force=True)
+        self.ended = True
+        with self._lock:
+            clients = list(self._clients)
+        for client in clients:
+            self._send(client, {"type": "end"})
+
+    def _state_of(self, run: ScenarioRun) -> dict[str, Any]:
+        nodes = [
+            {"id": node_id, "label": node.name, "status": node.status.name, "depth": depth,
+             "kind": type(node).__name__, "message": node.feedback_message if node.status.name != "INVALID" else ""}
+            for node_id, node, depth in run.node_table()
+        ]  # fmt: skip
+        incidents = run.incidents
+        connected = run.connected
+        return {
+            "scenario": run.scenario.name,
+            "backend": run.backend.name,
+            "status": run.summary().status if run.done else ("paused" if run.paused else "running"),
+            "reason": run.reason,
+            "sim_time_s": round(run.sim_time_s if connected else run.summary().sim_time_s, 3),
+            "wall_time_s": round(run.wall_time_s(), 3),
+            "ticks": run.ticks,
+            "paused": run.paused,
+            "pace": self.pace,
+            "nodes": nodes,
+            "running_path": [node["id"] for node in nodes if node["status"] == "RUNNING"],
+            "last_failure": self._last_failure,
+            "blackboard": jsonable(run.blackboard.snapshot()) if hasattr(run, "blackboard") else {},
+            "decision": decision_view(open_decision(run.root)),
+            "safety": {
+                "estop": run.robot.estop_reason() if connected else None,
+                "clipped": sum(1 for incident in incidents if incident.kind == "clipped"),
+                "bus_faults": sum(1 for incident in incidents if incident.kind in ("bus_fault", "bus_error")),
+                "incidents": [
+                    {"sim_time_s": item.sim_time_s, "kind": item.kind, "subject": item.subject, "detail": item.detail}
+                    for item in incidents[-20:]
+                ],
+            },
+            "cameras": list(self.camera_names),
+            "expressions": list(PRESET_NAMES),
+            "gaze_targets": list(PERSON_TARGET_NAMES),
+        }
+
+    def _on_event(self, event: ScenarioEvent) -> None:
+        record = record_of(event, self._wall_time_s())
+        if event.kind == "status" and event.fields.get("status") == "FAILURE":
+            self._last_failure = {"node": event.fields.get("node"), "reason": event.fields.get("message", ""),
+                                  "sim_time_s": record["sim_time_s"]}  # fmt: skip
+        with self._lock:
+            if event.kind in TIMELINE_KINDS:
+                self._recent.append(record)
+            clients = list(self._clients)
+        for client in clients:
+            self._send(client, {"type": "record", "record": record})
+
+    def _render_wanted(self, run: ScenarioRun) -> None:
+        """At most one picture per tick, each wanted camera at most every FRAME_INTERVAL_S."""
+        now_s = self._wall_clock()
+        with self._lock:
+            wanted = [name for name, until_s in self._wanted.items() if until_s >= now_s]
+        due = [name for name in wanted if now_s - self._rendered_s.get(name, -float("inf")) >= FRAME_INTERVAL_S]
+        if not due or not run.connected:
+            return
+        name = min(due, key=lambda item: self._rendered_s.get(item, -float("inf")))
+        self._rendered_s[name] = now_s
+        picture = run.robot.cameras[name].capture()
+        with self._lock:
+            self._frame_numbers += 1
+            self._frames[name] = Frame(self._frame_numbers, picture)
+
+    # --- the server's side ---------------------------------------------------------------------------------
+    def state(self) -> dict[str, Any]:
+        with self._lock:
+            return self._snapshot.state
+
+    def face(self) -> FaceFrame | None:
+        with self._lock:
+            return self._snapshot.face
+
+    def recent_records(self) -> list[dict[str, Any]]:
+        with self._lock:
+            return list(self._recent)
+
+    def submit(self, request: Any) -> OperatorRequest:
+        """Check a request against the last state and queue it for the run; OperatorError when it does not apply."""
+        parsed = parse_request(request)
+        with self._lock:
+            view = self._snapshot.view
+        if self.ended:
+            raise OperatorError("the run has ended")
+        check_applies(parsed, view)
+        self._actions.put(parsed)
+        self.action_arrived.set()
+        return parsed
+
+    def frame(self, camera: str) -> Frame | None:
+        """The last picture of a camera, and a note that a page wants the next ones."""
+        with self._lock:
+            self._wanted[camera] = self._wall_clock() + FRAME_WANTED_S
+            return self._frames.get(camera)
+
+    def subscribe(self, loop: asyncio.AbstractEventLoop) -> asyncio.Queue[dict[str, Any]]:
+        messages: asyncio.Queue[dict[str, Any]] = asyncio.Queue(CLIENT_QUEUE)
+        with self._lock:
+            self._clients.append(_Client(loop, messages))
+        return messages
+
+    def unsubscribe(self, messages: asyncio.Queue[dict[str, Any]]) -> None:
+        with self._lock:
+            self._clients = [client for client in self._clients if client.messages is not messages]
+
+    @property
+    def client_count(self) -> int:
+        with self._lock:
+            return len(self._clients)
+
+    def _send(self, client: _Client, message: dict[str, Any]) -> None:
+        """Hand a message to a client's loop; a client too far behind misses records (a fresh state follows)."""
+
+        def put() -> None:
+            if client.messages.full():
+                client.behind = True
+                return
+            if client.behind and message["type"] == "record":
+                return
+            client.behind = False
+            client.messages.put_nowait(message)
+
+        with contextlib.suppress(RuntimeError):  # its loop has closed
+            client.loop.call_soon_threadsafe(put)
