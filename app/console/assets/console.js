@@ -26,6 +26,7 @@ async function act(body) {
 
 function showState(next) {
   state = next;
+  window.consoleStates = (window.consoleStates || 0) + 1;  // how many states arrived (the browser test waits on it)
   $("scenario").textContent = `${state.scenario} (${state.backend})`;
   const status = $("run-status");
   status.textContent = state.status + (state.reason ? `: ${state.reason}` : "");

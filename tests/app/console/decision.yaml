@@ -1,14 +1,16 @@
 # A small tree with a decision point, for the console's tests: greet, wait, ask, take the branch asked for.
 scenario: console_check
 tick_rate_hz: 20
-max_sim_time_s: 60
+max_sim_time_s: 120
+blackboard:
+  answer_within_s: 5   # the browser test gives the person at the page longer
 tree:
   sequence:
     - say: Hello there.
     - name: wait a moment
       wait: 1.0
     - name: ready?
-      ask_operator: {question: "Is the person ready?", options: ["yes", "no"], output: ready, timeout_s: 5, default: "no"}
+      ask_operator: {question: "Is the person ready?", options: ["yes", "no"], output: ready, timeout_s: $answer_within_s, default: "no"}
     - name: branch
       selector:
         - name: go on
