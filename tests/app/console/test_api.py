@@ -66,7 +66,9 @@ def test_choose_goes_through_the_run_and_the_tree_takes_that_branch(
     assert decision_run.summary().status == "success" and decision_run.blackboard.get("ready") == "yes"
 
 
-def test_pause_through_the_api_stops_the_clock(client: TestClient, decision_run: ScenarioRun, bridge: ConsoleBridge) -> None:
+def test_pause_through_the_api_stops_the_clock(
+    client: TestClient, decision_run: ScenarioRun, bridge: ConsoleBridge
+) -> None:
     decision_run.tick()
     assert _post(client, {"action": "resume"}).status_code == 409
     assert _post(client, {"action": "pause"}).status_code == 200
@@ -124,8 +126,9 @@ def test_only_the_pages_own_files_are_served(client: TestClient) -> None:
     assert page.status_code == 200 and "operator console" in page.text
     assert client.get("/console.js").headers["content-type"].startswith("text/javascript")
     assert client.get("/console.css").status_code == 200
-    for path in ["/pyproject.toml", "/../pyproject.toml", "/assets/index.html", "/console.js/../server.py",
-                 "/api/camera/..%2F..%2Fpyproject.toml.jpg", "/api/camera/table.jpg", "/%2e%2e/etc/passwd"]:  # fmt: skip
+    outside = ["/pyproject.toml", "/../pyproject.toml", "/assets/index.html", "/console.js/../server.py",
+               "/api/camera/..%2F..%2Fpyproject.toml.jpg", "/api/camera/table.jpg", "/%2e%2e/etc/passwd"]  # fmt: skip
+    for path in outside:
         assert client.get(path).status_code == 404, path
 
 
