@@ -44,6 +44,15 @@ def chosen_pace(options: ConsoleOptions, backend: str) -> float:
     return CONSOLE_PACE if options.enabled and backend == "sim" else 0.0
 
 
+def needed_token(host: str, given: str | None, generate: Callable[[], str] = lambda: secrets.token_urlsafe(18)) -> str | None:
+    """The token the console asks for: the one given; on an address other than loopback, a generated one."""
+    if given is not None and not given.strip():
+        raise ConfigError("is empty", field="--console-token")
+    if given is None and not is_loopback(host):
+        return generate()
+    return given
+
+
 class ConsoleSession:
     """Checks the options and binds the port at once; `start(run)` serves the page, `close()` stops it."""
 
@@ -51,15 +60,11 @@ class ConsoleSession:
         self.options = options
         self.pace = chosen_pace(options, backend)
         self._say = say
-        self.token = options.token
-        if options.token is not None and not options.token.strip():
-            raise ConfigError("is empty", field="--console-token")
+        self.token = needed_token(options.host, options.token) if options.enabled else options.token
         if not 0 <= options.port <= 65535:
             raise ConfigError(f"{options.port} is not a port (0..65535)", field="--console-port")
         self._socket: socket.socket | None = None
         if options.enabled:
-            if not is_loopback(options.host) and self.token is None:
-                self.token = secrets.token_urlsafe(18)
             self._socket = listening_socket(options.host, options.port)
         self.bridge: ConsoleBridge | None = None
         self.server: ConsoleServer | None = None
