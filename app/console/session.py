@@ -44,7 +44,9 @@ def chosen_pace(options: ConsoleOptions, backend: str) -> float:
     return CONSOLE_PACE if options.enabled and backend == "sim" else 0.0
 
 
-def needed_token(host: str, given: str | None, generate: Callable[[], str] = lambda: secrets.token_urlsafe(18)) -> str | None:
+def needed_token(
+    host: str, given: str | None, generate: Callable[[], str] = lambda: secrets.token_urlsafe(18)
+) -> str | None:
     """The token the console asks for: the one given; on an address other than loopback, a generated one."""
     if given is not None and not given.strip():
         raise ConfigError("is empty", field="--console-token")
