@@ -24,6 +24,9 @@ def register_commands(app: typer.Typer) -> None:
     from nicol.app.objects_bench import bench_objects
 
     bench_app.command("objects")(bench_objects)
+    from nicol.app.console.bench import bench_console
+
+    bench_app.command("console")(bench_console)
     app.add_typer(model_app, name="model", help="The robot model: write NICOL's URDF.")
     app.add_typer(sim_app, name="sim", help="The pybullet simulator: render what a camera sees.")
     bench_app.command("ik")(bench_ik)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import copy
 import queue
 import threading
 import time
@@ -27,12 +28,15 @@ from nicol.behaviors.operator_nodes import OperatorError, decision_view, open_de
 from nicol.behaviors.skill_leaves import PERSON_TARGET_NAMES
 from nicol.face.frame import FaceFrame
 from nicol.face.presets import PRESET_NAMES
+from nicol.hardware.interfaces import Camera
 
 if TYPE_CHECKING:
     from nicol.app.runner import ScenarioRun
 
 STATE_INTERVAL_S = 0.1  # the snapshot is taken at most ten times a second (wall)
 FRAME_INTERVAL_S = 0.5  # each camera a page looks at is rendered at most twice a second (wall)
+RECORD_INTERVAL_S = 0.05  # records go out in batches, at most twenty a second (wall)
+PREVIEW_WIDTH_PX = 240  # a simulated camera renders the console's picture this wide (a full eye frame: ~0.2 s)
 FRAME_WANTED_S = 2.0  # a camera counts as looked at for this long after its last request
 RECENT_RECORDS = 300  # records a page that connects late is sent first
 CLIENT_QUEUE = 1000  # messages a slow client may fall behind before it is sent a fresh state instead
@@ -94,6 +98,9 @@ class ConsoleBridge:
         self._recent: deque[dict[str, Any]] = deque(maxlen=RECENT_RECORDS)
         self._last_failure: dict[str, Any] | None = None
         self._last_state_s = -float("inf")
+        self._last_records_s = -float("inf")
+        self._pending: list[dict[str, Any]] = []
+        self._previews: dict[str, Camera] = {}
         self._frames: dict[str, Frame] = {}
         self._frame_numbers = 0
         self._wanted: dict[str, float] = {}
@@ -116,6 +123,7 @@ class ConsoleBridge:
     def after_tick(self, run: ScenarioRun) -> None:
         """Apply queued operator actions, then publish the state and any wanted picture; never waits."""
         applied = self.apply_actions(run)
+        self.flush_records(force=applied or run.done)
         self.publish(run, force=applied or run.done)
         self._render_wanted(run)
 
@@ -145,8 +153,22 @@ class ConsoleBridge:
         for client in clients:
             self._send(client, {"type": "state", "state": state})
 
+    def flush_records(self, *, force: bool = False) -> None:
+        """Send the records written since the last batch to every client, as one message."""
+        now_s = self._wall_clock()
+        if not force and now_s - self._last_records_s < RECORD_INTERVAL_S:
+            return
+        self._last_records_s = now_s
+        with self._lock:
+            batch, self._pending = self._pending, []
+            clients = list(self._clients)
+        if batch:
+            for client in clients:
+                self._send(client, {"type": "records", "records": batch})
+
     def end(self, run: ScenarioRun) -> None:
-        """The run is over: a last state, then every stream is told so and closed."""
+        """The run is over: the last records and state, then every stream is told so and closed."""
+        self.flush_records(force=True)
         self.publish(run, force=True)
         self.ended = True
         with self._lock:
@@ -199,9 +221,8 @@ class ConsoleBridge:
         with self._lock:
             if event.kind in TIMELINE_KINDS:
                 self._recent.append(record)
-            clients = list(self._clients)
-        for client in clients:
-            self._send(client, {"type": "record", "record": record})
+            if self._clients:
+                self._pending.append(record)
 
     def _render_wanted(self, run: ScenarioRun) -> None:
         """At most one picture per tick, each wanted camera at most every FRAME_INTERVAL_S."""
@@ -213,10 +234,25 @@ class ConsoleBridge:
             return
         name = min(due, key=lambda item: self._rendered_s.get(item, -float("inf")))
         self._rendered_s[name] = now_s
-        picture = run.robot.cameras[name].capture()
+        camera = run.robot.cameras[name]
+        picture = (self._preview(name, camera) if run.simulated_clock else camera).capture()
         with self._lock:
             self._frame_numbers += 1
             self._frames[name] = Frame(self._frame_numbers, picture)
+
+    def _preview(self, name: str, camera: Camera) -> Camera:
+        """The camera at the console's size where it renders (a simulated one: a copy with fewer pixels, the same
+        view), so a picture costs a tenth of a full frame; any other camera gives its frame as it is."""
+        found = self._previews.get(name)
+        if found is None:
+            found = camera
+            width_px, height_px = getattr(camera, "width_px", None), getattr(camera, "height_px", None)
+            if isinstance(width_px, int) and isinstance(height_px, int) and width_px > PREVIEW_WIDTH_PX:
+                found = copy.copy(camera)
+                scale = PREVIEW_WIDTH_PX / width_px
+                found.width_px, found.height_px = PREVIEW_WIDTH_PX, max(1, round(height_px * scale))
+            self._previews[name] = found
+        return found
 
     # --- the server's side ---------------------------------------------------------------------------------
     def state(self) -> dict[str, Any]:
@@ -271,7 +307,7 @@ class ConsoleBridge:
             if client.messages.full():
                 client.behind = True
                 return
-            if client.behind and message["type"] == "record":
+            if client.behind and message["type"] == "records":
                 return
             client.behind = False
             client.messages.put_nowait(message)

@@ -145,8 +145,9 @@ def create_app(bridge: ConsoleBridge, access: Access) -> FastAPI:
         messages = bridge.subscribe(asyncio.get_running_loop())
         try:
             await websocket.send_text(json.dumps({"type": "state", "state": bridge.state()}, default=str))
-            for record in bridge.recent_records():
-                await websocket.send_text(json.dumps({"type": "record", "record": record}, default=str))
+            recent = bridge.recent_records()
+            if recent:
+                await websocket.send_text(json.dumps({"type": "records", "records": recent}, default=str))
             while True:
                 message = await messages.get()
                 await websocket.send_text(json.dumps(message, default=str))

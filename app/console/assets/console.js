@@ -149,7 +149,7 @@ function connect() {
   socket.onmessage = (message) => {
     const data = JSON.parse(message.data);
     if (data.type === "state") showState(data.state);
-    else if (data.type === "record") addRecord(data.record);
+    else if (data.type === "records") data.records.forEach(addRecord);
     else if (data.type === "end") { $("link").textContent = "run ended"; $("link").dataset.status = "closed"; }
   };
   socket.onclose = () => {

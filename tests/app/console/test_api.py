@@ -139,13 +139,14 @@ def test_the_stream_sends_the_state_then_every_record(
         first = socket.receive_json()
         assert first["type"] == "state" and first["state"]["scenario"] == "console_check"
         decision_run.operator({"action": "say", "text": "Hello from the operator."})
+        bridge.after_tick(decision_run)
         kinds = []
         while "operator" not in kinds:
             message = socket.receive_json()
-            if message["type"] == "record":
-                kinds.append(message["record"]["type"])
-                if message["record"]["type"] == "cue":
-                    assert message["record"]["source"] == "operator"
+            if message["type"] == "records":
+                kinds.extend(record["type"] for record in message["records"])
+                cues = [record for record in message["records"] if record["type"] == "cue"]
+                assert all(record["source"] == "operator" for record in cues)
         assert kinds[-2:] == ["cue", "operator"]
         bridge.end(decision_run)
         while (message := socket.receive_json())["type"] != "end":
