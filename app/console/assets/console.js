@@ -118,13 +118,32 @@ function showCameras(names) {
   holder.replaceChildren(...names.map((name) => text("img", "", {alt: name, title: name, "data-camera": name})));
 }
 
+async function refreshPicture(image, path) {
+  // One request at a time per picture; a 204 (nothing rendered yet) keeps the last one.
+  if (image.dataset.loading === "yes") return;
+  image.dataset.loading = "yes";
+  try {
+    const headers = token ? {"X-Console-Token": token} : {};
+    const response = await fetch(path, {headers, cache: "no-store"});
+    if (response.status === 200) {
+      const previous = image.src;
+      image.src = URL.createObjectURL(await response.blob());
+      if (previous.startsWith("blob:")) URL.revokeObjectURL(previous);
+    }
+  } catch (error) {
+    // the run has ended or the server is gone: the stream says so
+  } finally {
+    image.dataset.loading = "";
+  }
+}
+
 function refreshPictures() {
   if ($("cameras-on").checked) {
     for (const image of document.querySelectorAll("#cameras img")) {
-      image.src = withToken(`/api/camera/${image.dataset.camera}.jpg?n=${Date.now()}`);
+      refreshPicture(image, `/api/camera/${image.dataset.camera}.jpg`);
     }
   }
-  $("face").src = withToken(`/api/face.png?n=${Date.now()}`);
+  refreshPicture($("face"), "/api/face.png");
 }
 
 function addRecord(record) {
