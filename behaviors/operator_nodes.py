@@ -9,14 +9,23 @@ between ticks (`ScenarioRun.choose`), never from another thread.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Annotated, Any
 
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 from pydantic import Field, ValidationInfo, field_validator
 
 from nicol.behaviors.leaf import ContextNode
-from nicol.behaviors.registry import NodeParams, NodeRegistry, NodeSpec, PositiveNumberOrKey, Text, output_key
+from nicol.behaviors.registry import (
+    BLACKBOARD_REF,
+    NodeParams,
+    NodeRegistry,
+    NodeSpec,
+    Param,
+    PositiveNumberOrKey,
+    Text,
+    output_key,
+)
 from nicol.hardware.errors import NicolError
 
 
@@ -24,35 +33,49 @@ class OperatorError(NicolError):
     """An operator action that does not apply now (no open decision, an option not offered): one line."""
 
 
+OptionText = Annotated[str, Field(min_length=1, pattern=r"\S")]
+OptionsOrKey = Annotated[
+    list[str] | str, Param(Annotated[list[OptionText], Field(min_length=1)], "a list of options (texts)")
+]
+DefaultOrKey = Annotated[str, Param(str, "one of the options")]
+
+
+def option_problem(options: list[str], default: str | None) -> str | None:
+    """Why options and a default do not make a decision (repeated options, a default not offered), or None."""
+    repeated = sorted({option for option in options if options.count(option) > 1})
+    if repeated:
+        return f"options repeat {', '.join(map(repr, repeated))}"
+    if default is not None and default not in options:
+        return f"default {default!r} is not one of the options ({', '.join(options)})"
+    return None
+
+
 class AskOperatorParams(NodeParams):
     question: Text = Field(min_length=1, description="what the operator is asked; `${key}` in it is filled in")
-    options: list[str] = Field(min_length=1, description="the answers offered (distinct, non-empty)")
+    options: OptionsOrKey = Field(description="the answers offered: distinct, non-empty texts (or `$key`)")
     output: str = output_key("answer", "blackboard key the chosen option is written to")
     timeout_s: PositiveNumberOrKey = Field(20.0, description="how long to wait on the robot's clock [s]")
-    default: str | None = Field(None, description="taken when nobody answers in time (one of options; the first)")
+    default: DefaultOrKey | None = Field(None, description="taken when nobody answers in time: one of the options "
+                                         "(left out: the first)")  # fmt: skip
 
     @field_validator("options")
     @classmethod
-    def _distinct(cls, options: list[str]) -> list[str]:
-        for option in options:
-            if not option.strip():
-                raise ValueError("an option is an empty text")
-        repeated = sorted({option for option in options if options.count(option) > 1})
-        if repeated:
-            raise ValueError(f"options repeat {', '.join(map(repr, repeated))}")
+    def _distinct(cls, options: list[str] | str) -> list[str] | str:
+        if isinstance(options, list) and (problem := option_problem(options, None)) is not None:
+            raise ValueError(problem)
         return options
 
     @field_validator("default")
     @classmethod
     def _one_of_options(cls, default: str | None, info: ValidationInfo) -> str | None:
-        options = info.data.get("options")
-        if default is not None and options is not None and default not in options:
+        if default is None or BLACKBOARD_REF.match(default):
+            return default
+        if "options" not in info.data:
+            raise ValueError("cannot be checked: the options are missing or wrong")
+        options = info.data["options"]
+        if isinstance(options, list) and default not in options:
             raise ValueError(f"{default!r} is not one of the options ({', '.join(options)})")
         return default
-
-    @property
-    def default_option(self) -> str:
-        return self.default if self.default is not None else self.options[0]
 
 
 class AskOperator(ContextNode):
@@ -65,13 +88,11 @@ class AskOperator(ContextNode):
         super().__init__(label)
         self.params = params
         self.question = params.question
+        self.options: list[str] = []
+        self.default = ""
         self.deadline_s = 0.0
         self._answer: str | None = None
         self.is_open = False
-
-    @property
-    def options(self) -> list[str]:
-        return list(self.params.options)
 
     def initialise(self) -> None:
         self._answer = None
@@ -79,20 +100,27 @@ class AskOperator(ContextNode):
         if not self.resolve_parameters():
             return
         self.question = str(self.values["question"])
+        options = [str(option) for option in self.values["options"]]
+        default = self.values["default"]
+        problem = option_problem(options, None if default is None else str(default))
+        if problem is not None:  # options or default from the blackboard that do not fit
+            self.refused = f"{self.name}: {problem}"
+            return
+        self.options, self.default = options, options[0] if default is None else str(default)
         timeout_s = float(self.values["timeout_s"])
         self.deadline_s = self.context.now_s() + timeout_s
         self.is_open = True
         self.context.events.record(
             "decision", node=self.name, state="open", question=self.question, options=self.options,
-            default=self.params.default_option, timeout_s=timeout_s, output=self.params.output,
+            default=self.default, timeout_s=timeout_s, output=self.params.output,
         )  # fmt: skip
 
     def answer(self, option: str) -> None:
         """The operator's choice, taken at this node's next tick; OperatorError when it cannot be."""
         if not self.is_open or self.status is not Status.RUNNING:
             raise OperatorError(f"{self.name} is not waiting for an answer")
-        if option not in self.params.options:
-            raise OperatorError(f"{option!r} is not an option of {self.name} ({', '.join(self.params.options)})")
+        if option not in self.options:
+            raise OperatorError(f"{option!r} is not an option of {self.name} ({', '.join(self.options)})")
         self._answer = option
 
     def update(self) -> Status:
@@ -103,7 +131,7 @@ class AskOperator(ContextNode):
             return self._close(self._answer, "operator")
         left_s = self.deadline_s - self.context.now_s()
         if left_s <= 1e-9:
-            return self._close(self.params.default_option, "default")
+            return self._close(self.default, "default")
         self.feedback_message = f"waiting for the operator ({left_s:.1f} s left): {self.question}"
         return Status.RUNNING
 
@@ -147,4 +175,4 @@ def decision_view(node: AskOperator | None) -> dict[str, Any] | None:
     if node is None:
         return None
     return {"node": node.name, "question": node.question, "options": node.options,
-            "default": node.params.default_option, "deadline_s": round(node.deadline_s, 3)}  # fmt: skip
+            "default": node.default, "deadline_s": round(node.deadline_s, 3)}  # fmt: skip

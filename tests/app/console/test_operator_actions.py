@@ -140,3 +140,44 @@ def test_the_study_log_holds_every_operator_action_and_the_cue_source(tmp_path: 
     cues = [r for r in records if r["type"] == "cue"]
     assert {r["source"] for r in cues} == {"tree", "operator"}
     assert [r["text"] for r in cues if r["source"] == "operator"] == ["Are you ready?"]
+
+
+def test_a_pause_on_the_emulated_robot_holds_while_its_clock_goes_on(tmp_path: Path) -> None:
+    with ScenarioRun(DECISION_SCENARIO, backend="emulated", output_dir=tmp_path) as run:
+        assert not run.simulated_clock
+        run.tick_until(lambda r: r.node("wait a moment").status is Status.RUNNING)
+        run.pause()
+        clock_s, ticks = run.sim_time_s, run.ticks
+        for _ in range(4):
+            run.tick()
+        assert run.ticks == ticks  # the tree waits
+        assert run.sim_time_s == pytest.approx(clock_s + 4 * run.period_s)  # real time goes on
+        assert run.node("wait a moment").status is Status.RUNNING
+        run.resume()
+        assert run.tick_until(at_decision)
+
+
+@pytest.mark.parametrize(
+    ("choices", "pick", "expected"),
+    [
+        (["a", "b"], "b", "success"),
+        (["a", "a"], "a", "options repeat 'a'"),
+        (["a", "b"], "c", "not one of the options"),
+    ],
+)
+def test_options_and_default_from_the_blackboard_are_checked_when_it_starts(
+    tmp_path: Path, choices: list[str], pick: str, expected: str
+) -> None:
+    path = tmp_path / "ask.yaml"
+    path.write_text(
+        "scenario: ask\nblackboard: {choices: " + str(choices) + ", pick: " + pick + "}\ntree:\n  sequence:\n"
+        '    - ask_operator: {question: "Which?", options: $choices, default: $pick, timeout_s: 0.1, output: got}\n'
+        '    - check: {value: $got, op: "==", against: $pick}\n',
+        encoding="utf-8",
+    )
+    with ScenarioRun(path, output_dir=tmp_path / "out", cameras=small_cameras()) as run:
+        summary = run.run()
+    if expected == "success":
+        assert summary.status == "success"
+    else:
+        assert summary.status == "failure" and expected in summary.reason and "\n" not in summary.reason
