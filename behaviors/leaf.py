@@ -138,7 +138,7 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
         if cue is not None and self.action.status is not SkillStatus.FAILED:
             self._cue_id = len(context.events.events) + 1  # the cue record's number in the run's record: unique
             self._cue_started = False
-            context.events.record("cue", node=self.name, cue_id=self._cue_id, **_jsonable(cue))
+            context.events.record("cue", node=self.name, cue_id=self._cue_id, **_jsonable(cue), source="tree")
             self._record_cue_timing()
 
     def update(self) -> Status:

@@ -22,6 +22,7 @@ NODE_MODULES: tuple[str, ...] = (
     "human",
     "skill_leaves",
     "world_nodes",
+    "operator_nodes",
 )
 
 

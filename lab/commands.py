@@ -11,6 +11,7 @@ from collections.abc import Callable
 
 import typer
 
+from nicol.lab.console_bench import bench_console
 from nicol.lab.ik.commands import bench_ik
 from nicol.lab.objects_bench import bench_objects
 from nicol.lab.scenario_bench import bench_scenario
@@ -24,6 +25,7 @@ BENCH_COMMANDS: dict[str, Callable[..., None]] = {
     "objects": bench_objects,
     "ik": bench_ik,
     "vision": bench_vision,
+    "console": bench_console,
 }
 # `nicol-app vision NAME`, beside the runtime's `vision locate`.
 VISION_COMMANDS: dict[str, Callable[..., None]] = {"train": vision_train}
