@@ -8,7 +8,6 @@ between ticks (`ScenarioRun.choose`), never from another thread.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Annotated, Any
 
 from py_trees.behaviour import Behaviour
