@@ -34,7 +34,7 @@ from nicol.hardware.model.parts import (
 from nicol.hardware.model.table import load_table
 from nicol.hardware.model.urdf import build_urdf, write_urdf
 
-# The facts sheet's home pose; the other arm stays here while one arm is checked. Hands open, head straight.
+# NICOL's home pose; the other arm stays here while one arm is checked. Hands open, head straight.
 HOME_ARM_RAD: dict[Side, tuple[float, ...]] = {
     "right": (1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
     "left": (-1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),

@@ -1,6 +1,6 @@
 """Face frames written by hand: ASCII art (`#` on, `.` off) or a 0/1 grid, and bitmaps given as arrays.
 
-Text format (the layout face.md draws the expressions in), one frame = 8 rows, each row one line with three groups
+Text format (the layout `nicol.face.presets` draws them in), one frame = 8 rows, each row one line with three groups
 separated by spaces: the left brow (8 characters), the right brow (8) and the mouth (16):
 
     brow_l    brow_r    mouth

@@ -34,7 +34,7 @@ _ROTATIONS_CCW: dict[FacePart, int] = {"mouth": 3, "brow_left": 1, "brow_right":
 
 
 class EncodedFrame(NamedTuple):
-    """The three serial commands that show one frame, in face.md's order (mouth, left brow, right brow)."""
+    """The three serial commands that show one frame, in the board's order (mouth, left brow, right brow)."""
 
     mouth: str
     brow_left: str

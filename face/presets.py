@@ -1,4 +1,4 @@
-"""NICO's seven facial expressions (and `clear`), as the face board shows them: the bitmaps are facts from face.md."""
+"""NICO's seven facial expressions (and `clear`), as the face board shows them (tests/face checks the strings)."""
 
 from __future__ import annotations
 

@@ -4,7 +4,7 @@ The grasp: hand pointing forward (fingers along +x), palm sideways against the o
 thumb up, so closing wraps the fingers around it. In the model's tool frame the fingers run along -y, they curl
 toward +x (the palm's face) and the thumb sits toward +z on the right hand (-z on the left), which makes the
 world rotation of `r_tool0` [[0, -1, 0], [1, 0, 0], [0, 0, 1]] (the left mirrors it): the orientations NICOL's
-own demos send. The facts sheet's paper rotation [[0, -1, 0], [0, 0, -1], [1, 0, 0]] points the fingers forward
+own demos send. The NICOL paper's grasp rotation [[0, -1, 0], [0, 0, -1], [1, 0, 0]] points the fingers forward
 too but turns the palm face up (`PAPER_GRASP_ROTATION_RIGHT`; an IK target for the paper's benchmark, not a grasp that
 closes on an upright cylinder).
 

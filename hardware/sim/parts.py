@@ -148,7 +148,7 @@ def face_texture(frame: FaceFrame, size_px: int = FACE_TEXTURE_PX) -> UInt8Array
             image[y + 1 : y + cell, x + 1 : x + cell] = _LED_ON_RGB if bitmap[row, column] else _LED_OFF_RGB
 
     margin = (size_px - 16 * cell) // 2
-    # `brow_left` shows on the viewer's left, as face.md's bitmaps are drawn (anger slants down to the middle).
+    # `brow_left` shows on the viewer's left, as `nicol.face.presets` draws them (anger slants down to the middle).
     draw(frame.brow_left, cell, margin)
     draw(frame.brow_right, cell, margin + 8 * cell)
     draw(frame.mouth, size_px - 9 * cell, margin)

@@ -2,7 +2,7 @@
 
 Grasp targets follow the paper's experiment: an object (the grasp cylinder, 0.14 m high, standing on the table top
 at z 0.80 m) anywhere on the right half of the table (x 0..1 m, y -1..0 m), and the right tool frame at the object's
-centre at mid-height with the facts sheet's grasp orientation (fingers along +x, palm sideways). Some of those
+centre at mid-height with the NICOL paper's grasp orientation (fingers along +x, palm sideways). Some of those
 positions no arm can reach; as in the paper a target counts as reachable when some solver reached it, and success
 is reported both over all targets and over the reachable ones. Random reachable poses are forward kinematics of
 uniform random joints of both arms, kept when the tool is above the table; they are solved at TRAC-IK's strict
@@ -32,7 +32,7 @@ FloatArray = npt.NDArray[np.float64]
 GRASP_OBJECT_HEIGHT_M = 0.14
 GRASP_AREA_X_M = (0.0, 1.0)
 GRASP_AREA_Y_M = (-1.0, 0.0)  # the right half of the table: the right arm's side
-# r_tool0's world rotation in the grasp pose (facts sheet); the left arm mirrors it in y.
+# r_tool0's world rotation in the grasp pose (the NICOL paper's); the left arm mirrors it in y.
 GRASP_ROTATION_RIGHT = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
 
 Progress = Callable[[], None]

@@ -22,7 +22,7 @@ from nicol.skills.ik.base import STRICT, IKError, IKResult, IKSolver, IKTarget, 
 
 FloatArray = npt.NDArray[np.float64]
 
-# The table top is flush with base_link at z = 0.80 m (facts sheet); a tool-frame target below it is refused.
+# The table top is flush with base_link (hardware/model/joints.csv); a tool-frame target below it is refused.
 TABLE_TOP_Z_M = 0.80
 MAX_TARGET_DISTANCE_M = 10.0  # per coordinate
 

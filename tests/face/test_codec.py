@@ -23,7 +23,7 @@ from nicol.face.codec import (
 )
 from nicol.face.presets import PRESET_NAMES, preset
 
-# face.md, "Serial strings of the presets": (mouth, left brow, right brow).
+# The presets' serial strings as the face board takes them: (mouth, left brow, right brow).
 EXPECTED_SERIAL = {
     "happiness": ("rawm00000810204040404040402010080000", "rawl1010101008080808", "rawr0808080810101010"),
     "sadness": ("rawm00008040202020202020202040800000", "rawl2020101010080804", "rawr0408081010102020"),

@@ -1,4 +1,4 @@
-"""placo's model against the facts sheet, its Jacobian against finite differences, and its self-collision checks."""
+"""placo's model against NICOL's reference model, its Jacobian against finite differences, its self-collisions."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def _pairs(kinematics: Kinematics) -> set[tuple[str, str]]:
     return {(min(hit.link_a, hit.link_b), max(hit.link_a, hit.link_b)) for hit in kinematics.self_collisions()}
 
 
-# --- the facts sheet ----------------------------------------------------------------------------------------------
+# --- the reference model -------------------------------------------------------------------------------------------
 
 
 def test_home_pose_puts_the_right_tool_where_the_facts_sheet_says(kinematics: Kinematics) -> None:

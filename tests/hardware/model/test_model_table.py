@@ -1,4 +1,4 @@
-"""The kinematics table carries the facts sheet's numbers (limits, mounting points, table plate) unchanged."""
+"""The kinematics table carries NICOL's reference model's numbers (limits, mounting points, table plate) unchanged."""
 
 from __future__ import annotations
 
