@@ -46,7 +46,7 @@ from nicol.hardware.config_loader import (
     model_from_data,
 )
 from nicol.hardware.errors import ConfigError
-from nicol.hardware.sim.config import ObjectConfig, PersonConfig, SimConfig
+from nicol.hardware.world import ObjectConfig, PersonConfig, default_objects
 from nicol.skills.toolbox import SkillsConfig
 
 SUBTREE = "subtree"
@@ -75,7 +75,7 @@ class WorldConfig(BaseModel):
 
     def table_objects(self) -> list[ObjectConfig]:
         """The objects on the table: those declared, else the simulator's default ones (the paper's object)."""
-        return list(self.objects) if self.objects is not None else SimConfig().objects
+        return list(self.objects) if self.objects is not None else default_objects()
 
     def object_names(self) -> list[str]:
         """The objects a scenario's nodes may name."""

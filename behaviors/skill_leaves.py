@@ -37,7 +37,7 @@ from nicol.face.presets import PRESET_NAMES
 from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import holds
 from nicol.hardware.model.parts import SIDES, Side
-from nicol.hardware.sim.config import TABLE_TOP_Z_M
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
 from nicol.skills.gaze import GazeTarget
 from nicol.skills.motion import GraspObject

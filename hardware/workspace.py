@@ -26,6 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from nicol.hardware.errors import CommandError
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.parts import Side, arm_tool_frame, side_prefix
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -39,7 +40,7 @@ class WorkspaceConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    table_top_z_m: float = Field(0.80, description="height of the table surface [m]")
+    table_top_z_m: float = Field(TABLE_TOP_Z_M, description="height of the table surface [m]")
     table_margin_m: float = Field(0.03, ge=0, le=0.5, description="the hand stays this far above the table [m]")
     frame_x_min_m: float = Field(0.05, description="the hand stays in front of this x, the robot's frame [m]")
 

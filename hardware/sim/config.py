@@ -1,4 +1,4 @@
-"""The simulator's configuration: physics, the table's objects, the simulated person and the cameras.
+"""The simulator's configuration: physics, the cameras, the grasp rule and the speaker, around the declared world.
 
 Typed models checked on load (positions on the table, positive sizes and speeds); YAML files are read through
 `nicol.hardware.config_loader`, which turns a failed check into `file:line:col: field: message`.
@@ -6,162 +6,27 @@ Typed models checked on load (positions on the table, positive sizes and speeds)
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
-from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator
 
-from nicol.hardware.model.parts import Side
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M as TABLE_TOP_Z_M
+from nicol.hardware.model.table_plate import TABLE_X_RANGE_M as TABLE_X_RANGE_M
+from nicol.hardware.model.table_plate import TABLE_Y_RANGE_M as TABLE_Y_RANGE_M
 from nicol.hardware.safety import SpeedCaps
 from nicol.hardware.speech import VoiceConfig
+from nicol.hardware.world import HANDOVER_ZONE_CENTRES_M as HANDOVER_ZONE_CENTRES_M
+from nicol.hardware.world import ObjectConfig as ObjectConfig
+from nicol.hardware.world import PersonConfig as PersonConfig
+from nicol.hardware.world import PersonStep as PersonStep
+from nicol.hardware.world import StrictModel, default_objects
+from nicol.hardware.world import grasp_object as grasp_object
 
-# The table plate spans x 0..1 m and y -1..1 m in the world; its top is flush with base_link at 0.80 m.
-TABLE_X_RANGE_M = (0.0, 1.0)
-TABLE_Y_RANGE_M = (-1.0, 1.0)
-TABLE_TOP_Z_M = 0.80
-
-Vector3 = tuple[float, float, float]
-Rgb = tuple[float, float, float]
-
-# Where the person expects each robot hand to offer an object: in front of it, on its own side [m, world].
-HANDOVER_ZONE_CENTRES_M: dict[Side, Vector3] = {"right": (0.75, -0.25, 1.05), "left": (0.75, 0.25, 1.05)}
+# The world a scenario declares (objects, the person) lives in `nicol.hardware.world` and the table's extent in
+# `nicol.hardware.model.table_plate`; they are named here too for the simulator's own callers.
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-def _check_rgb(colour: Rgb) -> Rgb:
-    if not all(0.0 <= channel <= 1.0 for channel in colour):
-        raise ValueError("colour channels must be between 0 and 1")
-    return colour
-
-
-class ObjectConfig(_Strict):
-    """An object on the table: a cylinder (two colours: top and bottom half) or a box."""
-
-    name: str = Field(min_length=1)
-    shape: Literal["cylinder", "box"]
-    position_xy_m: tuple[float, float] = Field(description="where it stands on the table [m, world x y]")
-    yaw_rad: float = 0.0
-    radius_m: float | None = Field(None, gt=0, le=0.2, description="cylinder radius [m]")
-    height_m: float | None = Field(None, gt=0, le=0.5, description="cylinder height [m]")
-    size_m: Vector3 | None = Field(None, description="box edge lengths x y z [m]")
-    mass_kg: float = Field(0.1, gt=0, le=5.0)
-    friction: float = Field(1.0, gt=0)
-    top_colour_rgb: Rgb = (0.85, 0.1, 0.1)
-    bottom_colour_rgb: Rgb = (0.1, 0.25, 0.85)
-
-    _colours = field_validator("top_colour_rgb", "bottom_colour_rgb")(_check_rgb)
-
-    @field_validator("size_m")
-    @classmethod
-    def _positive_size(cls, size: Vector3 | None) -> Vector3 | None:
-        if size is not None and not all(0 < edge <= 0.5 for edge in size):
-            raise ValueError("box edges must be positive and at most 0.5 m")
-        return size
-
-    @model_validator(mode="after")
-    def _shape_fields(self) -> ObjectConfig:
-        if self.shape == "cylinder" and (self.radius_m is None or self.height_m is None):
-            raise ValueError("a cylinder needs radius_m and height_m")
-        if self.shape == "box" and self.size_m is None:
-            raise ValueError("a box needs size_m")
-        x, y = self.position_xy_m
-        reach = self.footprint_radius_m
-        if not (TABLE_X_RANGE_M[0] + reach <= x <= TABLE_X_RANGE_M[1] - reach):
-            raise ValueError(f"position_xy_m x = {x} m is off the table (x must be within {TABLE_X_RANGE_M} m)")
-        if not (TABLE_Y_RANGE_M[0] + reach <= y <= TABLE_Y_RANGE_M[1] - reach):
-            raise ValueError(f"position_xy_m y = {y} m is off the table (y must be within {TABLE_Y_RANGE_M} m)")
-        return self
-
-    @property
-    def footprint_radius_m(self) -> float:
-        if self.shape == "cylinder":
-            assert self.radius_m is not None
-            return self.radius_m
-        assert self.size_m is not None
-        return 0.5 * max(self.size_m[0], self.size_m[1])
-
-    @property
-    def bounding_radius_m(self) -> float:
-        """Radius of the sphere around the object's centre that holds all of it [m]."""
-        if self.shape == "cylinder":
-            assert self.radius_m is not None
-            return math.hypot(self.radius_m, self.object_height_m / 2.0)
-        assert self.size_m is not None
-        return 0.5 * math.hypot(*self.size_m)
-
-    @property
-    def object_height_m(self) -> float:
-        if self.shape == "cylinder":
-            assert self.height_m is not None
-            return self.height_m
-        assert self.size_m is not None
-        return self.size_m[2]
-
-
-def grasp_object(position_xy_m: tuple[float, float] = (0.55, -0.35), name: str = "grasp_object") -> ObjectConfig:
-    """The paper's grasp object: an upright cylinder, red on top and blue below, sized for the RH8D's grip."""
-    return ObjectConfig(
-        name=name, shape="cylinder", position_xy_m=position_xy_m, radius_m=0.03, height_m=0.14, mass_kg=0.12
-    )
-
-
-class PersonStep(_Strict):
-    """One thing the simulated person does, and when.
-
-    Triggers (all given must hold; steps run in order, each after the previous finished):
-    `at_s` sim time reached, `after_s` seconds since the previous step ended, `robot_says` the robot has started
-    saying text containing this since the previous step began (so a phrase said again starts a new round),
-    `robot_hand_in_zone` a robot hand is inside the handover zone.
-    """
-
-    action: Literal["move_hand", "reach_handover", "grab", "pull", "release", "withdraw", "move_head", "wait"]
-    at_s: float | None = Field(None, ge=0)
-    after_s: float | None = Field(None, ge=0)
-    robot_says: str | None = None
-    robot_hand_in_zone: bool = False
-    to_m: Vector3 | None = Field(None, description="target for move_hand / move_head [m, world]")
-    distance_m: float = Field(0.25, gt=0, description="how far `pull` draws the hand back [m]")
-    speed_m_s: float | None = Field(None, gt=0, description="hand speed for this step [m/s]")
-
-    @model_validator(mode="after")
-    def _target(self) -> PersonStep:
-        if self.action in ("move_hand", "move_head") and self.to_m is None:
-            raise ValueError(f"{self.action} needs to_m")
-        return self
-
-
-class PersonConfig(_Strict):
-    """The person across the table: a head for gaze and a hand that reaches, grabs and pulls."""
-
-    enabled: bool = True
-    head_position_m: Vector3 = (1.35, -0.1, 1.45)
-    hand_rest_m: Vector3 = (1.2, -0.3, 0.95)
-    hand_speed_m_s: float = Field(0.35, gt=0, le=3.0)
-    grip_force_n: float = Field(25.0, gt=0, description="how hard the person's hand holds and pulls [N]")
-    handover_zone_centre_m: Vector3 | None = Field(
-        None,
-        description="one handover zone for both robot hands [m, world]; None: one in front of each hand, on its side",
-    )
-    handover_zone_radius_m: float = Field(0.15, gt=0)
-    script: list[PersonStep] = Field(default_factory=list)
-
-    def handover_zone_m(self, side: Side) -> Vector3:
-        """Where the person expects the robot's `side` hand to offer an object."""
-        return self.handover_zone_centre_m or HANDOVER_ZONE_CENTRES_M[side]
-
-    @field_validator("head_position_m", "hand_rest_m")
-    @classmethod
-    def _across_the_table(cls, position: Vector3) -> Vector3:
-        if position[0] <= TABLE_X_RANGE_M[1] - 0.3:
-            raise ValueError(f"the person stands across the table: x must be beyond {TABLE_X_RANGE_M[1] - 0.3} m")
-        return position
-
-
-class CameraConfig(_Strict):
+class CameraConfig(StrictModel):
     """A rendered camera: resolution and horizontal field of view."""
 
     width_px: int = Field(gt=0, le=4096)
@@ -176,7 +41,7 @@ def _eye() -> CameraConfig:
     return CameraConfig(width_px=640, height_px=480, horizontal_fov_rad=2.5, near_m=0.03)
 
 
-class CamerasConfig(_Strict):
+class CamerasConfig(StrictModel):
     left_eye: CameraConfig = Field(default_factory=_eye)
     right_eye: CameraConfig = Field(default_factory=_eye)
     table: CameraConfig = Field(
@@ -191,7 +56,7 @@ class CamerasConfig(_Strict):
     )
 
 
-class GraspConfig(_Strict):
+class GraspConfig(StrictModel):
     """The attach rule (see `nicol.hardware.sim.hand`): when the hand holds an object, and how hard before it slips."""
 
     min_touching_fingers: int = Field(
@@ -201,14 +66,14 @@ class GraspConfig(_Strict):
     pull_detect_force_n: float = Field(6.0, gt=0, description="force on the held object that counts as a pull")
 
 
-class SpeakerConfig(_Strict):
+class SpeakerConfig(StrictModel):
     """The sim speaker: the voice it synthesises with, and where each utterance's WAV file goes."""
 
     voice: VoiceConfig = Field(default_factory=VoiceConfig)
     wav_dir: Path | None = Field(None, description="folder for one WAV per utterance (say_001.wav, ...); None: none")
 
 
-class SimConfig(_Strict):
+class SimConfig(StrictModel):
     """Everything the simulator needs; the defaults give NICOL at its table with the grasp object."""
 
     timestep_s: float = Field(1.0 / 120.0, gt=0, le=0.02, description="physics and control step [s]")
@@ -217,7 +82,7 @@ class SimConfig(_Strict):
         3, ge=1, le=20, description="inner sweeps per solver sweep for motors and grips (non-contact constraints)"
     )
     seed: int = 0
-    objects: list[ObjectConfig] = Field(default_factory=lambda: [grasp_object()])
+    objects: list[ObjectConfig] = Field(default_factory=default_objects)
     person: PersonConfig = Field(default_factory=PersonConfig)
     cameras: CamerasConfig = Field(default_factory=CamerasConfig)
     speed_caps: SpeedCaps = Field(default_factory=SpeedCaps)

@@ -22,7 +22,8 @@ from nicol.hardware.errors import SimulationError
 from nicol.hardware.model.geometry import link_shapes
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import Side, arm_joint_names, arm_tool_frame, side_prefix
-from nicol.hardware.sim.config import TABLE_TOP_Z_M, ObjectConfig
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
+from nicol.hardware.world import ObjectConfig
 
 FloatArray = npt.NDArray[np.float64]
 

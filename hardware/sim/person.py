@@ -13,8 +13,8 @@ import numpy.typing as npt
 import pybullet
 
 from nicol.hardware.model.parts import SIDES, Side, arm_tool_frame
-from nicol.hardware.sim.config import PersonConfig, PersonStep
 from nicol.hardware.sim.world import SimEvent, SimWorld
+from nicol.hardware.world import PersonConfig, PersonStep
 
 FloatArray = npt.NDArray[np.float64]
 GRAB_REACH_M = 0.09  # an object's centre this close to the hand can be grabbed

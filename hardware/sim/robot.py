@@ -10,7 +10,8 @@ from __future__ import annotations
 from nicol.hardware.errors import SimulationError
 from nicol.hardware.interfaces import Arm, Camera, Hand, ObjectState, Robot, RobotEvent
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, FACE_DISPLAY_LINK, SIDES, TABLE_CAMERA_FRAME, Side
-from nicol.hardware.sim.config import TABLE_TOP_Z_M, SimConfig
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
+from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.hand import SimHand
 from nicol.hardware.sim.parts import (
     OVERVIEW_EYE_M,

@@ -29,9 +29,11 @@ from nicol.hardware.errors import SimulationError
 from nicol.hardware.interfaces import ObjectState
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import SIDES, Side, arm_base_frame, arm_joint_names
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M, TABLE_X_RANGE_M, TABLE_Y_RANGE_M
 from nicol.hardware.native_output import quiet_native_output
 from nicol.hardware.sim.bodies import OBJECT_GROUP, Pose, RobotBodies, matrix_to_quaternion
-from nicol.hardware.sim.config import TABLE_TOP_Z_M, TABLE_X_RANGE_M, TABLE_Y_RANGE_M, ObjectConfig, SimConfig
+from nicol.hardware.sim.config import SimConfig
+from nicol.hardware.world import ObjectConfig
 
 FloatArray = npt.NDArray[np.float64]
 HOME_ARM_RAD: dict[Side, tuple[float, ...]] = {

@@ -10,10 +10,11 @@ import pytest
 from nicol.hardware.errors import SimulationError
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import Side, hand_joint_names
-from nicol.hardware.sim.config import TABLE_TOP_Z_M, grasp_object
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.grasp import GRASP_ROTATION, PAPER_GRASP_ROTATION_RIGHT, grasp_pose, solve_arm
 from nicol.hardware.sim.parts import SimArm
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.world import grasp_object
 
 from .conftest import small_config
 

@@ -9,8 +9,9 @@ import pytest
 
 from nicol.hardware.config_loader import load_yaml_model
 from nicol.hardware.errors import ConfigError
-from nicol.hardware.sim.config import SimConfig, grasp_object
+from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.world import grasp_object
 
 from .conftest import small_config
 

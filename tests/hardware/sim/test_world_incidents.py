@@ -10,10 +10,11 @@ import pytest
 
 from nicol.hardware.interfaces import INCIDENT_KINDS, RobotEvent
 from nicol.hardware.model.kinematics import Kinematics
-from nicol.hardware.sim.config import TABLE_TOP_Z_M, TABLE_X_RANGE_M, ObjectConfig, PersonConfig, grasp_object
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M, TABLE_X_RANGE_M
 from nicol.hardware.sim.grasp import grasp_pose, solve_arm
 from nicol.hardware.sim.parts import SimArm
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.world import ObjectConfig, PersonConfig, grasp_object
 
 from .conftest import small_config
 
