@@ -77,7 +77,7 @@ def _robot_config(options: BackendOptions) -> RobotConfig | None:
 
 def _build_emulated(options: BackendOptions) -> Robot:
     """The real driver stack on the bus and face-board emulators, a stand-in person and a handover partner."""
-    from nicol.hardware.emulated.dynamixel_bus import EmulatedTime
+    from nicol.hardware.emulated.emulated_time import EmulatedTime
     from nicol.hardware.emulated.robot import HandoverPartner, StandInPerson, build_emulated_robot
 
     time = EmulatedTime()

@@ -17,8 +17,10 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from nicol.hardware.commands import CommandHandle
-from nicol.hardware.emulated.dynamixel_bus import DynamixelBusEmulator, EmulatedServo, EmulatedTime
+from nicol.hardware.emulated.dynamixel_bus import DynamixelBusEmulator
+from nicol.hardware.emulated.emulated_time import EmulatedTime
 from nicol.hardware.emulated.face_board import FaceBoardEmulator
+from nicol.hardware.emulated.servo import EmulatedServo
 from nicol.hardware.errors import CommandError
 from nicol.hardware.interfaces import HumanSensor, HumanState, RobotEvent, Speaker, Utterance
 from nicol.hardware.model.parts import HAND_DOF_NAMES, HEAD_JOINTS, SIDES, Side, arm_joint_names

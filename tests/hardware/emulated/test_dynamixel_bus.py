@@ -1,94 +1,67 @@
-"""The Protocol 2.0 emulator itself: CRC, stuffing and framing as the SDK does them, motion and grip physics."""
+"""The bus emulator on its pty, byte for byte: who answers a ping, and the status a mistake earns."""
 
 from __future__ import annotations
 
-import math
+import os
+import select
+import termios
+import time
+import tty
+from collections.abc import Iterator
 
 import pytest
-from dynamixel_sdk import PacketHandler
-from hypothesis import given
-from hypothesis import strategies as st
 
-from nicol.hardware.emulated.dynamixel_bus import (
-    INSTRUCTION_READ,
-    EmulatedServo,
-    EmulatedTime,
+from nicol.hardware.emulated.dynamixel_bus import DynamixelBusEmulator
+from nicol.hardware.emulated.protocol import (
+    BROADCAST_ID,
+    ERROR_INSTRUCTION,
+    INSTRUCTION_PING,
+    INSTRUCTION_STATUS,
+    Instruction,
     PacketParser,
     build_packet,
-    crc16,
-    stuff,
-    unstuff,
 )
-from nicol.hardware.real.control_tables import PH54_200_S500_R, RH8D_ACTUATOR
+from nicol.hardware.emulated.servo import EmulatedServo
+from nicol.hardware.real.control_tables import PH54_200_S500_R
+
+REPLY_TIMEOUT_S = 2.0
 
 
-@given(st.binary(min_size=1, max_size=64))
-def test_crc_matches_the_sdk(data: bytes) -> None:
-    assert crc16(data) == PacketHandler(2.0).updateCRC(0, list(data), len(data))
+def _exchange(port: str, packet: bytes, replies: int) -> list[Instruction]:
+    """Send `packet` to the bus and frame the status packets that come back (at most `replies`, bounded wait)."""
+    fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
+    try:
+        tty.setraw(fd, termios.TCSANOW)
+        os.write(fd, packet)
+        parser, found = PacketParser(), []
+        deadline_s = time.monotonic() + REPLY_TIMEOUT_S
+        while len(found) < replies and (left_s := deadline_s - time.monotonic()) > 0:
+            readable, _, _ = select.select([fd], [], [], left_s)
+            if readable:
+                found.extend(parser.feed(os.read(fd, 256)))
+        return found
+    finally:
+        os.close(fd)
 
 
-def test_crc_of_the_manual_example() -> None:
-    # e-manual, Protocol 2.0: the Read instruction to ID 1 for 4 bytes at 132 ends in CRC bytes 1D 15.
-    assert crc16(bytes.fromhex("FFFFFD000107000284000400")) == 0x151D
+@pytest.fixture
+def bus() -> Iterator[DynamixelBusEmulator]:
+    servos = [EmulatedServo(dxl_id, PH54_200_S500_R) for dxl_id in (1, 2, 3)]
+    servos[1].silent = True
+    with DynamixelBusEmulator(servos) as emulator:
+        yield emulator
 
 
-@given(st.binary(max_size=40))
-def test_stuffing_round_trip(body: bytes) -> None:
-    stuffed = stuff(body)
-    assert unstuff(stuffed) == body
-    assert b"\xff\xff\xfd\xfd" in stuffed or b"\xff\xff\xfd" not in body
-
-
-def test_parser_frames_split_packets_and_drops_bad_crc() -> None:
-    parser = PacketParser()
-    good = build_packet(1, INSTRUCTION_READ, bytes([0x84, 0, 4, 0]))
-    bad = build_packet(2, INSTRUCTION_READ, bytes([0x84, 0, 4, 0]), corrupt_crc=True)
-    assert parser.feed(b"\x00\x13" + good[:5]) == []
-    found = parser.feed(good[5:] + bad + good)
-    assert [(item.dxl_id, item.instruction, item.parameters) for item in found] == [
-        (1, INSTRUCTION_READ, bytes([0x84, 0, 4, 0])),
-        (1, INSTRUCTION_READ, bytes([0x84, 0, 4, 0])),
+def test_a_broadcast_ping_is_answered_by_every_servo_that_is_not_silent(bus: DynamixelBusEmulator) -> None:
+    replies = _exchange(bus.port, build_packet(BROADCAST_ID, INSTRUCTION_PING, b""), replies=2)
+    assert [(reply.dxl_id, reply.instruction) for reply in replies] == [
+        (1, INSTRUCTION_STATUS),
+        (3, INSTRUCTION_STATUS),
     ]
-    assert parser.dropped_crc == 1
+    model_number = bus.servo(1).get("model_number")
+    assert replies[0].parameters[:3] == bytes([0, model_number & 0xFF, model_number >> 8])
 
 
-def test_servo_moves_at_its_profile_velocity() -> None:
-    time = EmulatedTime()
-    servo = EmulatedServo(1, PH54_200_S500_R)
-    servo.advance_to(time.now_s())
-    servo.write_memory(560, PH54_200_S500_R.register("profile_velocity").encode(573), time.now_s())  # ~0.6 rad/s
-    servo.write_memory(512, b"\x01", 0.0)
-    servo.write_memory(564, PH54_200_S500_R.register("goal_position").encode(PH54_200_S500_R.ticks_from_rad(1.0)), 0.0)
-    time.advance(0.5)
-    servo.advance_to(time.now_s())
-    assert servo.position_rad == pytest.approx(PH54_200_S500_R.rad_s_from_speed_raw(573) * 0.5, abs=1e-4)
-    assert servo.get("moving") == 1 and servo.get("present_velocity") == 573
-
-
-def test_current_rises_under_a_grip_and_a_pull() -> None:
-    servo = EmulatedServo(36, RH8D_ACTUATOR, position_rad=-math.pi)
-    servo.advance_to(0.0)
-    servo.write_memory(24, b"\x01", 0.0)
-    servo.write_memory(32, RH8D_ACTUATOR.register("target_speed").encode(200), 0.0)
-    servo.place_object(0.0, stiffness_ma_per_rad=1000.0)
-    servo.write_memory(30, RH8D_ACTUATOR.register("goal_position").encode(RH8D_ACTUATOR.ticks_from_rad(0.5)), 0.0)
-    servo.advance_to(10.0)
-    servo.advance_to(10.05)  # at rest against the object
-    assert servo.position_rad == pytest.approx(0.0, abs=0.002)  # stopped at the object
-    pressing_ma = RH8D_ACTUATOR.current_ma_from_raw(servo.get("present_current"))
-    assert pressing_ma == pytest.approx(12.0 + 500.0, abs=10.0)
-    servo.pull_object(0.2, extra_current_ma=150.0)
-    servo.advance_to(10.1)
-    assert servo.position_rad == pytest.approx(-0.2, abs=0.002)
-    assert RH8D_ACTUATOR.current_ma_from_raw(servo.get("present_current")) > pressing_ma + 150.0
-
-
-def test_overload_drops_torque_until_reboot() -> None:
-    servo = EmulatedServo(1, PH54_200_S500_R)
-    servo.write_memory(512, b"\x01", 0.0)
-    servo.overload()
-    assert servo.error_byte() == 0x80 and servo.hardware_error == 0x20 and not servo.torque_enabled
-    servo.write_memory(512, b"\x01", 0.0)
-    assert not servo.torque_enabled
-    servo.reboot()
-    assert servo.error_byte() == 0
+def test_an_unknown_instruction_earns_an_instruction_error(bus: DynamixelBusEmulator) -> None:
+    (reply,) = _exchange(bus.port, build_packet(1, 0x7F, b""), replies=1)
+    assert reply.parameters[0] == ERROR_INSTRUCTION

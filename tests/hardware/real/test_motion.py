@@ -12,8 +12,8 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from nicol.hardware.emulated.dynamixel_bus import EmulatedServo
 from nicol.hardware.emulated.robot import HOME_POSE_RAD, EmulatedRobot, build_emulated_robot
+from nicol.hardware.emulated.servo import EmulatedServo
 from nicol.hardware.errors import CommandError
 from nicol.hardware.real.config import JointConfig
 from nicol.hardware.safety import JointTrajectory

@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 from nicol.hardware.commands import CommandHandle, CommandStatus
-from nicol.hardware.emulated.dynamixel_bus import EmulatedServo
 from nicol.hardware.emulated.robot import (
     HOME_POSE_RAD,
     EmptyRoom,
@@ -25,6 +24,7 @@ from nicol.hardware.emulated.robot import (
     TimedSpeaker,
     build_emulated_robot,
 )
+from nicol.hardware.emulated.servo import EmulatedServo
 from nicol.hardware.errors import CommandError
 from nicol.hardware.interfaces import RobotEvent
 from nicol.hardware.model.parts import HAND_DOF_NAMES, arm_joint_names
@@ -321,7 +321,7 @@ def test_wall_time_keeps_the_rate_and_counts_overruns() -> None:
 
 
 def test_build_real_robot_leaves_it_unconnected() -> None:
-    from nicol.hardware.emulated.dynamixel_bus import EmulatedTime
+    from nicol.hardware.emulated.emulated_time import EmulatedTime
     from nicol.hardware.real.config import default_robot_config
 
     time = EmulatedTime()
