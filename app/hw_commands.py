@@ -14,9 +14,9 @@ from rich.console import Console
 from rich.table import Table
 
 from nicol.hardware.commands import CommandHandle, CommandStatus
-from nicol.hardware.emulated.robot import HOME_POSE_RAD, EmulatedNicol, EmulatedRobot, build_emulated_robot
+from nicol.hardware.emulated.robot import EmulatedNicol, EmulatedRobot, build_emulated_robot
 from nicol.hardware.errors import ConfigError
-from nicol.hardware.model.parts import SIDES
+from nicol.hardware.model.parts import HOME_ARM_RAD, SIDES
 from nicol.hardware.real.config import JointConfig, default_robot_config
 from nicol.hardware.real.dynamixel_bus import DEFAULT_BAUD_RATE, MAX_SERVO_ID, DynamixelBus
 from nicol.hardware.real.servo_bus import JointServo, ServoBus
@@ -145,7 +145,7 @@ def measure_robot_tick(ticks: int, period_s: float = 0.02) -> tuple[float, float
         swing = 0
         while len(times) < ticks:
             moves = [
-                robot.arms[side].move_to(np.array(HOME_POSE_RAD[side]) + (0.3 if swing % 2 else 0.0)) for side in SIDES
+                robot.arms[side].move_to(np.array(HOME_ARM_RAD[side]) + (0.3 if swing % 2 else 0.0)) for side in SIDES
             ]
             swing += 1
             while len(times) < ticks:  # at least one tick per swing, so a refused move cannot stall the loop

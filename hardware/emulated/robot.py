@@ -10,9 +10,8 @@ times each utterance on the emulated clock, the human sensor sees nobody, unless
 
 from __future__ import annotations
 
-import math
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 
 import numpy as np
 
@@ -23,18 +22,22 @@ from nicol.hardware.emulated.face_board import FaceBoardEmulator
 from nicol.hardware.emulated.servo import EmulatedServo
 from nicol.hardware.errors import CommandError
 from nicol.hardware.interfaces import HumanSensor, HumanState, RobotEvent, Speaker, Utterance
-from nicol.hardware.model.parts import HAND_DOF_NAMES, HEAD_JOINTS, SIDES, Side, arm_joint_names
+from nicol.hardware.model.parts import (
+    HAND_DOF_NAMES,
+    HAND_OPEN_RAD,
+    HEAD_JOINTS,
+    HOME_ARM_RAD,
+    LOOK_AT_TABLE_HEAD_RAD,
+    SIDES,
+    Side,
+    arm_joint_names,
+)
 from nicol.hardware.real.config import BusConfig, JointConfig, RobotConfig, default_robot_config
 from nicol.hardware.real.dynamixel_bus import DynamixelBus
 from nicol.hardware.real.face_board import FaceBoard
 from nicol.hardware.real.robot import RealRobot
+from nicol.hardware.world import PersonConfig
 
-HOME_POSE_RAD: Mapping[Side, tuple[float, ...]] = {
-    "right": (1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-    "left": (-1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-}
-HEAD_START_RAD = (0.0, 0.9)  # looking down at the table, as the sim starts
-HAND_OPEN_RAD = -math.pi
 EMULATED_REPLY_TIMEOUT_S = 0.1  # the emulator answers in-process; a loaded machine still gets some slack
 SPEECH_WORDS_PER_MINUTE = 160.0
 SPEECH_PAUSE_S = 0.25
@@ -127,12 +130,13 @@ class StandInPerson(HumanSensor):
     def __init__(
         self,
         time: EmulatedTime,
-        face_m: tuple[float, float, float] = (1.35, -0.1, 1.45),
-        hand_m: tuple[float, float, float] = (0.75, -0.25, 1.05),
+        face_m: tuple[float, float, float] | None = None,
+        hand_m: tuple[float, float, float] | None = None,
     ) -> None:
         self.time = time
-        self.face_m = np.array(face_m)
-        self.hand_m = np.array(hand_m)
+        person = PersonConfig()  # by default where the sim's person stands, offering at the right hand's zone
+        self.face_m = np.array(face_m or person.head_position_m)
+        self.hand_m = np.array(hand_m or person.handover_zone_m("right"))
 
     def sense(self) -> HumanState:
         return HumanState(self.time.now_s(), self.face_m.copy(), {"right": self.hand_m.copy()})
@@ -143,11 +147,11 @@ def _start_position(joint: JointConfig) -> float:
     for side in SIDES:
         names = arm_joint_names(side)
         if joint.name in names:
-            return HOME_POSE_RAD[side][names.index(joint.name)]
+            return HOME_ARM_RAD[side][names.index(joint.name)]
     if joint.name in HAND_DOF_NAMES:
         return HAND_OPEN_RAD
     if joint.name in HEAD_JOINTS:
-        return HEAD_START_RAD[HEAD_JOINTS.index(joint.name)]
+        return LOOK_AT_TABLE_HEAD_RAD[HEAD_JOINTS.index(joint.name)]
     return 0.0
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 Side = Literal["right", "left"]
@@ -39,6 +40,15 @@ _HAND_DOF_JOINT_SUFFIXES: dict[str, tuple[str, ...]] = {
 }
 
 
+# The RH8D's DoF values, as the NICOL API takes them: -pi open, +pi closed, on every backend.
+HAND_OPEN_RAD = -math.pi
+HAND_CLOSED_RAD = math.pi
+# How far of its range the thumb's abduction swings across the palm when the hand closes fully (0.6 of 0..pi/2 of
+# joint T0): the share the contact grasp was built on (thumb and two fingers on the paper's cylinder); every backend
+# closes the same way.
+THUMB_ABDUCTION_CLOSE_SHARE = 0.6
+
+
 def hand_dof_joints(side: Side) -> dict[str, tuple[str, ...]]:
     """For each actuated DoF, the model joints it drives."""
     prefix = side_prefix(side)
@@ -53,6 +63,12 @@ def hand_joint_names(side: Side) -> list[str]:
 
 
 HEAD_JOINTS: tuple[str, str] = ("joint_head_z", "joint_head_y")  # yaw, pitch (positive pitch looks down)
+# Where NICOL starts on every backend: arms at home (hands open), the head looking down at the table [rad].
+HOME_ARM_RAD: dict[Side, tuple[float, ...]] = {
+    "right": (1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    "left": (-1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+}
+LOOK_AT_TABLE_HEAD_RAD: tuple[float, float] = (0.0, 0.9)  # yaw, pitch
 GAZE_FRAMES: tuple[str, str] = ("head_tool0_link", "head_tool1_link")  # the gaze ray runs from the first to the second
 EYE_CAMERA_FRAMES: dict[str, str] = {"left_eye": "left_eye_cam", "right_eye": "right_eye_cam"}
 TABLE_CAMERA_FRAME = "realsense_color_optical_frame"

@@ -11,30 +11,27 @@ actuator that shut down, a jammed finger) fails the command, naming the finger a
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
 
 from nicol.hardware.commands import CommandHandle
-from nicol.hardware.interfaces import UNKNOWN_HELD_OBJECT, Hand
-from nicol.hardware.model.parts import HAND_DOF_NAMES, Side
+from nicol.hardware.hand import RH8DHand
+from nicol.hardware.interfaces import UNKNOWN_HELD_OBJECT
+from nicol.hardware.model.parts import HAND_CLOSED_RAD, HAND_DOF_NAMES, HAND_OPEN_RAD, Side
 from nicol.hardware.real.config import ControlConfig, HandConfig
 from nicol.hardware.real.motion import bus_fault
 from nicol.hardware.real.servo_bus import JointServo, ServoBus
-from nicol.hardware.safety import ClipReport, GuardedTargets, JointGuard, close_targets, target_vector
+from nicol.hardware.safety import ClipReport, GuardedTargets
 from nicol.hardware.workspace import EStop
 
 FloatArray = npt.NDArray[np.float64]
-OPEN_RAD = -math.pi
-CLOSED_RAD = math.pi
 HELD_OBJECT = UNKNOWN_HELD_OBJECT  # the real hand feels that it holds something, not what
-THUMB_CLOSE_SHARE = 0.8  # the thumb's abduction swings in most of the way, as in the sim
 EventSink = Callable[[str, str, str], None]  # kind, subject, detail
 
 
-class RealHand(Hand):
+class RealHand(RH8DHand):
     def __init__(
         self,
         side: Side,
@@ -48,24 +45,19 @@ class RealHand(Hand):
         events: EventSink | None = None,
         on_clip: ClipReport | None = None,
     ) -> None:
-        self.side = side
-        self.dof_names = HAND_DOF_NAMES
+        super().__init__(side, speed_cap_rad_s, on_clip)
         self.servos = servos
         self.bus = bus
         self.config = config
         self.control = control
         self.estop = estop
         self.events = events
-        self.guard = JointGuard(
-            f"{side} hand", list(HAND_DOF_NAMES), np.full(5, OPEN_RAD), np.full(5, CLOSED_RAD), speed_cap_rad_s, on_clip
-        )
         for servo in servos:
-            servo.joint_limits_rad = (OPEN_RAD, CLOSED_RAD)
+            servo.joint_limits_rad = (HAND_OPEN_RAD, HAND_CLOSED_RAD)
         self.setpoint = self.read()
         self._goal = self.setpoint.copy()
         self._blocked = np.zeros(5, dtype=bool)
         self._until_contact = False
-        self._handle: CommandHandle[GuardedTargets] | None = None
         self._moving = False
         self._settle_s = 0.0
         self._holding = False
@@ -80,35 +72,16 @@ class RealHand(Hand):
     def read_currents_ma(self) -> FloatArray:
         return np.array([abs(servo.current_ma) for servo in self.servos])
 
-    def set_targets(self, targets: npt.ArrayLike | Mapping[str, float]) -> CommandHandle[GuardedTargets]:
-        return self._command(
-            target_vector(f"{self.side} hand", HAND_DOF_NAMES, targets, self.setpoint),
-            until_contact=False,
-            description=f"{self.side} hand targets",
-        )
-
-    def open(self) -> CommandHandle[GuardedTargets]:
-        handle = self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
-        if not handle.done:  # a refused open (the e-stop, a faulted bus) keeps the grip
-            self._release()
-        return handle
-
-    def close(self, amount: float = 1.0) -> CommandHandle[GuardedTargets]:
-        goal = close_targets(f"{self.side} hand", amount, THUMB_CLOSE_SHARE, OPEN_RAD, CLOSED_RAD)
-        return self._command(goal, until_contact=True, description=f"{self.side} hand close {amount:.2f}")
-
     def holding(self) -> str | None:
         return HELD_OBJECT if self._holding else None
 
     def stop(self) -> None:
-        self._halt("stopped", cancel=True)
-
-    def halt(self, reason: str, *, cancel: bool = False) -> None:
-        """Stop where the fingers are (a grip holds on); the running command fails (or is cancelled) with the
-        reason (the e-stop)."""
-        self._halt(reason, cancel=cancel)
+        self.halt("stopped", cancel=True)
 
     # --- commands ------------------------------------------------------------------------------------------------
+    def _commanded_rad(self) -> FloatArray:
+        return self.setpoint
+
     def _command(self, goal: FloatArray, until_contact: bool, description: str) -> CommandHandle[GuardedTargets]:
         guarded = self.guard.guard_targets(goal)
         reason = self.estop.refusal() or bus_fault([self.bus])
@@ -141,17 +114,12 @@ class RealHand(Hand):
         for servo, value in zip(self.servos, self.setpoint, strict=True):
             servo.goal_rad = float(value)
 
-    def _halt(self, reason: str, *, cancel: bool = False) -> None:
-        if self._handle is not None:
-            self._handle.end(reason, cancel=cancel)
-        self._hold()
-
     # --- the control tick ------------------------------------------------------------------------------------------
     def update(self, now_s: float, dt_s: float) -> None:
         reason = self.estop.refusal() or bus_fault([self.bus])
         if reason is not None:
             if self._moving:
-                self._halt(reason)
+                self.halt(reason)
             return
         currents = self.read_currents_ma()
         if self._holding:
@@ -192,7 +160,7 @@ class RealHand(Hand):
                     self.events("grasped", HELD_OBJECT, f"{self.side} hand ({gripping} at the grip current)")
             handle.succeed()
             return
-        span = float(np.max(np.abs(handle.sent.targets_rad - OPEN_RAD))) or 1.0
+        span = float(np.max(np.abs(handle.sent.targets_rad - HAND_OPEN_RAD))) or 1.0
         left = float(np.max(np.abs(self._goal - self.setpoint)[free])) if np.any(free) else 0.0
         handle.set_progress(1.0 - left / span)
 
@@ -201,7 +169,7 @@ class RealHand(Hand):
         worst = int(np.argmax(np.where(lagging, lag, -1.0)))
         why = self.bus.diagnose(self.servos[worst])
         self.setpoint = self.read()  # hold where the fingers are: a jammed finger is not pushed on
-        self._halt(
+        self.halt(
             f"{self.side} hand: {HAND_DOF_NAMES[worst]} is {lag[worst]:.2f} rad short of its setpoint "
             f"{self.control.finger_settle_timeout_s:g} s after it arrived: {why}"
         )

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from pydantic import Field, field_validator
 
+from nicol.hardware.model.parts import LOOK_AT_TABLE_HEAD_RAD
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M as TABLE_TOP_Z_M
 from nicol.hardware.model.table_plate import TABLE_X_RANGE_M as TABLE_X_RANGE_M
 from nicol.hardware.model.table_plate import TABLE_Y_RANGE_M as TABLE_Y_RANGE_M
@@ -89,7 +90,7 @@ class SimConfig(StrictModel):
     grasp: GraspConfig = Field(default_factory=GraspConfig)
     speaker: SpeakerConfig = Field(default_factory=SpeakerConfig)
     look_at_table_head_rad: tuple[float, float] = Field(
-        (0.0, 0.9), description="head yaw and pitch at start: looking down at the table [rad]"
+        LOOK_AT_TABLE_HEAD_RAD, description="head yaw and pitch at start: looking down at the table [rad]"
     )
 
     @field_validator("objects")

@@ -23,25 +23,21 @@ The attach rule (when the hand holds an object, and how it lets go):
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 
 import numpy as np
 import numpy.typing as npt
 import pybullet
 
 from nicol.hardware.commands import CommandHandle
-from nicol.hardware.interfaces import Hand
-from nicol.hardware.model.parts import HAND_DOF_NAMES, Side, hand_dof_joints, side_prefix
-from nicol.hardware.safety import ClipReport, GuardedTargets, JointGuard, close_targets, target_vector
+from nicol.hardware.hand import RH8DHand
+from nicol.hardware.model.parts import HAND_DOF_NAMES, HAND_OPEN_RAD, Side, hand_dof_joints, side_prefix
+from nicol.hardware.safety import ClipReport, GuardedTargets
 from nicol.hardware.sim.bodies import Transform
 from nicol.hardware.sim.config import GraspConfig
 from nicol.hardware.sim.world import SimWorld
 from nicol.hardware.workspace import EStop
 
 FloatArray = npt.NDArray[np.float64]
-OPEN_RAD = -math.pi
-CLOSED_RAD = math.pi
-THUMB_ABDUCTION_CLOSE = 0.6  # how far of its range the thumb swings across the palm when the hand closes fully
 SLIP_DISTANCE_M = 0.02  # a held object dragged this far from where it was gripped has slipped out
 TOUCH_DISTANCE_M = 0.001  # a finger this close to an object touches it (pybullet also reports nearer misses)
 PULL_STEPS = 3
@@ -51,7 +47,7 @@ _FINGER_OF_LINK = {"T": "thumb", "I": "index", "M": "middle", "R": "ring", "L": 
 _DOF_OF_FINGER = {"thumb": (0, 1), "index": (2,), "middle": (3,), "ring": (4,), "little": (4,)}
 
 
-class SimHand(Hand):
+class SimHand(RH8DHand):
     def __init__(
         self,
         world: SimWorld,
@@ -62,14 +58,10 @@ class SimHand(Hand):
         estop: EStop | None = None,
         on_clip: ClipReport | None = None,
     ) -> None:
+        super().__init__(side, speed_cap_rad_s, on_clip)
         self.world = world
-        self.side = side
-        self.dof_names = HAND_DOF_NAMES
         self.grasp_config = grasp
         self.estop = estop or EStop()
-        self.guard = JointGuard(
-            f"{side} hand", list(HAND_DOF_NAMES), np.full(5, OPEN_RAD), np.full(5, CLOSED_RAD), speed_cap_rad_s, on_clip
-        )
         prefix = side_prefix(side)
         self.body = world.bodies.hands[side]
         self.palm = world.bodies.link(f"{prefix}palm")
@@ -83,14 +75,13 @@ class SimHand(Hand):
             letter = link_name[len(prefix)]  # Tproximal, Imiddle, Rtip, ...; thumb_base has no collision shape
             if letter in _FINGER_OF_LINK:
                 self._finger_of_link[index] = _FINGER_OF_LINK[letter]
-        self.values = np.full(5, OPEN_RAD)
+        self.values = np.full(5, HAND_OPEN_RAD)
         self._applied_values = np.full(5, np.nan)
         self._placed_at_m: tuple[float, float, float] | None = None  # where the hand's base was last put
         self._goal = self.values.copy()
         self._moving = False
         self._blocked = np.zeros(5, dtype=bool)
         self._close_until_contact = False
-        self._handle: CommandHandle[GuardedTargets] | None = None
         self._held: str | None = None
         self._constraint: int | None = None
         self._grip_position_m: FloatArray | None = None
@@ -105,28 +96,11 @@ class SimHand(Hand):
     def read(self) -> FloatArray:
         return self.values.copy()
 
-    def set_targets(self, targets: npt.ArrayLike | Mapping[str, float]) -> CommandHandle[GuardedTargets]:
-        return self._command(
-            target_vector(f"{self.side} hand", HAND_DOF_NAMES, targets, self.values),
-            until_contact=False,
-            description=f"{self.side} hand targets",
-        )
-
-    def open(self) -> CommandHandle[GuardedTargets]:
-        handle = self._command(np.full(5, OPEN_RAD), until_contact=False, description=f"{self.side} hand open")
-        if not handle.done:  # a refused open (the e-stop) keeps the grip: nothing is dropped
-            self.release()
-        return handle
-
-    def close(self, amount: float = 1.0) -> CommandHandle[GuardedTargets]:
-        goal = close_targets(f"{self.side} hand", amount, THUMB_ABDUCTION_CLOSE, OPEN_RAD, CLOSED_RAD)
-        return self._command(goal, until_contact=True, description=f"{self.side} hand close {amount:.2f}")
-
     def holding(self) -> str | None:
         return self._held
 
     # --- grasp -----------------------------------------------------------------------------------------------------
-    def release(self) -> None:
+    def _release(self) -> None:
         """Let go of the held object (it stays where it is, or falls)."""
         if self._constraint is not None:
             self.world.client.removeConstraint(self._constraint)
@@ -139,12 +113,8 @@ class SimHand(Hand):
         self.pulled = False
         self._pull_steps = 0
 
-    def halt(self, reason: str, *, cancel: bool = False) -> None:
-        """Stop where the fingers are (a grip holds on); the running command fails (or is cancelled) with the
-        reason (the e-stop)."""
-        if self._handle is not None:
-            self._handle.end(reason, cancel=cancel)
-        self._hold()
+    def _commanded_rad(self) -> FloatArray:
+        return self.values
 
     def _command(self, goal: FloatArray, until_contact: bool, description: str) -> CommandHandle[GuardedTargets]:
         guarded = self.guard.guard_targets(goal)
@@ -177,7 +147,7 @@ class SimHand(Hand):
         if np.array_equal(self.values, self._applied_values):
             return
         self._applied_values = self.values.copy()
-        bends = (self.values[self._joint_dof] - OPEN_RAD) * self._joint_share
+        bends = (self.values[self._joint_dof] - HAND_OPEN_RAD) * self._joint_share
         pybullet.resetJointStatesMultiDof(
             self.body, self._joint_indices, [[float(bend)] for bend in bends], physicsClientId=self.world.client_id
         )
@@ -250,7 +220,7 @@ class SimHand(Hand):
             if self._close_until_contact and self._held is None:
                 self._close_until_contact = False  # closed on nothing (or not enough of something)
             return
-        span = float(np.abs(handle.sent.targets_rad - OPEN_RAD).max()) or 1.0
+        span = float(np.abs(handle.sent.targets_rad - HAND_OPEN_RAD).max()) or 1.0
         handle.set_progress(1.0 - float(left[~self._blocked].max()) / span)
 
     def _fingers_collide_with(self, name: str, collide: bool) -> None:

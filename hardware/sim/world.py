@@ -28,7 +28,7 @@ from pybullet_utils.bullet_client import BulletClient
 from nicol.hardware.errors import SimulationError
 from nicol.hardware.interfaces import ObjectState
 from nicol.hardware.model.kinematics import Kinematics
-from nicol.hardware.model.parts import SIDES, Side, arm_base_frame, arm_joint_names
+from nicol.hardware.model.parts import HOME_ARM_RAD, SIDES, arm_base_frame, arm_joint_names
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M, TABLE_X_RANGE_M, TABLE_Y_RANGE_M
 from nicol.hardware.native_output import quiet_native_output
 from nicol.hardware.sim.bodies import OBJECT_GROUP, Pose, RobotBodies, matrix_to_quaternion
@@ -36,10 +36,6 @@ from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.world import ObjectConfig
 
 FloatArray = npt.NDArray[np.float64]
-HOME_ARM_RAD: dict[Side, tuple[float, ...]] = {
-    "right": (1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-    "left": (-1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-}
 DROP_SPEED_M_S = 0.3  # an unheld object falling faster than this, clear of the table, has been dropped
 DROP_CLEARANCE_M = 0.03
 TIP_ANGLE_RAD = math.radians(30.0)  # an object leaning further than this from upright has tipped over

@@ -89,3 +89,13 @@ def test_every_clip_is_published_with_what_was_asked_and_what_was_sent(robot: Ro
     assert any(
         subject == "left arm" and detail.startswith("refused: left arm: workspace fence") for subject, detail in clipped
     )
+
+
+def test_a_hand_closes_the_same_way_on_the_sim_and_the_real_drivers() -> None:
+    """Both hands take the thumb's share of a close from one place: the same command sends the same targets."""
+    sent = {}
+    for name, build in BACKENDS.items():
+        with build() as robot:
+            hand = robot.hands["right"]
+            sent[name] = [hand.close(amount).sent.targets_rad for amount in (1.0, 0.5)]
+    np.testing.assert_allclose(sent["sim"], sent["emulated"])

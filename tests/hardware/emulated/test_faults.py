@@ -15,9 +15,9 @@ import pytest
 
 from nicol.face.presets import preset
 from nicol.hardware.commands import CommandHandle, CommandStatus
-from nicol.hardware.emulated.robot import HOME_POSE_RAD, EmulatedRobot, build_emulated_robot
+from nicol.hardware.emulated.robot import EmulatedRobot, build_emulated_robot
 from nicol.hardware.interfaces import RobotEvent
-from nicol.hardware.model.parts import arm_joint_names
+from nicol.hardware.model.parts import HOME_ARM_RAD, arm_joint_names
 
 PERIOD_S = 0.02
 REACH = [1.2, 0.3, -0.2, 0.5, 0.2, 0.1, 0.1, -0.1]
@@ -71,14 +71,14 @@ def test_a_silent_servo_faults_its_bus_once_and_the_dead_bus_is_not_reread_every
     assert 1 <= len(errors) <= 6  # rate-limited: at most one a second
     assert all(event.subject == port and "r_joint2 (ID 2" in event.detail for event in errors)
     assert any("more since the last report" in event.detail for event in errors)
-    refused = robot.arms["right"].move_to(HOME_POSE_RAD["right"])
+    refused = robot.arms["right"].move_to(HOME_ARM_RAD["right"])
     assert refused.status is CommandStatus.FAILED and "r_joint2" in refused.reason
-    other = robot.arms["left"].move_to(HOME_POSE_RAD["left"])
+    other = robot.arms["left"].move_to(HOME_ARM_RAD["left"])
     assert other.status is CommandStatus.RUNNING  # the other buses still work
     robot.nicol.servo("r_joint2").silent = False
     _advance(robot, 1.1)  # the next probe finds it answering
     assert _kinds(events, "bus_recovered")
-    again = robot.arms["right"].move_to(HOME_POSE_RAD["right"])
+    again = robot.arms["right"].move_to(HOME_ARM_RAD["right"])
     _until_done(robot, again, 5.0)
     assert again.succeeded
 
@@ -118,7 +118,7 @@ def test_a_servo_answering_after_its_timeout_is_stopped_at_once_and_never_truste
     robot.nicol.servo("r_joint4").reply_delay_s = 0.0
     _advance(robot, 1.5)
     assert _kinds(events, "bus_recovered")
-    again = robot.arms["right"].move_to(HOME_POSE_RAD["right"])
+    again = robot.arms["right"].move_to(HOME_ARM_RAD["right"])
     _until_done(robot, again, 5.0)
     assert again.succeeded
 

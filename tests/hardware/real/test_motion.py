@@ -12,9 +12,10 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from nicol.hardware.emulated.robot import HOME_POSE_RAD, EmulatedRobot, build_emulated_robot
+from nicol.hardware.emulated.robot import EmulatedRobot, build_emulated_robot
 from nicol.hardware.emulated.servo import EmulatedServo
 from nicol.hardware.errors import CommandError
+from nicol.hardware.model.parts import HOME_ARM_RAD
 from nicol.hardware.real.config import JointConfig
 from nicol.hardware.safety import JointTrajectory
 
@@ -57,7 +58,7 @@ def _check_goals(joint: JointConfig, servo: EmulatedServo, lower: float, upper: 
 
 def _drive(robot: EmulatedRobot, commands: list[tuple[str, list[float], float | None, int]]) -> None:
     arm, hand = robot.real_arms["right"], robot.real_hands["right"]
-    home = np.array(HOME_POSE_RAD["right"])
+    home = np.array(HOME_ARM_RAD["right"])
     for kind, values, number, ticks in commands:
         if kind == "move":
             arm.move_to(home + np.array(values), number)

@@ -16,7 +16,6 @@ import pytest
 
 from nicol.hardware.commands import CommandHandle, CommandStatus
 from nicol.hardware.emulated.robot import (
-    HOME_POSE_RAD,
     EmptyRoom,
     EmulatedNicol,
     EmulatedRobot,
@@ -27,7 +26,7 @@ from nicol.hardware.emulated.robot import (
 from nicol.hardware.emulated.servo import EmulatedServo
 from nicol.hardware.errors import CommandError
 from nicol.hardware.interfaces import RobotEvent
-from nicol.hardware.model.parts import HAND_DOF_NAMES, arm_joint_names
+from nicol.hardware.model.parts import HAND_DOF_NAMES, HOME_ARM_RAD, arm_joint_names
 from nicol.hardware.real.camera import CameraError, OpenCvCamera
 from nicol.hardware.real.config import BusConfig, CameraDeviceConfig
 from nicol.hardware.real.control_tables import PH54_200_S500_R, RH8D_ACTUATOR
@@ -70,7 +69,7 @@ def test_connect_puts_torque_on_holds_and_sets_the_speed_cap(robot: EmulatedRobo
     assert shoulder.get("operating_mode") == 3
     assert shoulder.get("profile_velocity") == PH54_200_S500_R.speed_raw_from_rad_s(0.6)
     assert robot.nicol.servo("index", "left").get("target_speed") == RH8D_ACTUATOR.speed_raw_from_rad_s(3.0)
-    np.testing.assert_allclose(robot.arms["right"].read_positions(), HOME_POSE_RAD["right"], atol=1e-4)
+    np.testing.assert_allclose(robot.arms["right"].read_positions(), HOME_ARM_RAD["right"], atol=1e-4)
     np.testing.assert_allclose(robot.hands["left"].read(), -math.pi, atol=1e-3)
 
 
@@ -96,7 +95,7 @@ def test_speed_and_limits_are_clamped_and_reported(robot: EmulatedRobot) -> None
 
 def test_follow_a_trajectory(robot: EmulatedRobot) -> None:
     arm = robot.arms["left"]
-    start = np.array(HOME_POSE_RAD["left"])
+    start = np.array(HOME_ARM_RAD["left"])
     steps = np.array([[0, 0.1, 0, 0, 0, 0, 0, 0], [0, 0.2, -0.1, 0, 0, 0, 0.1, 0]])
     waypoints = start + steps
     handle = arm.follow(JointTrajectory(np.array([0.5, 1.0]), waypoints))
@@ -194,7 +193,7 @@ def test_the_fence_refuses_a_hand_below_the_table(robot: EmulatedRobot) -> None:
     handle = robot.arms["right"].move_to(below)
     assert handle.status is CommandStatus.FAILED
     assert "workspace fence" in handle.reason and "below the table top" in handle.reason
-    waypoints = np.array([HOME_POSE_RAD["right"], below])
+    waypoints = np.array([HOME_ARM_RAD["right"], below])
     follow = robot.arms["right"].follow(JointTrajectory(np.array([1.0, 2.0]), waypoints))
     assert follow.status is CommandStatus.FAILED and "workspace fence" in follow.reason
     assert not right_arm_servos(robot)[0].goal_writes()[1:]  # nothing was sent after connect
@@ -261,7 +260,7 @@ def test_a_bus_fault_during_motion_fails_the_move_and_stops_the_arm(
     robot.clock.advance(PERIOD_S)
     assert move.status is CommandStatus.FAILED
     assert re.search(expected, move.reason), move.reason
-    refused = robot.arms["right"].move_to(HOME_POSE_RAD["right"])
+    refused = robot.arms["right"].move_to(HOME_ARM_RAD["right"])
     assert refused.status is CommandStatus.FAILED and refused.reason
     afterwards(robot)
     servos = right_arm_servos(robot)
@@ -271,7 +270,7 @@ def test_a_bus_fault_during_motion_fails_the_move_and_stops_the_arm(
     for _ in range(5):
         robot.clock.advance(PERIOD_S)
     np.testing.assert_allclose(emulated_positions(servos), stopped, atol=1.0)  # the arm stays stopped
-    assert robot.arms["left"].move_to(HOME_POSE_RAD["left"]).status is CommandStatus.RUNNING  # other buses still work
+    assert robot.arms["left"].move_to(HOME_ARM_RAD["left"]).status is CommandStatus.RUNNING  # other buses still work
 
 
 def test_a_transient_fault_clears_when_the_servo_answers_again(robot: EmulatedRobot) -> None:
