@@ -1,12 +1,7 @@
 """Where a hand goes to grasp an upright object, and the arm joints that put it there.
 
-The grasp: hand pointing forward (fingers along +x), palm sideways against the object at the middle of its height,
-thumb up, so closing wraps the fingers around it. In the model's tool frame the fingers run along -y, they curl
-toward +x (the palm's face) and the thumb sits toward +z on the right hand (-z on the left), which makes the
-world rotation of `r_tool0` [[0, -1, 0], [1, 0, 0], [0, 0, 1]] (the left mirrors it): the orientations NICOL's
-own demos send. The NICOL paper's grasp rotation [[0, -1, 0], [0, 0, -1], [1, 0, 0]] points the fingers forward
-too but turns the palm face up (`PAPER_GRASP_ROTATION_RIGHT`; an IK target for the paper's benchmark, not a grasp that
-closes on an upright cylinder).
+The grasp: palm sideways against the object at the middle of its height, the hand turned by `GRASP_ROTATION`
+(`nicol.hardware.model.grasp_rotations`, where the paper's palm-up rotation is told apart from it).
 
 `solve_arm` is a small damped least-squares IK on the placo Jacobian: enough for set-ups and tests; the project's
 IK solvers live in `nicol.skills.ik`.
@@ -20,6 +15,7 @@ from scipy.spatial.transform import Rotation
 
 from nicol.hardware.errors import SimulationError
 from nicol.hardware.model.geometry import link_shapes
+from nicol.hardware.model.grasp_rotations import GRASP_ROTATION
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import Side, arm_joint_names, arm_tool_frame, side_prefix
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
@@ -27,11 +23,6 @@ from nicol.hardware.world import ObjectConfig
 
 FloatArray = npt.NDArray[np.float64]
 
-GRASP_ROTATION: dict[Side, FloatArray] = {
-    "right": np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
-    "left": np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]),
-}
-PAPER_GRASP_ROTATION_RIGHT = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
 GRASP_CLEARANCE_M = 0.002  # between the palm's face and the object when the hand arrives
 POSITION_TOLERANCE_M = 5e-4  # far inside what a grasp needs (the paper counts 10 mm and 20 deg as a success)
 ROTATION_TOLERANCE_RAD = 3e-3

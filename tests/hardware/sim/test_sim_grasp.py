@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from nicol.hardware.errors import SimulationError
+from nicol.hardware.model.grasp_rotations import GRASP_ROTATION, PAPER_GRASP_ROTATION_RIGHT
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import Side, hand_joint_names
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
-from nicol.hardware.sim.grasp import GRASP_ROTATION, PAPER_GRASP_ROTATION_RIGHT, grasp_pose, solve_arm
+from nicol.hardware.sim.grasp import grasp_pose, solve_arm
 from nicol.hardware.sim.parts import SimArm
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import grasp_object
