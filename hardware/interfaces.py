@@ -1,6 +1,6 @@
 """One small interface per part of NICOL; the sim, real and emulated backends implement them.
 
-Commands never block: each returns a `CommandHandle` the caller polls. Time moves only through `Clock.advance`,
+Commands never block: each returns a `CommandHandle` the caller polls. Time moves only through `RobotClock.advance`,
 called by whoever owns the tick loop, so a test can step a whole run one period at a time.
 """
 
@@ -24,7 +24,7 @@ FloatArray = npt.NDArray[np.float64]
 UInt8Array = npt.NDArray[np.uint8]
 
 
-class Clock(abc.ABC):
+class RobotClock(abc.ABC):
     """The robot's time: the physics clock in sim, the wall clock on the real robot."""
 
     @abc.abstractmethod
@@ -246,7 +246,7 @@ class Robot(abc.ABC):
     """All of NICOL's parts on one backend, with connect / disconnect like lerobot's `Robot`."""
 
     backend: str
-    clock: Clock
+    clock: RobotClock
     arms: dict[Side, Arm]
     hands: dict[Side, Hand]
     head: Head

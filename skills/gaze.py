@@ -23,7 +23,7 @@ from scipy import optimize
 
 from nicol.hardware.commands import CommandHandle, CommandStatus
 from nicol.hardware.errors import NicolError
-from nicol.hardware.interfaces import ArmMove, Clock, Head, HumanSensor
+from nicol.hardware.interfaces import ArmMove, Head, HumanSensor, RobotClock
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.parts import GAZE_FRAMES, HEAD_JOINTS
 from nicol.hardware.model.table import KinematicsTable, load_table
@@ -308,7 +308,9 @@ class FollowAction(SkillAction[GazeSolution]):
     `error_deg` is how far the head's measured gaze is off the target at the last tick.
     """
 
-    def __init__(self, head: Head, target: GazeTarget, solver: GazeSolver, config: GazeConfig, clock: Clock) -> None:
+    def __init__(
+        self, head: Head, target: GazeTarget, solver: GazeSolver, config: GazeConfig, clock: RobotClock
+    ) -> None:
         super().__init__(f"follow {target.name}")
         self.head = head
         self.target = target
@@ -362,7 +364,7 @@ def look_at(
 def follow(
     head: Head,
     target: GazeTarget | npt.ArrayLike,
-    clock: Clock,
+    clock: RobotClock,
     solver: GazeSolver | None = None,
     config: GazeConfig | None = None,
 ) -> SkillAction[GazeSolution]:

@@ -22,7 +22,17 @@ from typing import Protocol
 from nicol.face import FaceFrame
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.errors import CommandError
-from nicol.hardware.interfaces import Arm, Camera, Clock, FaceDisplay, Hand, HumanSensor, Robot, RobotEvent, Speaker
+from nicol.hardware.interfaces import (
+    Arm,
+    Camera,
+    FaceDisplay,
+    Hand,
+    HumanSensor,
+    Robot,
+    RobotClock,
+    RobotEvent,
+    Speaker,
+)
 from nicol.hardware.model.parts import SIDES, Side
 from nicol.hardware.real.arm import RealArm, RealHead
 from nicol.hardware.real.camera import OpenCvCamera
@@ -68,7 +78,7 @@ class WallTime:
         self._deadline = deadline
 
 
-class ControlClock(Clock):
+class ControlClock(RobotClock):
     """The robot's clock: advancing it lets time pass and runs the control ticks that fall in the period."""
 
     def __init__(self, source: TimeSource, tick: Callable[[float, float], None], control_period_s: float) -> None:

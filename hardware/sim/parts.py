@@ -19,11 +19,11 @@ from nicol.hardware.interfaces import (
     Arm,
     ArmMove,
     Camera,
-    Clock,
     FaceDisplay,
     Head,
     HumanSensor,
     HumanState,
+    RobotClock,
     UInt8Array,
 )
 from nicol.hardware.model.geometry import FACE_DISPLAY_SIZE_M
@@ -44,7 +44,7 @@ ARM_MAX_FORCE_NM = (160.0, 160.0, 90.0, 90.0, 30.0, 30.0, 8.0, 8.0)
 HEAD_MAX_FORCE_NM = (8.0, 8.0)
 
 
-class SimClock(Clock):
+class SimClock(RobotClock):
     """The physics clock: advancing it steps the world (after `before_advance`: the robot acts on its e-stop)."""
 
     def __init__(self, world: SimWorld, before_advance: Callable[[], None] | None = None) -> None:

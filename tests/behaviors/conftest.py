@@ -12,11 +12,11 @@ from py_trees.common import Status
 
 from nicol.behaviors.context import Blackboard, EventRecord, ScenarioContext
 from nicol.behaviors.scenario import build_tree, load_scenario
-from nicol.hardware.interfaces import Clock, Robot
+from nicol.hardware.interfaces import Robot, RobotClock
 from nicol.skills.toolbox import Skills
 
 
-class ManualClock(Clock):
+class ManualClock(RobotClock):
     def __init__(self) -> None:
         self.time_s = 0.0
 
