@@ -16,6 +16,7 @@ import numpy.typing as npt
 
 from nicol.face import FaceFrame
 from nicol.hardware.commands import CommandHandle
+from nicol.hardware.errors import CommandError
 from nicol.hardware.model.parts import Side
 from nicol.hardware.safety import GuardedTargets, JointTrajectory
 from nicol.hardware.workspace import EStop
@@ -147,9 +148,14 @@ class Utterance:
 
 
 class Speaker(abc.ABC):
-    """The head's speaker; `estop` is the robot's e-stop (set by the robot): while it is engaged, `say` is refused."""
+    """The head's speaker; `estop` is the robot's e-stop (set by the robot): while it is engaged, `say` is refused.
+
+    `say` checks the text and the e-stop and stops what is being said on every backend alike; a backend starts the
+    utterance in `_start` and keeps its handle in `_handle`, which `stop` cancels.
+    """
 
     estop: EStop | None = None
+    _handle: CommandHandle[Utterance] | None = None
 
     def refusal(self, text: str) -> CommandHandle[Utterance] | None:
         """A failed handle for `text` while the e-stop is engaged (implementations return it from `say`), or None."""
@@ -160,13 +166,25 @@ class Speaker(abc.ABC):
         handle.fail(reason)
         return handle
 
-    @abc.abstractmethod
     def say(self, text: str) -> CommandHandle[Utterance]:
         """Start saying `text`; the handle succeeds when the speech has finished."""
+        if not text.strip():
+            raise CommandError("say needs some text")
+        refused = self.refusal(text)
+        if refused is not None:
+            return refused
+        self.stop()
+        return self._start(text)
 
-    @abc.abstractmethod
     def stop(self) -> None:
         """Stop speaking mid-sentence."""
+        handle = self._handle
+        if handle is not None and not handle.done:
+            handle.cancel("stopped mid-sentence")
+
+    @abc.abstractmethod
+    def _start(self, text: str) -> CommandHandle[Utterance]:
+        """Start saying `text` (checked, nothing else being said) and keep its handle in `_handle`."""
 
 
 class Camera(abc.ABC):

@@ -80,13 +80,7 @@ class TimedSpeaker(Speaker):
         self._ends_s = 0.0
         self._started_s = 0.0
 
-    def say(self, text: str) -> CommandHandle[Utterance]:
-        if not text.strip():
-            raise CommandError("say needs some text")
-        refused = self.refusal(text)
-        if refused is not None:
-            return refused
-        self.stop()
+    def _start(self, text: str) -> CommandHandle[Utterance]:
         words = len(re.findall(r"\w+", text))
         utterance = Utterance(text, SPEECH_PAUSE_S + 60.0 * words / SPEECH_WORDS_PER_MINUTE)
         self.spoken.append(utterance)
@@ -94,10 +88,6 @@ class TimedSpeaker(Speaker):
         self._ends_s = self._started_s + utterance.duration_s
         self._handle = CommandHandle(f"say {text!r}", utterance)
         return self._handle
-
-    def stop(self) -> None:
-        if self._handle is not None and not self._handle.done:
-            self._handle.cancel("stopped mid-sentence")
 
     def tick(self, now_s: float) -> None:
         handle = self._handle

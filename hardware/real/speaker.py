@@ -20,7 +20,6 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field
 
 from nicol.hardware.commands import CommandHandle
-from nicol.hardware.errors import CommandError
 from nicol.hardware.interfaces import Speaker, Utterance
 from nicol.hardware.speech import Pyttsx3Synthesizer, SpeechError, SpokenUtterance, VoiceConfig
 
@@ -76,13 +75,7 @@ class RealSpeaker(Speaker):
         self._scratch = tempfile.TemporaryDirectory(prefix="nicol-speech-")
         self._count = 0
 
-    def say(self, text: str) -> CommandHandle[Utterance]:
-        if not text.strip():
-            raise CommandError("say needs some text")
-        refused = self.refusal(text)
-        if refused is not None:
-            return refused
-        self.stop()
+    def _start(self, text: str) -> CommandHandle[Utterance]:
         with self._lock:
             self._count += 1
             folder = self.config.keep_wav_dir or Path(self._scratch.name)
@@ -96,11 +89,6 @@ class RealSpeaker(Speaker):
             self._worker = worker
         worker.start()
         return handle
-
-    def stop(self) -> None:
-        handle = self._handle
-        if handle is not None and not handle.done:
-            handle.cancel("stopped mid-sentence")
 
     def wait(self, timeout_s: float) -> bool:
         """Block until the current utterance has ended (for scripts outside a tick loop); False on timeout."""

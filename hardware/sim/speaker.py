@@ -14,7 +14,6 @@ import tempfile
 from pathlib import Path
 
 from nicol.hardware.commands import CommandHandle
-from nicol.hardware.errors import CommandError
 from nicol.hardware.interfaces import Speaker, Utterance
 from nicol.hardware.sim.config import SpeakerConfig
 from nicol.hardware.sim.world import SimWorld
@@ -62,13 +61,7 @@ class SimSpeaker(Speaker):
         """True when espeak-ng renders the speech; False when durations are estimated."""
         return self._synthesizer is not None
 
-    def say(self, text: str) -> CommandHandle[Utterance]:
-        if not text.strip():
-            raise CommandError("say needs some text")
-        refused = self.refusal(text)
-        if refused is not None:
-            return refused
-        self.stop()
+    def _start(self, text: str) -> CommandHandle[Utterance]:
         utterance = self._render(text, len(self.spoken) + 1)
         handle: CommandHandle[Utterance] = CommandHandle(f"say {text!r}", utterance, on_cancel=self._cut)
         self._handle = handle
@@ -111,10 +104,6 @@ class SimSpeaker(Speaker):
             speech = read_wav(sent.wav_path)
             kept = max(0, min(len(speech.samples), round(spoken_s * speech.sample_rate_hz)))
             write_wav(sent.wav_path, Speech(speech.samples[:kept], speech.sample_rate_hz))
-
-    def stop(self) -> None:
-        if self._handle is not None and not self._handle.done:
-            self._handle.cancel("stopped mid-sentence")
 
     def _tick(self, dt: float) -> None:
         handle = self._handle
