@@ -166,6 +166,11 @@ class _BoundedPortHandler(PortHandler):  # type: ignore[misc]  # the SDK ships n
         return data
 
 
+def _result_words(result: int) -> str:
+    """The SDK's COMM_* result in words."""
+    return _COMM_WORDS.get(result, f"result {result}")
+
+
 class DynamixelBus:
     """One serial port with DYNAMIXEL Protocol 2.0 servos on it."""
 
@@ -258,13 +263,7 @@ class DynamixelBus:
             check_alert=check_alert,
         )
         if len(data) < register.size:
-            raise BusCommunicationError(
-                f"{self._where(dxl_id)}: short reply to a read at {register.address}",
-                port=self.port,
-                dxl_id=dxl_id,
-                joint=self._joint(dxl_id),
-                result=COMM_RX_CORRUPT,
-            )
+            raise self._communication_error(dxl_id, f"short reply to a read at {register.address}", COMM_RX_CORRUPT)
         return register.decode(bytes(data))
 
     def write(self, dxl_id: int, register: Register, value: int) -> None:
@@ -301,10 +300,8 @@ class DynamixelBus:
                 return
             if attempt < self.retries:
                 self.retries_used += 1
-        raise BusCommunicationError(
-            f"bus {self.port}: sync write at {register.address} failed: {_COMM_WORDS.get(result, f'result {result}')}",
-            port=self.port,
-            result=result,
+        raise self._communication_error(
+            None, f"sync write at {register.address} failed: {_result_words(result)}", result
         )
 
     def sync_read(
@@ -331,10 +328,8 @@ class DynamixelBus:
             self._drop_stale_input(handler)
             result = self._guarded(None, "sync read", group.txPacket)
             if result != COMM_SUCCESS:
-                first_failure = first_failure or BusCommunicationError(
-                    f"bus {self.port}: sync read could not be sent: {_COMM_WORDS.get(result, f'result {result}')}",
-                    port=self.port,
-                    result=result,
+                first_failure = first_failure or self._communication_error(
+                    None, f"sync read could not be sent: {_result_words(result)}", result
                 )
                 continue
             replies: dict[int, bytes] = {}
@@ -344,7 +339,7 @@ class DynamixelBus:
                 data, result, error = self._guarded(dxl_id, "sync read", read_reply)
                 self.reply_waits_s[dxl_id] = time.monotonic() - waited_from_s
                 if result != COMM_SUCCESS or len(data) < length:
-                    first_failure = first_failure or self._communication_error(dxl_id, "sync read", result, tries)
+                    first_failure = first_failure or self._failed(dxl_id, "sync read", result, tries)
                     break
                 if error:
                     self._raise_device_error(dxl_id, "sync read", error)
@@ -434,16 +429,16 @@ class DynamixelBus:
                 if error and (check_alert or error & ~STATUS_ALERT_BIT):
                     self._raise_device_error(dxl_id, doing, error)
                 return value
-        raise self._communication_error(dxl_id, doing, result, tries)
+        raise self._failed(dxl_id, doing, result, tries)
 
-    def _communication_error(self, dxl_id: int, doing: str, result: int, tries: int = 0) -> BusCommunicationError:
+    def _failed(self, dxl_id: int, doing: str, result: int, tries: int = 0) -> BusCommunicationError:
         tried = f" after {tries} tries" if tries > 1 else ""
+        return self._communication_error(dxl_id, f"{doing} failed{tried}: {_result_words(result)}", result)
+
+    def _communication_error(self, dxl_id: int | None, what: str, result: int) -> BusCommunicationError:
+        """The one way this bus words an exchange that got no usable reply: where (the bus or the servo), what."""
         return BusCommunicationError(
-            f"{self._where(dxl_id)}: {doing} failed{tried}: {_COMM_WORDS.get(result, f'result {result}')}",
-            port=self.port,
-            dxl_id=dxl_id,
-            joint=self._joint(dxl_id),
-            result=result,
+            f"{self._where(dxl_id)}: {what}", port=self.port, dxl_id=dxl_id, joint=self._joint(dxl_id), result=result
         )
 
     def _raise_device_error(self, dxl_id: int, doing: str, error: int) -> NoReturn:
