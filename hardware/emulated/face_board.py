@@ -17,6 +17,7 @@ from nicol.face import FaceError, FaceFrame
 from nicol.face.codec import decode_part
 from nicol.face.presets import CLEAR, EXPRESSION_NAMES, preset
 from nicol.hardware.emulated.pty_server import IDLE_POLL_S, PtyServer
+from nicol.hardware.errors import require_positive
 from nicol.hardware.real.face_board import (
     COMMAND_CALIBRATE,
     COMMAND_READ_TOUCH,
@@ -40,8 +41,7 @@ class FaceBoardEmulator(PtyServer):
         self, *, frame_gap_s: float = DEFAULT_FRAME_GAP_S, touch_values: Iterable[int] = (0,) * TOUCH_PAD_COUNT
     ) -> None:
         super().__init__("face board emulator")
-        if frame_gap_s <= 0:
-            raise ValueError(f"frame_gap_s must be > 0, got {frame_gap_s}")
+        require_positive("frame_gap_s", frame_gap_s)
         self._frame_gap_s = frame_gap_s
         self._lock = threading.Lock()
         self._frame = FaceFrame.blank()

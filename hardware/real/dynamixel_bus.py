@@ -40,7 +40,7 @@ from dynamixel_sdk import (
     PortHandler,
 )
 
-from nicol.hardware.errors import NicolError
+from nicol.hardware.errors import NicolError, require_non_negative, require_positive
 from nicol.hardware.real.control_tables import (
     STATUS_ALERT_BIT,
     STATUS_ERRORS,
@@ -183,10 +183,8 @@ class DynamixelBus:
         retries: int = DEFAULT_RETRIES,
         servos: Mapping[int, ServoLabel] | None = None,
     ) -> None:
-        if reply_timeout_s <= 0:
-            raise ValueError(f"reply_timeout_s must be > 0, got {reply_timeout_s}")
-        if retries < 0:
-            raise ValueError(f"retries must be >= 0, got {retries}")
+        require_positive("reply_timeout_s", reply_timeout_s)
+        require_non_negative("retries", retries)
         self.port = port
         self.baud_rate = baud_rate
         self.reply_timeout_s = reply_timeout_s

@@ -22,7 +22,7 @@ from serial.tools import list_ports as serial_list_ports
 from nicol.face import FaceFrame
 from nicol.face.codec import FacePart, decode_command, encode_frame
 from nicol.face.presets import CLEAR, EXPRESSION_NAMES, preset
-from nicol.hardware.errors import NicolError
+from nicol.hardware.errors import NicolError, require_non_negative, require_positive
 from nicol.hardware.real.port_errors import port_failure_reason
 
 BAUD_RATE = 115200
@@ -135,10 +135,8 @@ class FaceBoard:
         sleep: Callable[[float], None] = time.sleep,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        if reply_timeout_s <= 0:
-            raise ValueError(f"reply_timeout_s must be > 0, got {reply_timeout_s}")
-        if reset_wait_s < 0:
-            raise ValueError(f"reset_wait_s must be >= 0, got {reset_wait_s}")
+        require_positive("reply_timeout_s", reply_timeout_s)
+        require_non_negative("reset_wait_s", reset_wait_s)
         self._requested_port = port
         self._port = port
         self._reply_timeout_s = reply_timeout_s
