@@ -22,7 +22,7 @@ from nicol.hardware.interfaces import UNKNOWN_HELD_OBJECT
 from nicol.hardware.model.parts import HAND_CLOSED_RAD, HAND_DOF_NAMES, HAND_OPEN_RAD, Side
 from nicol.hardware.real.config import ControlConfig, HandConfig
 from nicol.hardware.real.motion import bus_fault
-from nicol.hardware.real.servo_bus import JointServo, ServoBus
+from nicol.hardware.real.servo_bus import JointServo, ServoBus, set_goals
 from nicol.hardware.safety import ClipReport, GuardedTargets
 from nicol.hardware.workspace import EStop
 
@@ -111,8 +111,7 @@ class RealHand(RH8DHand):
         """Stop where the last goals went (at most one tick's step on), as the arms do."""
         self._goal = self.setpoint.copy()
         self._moving = False
-        for servo, value in zip(self.servos, self.setpoint, strict=True):
-            servo.goal_rad = float(value)
+        set_goals(self.servos, self.setpoint)
 
     # --- the control tick ------------------------------------------------------------------------------------------
     def update(self, now_s: float, dt_s: float) -> None:
@@ -132,8 +131,7 @@ class RealHand(RH8DHand):
         step = self.guard.speed_cap_rad_s * dt_s
         delta = np.clip(self._goal - self.setpoint, -step, step)
         self.setpoint = np.where(self._blocked, self.setpoint, self.setpoint + delta)
-        for servo, value in zip(self.servos, self.setpoint, strict=True):
-            servo.goal_rad = float(value)
+        set_goals(self.servos, self.setpoint)
         self._progress(dt_s)
 
     def _progress(self, dt_s: float) -> None:

@@ -18,7 +18,7 @@ import numpy.typing as npt
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import ArmMove
 from nicol.hardware.real.config import ControlConfig
-from nicol.hardware.real.servo_bus import JointServo, ServoBus
+from nicol.hardware.real.servo_bus import JointServo, ServoBus, set_goals
 from nicol.hardware.safety import JointGuard, JointTrajectory
 from nicol.hardware.workspace import EStop, WorkspaceFence
 
@@ -130,8 +130,7 @@ class ServoMotion:
             self.setpoint = self.positions()
         self._goal = self.setpoint.copy()
         self._holding = True
-        for servo, value in zip(self.servos, self.setpoint, strict=True):
-            servo.goal_rad = float(value)
+        set_goals(self.servos, self.setpoint)
 
     def stop(self, reason: str = "stopped") -> None:
         if self._handle is not None and not self._handle.done:
@@ -174,8 +173,7 @@ class ServoMotion:
                 self.halt(violation)
                 return
         self.setpoint = np.clip(following, self.guard.lower_rad, self.guard.upper_rad)
-        for servo, value in zip(self.servos, self.setpoint, strict=True):
-            servo.goal_rad = float(value)
+        set_goals(self.servos, self.setpoint)
         self._progress(dt_s)
 
     def _progress(self, dt_s: float) -> None:

@@ -72,6 +72,12 @@ class JointServo:
         return ends[0], ends[1]
 
 
+def set_goals(servos: Sequence[JointServo], goals_rad: Iterable[float]) -> None:
+    """Ask each servo for its joint's goal (written to the bus on the next tick), one value per servo."""
+    for servo, value in zip(servos, goals_rad, strict=True):
+        servo.goal_rad = float(value)
+
+
 @dataclass(frozen=True)
 class _StateLayout:
     start: int

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from nicol.hardware.real.arm import joint_guard
 from nicol.hardware.real.config import default_robot_config
-from nicol.hardware.real.servo_bus import JointServo
+from nicol.hardware.real.servo_bus import JointServo, set_goals
 
 
 def test_a_goal_at_either_limit_converts_to_a_tick_within_the_limit() -> None:
@@ -39,3 +40,12 @@ def test_goals_inside_the_limits_still_round_to_the_nearest_tick() -> None:
     for goal in np.linspace(0.1, 2.4, 17):
         exact = servo.joint_rad_from_tick(servo.goal_tick(float(goal)))
         assert abs(exact - goal) <= servo.table.rad_per_tick / 2 + 1e-12
+
+
+def test_set_goals_gives_each_servo_its_own_value_and_refuses_a_count_that_does_not_match() -> None:
+    servos = [JointServo(joint) for joint in default_robot_config().arms["right"].joints]
+    set_goals(servos, np.linspace(-0.4, 0.3, len(servos)))
+    assert [servo.goal_rad for servo in servos] == list(np.linspace(-0.4, 0.3, len(servos)))
+    assert all(type(servo.goal_rad) is float for servo in servos)
+    with pytest.raises(ValueError, match="zip"):
+        set_goals(servos, [0.0])
