@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import re
 import signal
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -21,12 +20,6 @@ from nicol.hardware.model.parts import HOME_ARM_RAD, arm_joint_names
 
 PERIOD_S = 0.02
 REACH = [1.2, 0.3, -0.2, 0.5, 0.2, 0.1, 0.1, -0.1]
-
-
-@pytest.fixture
-def robot() -> Iterator[EmulatedRobot]:
-    with build_emulated_robot() as connected:
-        yield connected
 
 
 def _events(robot: EmulatedRobot) -> list[RobotEvent]:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 
 import cv2
@@ -37,12 +37,6 @@ from nicol.hardware.safety import JointTrajectory
 
 PERIOD_S = 0.02
 REACH = [1.2, 0.3, -0.2, 0.5, 0.2, 0.1, 0.1, -0.1]
-
-
-@pytest.fixture
-def robot() -> Iterator[EmulatedRobot]:
-    with build_emulated_robot() as connected:
-        yield connected
 
 
 def run_until_done(robot: EmulatedRobot, handle: CommandHandle[object], max_s: float = 5.0) -> None:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -13,13 +13,11 @@ from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import Side, hand_joint_names
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.grasp import grasp_pose, solve_arm
-from nicol.hardware.sim.parts import SimArm
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import grasp_object
 
-from .conftest import small_config
+from .conftest import approach_and_close, grasp_joints, run_until, small_config
 
-PERIOD_S = 0.02
 ITEM = grasp_object()
 REST_Z_M = TABLE_TOP_Z_M + ITEM.object_height_m / 2.0
 
@@ -30,19 +28,8 @@ def kinematics() -> Kinematics:
 
 
 @pytest.fixture(scope="module")
-def grasp_joints(kinematics: Kinematics) -> tuple[np.ndarray, np.ndarray]:
-    """Arm joints 6 cm back from the grasp pose, and at it (the approach is a short, nearly straight move)."""
-    home = [1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-    before = solve_arm(kinematics, "right", grasp_pose(kinematics, "right", ITEM, back_off_m=0.06), home)
-    at = solve_arm(kinematics, "right", grasp_pose(kinematics, "right", ITEM), before)
-    return before, at
-
-
-def run_until(robot: SimRobot, done: Callable[[], bool], timeout_s: float = 5.0) -> None:
-    deadline = robot.clock.now_s() + timeout_s
-    while not done() and robot.clock.now_s() < deadline:
-        robot.clock.advance(PERIOD_S)
-    assert done(), f"not done within {timeout_s} s"
+def item_grasp_joints(kinematics: Kinematics) -> tuple[np.ndarray, np.ndarray]:
+    return grasp_joints(kinematics, ITEM)
 
 
 def kinds(robot: SimRobot) -> list[str]:
@@ -50,20 +37,10 @@ def kinds(robot: SimRobot) -> list[str]:
 
 
 @pytest.fixture
-def gripped(grasp_joints: tuple[np.ndarray, np.ndarray]) -> Iterator[SimRobot]:
+def gripped(item_grasp_joints: tuple[np.ndarray, np.ndarray]) -> Iterator[SimRobot]:
     """The right hand approaches the grasp object, closes on it and holds it (still on the table)."""
-    before, at = grasp_joints
     with SimRobot(small_config(objects=[ITEM])) as robot:
-        arm = robot.arms["right"]
-        assert isinstance(arm, SimArm)
-        arm.teleport(before)
-        robot.clock.advance(0.1)
-        move = arm.move_to(at)
-        run_until(robot, lambda: move.done)
-        assert move.succeeded
-        close = robot.hands["right"].close()
-        run_until(robot, lambda: close.done)
-        assert close.succeeded
+        assert approach_and_close(robot, *item_grasp_joints).succeeded
         yield robot
 
 

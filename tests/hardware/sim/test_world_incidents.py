@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -11,14 +10,11 @@ import pytest
 from nicol.hardware.interfaces import INCIDENT_KINDS, RobotEvent
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M, TABLE_X_RANGE_M
-from nicol.hardware.sim.grasp import grasp_pose, solve_arm
-from nicol.hardware.sim.parts import SimArm
+from nicol.hardware.sim.grasp import solve_arm
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig, PersonConfig, grasp_object
 
-from .conftest import small_config
-
-PERIOD_S = 0.02
+from .conftest import approach_and_close, grasp_joints, run_until, small_config
 
 
 def _robot(*objects: ObjectConfig, person: bool = False) -> SimRobot:
@@ -29,13 +25,6 @@ def _incidents(robot: SimRobot) -> list[RobotEvent]:
     seen: list[RobotEvent] = []
     robot.subscribe(lambda event: seen.append(event) if event.kind in INCIDENT_KINDS else None)
     return seen
-
-
-def _run_until(robot: SimRobot, done: Callable[[], bool], timeout_s: float = 5.0) -> None:
-    deadline = robot.clock.now_s() + timeout_s
-    while not done() and robot.clock.now_s() < deadline:
-        robot.clock.advance(PERIOD_S)
-    assert done(), f"not done within {timeout_s} s"
 
 
 def _tilt(robot: SimRobot, name: str, angle_rad: float) -> None:
@@ -105,10 +94,10 @@ def test_the_person_taking_an_object_off_the_table_is_no_incident() -> None:
         person = robot.person
         assert person is not None
         person.move_hand(robot.world.object_pose("grasp_object").position_m, speed_m_s=1.0)
-        _run_until(robot, person.hand_arrived)
+        run_until(robot, person.hand_arrived)
         assert person.grab()
         person.move_hand((1.3, -0.3, 1.0), speed_m_s=1.0)  # off the table, toward themselves
-        _run_until(robot, person.hand_arrived)
+        run_until(robot, person.hand_arrived)
         person.release()  # and it falls to the floor: theirs, not the robot's doing
         robot.clock.advance(1.0)
         assert robot.world.object_pose("grasp_object").position_m[0] > TABLE_X_RANGE_M[1]
@@ -118,28 +107,20 @@ def test_the_person_taking_an_object_off_the_table_is_no_incident() -> None:
 def test_an_object_held_lifted_and_put_back_is_no_incident_and_says_which_hand_holds_it() -> None:
     item = grasp_object()
     kinematics = Kinematics()
-    home = [1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-    before = solve_arm(kinematics, "right", grasp_pose(kinematics, "right", item, back_off_m=0.06), home)
-    at = solve_arm(kinematics, "right", grasp_pose(kinematics, "right", item), before)
     with _robot(item) as robot:
         incidents = _incidents(robot)
+        before, at = grasp_joints(kinematics, item)
+        approach_and_close(robot, before, at)
         arm = robot.arms["right"]
-        assert isinstance(arm, SimArm)
-        arm.teleport(before)
-        robot.clock.advance(0.1)
-        approach = arm.move_to(at)
-        _run_until(robot, lambda: approach.done)
-        close = robot.hands["right"].close()
-        _run_until(robot, lambda: close.done)
         assert robot.hands["right"].holding() == item.name
         lifted = robot.world.frame_pose("r_tool0").matrix()
         lifted[2, 3] += 0.08
         lift = arm.move_to(solve_arm(kinematics, "right", lifted, arm.read_positions()))
-        _run_until(robot, lambda: lift.done)
+        run_until(robot, lambda: lift.done)
         held = robot.object_states()[item.name]
         assert held.held_by == "right" and not held.on_table and held.upright
         lower = arm.move_to(at)
-        _run_until(robot, lambda: lower.done)
+        run_until(robot, lambda: lower.done)
         robot.hands["right"].open()  # placed: it settles on the table
         robot.clock.advance(1.0)
         placed = robot.object_states()[item.name]
