@@ -4,9 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import resource
-import subprocess
-import sys
 import time
 import warnings
 from pathlib import Path
@@ -15,7 +12,6 @@ from typing import Annotated, Literal
 import pytest
 from pydantic import BaseModel, ConfigDict, Field
 
-from nicol.hardware import config_loader
 from nicol.hardware.config_loader import (
     MAX_YAML_DEPTH,
     MAX_YAML_FILE_BYTES,
@@ -28,6 +24,8 @@ from nicol.hardware.config_loader import (
 )
 from nicol.hardware.errors import ConfigError, NicolError
 from nicol.hardware.files import format_size
+
+from ..conftest import MemoryLimitedRun
 
 
 class Box(BaseModel):
@@ -287,7 +285,9 @@ def test_an_alias_bomb_is_refused_at_the_alias_that_crosses_the_budget(tmp_path:
     assert error.line > 1  # where the expansion crosses the budget, not the top of the file
 
 
-def test_an_alias_bomb_is_refused_within_a_small_memory_limit(tmp_path: Path) -> None:
+def test_an_alias_bomb_is_refused_within_a_small_memory_limit(
+    tmp_path: Path, run_within_memory: MemoryLimitedRun
+) -> None:
     path = tmp_path / "laughs.yaml"
     path.write_text(billion_laughs(levels=12), encoding="utf-8")
     program = (
@@ -301,20 +301,7 @@ def test_an_alias_bomb_is_refused_within_a_small_memory_limit(tmp_path: Path) ->
         "    print(error)\n"
         "    sys.exit(2)\n"
     )
-
-    def limit_memory() -> None:
-        resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30))  # 1 GiB of address space
-
-    import_root = Path(config_loader.__file__).parents[2]  # the folder that holds this `nicol`
-    done = subprocess.run(
-        [sys.executable, "-c", program, str(path)],
-        env={**os.environ, "PYTHONPATH": str(import_root)},
-        capture_output=True,
-        text=True,
-        timeout=60,
-        preexec_fn=limit_memory,
-        check=False,
-    )
+    done = run_within_memory(program, path, 1 << 30)  # 1 GiB of address space
     assert done.returncode == 2, done.stderr
     assert "aliases" in done.stdout and "Traceback" not in done.stderr
 
