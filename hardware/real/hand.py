@@ -132,12 +132,10 @@ class RealHand(RH8DHand):
         delta = np.clip(self._goal - self.setpoint, -step, step)
         self.setpoint = np.where(self._blocked, self.setpoint, self.setpoint + delta)
         set_goals(self.servos, self.setpoint)
-        self._progress(dt_s)
+        if self._handle is not None and not self._handle.done:
+            self._progress(self._handle, dt_s)
 
-    def _progress(self, dt_s: float) -> None:
-        handle = self._handle
-        if handle is None or handle.done:
-            return
+    def _progress(self, handle: CommandHandle[GuardedTargets], dt_s: float) -> None:
         arrived = np.abs(self._goal - self.setpoint) < 1e-9
         free = ~self._blocked
         if np.all(arrived | self._blocked):

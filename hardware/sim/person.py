@@ -12,8 +12,9 @@ import numpy as np
 import numpy.typing as npt
 import pybullet
 
+from nicol.hardware.interfaces import RobotEvent
 from nicol.hardware.model.parts import SIDES, Side, arm_tool_frame
-from nicol.hardware.sim.world import SimEvent, SimWorld
+from nicol.hardware.sim.world import SimWorld
 from nicol.hardware.world import PersonConfig, PersonStep
 
 FloatArray = npt.NDArray[np.float64]
@@ -133,7 +134,7 @@ class SimPerson:
         return np.array(self.config.handover_zone_m(offering))
 
     # --- per step ------------------------------------------------------------------------------------------------
-    def _hear(self, event: SimEvent) -> None:
+    def _hear(self, event: RobotEvent) -> None:
         if event.kind == "robot_said":
             self._heard.append((event.time_s, event.detail))
 

@@ -52,7 +52,7 @@ class SimRobot(Robot):
         config = self.config
         world = SimWorld(config)
         self._world = world
-        world.on_event(lambda event: self.publish(RobotEvent(event.time_s, event.kind, event.subject, event.detail)))
+        world.on_event(self.publish)
         caps, estop = config.speed_caps, self.estop
         estop.release()  # a new session
         workspace = WorkspaceConfig(table_top_z_m=TABLE_TOP_Z_M)

@@ -26,7 +26,7 @@ import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
 from nicol.hardware.errors import SimulationError
-from nicol.hardware.interfaces import ObjectState
+from nicol.hardware.interfaces import ObjectState, RobotEvent
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import HOME_ARM_RAD, SIDES, arm_base_frame, arm_joint_names
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M, TABLE_X_RANGE_M, TABLE_Y_RANGE_M
@@ -46,16 +46,6 @@ SETTLED_SPIN_RAD_S = 0.2  # has come to rest (a rocking object is slow for a mom
 SETTLE_S = 0.25
 ON_TABLE_TOLERANCE_M = 0.01  # an object whose lowest point is this close to the table top stands on it
 OFF_TABLE_DROP_M = 0.02  # an object whose lowest point is this far below the table top has left the table
-
-
-@dataclass(frozen=True)
-class SimEvent:
-    """Something that happened in the world: `kind` (grasped, released, slipped, dropped, pulled, ...)."""
-
-    time_s: float
-    kind: str
-    subject: str
-    detail: str = ""
 
 
 @dataclass
@@ -102,8 +92,8 @@ class SimWorld:
         )
         self.time_s = 0.0
         self.step_count = 0
-        self.events: list[SimEvent] = []
-        self._event_listeners: list[Callable[[SimEvent], None]] = []
+        self.events: list[RobotEvent] = []
+        self._event_listeners: list[Callable[[RobotEvent], None]] = []
         self._pre_step: list[Controller] = []
         self._post_step: list[Controller] = []
         self._before_render: list[Callable[[], None]] = []
@@ -216,11 +206,11 @@ class SimWorld:
         for callback in self._before_render:
             callback()
 
-    def on_event(self, listener: Callable[[SimEvent], None]) -> None:
+    def on_event(self, listener: Callable[[RobotEvent], None]) -> None:
         self._event_listeners.append(listener)
 
-    def emit(self, kind: str, subject: str, detail: str = "") -> SimEvent:
-        event = SimEvent(self.time_s, kind, subject, detail)
+    def emit(self, kind: str, subject: str, detail: str = "") -> RobotEvent:
+        event = RobotEvent(self.time_s, kind, subject, detail)
         self.events.append(event)
         for listener in self._event_listeners:
             listener(event)
