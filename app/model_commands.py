@@ -24,6 +24,7 @@ from nicol.hardware.model.parts import (
     EYE_CAMERA_FRAMES,
     FACE_DISPLAY_LINK,
     GAZE_FRAMES,
+    HOME_ARM_RAD,  # the other arm stays at home while one arm is checked
     SIDES,
     TABLE_CAMERA_FRAME,
     Side,
@@ -34,11 +35,6 @@ from nicol.hardware.model.parts import (
 from nicol.hardware.model.table import load_table
 from nicol.hardware.model.urdf import build_urdf, write_urdf
 
-# NICOL's home pose; the other arm stays here while one arm is checked. Hands open, head straight.
-HOME_ARM_RAD: dict[Side, tuple[float, ...]] = {
-    "right": (1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-    "left": (-1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
-}
 EXIT_COLLIDES = 1  # `check-collisions` found contact: scripts can test the exit code
 
 model_app = typer.Typer(

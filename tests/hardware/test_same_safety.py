@@ -11,7 +11,7 @@ import pytest
 from nicol.hardware.commands import CommandStatus
 from nicol.hardware.emulated.robot import build_emulated_robot
 from nicol.hardware.interfaces import Robot, RobotEvent
-from nicol.hardware.model.parts import arm_joint_names
+from nicol.hardware.model.parts import HOME_ARM_RAD, arm_joint_names
 from nicol.hardware.model.table import load_table
 from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
@@ -55,7 +55,7 @@ def test_the_fence_refuses_the_same_goals_with_the_same_words_on_the_sim_and_the
     assert len(refused) >= GOALS // 10  # random goals do leave the workspace
     assert all(reason.startswith("right arm: workspace fence: ") for reason in refused)
     fence = WorkspaceFence.from_config("right", WorkspaceConfig())
-    home = np.array([1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    home = np.array(HOME_ARM_RAD["right"])
     assert answers["sim"] == [fence.path_refusal(home, [goal]) for goal in goals]
 
 

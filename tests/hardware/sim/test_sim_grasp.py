@@ -10,7 +10,7 @@ import pytest
 from nicol.hardware.errors import SimulationError
 from nicol.hardware.model.grasp_rotations import GRASP_ROTATION, PAPER_GRASP_ROTATION_RIGHT
 from nicol.hardware.model.kinematics import Kinematics
-from nicol.hardware.model.parts import Side, hand_joint_names
+from nicol.hardware.model.parts import HOME_ARM_RAD, Side, hand_joint_names
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.grasp import grasp_pose, solve_arm
 from nicol.hardware.sim.robot import SimRobot
@@ -165,7 +165,7 @@ def test_the_arm_solver_reaches_the_grasp_pose_and_refuses_an_unreachable_one(ki
     sides: tuple[tuple[Side, tuple[float, float]], ...] = (("right", (0.6, -0.3)), ("left", (0.5, 0.25)))
     for side, xy in sides:
         target = grasp_pose(kinematics, side, grasp_object(xy))
-        seed = [1.57 if side == "right" else -1.57, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        seed = list(HOME_ARM_RAD[side])
         joints = solve_arm(kinematics, side, target, seed)
         kinematics.set_arm(side, joints.tolist())
         reached = kinematics.frame_pose(f"{side[0]}_tool0")
