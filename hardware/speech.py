@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import re
 import shutil
 import subprocess
 import threading
@@ -29,7 +30,16 @@ Int16Array = npt.NDArray[np.int16]
 
 ESPEAK_NG_COMMAND = "espeak-ng"
 ESPEAK_NG_INSTALL_HINT = "install it with `sudo apt-get install espeak-ng libespeak-ng1` (`make setup` does this)"
+SPEECH_WORDS_PER_MINUTE = 160.0  # a calm pace, for speech no synthesiser times
+SPEECH_PAUSE_S = 0.25  # the breath before an utterance
 SYNTHESIS_TIMEOUT_S = 20.0  # espeak-ng needs milliseconds per sentence; this only bounds a hung process
+
+
+def estimated_speech_duration_s(text: str, words_per_minute: float = SPEECH_WORDS_PER_MINUTE) -> float:
+    """How long saying `text` takes at a calm pace, when no synthesiser says it (the sim without espeak-ng, the
+    emulated room)."""
+    words = len(re.findall(r"\w+", text))
+    return SPEECH_PAUSE_S + 60.0 * words / words_per_minute
 
 
 class SpeechError(NicolError):

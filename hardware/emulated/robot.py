@@ -10,7 +10,6 @@ times each utterance on the emulated clock, the human sensor sees nobody, unless
 
 from __future__ import annotations
 
-import re
 from collections.abc import Callable
 
 import numpy as np
@@ -36,11 +35,10 @@ from nicol.hardware.real.config import BusConfig, JointConfig, RobotConfig, defa
 from nicol.hardware.real.dynamixel_bus import DynamixelBus
 from nicol.hardware.real.face_board import FaceBoard
 from nicol.hardware.real.robot import RealRobot
+from nicol.hardware.speech import estimated_speech_duration_s
 from nicol.hardware.world import PersonConfig
 
 EMULATED_REPLY_TIMEOUT_S = 0.1  # the emulator answers in-process; a loaded machine still gets some slack
-SPEECH_WORDS_PER_MINUTE = 160.0
-SPEECH_PAUSE_S = 0.25
 
 
 class EmulatedTimeSource:
@@ -81,8 +79,7 @@ class TimedSpeaker(Speaker):
         self._started_s = 0.0
 
     def _start(self, text: str) -> CommandHandle[Utterance]:
-        words = len(re.findall(r"\w+", text))
-        utterance = Utterance(text, SPEECH_PAUSE_S + 60.0 * words / SPEECH_WORDS_PER_MINUTE)
+        utterance = Utterance(text, estimated_speech_duration_s(text))
         self.spoken.append(utterance)
         self._started_s = self.time.now_s()
         self._ends_s = self._started_s + utterance.duration_s

@@ -9,7 +9,6 @@ the inline executor, that keeps a sim run the same tick for tick.
 from __future__ import annotations
 
 import logging
-import re
 import tempfile
 from pathlib import Path
 
@@ -23,20 +22,12 @@ from nicol.hardware.speech import (
     Speech,
     SpeechEngineMissingError,
     SpokenUtterance,
+    estimated_speech_duration_s,
     read_wav,
     write_wav,
 )
 
-SPEECH_WORDS_PER_MINUTE = 160.0
-SPEECH_PAUSE_S = 0.25
-
 log = logging.getLogger("nicol.speech")
-
-
-def estimated_speech_duration_s(text: str, words_per_minute: float = SPEECH_WORDS_PER_MINUTE) -> float:
-    """How long saying `text` takes at a calm pace, when no synthesiser says it."""
-    words = len(re.findall(r"\w+", text))
-    return SPEECH_PAUSE_S + 60.0 * words / words_per_minute
 
 
 class SimSpeaker(Speaker):

@@ -14,8 +14,8 @@ from nicol.hardware.commands import CommandStatus
 from nicol.hardware.errors import CommandError
 from nicol.hardware.sim.config import SpeakerConfig
 from nicol.hardware.sim.robot import SimRobot
-from nicol.hardware.sim.speaker import SimSpeaker, estimated_speech_duration_s
-from nicol.hardware.speech import SpokenUtterance, read_wav
+from nicol.hardware.sim.speaker import SimSpeaker
+from nicol.hardware.speech import SpokenUtterance, estimated_speech_duration_s, read_wav
 
 from .conftest import small_config
 
