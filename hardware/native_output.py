@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import importlib
 import os
 import sys
+import types
 from collections.abc import Iterator
 
 
@@ -34,3 +36,9 @@ def quiet_native_output(fds: tuple[int, ...] = (1, 2)) -> Iterator[None]:
         for fd, copy in saved:
             os.dup2(copy, fd)
             os.close(copy)
+
+
+def import_quietly(name: str) -> types.ModuleType:
+    """Import a native module that prints as it loads (pybullet announces its build time), whoever imports it first."""
+    with quiet_native_output((1, 2)):
+        return importlib.import_module(name)

@@ -1,6 +1,5 @@
 """The pybullet simulator backend: NICOL at its table, objects, a simulated person, cameras."""
 
-from nicol.hardware.native_output import quiet_native_output
+from nicol.hardware.native_output import import_quietly
 
-with quiet_native_output((1, 2)):  # pybullet announces its build time on import
-    import pybullet  # noqa: F401
+import_quietly("pybullet")  # it announces its build time on import: the modules below import it silently

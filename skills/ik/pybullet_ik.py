@@ -14,14 +14,15 @@ from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
 
 from nicol.hardware.model.parts import Side
 from nicol.hardware.model.urdf import cached_urdf_path
-from nicol.hardware.native_output import quiet_native_output
+from nicol.hardware.native_output import import_quietly, quiet_native_output
 from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, register_solver
 from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, solve_goal, unit_quaternion
+
+pybullet = import_quietly("pybullet")
+BulletClient = import_quietly("pybullet_utils.bullet_client").BulletClient
 
 FloatArray = npt.NDArray[np.float64]
 Clock = Callable[[], float]
