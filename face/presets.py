@@ -9,7 +9,7 @@ from nicol.face.frame import FaceError, FaceFrame
 
 CLEAR = "clear"
 
-# Drawn exactly as NICO's expression sheet: left brow, right brow, mouth; `#` = LED on.
+# Drawn as NICO's face shows them: left brow, right brow, mouth; `#` = LED on.
 _EXPRESSION_ART: dict[str, str] = {
     "neutral": """
 ........  ........  ................

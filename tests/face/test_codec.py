@@ -1,4 +1,4 @@
-"""The face board's serial strings: the presets must encode byte for byte as NICO's sheet lists them."""
+"""The face board's serial strings: the presets must encode byte for byte as the board takes them."""
 
 from __future__ import annotations
 

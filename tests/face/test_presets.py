@@ -1,4 +1,4 @@
-"""The seven expressions and `clear`, as NICO's expression sheet draws them."""
+"""The seven expressions and `clear`, as NICO's face shows them."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ ANGER_ART = """\
 .......#  #.......  ...##########...
 """
 
-# LEDs on per expression, counted on the sheet: (left brow, right brow, mouth).
+# LEDs on per expression, counted on NICO's face: (left brow, right brow, mouth).
 LIT_COUNTS = {
     "neutral": (8, 8, 12),
     "happiness": (8, 8, 12),
@@ -49,7 +49,7 @@ def test_names() -> None:
     assert tuple(PRESETS) == PRESET_NAMES
 
 
-def test_happiness_and_anger_are_drawn_as_on_the_sheet() -> None:
+def test_happiness_and_anger_are_drawn_as_nico_shows_them() -> None:
     assert frame_to_art(preset("happiness"), header=False) == HAPPINESS_ART
     assert frame_to_art(preset("anger"), header=False) == ANGER_ART
 

@@ -34,7 +34,7 @@ def _pairs(kinematics: Kinematics) -> set[tuple[str, str]]:
 # --- the reference model -------------------------------------------------------------------------------------------
 
 
-def test_home_pose_puts_the_right_tool_where_the_facts_sheet_says(kinematics: Kinematics) -> None:
+def test_home_pose_puts_the_right_tool_where_the_reference_model_says(kinematics: Kinematics) -> None:
     _pose(kinematics, RIGHT_HOME_RAD, LEFT_HOME_RAD)
     np.testing.assert_allclose(kinematics.frame_pose("r_tool0")[:3, 3], [0.650, -0.512, 1.159], atol=1e-3)
 

@@ -34,7 +34,7 @@ def test_each_joint_parent_appears_before_the_joint_and_every_link_has_one_paren
     assert table.root_link == "world"
 
 
-def test_right_arm_limits_match_the_facts_sheet() -> None:
+def test_right_arm_limits_match_the_reference_model() -> None:
     lower, upper = load_table().limits(arm_joint_names("right"))
     np.testing.assert_allclose(lower, [0, -1.5, -2.25, -2.9, -PI / 2, -PI, -PI / 4, -PI / 4], atol=1e-12)
     np.testing.assert_allclose(upper, [2.5, 1.8, 1.5, 2.9, PI / 2, PI, PI / 4, PI / 4], atol=1e-12)
@@ -68,7 +68,7 @@ def test_every_arm_has_eight_revolute_joints_and_a_tool_frame() -> None:
     assert len(revolute) == 2 * 8 + 2 * 16 + 2
 
 
-def test_mounting_points_from_the_facts_sheet() -> None:
+def test_mounting_points_from_the_reference_model() -> None:
     joints = load_table().joint_by_name
     assert joints["joint_base"].parent == "world"
     assert joints["joint_base"].xyz_m == (0.0, 0.0, 0.8)

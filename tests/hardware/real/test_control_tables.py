@@ -98,7 +98,7 @@ def test_current_units() -> None:
         )
 
 
-def test_registers_of_the_facts_sheet() -> None:
+def test_registers_of_the_dynamixel_p_manual() -> None:
     table = PH54_200_S500_R
     assert [table.register(name).address for name in ("torque_enable", "profile_velocity", "goal_position")] == [
         512,
