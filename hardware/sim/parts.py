@@ -19,11 +19,11 @@ from nicol.hardware.interfaces import (
     Arm,
     ArmMove,
     Camera,
-    Clock,
     FaceDisplay,
     Head,
     HumanSensor,
     HumanState,
+    RobotClock,
     UInt8Array,
 )
 from nicol.hardware.model.geometry import FACE_DISPLAY_SIZE_M
@@ -44,7 +44,7 @@ ARM_MAX_FORCE_NM = (160.0, 160.0, 90.0, 90.0, 30.0, 30.0, 8.0, 8.0)
 HEAD_MAX_FORCE_NM = (8.0, 8.0)
 
 
-class SimClock(Clock):
+class SimClock(RobotClock):
     """The physics clock: advancing it steps the world (after `before_advance`: the robot acts on its e-stop)."""
 
     def __init__(self, world: SimWorld, before_advance: Callable[[], None] | None = None) -> None:
@@ -148,7 +148,7 @@ def face_texture(frame: FaceFrame, size_px: int = FACE_TEXTURE_PX) -> UInt8Array
             image[y + 1 : y + cell, x + 1 : x + cell] = _LED_ON_RGB if bitmap[row, column] else _LED_OFF_RGB
 
     margin = (size_px - 16 * cell) // 2
-    # `brow_left` shows on the viewer's left, as face.md's bitmaps are drawn (anger slants down to the middle).
+    # `brow_left` shows on the viewer's left, as `nicol.face.presets` draws them (anger slants down to the middle).
     draw(frame.brow_left, cell, margin)
     draw(frame.brow_right, cell, margin + 8 * cell)
     draw(frame.mouth, size_px - 9 * cell, margin)
