@@ -9,8 +9,11 @@ A replay feeds each back at its logged tick through one *input feeder* per log r
 - `human` (person_step, pulled, ...): on a simulator log with the same seed the scripted person does it all again,
   so the events are compared, not fed; a log from another backend has its person's steps replayed by the
   simulated person at their ticks (its own script is switched off), a `pulled` as a grab and a pull.
-- operator actions join as one more entry of `FEEDERS` (`InputFeeder`: `attach` once the run has started, then
-  `before_tick` before each tree tick).
+- `operator` (what the operator at the console did: forced a node, chose an option, said a text, ...): done again
+  through `ScenarioRun.operator` before the tick it was logged at. Pauses are left out (a paused simulator does not
+  tick, so they change no decision), and so are refused actions (they changed nothing).
+
+Each feeder is an `InputFeeder`: `attach` once the run has started, then `before_tick` before each tree tick.
 
 What is compared, in order: every `status` change (node, status), `cue`, `cue_started`, `cue_ended`, `human`
 (unless fed) and `perception` record without its times; on a simulator log also the tick each came at
@@ -30,6 +33,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 from nicol.app.runner import ScenarioRun
 from nicol.behaviors.context import ScenarioEvent
+from nicol.behaviors.operator_nodes import OperatorError
 from nicol.behaviors.scenario import load_scenario
 from nicol.hardware.errors import ConfigError
 from nicol.hardware.files import read_bounded_text
@@ -42,6 +46,8 @@ COMPARED_KINDS = ("status", "cue", "cue_started", "cue_ended", "human", "percept
 UNCOMPARED_FIELDS = frozenset(
     {"type", "tick", "sim_time_s", "wall_time_s", "message", "reason", "candidates", "cue_id"}
 )
+OPERATOR_ARGUMENTS = ("node", "text", "expression", "target", "option")
+NOT_REPLAYED_ACTIONS = frozenset({"pause", "resume"})  # a paused simulator does not tick: no decision changes
 PERSON_ACTIONS = ("reach_handover", "grab", "pull", "withdraw", "release")
 PULL_DISTANCE_M = 0.25  # a logged pull does not say how far; the scripts' usual distance
 MAX_LOG_BYTES = 512 * 1024 * 1024
@@ -90,7 +96,7 @@ def steps_of(records: Iterable[dict[str, Any]], *, with_ticks: bool, fed: Iterab
     steps: list[Step] = []
     for record in records:
         kind = record.get("type")
-        if kind not in kinds:
+        if kind not in kinds or (kind == "operator" and not replayed_operator_action(record)):
             continue
         rest = {key: value for key, value in record.items() if key not in UNCOMPARED_FIELDS and key != "node"}
         node = str(record.get("node", record.get("subject", "")))
@@ -245,11 +251,39 @@ class PersonFeeder:
                 person.pull(PULL_DISTANCE_M)
 
 
+
+
+def replayed_operator_action(record: dict[str, Any]) -> bool:
+    """Whether a logged operator action is done again (and compared): one that changed something other than time."""
+    return "refused" not in record and record.get("action") not in NOT_REPLAYED_ACTIONS
+
+
+@dataclass
+class OperatorFeeder:
+    """The operator's logged actions, done again before the tick each was applied at."""
+
+    records: list[dict[str, Any]]
+
+    def attach(self, run: ScenarioRun) -> None:
+        self.records = [record for record in self.records if replayed_operator_action(record)]
+
+    def before_tick(self, run: ScenarioRun, tick: int) -> None:
+        while self.records and int(self.records[0].get("tick", 0)) <= tick and not run.done:
+            record = self.records.pop(0)
+            request = {"action": record.get("action")}
+            request.update({name: record[name] for name in OPERATOR_ARGUMENTS if name in record})
+            try:
+                run.operator(request)
+            except OperatorError:  # a changed tree (--against) may not offer it: the refusal is in the record
+                pass
+
+
 FeederFactory = Callable[[list[dict[str, Any]], dict[str, Any], str], InputFeeder]
 """Makes a record kind's feeder from that kind's logged records, the log's header and the replay's backend."""
 FEEDERS: dict[str, FeederFactory] = {
     "perception": lambda records, header, backend: PerceptionFeeder(records),
     "human": lambda records, header, backend: PersonFeeder(records, active=feeds_person(header, backend)),
+    "operator": lambda records, header, backend: OperatorFeeder(records),
 }
 
 

@@ -43,6 +43,7 @@ from nicol.app.backends import BackendOptions, backend_named
 from nicol.app.operator import NodeView, OperatorRequest, OperatorView, check_applies, parse_request, running_node
 from nicol.app.study_log import StudyFields, StudyLog, refuse_existing_log, world_objects
 from nicol.behaviors.context import Blackboard, EventRecord, ScenarioContext, ScenarioEvent
+from nicol.behaviors.leaf import CueTiming
 from nicol.behaviors.operator_nodes import OperatorError, open_decision
 from nicol.behaviors.registry import NodeRegistry, default_registry
 from nicol.behaviors.scenario import Scenario, WorldConfig, build_tree, load_scenario
@@ -293,7 +294,7 @@ class ScenarioRun:
         self.incidents: list[Incident] = []
         self.events = EventRecord(self._sim_now_s)
         self.paused = False  # operator pause: the tree does not tick (on the sim the robot's clock stops too)
-        self._operator_cues: list[SkillAction[Any]] = []  # what the operator started, polled once per tick
+        self._operator_cues: list[CueTiming] = []  # what the operator started, polled once per tick
         self._node_table: list[tuple[str, Behaviour, int]] | None = None
 
     # --- lifecycle -----------------------------------------------------------------------------------------
@@ -416,6 +417,9 @@ class ScenarioRun:
                 try:
                     self._end_sim_time_s = robot.clock.now_s()
                     self._interrupt_tree()
+                    for cue in self._operator_cues:  # what the operator started ends with the run
+                        cue.update(ending=True)
+                    self._operator_cues = []
                 finally:
                     robot.disconnect()
         finally:
@@ -696,12 +700,17 @@ class ScenarioRun:
             cue = {"cue": "gaze", "target": shown if isinstance(shown, str) else str(shown)}
         if started.status is SkillStatus.FAILED:
             raise OperatorError(f"{action}: {' '.join(started.reason.split())}")
-        self._operator_cues.append(started)
-        self.events.record("cue", node="operator", **cue, source="operator")
+        self._operator_cues.append(CueTiming.record(self.events, "operator", cue, started, source="operator"))
         return f"{cue['cue']} started"
 
     def _poll_operator_cues(self) -> None:
-        self._operator_cues = [action for action in self._operator_cues if action.poll() is SkillStatus.RUNNING]
+        """Poll what the operator started and record its timing, as a leaf does for the tree's cues."""
+        still: list[CueTiming] = []
+        for cue in self._operator_cues:
+            cue.action.poll()
+            if not cue.update():
+                still.append(cue)
+        self._operator_cues = still
 
     def _hold_paused(self) -> None:
         """A paused tick: the tree waits; a real robot's clock still runs its control ticks (the parts hold)."""

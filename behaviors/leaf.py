@@ -13,7 +13,13 @@ from typing import Any, Generic, TypeVar
 import py_trees
 from py_trees.common import Status
 
-from nicol.behaviors.context import ParameterValueError, ScenarioContext, ScenarioRuntimeError, resolve_params
+from nicol.behaviors.context import (
+    EventRecord,
+    ParameterValueError,
+    ScenarioContext,
+    ScenarioRuntimeError,
+    resolve_params,
+)
 from nicol.behaviors.specs import NodeParams
 from nicol.hardware.errors import NicolError
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
@@ -101,8 +107,7 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
         super().__init__(label)
         self.params = params
         self.action: SkillAction[Any] | None = None
-        self._cue_id: int | None = None  # the cue this activation emitted, until its end is recorded
-        self._cue_started = False
+        self._cue: CueTiming | None = None  # the cue this activation emitted, until its end is recorded
 
     @abc.abstractmethod
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
@@ -134,12 +139,9 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
         except NicolError as error:  # a refused command (out of reach, bad target) is a failure, not a crash
             self.action = FinishedAction(self.name, failure=_one_line(str(error)))
         cue = self.cue(resolved)
-        self._cue_id = None
+        self._cue = None
         if cue is not None and self.action.status is not SkillStatus.FAILED:
-            self._cue_id = len(context.events.events) + 1  # the cue record's number in the run's record: unique
-            self._cue_started = False
-            context.events.record("cue", node=self.name, cue_id=self._cue_id, **_jsonable(cue), source="tree")
-            self._record_cue_timing()
+            self._cue = CueTiming.record(context.events, self.name, _jsonable(cue), self.action, source="tree")
 
     def update(self) -> Status:
         assert self.action is not None
@@ -168,20 +170,45 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
         self.action = None
 
     def _record_cue_timing(self, *, ending: bool = False) -> None:
-        """`cue_started` when the robot reports it began the cue, `cue_ended` when it reports the cue reached (the
-        audio's end, the head on target, the last face frame shown, the motion's end) or the action ended: each
-        written at the tick it is seen, so a cue's times are those of the robot's clock, to one tick."""
-        action, cue_id = self.action, self._cue_id
-        if action is None or cue_id is None:
-            return
-        events = self.context.events
-        if not self._cue_started and action.started:
-            self._cue_started = True
-            events.record("cue_started", node=self.name, cue_id=cue_id)
+        if self._cue is not None and self._cue.update(ending=ending):
+            self._cue = None
+
+
+class CueTiming:
+    """One cue's record and its timing: `cue_started` when the robot reports it began the cue, `cue_ended` when it
+    reports the cue reached (the audio's end, the head on target, the last face frame shown, the motion's end) or
+    the action ended; each written at the tick it is seen, so a cue's times are the robot clock's, to one tick.
+
+    Leaves and the operator's cues (`ScenarioRun.operator`) both time their cues through it.
+    """
+
+    def __init__(self, events: EventRecord, node: str, cue_id: int, action: SkillAction[Any]) -> None:
+        self.events, self.node, self.cue_id, self.action = events, node, cue_id, action
+        self.started = False
+
+    @classmethod
+    def record(
+        cls, events: EventRecord, node: str, cue: dict[str, Any], action: SkillAction[Any], *, source: str
+    ) -> CueTiming:
+        """Write the `cue` record (its id: the record's number in the run's record, unique) and time it."""
+        cue_id = len(events.events) + 1
+        events.record("cue", node=node, cue_id=cue_id, **cue, source=source)
+        timing = cls(events, node, cue_id, action)
+        timing.update()
+        return timing
+
+    def update(self, *, ending: bool = False) -> bool:
+        """Record what the robot reports now; True once the cue's end is recorded."""
+        action = self.action
+        if not self.started and action.started:
+            self.started = True
+            self.events.record("cue_started", node=self.node, cue_id=self.cue_id)
         if action.arrived or action.done or ending:
             outcome = "reached" if action.arrived else action.status.value
-            events.record("cue_ended", node=self.name, cue_id=cue_id, outcome=outcome, reason=_one_line(action.reason))
-            self._cue_id = None
+            self.events.record("cue_ended", node=self.node, cue_id=self.cue_id, outcome=outcome,
+                               reason=_one_line(action.reason))  # fmt: skip
+            return True
+        return False
 
 
 def _one_line(text: str) -> str:

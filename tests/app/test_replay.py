@@ -98,3 +98,57 @@ def test_a_missing_person_event_shows_as_the_first_divergence(tmp_path: Path) ->
     log.write_text("".join(json.dumps(record) + "\n" for record in records), encoding="utf-8")
     result = replay_log(log)
     assert not result.identical and result.divergence is not None and result.divergence.tick == tick
+
+
+DECISION = """\
+scenario: decide
+tick_rate_hz: 20
+tree:
+  sequence:
+    - wait: 0.2
+    - name: ready?
+      ask_operator: {question: "Ready?", options: ["yes", "no"], output: ready, timeout_s: 5, default: "no"}
+    - selector:
+        - sequence:
+            - check: {value: $ready, op: "==", against: "yes"}
+            - note: went on
+        - fail: not ready
+"""
+
+
+def _operated_run(tmp_path: Path) -> Path:
+    """A run whose decision the operator answers `yes`, after a pause, a refused action and a free text."""
+    from nicol.app.runner import ScenarioRun
+    from nicol.behaviors.operator_nodes import OperatorError
+
+    scenario = tmp_path / "decide.yaml"
+    scenario.write_text(DECISION, encoding="utf-8")
+    log = tmp_path / "log.jsonl"
+    with ScenarioRun(scenario, log_path=log, output_dir=tmp_path / "out") as run:
+        run.tick_until(lambda r: r.operator_view().decision_options is not None)
+        run.pause()
+        with pytest.raises(OperatorError):
+            run.choose("maybe")
+        run.operator({"action": "say", "text": "One moment."})
+        run.resume()
+        run.tick()
+        run.choose("yes")
+        assert run.run().status == "success"
+    return log
+
+
+def test_the_operator_s_actions_are_done_again_at_their_ticks(tmp_path: Path) -> None:
+    log = _operated_run(tmp_path)
+    result = replay_log(log)
+    assert result.identical, result.line()
+    assert result.status == "success"  # without the logged `yes` the default `no` would fail the run
+
+
+def test_a_changed_operator_answer_shows_as_the_first_divergence(tmp_path: Path) -> None:
+    log = _operated_run(tmp_path)
+    records = [json.loads(line) for line in log.read_text(encoding="utf-8").splitlines()]
+    chosen = next(r for r in records if r["type"] == "operator" and r.get("action") == "choose" and "changed" in r)
+    chosen["option"] = "no"
+    log.write_text("".join(json.dumps(record) + "\n" for record in records), encoding="utf-8")
+    result = replay_log(log)
+    assert not result.identical and result.divergence is not None and result.divergence.tick == chosen["tick"]
