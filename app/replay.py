@@ -24,6 +24,7 @@ the log's backend was.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import tempfile
 from collections.abc import Callable, Iterable
@@ -251,8 +252,6 @@ class PersonFeeder:
                 person.pull(PULL_DISTANCE_M)
 
 
-
-
 def replayed_operator_action(record: dict[str, Any]) -> bool:
     """Whether a logged operator action is done again (and compared): one that changed something other than time."""
     return "refused" not in record and record.get("action") not in NOT_REPLAYED_ACTIONS
@@ -272,10 +271,8 @@ class OperatorFeeder:
             record = self.records.pop(0)
             request = {"action": record.get("action")}
             request.update({name: record[name] for name in OPERATOR_ARGUMENTS if name in record})
-            try:
+            with contextlib.suppress(OperatorError):  # a changed tree (--against) may not offer it: it is logged
                 run.operator(request)
-            except OperatorError:  # a changed tree (--against) may not offer it: the refusal is in the record
-                pass
 
 
 FeederFactory = Callable[[list[dict[str, Any]], dict[str, Any], str], InputFeeder]

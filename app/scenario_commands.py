@@ -20,6 +20,7 @@ from rich.table import Table
 from rich.text import Text
 
 from nicol.app.backends import backend_named, backend_names
+from nicol.app.console.options import ConsoleFlag, ConsoleHost, ConsolePort, ConsoleToken, Pace
 from nicol.app.console.session import ConsoleOptions, ConsoleSession
 from nicol.app.runner import RUN_OUTPUT_FILES, Incident, RunSummary, ScenarioRun, stop_on_signals
 from nicol.app.study_log import StudyFields
@@ -66,20 +67,11 @@ def run(
     snapshot: Annotated[
         Path | None, typer.Option("--snapshot", help="PNG of the scene at the end (a camera named overview)")
     ] = None,
-    console: Annotated[
-        bool, typer.Option("--console", help="serve the operator console (docs/console.md) while the run goes on")
-    ] = False,
-    console_port: Annotated[int, typer.Option("--console-port", help="the console's port (0: any free)")] = 8765,
-    console_host: Annotated[
-        str, typer.Option("--console-host", help="the console's address; any but loopback needs a token")
-    ] = "127.0.0.1",
-    console_token: Annotated[
-        str | None, typer.Option("--console-token", help="needed on every console request (generated off loopback)")
-    ] = None,
-    pace: Annotated[
-        float | None,
-        typer.Option("--pace", help="sim only: sim time per wall second (console default 1.0; 0: as fast as possible)"),
-    ] = None,
+    console: ConsoleFlag = False,
+    console_port: ConsolePort = 8765,
+    console_host: ConsoleHost = "127.0.0.1",
+    console_token: ConsoleToken = None,
+    pace: Pace = None,
 ) -> None:
     """Run a scenario to its end and print a summary.
 

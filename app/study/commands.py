@@ -15,6 +15,8 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
+from nicol.app.console.options import ConsoleFlag, ConsoleHost, ConsolePort, ConsoleToken, Pace
+from nicol.app.console.session import ConsoleOptions, chosen_pace
 from nicol.hardware.errors import ConfigError
 
 DEFAULT_STUDIES = Path("studies")
@@ -51,8 +53,15 @@ def study_run(
     ] = None,
     field: Annotated[list[str] | None, typer.Option("--field", help="a log field's value: NAME=VALUE")] = None,
     robot_config: Annotated[Path | None, typer.Option("--robot-config", help="robot YAML (real backend)")] = None,
+    console: ConsoleFlag = False,
+    console_port: ConsolePort = 8765,
+    console_host: ConsoleHost = "127.0.0.1",
+    console_token: ConsoleToken = None,
+    pace: Pace = None,
 ) -> None:
     """Run a participant's trials in the order the study's design gives them (those not done yet, or --redo K).
+
+    `--console` serves the operator console for each trial in turn, at the same address (docs/console.md).
 
     Ctrl-C stops the robot, marks the trial aborted (its folder kept as <k>-<condition>.aborted-<m>) and ends
     the session without asking anything; the next `study run` starts with that trial again.
@@ -64,7 +73,10 @@ def study_run(
     check_participant(participant)
     chosen = backend_named(backend)
     study = load_study(study_file, backend=backend, capabilities=chosen.capabilities)
-    options = SessionOptions(backend=backend, robot_config=robot_config, fields=_fields(field or []), redo=redo)
+    live = ConsoleOptions(console, console_host, console_port, console_token, pace)
+    chosen_pace(live, backend)  # a bad pace is one line before anything runs
+    options = SessionOptions(backend=backend, robot_config=robot_config, fields=_fields(field or []), redo=redo,
+                             console=live)  # fmt: skip
 
     def announce(number: int, condition: str, folder: Path) -> None:
         _console.print(f"trial {number}/{study.trials}: {condition} -> {folder}", markup=False)

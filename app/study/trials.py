@@ -16,10 +16,11 @@ import json
 import os
 import re
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from nicol.app.console.session import ConsoleOptions, ConsoleSession
 from nicol.app.runner import RunSummary, ScenarioRun, stop_on_signals
 from nicol.app.study.design import trial_order
 from nicol.app.study.spec import NAME_PATTERN, Study, check_participant
@@ -156,6 +157,7 @@ class SessionOptions:
     fields: dict[str, str] | None = None
     redo: int | None = None
     picture: bool = True
+    console: ConsoleOptions = field(default_factory=ConsoleOptions)  # served for each trial in turn when enabled
 
 
 def run_session(
@@ -239,14 +241,19 @@ def _run_trial(
         study=StudyFields(participant, str(session), condition.name),
         header_extra=header,
     )
-    folder.mkdir(parents=True, exist_ok=False)
+    live = ConsoleSession(options.console, options.backend)  # a port in use is one line before the folder is made
     try:
+        folder.mkdir(parents=True, exist_ok=False)
         with stop_on_signals(scenario_run), scenario_run:
-            scenario_run.run()
+            live.start(scenario_run)
+            scenario_run.run(on_tick=live.hook())
+            live.close(scenario_run)
             if options.picture:
                 _save_picture(scenario_run, folder / PICTURE_NAME)
     except KeyboardInterrupt:  # Ctrl-C in the set-up (the run itself stops on it): the summary says why
         pass
+    finally:
+        live.close()
     return TrialRun(number, condition.name, folder, scenario_run.summary())
 
 

@@ -137,3 +137,47 @@ def test_a_long_summary_and_a_cut_off_log_are_read_for_what_they_are(tmp_path: P
     assert summary is not None and summary["status"] == "success"
     log.write_text('{"type": "header"}\n{"type": "status", "tick": 3}\n{"type": "summ')
     assert last_summary(log) is None
+
+
+def test_with_the_console_every_trial_serves_it_in_turn_and_lets_the_port_go(study_path: Path, tmp_path: Path) -> None:
+    import socket
+
+    from nicol.app.console.session import ConsoleOptions
+
+    with socket.socket() as probe:  # a free port, given back at once
+        probe.bind(("127.0.0.1", 0))
+        port = int(probe.getsockname()[1])
+    served: list[int] = []
+
+    def make_run(*args: Any, **kwargs: Any) -> ScenarioRun:
+        run = ScenarioRun(*args, **kwargs)
+        original = run.run
+
+        def run_and_see(*run_args: Any, **run_kwargs: Any) -> Any:
+            with socket.socket() as other, pytest.raises(OSError):  # the trial's console holds the port
+                other.bind(("127.0.0.1", port))
+            served.append(run.ticks)
+            return original(*run_args, **run_kwargs)
+
+        run.run = run_and_see  # type: ignore[method-assign]
+        return run
+
+    options = _options(console=ConsoleOptions(enabled=True, port=port, pace=0.0))
+    runs = run_session(load_study(study_path), "P01", 1, tmp_path / "out", options, make_run=make_run)
+    assert [run.summary.status for run in runs] == ["success", "failure", "success", "failure"]
+    assert len(served) == 4
+    with socket.socket() as again:  # every trial's console let the port go
+        again.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        again.bind(("127.0.0.1", port))
+
+
+def test_a_bad_pace_for_a_study_is_one_line_before_anything_runs(
+    study_path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from nicol.app.cli import main
+
+    out = tmp_path / "out"
+    code = main(["study", "run", str(study_path), "--participant", "P01", "--field", "experimenter=AB",
+                 "--out", str(out), "--pace", "-1"])  # fmt: skip
+    assert code == 2 and not out.exists()
+    assert "--pace" in capsys.readouterr().err.strip()
