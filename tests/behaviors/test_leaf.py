@@ -67,7 +67,8 @@ def test_a_leaf_starts_its_skill_once_polls_it_and_records_start_cue_and_end(
     assert path == skill and passes(args), (path, args)
     assert harness.tick() is Status.SUCCESS
     assert len(harness.actions) == 1 and harness.actions[0].polls == 2  # polled once a tick, never started again
-    assert harness.kinds() == ["leaf_start", "cue", "leaf_end"] if cue else ["leaf_start", "leaf_end"]
+    kinds = [kind for kind in harness.kinds() if kind != "cue_started"]  # started: when the robot reports it
+    assert kinds == (["leaf_start", "cue", "cue_ended", "leaf_end"] if cue else ["leaf_start", "leaf_end"])
     if cue is not None:
         (recorded,) = harness.events.of_kind("cue")
         expected = {"node": node, **cue}  # the record may carry more (when, where from): these must be there
