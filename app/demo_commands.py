@@ -25,10 +25,11 @@ from nicol.face import FaceFrame, save_strip_png
 from nicol.face.presets import EXPRESSION_NAMES
 from nicol.hardware.errors import CommandError
 from nicol.hardware.model.parts import FACE_DISPLAY_LINK
-from nicol.hardware.sim.config import CameraConfig, PersonConfig, SimConfig, SpeakerConfig
+from nicol.hardware.sim.config import CameraConfig, SimConfig, SpeakerConfig
 from nicol.hardware.sim.parts import SimCamera
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.sim.speaker import SimSpeaker
+from nicol.hardware.world import PersonConfig
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.gaze import FollowAction, GazeSolution
 from nicol.skills.social import SocialSkills

@@ -13,8 +13,9 @@ from rich.console import Console
 from nicol.face import PRESET_NAMES, preset
 from nicol.hardware.config_loader import load_yaml_model
 from nicol.hardware.errors import ConfigError
-from nicol.hardware.sim.config import SimConfig, grasp_object
+from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import CAMERA_NAMES, SimRobot
+from nicol.hardware.world import grasp_object
 
 sim_app = typer.Typer(no_args_is_help=True)
 _console = Console(highlight=False, emoji=False)

@@ -27,7 +27,7 @@ from typing import IO, Any
 from nicol.behaviors.context import ScenarioEvent
 from nicol.hardware.errors import ConfigError
 from nicol.hardware.interfaces import ObjectState
-from nicol.hardware.sim.config import ObjectConfig
+from nicol.hardware.world import ObjectConfig
 
 LOG_FORMAT_VERSION = 2
 

@@ -27,8 +27,9 @@ from rich.table import Table
 
 from nicol.hardware.errors import ConfigError
 from nicol.hardware.model.parts import HEAD_JOINTS
-from nicol.hardware.sim.config import ObjectConfig, SimConfig
+from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.world import ObjectConfig
 from nicol.skills.vision.describe import Candidate, DescribedLocator, ObjectLooks, horizontal_fov_rad, merge_candidates
 
 _console = Console(highlight=False, soft_wrap=True, emoji=False)

@@ -20,7 +20,7 @@ from rich.table import Table
 
 from nicol.app.runner import ScenarioRun
 from nicol.behaviors.scenario import WorldConfig, load_scenario
-from nicol.hardware.sim.config import PersonConfig, grasp_object
+from nicol.hardware.world import PersonConfig, grasp_object
 
 _console = Console(highlight=False, soft_wrap=True, emoji=False)
 HANDOVER = Path("scenarios/handover.yaml")

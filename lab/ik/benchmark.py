@@ -21,6 +21,7 @@ import numpy.typing as npt
 from PIL import Image, ImageDraw
 from scipy.spatial.transform import Rotation
 
+from nicol.hardware.model.grasp_rotations import PAPER_GRASP_ROTATION_RIGHT
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import SIDES, Side, arm_joint_names, arm_tool_frame
 from nicol.skills.ik.base import PAPER, STRICT, IKResult, IKTarget, IKTolerance, make_solver
@@ -33,13 +34,12 @@ GRASP_OBJECT_HEIGHT_M = 0.14
 GRASP_AREA_X_M = (0.0, 1.0)
 GRASP_AREA_Y_M = (-1.0, 0.0)  # the right half of the table: the right arm's side
 # r_tool0's world rotation in the grasp pose (the NICOL paper's); the left arm mirrors it in y.
-GRASP_ROTATION_RIGHT = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
 
 Progress = Callable[[], None]
 
 
 def grasp_orientation_xyzw(side: Side) -> tuple[float, float, float, float]:
-    rotation = GRASP_ROTATION_RIGHT
+    rotation = PAPER_GRASP_ROTATION_RIGHT
     if side == "left":
         mirror = np.diag([1.0, -1.0, 1.0])
         rotation = mirror @ rotation @ mirror

@@ -34,9 +34,9 @@ import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from nicol.hardware.files import BYTES_PER_MIB, open_regular_file
+from nicol.hardware.model.grasp_rotations import PAPER_GRASP_ROTATION_RIGHT
 from nicol.hardware.sim.config import SimConfig
 from nicol.lab.vision.scene import (
-    GRASP_ROTATION,
     OBJECT_MID_HEIGHT_Z_M,
     SCENE_ROW_FIELDS,
     Randomisation,
@@ -58,7 +58,7 @@ REJECT_NO_IK = 0
 REJECT_NOT_SEEN = 1
 MAX_ATTEMPTS_PER_SAMPLE = 50
 GRASP_QUATERNION_XYZW: tuple[float, float, float, float] = tuple(  # type: ignore[assignment]
-    float(v) for v in Rotation.from_matrix(GRASP_ROTATION).as_quat()
+    float(v) for v in Rotation.from_matrix(PAPER_GRASP_ROTATION_RIGHT).as_quat()
 )
 
 

@@ -24,10 +24,11 @@ import numpy.typing as npt
 import torch
 
 from nicol.hardware.model.batch_fk import ChainFK
+from nicol.hardware.model.grasp_rotations import PAPER_GRASP_ROTATION_RIGHT
 from nicol.hardware.model.parts import arm_tool_frame
 from nicol.lab.vision.dataset import Dataset, GraspLabeller, grasp_target, load_dataset
 from nicol.lab.vision.learn import TrainConfig, kfold_splits
-from nicol.lab.vision.scene import GRASP_ROTATION, OBJECT_MID_HEIGHT_Z_M, Randomisation, VisionScene, draw_scene
+from nicol.lab.vision.scene import OBJECT_MID_HEIGHT_Z_M, Randomisation, VisionScene, draw_scene
 from nicol.lab.vision.training import Pipeline, fit, pipeline_data, pipeline_keypoints, predict_batched
 from nicol.skills.ik.base import (
     PAPER_ORIENTATION_TOLERANCE_DEG,
@@ -195,7 +196,7 @@ class GraspChecker:
         poses = self.fk.forward(np.atleast_2d(joints_rad))
         wanted = np.column_stack([true_xy_m, np.full(len(true_xy_m), OBJECT_MID_HEIGHT_Z_M)])
         position_mm = np.linalg.norm(poses[:, :3, 3] - wanted, axis=1) * 1000
-        relative = np.einsum("ij,nik->njk", GRASP_ROTATION, poses[:, :3, :3])  # R_wanted^T R_reached
+        relative = np.einsum("ij,nik->njk", PAPER_GRASP_ROTATION_RIGHT, poses[:, :3, :3])  # R_wanted^T R_reached
         cos_angle = np.clip((np.trace(relative, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
         return position_mm, np.degrees(np.arccos(cos_angle))
 

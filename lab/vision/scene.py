@@ -18,8 +18,10 @@ import numpy.typing as npt
 import pybullet
 
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, HEAD_JOINTS
-from nicol.hardware.sim.config import TABLE_TOP_Z_M, SimConfig, grasp_object
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
+from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.world import grasp_object
 from nicol.skills.vision.detector import downsample
 
 __all__ = ["SMALL_IMAGE_SIZE_PX", "Randomisation", "SceneDraw", "VisionScene", "downsample", "draw_scene"]
@@ -35,8 +37,6 @@ SMALL_IMAGE_SIZE_PX = (96, 64)  # width, height: the paper's CNN input
 AREA_X_M = (0.03, 0.97)
 AREA_Y_M = (-0.97, 0.0)
 OBJECT_MID_HEIGHT_Z_M = TABLE_TOP_Z_M + 0.07
-# The paper's grasp orientation of r_tool0 as a world rotation: fingers along +x, palm sideways.
-GRASP_ROTATION = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
 
 
 @dataclass(frozen=True)

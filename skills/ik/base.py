@@ -19,6 +19,7 @@ from nicol.hardware.errors import NicolError
 from nicol.hardware.model.parts import Side
 
 FloatArray = npt.NDArray[np.float64]
+WallClock = Callable[[], float]  # seconds for a solver's time budget; time.perf_counter unless a test injects one
 
 # The paper's success criterion for a grasp.
 PAPER_POSITION_TOLERANCE_M = 0.010

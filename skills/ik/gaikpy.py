@@ -28,12 +28,11 @@ import numpy as np
 import numpy.typing as npt
 
 from nicol.hardware.model.parts import Side
-from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, register_solver
+from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, WallClock, register_solver
 from nicol.skills.ik.chain import ArmChain, ConfiguredSolver, Goal, SolveRequest
 from nicol.skills.ik.refine import refine_slsqp
 
 FloatArray = npt.NDArray[np.float64]
-Clock = Callable[[], float]
 
 NAME = "gaikpy"  # the name GAIKPy answers to: its fast configuration (`gaikpy_fast.py`)
 PAPER_NAME = "gaikpy-paper"  # this module: the paper's configuration, for its tables
@@ -101,7 +100,7 @@ def evolve(
     tolerance: IKTolerance,
     rng: np.random.Generator,
     deadline_s: float,
-    clock: Clock,
+    clock: WallClock,
     seed_rad: FloatArray | None = None,
     should_stop: Callable[[], bool] = lambda: False,
 ) -> _Outcome:

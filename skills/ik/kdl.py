@@ -11,18 +11,16 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from nicol.hardware.model.parts import Side
-from nicol.skills.ik.base import IKResult, IKTolerance, register_solver
+from nicol.skills.ik.base import IKResult, IKTolerance, WallClock, register_solver
 from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, SolveRequest
 
 FloatArray = npt.NDArray[np.float64]
-Clock = Callable[[], float]
 
 NAME = "kdl"
 KDL_EPS = 1e-5  # per twist component [m, rad]
@@ -63,7 +61,7 @@ class KDLSolver(ChainSolver):
         side: Side,
         rng: np.random.Generator,
         max_iterations: int = KDL_MAX_ITERATIONS,
-        clock: Clock = time.perf_counter,
+        clock: WallClock = time.perf_counter,
     ) -> None:
         super().__init__(side, rng, clock)
         self.max_iterations = max_iterations

@@ -9,7 +9,6 @@ goal (a local optimum against the limits) starts again from uniform random joint
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -17,11 +16,10 @@ import placo
 
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import Side
-from nicol.skills.ik.base import IKResult, register_solver
+from nicol.skills.ik.base import IKResult, WallClock, register_solver
 from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, SolveRequest
 
 FloatArray = npt.NDArray[np.float64]
-Clock = Callable[[], float]
 
 NAME = "placo"
 MAX_STEPS_PER_ATTEMPT = 200
@@ -33,7 +31,7 @@ class PlacoSolver(ChainSolver):
 
     name = NAME
 
-    def __init__(self, side: Side, rng: np.random.Generator, clock: Clock = time.perf_counter) -> None:
+    def __init__(self, side: Side, rng: np.random.Generator, clock: WallClock = time.perf_counter) -> None:
         super().__init__(side, rng, clock)
         self.kinematics = Kinematics()
         self.robot = self.kinematics.robot

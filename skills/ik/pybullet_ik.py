@@ -10,7 +10,6 @@ budget ends.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -18,14 +17,13 @@ import numpy.typing as npt
 from nicol.hardware.model.parts import Side
 from nicol.hardware.model.urdf import cached_urdf_path
 from nicol.hardware.native_output import import_quietly, quiet_native_output
-from nicol.skills.ik.base import IKError, IKResult, IKTarget, register_solver
+from nicol.skills.ik.base import IKError, IKResult, IKTarget, WallClock, register_solver
 from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, SolveRequest, unit_quaternion
 
 pybullet = import_quietly("pybullet")
 BulletClient = import_quietly("pybullet_utils.bullet_client").BulletClient
 
 FloatArray = npt.NDArray[np.float64]
-Clock = Callable[[], float]
 
 NAME = "pybullet"
 MAX_ITERATIONS = 200  # pybullet's default is 20; more lets it converge on an 8-joint arm
@@ -37,7 +35,7 @@ class PyBulletSolver(ChainSolver):
 
     name = NAME
 
-    def __init__(self, side: Side, rng: np.random.Generator, clock: Clock = time.perf_counter) -> None:
+    def __init__(self, side: Side, rng: np.random.Generator, clock: WallClock = time.perf_counter) -> None:
         super().__init__(side, rng, clock)
         with quiet_native_output((1, 2)):
             self.client = BulletClient(pybullet.DIRECT)

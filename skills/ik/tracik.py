@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -20,12 +19,11 @@ import pytracik
 
 from nicol.hardware.model.parts import Side
 from nicol.hardware.model.urdf import build_urdf
-from nicol.skills.ik.base import IKError, IKResult, register_solver, result_from_errors
+from nicol.skills.ik.base import IKError, IKResult, WallClock, register_solver, result_from_errors
 from nicol.skills.ik.chain import ChainSolver, SolveRequest, unit_quaternion
 from nicol.skills.ik.kdl import component_eps
 
 FloatArray = npt.NDArray[np.float64]
-Clock = Callable[[], float]
 
 NAME = "trac-ik"
 BASE_LINK = "world"
@@ -36,7 +34,7 @@ class TracIKSolver(ChainSolver):
 
     name = NAME
 
-    def __init__(self, side: Side, rng: np.random.Generator, clock: Clock = time.perf_counter) -> None:
+    def __init__(self, side: Side, rng: np.random.Generator, clock: WallClock = time.perf_counter) -> None:
         super().__init__(side, rng, clock)
         self._urdf = build_urdf()
         self._solvers: dict[tuple[float, float], object] = {}

@@ -34,15 +34,13 @@ import numpy.typing as npt
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, HEAD_JOINTS
 from nicol.hardware.model.table import load_table
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M, TABLE_X_RANGE_M, TABLE_Y_RANGE_M
 from nicol.skills.vision.detector import VisionError, check_frame
 
 UInt8Array = npt.NDArray[np.uint8]
 FloatArray = npt.NDArray[np.float64]
 Function = TypeVar("Function", bound=Callable[..., Any])
 
-TABLE_TOP_Z_M = 0.80  # the table plate's top in the world (as the robot model places base_link)
-TABLE_X_RANGE_M = (0.0, 1.0)
-TABLE_Y_RANGE_M = (-1.0, 1.0)
 # Where the principal point lies from the frame's middle [px, right and down]: the simulator's renderer (an OpenGL
 # grid, rows counted from the bottom) puts it half a pixel right and up; a real eye gives it from its calibration.
 SIM_PRINCIPAL_OFFSET_PX = (0.5, -0.5)

@@ -28,6 +28,7 @@ import torch
 
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import ArmMove, Robot
+from nicol.hardware.model.parts import LOOK_AT_TABLE_HEAD_RAD
 from nicol.skills.action import (
     COMMAND_TO_SKILL_STATUS,
     FinishedAction,
@@ -62,7 +63,6 @@ KNOWN_OBJECTS = ("grasp_object",)  # what the colour detector and the models wer
 AGREEMENT_SCALE_M = 0.010
 AREA_MARGIN_M = 0.02  # answers this far outside the trained area still count as inside (model error)
 # The pose the shipped models were trained in (the simulator's standard look-at-table pose, yaw and pitch).
-LOOK_AT_TABLE_HEAD_RAD = (0.0, 0.9)
 
 
 class ObjectNotFoundError(VisionError):

@@ -12,8 +12,8 @@ from nicol.app.cli import main
 from nicol.app.demo_commands import GREETING, person_at, run_social_demo
 from nicol.face.presets import EXPRESSION_NAMES, PRESETS
 from nicol.hardware import speech
-from nicol.hardware.sim.config import PersonConfig
 from nicol.hardware.speech import read_wav
+from nicol.hardware.world import PersonConfig
 
 SMALL = ["--width", "96", "--height", "72", "--hold-s", "0.1", "--morph-steps", "2"]
 

@@ -265,7 +265,7 @@ tree:
 
 def test_the_handover_where_nobody_takes_the_object_blames_the_last_fallback(tmp_path: Path) -> None:
     from nicol.behaviors.scenario import WorldConfig
-    from nicol.hardware.sim.config import PersonConfig, PersonStep, grasp_object
+    from nicol.hardware.world import PersonConfig, PersonStep, grasp_object
 
     handover = Path(__file__).resolve().parents[2] / "scenarios" / "handover.yaml"
     person = PersonConfig(

@@ -16,7 +16,7 @@ from nicol.app.cli import main
 from nicol.app.runner import ScenarioRun
 from nicol.app.study_log import StudyLog, read_log
 from nicol.hardware.errors import ConfigError, NicolError
-from nicol.hardware.sim.config import TABLE_TOP_Z_M
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.robot import SimRobot
 
 SHORT = "scenario: short\ntick_rate_hz: 20\ntree:\n  sequence: [{wait: 0.2}, {note: done}]\n"

@@ -17,8 +17,9 @@ from nicol.behaviors.scenario import build_tree, load_scenario
 from nicol.behaviors.world_nodes import OBJECT_TRACKING, OnTable
 from nicol.hardware.config_loader import ConfigFileError
 from nicol.hardware.interfaces import ObjectState, Robot
-from nicol.hardware.sim.config import PersonConfig, SimConfig, grasp_object
+from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.world import PersonConfig, grasp_object
 from nicol.skills.toolbox import Skills
 
 from .conftest import ClockOnlyRobot

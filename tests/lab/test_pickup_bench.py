@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nicol.hardware.sim.config import ObjectConfig
+from nicol.hardware.world import ObjectConfig
 from nicol.lab.pickup_bench import (
     HEADERS,
     MIN_GAP_M,

@@ -8,8 +8,8 @@ import pytest
 
 from nicol.app.runner import ScenarioRun
 from nicol.behaviors.scenario import WorldConfig
-from nicol.hardware.sim.config import PersonConfig, PersonStep, grasp_object
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.world import PersonConfig, PersonStep, grasp_object
 
 HANDOVER = Path(__file__).resolve().parents[2] / "scenarios" / "handover.yaml"
 

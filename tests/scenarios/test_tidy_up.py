@@ -9,7 +9,7 @@ import numpy as np
 
 from nicol.app.runner import ScenarioRun
 from nicol.behaviors.scenario import WorldConfig, load_scenario
-from nicol.hardware.sim.config import ObjectConfig
+from nicol.hardware.world import ObjectConfig
 
 TIDY_UP = Path(__file__).resolve().parents[2] / "scenarios" / "tidy_up.yaml"
 TRAY_TOLERANCE_M = 0.02

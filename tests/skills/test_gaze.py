@@ -14,8 +14,9 @@ from hypothesis import strategies as st
 
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import GAZE_FRAMES
-from nicol.hardware.sim.config import CameraConfig, CamerasConfig, PersonConfig, SimConfig
+from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.world import PersonConfig
 from nicol.skills.action import SkillStatus
 from nicol.skills.gaze import (
     FollowAction,

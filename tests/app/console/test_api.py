@@ -43,8 +43,8 @@ def test_state_has_the_documented_fields(client: TestClient, decision_run: Scena
     assert {"scenario", "status", "sim_time_s", "paused", "nodes", "blackboard"} <= set(state)
     assert state["scenario"] == "console_check" and state["status"] == "running" and state["paused"] is False
     assert state["sim_time_s"] == pytest.approx(0.05)
-    assert state["nodes"][0] == {"id": "n0", "label": "sequence", "status": "RUNNING", "depth": 0, "kind": "SequenceNode",
-                                 "message": ""}  # fmt: skip
+    assert state["nodes"][0] == {"id": "n0", "label": "sequence", "status": "RUNNING", "depth": 0,
+                                 "kind": "SequenceNode", "message": ""}  # fmt: skip
     assert {node["label"] for node in state["nodes"]} >= {"wait a moment", "ready?", "branch"}
     assert state["running_path"] == ["n0", "n1"]
 

@@ -9,8 +9,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from nicol.hardware.sim.config import SimConfig, grasp_object
+from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.world import grasp_object
 from nicol.lab.vision.scene import Randomisation, VisionScene, draw_scene
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.vision.detector import VisionError
