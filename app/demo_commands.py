@@ -15,7 +15,6 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
-import numpy.typing as npt
 import typer
 from PIL import Image
 from rich.console import Console
@@ -23,6 +22,7 @@ from rich.console import Console
 from nicol.app.sim_commands import load_sim_config
 from nicol.face import FaceFrame, save_strip_png
 from nicol.face.presets import EXPRESSION_NAMES
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.errors import CommandError
 from nicol.hardware.model.parts import FACE_DISPLAY_LINK
 from nicol.hardware.sim.config import CameraConfig, SimConfig, SpeakerConfig
@@ -46,8 +46,6 @@ PERSON_Y_RANGE_M = (-0.35, 0.35)
 PERSON_Z_RANGE_M = (1.35, 1.6)
 STRIP_LED_PITCH_PX = 5
 MORPH_LED_PITCH_PX = 3
-
-FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass

@@ -11,6 +11,7 @@ from collections.abc import Mapping
 import numpy as np
 import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import Hand
 from nicol.hardware.model.parts import (
@@ -21,8 +22,6 @@ from nicol.hardware.model.parts import (
     Side,
 )
 from nicol.hardware.safety import ClipReport, GuardedTargets, JointGuard, close_targets, target_vector
-
-FloatArray = npt.NDArray[np.float64]
 
 
 class RH8DHand(Hand):

@@ -15,14 +15,12 @@ import numpy as np
 import numpy.typing as npt
 
 from nicol.face import FaceFrame
+from nicol.hardware.arrays import FloatArray, UInt8Array
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.errors import CommandError
 from nicol.hardware.model.parts import Side
 from nicol.hardware.safety import GuardedTargets, JointTrajectory
 from nicol.hardware.workspace import EStop
-
-FloatArray = npt.NDArray[np.float64]
-UInt8Array = npt.NDArray[np.uint8]
 
 
 class RobotClock(abc.ABC):

@@ -15,9 +15,8 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.errors import CommandError
-
-FloatArray = npt.NDArray[np.float64]
 
 log = logging.getLogger("nicol.safety")
 ClipReport = Callable[[str, str], None]  # (part, what was asked vs what was sent)

@@ -28,8 +28,6 @@ from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.parts import Side, arm_tool_frame, side_prefix
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 
-FloatArray = npt.NDArray[np.float64]
-
 log = logging.getLogger("nicol.safety")
 
 FENCE_PATH_STEP_RAD = 0.02  # a path is checked at least every this much of its largest joint's travel

@@ -21,6 +21,7 @@ import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 from scipy import optimize
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.commands import CommandHandle, CommandStatus
 from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import ArmMove, Head, HumanSensor, RobotClock
@@ -28,8 +29,6 @@ from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.parts import GAZE_FRAMES, HEAD_JOINTS
 from nicol.hardware.model.table import KinematicsTable, load_table
 from nicol.skills.action import SkillAction
-
-FloatArray = npt.NDArray[np.float64]
 
 NEWTON_ITERATIONS = 30
 NEWTON_TOLERANCE_RAD = 1e-10

@@ -10,10 +10,9 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.errors import ModelError
 from nicol.hardware.model.table import KinematicsTable, load_table
-
-FloatArray = npt.NDArray[np.float64]
 
 
 def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> FloatArray:

@@ -14,11 +14,9 @@ not a grasp that closes on an upright cylinder.
 from __future__ import annotations
 
 import numpy as np
-import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.parts import Side
-
-FloatArray = npt.NDArray[np.float64]
 
 GRASP_ROTATION: dict[Side, FloatArray] = {
     "right": np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),

@@ -15,17 +15,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import numpy.typing as npt
 import placo
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.errors import ModelError
 from nicol.hardware.model.geometry import link_shapes
 from nicol.hardware.model.parts import FACE_DISPLAY_LINK, SIDES, arm_joint_names, hand_joint_names
 from nicol.hardware.model.table import KinematicsTable, load_table
 from nicol.hardware.model.urdf import cached_urdf_path
 from nicol.hardware.native_output import quiet_native_output
-
-FloatArray = npt.NDArray[np.float64]
 
 # Pairs closer than this many joints apart in the tree are neighbours whose primitives overlap by construction.
 NEIGHBOUR_JOINT_HOPS = 3

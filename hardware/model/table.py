@@ -12,11 +12,9 @@ from dataclasses import dataclass
 from importlib import resources
 
 import numpy as np
-import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.errors import ModelError
-
-FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True)

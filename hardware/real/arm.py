@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import Arm, ArmMove, Head
 from nicol.hardware.model.parts import HEAD_JOINTS, Side, arm_joint_names
@@ -19,8 +20,6 @@ from nicol.hardware.real.motion import ServoMotion
 from nicol.hardware.real.servo_bus import JointServo, ServoBus
 from nicol.hardware.safety import ClipReport, JointGuard, JointTrajectory
 from nicol.hardware.workspace import EStop, WorkspaceConfig, WorkspaceFence
-
-FloatArray = npt.NDArray[np.float64]
 
 
 def joint_guard(

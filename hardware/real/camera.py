@@ -12,8 +12,9 @@ from typing import Any
 import cv2
 import numpy as np
 
+from nicol.hardware.arrays import UInt8Array
 from nicol.hardware.errors import NicolError
-from nicol.hardware.interfaces import Camera, UInt8Array
+from nicol.hardware.interfaces import Camera
 from nicol.hardware.real.config import CameraDeviceConfig
 
 log = logging.getLogger("nicol.camera")

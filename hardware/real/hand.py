@@ -16,6 +16,7 @@ from collections.abc import Callable
 import numpy as np
 import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.hand import RH8DHand
 from nicol.hardware.interfaces import UNKNOWN_HELD_OBJECT
@@ -26,7 +27,6 @@ from nicol.hardware.real.servo_bus import JointServo, ServoBus, set_goals
 from nicol.hardware.safety import ClipReport, GuardedTargets
 from nicol.hardware.workspace import EStop
 
-FloatArray = npt.NDArray[np.float64]
 HELD_OBJECT = UNKNOWN_HELD_OBJECT  # the real hand feels that it holds something, not what
 EventSink = Callable[[str, str, str], None]  # kind, subject, detail
 

@@ -21,16 +21,14 @@ from pathlib import Path
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
-import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 
+from nicol.hardware.arrays import FloatArray, UInt8Array
 from nicol.hardware.errors import NicolError
-from nicol.hardware.interfaces import Camera, Head, HumanSensor, HumanState, UInt8Array
+from nicol.hardware.interfaces import Camera, Head, HumanSensor, HumanState
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, HEAD_JOINTS
 from nicol.hardware.model.table import KinematicsTable, load_table
-
-FloatArray = npt.NDArray[np.float64]
 
 FRONTAL_FACE_CASCADE = "haarcascade_frontalface_default.xml"
 

@@ -15,14 +15,13 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import ArmMove
 from nicol.hardware.real.config import ControlConfig
 from nicol.hardware.real.servo_bus import JointServo, ServoBus, set_goals
 from nicol.hardware.safety import JointGuard, JointTrajectory
 from nicol.hardware.workspace import EStop, WorkspaceFence
-
-FloatArray = npt.NDArray[np.float64]
 
 
 def bus_fault(buses: Sequence[ServoBus]) -> str | None:

@@ -16,10 +16,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.errors import SimulationError
 from nicol.hardware.model.batch_fk import origin_transform
 from nicol.hardware.model.geometry import FACE_DISPLAY_XYZ_M
@@ -27,8 +27,6 @@ from nicol.hardware.model.parts import FACE_DISPLAY_LINK, SIDES, Side, side_pref
 from nicol.hardware.model.table import load_table
 from nicol.hardware.model.urdf import build_part_urdf, cached_text_file, subtree_links
 from nicol.hardware.native_output import quiet_native_output
-
-FloatArray = npt.NDArray[np.float64]
 
 # Robot parts collide with objects only: self-collision is the kinematics' job (checked before moving), and
 # overlapping primitives at the arm mounts would otherwise fight the motors.

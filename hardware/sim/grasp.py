@@ -13,6 +13,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.errors import SimulationError
 from nicol.hardware.model.geometry import link_shapes
 from nicol.hardware.model.grasp_rotations import GRASP_ROTATION
@@ -20,8 +21,6 @@ from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import Side, arm_joint_names, arm_tool_frame, side_prefix
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.world import ObjectConfig
-
-FloatArray = npt.NDArray[np.float64]
 
 GRASP_CLEARANCE_M = 0.002  # between the palm's face and the object when the hand arrives
 POSITION_TOLERANCE_M = 5e-4  # far inside what a grasp needs (the paper counts 10 mm and 20 deg as a success)

@@ -25,9 +25,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import numpy.typing as npt
 import pybullet
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.hand import RH8DHand
 from nicol.hardware.model.parts import HAND_DOF_NAMES, HAND_OPEN_RAD, Side, hand_dof_joints, side_prefix
@@ -37,7 +37,6 @@ from nicol.hardware.sim.config import GraspConfig
 from nicol.hardware.sim.world import SimWorld
 from nicol.hardware.workspace import EStop
 
-FloatArray = npt.NDArray[np.float64]
 SLIP_DISTANCE_M = 0.02  # a held object dragged this far from where it was gripped has slipped out
 TOUCH_DISTANCE_M = 0.001  # a finger this close to an object touches it (pybullet also reports nearer misses)
 PULL_STEPS = 3

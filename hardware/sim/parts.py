@@ -13,6 +13,7 @@ import pybullet
 from PIL import Image
 
 from nicol.face import FaceFrame
+from nicol.hardware.arrays import FloatArray, UInt8Array
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.errors import CommandError
 from nicol.hardware.interfaces import (
@@ -24,7 +25,6 @@ from nicol.hardware.interfaces import (
     HumanSensor,
     HumanState,
     RobotClock,
-    UInt8Array,
 )
 from nicol.hardware.model.geometry import FACE_DISPLAY_SIZE_M
 from nicol.hardware.model.parts import FACE_DISPLAY_LINK, HEAD_JOINTS, Side, arm_joint_names
@@ -36,8 +36,6 @@ from nicol.hardware.sim.person import SimPerson
 from nicol.hardware.sim.servo import JointServo
 from nicol.hardware.sim.world import SimWorld
 from nicol.hardware.workspace import EStop, WorkspaceConfig, WorkspaceFence
-
-FloatArray = npt.NDArray[np.float64]
 
 # Motor strength in the sim [N m]: OpenManipulator-P joints 1-4 (PH54), 5-6 (PH42), the RH8D wrist.
 ARM_MAX_FORCE_NM = (160.0, 160.0, 90.0, 90.0, 30.0, 30.0, 8.0, 8.0)

@@ -12,12 +12,12 @@ import numpy as np
 import numpy.typing as npt
 import pybullet
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.interfaces import RobotEvent
 from nicol.hardware.model.parts import SIDES, Side, arm_tool_frame
 from nicol.hardware.sim.world import SimWorld
 from nicol.hardware.world import PersonConfig, PersonStep
 
-FloatArray = npt.NDArray[np.float64]
 GRAB_REACH_M = 0.09  # an object's centre this close to the hand can be grabbed
 ARRIVAL_M = 0.005
 HAND_HOLD_FORCE_N = 300.0

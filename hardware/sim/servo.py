@@ -16,13 +16,13 @@ import numpy as np
 import numpy.typing as npt
 import pybullet
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import ArmMove
 from nicol.hardware.safety import JointGuard, JointTrajectory
 from nicol.hardware.sim.world import SimWorld
 from nicol.hardware.workspace import EStop
 
-FloatArray = npt.NDArray[np.float64]
 PathCheck = Callable[[FloatArray, list[FloatArray]], str | None]  # (start, waypoints) -> why refused, or None
 
 ARRIVAL_TOLERANCE_RAD = 0.01

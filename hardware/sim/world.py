@@ -21,10 +21,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.errors import SimulationError
 from nicol.hardware.interfaces import ObjectState, RobotEvent
 from nicol.hardware.model.kinematics import Kinematics
@@ -35,7 +35,6 @@ from nicol.hardware.sim.bodies import OBJECT_GROUP, Pose, RobotBodies, matrix_to
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.world import ObjectConfig
 
-FloatArray = npt.NDArray[np.float64]
 DROP_SPEED_M_S = 0.3  # an unheld object falling faster than this, clear of the table, has been dropped
 DROP_CLEARANCE_M = 0.03
 TIP_ANGLE_RAD = math.radians(30.0)  # an object leaning further than this from upright has tipped over

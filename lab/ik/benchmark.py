@@ -21,14 +21,13 @@ import numpy.typing as npt
 from PIL import Image, ImageDraw
 from scipy.spatial.transform import Rotation
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.grasp_rotations import PAPER_GRASP_ROTATION_RIGHT
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import SIDES, Side, arm_joint_names, arm_tool_frame
 from nicol.skills.ik.base import PAPER, STRICT, IKResult, IKTarget, IKTolerance, make_solver
 from nicol.skills.ik.chain import TABLE_TOP_Z_M, ArmChain
 from nicol.skills.ik.gaikpy import GAIKPySolver
-
-FloatArray = npt.NDArray[np.float64]
 
 GRASP_OBJECT_HEIGHT_M = 0.14
 GRASP_AREA_X_M = (0.0, 1.0)

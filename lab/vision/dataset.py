@@ -33,6 +33,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.files import BYTES_PER_MIB, open_regular_file
 from nicol.hardware.model.grasp_rotations import PAPER_GRASP_ROTATION_RIGHT
 from nicol.hardware.sim.config import SimConfig
@@ -50,7 +51,6 @@ from nicol.skills.ik.gaikpy import GAIKPySolver
 from nicol.skills.vision.detector import ColourDetector, VisionError
 from nicol.skills.vision.models import read_json_file
 
-FloatArray = npt.NDArray[np.float64]
 MANIFEST = "manifest.json"
 FORMAT_VERSION = 1
 NO_SOLVER = "none"

@@ -23,6 +23,7 @@ import numpy as np
 import numpy.typing as npt
 import torch
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.grasp_rotations import PAPER_GRASP_ROTATION_RIGHT
 from nicol.hardware.model.parts import arm_tool_frame
@@ -41,7 +42,6 @@ from nicol.skills.ik.gaikpy import NAME as GAIKPY_NAME
 from nicol.skills.vision.detector import ColourDetector
 from nicol.skills.vision.locate import LEARNED_PIPELINES, Locator, ObjectNotFoundError
 
-FloatArray = npt.NDArray[np.float64]
 Progress = Callable[[str], None]
 # What the solvers are asked for on the way to a grasp: far inside the grasp's own 10 mm / 20 deg, so that a solver
 # stopping at its goal (GAIKPy does) does not spend the tolerance the vision error needs.

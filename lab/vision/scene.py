@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 import pybullet
 
+from nicol.hardware.arrays import FloatArray, UInt8Array
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, HEAD_JOINTS
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.config import SimConfig
@@ -26,8 +27,6 @@ from nicol.skills.vision.detector import downsample
 
 __all__ = ["SMALL_IMAGE_SIZE_PX", "Randomisation", "SceneDraw", "VisionScene", "downsample", "draw_scene"]
 
-UInt8Array = npt.NDArray[np.uint8]
-FloatArray = npt.NDArray[np.float64]
 
 EYE_CAMERA = "left_eye"
 OBJECT_NAME = "grasp_object"

@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 import torch
 
+from nicol.hardware.arrays import FloatArray
 from nicol.lab.vision.dataset import Dataset
 from nicol.lab.vision.learn import TrainConfig, TrainResult, train, validation_split
 from nicol.lab.vision.scene import AREA_X_M, AREA_Y_M
@@ -30,7 +31,6 @@ from nicol.skills.vision.models import (
     save_model,
 )
 
-FloatArray = npt.NDArray[np.float64]
 Pipeline = Literal["cnn-joints", "mlp-xy", "cnn-xy"]
 PIPELINES: tuple[Pipeline, ...] = ("cnn-joints", "mlp-xy", "cnn-xy")
 VALIDATION_FRACTION = 0.1  # the paper's 90 / 10 split

@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.errors import NicolError
 from nicol.hardware.model.parts import Side
 
-FloatArray = npt.NDArray[np.float64]
 WallClock = Callable[[], float]  # seconds for a solver's time budget; time.perf_counter unless a test injects one
 
 # The paper's success criterion for a grasp.

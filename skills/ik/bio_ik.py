@@ -16,13 +16,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.skills.ik.base import IKResult, register_solver, result_from_errors
 from nicol.skills.ik.chain import ConfiguredSolver, Goal, SolveRequest
 from nicol.skills.ik.kdl import twist_to_goal
-
-FloatArray = npt.NDArray[np.float64]
 
 NAME = "bio-ik"
 

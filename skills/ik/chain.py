@@ -18,13 +18,13 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.batch_fk import ChainFK, origin_transform
 from nicol.hardware.model.parts import Side, arm_joint_names, arm_tool_frame
 from nicol.hardware.model.table import load_table
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M as TABLE_TOP_Z_M  # a tool-frame target below it is refused
 from nicol.skills.ik.base import STRICT, IKError, IKResult, IKSolver, IKTarget, IKTolerance, result_from_errors
 
-FloatArray = npt.NDArray[np.float64]
 ConfigT = TypeVar("ConfigT")
 
 MAX_TARGET_DISTANCE_M = 10.0  # per coordinate

@@ -19,12 +19,11 @@ from typing import Any, TypeVar, cast
 
 import numba
 import numpy as np
-import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.skills.ik.base import IKTarget, IKTolerance
 from nicol.skills.ik.chain import ArmChain, Goal
 
-FloatArray = npt.NDArray[np.float64]
 Function = TypeVar("Function", bound=Callable[..., Any])
 
 INITIAL_DAMPING2 = 1e-3  # lambda^2 at the start of a refinement [m^2]

@@ -25,14 +25,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.parts import Side
 from nicol.skills.ik.base import IKError, IKResult, IKTarget, IKTolerance, WallClock, register_solver
 from nicol.skills.ik.chain import ArmChain, ConfiguredSolver, Goal, SolveRequest
 from nicol.skills.ik.refine import refine_slsqp
-
-FloatArray = npt.NDArray[np.float64]
 
 NAME = "gaikpy"  # the name GAIKPy answers to: its fast configuration (`gaikpy_fast.py`)
 PAPER_NAME = "gaikpy-paper"  # this module: the paper's configuration, for its tables

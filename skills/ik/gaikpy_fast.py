@@ -19,14 +19,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.skills.ik import dls
 from nicol.skills.ik.base import IKError, IKResult, IKTolerance, register_solver
 from nicol.skills.ik.chain import ConfiguredSolver, Goal, SolveRequest
 from nicol.skills.ik.gaikpy import NAME as NAME
-
-FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True)

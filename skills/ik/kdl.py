@@ -13,14 +13,12 @@ import math
 import time
 
 import numpy as np
-import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.parts import Side
 from nicol.skills.ik.base import IKResult, IKTolerance, WallClock, register_solver
 from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, SolveRequest
-
-FloatArray = npt.NDArray[np.float64]
 
 NAME = "kdl"
 KDL_EPS = 1e-5  # per twist component [m, rad]

@@ -11,15 +11,13 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import numpy.typing as npt
 import placo
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import Side
 from nicol.skills.ik.base import IKResult, WallClock, register_solver
 from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, SolveRequest
-
-FloatArray = npt.NDArray[np.float64]
 
 NAME = "placo"
 MAX_STEPS_PER_ATTEMPT = 200

@@ -12,8 +12,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.parts import Side
 from nicol.hardware.model.urdf import cached_urdf_path
 from nicol.hardware.native_output import import_quietly, quiet_native_output
@@ -23,7 +23,6 @@ from nicol.skills.ik.chain import ChainSolver, Goal, RestartSearch, SolveRequest
 pybullet = import_quietly("pybullet")
 BulletClient = import_quietly("pybullet_utils.bullet_client").BulletClient
 
-FloatArray = npt.NDArray[np.float64]
 
 NAME = "pybullet"
 MAX_ITERATIONS = 200  # pybullet's default is 20; more lets it converge on an 8-joint arm

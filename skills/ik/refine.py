@@ -14,13 +14,11 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-import numpy.typing as npt
 from scipy.optimize import Bounds, minimize
 
+from nicol.hardware.arrays import FloatArray
 from nicol.skills.ik.base import IKTolerance
 from nicol.skills.ik.chain import ArmChain, Goal
-
-FloatArray = npt.NDArray[np.float64]
 
 # Weight of (3 - trace) against squared metres: one radian of orientation counts like 10 cm of position.
 ORIENTATION_WEIGHT_M2 = 0.01

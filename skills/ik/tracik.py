@@ -14,7 +14,6 @@ import math
 import time
 
 import numpy as np
-import numpy.typing as npt
 import pytracik
 
 from nicol.hardware.model.parts import Side
@@ -22,8 +21,6 @@ from nicol.hardware.model.urdf import build_urdf
 from nicol.skills.ik.base import IKError, IKResult, WallClock, register_solver, result_from_errors
 from nicol.skills.ik.chain import ChainSolver, SolveRequest, unit_quaternion
 from nicol.skills.ik.kdl import component_eps
-
-FloatArray = npt.NDArray[np.float64]
 
 NAME = "trac-ik"
 BASE_LINK = "world"

@@ -31,14 +31,13 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray, UInt8Array
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, HEAD_JOINTS
 from nicol.hardware.model.table import load_table
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M, TABLE_X_RANGE_M, TABLE_Y_RANGE_M
 from nicol.skills.vision.detector import VisionError, check_frame
 
-UInt8Array = npt.NDArray[np.uint8]
-FloatArray = npt.NDArray[np.float64]
 Function = TypeVar("Function", bound=Callable[..., Any])
 
 # Where the principal point lies from the frame's middle [px, right and down]: the simulator's renderer (an OpenGL

@@ -14,10 +14,8 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray, UInt8Array
 from nicol.hardware.errors import NicolError
-
-UInt8Array = npt.NDArray[np.uint8]
-FloatArray = npt.NDArray[np.float64]
 
 FEATURE_NAMES = ("top_x", "top_y", "top_radius", "bottom_x", "bottom_y", "bottom_radius")
 

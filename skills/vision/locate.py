@@ -23,9 +23,9 @@ from pathlib import Path
 from typing import Generic, Literal, TypeVar
 
 import numpy as np
-import numpy.typing as npt
 import torch
 
+from nicol.hardware.arrays import UInt8Array
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import ArmMove, Robot
 from nicol.hardware.model.parts import LOOK_AT_TABLE_HEAD_RAD
@@ -49,7 +49,6 @@ from nicol.skills.vision.describe import (
 from nicol.skills.vision.detector import ColourDetector, Detection, VisionError, check_frame, downsample
 from nicol.skills.vision.models import ModelCard, images_to_tensor, load_model
 
-UInt8Array = npt.NDArray[np.uint8]
 ValueT = TypeVar("ValueT")
 WorkT = TypeVar("WorkT")
 LocatePipeline = Literal["describe", "cnn", "colour"]

@@ -28,7 +28,6 @@ from torch import nn
 from nicol.hardware.files import BYTES_PER_MIB, read_bounded_bytes, read_bounded_text
 from nicol.skills.vision.detector import VisionError
 
-FloatArray = npt.NDArray[np.float64]
 IMAGE_SHAPE = (3, 64, 96)  # channels, height, width
 
 

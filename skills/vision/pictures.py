@@ -15,13 +15,11 @@ import zlib
 from pathlib import Path
 
 import numpy as np
-import numpy.typing as npt
 from PIL import Image, UnidentifiedImageError
 
+from nicol.hardware.arrays import UInt8Array
 from nicol.hardware.files import BYTES_PER_MIB, open_regular_file
 from nicol.skills.vision.detector import VisionError
-
-UInt8Array = npt.NDArray[np.uint8]
 
 MAX_PICTURE_SIDE_PX = 8192  # the largest camera width or height a robot configuration accepts
 MAX_PICTURE_PIXELS = MAX_PICTURE_SIDE_PX * MAX_PICTURE_SIDE_PX  # 67 Mpx: ~200 MB as an RGB frame

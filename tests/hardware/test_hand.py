@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.errors import CommandError
-from nicol.hardware.hand import FloatArray, RH8DHand
+from nicol.hardware.hand import RH8DHand
 from nicol.hardware.model.parts import HAND_CLOSED_RAD, HAND_DOF_NAMES, HAND_OPEN_RAD, THUMB_ABDUCTION_CLOSE_SHARE
 from nicol.hardware.safety import GuardedTargets
 

@@ -7,11 +7,11 @@ import math
 from collections.abc import Iterator
 
 import numpy as np
-import numpy.typing as npt
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import GAZE_FRAMES
 from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
@@ -31,7 +31,6 @@ from nicol.skills.gaze import (
     look_at,
 )
 
-FloatArray = npt.NDArray[np.float64]
 TICK_S = 0.05
 SOLVER = GazeSolver()
 LOWER, UPPER = SOLVER.lower_rad, SOLVER.upper_rad

@@ -10,18 +10,16 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
-import numpy.typing as npt
 import pybullet
 import pytest
 from pybullet_utils.bullet_client import BulletClient
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import arm_joint_names
 from nicol.hardware.model.table import load_table
 from nicol.hardware.model.urdf import write_urdf
-
-FloatArray = npt.NDArray[np.float64]
 
 SAMPLE_COUNT = 200
 SEED = 20240611

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import numpy.typing as npt
 import pytest
 
-from nicol.hardware.interfaces import Camera, UInt8Array
+from nicol.hardware.arrays import UInt8Array
+from nicol.hardware.interfaces import Camera
 from nicol.hardware.real.human_sensor import (
     CameraHumanSensor,
     CameraHumanSensorConfig,
@@ -34,7 +34,6 @@ from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.skills.gaze import GazeSolver
 
-FloatArray = npt.NDArray[np.float64]
 HAAR = haar_detector_available()
 needs_haar = pytest.mark.skipif(not HAAR, reason=f"OpenCV {cv2.__version__} ships no Haar cascade")
 
