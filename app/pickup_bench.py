@@ -158,14 +158,18 @@ def footprint_gap_m(first: ObjectConfig, second: ObjectConfig) -> float:
     return max(gap_x, gap_y)
 
 
-def grasp_item(config: ObjectConfig, xy_m: tuple[float, float] | None = None) -> GraspObject:
-    """The object as the skills take it; its half width is its half depth along the hands' approach (world y)."""
+def grasp_item(
+    config: ObjectConfig, xy_m: tuple[float, float] | None = None, yaw_rad: float | None = None
+) -> GraspObject:
+    """The object as the skills take it: a cylinder by its radius, a box by its footprint and yaw (faces to grasp)."""
     x, y = config.position_xy_m if xy_m is None else xy_m
     if config.shape == "cylinder":
         assert config.radius_m is not None and config.height_m is not None
         return GraspObject(config.name, (x, y, TABLE_TOP_Z_M), config.height_m, config.radius_m)
     assert config.size_m is not None
-    return GraspObject(config.name, (x, y, TABLE_TOP_Z_M), config.size_m[2], config.size_m[1] / 2.0)
+    width, depth, height = config.size_m
+    yaw = config.yaw_rad if yaw_rad is None else yaw_rad
+    return GraspObject(config.name, (x, y, TABLE_TOP_Z_M), height, min(width, depth) / 2.0, "box", (width, depth), yaw)
 
 
 def _random_object(rng: np.random.Generator, name: str, colour: str, xy_m: tuple[float, float]) -> ObjectConfig:
@@ -263,7 +267,7 @@ def _pick_and_put_back(robot: SimRobot, skills: Skills, config: ObjectConfig, ev
         skipped.append(f"{label}: {config.name} was no longer standing on the table")
         return
     here = states[config.name].position_m
-    item = grasp_item(config, (here[0], here[1]))
+    item = grasp_item(config, (here[0], here[1]), states[config.name].yaw_rad)
     seen = len(events)
     start = time.perf_counter()
     side = skills.motion.arm_for(item)

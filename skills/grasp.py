@@ -7,13 +7,15 @@ reason; so does a reach that cannot be planned.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from typing import Any
 
 from nicol.hardware.interfaces import Robot, holds
 from nicol.hardware.model.parts import Side
 from nicol.skills.action import CommandAction, FinishedAction, SkillAction
-from nicol.skills.motion import GraspObject, MotionError, MotionSkills, SequenceAction
+from nicol.skills.combinators import SequenceAction
+from nicol.skills.motion import GraspObject, MotionError, MotionSkills
 
 PLACE_HEIGHT_M = 0.01  # an object is let go this far above where it stands
 
@@ -73,7 +75,7 @@ class GraspSkills:
         would grasp the object standing there, raised by `PLACE_HEIGHT_M`, so the object
         (held as it was grasped) ends just above the table top and settles on it when released.
         """
-        there = GraspObject(item.name, base_m, item.height_m, item.half_width_m)
+        there = dataclasses.replace(item, base_m=base_m)
         return SequenceAction(
             f"place {item.name} with the {side} hand",
             [

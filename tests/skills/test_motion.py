@@ -14,7 +14,8 @@ from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.ik.chain import TABLE_TOP_Z_M, ArmChain
-from nicol.skills.motion import MotionConfig, MotionError, MotionSkills, _Scene, pose_matrix
+from nicol.skills.motion import MotionConfig, MotionError, MotionSkills, pose_matrix
+from nicol.skills.paths import _Scene
 
 SMALL_CAMERA = CameraConfig(width_px=160, height_px=120, horizontal_fov_rad=2.5, near_m=0.03)
 TICK_S = 1.0 / 60.0
@@ -67,8 +68,8 @@ def test_planned_motion_respects_the_speed(robot: SimRobot) -> None:
     motion = MotionSkills(robot, np.random.default_rng(0), config=MotionConfig(speed_rad_s=0.3))
     start = robot.arms["right"].read_positions()
     goal = pose_matrix((0.5, -0.3, 1.0), [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
-    joints = motion._solve("right", goal, start, "goal")
-    trajectory = motion._trajectory("right", [start, joints])
+    joints = motion.planner.solve("right", goal, start, "goal")
+    trajectory = motion.planner.trajectory("right", [start, joints])
     assert float(np.max(np.abs(joints - start))) / trajectory.duration_s == pytest.approx(0.3)
 
 
@@ -121,7 +122,7 @@ def test_paths_through_the_table_or_the_body_are_refused(robot: SimRobot) -> Non
         kinematics.set_joints(dict(zip(arm_joint_names("right"), joints, strict=True)))
         if low and not found_table:
             with pytest.raises(MotionError, match="table top"):
-                motion._trajectory("right", [start, joints], motion._scene("right", exclude={"grasp_object"}))
+                motion.planner.trajectory("right", [start, joints], motion.planner.scene("right", exclude={"grasp_object"}))
             found_table = True
         elif (
             not (low or found_body)
@@ -130,7 +131,7 @@ def test_paths_through_the_table_or_the_body_are_refused(robot: SimRobot) -> Non
             and _hand_above_table(kinematics)
         ):
             with pytest.raises(MotionError, match="would collide"):
-                motion._check_segment("right", joints, joints, _Scene([], []), np.zeros(0))
+                motion.planner.check_segment("right", joints, joints, _Scene([], []), np.zeros(0))
             found_body = True
         if found_table and found_body:
             break
@@ -159,7 +160,7 @@ def test_straight_line_waypoints_are_warm_started_and_on_the_line_at_the_strict_
     here = pose_matrix(*chain.pose(start))
     there = here.copy()
     there[:3, 3] += [0.0, 0.0, 0.06]
-    waypoints = motion._straight("right", start, here, there)
+    waypoints = motion.planner.straight("right", start, here, there)
     assert len(waypoints) == motion.config.approach_waypoints
     previous = start
     for step, joints in enumerate(waypoints, start=1):

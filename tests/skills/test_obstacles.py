@@ -86,10 +86,10 @@ def test_a_reach_whose_direct_path_sweeps_through_another_object_goes_around(cro
     item = _item(crowded)
     start = crowded.arms["right"].read_positions()
     pre_grasp = motion.grasp_pose("right", item, back_off_m=motion.config.pre_grasp_m)
-    at_pre = motion._solve("right", pre_grasp, start, "the pre-grasp pose", PRE_GRASP_TOLERANCE)
-    line = motion._straight("right", at_pre, pre_grasp, motion.grasp_pose("right", item))
+    at_pre = motion.planner.solve("right", pre_grasp, start, "the pre-grasp pose", PRE_GRASP_TOLERANCE)
+    line = motion.planner.straight("right", at_pre, pre_grasp, motion.grasp_pose("right", item))
     with pytest.raises(MotionError, match="of box"):  # the direct joint path from where the arm is hits the box
-        motion._trajectory("right", [start, at_pre, *line], motion._scene("right", exclude={"grasp_object"}))
+        motion.planner.trajectory("right", [start, at_pre, *line], motion.planner.scene("right", exclude={"grasp_object"}))
     grasp = GraspSkills(crowded, motion).grasp("right", item)
     run(crowded, grasp)
     assert grasp.status is SkillStatus.SUCCEEDED, grasp.reason

@@ -1,0 +1,103 @@
+"""Where a hand goes to grasp an upright object: the grasp frame, and the approach directions worth trying.
+
+The grasp closes on an upright object with the palm sideways against it, thumb up, the fingers reaching past it
+so that closing wraps them around it. Its tool frame, for a hand approaching along world y (the right hand toward
++y, the left toward -y), is `GRASP_ROTATION`: x is the palm's normal (into the object), -y the fingers, z the thumb
+side. Any other approach turns that frame about the vertical, so the fingers still close across the object: the
+approach heading (the palm normal's direction in the table plane) is the one free choice. A cylinder can be
+approached from any heading; a box only square to one of its faces (the palm flat on a face, the fingers closing
+across the two faces beside it), so its headings follow its yaw.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from nicol.hardware.interfaces import ObjectState
+from nicol.hardware.model.parts import Side
+
+FloatArray = npt.NDArray[np.float64]
+
+GRASP_ROTATION: dict[Side, FloatArray] = {
+    "right": np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+    "left": np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]),
+}
+# The approach heading of `GRASP_ROTATION` (palm normal's yaw in the world), and the sense that turns it toward the
+# robot's front (-x side of the object: the hand coming from the body rather than from across the table).
+DEFAULT_HEADING_RAD: dict[Side, float] = {"right": math.pi / 2.0, "left": -math.pi / 2.0}
+FRONTWARD_SENSE: dict[Side, float] = {"right": -1.0, "left": 1.0}
+# The turns from the default heading tried for a cylinder, in the order of preference [deg, frontward positive]:
+# the arms' natural approach first, then toward the front (the forearm swings along the body), then back.
+CYLINDER_TURNS_DEG = (0.0, 30.0, -30.0, 60.0, 90.0, -60.0)
+BOX_TURN_LIMIT_DEG = 95.0  # a box's face whose normal is further than this from the default heading is not tried
+
+
+@dataclass(frozen=True)
+class GraspObject:
+    """An upright object as a skill sees it: the centre of its base on the table, its height and half width [m].
+
+    A box also gives its footprint (edges along its own x and y) and its yaw, so the palm can lie on a face;
+    without them an object is grasped as a cylinder of `half_width_m`.
+    """
+
+    name: str
+    base_m: tuple[float, float, float]
+    height_m: float
+    half_width_m: float
+    shape: Literal["cylinder", "box"] = "cylinder"
+    footprint_m: tuple[float, float] | None = None
+    yaw_rad: float = 0.0
+
+    @classmethod
+    def from_state(cls, state: ObjectState, half_width_m: float = 0.03, height_m: float = 0.14) -> GraspObject:
+        """As the backend sees it standing; a shape it does not tell is a cylinder of the given size."""
+        x, y, z = state.position_m
+        if state.size_m is None:
+            return cls(state.name, (x, y, z - height_m / 2.0), height_m, half_width_m)
+        width, depth, height = state.size_m
+        base = (x, y, z - height / 2.0)
+        if state.shape == "box":
+            return cls(state.name, base, height, min(width, depth) / 2.0, "box", (width, depth), state.yaw_rad)
+        return cls(state.name, base, height, max(width, depth) / 2.0)
+
+    @property
+    def centre_m(self) -> FloatArray:
+        x, y, z = self.base_m
+        return np.array([x, y, z + self.height_m / 2.0])
+
+    def depth_m(self, heading_rad: float) -> float:
+        """Half the object's extent along a horizontal heading: how far its face is from its centre there."""
+        if self.shape != "box" or self.footprint_m is None:
+            return self.half_width_m
+        turn = heading_rad - self.yaw_rad
+        return float(abs(math.cos(turn)) * self.footprint_m[0] + abs(math.sin(turn)) * self.footprint_m[1]) / 2.0
+
+
+def _wrapped(angle_rad: float) -> float:
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def approach_headings(side: Side, item: GraspObject) -> list[float]:
+    """The headings (palm normal's yaw, world) worth trying for `item` with `side`, most natural first."""
+    default = DEFAULT_HEADING_RAD[side]
+    sense = FRONTWARD_SENSE[side]
+    if item.shape != "box" or item.footprint_m is None:
+        return [_wrapped(default + sense * math.radians(turn)) for turn in CYLINDER_TURNS_DEG]
+    normals = [_wrapped(item.yaw_rad + quarter * math.pi / 2.0) for quarter in range(4)]
+    turns = [(_wrapped(normal - default) * sense, normal) for normal in normals]
+    kept = [(turn, normal) for turn, normal in turns if abs(turn) <= math.radians(BOX_TURN_LIMIT_DEG)]
+    # Nearest the default first; of two as near, the frontward one.
+    return [normal for _, normal in sorted(kept, key=lambda pair: (round(abs(pair[0]), 6), -pair[0]))]
+
+
+def grasp_rotation(side: Side, heading_rad: float) -> FloatArray:
+    """The grasp frame turned about the vertical so the palm's normal points along `heading_rad`."""
+    turn = heading_rad - DEFAULT_HEADING_RAD[side]
+    cos, sin = math.cos(turn), math.sin(turn)
+    about_z = np.array([[cos, -sin, 0.0], [sin, cos, 0.0], [0.0, 0.0, 1.0]])
+    return np.asarray(about_z @ GRASP_ROTATION[side])
