@@ -45,8 +45,8 @@ PRE_GRASP_TOLERANCE = IKTolerance(0.010, 5.0)  # [m], [deg]
 HAND_CHECK_FRAMES = ("palm", "tool0", "Itip", "Mtip", "Rtip", "Ltip", "Ttip")
 STRAIGHT_ITERATIONS = 200  # damped least-squares steps for one waypoint of a straight line (a few are used)
 # The links whose swept volume is checked against the objects on the table (suffixes after the side's prefix).
-SWEPT_LINKS = ("link6", "forearm", "palm", *(f"{finger}{part}" for finger in "IMRLT" for part in
-               ("proximal", "middle", "tip")))  # fmt: skip
+SWEPT_LINKS = ("link3", "link4", "link5", "link6", "forearm", "palm",
+               *(f"{finger}{part}" for finger in "IMRLT" for part in ("proximal", "middle", "tip")))  # fmt: skip
 BOX_PROBE_CELLS = 5  # a box link (the palm) is covered by spheres over a grid of this many cells a side
 # An object whose shape the backend does not tell is taken as the paper's grasp object (diameter, diameter, height).
 UNKNOWN_OBJECT_SIZE_M = (0.06, 0.06, 0.14)

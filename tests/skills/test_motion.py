@@ -122,7 +122,7 @@ def test_paths_through_the_table_or_the_body_are_refused(robot: SimRobot) -> Non
         kinematics.set_joints(dict(zip(arm_joint_names("right"), joints, strict=True)))
         if low and not found_table:
             with pytest.raises(MotionError, match="table top"):
-                motion.planner.trajectory("right", [start, joints], motion.planner.scene("right", exclude={"grasp_object"}))
+                motion.planner.trajectory("right", [start, joints], motion.planner.scene("right", {"grasp_object"}))
             found_table = True
         elif (
             not (low or found_body)

@@ -89,7 +89,7 @@ def test_a_reach_whose_direct_path_sweeps_through_another_object_goes_around(cro
     at_pre = motion.planner.solve("right", pre_grasp, start, "the pre-grasp pose", PRE_GRASP_TOLERANCE)
     line = motion.planner.straight("right", at_pre, pre_grasp, motion.grasp_pose("right", item))
     with pytest.raises(MotionError, match="of box"):  # the direct joint path from where the arm is hits the box
-        motion.planner.trajectory("right", [start, at_pre, *line], motion.planner.scene("right", exclude={"grasp_object"}))
+        motion.planner.trajectory("right", [start, at_pre, *line], motion.planner.scene("right", {"grasp_object"}))
     grasp = GraspSkills(crowded, motion).grasp("right", item)
     run(crowded, grasp)
     assert grasp.status is SkillStatus.SUCCEEDED, grasp.reason
@@ -145,3 +145,44 @@ def test_a_spot_too_near_another_object_is_refused_before_anything_moves() -> No
         assert "other" in place.reason and "mm from" in place.reason, place.reason
         np.testing.assert_allclose(robot.arms["right"].read_positions(), held_at, atol=1e-3)
         assert robot.hands["right"].holding() == "grasp_object"
+
+
+def test_a_neighbour_on_the_natural_approach_line_is_passed_by_another_heading(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    neighbour = ObjectConfig(name="cup", shape="cylinder", position_xy_m=(0.62, -0.28), radius_m=0.03, height_m=0.14)
+    with _robot(grasp_object((0.55, -0.15)), neighbour) as robot:
+        before = robot.object_states()["cup"]
+        motion = MotionSkills(robot, np.random.default_rng(0))
+        skills = GraspSkills(robot, motion)
+        natural_only = MotionSkills(robot, np.random.default_rng(0))
+        monkeypatch.setattr("nicol.skills.motion.approach_headings", lambda side, item: [np.pi / 2])
+        refused = natural_only.check_reach("right", _item(robot))
+        assert refused.status is SkillStatus.FAILED and "cup" in refused.reason, refused.reason
+        monkeypatch.undo()
+        pick_up = skills.pick_up("right", _item(robot))
+        run(robot, pick_up)
+        assert pick_up.status is SkillStatus.SUCCEEDED, pick_up.reason
+        assert robot.hands["right"].holding() == "grasp_object"
+        heading = motion._grasp_heading["right"][1]
+        assert abs(heading - np.pi / 2) > 0.1  # not along y
+        _undisturbed(robot, "cup", before)
+
+
+def test_arm_for_and_the_reach_after_it_plan_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    with _robot(grasp_object((0.55, -0.15))) as robot:
+        motion = MotionSkills(robot, np.random.default_rng(0))
+        solves: list[str] = []
+        solve = motion.planner.solve
+        monkeypatch.setattr(motion.planner, "solve", lambda *args, **kw: solves.append(args[3]) or solve(*args, **kw))
+        item = _item(robot)
+        side = motion.arm_for(item)
+        planned = len(solves)
+        assert side == "right" and planned >= 1
+        reach = motion.reach(side, item)
+        assert reach.status is SkillStatus.RUNNING and len(solves) == planned  # the kept plan: no new IK
+        robot.clock.advance(0.5)
+        reach.poll()
+        moved = motion.check_reach(side, item)  # the arm has moved since: planned afresh
+        assert moved.status is not SkillStatus.FAILED or "IK" not in moved.reason
+        assert len(solves) > planned

@@ -1,0 +1,64 @@
+"""The path planner: refusals say how near and what clearance was allowed; the closing fingers are checked too."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig, grasp_object
+from nicol.hardware.sim.robot import SimRobot
+from nicol.skills.grasp_poses import GraspObject
+from nicol.skills.motion import MotionSkills
+from nicol.skills.paths import PRE_GRASP_TOLERANCE, MotionError, Obstacle, _Scene, clearance_refusal
+
+TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
+CAMERAS = CamerasConfig(left_eye=TINY_CAMERA, right_eye=TINY_CAMERA, table=TINY_CAMERA, overview=TINY_CAMERA,
+                        face=TINY_CAMERA)  # fmt: skip
+ITEM = GraspObject("grasp_object", (0.55, -0.15, 0.80), 0.14, 0.03)
+
+
+@pytest.fixture
+def motion() -> Iterator[MotionSkills]:
+    with SimRobot(SimConfig(objects=[grasp_object((0.55, -0.15))], cameras=CAMERAS)) as robot:
+        yield MotionSkills(robot, np.random.default_rng(0))
+
+
+def test_a_clearance_refusal_quotes_the_clearance_allowed_there() -> None:
+    message = str(clearance_refusal("right", "r_forearm", "cup", 0.004, 0.009))
+    assert message == "the right arm's r_forearm would come within 4 mm of cup (clearance allowed 9 mm)"
+
+
+def _grasp_joints(motion: MotionSkills) -> np.ndarray:
+    planner = motion.planner
+    start = motion.robot.arms["right"].read_positions()
+    pre = motion.grasp_pose("right", ITEM, back_off_m=motion.config.pre_grasp_m)
+    at_pre = planner.solve("right", pre, start, "the pre-grasp pose", PRE_GRASP_TOLERANCE)
+    return planner.straight("right", at_pre, pre, motion.grasp_pose("right", ITEM))[-1]
+
+
+def test_a_neighbour_clear_of_the_open_hand_but_in_the_closing_fingers_way_is_refused(motion: MotionSkills) -> None:
+    planner = motion.planner
+    joints = _grasp_joints(motion)
+    probes = planner.scene("right", {"grasp_object"}).probes
+    swept_only = []
+    for x in np.arange(0.50, 0.72, 0.02):
+        for y in np.arange(-0.26, -0.02, 0.02):
+            neighbour = Obstacle("cup", "cylinder", (float(x), float(y), 0.87), (0.04, 0.04, 0.14))
+            if neighbour.footprint_distance_m((0.55, -0.15)) < 0.035:
+                continue  # it would stand in the target
+            scene = _Scene([neighbour], probes)
+            planner.kinematics.set_arm("right", joints.tolist())
+            if planner.clearances_m(scene)[0][0] < motion.config.object_clearance_m:
+                continue  # the open hand is already too near: the path check refuses it
+            try:
+                planner.check_closing("right", joints, scene)
+            except MotionError as refused:
+                assert "closed)" in str(refused) and "of cup" in str(refused) and "allowed 15 mm" in str(refused)
+                swept_only.append((x, y))
+    assert swept_only  # some neighbours only the closing fingers would touch
+    far = _Scene([Obstacle("cup", "cylinder", (0.55, 0.2, 0.87), (0.04, 0.04, 0.14))], probes)
+    planner.check_closing("right", joints, far)  # one well away: no refusal
+    planner.kinematics.set_arm("right", joints.tolist())
+    np.testing.assert_allclose(planner.kinematics.joint("r_jointI1"), 0.0)  # the model's hand is left open
