@@ -4,9 +4,10 @@ Each skill plans first and then moves. Planning (slow: IK and path checks, `nico
 injected executor, so a real robot's tick stays short and a simulated run stays deterministic (the inline
 executor). A reach to an object tries the approach headings of `nicol.skills.grasp_poses` (the arm's natural one
 first, others turned about the vertical), those whose corridor is clear of the other objects first; each goes to a
-pre-grasp pose drawn back along the palm's normal, then straight onto the object, and its final pose must leave
-room for the fingers to close. The first heading whose whole plan passes the checks is taken; when none does, the
-reach fails with the reason of the first tried. A plan that fails any check fails the skill; nothing moves.
+pre-grasp pose drawn back along the palm's normal, then straight onto the object; its final pose must leave room
+for the fingers to close and for the lift after the grasp. The first heading whose whole plan passes the checks
+is taken; when none does, the reach fails with the reason of the first tried. A plan that fails any check fails
+the skill; nothing moves.
 """
 
 from __future__ import annotations
@@ -241,11 +242,14 @@ class MotionSkills:
             scene = self.planner.scene(side, {item.name})
             headings = self._ranked_headings(side, item, self._headings(side, item, placing), scene)
             first: MotionError | None = None
-            for heading in headings:
+            for rank, heading in enumerate(headings):
+                budget = None if rank == 0 else self.config.heading_ik_budget_s
                 final = self.grasp_pose(side, item, heading_rad=heading)
                 final[2, 3] += lift_m
                 try:
-                    trajectory = self._plan_to_pose(side, final, approach, {item.name}, not placing, scene)
+                    trajectory = self._plan_to_pose(
+                        side, final, approach, {item.name}, not placing, scene, () if placing else {item.name}, budget
+                    )
                 except MotionError as blocked:
                     first = first or blocked
                     continue
@@ -272,8 +276,14 @@ class MotionSkills:
         exclude: Collection[str],
         closing: bool,
         scene: _Scene | None = None,
+        targets: Collection[str] = (),
+        budget_s: float | None = None,
     ) -> JointTrajectory:
-        """From where the arm is to a pre-grasp pose, then straight to `final`; the fingers' closing checked there."""
+        """From where the arm is to a pre-grasp pose, then straight to `final`; the fingers' closing checked there.
+
+        `exclude` are not obstacles at all (the target, the held object); of them, `targets` are obstacles until
+        the final straight line (the arm does not sweep through the object it is going to grasp).
+        """
         planner = self.planner
         direction = final[:3, 0] if approach is None else np.asarray(approach, dtype=float)
         pre_grasp = final.copy()
@@ -281,18 +291,34 @@ class MotionSkills:
         start = self.robot.arms[side].read_positions()
         scene = planner.scene(side, exclude) if scene is None else scene
         # The pre-grasp pose is a way point: near enough will do, the straight approach is solved exactly.
-        at_pre = planner.solve(side, pre_grasp, start, "the pre-grasp pose", PRE_GRASP_TOLERANCE)
+        at_pre = planner.solve(side, pre_grasp, start, "the pre-grasp pose", PRE_GRASP_TOLERANCE, budget_s)
         line = planner.straight(side, at_pre, pre_grasp, final)
-        # When the straight joint path dips the hand or hits the body: go up, across above the goal, then down.
-        trajectory = planner.direct_or_detour(
+        # On the way to the pre-grasp pose the target is an obstacle like any other: only the final straight line
+        # may come near it. When the joint path there dips the hand or hits something: go up, across, then down.
+        transit = planner.direct_or_detour(
             side,
-            [start, at_pre, *line],
-            lambda: [start, *planner.via_above(side, start, pre_grasp), at_pre, *line],
-            scene,
+            [start, at_pre],
+            lambda: [start, *planner.via_above(side, start, pre_grasp), at_pre],
+            planner.scene(side, set(exclude) - set(targets)),
+        )
+        onto = planner.trajectory(side, [at_pre, *line], scene)
+        trajectory = JointTrajectory(
+            np.concatenate([transit.times_s, onto.times_s + transit.duration_s]),
+            np.concatenate([transit.positions_rad, onto.positions_rad]),
         )
         if closing:
             planner.check_closing(side, line[-1], scene)
+            self._check_lift(side, line[-1], final, scene)
         return trajectory
+
+    def _check_lift(self, side: Side, joints: FloatArray, grasp: FloatArray, scene: _Scene) -> None:
+        """The lift that follows a grasp must be possible from its pose: else another heading is tried."""
+        raised = grasp.copy()
+        raised[2, 3] += self.config.lift_m
+        try:
+            self.planner.trajectory(side, [joints, *self.planner.straight(side, joints, grasp, raised)], scene)
+        except MotionError as blocked:
+            raise MotionError(f"lifting after the grasp: {blocked}") from None
 
     def park(self, side: Side) -> SkillAction[FloatArray]:
         """Back to the park pose, out of the person's way and the eyes' view; up first if the direct path is blocked."""

@@ -96,6 +96,9 @@ class MotionConfig(BaseModel):
     pointing_reach_m: float = Field(0.45, gt=0.1, le=0.8, description="hand distance from the shoulder when pointing")
     ik_solver: str = Field("gaikpy", description="IK solver for goals")
     ik_budget_s: float = Field(1.0, gt=0, description="time per IK solve [s]")
+    heading_ik_budget_s: float = Field(
+        0.25, gt=0, description="time for the pre-grasp IK of each approach heading after the first [s]"
+    )
     ik_position_m: float = Field(STRICT.position_m, gt=0, description="IK position tolerance for motion goals [m]")
     ik_orientation_deg: float = Field(
         STRICT.orientation_deg, gt=0, description="IK orientation tolerance for motion goals [deg]"
@@ -291,11 +294,18 @@ class PathPlanner:
     # --- goals and lines -------------------------------------------------------------------------------------------
 
     def solve(
-        self, side: Side, pose: FloatArray, seed: FloatArray, what: str, tolerance: IKTolerance | None = None
+        self,
+        side: Side,
+        pose: FloatArray,
+        seed: FloatArray,
+        what: str,
+        tolerance: IKTolerance | None = None,
+        budget_s: float | None = None,
     ) -> FloatArray:
         """Arm joints that put the tool at `pose`, from `seed`; raises naming `what` and how near it came."""
         target = pose_target(side, pose[:3, 3], pose[:3, :3])
-        result = self.solvers[side].solve(target, seed, self.config.ik_budget_s, tolerance or self.tolerance)
+        budget = self.config.ik_budget_s if budget_s is None else budget_s
+        result = self.solvers[side].solve(target, seed, budget, tolerance or self.tolerance)
         if result.joints_rad is None or not result.reached:
             raise MotionError(
                 f"no IK solution for {what} of the {side} hand ({result.solver}: closest "
