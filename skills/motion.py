@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import Robot
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import SIDES, Side, side_prefix
@@ -221,7 +222,11 @@ class MotionSkills:
             (state.name, tuple(np.round(state.position_m, 4)), state.held_by, state.on_table)
             for state in self.robot.object_states().values()
         )
-        return (what, joints, states, self.robot.hands[side].holding())
+        try:
+            held = self.robot.hands[side].holding()
+        except (NicolError, KeyError):  # a backend without the hand: the plan does not hang on it
+            held = None
+        return (what, joints, states, held)
 
     def _reach_plan(
         self, side: Side, goal: GraspObject | npt.ArrayLike, approach: npt.ArrayLike | None, lift_m: float
