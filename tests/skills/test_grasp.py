@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
+from nicol.hardware.sim.config import CameraConfig, CamerasConfig, ObjectConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.grasp import GraspSkills
@@ -74,3 +74,18 @@ def test_grasp_closes_on_nothing_fails_with_the_reason(robot: SimRobot) -> None:
     run(robot, grasp)
     assert grasp.status is SkillStatus.FAILED
     assert "closed on nothing" in grasp.reason
+
+
+def test_a_turned_box_is_grasped_across_two_parallel_faces() -> None:
+    box = ObjectConfig(name="box", shape="box", position_xy_m=(0.55, -0.2), size_m=(0.05, 0.06, 0.12), yaw_rad=0.6)
+    cameras = CamerasConfig(left_eye=SMALL_CAMERA, right_eye=SMALL_CAMERA)
+    with SimRobot(SimConfig(objects=[box], cameras=cameras)) as sim:
+        motion = MotionSkills(sim, np.random.default_rng(0))
+        item = GraspObject.from_state(sim.object_states()["box"])
+        assert item.shape == "box" and item.yaw_rad == pytest.approx(0.6, abs=1e-3)
+        pick_up = GraspSkills(sim, motion).pick_up("right", item)
+        run(sim, pick_up)
+        assert pick_up.status is SkillStatus.SUCCEEDED, pick_up.reason
+        assert sim.hands["right"].holding() == "box"
+        heading = motion._grasp_heading["right"][1]
+        assert round(float(np.degrees(heading - 0.6)), 3) % 90.0 == pytest.approx(0.0, abs=1e-6)  # square to a face
