@@ -27,8 +27,10 @@ from rich.table import Table
 
 from nicol.hardware.interfaces import ObjectState, RobotEvent, holds
 from nicol.hardware.model.parts import SIDES, Side
-from nicol.hardware.sim.config import TABLE_TOP_Z_M, CameraConfig, CamerasConfig, ObjectConfig, SimConfig
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
+from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.world import ObjectConfig
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.motion import GraspObject, MotionSkills
 from nicol.skills.toolbox import Skills

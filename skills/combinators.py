@@ -6,15 +6,11 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from typing import Any
 
-import numpy as np
-import numpy.typing as npt
-
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.interfaces import Robot
 from nicol.hardware.model.parts import Side
 from nicol.hardware.safety import JointTrajectory
 from nicol.skills.action import CommandAction, SkillAction, SkillStatus, WorkerAction
-
-FloatArray = npt.NDArray[np.float64]
 
 
 class PlanThenMove(SkillAction[FloatArray]):

@@ -16,17 +16,12 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.interfaces import ObjectState
+from nicol.hardware.model.grasp_rotations import GRASP_ROTATION
 from nicol.hardware.model.parts import Side
 
-FloatArray = npt.NDArray[np.float64]
-
-GRASP_ROTATION: dict[Side, FloatArray] = {
-    "right": np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
-    "left": np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]),
-}
 # The approach heading of `GRASP_ROTATION` (palm normal's yaw in the world), and the sense that turns it toward the
 # robot's front (-x side of the object: the hand coming from the body rather than from across the table).
 DEFAULT_HEADING_RAD: dict[Side, float] = {"right": math.pi / 2.0, "left": -math.pi / 2.0}

@@ -20,16 +20,19 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import Robot
+from nicol.hardware.model.grasp_rotations import GRASP_ROTATION
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import SIDES, Side, side_prefix
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.safety import JointTrajectory
 from nicol.skills.action import InlineExecutor, SkillAction, WorkerAction
 from nicol.skills.combinators import PlanThenMove, SequenceAction
-from nicol.skills.grasp_poses import GRASP_ROTATION, GraspObject, approach_headings, grasp_rotation
+from nicol.skills.grasp_poses import GraspObject, approach_headings, grasp_rotation
 from nicol.skills.ik.base import IKSolver, IKTolerance
-from nicol.skills.ik.chain import TABLE_TOP_Z_M, ArmChain
+from nicol.skills.ik.chain import ArmChain
 from nicol.skills.paths import (
     PRE_GRASP_TOLERANCE,
     MotionConfig,
@@ -42,7 +45,6 @@ from nicol.skills.paths import (
 )
 
 __all__ = [
-    "GRASP_ROTATION",
     "PRE_GRASP_TOLERANCE",
     "GraspObject",
     "MotionConfig",
@@ -53,7 +55,6 @@ __all__ = [
     "pose_matrix",
 ]
 
-FloatArray = npt.NDArray[np.float64]
 
 # A handover toward a seen hand stops this far short of it along x, inside this box (robot's side of the table),
 # on the half of the arm in use: an arm does not offer across the body.

@@ -29,17 +29,17 @@ import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.spatial.transform import Rotation, Slerp
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import ObjectState, Robot
 from nicol.hardware.model.geometry import link_shapes
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import SIDES, Side, arm_joint_names, arm_tool_frame, hand_dof_joints, side_prefix
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.safety import JointTrajectory
 from nicol.skills.ik.base import STRICT, IKSolver, IKTarget, IKTolerance, make_solver
-from nicol.skills.ik.chain import TABLE_TOP_Z_M, ArmChain, Goal
+from nicol.skills.ik.chain import ArmChain, Goal
 from nicol.skills.ik.dls import refine_dls
-
-FloatArray = npt.NDArray[np.float64]
 
 PRE_GRASP_TOLERANCE = IKTolerance(0.010, 5.0)  # [m], [deg]
 HAND_CHECK_FRAMES = ("palm", "tool0", "Itip", "Mtip", "Rtip", "Ltip", "Ttip")

@@ -11,17 +11,9 @@ from pathlib import Path
 from pydantic import Field, field_validator
 
 from nicol.hardware.model.parts import LOOK_AT_TABLE_HEAD_RAD
-from nicol.hardware.model.table_plate import TABLE_TOP_Z_M as TABLE_TOP_Z_M
-from nicol.hardware.model.table_plate import TABLE_X_RANGE_M as TABLE_X_RANGE_M
-from nicol.hardware.model.table_plate import TABLE_Y_RANGE_M as TABLE_Y_RANGE_M
 from nicol.hardware.safety import SpeedCaps
 from nicol.hardware.speech import VoiceConfig
-from nicol.hardware.world import HANDOVER_ZONE_CENTRES_M as HANDOVER_ZONE_CENTRES_M
-from nicol.hardware.world import ObjectConfig as ObjectConfig
-from nicol.hardware.world import PersonConfig as PersonConfig
-from nicol.hardware.world import PersonStep as PersonStep
-from nicol.hardware.world import StrictModel, default_objects
-from nicol.hardware.world import grasp_object as grasp_object
+from nicol.hardware.world import ObjectConfig, PersonConfig, StrictModel, default_objects
 
 # The world a scenario declares (objects, the person) lives in `nicol.hardware.world` and the table's extent in
 # `nicol.hardware.model.table_plate`; they are named here too for the simulator's own callers.

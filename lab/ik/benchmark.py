@@ -25,8 +25,9 @@ from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.grasp_rotations import PAPER_GRASP_ROTATION_RIGHT
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import SIDES, Side, arm_joint_names, arm_tool_frame
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.skills.ik.base import PAPER, STRICT, IKResult, IKTarget, IKTolerance, make_solver
-from nicol.skills.ik.chain import TABLE_TOP_Z_M, ArmChain
+from nicol.skills.ik.chain import ArmChain
 from nicol.skills.ik.gaikpy import GAIKPySolver
 
 GRASP_OBJECT_HEIGHT_M = 0.14

@@ -8,8 +8,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from nicol.hardware.sim.config import CameraConfig, CamerasConfig, ObjectConfig, SimConfig
+from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.world import ObjectConfig
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.grasp import GraspSkills
 from nicol.skills.motion import GraspObject, MotionSkills

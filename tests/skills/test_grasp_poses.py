@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from nicol.hardware.interfaces import ObjectState
-from nicol.skills.grasp_poses import GRASP_ROTATION, GraspObject, approach_headings, grasp_rotation
+from nicol.hardware.model.grasp_rotations import GRASP_ROTATION
+from nicol.skills.grasp_poses import GraspObject, approach_headings, grasp_rotation
 
 CUP = GraspObject("cup", (0.5, -0.2, 0.8), 0.14, 0.03)
 

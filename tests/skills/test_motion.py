@@ -10,10 +10,11 @@ import pytest
 
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import arm_joint_names
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.skills.action import SkillAction, SkillStatus
-from nicol.skills.ik.chain import TABLE_TOP_Z_M, ArmChain
+from nicol.skills.ik.chain import ArmChain
 from nicol.skills.motion import MotionConfig, MotionError, MotionSkills, pose_matrix
 from nicol.skills.paths import _Scene
 

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from nicol.hardware.interfaces import ObjectState
-from nicol.hardware.sim.config import CameraConfig, CamerasConfig, ObjectConfig, SimConfig, grasp_object
+from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.world import ObjectConfig, grasp_object
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.grasp import GraspSkills
 from nicol.skills.motion import PRE_GRASP_TOLERANCE, GraspObject, MotionError, MotionSkills, Obstacle

@@ -7,8 +7,9 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig, grasp_object
+from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.world import grasp_object
 from nicol.skills.grasp_poses import GraspObject
 from nicol.skills.motion import MotionSkills
 from nicol.skills.paths import PRE_GRASP_TOLERANCE, MotionError, Obstacle, _Scene, clearance_refusal

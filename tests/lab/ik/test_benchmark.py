@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.lab.ik.benchmark import (
     GRASP_ROTATION_RIGHT,
     PAPER,
@@ -19,7 +20,6 @@ from nicol.lab.ik.benchmark import (
     summarise,
 )
 from nicol.skills.ik.base import IKResult
-from nicol.skills.ik.chain import TABLE_TOP_Z_M
 
 
 def test_grasp_targets_lie_on_the_right_half_at_the_objects_mid_height() -> None:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from nicol.hardware.model.batch_fk import ChainFK
+from nicol.hardware.model.grasp_rotations import PAPER_GRASP_ROTATION_RIGHT
 from nicol.lab.vision import dataset as dataset_module
 from nicol.lab.vision.dataset import (
     REJECT_NO_IK,
@@ -18,7 +19,7 @@ from nicol.lab.vision.dataset import (
     make_dataset,
     shard_name,
 )
-from nicol.lab.vision.scene import AREA_X_M, AREA_Y_M, GRASP_ROTATION, OBJECT_MID_HEIGHT_Z_M
+from nicol.lab.vision.scene import AREA_X_M, AREA_Y_M, OBJECT_MID_HEIGHT_Z_M
 from nicol.skills.ik.base import IKSolver, IKTolerance
 
 TINY = DatasetSpec(samples=6, seed=5, shard_size=3, solver="none")
@@ -78,7 +79,10 @@ def test_gaikpy_labels_reach_the_grasp(tmp_path: Path) -> None:
     poses = fk.forward(data.joints_rad)
     wanted = np.column_stack([data.table_xy_m, np.full(3, OBJECT_MID_HEIGHT_Z_M)])
     assert (np.linalg.norm(poses[:, :3, 3] - wanted, axis=1) < 0.0011).all()  # the label tolerance, 1 mm / 1 deg
-    angles = [np.degrees(np.arccos(np.clip((np.trace(GRASP_ROTATION.T @ p[:3, :3]) - 1) / 2, -1, 1))) for p in poses]
+    angles = [
+        np.degrees(np.arccos(np.clip((np.trace(PAPER_GRASP_ROTATION_RIGHT.T @ p[:3, :3]) - 1) / 2, -1, 1)))
+        for p in poses
+    ]
     assert max(angles) < 1.1
     assert (data.joints_rad >= fk.lower - 1e-9).all() and (data.joints_rad <= fk.upper + 1e-9).all()
 

@@ -8,13 +8,13 @@ import re
 import numpy as np
 import pytest
 
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig, grasp_object
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.toolbox import Skills
 from nicol.skills.vision.describe import (
-    TABLE_TOP_Z_M,
     CameraView,
     DescribedLocator,
     EyeModel,
