@@ -8,6 +8,7 @@ where an object of the paper's size has its middle.
 
 from __future__ import annotations
 
+import dataclasses
 import typing
 from collections.abc import Callable
 from typing import Annotated, Any
@@ -228,10 +229,26 @@ class LocateParams(NodeParams):
     eye: EyeOrKey = Field("left", description="describe: which eye camera looks")
 
 
-def _grasp_object(params: dict[str, Any], where: str = "at") -> GraspObject:
+def _grasp_object(leaf: ActionLeaf[Any], params: dict[str, Any], where: str = "at") -> GraspObject:
+    """The object as the motion skills plan for it, at the point `where` gives: its size and shape from the node's
+    `height_m` / `radius_m` when given, else from its `world.objects` declaration (a box grasped square to its faces,
+    turned by its declared yaw), else the paper's object."""
     xy = point_from(params[where], where)
-    return GraspObject(str(params["object"]), (float(xy[0]), float(xy[1]), TABLE_TOP_Z_M), float(params["height_m"]),
-                       float(params["radius_m"]))  # fmt: skip
+    name = str(params["object"])
+    base = (float(xy[0]), float(xy[1]), TABLE_TOP_Z_M)
+    given = leaf.params.model_fields_set
+    height_m, radius_m = float(params["height_m"]), float(params["radius_m"])
+    declared = next((item for item in leaf.context.skills.objects if item.name == name), None)
+    if declared is not None and declared.shape == "box" and declared.size_m is not None:
+        width_m, depth_m, box_height_m = declared.size_m
+        height_m = height_m if "height_m" in given else box_height_m
+        if "radius_m" not in given:
+            return GraspObject(name, base, height_m, min(width_m, depth_m) / 2.0, "box", (width_m, depth_m),
+                               declared.yaw_rad)  # fmt: skip
+    elif declared is not None:
+        height_m = height_m if "height_m" in given or declared.height_m is None else declared.height_m
+        radius_m = radius_m if "radius_m" in given or declared.radius_m is None else declared.radius_m
+    return GraspObject(name, base, height_m, radius_m)
 
 
 def _side(params: dict[str, Any]) -> Side:
@@ -275,7 +292,7 @@ class GraspLeaf(_ObjectLeaf):
     motion = "grasp"
 
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        item = _grasp_object(params)
+        item = _grasp_object(self, params)
         return self.context.skills.grasping.grasp(self._arm(params, item), item)
 
 
@@ -283,7 +300,7 @@ class CanReachLeaf(_ObjectLeaf):
     """Succeed when the hand can reach the object (plans, does not move)."""
 
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        item = _grasp_object(params)
+        item = _grasp_object(self, params)
         return self.context.skills.motion.check_reach(self._arm(params, item), item)
 
 
@@ -291,7 +308,7 @@ class PickUpLeaf(GraspLeaf):
     """Grasp the object, then lift it off the table."""
 
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        item = _grasp_object(params)
+        item = _grasp_object(self, params)
         return self.context.skills.grasping.pick_up(self._arm(params, item), item)
 
 
@@ -301,7 +318,7 @@ class ReachLeaf(_ObjectLeaf):
     motion = "reach"
 
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        item = _grasp_object(params)
+        item = _grasp_object(self, params)
         return self.context.skills.motion.reach(self._arm(params, item), item)
 
 
@@ -313,8 +330,8 @@ class PlaceLeaf(ActionLeaf[PlaceParams]):
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         to = point_from(params["to"], "to")
         base = (float(to[0]), float(to[1]), TABLE_TOP_Z_M)
-        item = _grasp_object(params)
-        there = GraspObject(item.name, base, item.height_m, item.half_width_m)
+        item = _grasp_object(self, params)
+        there = dataclasses.replace(item, base_m=base)
         side = _use_arm(
             self,
             params,
