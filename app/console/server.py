@@ -77,8 +77,16 @@ class Access:
 
 
 def create_app(bridge: ConsoleBridge, access: Access) -> FastAPI:
+    """The console's ASGI app: the page's own three assets, the JSON API and the stream, behind the access guard."""
     app = FastAPI(title="nicol-app operator console", docs_url=None, redoc_url=None, openapi_url=None)
+    _guard(app, access)
+    _page_routes(app)
+    _api_routes(app, bridge)
+    _stream_route(app, bridge, access)
+    return app
 
+
+def _guard(app: FastAPI, access: Access) -> None:
     @app.middleware("http")
     async def guard(request: Request, call_next: Callable[[Request], Awaitable[Response]]) -> Response:
         changes_state = request.method not in ("GET", "HEAD")
@@ -89,6 +97,8 @@ def create_app(bridge: ConsoleBridge, access: Access) -> FastAPI:
             return PlainTextResponse("a request that changes the run is a JSON body (application/json)\n", 415)
         return await call_next(request)
 
+
+def _page_routes(app: FastAPI) -> None:
     @app.get("/")
     async def page() -> HTMLResponse:
         return HTMLResponse(asset("index.html"), headers={"Cache-Control": "no-store"})
@@ -101,6 +111,8 @@ def create_app(bridge: ConsoleBridge, access: Access) -> FastAPI:
     async def style() -> Response:
         return Response(asset("console.css"), media_type=ASSETS["console.css"])
 
+
+def _api_routes(app: FastAPI, bridge: ConsoleBridge) -> None:
     @app.get("/api/state")
     async def state() -> JSONResponse:
         return JSONResponse(bridge.state())
@@ -135,6 +147,8 @@ def create_app(bridge: ConsoleBridge, access: Access) -> FastAPI:
         return Response(encode_png(render_face(frame, led_pitch_px=6)), media_type="image/png",
                         headers={"Cache-Control": "no-store"})  # fmt: skip
 
+
+def _stream_route(app: FastAPI, bridge: ConsoleBridge, access: Access) -> None:
     @app.websocket("/api/stream")
     async def stream(websocket: WebSocket) -> None:
         refused = access.refusal(websocket.headers, websocket.query_params, changes_state=True)
@@ -158,8 +172,6 @@ def create_app(bridge: ConsoleBridge, access: Access) -> FastAPI:
             return
         finally:
             bridge.unsubscribe(messages)
-
-    return app
 
 
 _jpeg_cache: dict[str, tuple[int, bytes]] = {}
