@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Any
 
 import numpy as np
 import pytest
@@ -11,26 +10,19 @@ import pytest
 from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig
-from nicol.skills.action import SkillAction, SkillStatus
+from nicol.skills.action import SkillStatus
 from nicol.skills.grasp import GraspSkills
 from nicol.skills.motion import GraspObject, MotionSkills
 
+from .conftest import TICK_S, run
+
 SMALL_CAMERA = CameraConfig(width_px=160, height_px=120, horizontal_fov_rad=2.5, near_m=0.03)
-TICK_S = 1.0 / 60.0
 
 
 @pytest.fixture
 def robot() -> Iterator[SimRobot]:
     with SimRobot(SimConfig(cameras=CamerasConfig(left_eye=SMALL_CAMERA, right_eye=SMALL_CAMERA))) as sim_robot:
         yield sim_robot
-
-
-def run(robot: SimRobot, action: SkillAction[Any], max_ticks: int = 1500) -> None:
-    for _ in range(max_ticks):
-        if action.poll() is not SkillStatus.RUNNING:
-            return
-        robot.clock.advance(TICK_S)
-    raise AssertionError(f"{action} still running after {max_ticks} ticks")
 
 
 def seen_object(robot: SimRobot) -> GraspObject:

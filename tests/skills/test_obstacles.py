@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Any
 
 import numpy as np
 import pytest
@@ -12,14 +11,15 @@ from nicol.hardware.interfaces import ObjectState
 from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig, grasp_object
-from nicol.skills.action import SkillAction, SkillStatus
+from nicol.skills.action import SkillStatus
 from nicol.skills.grasp import GraspSkills
 from nicol.skills.motion import PRE_GRASP_TOLERANCE, GraspObject, MotionError, MotionSkills, Obstacle
+
+from .conftest import TICK_S, run
 
 TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
 CAMERAS = CamerasConfig(left_eye=TINY_CAMERA, right_eye=TINY_CAMERA, table=TINY_CAMERA, overview=TINY_CAMERA,
                         face=TINY_CAMERA)  # fmt: skip
-TICK_S = 1.0 / 60.0
 INCIDENTS = ("knocked_over", "off_table", "disturbed", "tipped")
 
 
@@ -33,14 +33,6 @@ def crowded() -> Iterator[SimRobot]:
     box = ObjectConfig(name="box", shape="box", position_xy_m=(0.5, -0.45), size_m=(0.06, 0.06, 0.2))
     with _robot(grasp_object((0.55, -0.15)), box) as robot:
         yield robot
-
-
-def run(robot: SimRobot, action: SkillAction[Any], max_ticks: int = 1500) -> None:
-    for _ in range(max_ticks):
-        if action.poll() is not SkillStatus.RUNNING:
-            return
-        robot.clock.advance(TICK_S)
-    raise AssertionError(f"{action} still running after {max_ticks} ticks")
 
 
 def settle(robot: SimRobot, ticks: int = 60) -> None:

@@ -3,10 +3,7 @@
 from __future__ import annotations
 
 import os
-import resource
 import struct
-import subprocess
-import sys
 import time
 import zlib
 from pathlib import Path
@@ -16,8 +13,9 @@ import pytest
 from PIL import Image
 
 from nicol.hardware.files import FileRefusedError
-from nicol.skills.vision import pictures
 from nicol.skills.vision.pictures import MAX_PICTURE_PIXELS, MAX_PICTURE_SIDE_PX, PictureError, read_picture
+
+from ...conftest import MemoryLimitedRun
 
 
 def _chunk(kind: bytes, body: bytes) -> bytes:
@@ -72,26 +70,13 @@ def test_one_side_over_the_limit_is_refused_even_when_the_pixel_count_is_small(t
     assert MAX_PICTURE_PIXELS == MAX_PICTURE_SIDE_PX**2
 
 
-def test_a_bomb_is_refused_within_a_small_memory_limit(tmp_path: Path) -> None:
+def test_a_bomb_is_refused_within_a_small_memory_limit(tmp_path: Path, run_within_memory: MemoryLimitedRun) -> None:
     bomb = png_bomb(tmp_path / "bomb.png", 20_000, 20_000)
     program = (
         "import sys\nfrom pathlib import Path\nfrom nicol.skills.vision.pictures import PictureError, read_picture\n"
         "try:\n    read_picture(Path(sys.argv[1]))\nexcept PictureError as error:\n    print(error)\n    sys.exit(2)\n"
     )
-
-    def limit_memory() -> None:
-        resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))  # 3 GiB of address space (OpenCV maps ~1 GiB)
-
-    import_root = Path(pictures.__file__).parents[3]  # the folder that holds this `nicol`
-    done = subprocess.run(
-        [sys.executable, "-c", program, str(bomb)],
-        env={**os.environ, "PYTHONPATH": str(import_root)},
-        capture_output=True,
-        text=True,
-        timeout=60,
-        preexec_fn=limit_memory,
-        check=False,
-    )
+    done = run_within_memory(program, bomb, 3 << 30)  # 3 GiB of address space (OpenCV maps ~1 GiB)
     assert done.returncode == 2, done.stderr
     assert "the picture claims" in done.stdout
 
