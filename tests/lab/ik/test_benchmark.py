@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from nicol.hardware.model.grasp_rotations import PAPER_GRASP_ROTATION_RIGHT
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.lab.ik.benchmark import (
-    GRASP_ROTATION_RIGHT,
     PAPER,
     ReachabilityMap,
     SolverRun,
@@ -29,7 +29,7 @@ def test_grasp_targets_lie_on_the_right_half_at_the_objects_mid_height() -> None
     assert np.all((positions[:, 1] >= -1.0) & (positions[:, 1] <= 0.0))
     assert np.allclose(positions[:, 2], TABLE_TOP_Z_M + 0.07)
     rotation = Rotation.from_quat(targets[0].orientation_xyzw).as_matrix()
-    np.testing.assert_allclose(rotation, GRASP_ROTATION_RIGHT, atol=1e-12)
+    np.testing.assert_allclose(rotation, PAPER_GRASP_ROTATION_RIGHT, atol=1e-12)
     left = Rotation.from_quat(grasp_orientation_xyzw("left")).as_matrix()
     np.testing.assert_allclose(left[:, 1], [1.0, 0.0, 0.0], atol=1e-12)  # fingers still point along +x
 
