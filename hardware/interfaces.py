@@ -196,6 +196,11 @@ class Camera(abc.ABC):
     def capture(self) -> UInt8Array:
         """One frame, shape (height, width, 3), RGB."""
 
+    def preview(self, width_px: int) -> Camera:
+        """This camera giving pictures at most `width_px` wide, where fewer pixels cost less (a rendered one);
+        any other camera gives its frames as they are."""
+        return self
+
 
 @dataclass(frozen=True)
 class HumanState:

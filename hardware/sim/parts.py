@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 import tempfile
 from collections.abc import Callable
@@ -296,6 +297,14 @@ class SimCamera(Camera):
         )
         pixels = np.asarray(rgba, dtype=np.uint8).reshape(self.height_px, self.width_px, 4)
         return np.ascontiguousarray(pixels[:, :, :3])
+
+    def preview(self, width_px: int) -> Camera:
+        """A copy with fewer pixels and the same mount, view and projection: a picture costs a fraction of a frame."""
+        if self.width_px <= width_px:
+            return self
+        smaller = copy.copy(self)
+        smaller.width_px, smaller.height_px = width_px, max(1, round(self.height_px * width_px / self.width_px))
+        return smaller
 
 
 class SimHumanSensor(HumanSensor):
