@@ -1,17 +1,18 @@
 """The thread-safe bridge between a run (its own thread, ticking the tree) and the console server (another).
 
 The run side, between ticks: `after_tick(run)` applies the operator actions the server queued, publishes a state
-snapshot at a bounded rate (only its references are taken on the tick; JSON is made off the tick when asked) and
-renders a camera picture only while a page is looking at it, at a few frames per second. Every log record is
-fanned out to the stream's clients as it is written. The server side never touches the tree: it reads the last
-snapshot, checks an operator request against it (4xx at once when it does not apply) and queues the rest.
+snapshot at a bounded rate (plain values built on the tick, as the tree may not be read from another thread; the
+JSON text is made off the tick) and renders a camera picture only while a page is looking at it, at a few frames
+per second. Log records go out to the stream's clients in batches, and are built only while one listens (the
+timeline's few kinds are always kept, for a page that connects late). The server side never touches the tree: it
+reads the last snapshot, checks an operator request against it (4xx at once when it does not apply) and queues the
+rest.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-import copy
 import queue
 import threading
 import time
@@ -214,12 +215,16 @@ class ConsoleBridge:
         }
 
     def _on_event(self, event: ScenarioEvent) -> None:
-        record = record_of(event, self._wall_time_s())
+        """Keep a timeline record for late pages and queue every record while a page listens (none built else)."""
         if event.kind == "status" and event.fields.get("status") == "FAILURE":
             self._last_failure = {"node": event.fields.get("node"), "reason": event.fields.get("message", ""),
-                                  "sim_time_s": record["sim_time_s"]}  # fmt: skip
+                                  "sim_time_s": round(event.sim_time_s, 6)}  # fmt: skip
+        timeline = event.kind in TIMELINE_KINDS
         with self._lock:
-            if event.kind in TIMELINE_KINDS:
+            if not (timeline or self._clients):
+                return
+            record = record_of(event, self._wall_time_s())
+            if timeline:
                 self._recent.append(record)
             if self._clients:
                 self._pending.append(record)
@@ -235,23 +240,16 @@ class ConsoleBridge:
         name = min(due, key=lambda item: self._rendered_s.get(item, -float("inf")))
         self._rendered_s[name] = now_s
         camera = run.robot.cameras[name]
-        picture = (self._preview(name, camera) if run.simulated_clock else camera).capture()
+        picture = self._preview(name, camera).capture()
         with self._lock:
             self._frame_numbers += 1
             self._frames[name] = Frame(self._frame_numbers, picture)
 
     def _preview(self, name: str, camera: Camera) -> Camera:
-        """The camera at the console's size where it renders (a simulated one: a copy with fewer pixels, the same
-        view), so a picture costs a tenth of a full frame; any other camera gives its frame as it is."""
+        """The camera at the console's size, made once (a simulated one renders fewer pixels, the same view)."""
         found = self._previews.get(name)
         if found is None:
-            found = camera
-            width_px, height_px = getattr(camera, "width_px", None), getattr(camera, "height_px", None)
-            if isinstance(width_px, int) and isinstance(height_px, int) and width_px > PREVIEW_WIDTH_PX:
-                found = copy.copy(camera)
-                scale = PREVIEW_WIDTH_PX / width_px
-                found.width_px, found.height_px = PREVIEW_WIDTH_PX, max(1, round(height_px * scale))
-            self._previews[name] = found
+            found = self._previews[name] = camera.preview(PREVIEW_WIDTH_PX)
         return found
 
     # --- the server's side ---------------------------------------------------------------------------------
