@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import io
 import json
 import secrets
 import socket
@@ -26,14 +27,12 @@ from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import HTMLResponse, JSONResponse, PlainTextResponse, Response
 from PIL import Image
 
-from nicol.app.console.bridge import ConsoleBridge
+from nicol.app.console.bridge import ConsoleBridge, Frame
 from nicol.app.console.net import is_loopback
 from nicol.behaviors.operator_nodes import OperatorError
 from nicol.face.render import encode_png, render_face
 from nicol.hardware.errors import ConfigError
 
-DEFAULT_HOST = "127.0.0.1"
-DEFAULT_PORT = 8765
 ASSETS = {"index.html": "text/html", "console.js": "text/javascript", "console.css": "text/css"}
 TOKEN_HEADER = "x-console-token"
 STARTUP_TIMEOUT_S = 10.0
@@ -113,6 +112,8 @@ def _page_routes(app: FastAPI) -> None:
 
 
 def _api_routes(app: FastAPI, bridge: ConsoleBridge) -> None:
+    jpegs = _JpegCache()  # this console's own: frame numbers start afresh with each run's bridge
+
     @app.get("/api/state")
     async def state() -> JSONResponse:
         return JSONResponse(bridge.state())
@@ -136,8 +137,7 @@ def _api_routes(app: FastAPI, bridge: ConsoleBridge) -> None:
         frame = bridge.frame(camera)
         if frame is None:
             return Response(status_code=204)
-        return Response(_jpeg(camera, frame.number, frame.picture), media_type="image/jpeg",
-                        headers={"Cache-Control": "no-store"})  # fmt: skip
+        return Response(jpegs.encoded(camera, frame), media_type="image/jpeg", headers={"Cache-Control": "no-store"})
 
     @app.get("/api/face.png")
     async def face() -> Response:
@@ -174,19 +174,20 @@ def _stream_route(app: FastAPI, bridge: ConsoleBridge, access: Access) -> None:
             bridge.unsubscribe(messages)
 
 
-_jpeg_cache: dict[str, tuple[int, bytes]] = {}
+class _JpegCache:
+    """Each camera's last picture as JPEG, encoded once however many pages ask for it."""
 
+    def __init__(self) -> None:
+        self._last: dict[str, tuple[int, bytes]] = {}
 
-def _jpeg(camera: str, number: int, picture: Any) -> bytes:
-    cached = _jpeg_cache.get(camera)
-    if cached is not None and cached[0] == number:
-        return cached[1]
-    import io
-
-    buffer = io.BytesIO()
-    Image.fromarray(picture).convert("RGB").save(buffer, format="JPEG", quality=JPEG_QUALITY)
-    _jpeg_cache[camera] = (number, buffer.getvalue())
-    return buffer.getvalue()
+    def encoded(self, camera: str, frame: Frame) -> bytes:
+        cached = self._last.get(camera)
+        if cached is not None and cached[0] == frame.number:
+            return cached[1]
+        buffer = io.BytesIO()
+        Image.fromarray(frame.picture).convert("RGB").save(buffer, format="JPEG", quality=JPEG_QUALITY)
+        self._last[camera] = (frame.number, buffer.getvalue())
+        return buffer.getvalue()
 
 
 class ConsoleServer:

@@ -3,14 +3,17 @@ the live stream, pictures, and the guards (Host, Origin, token, JSON only, nothi
 
 from __future__ import annotations
 
+import io
 from collections.abc import Iterator
 from typing import Any
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+from PIL import Image
 from starlette.websockets import WebSocketDisconnect
 
-from nicol.app.console.bridge import ConsoleBridge
+from nicol.app.console.bridge import ConsoleBridge, Frame
 from nicol.app.console.server import Access, create_app
 from nicol.app.runner import ScenarioRun
 
@@ -165,3 +168,23 @@ def test_camera_pictures_are_rendered_only_when_asked_for(
     assert picture.status_code == 200 and picture.content[:2] == b"\xff\xd8"
     face = client.get("/api/face.png")
     assert face.status_code == 200 and face.content[:4] == b"\x89PNG"
+
+
+def test_each_console_serves_its_own_run_s_pictures(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Frame numbers start afresh with each run (a study's trials): a console never serves an earlier one's."""
+    served = []
+    for shade in (0, 255):
+        bridge = ConsoleBridge()
+        bridge.camera_names = ("left_eye",)
+        frame = Frame(1, np.full((8, 8, 3), shade, dtype=np.uint8))
+        monkeypatch.setattr(bridge, "frame", lambda camera, frame=frame: frame)
+        with TestClient(create_app(bridge, Access.for_address("127.0.0.1", 8765, None)), base_url=BASE) as client:
+            served.append(np.asarray(Image.open(io.BytesIO(client.get("/api/camera/left_eye.jpg").content))))
+    assert served[0].max() < 30 and served[1].min() > 225
+
+
+def test_a_camera_preview_has_fewer_pixels_and_the_same_view(decision_run: ScenarioRun) -> None:
+    camera = decision_run.robot.cameras["overview"]
+    preview = camera.preview(32)
+    assert preview.capture().shape == (24, 32, 3) and camera.capture().shape == (48, 64, 3)
+    assert camera.preview(64) is camera
