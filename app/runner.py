@@ -584,8 +584,9 @@ class ScenarioRun:
         """
         try:
             parsed = parse_request(request)
-            check_applies(parsed, self.operator_view())
-            changed = self._apply_operator(parsed)
+            view = self.operator_view()
+            check_applies(parsed, view)
+            changed = self._apply_operator(parsed, view)
         except OperatorError as error:
             action = request.get("action") if isinstance(request, Mapping) else None
             self.events.record("operator", action=str(action), tick=self.ticks, refused=str(error))
@@ -634,8 +635,8 @@ class ScenarioRun:
             expressions=PRESET_NAMES,
         )
 
-    def _apply_operator(self, request: OperatorRequest) -> str:
-        """Do what the operator asked; the answer says what it changed, for the log."""
+    def _apply_operator(self, request: OperatorRequest, view: OperatorView) -> str:
+        """Do what the operator asked (checked against `view`, the run now); the answer says what it changed."""
         action, argument = request.action, request.argument
         if action == "pause":
             self.paused = True
@@ -654,7 +655,7 @@ class ScenarioRun:
             self.robot.stop_all("operator e-stop")
             return "e-stop engaged: every part holds"
         if action in ("succeed", "fail", "skip"):
-            return self._force_node(running_node(self.operator_view(), str(argument)).id, action)
+            return self._force_node(running_node(view, str(argument)).id, action)
         if action == "choose":
             decision = open_decision(self.root)
             if decision is None:
@@ -694,10 +695,10 @@ class ScenarioRun:
                 target = LookAtParams.model_validate({"target": argument}).target
                 started = social.look_at(gaze_target(self.skills, target))
             except (ValueError, TargetError) as error:
-                first = str(error).splitlines()
-                raise OperatorError(f"look_at: {first[-1].strip() if first else 'bad target'}") from None
-            shown = target if isinstance(target, str) else [round(float(v), 3) for v in target]
-            cue = {"cue": "gaze", "target": shown if isinstance(shown, str) else str(shown)}
+                lines = str(error).splitlines()
+                raise OperatorError(f"look_at: {lines[-1].strip() if lines else 'bad target'}") from None
+            shown = target if isinstance(target, str) else str([round(float(v), 3) for v in target])
+            cue = {"cue": "gaze", "target": shown}
         if started.status is SkillStatus.FAILED:
             raise OperatorError(f"{action}: {' '.join(started.reason.split())}")
         self._operator_cues.append(CueTiming.record(self.events, "operator", cue, started, source="operator"))
