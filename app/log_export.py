@@ -20,7 +20,7 @@ from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
 
-from nicol.app.replay import read_records
+from nicol.app.study_log import read_records
 from nicol.hardware.errors import ConfigError
 
 CSV_COLUMNS = (

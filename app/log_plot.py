@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from nicol.app.log_export import ELAN_TIERS, ExportError, elan_annotations
-from nicol.app.replay import read_records
+from nicol.app.study_log import read_records
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 TIER_COLOURS = {"utterances": "tab:blue", "gaze": "tab:green", "expressions": "tab:orange", "motions": "tab:red",

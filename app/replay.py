@@ -33,11 +33,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 from nicol.app.runner import ScenarioRun
+from nicol.app.study_log import LogError, read_records
 from nicol.behaviors.context import ScenarioEvent
 from nicol.behaviors.operator_nodes import OperatorError
 from nicol.behaviors.scenario import load_scenario
-from nicol.hardware.errors import ConfigError
-from nicol.hardware.files import read_bounded_text
 from nicol.skills.action import SkillAction
 
 if TYPE_CHECKING:
@@ -51,32 +50,6 @@ OPERATOR_ARGUMENTS = ("node", "text", "expression", "target", "option")
 NOT_REPLAYED_ACTIONS = frozenset({"pause", "resume"})  # a paused simulator does not tick: no decision changes
 PERSON_ACTIONS = ("reach_handover", "grab", "pull", "withdraw", "release")
 PULL_DISTANCE_M = 0.25  # a logged pull does not say how far; the scripts' usual distance
-MAX_LOG_BYTES = 512 * 1024 * 1024
-
-
-class LogError(ConfigError):
-    """A study log that cannot be read or replayed: one line naming the file."""
-
-
-def read_records(path: Path) -> list[dict[str, Any]]:
-    """Every record of a study log; a line that is not a JSON object is an error naming its line."""
-    text = read_bounded_text(path, MAX_LOG_BYTES, what="a study log")
-    records: list[dict[str, Any]] = []
-    for number, line in enumerate(text.splitlines(), start=1):
-        if not line.strip():
-            continue
-        try:
-            record = json.loads(line)
-        except ValueError:
-            if number == len(text.splitlines()):  # a run cut off mid-line: the lines before it stand
-                break
-            raise LogError("not a JSON object", source=str(path), line=number) from None
-        if not isinstance(record, dict):
-            raise LogError("not a JSON object", source=str(path), line=number)
-        records.append(record)
-    if not records or records[0].get("type") != "header":
-        raise LogError("not a study log (its first line is not a header)", source=str(path))
-    return records
 
 
 @dataclass(frozen=True)

@@ -26,10 +26,12 @@ from typing import IO, Any
 
 from nicol.behaviors.context import ScenarioEvent
 from nicol.hardware.errors import ConfigError
+from nicol.hardware.files import read_bounded_text
 from nicol.hardware.interfaces import ObjectState
 from nicol.hardware.world import ObjectConfig
 
 LOG_FORMAT_VERSION = 2
+MAX_LOG_BYTES = 512 * 1024 * 1024
 
 
 @dataclass(frozen=True)
@@ -183,6 +185,36 @@ def world_objects(declared: Sequence[ObjectConfig], states: Mapping[str, ObjectS
     return entries
 
 
+class LogError(ConfigError):
+    """A study log that cannot be read or replayed: one line naming the file."""
+
+
+def read_records(path: Path) -> list[dict[str, Any]]:
+    """Every record of a study log, at most `MAX_LOG_BYTES`: the one reader of logs (replay, exports, reports).
+
+    A line that is not a JSON object is an error naming its line, but for the last one (a run cut off mid-line:
+    the lines before it stand); a log whose first record is not a header is refused.
+    """
+    text = read_bounded_text(path, MAX_LOG_BYTES, what="a study log")
+    lines = text.splitlines()
+    records: list[dict[str, Any]] = []
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except ValueError:
+            if number == len(lines):
+                break
+            raise LogError("not a JSON object", source=str(path), line=number) from None
+        if not isinstance(record, dict):
+            raise LogError("not a JSON object", source=str(path), line=number)
+        records.append(record)
+    if not records or records[0].get("type") != "header":
+        raise LogError("not a study log (its first line is not a header)", source=str(path))
+    return records
+
+
 def read_log(path: Path) -> list[dict[str, Any]]:
-    """Every record of a study log, for analysis and tests."""
-    return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+    """Every record of a study log, for analysis and tests (`read_records`)."""
+    return read_records(path)

@@ -22,9 +22,9 @@ from pathlib import Path
 from typing import Any
 
 from nicol.app.log_export import ExportError, cue_timings
-from nicol.app.replay import read_records
 from nicol.app.study.spec import Study
 from nicol.app.study.trials import LOG_NAME, participants_in, trial_states
+from nicol.app.study_log import read_records
 
 PERSON_TARGETS = ("person_face", "person_hand", "person_left_hand")
 METRICS = ("duration_s", "handover_latency_s", "gaze_to_speech_lag_s", "utterance_onset_s", "gaze_onset_s",

@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from nicol.app.cli import main
-from nicol.app.replay import FEEDERS, first_divergence, read_records, replay_log, steps_of
+from nicol.app.replay import FEEDERS, first_divergence, replay_log, steps_of
+from nicol.app.study_log import read_records
 from nicol.hardware.errors import ConfigError
 
 SCENARIO = """\
