@@ -94,7 +94,7 @@ def trial_states(out: Path, study: Study, participant: str, session: int) -> lis
         if status in DONE_STATUSES:
             states.append(TrialState(number, condition, "done", status, kept, aborted))
         elif aborted or kept.exists():
-            last = last_summary((aborted[-1] if aborted else kept) / LOG_NAME)
+            last = last_summary(aborted[-1] / LOG_NAME) if aborted else summary
             states.append(TrialState(number, condition, "aborted", None if last is None else str(last.get("status")),
                                      None, aborted))  # fmt: skip
         else:
