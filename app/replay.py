@@ -203,15 +203,16 @@ class PersonFeeder:
     records: list[dict[str, Any]]
     active: bool = False
     _person: Any = None
+    _logs_steps: bool = False  # the log has the person's steps: a `pulled` is then one of them, not fed again
 
     def attach(self, run: ScenarioRun) -> None:
         self._person = getattr(run.robot, "person", None) if self.active else None
+        self._logs_steps = any(record.get("event") == "person_step" for record in self.records)
 
     def before_tick(self, run: ScenarioRun, tick: int) -> None:
         person = self._person
         if person is None:
             return
-        steps = any(record.get("event") == "person_step" for record in self.records)
         while self.records and int(self.records[0].get("tick", 0)) <= tick:
             record = self.records.pop(0)
             event, subject = record.get("event"), record.get("subject")
@@ -220,7 +221,7 @@ class PersonFeeder:
                     person.pull(PULL_DISTANCE_M)
                 else:
                     getattr(person, str(subject))()
-            elif event == "pulled" and not steps:
+            elif event == "pulled" and not self._logs_steps:
                 person.grab()
                 person.pull(PULL_DISTANCE_M)
 
