@@ -190,6 +190,7 @@ def load_study(path: Path, *, backend: str | None = None, capabilities: frozense
             issues.append(where.issue(("log_fields", name), f"{name!r} cannot be a log field (a name of letters, "
                                       "digits and _ that the log header does not use itself)"))  # fmt: skip
     conditions: list[Condition] = []
+    scenarios: dict[Path, Scenario] = {}  # conditions often share one scenario: each file is loaded once
     for index, item in enumerate(spec.conditions):
         at = ("conditions", index)
         scenario_path = (path.parent / item.scenario) if not Path(item.scenario).is_absolute() else Path(item.scenario)
@@ -197,7 +198,10 @@ def load_study(path: Path, *, backend: str | None = None, capabilities: frozense
             issues.append(where.issue((*at, "scenario"), f"no scenario file {item.scenario!r} (relative to the "
                                       "study file)"))  # fmt: skip
             continue
-        scenario = load_scenario(scenario_path, backend=backend, capabilities=capabilities)
+        scenario = scenarios.get(scenario_path.resolve())
+        if scenario is None:
+            scenario = load_scenario(scenario_path, backend=backend, capabilities=capabilities)
+            scenarios[scenario_path.resolve()] = scenario
         header = scenario.header
         for key, value in item.blackboard.items():
             if key not in header.blackboard:
