@@ -231,16 +231,10 @@ class FrameSearch:
     blobs_judged: int = 0
 
 
-def _hsv(frame_rgb: UInt8Array) -> FloatArray:
-    hsv = cv2.cvtColor(frame_rgb, cv2.COLOR_RGB2HSV_FULL)
-    return np.asarray(hsv, dtype=np.float64)
-
-
 def colour_mask(hsv_full: UInt8Array, colour_rgb: Sequence[float]) -> UInt8Array:
     """Pixels (0 / 255) whose hue is within the tolerance of the declared colour's and that are saturated enough."""
-    r, g, b = (float(c) for c in colour_rgb)
     mask: UInt8Array | None = None
-    for low, high in _hsv_bounds((r, g, b)):
+    for low, high in _hsv_bounds(_rgb(colour_rgb)):
         part = np.asarray(cv2.inRange(hsv_full, low, high), dtype=np.uint8)
         mask = part if mask is None else np.asarray(cv2.bitwise_or(mask, part), dtype=np.uint8)
     assert mask is not None  # one range at least
