@@ -246,6 +246,8 @@ class MotionSkills:
             if kept is not None and kept[0] == key:
                 return self._taken(side, item, kept[1], kept[2])
             scene = self.planner.scene(side, {item.name})
+            # On the way to the pre-grasp pose the object to grasp is an obstacle; one to put down is held.
+            transit = scene if placing else self.planner.scene(side)
             headings = self._ranked_headings(side, item, self._headings(side, item, placing), scene)
             first: MotionError | None = None
             for rank, heading in enumerate(headings):
@@ -254,7 +256,7 @@ class MotionSkills:
                 final[2, 3] += lift_m
                 try:
                     trajectory = self._plan_to_pose(
-                        side, final, approach, {item.name}, not placing, scene, () if placing else {item.name}, budget
+                        side, final, approach, {item.name}, not placing, scene, transit, budget
                     )
                 except MotionError as blocked:
                     first = first or blocked
@@ -282,13 +284,14 @@ class MotionSkills:
         exclude: Collection[str],
         closing: bool,
         scene: _Scene | None = None,
-        targets: Collection[str] = (),
+        transit: _Scene | None = None,
         budget_s: float | None = None,
     ) -> JointTrajectory:
         """From where the arm is to a pre-grasp pose, then straight to `final`; the fingers' closing checked there.
 
-        `exclude` are not obstacles at all (the target, the held object); of them, `targets` are obstacles until
-        the final straight line (the arm does not sweep through the object it is going to grasp).
+        `exclude` are not obstacles at all in `scene` (the target, the held object). `transit` (default: `scene`) is
+        what the way to the pre-grasp pose keeps clear of: with the object to grasp among its obstacles, only the
+        final straight line may come near it (the arm does not sweep through it).
         """
         planner = self.planner
         direction = final[:3, 0] if approach is None else np.asarray(approach, dtype=float)
@@ -296,21 +299,19 @@ class MotionSkills:
         pre_grasp[:3, 3] -= direction / np.linalg.norm(direction) * self.config.pre_grasp_m
         start = self.robot.arms[side].read_positions()
         scene = planner.scene(side, exclude) if scene is None else scene
+        transit_scene = scene if transit is None else transit
         # The pre-grasp pose is a way point: near enough will do, the straight approach is solved exactly.
         at_pre = planner.solve(side, pre_grasp, start, "the pre-grasp pose", PRE_GRASP_TOLERANCE, budget_s)
         line = planner.straight(side, at_pre, pre_grasp, final)
         # On the way to the pre-grasp pose the target is an obstacle like any other: only the final straight line
         # may come near it. When the joint path there dips the hand or hits something: go up, across, then down.
-        transit = planner.direct_or_detour(
-            side,
-            [start, at_pre],
-            lambda: [start, *planner.via_above(side, start, pre_grasp), at_pre],
-            planner.scene(side, set(exclude) - set(targets)),
+        to_pre = planner.direct_or_detour(
+            side, [start, at_pre], lambda: [start, *planner.via_above(side, start, pre_grasp), at_pre], transit_scene
         )
         onto = planner.trajectory(side, [at_pre, *line], scene)
         trajectory = JointTrajectory(
-            np.concatenate([transit.times_s, onto.times_s + transit.duration_s]),
-            np.concatenate([transit.positions_rad, onto.positions_rad]),
+            np.concatenate([to_pre.times_s, onto.times_s + to_pre.duration_s]),
+            np.concatenate([to_pre.positions_rad, onto.positions_rad]),
         )
         if closing:
             planner.check_closing(side, line[-1], scene)
