@@ -169,9 +169,8 @@ def grasp_item(
         assert config.radius_m is not None and config.height_m is not None
         return GraspObject(config.name, (x, y, TABLE_TOP_Z_M), config.height_m, config.radius_m)
     assert config.size_m is not None
-    width, depth, height = config.size_m
     yaw = config.yaw_rad if yaw_rad is None else yaw_rad
-    return GraspObject(config.name, (x, y, TABLE_TOP_Z_M), height, min(width, depth) / 2.0, "box", (width, depth), yaw)
+    return GraspObject.box(config.name, (x, y, TABLE_TOP_Z_M), config.size_m, yaw)
 
 
 def _random_object(rng: np.random.Generator, name: str, colour: str, xy_m: tuple[float, float]) -> ObjectConfig:

@@ -49,6 +49,14 @@ class GraspObject:
     yaw_rad: float = 0.0
 
     @classmethod
+    def box(
+        cls, name: str, base_m: tuple[float, float, float], size_m: tuple[float, float, float], yaw_rad: float
+    ) -> GraspObject:
+        """A box of edges `size_m` (its x, its y, height) turned by `yaw_rad`, its half width the narrower side's."""
+        width, depth, height = size_m
+        return cls(name, base_m, height, min(width, depth) / 2.0, "box", (width, depth), yaw_rad)
+
+    @classmethod
     def from_state(cls, state: ObjectState, half_width_m: float = 0.03, height_m: float = 0.14) -> GraspObject:
         """As the backend sees it standing; a shape it does not tell is a cylinder of the given size."""
         x, y, z = state.position_m
@@ -57,7 +65,7 @@ class GraspObject:
         width, depth, height = state.size_m
         base = (x, y, z - height / 2.0)
         if state.shape == "box":
-            return cls(state.name, base, height, min(width, depth) / 2.0, "box", (width, depth), state.yaw_rad)
+            return cls.box(state.name, base, (width, depth, height), state.yaw_rad)
         return cls(state.name, base, height, max(width, depth) / 2.0)
 
     @property
