@@ -114,6 +114,7 @@ PICKUP_OBJECTS_XY_M = ((0.45, -0.30), (0.55, -0.25), (0.50, -0.40), (0.60, -0.35
 
 def pickup_planning_ms(count: int) -> list[float]:
     """Wall time of planning one pick-up's reach on the simulator (nothing moves): objects on the right half."""
+    from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
     from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
     from nicol.hardware.sim.robot import SimRobot
     from nicol.skills.action import SkillStatus
@@ -127,7 +128,7 @@ def pickup_planning_ms(count: int) -> list[float]:
         for index in range(count):
             x, y = PICKUP_OBJECTS_XY_M[index % len(PICKUP_OBJECTS_XY_M)]
             started = time.perf_counter()
-            check = motion.check_reach("right", GraspObject("object", (x, y, 0.80), 0.14, 0.03))
+            check = motion.check_reach("right", GraspObject("object", (x, y, TABLE_TOP_Z_M), 0.14, 0.03))
             status = check.poll()
             times_ms.append((time.perf_counter() - started) * 1000.0)
             if status is not SkillStatus.SUCCEEDED:

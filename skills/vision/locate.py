@@ -29,6 +29,7 @@ from nicol.hardware.arrays import UInt8Array
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import ArmMove, Robot
 from nicol.hardware.model.parts import LOOK_AT_TABLE_HEAD_RAD
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.skills.action import (
     COMMAND_TO_SKILL_STATUS,
     FinishedAction,
@@ -249,7 +250,6 @@ SCAN_HEAD_POSES_RAD: dict[Region, tuple[tuple[float, float], ...]] = {
     "left": ((0.45, 0.95),),
     "right": ((-0.45, 0.95),),
 }
-TABLE_TOP_HEIGHT_M = 0.80
 
 
 @dataclass(frozen=True)
@@ -268,7 +268,7 @@ def scan_head_poses(request: DescribeRequest, solver: GazeSolver) -> list[tuple[
     poses: list[tuple[float, float]] = []
     if request.near_xy_m is not None:
         x, y = request.near_xy_m
-        solution = solver.solve(np.array([x, y, TABLE_TOP_HEIGHT_M + request.looks.height_m / 2.0]))
+        solution = solver.solve(np.array([x, y, TABLE_TOP_Z_M + request.looks.height_m / 2.0]))
         poses.append((solution.yaw_rad, solution.pitch_rad))
     poses.extend(SCAN_HEAD_POSES_RAD[request.region])
     return poses
