@@ -206,6 +206,15 @@ def arm_probes(kinematics: Kinematics, side: Side) -> list[_Probe]:
     return probes
 
 
+def _obstacles(states: dict[str, ObjectState], exclude: Collection[str]) -> list[Obstacle]:
+    """Of the objects' states, those standing on the table, neither held nor named in `exclude`."""
+    return [
+        Obstacle.from_state(state)
+        for state in states.values()
+        if state.name not in exclude and state.held_by is None and state.on_table
+    ]
+
+
 @dataclass(frozen=True)
 class _Scene:
     """What one plan keeps clear of: the other objects, and the spheres of the arm (and what it holds)."""
@@ -262,19 +271,15 @@ class PathPlanner:
 
     def obstacles(self, exclude: Collection[str] = ()) -> list[Obstacle]:
         """The objects on the table the robot knows of, but those held or named in `exclude` (the target)."""
-        return [
-            Obstacle.from_state(state)
-            for state in self.robot.object_states().values()
-            if state.name not in exclude and state.held_by is None and state.on_table
-        ]
+        return _obstacles(self.robot.object_states(), exclude)
 
-    def _held_probe(self, side: Side) -> _Probe | None:
+    def _held_probe(self, side: Side, states: dict[str, ObjectState]) -> _Probe | None:
         """Spheres along the object the hand holds, as grasped (its axis along the tool's z, palm against it)."""
         try:
             held = self.robot.hands[side].holding()
         except (NicolError, KeyError):
             return None
-        state = self.robot.object_states().get(held or "")
+        state = states.get(held or "")
         if state is None:
             return None
         size = state.size_m or UNKNOWN_OBJECT_SIZE_M
@@ -287,9 +292,10 @@ class PathPlanner:
 
     def scene(self, side: Side, exclude: Collection[str] = ()) -> _Scene:
         """What a plan for `side` keeps clear of, read once when it starts."""
-        held = self._held_probe(side)
+        states = self.robot.object_states()
+        held = self._held_probe(side, states)
         probes = [*self._arm_probes[side], *([] if held is None else [held])]
-        return _Scene(self.obstacles(exclude), probes)
+        return _Scene(_obstacles(states, exclude), probes)
 
     # --- goals and lines -------------------------------------------------------------------------------------------
 
