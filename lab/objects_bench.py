@@ -190,7 +190,7 @@ def vision_table(figures: ObjectsFigures, scenes: int, seed: int) -> Table:
     return table
 
 
-# Each table of locating: a function of the figures. Pick-up success is a bench of its own (app/pickup_bench.py).
+# Each table of locating: a function of the figures. Pick-up success is a bench of its own (lab/pickup_bench.py).
 TABLES: list[Callable[[ObjectsFigures, int, int], Table]] = [vision_table]
 
 
