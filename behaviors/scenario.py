@@ -17,7 +17,6 @@ chosen backend cannot run, subtrees that use themselves and files that include t
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Hashable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,7 +44,7 @@ from nicol.hardware.config_loader import (
     model_from_data,
 )
 from nicol.hardware.errors import ConfigError
-from nicol.hardware.world import ObjectConfig, PersonConfig, default_objects
+from nicol.hardware.world import ObjectConfig, PersonConfig, default_objects, unique_object_names
 from nicol.skills.toolbox import SkillsConfig
 
 SUBTREE = "subtree"
@@ -66,11 +65,7 @@ class WorldConfig(BaseModel):
     @field_validator("objects")
     @classmethod
     def _unique_names(cls, objects: list[ObjectConfig] | None) -> list[ObjectConfig] | None:
-        names = [item.name for item in objects or []]
-        twice = sorted({name for name in names if names.count(name) > 1})
-        if twice:
-            raise ValueError(f"object names must be unique: {', '.join(twice)} used twice")
-        return objects
+        return None if objects is None else unique_object_names(objects)
 
     def table_objects(self) -> list[ObjectConfig]:
         """The objects on the table: those declared, else the simulator's default ones (the paper's object)."""
@@ -263,9 +258,8 @@ class _Parser:
         if node_type == SUBTREE:
             return self._subtree(value, source_map, node_path, using)
         if not isinstance(node_type, str) or node_type not in self.registry:
-            close = difflib.get_close_matches(str(node_type), [*self.registry.names(), SUBTREE], n=1, cutoff=0.6)
-            suggestion = f"; did you mean {close[0]!r}?" if close else "; `nicol-app nodes` lists them"
-            self.issues.append(source_map.issue(node_path, f"unknown node {node_type!r}{suggestion}"))
+            hint = suggestion(str(node_type), [*self.registry.names(), SUBTREE]) or "; `nicol-app nodes` lists them"
+            self.issues.append(source_map.issue(node_path, f"unknown node {node_type!r}{hint}"))
             return None
         spec = self.registry.get(node_type)
         params_data, children_data = self._split(spec, value, source_map, node_path)

@@ -99,6 +99,15 @@ class ObjectConfig(StrictModel):
         return self.size_m[2]
 
 
+def unique_object_names(objects: list[ObjectConfig]) -> list[ObjectConfig]:
+    """The objects as given; ValueError when two share a name (a node names an object by it)."""
+    names = [item.name for item in objects]
+    twice = sorted({name for name in names if names.count(name) > 1})
+    if twice:
+        raise ValueError(f"object names must be unique: {', '.join(twice)} used twice")
+    return objects
+
+
 def default_objects() -> list[ObjectConfig]:
     """What stands on the table when a scenario declares nothing: the grasp object."""
     return [grasp_object()]

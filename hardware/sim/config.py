@@ -13,10 +13,10 @@ from pydantic import Field, field_validator
 from nicol.hardware.model.parts import LOOK_AT_TABLE_HEAD_RAD
 from nicol.hardware.safety import SpeedCaps
 from nicol.hardware.speech import VoiceConfig
-from nicol.hardware.world import ObjectConfig, PersonConfig, StrictModel, default_objects
+from nicol.hardware.world import ObjectConfig, PersonConfig, StrictModel, default_objects, unique_object_names
 
 # The world a scenario declares (objects, the person) lives in `nicol.hardware.world` and the table's extent in
-# `nicol.hardware.model.table_plate`; they are named here too for the simulator's own callers.
+# `nicol.hardware.model.table_plate`; import them from there.
 
 
 class CameraConfig(StrictModel):
@@ -88,8 +88,4 @@ class SimConfig(StrictModel):
     @field_validator("objects")
     @classmethod
     def _unique_names(cls, objects: list[ObjectConfig]) -> list[ObjectConfig]:
-        names = [item.name for item in objects]
-        duplicates = sorted({name for name in names if names.count(name) > 1})
-        if duplicates:
-            raise ValueError(f"object names must be unique: {', '.join(duplicates)} used twice")
-        return objects
+        return unique_object_names(objects)
