@@ -13,13 +13,7 @@ from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import grasp_object
 
-from .conftest import small_config
-
-
-def _advance_until(robot: SimRobot, done: object, timeout_s: float = 10.0) -> None:
-    deadline = robot.clock.now_s() + timeout_s
-    while not done() and robot.clock.now_s() < deadline:  # type: ignore[operator]
-        robot.clock.advance(0.02)
+from .conftest import run_until, small_config
 
 
 def test_an_object_put_down_on_the_table_is_not_a_drop(robot: SimRobot) -> None:
@@ -33,10 +27,10 @@ def test_the_person_grabs_and_pulls_an_object_from_the_table(robot: SimRobot) ->
     assert person is not None
     target = robot.world.object_pose("grasp_object").position_m
     person.move_hand(target, speed_m_s=1.0)
-    _advance_until(robot, person.hand_arrived)
+    run_until(robot, person.hand_arrived, timeout_s=10.0)
     assert person.grab()
     person.pull(0.3)
-    _advance_until(robot, person.hand_arrived)
+    run_until(robot, person.hand_arrived, timeout_s=10.0)
     assert robot.world.object_pose("grasp_object").position_m[0] > target[0] + 0.15
     assert [e.kind for e in robot.world.events if e.kind.startswith("person")] == ["person_grabbed", "person_took"]
 
