@@ -56,7 +56,7 @@ class RealHand(RH8DHand):
             servo.joint_limits_rad = (HAND_OPEN_RAD, HAND_CLOSED_RAD)
         self.setpoint = self.read()
         self._goal = self.setpoint.copy()
-        self._blocked = np.zeros(5, dtype=bool)
+        self._blocked = np.zeros(len(HAND_DOF_NAMES), dtype=bool)
         self._until_contact = False
         self._moving = False
         self._settle_s = 0.0

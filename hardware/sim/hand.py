@@ -74,12 +74,12 @@ class SimHand(RH8DHand):
             letter = link_name[len(prefix)]  # Tproximal, Imiddle, Rtip, ...; thumb_base has no collision shape
             if letter in _FINGER_OF_LINK:
                 self._finger_of_link[index] = _FINGER_OF_LINK[letter]
-        self.values = np.full(5, HAND_OPEN_RAD)
-        self._applied_values = np.full(5, np.nan)
+        self.values = np.full(len(HAND_DOF_NAMES), HAND_OPEN_RAD)
+        self._applied_values = np.full(len(HAND_DOF_NAMES), np.nan)
         self._placed_at_m: tuple[float, float, float] | None = None  # where the hand's base was last put
         self._goal = self.values.copy()
         self._moving = False
-        self._blocked = np.zeros(5, dtype=bool)
+        self._blocked = np.zeros(len(HAND_DOF_NAMES), dtype=bool)
         self._close_until_contact = False
         self._held: str | None = None
         self._constraint: int | None = None
