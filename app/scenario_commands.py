@@ -20,7 +20,7 @@ from rich.table import Table
 from rich.text import Text
 
 from nicol.app.backends import backend_named, backend_names
-from nicol.app.console.options import ConsoleFlag, ConsoleHost, ConsolePort, ConsoleToken, Pace
+from nicol.app.console.options import CONSOLE_PORT, ConsoleFlag, ConsoleHost, ConsolePort, ConsoleToken, Pace
 from nicol.app.console.session import ConsoleOptions, ConsoleSession
 from nicol.app.runner import RUN_OUTPUT_FILES, Incident, RunSummary, ScenarioRun, stop_on_signals
 from nicol.app.study_log import StudyFields
@@ -68,7 +68,7 @@ def run(
         Path | None, typer.Option("--snapshot", help="PNG of the scene at the end (a camera named overview)")
     ] = None,
     console: ConsoleFlag = False,
-    console_port: ConsolePort = 8765,
+    console_port: ConsolePort = CONSOLE_PORT,
     console_host: ConsoleHost = "127.0.0.1",
     console_token: ConsoleToken = None,
     pace: Pace = None,

@@ -6,6 +6,7 @@ from typing import Annotated
 
 import typer
 
+CONSOLE_PORT = 8765  # the console's address when none is asked for: http://127.0.0.1:8765
 ConsoleFlag = Annotated[
     bool, typer.Option("--console", help="serve the operator console (docs/console.md) while the run goes on")
 ]

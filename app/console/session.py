@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 from nicol.app.console.bridge import ConsoleBridge
 from nicol.app.console.live import LiveHook, Pacer
 from nicol.app.console.net import is_loopback, listening_socket
+from nicol.app.console.options import CONSOLE_PORT
 from nicol.hardware.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -28,7 +29,7 @@ CONSOLE_PACE = 1.0  # a console run on the simulator follows real time unless to
 class ConsoleOptions:
     enabled: bool = False
     host: str = "127.0.0.1"
-    port: int = 8765
+    port: int = CONSOLE_PORT
     token: str | None = None
     pace: float | None = None  # None: 1.0 with the console on the simulator, else as fast as possible
 

@@ -15,7 +15,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from nicol.app.console.options import ConsoleFlag, ConsoleHost, ConsolePort, ConsoleToken, Pace
+from nicol.app.console.options import CONSOLE_PORT, ConsoleFlag, ConsoleHost, ConsolePort, ConsoleToken, Pace
 from nicol.app.console.session import ConsoleOptions, chosen_pace
 from nicol.hardware.errors import ConfigError
 
@@ -54,7 +54,7 @@ def study_run(
     field: Annotated[list[str] | None, typer.Option("--field", help="a log field's value: NAME=VALUE")] = None,
     robot_config: Annotated[Path | None, typer.Option("--robot-config", help="robot YAML (real backend)")] = None,
     console: ConsoleFlag = False,
-    console_port: ConsolePort = 8765,
+    console_port: ConsolePort = CONSOLE_PORT,
     console_host: ConsoleHost = "127.0.0.1",
     console_token: ConsoleToken = None,
     pace: Pace = None,
