@@ -57,6 +57,9 @@ MIN_COVERAGE = 0.3  # below this share of the predicted area the blob is too lit
 SEED_MARGIN_M = 0.1  # a blob whose rough position is this far off the table is not judged further
 MAX_SIZE_RATIO = 2.0  # a blob wider than this many times the object's projected size is not the object
 PARTNER_RING_SHARE = 0.15  # this much of another object's other colour around a blob makes it that object's part
+TRIM_ROUNDS = 3  # refits from the pixels near the fitted outline (a touching neighbour of the same colour left out)
+MAX_RESIDUAL_PX = 1.5  # colours' centroids this far from the fit's (rms) cannot be one object of this shape
+RIVAL_MARGIN = 0.05  # another declared object must match a blob this much better to take it from this one
 SAME_OBJECT_M = 0.02  # candidates closer than this are one object seen twice (two blobs, two head poses)
 
 
@@ -431,7 +434,7 @@ class DescribedLocator:
         union = masks[0] if len(masks) == 1 else np.asarray(cv2.bitwise_or(masks[0], masks[1]), dtype=np.uint8)
         count, labels, stats = _blobs(_Placed(union, left, top))
         seen = _Seen(_Placed(hsv, left, top), [_Placed(mask, left, top) for mask in masks], labels,
-                     _partner_colours(looks, others))  # fmt: skip
+                     _partner_colours(looks, others), looks.parts(), _rivals(looks, others))  # fmt: skip
         for label in range(1, count):
             area = int(stats[label, cv2.CC_STAT_AREA])
             if area < MIN_BLOB_PX:
@@ -466,24 +469,99 @@ class DescribedLocator:
         if any(part.sum() < 2 for part in parts):
             return None  # a two-coloured object shows both colours, touching
         window = _Window.around(view, box[0], box[1], box[2] - box[0], box[3] - box[1])
-        fit = self._refine(window, view, looks, blob, parts)
-        if fit is None:
+        judged: list[_Judged] = []
+        for start_parts in _starts(parts, blob.shape):
+            start_blob = np.clip(sum(start_parts), 0.0, 1.0).reshape(blob.shape) > 0
+            fit = self._refine(window, view, looks, start_blob, start_parts)
+            if fit is not None:
+                trimmed = self._trimmed(window, view, looks, start_blob, start_parts, fit)
+                judged.append(_Judged.of(trimmed, blob, parts))
+        if not judged:
             return None
-        xy, residual, shares = fit
-        predicted_any = np.clip(shares.sum(axis=0), 0.0, 1.0)
-        predicted_area = float(predicted_any.sum())
-        if predicted_area <= 0:
+        best = max(judged, key=lambda j: j.match)
+        if best.excess > MAX_EXCESS_SHARE or best.coverage < MIN_COVERAGE or best.residual_px > MAX_RESIDUAL_PX:
             return None
-        near_silhouette = cv2.dilate((predicted_any > 0.0).astype(np.uint8).reshape(blob.shape), np.ones((3, 3)))
-        excess = float((blob & (near_silhouette == 0)).sum()) / max(1.0, float(blob.sum()))
-        covered = sum(float(np.minimum(part, share).sum()) for part, share in zip(parts, shares, strict=True))
-        coverage = min(1.0, covered / predicted_area)
-        if excess > MAX_EXCESS_SHARE or coverage < MIN_COVERAGE:
+        if not _stands_on_table(float(best.xy[0]), float(best.xy[1])):
             return None
-        if not _stands_on_table(float(xy[0]), float(xy[1])):
-            return None
-        return Candidate(float(xy[0]), float(xy[1]), coverage, excess, float(np.sqrt(np.mean(residual**2))),
+        for rival in seen.rivals:
+            if self._rival_match(window, view, rival, blob, parts, seen, box) > best.match + RIVAL_MARGIN:
+                return None  # another declared object of these colours explains the blob better
+        return Candidate(float(best.xy[0]), float(best.xy[1]), best.coverage, best.excess, best.residual_px,
                          int(blob.sum()))  # fmt: skip
+
+    def _trimmed(
+        self,
+        window: _Window,
+        view: CameraView,
+        looks: ObjectLooks,
+        blob: npt.NDArray[np.bool_],
+        parts: list[FloatArray],
+        fit: tuple[FloatArray, FloatArray, FloatArray],
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The fit again from the seen pixels near its silhouette only, until none is left out: a neighbour of the
+        same colour that touches the blob in the picture (two cylinders sharing a bottom colour, one behind the
+        other) pulls the first fit's centroids toward itself; this one's pixels lie outside the fitted outline."""
+        for _ in range(TRIM_ROUNDS):
+            inside = _near_silhouette(fit[2], blob.shape).reshape(-1)
+            if not (blob.reshape(-1) & ~inside).any():
+                break
+            kept = [part * inside for part in parts]
+            if any(part.sum() < 2 for part in kept):
+                break
+            observed = [_centroid(part, window.centres_u, window.centres_v) for part in kept]
+            refit = self._refine_from(window, view, looks, fit[0], observed)
+            if refit is None:
+                break
+            moved_m = float(np.max(np.abs(refit[0] - fit[0])))
+            fit = refit
+            if moved_m < 2e-4:
+                break
+        return fit
+
+    def _rival_match(
+        self,
+        window: _Window,
+        view: CameraView,
+        rival: ObjectLooks,
+        blob: npt.NDArray[np.bool_],
+        parts: list[FloatArray],
+        seen: _Seen,
+        box: tuple[int, int, int, int],
+    ) -> float:
+        """How well another declared object sharing a colour explains the blob (intersection over union of its
+        fitted silhouette, colour by colour, with the blob and the rival's other colours around it; 0: it cannot).
+
+        Its parts of the blob's colours are fitted to the blob's pixels of those colours; a part of another colour
+        to that colour's pixels in the window, or, where none is seen, left to the fit to explain (seen steeply
+        from above, a two-coloured cylinder's top hides its other colour).
+        """
+        blob_flat = blob.reshape(-1)
+        seen_parts: list[FloatArray] = []
+        for colour, _, _ in rival.parts():
+            own = [index for index, (mine, _, _) in enumerate(seen.own_parts) if _same_colour(mine, colour)]
+            if own:
+                seen_parts.append(parts[own[0]])
+            else:
+                mask = colour_mask(seen.hsv.cut(box), colour).reshape(-1) > 0
+                seen_parts.append((mask & ~blob_flat).astype(np.float64))
+        observed = [_centroid(part, window.centres_u, window.centres_v) for part in seen_parts]
+        observed = [(u, v, total) if total >= 2 else (math.nan, math.nan, 0.0) for u, v, total in observed]
+        if not any(total > 0 for _, _, total in observed):
+            return 0.0
+        u0, v0, _ = _centroid(blob_flat.astype(np.float64), window.centres_u, window.centres_v)
+        xy = self._seed(view, rival, u0, v0)
+        if xy is None:
+            return 0.0
+        fit = self._refine_from(window, view, rival, xy, observed)
+        if fit is None:
+            return 0.0
+        shares = fit[2]
+        covered = sum(float(np.minimum(part, share).sum()) for part, share in zip(seen_parts, shares, strict=True))
+        seen_px = float(blob_flat.sum()) + sum(
+            float(part.sum()) for part, (colour, _, _) in zip(seen_parts, rival.parts(), strict=True)
+            if not any(_same_colour(colour, mine) for mine, _, _ in seen.own_parts)
+        )
+        return covered / max(1e-9, float(shares.sum()) + seen_px - covered)
 
     def _refine(
         self,
@@ -500,29 +578,39 @@ class DescribedLocator:
         xy = self._seed(view, looks, u0, v0)
         if xy is None:
             return None
+        return self._refine_from(window, view, looks, xy, observed)
+
+    def _refine_from(
+        self,
+        window: _Window,
+        view: CameraView,
+        looks: ObjectLooks,
+        xy: FloatArray,
+        observed: list[tuple[float, float, float]],
+    ) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+        """Gauss-Newton from a start position. The Jacobian is the projection's: a shape moved on the table moves
+        each part's image as the part's middle moves (a finite difference of the ray-cast centroids is noise for a
+        far object, whose shift of 0.5 mm is a tenth of a pixel); a step that does not lower the residual is
+        halved, so the refinement cannot oscillate between two clipped steps."""
         origin = view.position_m
         fit = self._residual(window, looks, xy, origin, observed)
-        inverse: FloatArray | None = None
-        for _ in range(REFINE_ITERATIONS):
-            if fit is None:
-                return None
-            if inverse is None:  # the Jacobian changes little over the few millimetres the refinement moves
-                jac = np.zeros((len(fit[0]), 2))
-                for axis in range(2):
-                    moved = xy.copy()
-                    moved[axis] += REFINE_STEP_M
-                    shifted = self._residual(window, looks, moved, origin, observed)
-                    if shifted is None:
-                        return None
-                    jac[:, axis] = (shifted[0] - fit[0]) / REFINE_STEP_M
-                inverse = np.asarray(np.linalg.pinv(jac), dtype=np.float64)
-            step = np.clip(-(inverse @ fit[0]), -0.02, 0.02)
-            xy = xy + step
-            fit = self._residual(window, looks, xy, origin, observed)
-            if float(np.max(np.abs(step))) < 5e-5:
-                break
         if fit is None:
             return None
+        cost = float(fit[0] @ fit[0])
+        for _ in range(REFINE_ITERATIONS):
+            jac = _part_jacobian(view, looks, xy, [seen_px > 0 for _, _, seen_px in observed])
+            step = np.clip(-(np.linalg.pinv(jac) @ fit[0]), -0.02, 0.02)
+            for _halving in range(4):
+                trial = self._residual(window, looks, xy + step, origin, observed)
+                if trial is not None and float(trial[0] @ trial[0]) <= cost:
+                    break
+                step = step / 2.0
+            else:
+                break  # no step along this direction lowers the residual: at the least-squares point
+            assert trial is not None
+            xy, fit, cost = xy + step, trial, float(trial[0] @ trial[0])
+            if float(np.max(np.abs(step))) < 5e-5:
+                break
         return xy, fit[0], fit[1]
 
     @staticmethod
@@ -542,15 +630,31 @@ class DescribedLocator:
         origin: FloatArray,
         observed: list[tuple[float, float, float]],
     ) -> tuple[FloatArray, FloatArray] | None:
-        """The predicted minus the seen centroid of each colour [px], and the predicted shares they came from."""
+        """The predicted minus the seen centroid of each colour [px], and the predicted shares they came from. A
+        part seen nowhere (total 0: a rival's colour its own cap hides) is left out."""
         shares = window.predicted(looks, xy, origin)
         values = []
-        for share, (ou, ov, _) in zip(shares, observed, strict=True):
+        for share, (ou, ov, seen_px) in zip(shares, observed, strict=True):
+            if seen_px <= 0:
+                continue
             pu, pv, total = _centroid(share, window.centres_u, window.centres_v)
             if total <= 0:
                 return None
             values.extend([pu - ou, pv - ov])
         return np.array(values), shares
+
+
+def _part_jacobian(view: CameraView, looks: ObjectLooks, xy: FloatArray, used: list[bool]) -> FloatArray:
+    """d(image u, v of each used part's middle) / d(table x, y) [px / m]: rows u, v of each, as `_residual` stacks."""
+    rows = []
+    for (_, low_m, high_m), use in zip(looks.parts(), used, strict=True):
+        if not use:
+            continue
+        centre = np.array([xy[0], xy[1], TABLE_TOP_Z_M + (low_m + high_m) / 2.0])
+        moved = np.array([centre, centre + [REFINE_STEP_M, 0.0, 0.0], centre + [0.0, REFINE_STEP_M, 0.0]])
+        pixels = view.project(moved)
+        rows.append(((pixels[1:] - pixels[0]) / REFINE_STEP_M).T)
+    return np.asarray(np.vstack(rows), dtype=np.float64)
 
 
 def _stands_on_table(x_m: float, y_m: float, margin_m: float = 0.0) -> bool:
@@ -607,6 +711,8 @@ class _Seen:
     masks: list[_Placed]
     labels: _Placed
     partner_colours: list[tuple[float, float, float]]
+    own_parts: list[tuple[tuple[float, float, float], float, float]]
+    rivals: list[ObjectLooks]
 
 
 def _blobs(mask: _Placed) -> tuple[int, _Placed, npt.NDArray[np.int32]]:
@@ -639,6 +745,64 @@ def _partner_colours(looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[
             if mine_is_own and theirs_is_new:
                 partners.append(theirs)
     return partners
+
+
+@dataclass(frozen=True)
+class _Judged:
+    """A fit of the declared shape to a blob, judged: where, how far its colours' centroids miss [px rms], the seen
+    share of its predicted area (coverage), the blob's share outside it (excess), and its intersection over union
+    with the blob (match)."""
+
+    xy: FloatArray
+    residual_px: float
+    coverage: float
+    excess: float
+    match: float
+
+    @classmethod
+    def of(
+        cls, fit: tuple[FloatArray, FloatArray, FloatArray], blob: npt.NDArray[np.bool_], parts: list[FloatArray]
+    ) -> _Judged:
+        xy, residual, shares = fit
+        predicted_area = float(np.clip(shares.sum(axis=0), 0.0, 1.0).sum())
+        excess = float((blob & ~_near_silhouette(shares, blob.shape)).sum()) / max(1.0, float(blob.sum()))
+        covered = sum(float(np.minimum(part, share).sum()) for part, share in zip(parts, shares, strict=True))
+        coverage = min(1.0, covered / predicted_area) if predicted_area > 0 else 0.0
+        match = covered / max(1e-9, predicted_area + float(blob.sum()) - covered)
+        return cls(xy, float(np.sqrt(np.mean(residual**2))) if residual.size else 0.0, coverage, excess, match)
+
+
+def _starts(parts: list[FloatArray], shape: tuple[int, ...]) -> list[list[FloatArray]]:
+    """The pixels to start a fit from: every pixel of each colour, and, where a colour lies in several pieces, its
+    largest piece only (one object's colour is one piece unless something in front splits it; a second piece is
+    often a touching neighbour's, whose pixels would pull the fit toward it)."""
+    largest: list[FloatArray] = []
+    split = False
+    for part in parts:
+        count, labels, stats, _ = cv2.connectedComponentsWithStats(
+            (part.reshape(shape) > 0).astype(np.uint8), connectivity=8
+        )
+        if count <= 2:
+            largest.append(part)
+            continue
+        split = True
+        biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        largest.append((labels.reshape(-1) == biggest).astype(np.float64))
+    return [parts, largest] if split else [parts]
+
+
+def _rivals(looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[ObjectLooks]:
+    """The other declared objects that have one of this object's colours (and another description): a blob of that
+    colour may be theirs."""
+    own = [colour for colour, _, _ in looks.parts()]
+    return [other for other in others if other.description() != looks.description()
+            and any(_same_colour(colour, mine) for colour, _, _ in other.parts() for mine in own)]  # fmt: skip
+
+
+def _near_silhouette(shares: FloatArray, shape: tuple[int, ...]) -> npt.NDArray[np.bool_]:
+    """The pixels the predicted shape covers, grown by one pixel (its outline's antialiasing and rounding)."""
+    covered = (shares.sum(axis=0) > 0.0).astype(np.uint8).reshape(shape)
+    return np.asarray(cv2.dilate(covered, np.ones((3, 3), np.uint8)) > 0)
 
 
 def _part_of_another(blob: npt.NDArray[np.bool_], partners: list[UInt8Array]) -> bool:
