@@ -59,6 +59,7 @@ MAX_SIZE_RATIO = 2.0  # a blob wider than this many times the object's projected
 PARTNER_RING_SHARE = 0.15  # this much of another object's other colour around a blob makes it that object's part
 TRIM_ROUNDS = 3  # refits from the pixels near the fitted outline (a touching neighbour of the same colour left out)
 MAX_RESIDUAL_PX = 1.5  # colours' centroids this far from the fit's (rms) cannot be one object of this shape
+START_PIECES = 2  # a colour in several pieces: fits are started from each of its this many largest alone
 RIVAL_MARGIN = 0.05  # another declared object must match a blob this much better to take it from this one
 SAME_OBJECT_M = 0.02  # candidates closer than this are one object seen twice (two blobs, two head poses)
 
@@ -462,20 +463,21 @@ class DescribedLocator:
         box = (max(0, x0 - margin), max(0, y0 - margin), min(view.width_px, x0 + w + margin),
                min(view.height_px, y0 + h + margin))  # fmt: skip
         blob = seen.labels.cut(box) == label
-        hsv = seen.hsv.cut(box)  # partner colours are masked only around a blob: most frames need none
-        if _part_of_another(blob, [colour_mask(hsv, colour) for colour in seen.partner_colours]):
-            return None
+        hsv = seen.hsv.cut(box)
+        ringed = _ring_colours(blob, hsv, seen.partner_colours)
         parts = [((mask.cut(box) > 0) & blob).reshape(-1).astype(np.float64) for mask in seen.masks]
         if any(part.sum() < 2 for part in parts):
             return None  # a two-coloured object shows both colours, touching
         window = _Window.around(view, box[0], box[1], box[2] - box[0], box[3] - box[1])
         judged: list[_Judged] = []
-        for start_parts in _starts(parts, blob.shape):
+        shared = [any(_same_colour(colour, theirs) for rival in seen.rivals for theirs, _, _ in rival.parts())
+                  for colour, _, _ in looks.parts()]  # fmt: skip
+        for start_parts in _starts(parts, blob.shape, shared):
             start_blob = np.clip(sum(start_parts), 0.0, 1.0).reshape(blob.shape) > 0
             fit = self._refine(window, view, looks, start_blob, start_parts)
             if fit is not None:
                 trimmed = self._trimmed(window, view, looks, start_blob, start_parts, fit)
-                judged.append(_Judged.of(trimmed, blob, parts))
+                judged.append(_Judged.of(trimmed, blob, parts, start_blob))
         if not judged:
             return None
         best = max(judged, key=lambda j: j.match)
@@ -484,8 +486,12 @@ class DescribedLocator:
         if not _stands_on_table(float(best.xy[0]), float(best.xy[1])):
             return None
         for rival in seen.rivals:
-            if self._rival_match(window, view, rival, blob, parts, seen, box) > best.match + RIVAL_MARGIN:
-                return None  # another declared object of these colours explains the blob better
+            # beside another's other colour (a red blob on a blue one, the red-over-blue cylinder declared) this
+            # object must explain the blob better than that one; elsewhere that one must explain it better
+            beside = any(_same_colour(colour, near) for colour, _, _ in rival.parts() for near in ringed)
+            margin = -RIVAL_MARGIN if beside else RIVAL_MARGIN
+            if self._rival_match(window, view, rival, blob, parts, seen, box) > best.match + margin:
+                return None
         return Candidate(float(best.xy[0]), float(best.xy[1]), best.coverage, best.excess, best.residual_px,
                          int(blob.sum()))  # fmt: skip
 
@@ -761,34 +767,42 @@ class _Judged:
 
     @classmethod
     def of(
-        cls, fit: tuple[FloatArray, FloatArray, FloatArray], blob: npt.NDArray[np.bool_], parts: list[FloatArray]
+        cls,
+        fit: tuple[FloatArray, FloatArray, FloatArray],
+        blob: npt.NDArray[np.bool_],
+        parts: list[FloatArray],
+        fitted: npt.NDArray[np.bool_],
     ) -> _Judged:
+        """`fitted`: the blob's pixels the fit started from; a piece left out (another declared object's colour) is
+        not counted as excess, but the match is over the whole blob, so fits from different pieces compare."""
         xy, residual, shares = fit
         predicted_area = float(np.clip(shares.sum(axis=0), 0.0, 1.0).sum())
-        excess = float((blob & ~_near_silhouette(shares, blob.shape)).sum()) / max(1.0, float(blob.sum()))
+        excess = float((fitted & ~_near_silhouette(shares, blob.shape)).sum()) / max(1.0, float(fitted.sum()))
         covered = sum(float(np.minimum(part, share).sum()) for part, share in zip(parts, shares, strict=True))
         coverage = min(1.0, covered / predicted_area) if predicted_area > 0 else 0.0
         match = covered / max(1e-9, predicted_area + float(blob.sum()) - covered)
         return cls(xy, float(np.sqrt(np.mean(residual**2))) if residual.size else 0.0, coverage, excess, match)
 
 
-def _starts(parts: list[FloatArray], shape: tuple[int, ...]) -> list[list[FloatArray]]:
-    """The pixels to start a fit from: every pixel of each colour, and, where a colour lies in several pieces, its
-    largest piece only (one object's colour is one piece unless something in front splits it; a second piece is
-    often a touching neighbour's, whose pixels would pull the fit toward it)."""
-    largest: list[FloatArray] = []
-    split = False
-    for part in parts:
+def _starts(parts: list[FloatArray], shape: tuple[int, ...], shared: list[bool]) -> list[list[FloatArray]]:
+    """The pixels to start a fit from: every pixel of each colour, and, where a colour another declared object also
+    has (`shared`) lies in several pieces, each of its two largest pieces alone (one object's colour is one piece
+    unless something in front splits it; another piece is often a touching neighbour's, whose pixels would pull
+    the fit toward it)."""
+    starts = [parts]
+    for index, part in enumerate(parts):
+        if not shared[index]:
+            continue
         count, labels, stats, _ = cv2.connectedComponentsWithStats(
             (part.reshape(shape) > 0).astype(np.uint8), connectivity=8
         )
         if count <= 2:
-            largest.append(part)
             continue
-        split = True
-        biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-        largest.append((labels.reshape(-1) == biggest).astype(np.float64))
-    return [parts, largest] if split else [parts]
+        for piece in 1 + np.argsort(-stats[1:, cv2.CC_STAT_AREA])[:START_PIECES]:
+            if stats[piece, cv2.CC_STAT_AREA] >= MIN_BLOB_PX:
+                alone = (labels.reshape(-1) == piece).astype(np.float64)
+                starts.append([alone if other == index else kept for other, kept in enumerate(parts)])
+    return starts
 
 
 def _rivals(looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[ObjectLooks]:
@@ -805,14 +819,18 @@ def _near_silhouette(shares: FloatArray, shape: tuple[int, ...]) -> npt.NDArray[
     return np.asarray(cv2.dilate(covered, np.ones((3, 3), np.uint8)) > 0)
 
 
-def _part_of_another(blob: npt.NDArray[np.bool_], partners: list[UInt8Array]) -> bool:
-    """Whether a partner colour covers much of the ring around the blob (the blob is that object's other half)."""
+def _ring_colours(
+    blob: npt.NDArray[np.bool_], hsv: UInt8Array, partners: list[tuple[float, float, float]]
+) -> list[tuple[float, float, float]]:
+    """The partner colours that cover much of the ring around the blob (it may be that object's other half, or that
+    object stands in front of this one). Masked only around a blob: most frames need none."""
     if not partners:
-        return False
+        return []
     grown = cv2.dilate(blob.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
     ring = grown & ~blob
     ring_px = max(1, int(ring.sum()))
-    return any(float((ring & (partner > 0)).sum()) / ring_px > PARTNER_RING_SHARE for partner in partners)
+    return [colour for colour in partners
+            if float((ring & (colour_mask(hsv, colour) > 0)).sum()) / ring_px > PARTNER_RING_SHARE]  # fmt: skip
 
 
 def merge_candidates(candidates: Sequence[Candidate], footprint_radius_m: float = 0.0) -> list[Candidate]:
