@@ -470,9 +470,7 @@ class DescribedLocator:
             return None  # a two-coloured object shows both colours, touching
         window = _Window.around(view, box[0], box[1], box[2] - box[0], box[3] - box[1])
         judged: list[_Judged] = []
-        shared = [any(_same_colour(colour, theirs) for rival in seen.rivals for theirs, _, _ in rival.parts())
-                  for colour, _, _ in looks.parts()]  # fmt: skip
-        for start_parts in _starts(parts, blob.shape, shared):
+        for start_parts in _starts(parts, blob.shape, seen.shared):
             start_blob = np.clip(sum(start_parts), 0.0, 1.0).reshape(blob.shape) > 0
             fit = self._refine(window, view, looks, start_blob, start_parts)
             if fit is not None:
@@ -603,9 +601,15 @@ class DescribedLocator:
         if fit is None:
             return None
         cost = float(fit[0] @ fit[0])
+        used = [seen_px > 0 for _, _, seen_px in observed]
+        inverse: FloatArray | None = None
         for _ in range(REFINE_ITERATIONS):
-            jac = _part_jacobian(view, looks, xy, [seen_px > 0 for _, _, seen_px in observed])
-            step = np.clip(-(np.linalg.pinv(jac) @ fit[0]), -0.02, 0.02)
+            if inverse is None:  # the projection changes little over the millimetres a refinement moves
+                inverse = np.asarray(np.linalg.pinv(_part_jacobian(view, looks, xy, used)), dtype=np.float64)
+            full = -(inverse @ fit[0])
+            step = np.clip(full, -0.02, 0.02)
+            if not np.array_equal(step, full):
+                inverse = None  # a long way off: the projection there is another
             for _halving in range(4):
                 trial = self._residual(window, looks, xy + step, origin, observed)
                 if trial is not None and float(trial[0] @ trial[0]) <= cost:
@@ -652,14 +656,12 @@ class DescribedLocator:
 
 def _part_jacobian(view: CameraView, looks: ObjectLooks, xy: FloatArray, used: list[bool]) -> FloatArray:
     """d(image u, v of each used part's middle) / d(table x, y) [px / m]: rows u, v of each, as `_residual` stacks."""
-    rows = []
-    for (_, low_m, high_m), use in zip(looks.parts(), used, strict=True):
-        if not use:
-            continue
-        centre = np.array([xy[0], xy[1], TABLE_TOP_Z_M + (low_m + high_m) / 2.0])
-        moved = np.array([centre, centre + [REFINE_STEP_M, 0.0, 0.0], centre + [0.0, REFINE_STEP_M, 0.0]])
-        pixels = view.project(moved)
-        rows.append(((pixels[1:] - pixels[0]) / REFINE_STEP_M).T)
+    heights = [TABLE_TOP_Z_M + (low_m + high_m) / 2.0 for (_, low_m, high_m), use in zip(looks.parts(), used,
+               strict=True) if use]  # fmt: skip
+    points = np.array([[xy[0] + dx, xy[1] + dy, z] for z in heights for dx, dy in ((0, 0), (REFINE_STEP_M, 0),
+                       (0, REFINE_STEP_M))])  # fmt: skip
+    pixels = view.project(points).reshape(len(heights), 3, 2)
+    rows = [((at[1:] - at[0]) / REFINE_STEP_M).T for at in pixels]
     return np.asarray(np.vstack(rows), dtype=np.float64)
 
 
@@ -719,6 +721,12 @@ class _Seen:
     partner_colours: list[tuple[float, float, float]]
     own_parts: list[tuple[tuple[float, float, float], float, float]]
     rivals: list[ObjectLooks]
+
+    @property
+    def shared(self) -> list[bool]:
+        """Per own colour part, whether a rival has that colour too."""
+        return [any(_same_colour(colour, theirs) for rival in self.rivals for theirs, _, _ in rival.parts())
+                for colour, _, _ in self.own_parts]  # fmt: skip
 
 
 def _blobs(mask: _Placed) -> tuple[int, _Placed, npt.NDArray[np.int32]]:
