@@ -8,6 +8,7 @@ import re
 import numpy as np
 import pytest
 
+from nicol.hardware.model.parts import HEAD_JOINTS
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
@@ -16,6 +17,7 @@ from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.toolbox import Skills
 from nicol.skills.vision.describe import (
     CameraView,
+    Candidate,
     DescribedLocator,
     EyeModel,
     ObjectLooks,
@@ -24,6 +26,7 @@ from nicol.skills.vision.describe import (
     _shape_parameters,
     _Window,
     colour_mask,
+    merge_candidates,
 )
 from nicol.skills.vision.detector import VisionError
 from nicol.skills.vision.locate import SCAN_HEAD_POSES_RAD, Location
@@ -225,3 +228,83 @@ def test_a_grey_colour_is_refused_every_time_it_is_asked_for() -> None:
     for _ in range(2):
         with pytest.raises(VisionError, match="too grey"):
             colour_mask(hsv, (0.5, 0.5, 0.52))
+
+
+# Scenes like the objects bench's: every declared object searched for in the whole-table scan's three looks.
+
+CYAN, MAGENTA, BLUE = (0.1, 0.75, 0.8), (0.9, 0.1, 0.6), (0.1, 0.25, 0.85)
+ORANGE, PURPLE, YELLOW = (0.95, 0.5, 0.05), (0.6, 0.15, 0.85), (0.9, 0.85, 0.1)
+
+
+def cylinder(name: str, xy: tuple[float, float], radius_m: float, height_m: float, top: tuple[float, float, float],
+             bottom: tuple[float, float, float]) -> ObjectConfig:  # fmt: skip
+    return ObjectConfig(name=name, shape="cylinder", position_xy_m=xy, radius_m=radius_m, height_m=height_m,
+                        top_colour_rgb=top, bottom_colour_rgb=bottom)  # fmt: skip
+
+
+def box(name: str, xy: tuple[float, float], size_m: tuple[float, float, float], yaw_rad: float,
+        colour: tuple[float, float, float]) -> ObjectConfig:  # fmt: skip
+    return ObjectConfig(name=name, shape="box", position_xy_m=xy, size_m=size_m, yaw_rad=yaw_rad, top_colour_rgb=colour,
+                        bottom_colour_rgb=colour)  # fmt: skip
+
+
+def scan_candidates(objects: list[ObjectConfig]) -> dict[str, list[Candidate]]:
+    """Each object's candidates from the table scan's looks, merged as `locate` merges them."""
+    locator = DescribedLocator()
+    declared = [ObjectLooks.from_declaration(item) for item in objects]
+    found: dict[str, list[Candidate]] = {looks.name: [] for looks in declared}
+    with SimRobot(SimConfig(objects=objects)) as robot:
+        camera = robot.cameras["left_eye"]
+        for head_rad in SCAN_HEAD_POSES_RAD["table"]:
+            robot.world.reset_joints(dict(zip(HEAD_JOINTS, head_rad, strict=True)))
+            frame = camera.capture()
+            view = locator.eye_model.view("left_eye", head_rad, frame.shape[1], frame.shape[0], 2.5)
+            for looks in declared:
+                others = [other for other in declared if other is not looks]
+                seen = locator.search(frame, view, looks, others).candidates
+                found[looks.name] = merge_candidates([*found[looks.name], *seen], looks.footprint_radius_m)
+    return found
+
+
+def assert_each_found_once(objects: list[ObjectConfig], tolerance_m: float = 0.003) -> None:
+    found = scan_candidates(objects)
+    for item in objects:
+        places = [(round(c.x_m, 4), round(c.y_m, 4), round(c.confidence, 2)) for c in found[item.name]]
+        assert len(places) == 1, (item.name, item.position_xy_m, places)
+        assert math.dist(places[0][:2], item.position_xy_m) < tolerance_m, (item.name, item.position_xy_m, places)
+
+
+def test_a_box_is_not_taken_for_the_top_of_a_cylinder_of_its_colour_seen_from_above() -> None:
+    """Near the robot the eye sees a cylinder's top steeply: its cap hides its other colour, and the cap's disc
+    fits a box of the cap's colour (an ambiguous answer, before); the cylinder, declared, explains it better."""
+    assert_each_found_once([
+        cylinder("cup", (0.3717, 0.0684), 0.0417, 0.1629, YELLOW, BLUE),
+        box("yellow_box", (0.6413, 0.1432), (0.0534, 0.0789, 0.0967), 0.368, YELLOW),
+    ])  # fmt: skip
+
+
+def test_two_cylinders_sharing_a_bottom_colour_one_behind_the_other_are_both_found_where_they_stand() -> None:
+    """The far one's bottom shows as a sliver touching the near one's top: it must neither pull the near one's fit
+    off (an answer 18 mm off, before) nor hide the far one."""
+    assert_each_found_once([
+        cylinder("near", (0.57, -0.255), 0.041, 0.17, MAGENTA, GREEN),
+        cylinder("far", (0.715, -0.40), 0.034, 0.10, CYAN, GREEN),
+    ], tolerance_m=0.005)  # fmt: skip
+
+
+def test_a_cylinder_in_front_of_one_sharing_its_bottom_colour_is_found() -> None:
+    """The one behind shows its other colour beside the front one's blob: not a reason to refuse the front one."""
+    assert_each_found_once([
+        cylinder("front", (0.522, 0.26), 0.031, 0.13, PURPLE, ORANGE),
+        cylinder("behind", (0.618, 0.379), 0.041, 0.125, GREEN, ORANGE),
+    ])  # fmt: skip
+
+
+def test_objects_far_to_the_side_or_back_are_placed_to_a_few_millimetres() -> None:
+    """Far off, a refinement step of half a millimetre moves the outline a tenth of a pixel: the fit must still
+    converge (the cylinder was placed 13 mm off, before)."""
+    assert_each_found_once([
+        cylinder("cup", (0.5998293, -0.6373612), 0.04475674, 0.10695342, ORANGE, BLUE),
+        box("red_box", (0.40, 0.68), (0.05, 0.07, 0.14), 1.2, RED),
+        box("cyan_box", (0.70, 0.42), (0.06, 0.045, 0.12), -0.7, CYAN),
+    ])  # fmt: skip
