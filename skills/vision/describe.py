@@ -487,8 +487,8 @@ class DescribedLocator:
             # beside another's other colour (a red blob on a blue one, the red-over-blue cylinder declared) this
             # object must explain the blob better than that one; elsewhere that one must explain it better
             beside = any(_same_colour(colour, near) for colour, _, _ in rival.parts() for near in ringed)
-            margin = -RIVAL_MARGIN if beside else RIVAL_MARGIN
-            if self._rival_match(window, view, rival, blob, parts, seen, box) > best.match + margin:
+            needed = -RIVAL_MARGIN if beside else RIVAL_MARGIN
+            if self._rival_match(window, view, rival, blob, parts, seen, box) > best.match + needed:
                 return None
         return Candidate(float(best.xy[0]), float(best.xy[1]), best.coverage, best.excess, best.residual_px,
                          int(blob.sum()))  # fmt: skip
@@ -562,7 +562,8 @@ class DescribedLocator:
         shares = fit[2]
         covered = sum(float(np.minimum(part, share).sum()) for part, share in zip(seen_parts, shares, strict=True))
         seen_px = float(blob_flat.sum()) + sum(
-            float(part.sum()) for part, (colour, _, _) in zip(seen_parts, rival.parts(), strict=True)
+            float(part.sum())
+            for part, (colour, _, _) in zip(seen_parts, rival.parts(), strict=True)
             if not any(_same_colour(colour, mine) for mine, _, _ in seen.own_parts)
         )
         return covered / max(1e-9, float(shares.sum()) + seen_px - covered)
