@@ -20,6 +20,7 @@ declarations describe the real objects. One eye frame is searched like this:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -269,6 +270,13 @@ def _hsv_bounds(colour_rgb: tuple[float, float, float]) -> tuple[tuple[UInt8Arra
                  for h_low, h_high in ranges)  # fmt: skip
 
 
+@lru_cache(maxsize=256)
+def _segmentable(colour_rgb: tuple[float, float, float]) -> bool:
+    """Whether a declared colour is saturated enough to be masked (a grey one cannot be told from the table)."""
+    saturation = float(cv2.cvtColor(np.array([[colour_rgb]], dtype=np.float32), cv2.COLOR_RGB2HSV)[0, 0, 1])
+    return saturation >= MIN_DECLARED_SATURATION
+
+
 def _compiled(function: Function) -> Function:
     """numba, cached on disk (compiled once, then loaded); numpy's error model: a ray parallel to a face divides by
     zero to an infinity, as in numpy."""
@@ -369,6 +377,7 @@ class _Window:
     rays: FloatArray
     centres_u: FloatArray  # pixel-centre coordinates of each window pixel (flattened), frame pixels
     centres_v: FloatArray
+    visible: FloatArray | None = None  # per pixel 0 where another declared object's colour shows: it hides this one
 
     @classmethod
     def around(cls, view: CameraView, left: int, top: int, width: int, height: int) -> _Window:
@@ -381,8 +390,9 @@ class _Window:
         cu, cv = np.meshgrid(left + np.arange(width) + 0.5, top + np.arange(height) + 0.5)
         return cls(left, top, width, height, rays, cu.reshape(-1), cv.reshape(-1))
 
-    def predicted(self, looks: ObjectLooks, xy_m: FloatArray, origin: FloatArray) -> FloatArray:
-        """Per colour part (rows), the share (0..1) of each window pixel the object's part covers."""
+    def predicted(self, looks: ObjectLooks, xy_m: FloatArray, origin: FloatArray, hidden: bool = True) -> FloatArray:
+        """Per colour part (rows), the share (0..1) of each window pixel the object's part covers; where another
+        declared object's colour shows, none unless `hidden` is False (that object stands in front)."""
         parts = looks.parts()
         low = np.array([part[1] for part in parts])
         high = np.array([part[2] for part in parts])
@@ -390,6 +400,8 @@ class _Window:
         shape = _shape_parameters(looks, xy_m)
         _cover_shares(self.rays, np.ascontiguousarray(origin, dtype=np.float64), shape, low, high, self.width,
                       SUPERSAMPLE, shares)  # fmt: skip
+        if hidden and self.visible is not None:
+            shares *= self.visible
         return shares
 
 
@@ -435,7 +447,8 @@ class DescribedLocator:
         union = masks[0] if len(masks) == 1 else np.asarray(cv2.bitwise_or(masks[0], masks[1]), dtype=np.uint8)
         count, labels, stats = _blobs(_Placed(union, left, top))
         seen = _Seen(_Placed(hsv, left, top), [_Placed(mask, left, top) for mask in masks], labels,
-                     _partner_colours(looks, others), looks.parts(), _rivals(looks, others))  # fmt: skip
+                     _partner_colours(looks, others), looks.parts(), _rivals(looks, others),
+                     _foreign_colours(looks, others))  # fmt: skip
         for label in range(1, count):
             area = int(stats[label, cv2.CC_STAT_AREA])
             if area < MIN_BLOB_PX:
@@ -469,6 +482,12 @@ class DescribedLocator:
         if any(part.sum() < 2 for part in parts):
             return None  # a two-coloured object shows both colours, touching
         window = _Window.around(view, box[0], box[1], box[2] - box[0], box[3] - box[1])
+        if seen.foreign_colours:
+            foreign = np.zeros(blob.shape, dtype=bool)
+            for colour in seen.foreign_colours:
+                foreign |= colour_mask(hsv, colour) > 0
+            if foreign.any():
+                window = dataclasses.replace(window, visible=(~foreign).reshape(-1).astype(np.float64))
         judged: list[_Judged] = []
         for start_parts in _starts(parts, blob.shape, seen.shared):
             start_blob = np.clip(sum(start_parts), 0.0, 1.0).reshape(blob.shape) > 0
@@ -479,6 +498,10 @@ class DescribedLocator:
         if not judged:
             return None
         best = max(judged, key=lambda j: j.match)
+        if window.visible is not None:  # the confidence is the seen share of all the object, hidden parts included
+            whole_px = float(np.clip(window.predicted(looks, best.xy, view.position_m, hidden=False).sum(axis=0),
+                                     0.0, 1.0).sum())  # fmt: skip
+            best = dataclasses.replace(best, coverage=min(1.0, best.covered / max(1e-9, whole_px)))
         if best.excess > MAX_EXCESS_SHARE or best.coverage < MIN_COVERAGE or best.residual_px > MAX_RESIDUAL_PX:
             return None
         if not _stands_on_table(float(best.xy[0]), float(best.xy[1])):
@@ -540,14 +563,23 @@ class DescribedLocator:
         from above, a two-coloured cylinder's top hides its other colour).
         """
         blob_flat = blob.reshape(-1)
+        hsv = seen.hsv.cut(box)
         seen_parts: list[FloatArray] = []
         for colour, _, _ in rival.parts():
             own = [index for index, (mine, _, _) in enumerate(seen.own_parts) if _same_colour(mine, colour)]
             if own:
                 seen_parts.append(parts[own[0]])
+            elif not _segmentable(colour):
+                seen_parts.append(np.zeros(blob_flat.shape))  # a grey part: not seen, left to the fit
             else:
-                mask = colour_mask(seen.hsv.cut(box), colour).reshape(-1) > 0
+                mask = colour_mask(hsv, colour).reshape(-1) > 0
                 seen_parts.append((mask & ~blob_flat).astype(np.float64))
+        # what hides the rival: the declared colours it has not (this object's among them), as for this object
+        hiding = np.zeros(blob_flat.shape, dtype=bool)
+        for colour in [*(mine for mine, _, _ in seen.own_parts), *seen.foreign_colours]:
+            if _segmentable(colour) and not any(_same_colour(colour, theirs) for theirs, _, _ in rival.parts()):
+                hiding |= colour_mask(hsv, colour).reshape(-1) > 0
+        window = dataclasses.replace(window, visible=(~hiding).astype(np.float64) if hiding.any() else None)
         observed = [_centroid(part, window.centres_u, window.centres_v) for part in seen_parts]
         observed = [(u, v, total) if total >= 2 else (math.nan, math.nan, 0.0) for u, v, total in observed]
         if not any(total > 0 for _, _, total in observed):
@@ -722,6 +754,7 @@ class _Seen:
     partner_colours: list[tuple[float, float, float]]
     own_parts: list[tuple[tuple[float, float, float], float, float]]
     rivals: list[ObjectLooks]
+    foreign_colours: list[tuple[float, float, float]]
 
     @property
     def shared(self) -> list[bool]:
@@ -757,7 +790,7 @@ def _partner_colours(looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[
         for mine, theirs in ((colours[0], colours[1]), (colours[1], colours[0])):
             mine_is_own = any(_same_colour(mine, c) for c in own)
             theirs_is_new = not any(_same_colour(theirs, c) for c in [*own, *partners])
-            if mine_is_own and theirs_is_new:
+            if mine_is_own and theirs_is_new and _segmentable(theirs):
                 partners.append(theirs)
     return partners
 
@@ -773,6 +806,7 @@ class _Judged:
     coverage: float
     excess: float
     match: float
+    covered: float
 
     @classmethod
     def of(
@@ -790,7 +824,8 @@ class _Judged:
         covered = sum(float(np.minimum(part, share).sum()) for part, share in zip(parts, shares, strict=True))
         coverage = min(1.0, covered / predicted_area) if predicted_area > 0 else 0.0
         match = covered / max(1e-9, predicted_area + float(blob.sum()) - covered)
-        return cls(xy, float(np.sqrt(np.mean(residual**2))) if residual.size else 0.0, coverage, excess, match)
+        residual_px = float(np.sqrt(np.mean(residual**2))) if residual.size else 0.0
+        return cls(xy, residual_px, coverage, excess, match, covered)
 
 
 def _starts(parts: list[FloatArray], shape: tuple[int, ...], shared: list[bool]) -> list[list[FloatArray]]:
@@ -820,6 +855,18 @@ def _rivals(looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[ObjectLoo
     own = [colour for colour, _, _ in looks.parts()]
     return [other for other in others if other.description() != looks.description()
             and any(_same_colour(colour, mine) for colour, _, _ in other.parts() for mine in own)]  # fmt: skip
+
+
+def _foreign_colours(looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[tuple[float, float, float]]:
+    """The other declared objects' colours that this object has not: where they show, one of those stands in front
+    of it (or beside it, where this one does not reach)."""
+    own = [colour for colour, _, _ in looks.parts()]
+    foreign: list[tuple[float, float, float]] = []
+    for other in others:
+        for colour, _, _ in other.parts():
+            if _segmentable(colour) and not any(_same_colour(colour, known) for known in [*own, *foreign]):
+                foreign.append(colour)
+    return foreign
 
 
 def _near_silhouette(shares: FloatArray, shape: tuple[int, ...]) -> npt.NDArray[np.bool_]:
