@@ -12,10 +12,21 @@ declarations describe the real objects. One eye frame is searched like this:
    intrinsics from the camera's horizontal field of view).
 4. Refine it by Gauss-Newton: the declared shape is ray-cast into the blob's window (supersampled, so its
    centroids move smoothly; compiled by numba, as it is most of a search's time), and the table x, y is moved until
-   the predicted centroid of each colour meets the seen one to a fraction of a pixel.
+   the predicted centroid of each colour meets the seen one to a fraction of a pixel. The step comes from the
+   projection of each colour part's middle (exact enough, and not noise for a far object), halved until it lowers
+   the residual. Where another declared object's colour shows in the window, that object stands in front: the
+   prediction leaves those pixels out. The fit is repeated from the seen pixels near its outline only, and, where
+   a colour another declared object also has lies in several pieces (a neighbour's touching the blob), from each
+   piece alone; the fit that matches the blob best (intersection over union) is judged.
 5. Judge the fit: seen pixels far outside the predicted silhouette mean the shape or size is not the declared one
-   (a decoy of the same colours), and the seen share of the predicted area is the confidence (a hand in front of
-   the object lowers it). The answer must stand on the table.
+   (a decoy of the same colours), colours whose centroids stay apart (`MAX_RESIDUAL_PX`) are not one object of
+   this shape, and the seen share of the predicted area is the confidence (a hand in front of the object lowers
+   it). The answer must stand on the table.
+6. Ask the other declared objects that share a colour: each is fitted to the blob (its other colour where it
+   shows around the blob, or, where none shows, left to its fit: a cylinder's cap seen steeply from above hides
+   its lower half); one that matches the blob better (`RIVAL_MARGIN`) takes it. Beside much of another object's
+   other colour (a red blob on a blue one, a red-over-blue cylinder declared) this object must match better than
+   that one instead.
 """
 
 from __future__ import annotations

@@ -308,3 +308,14 @@ def test_objects_far_to_the_side_or_back_are_placed_to_a_few_millimetres() -> No
         box("red_box", (0.40, 0.68), (0.05, 0.07, 0.14), 1.2, RED),
         box("cyan_box", (0.70, 0.42), (0.06, 0.045, 0.12), -0.7, CYAN),
     ])  # fmt: skip
+
+
+def test_an_object_partly_behind_another_declared_one_is_placed_well_and_less_sure() -> None:
+    """The green box hides a corner of the cyan one from every look: where green shows, cyan cannot, so the fit
+    leaves that part out (10 mm off, before) while the confidence still says how much of the box was seen."""
+    behind = box("cyan_box", (0.6715, -0.6937), (0.0433, 0.0777, 0.0784), 1.964, CYAN)
+    in_front = box("green_box", (0.5984, -0.5543), (0.0761, 0.0751, 0.0962), -1.391, GREEN)
+    assert_each_found_once([behind, in_front])
+    alone = scan_candidates([behind])["cyan_box"][0]
+    hidden = scan_candidates([behind, in_front])["cyan_box"][0]
+    assert hidden.confidence < alone.confidence - 0.05
