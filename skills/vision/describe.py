@@ -488,17 +488,18 @@ class DescribedLocator:
                min(view.height_px, y0 + h + margin))  # fmt: skip
         blob = seen.labels.cut(box) == label
         hsv = seen.hsv.cut(box)
-        ringed = _ring_colours(blob, hsv, seen.partner_colours)
+        colours = _WindowColours(hsv)
+        ringed = _ring_colours(blob, colours, seen.partner_colours)
         parts = [((mask.cut(box) > 0) & blob).reshape(-1).astype(np.float64) for mask in seen.masks]
         if any(part.sum() < 2 for part in parts):
             return None  # a two-coloured object shows both colours, touching
         window = _Window.around(view, box[0], box[1], box[2] - box[0], box[3] - box[1])
         if seen.foreign_colours:
-            foreign = np.zeros(blob.shape, dtype=bool)
+            foreign = np.zeros(blob.size, dtype=bool)
             for colour in seen.foreign_colours:
-                foreign |= colour_mask(hsv, colour) > 0
+                foreign |= colours.mask(colour)
             if foreign.any():
-                window = dataclasses.replace(window, visible=(~foreign).reshape(-1).astype(np.float64))
+                window = dataclasses.replace(window, visible=(~foreign).astype(np.float64))
         judged: list[_Judged] = []
         for start_parts in _starts(parts, blob.shape, seen.shared):
             start_blob = np.clip(sum(start_parts), 0.0, 1.0).reshape(blob.shape) > 0
@@ -522,7 +523,9 @@ class DescribedLocator:
             # object must explain the blob better than that one; elsewhere that one must explain it better
             beside = any(_same_colour(colour, near) for colour, _, _ in rival.parts() for near in ringed)
             needed = -RIVAL_MARGIN if beside else RIVAL_MARGIN
-            if self._rival_match(window, view, rival, blob, parts, seen, box) > best.match + needed:
+            if self._rival_match(window, view, rival, blob, parts, seen, colours, best.match + needed) > (
+                best.match + needed
+            ):
                 return None
         return Candidate(float(best.xy[0]), float(best.xy[1]), best.coverage, best.excess, best.residual_px,
                          int(blob.sum()))  # fmt: skip
@@ -564,17 +567,18 @@ class DescribedLocator:
         blob: npt.NDArray[np.bool_],
         parts: list[FloatArray],
         seen: _Seen,
-        box: tuple[int, int, int, int],
+        colours: _WindowColours,
+        beat: float,
     ) -> float:
         """How well another declared object sharing a colour explains the blob (intersection over union of its
-        fitted silhouette, colour by colour, with the blob and the rival's other colours around it; 0: it cannot).
+        fitted silhouette, colour by colour, with the blob and the rival's other colours around it; 0: it cannot,
+        or cannot match better than `beat`).
 
         Its parts of the blob's colours are fitted to the blob's pixels of those colours; a part of another colour
         to that colour's pixels in the window, or, where none is seen, left to the fit to explain (seen steeply
         from above, a two-coloured cylinder's top hides its other colour).
         """
         blob_flat = blob.reshape(-1)
-        hsv = seen.hsv.cut(box)
         seen_parts: list[FloatArray] = []
         for colour, _, _ in rival.parts():
             own = [index for index, (mine, _, _) in enumerate(seen.own_parts) if _same_colour(mine, colour)]
@@ -583,13 +587,18 @@ class DescribedLocator:
             elif not _segmentable(colour):
                 seen_parts.append(np.zeros(blob_flat.shape))  # a grey part: not seen, left to the fit
             else:
-                mask = colour_mask(hsv, colour).reshape(-1) > 0
-                seen_parts.append((mask & ~blob_flat).astype(np.float64))
+                seen_parts.append((colours.mask(colour) & ~blob_flat).astype(np.float64))
+        blob_px = float(blob_flat.sum())
+        other_px = sum(float(part.sum()) for part, (colour, _, _) in zip(seen_parts, rival.parts(), strict=True)
+                       if not any(_same_colour(colour, mine) for mine, _, _ in seen.own_parts))  # fmt: skip
+        explainable_px = sum(float(part.sum()) for part in seen_parts)
+        if explainable_px / max(1.0, blob_px + other_px) <= beat:
+            return 0.0  # even a perfect fit of its colours' pixels would not match better
         # what hides the rival: the declared colours it has not (this object's among them), as for this object
         hiding = np.zeros(blob_flat.shape, dtype=bool)
         for colour in [*(mine for mine, _, _ in seen.own_parts), *seen.foreign_colours]:
             if _segmentable(colour) and not any(_same_colour(colour, theirs) for theirs, _, _ in rival.parts()):
-                hiding |= colour_mask(hsv, colour).reshape(-1) > 0
+                hiding |= colours.mask(colour)
         window = dataclasses.replace(window, visible=(~hiding).astype(np.float64) if hiding.any() else None)
         observed = [_centroid(part, window.centres_u, window.centres_v) for part in seen_parts]
         observed = [(u, v, total) if total >= 2 else (math.nan, math.nan, 0.0) for u, v, total in observed]
@@ -604,12 +613,7 @@ class DescribedLocator:
             return 0.0
         shares = fit[2]
         covered = sum(float(np.minimum(part, share).sum()) for part, share in zip(seen_parts, shares, strict=True))
-        seen_px = float(blob_flat.sum()) + sum(
-            float(part.sum())
-            for part, (colour, _, _) in zip(seen_parts, rival.parts(), strict=True)
-            if not any(_same_colour(colour, mine) for mine, _, _ in seen.own_parts)
-        )
-        return covered / max(1e-9, float(shares.sum()) + seen_px - covered)
+        return covered / max(1e-9, float(shares.sum()) + blob_px + other_px - covered)
 
     def _refine(
         self,
@@ -806,6 +810,20 @@ def _partner_colours(looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[
     return partners
 
 
+class _WindowColours:
+    """The masks (flattened) of declared colours over a blob's window, each made once: the ring, the occluders and
+    every rival ask for them. Other colours are masked only around a blob: most frames need none."""
+
+    def __init__(self, hsv: UInt8Array) -> None:
+        self._hsv = hsv
+        self._masks: dict[tuple[float, float, float], npt.NDArray[np.bool_]] = {}
+
+    def mask(self, colour: tuple[float, float, float]) -> npt.NDArray[np.bool_]:
+        if colour not in self._masks:
+            self._masks[colour] = colour_mask(self._hsv, colour).reshape(-1) > 0
+        return self._masks[colour]
+
+
 @dataclass(frozen=True)
 class _Judged:
     """A fit of the declared shape to a blob, judged: where, how far its colours' centroids miss [px rms], the seen
@@ -887,17 +905,17 @@ def _near_silhouette(shares: FloatArray, shape: tuple[int, ...]) -> npt.NDArray[
 
 
 def _ring_colours(
-    blob: npt.NDArray[np.bool_], hsv: UInt8Array, partners: list[tuple[float, float, float]]
+    blob: npt.NDArray[np.bool_], colours: _WindowColours, partners: list[tuple[float, float, float]]
 ) -> list[tuple[float, float, float]]:
     """The partner colours that cover much of the ring around the blob (it may be that object's other half, or that
     object stands in front of this one). Masked only around a blob: most frames need none."""
     if not partners:
         return []
     grown = cv2.dilate(blob.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
-    ring = grown & ~blob
+    ring = (grown & ~blob).reshape(-1)
     ring_px = max(1, int(ring.sum()))
     return [colour for colour in partners
-            if float((ring & (colour_mask(hsv, colour) > 0)).sum()) / ring_px > PARTNER_RING_SHARE]  # fmt: skip
+            if float((ring & colours.mask(colour)).sum()) / ring_px > PARTNER_RING_SHARE]  # fmt: skip
 
 
 def merge_candidates(candidates: Sequence[Candidate], footprint_radius_m: float = 0.0) -> list[Candidate]:
