@@ -319,3 +319,29 @@ def test_an_object_partly_behind_another_declared_one_is_placed_well_and_less_su
     alone = scan_candidates([behind])["cyan_box"][0]
     hidden = scan_candidates([behind, in_front])["cyan_box"][0]
     assert hidden.confidence < alone.confidence - 0.05
+
+
+def camera_towards(position: list[float], target: list[float]) -> CameraView:
+    """A 640 x 480 pinhole camera at `position` looking at `target` (x right, y down, z ahead)."""
+    ahead = np.asarray(target, dtype=np.float64) - position
+    ahead /= np.linalg.norm(ahead)
+    right = np.cross(ahead, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    return CameraView(np.asarray(position, dtype=np.float64), np.stack([right, np.cross(ahead, right), ahead], axis=1),
+                      640, 480, 1.2)  # fmt: skip
+
+
+def test_colours_whose_centroids_cannot_be_one_object_are_refused() -> None:
+    """A frame drawn from the declared cylinder, its red top then moved sideways: at 8 px no position explains both
+    colours (the earlier search answered 5.5 mm off with confidence 0.89); unmoved, it is placed exactly."""
+    view = camera_towards([0.05, 0.0, 1.35], [0.5, 0.0, TABLE_TOP_Z_M])
+    looks = ObjectLooks("cup", "cylinder", 0.12, radius_m=0.04, top_colour_rgb=RED, bottom_colour_rgb=BLUE)
+    bottom, top = _Window.around(view, 0, 0, 640, 480).predicted(looks, np.array([0.5, 0.05]), view.position_m)
+    locator = DescribedLocator(EyeModel())
+    for shift_px, expected in ((0, 1), (8, 0)):
+        frame = np.full((480, 640, 3), (222, 217, 204), dtype=np.uint8)
+        frame[bottom.reshape(480, 640) > 0.5] = (np.array(BLUE) * 255).astype(np.uint8)
+        frame[np.roll(top.reshape(480, 640) > 0.5, shift_px, axis=1)] = (np.array(RED) * 255).astype(np.uint8)
+        found = locator.search(frame, view, looks).candidates
+        assert len(found) == expected, (shift_px, found)
+        assert all(math.dist((c.x_m, c.y_m), (0.5, 0.05)) < 0.001 for c in found)
