@@ -43,6 +43,7 @@ from nicol.app.backends import BackendOptions, backend_named
 from nicol.app.operator import NodeView, OperatorRequest, OperatorView, check_applies, parse_request, running_node
 from nicol.app.study_log import StudyFields, StudyLog, refuse_existing_log, world_objects
 from nicol.behaviors.context import Blackboard, EventRecord, ScenarioContext, ScenarioEvent
+from nicol.behaviors.failures import failure_cause
 from nicol.behaviors.leaf import CueTiming
 from nicol.behaviors.operator_nodes import OperatorError, open_decision
 from nicol.behaviors.registry import NodeRegistry, default_registry
@@ -170,30 +171,6 @@ def claim_output_dir(folder: Path, *, overwrite: bool) -> Path:
         raise ConfigError(f"cannot use the output folder: {error.strerror or error}", source=str(folder),
                           field="--out-dir") from None  # fmt: skip
     return folder
-
-
-# --- why a tree failed -------------------------------------------------------------------------------------------
-def failure_cause(root: Behaviour) -> Behaviour:
-    """The node whose failure made `root` fail: down the chain of failed children that caused each parent's.
-
-    py_trees keeps the child a composite ended on (`current_child`: a sequence's failing child, a selector's last,
-    a parallel's failing one); a decorator's is its child. The walk stops at a node that failed for a reason of
-    its own (a leaf, a timeout whose child was interrupted, an inverter of a success), so failures that an earlier
-    selector recovered from, or that an earlier round of a loop left, are never blamed.
-    """
-    node = root
-    while node.status is Status.FAILURE:
-        cause: Behaviour | None
-        if isinstance(node, py_trees.decorators.Decorator):
-            cause = node.decorated
-        elif isinstance(node, py_trees.composites.Composite):
-            cause = node.current_child
-        else:
-            cause = None
-        if cause is None or cause.status is not Status.FAILURE:
-            break
-        node = cause
-    return node
 
 
 # --- signals -----------------------------------------------------------------------------------------------------

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import shutil
 import subprocess
-from collections.abc import Iterator
 from pathlib import Path
 
 import py_trees
@@ -24,6 +23,7 @@ from py_trees.common import Status
 from rich.text import Text
 from rich.tree import Tree
 
+from nicol.behaviors.failures import failure_chain
 from nicol.behaviors.scenario import NodeDef, Scenario
 from nicol.hardware.errors import ConfigError
 
@@ -189,25 +189,15 @@ def _from_py_trees(node: py_trees.behaviour.Behaviour) -> bool:
     return str(type(node).update.__module__).startswith("py_trees")
 
 
-def _descendants(node: py_trees.behaviour.Behaviour) -> Iterator[py_trees.behaviour.Behaviour]:
-    for child in node.children:
-        yield from _descendants(child)
-        yield child
-
-
 def failure_reason(node: py_trees.behaviour.Behaviour) -> str:
-    """Why a node failed, in the words of the project's node that failed (its own, or the one below it)."""
-    if not _from_py_trees(node) and node.feedback_message:
-        return str(node.feedback_message)
-    reasons = [
-        str(below.feedback_message)
-        for below in _descendants(node)
-        if below.status is Status.FAILURE and not _from_py_trees(below) and below.feedback_message
-    ]
-    if reasons:
-        return reasons[-1]
-    if isinstance(node, py_trees.decorators.Inverter):
-        return f"{node.decorated.name} succeeded (inverted)"
+    """Why a node failed, in the words of the nearest project node on its chain of causes (itself or below)."""
+    chain = failure_chain(node)
+    for cause in chain:
+        if not _from_py_trees(cause) and cause.feedback_message:
+            return str(cause.feedback_message)
+    blamed = chain[-1]
+    if isinstance(blamed, py_trees.decorators.Inverter):
+        return f"{blamed.decorated.name} succeeded (inverted)"
     return ""
 
 

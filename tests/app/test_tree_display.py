@@ -152,3 +152,22 @@ def test_a_picture_that_cannot_be_written_is_one_line_naming_out(
     assert "--out: cannot write" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert main(["show", str(path), "--out", str(tmp_path / "tree.jpg")]) == 2
     assert "cannot draw to .jpg" in capsys.readouterr().err
+
+
+def test_show_blames_the_failure_that_ended_the_parent_not_one_a_selector_recovered_from(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text = """\
+scenario: recovered and not
+tree:
+  name: together
+  parallel:
+    policy: all
+    children:
+      - {fail: the real cause}
+      - selector: [{fail: recovered from}, {succeed: {}}]
+"""
+    code, lines = _run_shown(tmp_path, _write(tmp_path, text), capsys)
+    assert code == 1
+    failures = {match["node"]: match["why"] for match in map(LINE.match, lines) if match and match["status"] == "failure"}
+    assert failures["together"] == "the real cause", lines
