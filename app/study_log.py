@@ -60,6 +60,17 @@ def refuse_existing_log(path: Path, *, overwrite: bool) -> None:
         )
 
 
+def event_record(event: ScenarioEvent, wall_time_s: float, tick: int | None = None) -> dict[str, Any]:
+    """An event as the log writes it (the console streams the same records)."""
+    return {
+        "type": event.kind,
+        **({} if tick is None else {"tick": tick}),
+        "sim_time_s": round(event.sim_time_s, 6),
+        "wall_time_s": round(wall_time_s, 6),
+        **event.fields,
+    }
+
+
 class StudyLog:
     """One run's log file. `wall_time_s` gives seconds since the run's start instant (the one origin)."""
 
@@ -117,15 +128,7 @@ class StudyLog:
     def event(self, event: ScenarioEvent, *, tick: int | None = None) -> None:
         """One event; `tick`: the tree tick it belongs to (records of tick k were written during the tree's k-th
         tick, counted from 0, or during the clock's advance just before it)."""
-        self._write(
-            {
-                "type": event.kind,
-                **({} if tick is None else {"tick": tick}),
-                "sim_time_s": round(event.sim_time_s, 6),
-                "wall_time_s": round(self._wall_time_s(), 6),
-                **event.fields,
-            }
-        )
+        self._write(event_record(event, self._wall_time_s(), tick))
 
     def footer(self, summary: dict[str, Any]) -> None:
         """The summary, written through to the disk: a crash after this line loses nothing."""

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from nicol.app.operator import OperatorRequest, OperatorView, check_applies, parse_request
+from nicol.app.study_log import event_record
 from nicol.behaviors.context import ScenarioEvent
 from nicol.behaviors.operator_nodes import OperatorError, decision_view, open_decision
 from nicol.behaviors.skill_leaves import PERSON_TARGET_NAMES
@@ -60,12 +61,6 @@ def jsonable(value: Any) -> Any:
         return value
     text = str(value)
     return text if len(text) <= MAX_VALUE_CHARS else text[: MAX_VALUE_CHARS - 3] + "..."
-
-
-def record_of(event: ScenarioEvent, wall_time_s: float) -> dict[str, Any]:
-    """A log record as the study log writes it."""
-    return {"type": event.kind, "sim_time_s": round(event.sim_time_s, 6), "wall_time_s": round(wall_time_s, 6),
-            **event.fields}  # fmt: skip
 
 
 @dataclass
@@ -223,7 +218,7 @@ class ConsoleBridge:
         with self._lock:
             if not (timeline or self._clients):
                 return
-            record = record_of(event, self._wall_time_s())
+            record = event_record(event, self._wall_time_s())
             if timeline:
                 self._recent.append(record)
             if self._clients:
