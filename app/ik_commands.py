@@ -16,9 +16,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
-import stat
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -31,6 +29,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from nicol.hardware.errors import ConfigError
+from nicol.hardware.files import open_regular_file
 from nicol.hardware.model.parts import SIDES, Side
 from nicol.skills.ik.base import PAPER, STRICT, IKError, IKResult, IKTarget, IKTolerance, solver_names
 from nicol.skills.ik.batch import CLOSEST_SOLVERS, BatchJob, BatchSolver
@@ -151,15 +150,6 @@ def parse_target_line(text: str, where: str, line: int, chains: dict[Side, ArmCh
     return TargetLine(line, target_id, target)
 
 
-def _refuse_unless_small_regular_file(path: Path, status: os.stat_result) -> None:
-    if not stat.S_ISREG(status.st_mode):
-        raise ConfigError("not a regular file (a device, pipe or directory): refused", source=str(path))
-    if status.st_size > MAX_TARGETS_FILE_BYTES:
-        raise ConfigError(
-            f"{status.st_size} bytes, over the limit of {MAX_TARGETS_FILE_BYTES} bytes: split it", source=str(path)
-        )
-
-
 def _raw_lines(path: Path, stream: BinaryIO) -> Iterator[bytes | int]:
     """Each line's bytes, or the length of a line over `MAX_LINE_BYTES` (read past, never held); stops at the
     size limit, so a file that grows while it is read is still bounded."""
@@ -209,9 +199,7 @@ def read_targets(path: Path) -> TargetsFile:
     errors: list[ConfigError] = []
     bad_lines = 0
     try:
-        _refuse_unless_small_regular_file(path, os.stat(path))  # before opening: a pipe's open waits for a writer
-        with path.open("rb") as stream:
-            _refuse_unless_small_regular_file(path, os.fstat(stream.fileno()))
+        with open_regular_file(path, MAX_TARGETS_FILE_BYTES, what="a targets file") as stream:
             for number, raw in enumerate(_raw_lines(path, stream), start=1):
                 try:
                     text = _decoded_line(raw, str(path), number)
@@ -221,8 +209,6 @@ def read_targets(path: Path) -> TargetsFile:
                     bad_lines += 1
                     if len(errors) < MAX_REPORTED_ERRORS:
                         errors.append(error)
-    except IsADirectoryError:
-        raise ConfigError("not a regular file (a device, pipe or directory): refused", source=str(path)) from None
     except OSError as error:
         raise ConfigError(f"cannot read targets: {error.strerror}", source=str(path)) from None
     return TargetsFile(targets, errors, bad_lines)

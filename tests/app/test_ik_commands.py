@@ -109,7 +109,7 @@ def test_closest_mode_answers_joints_for_an_unreachable_target(tmp_path: Path) -
 def test_unknown_solver_and_missing_file_are_user_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = str(tmp_path / "a.jsonl")
     assert main(["ik", "solve", "--targets", str(tmp_path / "none.jsonl"), "--out", out]) == 2
-    assert "cannot read targets" in capsys.readouterr().err
+    assert "none.jsonl: no such file" in capsys.readouterr().err
     path = tmp_path / "t.jsonl"
     path.write_text("")
     assert main(["ik", "solve", "--targets", str(path), "--out", out, "--solver", "ikfast"]) == 2
@@ -168,10 +168,10 @@ def test_a_hostile_line_is_reported_briefly_and_the_others_solved(
 
 def test_a_device_or_a_directory_is_refused_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = str(tmp_path / "a.jsonl")
-    for source in ("/dev/zero", str(tmp_path)):
+    for source, says in (("/dev/zero", "is a character device, not a regular file"), (str(tmp_path), "is a folder")):
         assert main(["ik", "solve", "--targets", source, "--out", out]) == 2
         err = capsys.readouterr().err.strip()
-        assert err.count("\n") == 0 and source in err and "not a regular file" in err
+        assert err.count("\n") == 0 and f"{source}: {says}" in err
 
 
 def test_a_named_pipe_is_refused_without_waiting_for_a_writer(
@@ -183,7 +183,7 @@ def test_a_named_pipe_is_refused_without_waiting_for_a_writer(
     assert main(["ik", "solve", "--targets", str(pipe), "--out", str(tmp_path / "a.jsonl")]) == 2
     assert time.monotonic() - started_s < 5.0
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "not a regular file" in err
+    assert err.count("\n") == 0 and "is a named pipe, not a regular file" in err
 
 
 def test_an_oversized_targets_file_is_refused_before_it_is_read(
@@ -196,7 +196,7 @@ def test_an_oversized_targets_file_is_refused_before_it_is_read(
     path.write_text((reachable_line("a", "right", 1) + "\n") * 20)
     assert main(["ik", "solve", "--targets", str(path), "--out", str(tmp_path / "a.jsonl")]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "over the limit" in err and str(path) in err
+    assert err.count("\n") == 0 and f"{path}: " in err and "larger than the 1000 bytes limit for a targets file" in err
 
 
 def test_nesting_depth_ignores_brackets_inside_strings() -> None:

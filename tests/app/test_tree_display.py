@@ -169,5 +169,7 @@ tree:
 """
     code, lines = _run_shown(tmp_path, _write(tmp_path, text), capsys)
     assert code == 1
-    failures = {match["node"]: match["why"] for match in map(LINE.match, lines) if match and match["status"] == "failure"}
+    failures = {
+        match["node"]: match["why"] for match in map(LINE.match, lines) if match and match["status"] == "failure"
+    }
     assert failures["together"] == "the real cause", lines
