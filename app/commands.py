@@ -17,7 +17,7 @@ def register_commands(app: typer.Typer) -> None:
     from nicol.app.config_commands import config_app
     from nicol.app.demo_commands import demo_app
     from nicol.app.face_commands import face_app
-    from nicol.app.hw_commands import bench_bus, hw_app
+    from nicol.app.hw_commands import hw_app
     from nicol.app.ik_commands import ik_app
     from nicol.app.model_commands import model_app
     from nicol.app.sim_commands import sim_app
@@ -34,7 +34,6 @@ def register_commands(app: typer.Typer) -> None:
     vision_app.command("locate")(vision_locate)
     app.add_typer(model_app, name="model", help="The robot model: write NICOL's URDF.")
     app.add_typer(sim_app, name="sim", help="The pybullet simulator: render what a camera sees.")
-    bench_app.command("bus")(bench_bus)
     app.add_typer(bench_app, name="bench", help="Benchmarks; figures go to docs/benchmarks.md.")
     app.add_typer(ik_app, name="ik", help="Inverse kinematics: solve batches of tool poses for NICOL's arms.")
     app.add_typer(face_app, name="face", help="NICOL's LED face: show and morph expressions.")

@@ -11,6 +11,7 @@ from collections.abc import Callable
 
 import typer
 
+from nicol.lab.bus_bench import bench_bus
 from nicol.lab.console_bench import bench_console
 from nicol.lab.ik.commands import bench_ik
 from nicol.lab.objects_bench import bench_objects
@@ -26,6 +27,7 @@ BENCH_COMMANDS: dict[str, Callable[..., None]] = {
     "ik": bench_ik,
     "vision": bench_vision,
     "console": bench_console,
+    "bus": bench_bus,
 }
 # `nicol-app vision NAME`, beside the runtime's `vision locate`.
 VISION_COMMANDS: dict[str, Callable[..., None]] = {"train": vision_train}

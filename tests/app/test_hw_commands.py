@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from nicol.app.cli import main
-from nicol.app.hw_commands import measure_bus_cycle, parse_id_ranges
+from nicol.app.hw_commands import parse_id_ranges
 from nicol.hardware.emulated.dynamixel_bus import DynamixelBusEmulator
 from nicol.hardware.emulated.servo import EmulatedServo
 from nicol.hardware.errors import ConfigError
@@ -61,23 +61,3 @@ def test_config_check(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
 def test_config_example(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["config", "example"]) == 0
     assert capsys.readouterr().out == example_config_text()
-
-
-def test_bus_benchmark_measures(capsys: pytest.CaptureFixture[str]) -> None:
-    result = measure_bus_cycle(5)
-    assert result.servos == 26 and result.buses == 4
-    # per arm bus: sync write (14 + 6 * 5 B), sync read (14 + 6 B) and 6 status packets of 11 + 10 B
-    assert result.bytes_per_cycle == pytest.approx(2 * (44 + 20 + 6 * 21) + 2 * (35 + 21 + 7 * 45), rel=0.05)
-    assert 0 < result.median_period_s < 1.0
-    assert main(["bench", "bus", "--cycles", "5"]) == 0
-    assert "bytes per cycle" in capsys.readouterr().out
-
-
-def test_the_fault_bench_times_a_silent_servo(capsys: pytest.CaptureFixture[str]) -> None:
-    from nicol.app.hw_commands import measure_fault
-
-    result = measure_fault("silent", robot_s=0.6)
-    assert result.detected_after_s is not None and result.detected_after_s <= 0.1
-    assert "r_joint2 (ID 2" in result.reason and result.wall_s > 0 and result.healthy_wall_s > 0
-    assert main(["bench", "bus", "--fault", "unheard-of"]) == 2
-    assert "--fault: unknown fault 'unheard-of'" in capsys.readouterr().err
