@@ -307,6 +307,8 @@ class CanReachLeaf(_ObjectLeaf):
 class PickUpLeaf(GraspLeaf):
     """Grasp the object, then lift it off the table."""
 
+    motion = "pick_up"  # its own word in the log and the annotation tiers, apart from a grasp that does not lift
+
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         item = _grasp_object(self, params)
         return self.context.skills.grasping.pick_up(self._arm(params, item), item)

@@ -24,7 +24,7 @@ def _grasps(run: ScenarioRun) -> dict[str, str]:
     return {
         str(cue.fields["object"]): str(cue.fields["arm"])
         for cue in run.cues("motion")
-        if cue.fields.get("motion") == "grasp"
+        if cue.fields.get("motion") == "pick_up"
     }
 
 
