@@ -19,6 +19,7 @@ resumed run continues exactly where the interrupted one stopped: finished shards
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import time
@@ -178,10 +179,18 @@ def _scene() -> VisionScene:
     return _SCENES[pid]
 
 
-def make_shard(spec: DatasetSpec, shard: int, out_dir: str) -> ShardSummary:
-    """Make one shard and write it atomically; the worker function for the process pool and for Ray alike."""
-    started = time.perf_counter()
-    scene = _scene()
+def _forget_scene() -> None:
+    """Drop this process's scene: a task stopped mid-draw (Ray's cancel interrupts it) may leave it half rebuilt."""
+    scene = _SCENES.pop(os.getpid(), None)
+    if scene is not None:
+        with contextlib.suppress(Exception):
+            scene.close()
+
+
+def _draw_samples(
+    spec: DatasetSpec, shard: int, scene: VisionScene
+) -> tuple[dict[str, list[Any]], list[tuple[float, float]], list[int]]:
+    """The accepted samples of one shard (column by column), and the positions refused on the way with why."""
     detector = ColourDetector()
     labeller = GraspLabeller(spec)
     columns: dict[str, list[Any]] = {
@@ -215,6 +224,17 @@ def make_shard(spec: DatasetSpec, shard: int, out_dir: str) -> ShardSummary:
             break
         else:
             raise DatasetError(f"sample {index}: no usable position in {MAX_ATTEMPTS_PER_SAMPLE} draws")
+    return columns, rejected_xy, rejected_reason
+
+
+def make_shard(spec: DatasetSpec, shard: int, out_dir: str) -> ShardSummary:
+    """Make one shard and write it atomically; the worker function for the process pool and for Ray alike."""
+    started = time.perf_counter()
+    try:
+        columns, rejected_xy, rejected_reason = _draw_samples(spec, shard, _scene())
+    except BaseException:
+        _forget_scene()  # the next task in this worker builds a whole one
+        raise
     arrays = {
         "images": np.stack(columns["images"]).astype(np.uint8),
         "table_xy_m": np.asarray(columns["table_xy_m"], dtype=np.float64),

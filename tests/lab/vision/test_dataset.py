@@ -10,6 +10,8 @@ import pytest
 
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.grasp_rotations import PAPER_GRASP_ROTATION_RIGHT
+from nicol.hardware.sim.world import SimObject, SimWorld
+from nicol.hardware.world import ObjectConfig
 from nicol.lab.vision import dataset as dataset_module
 from nicol.lab.vision.dataset import (
     REJECT_NO_IK,
@@ -118,3 +120,26 @@ def test_bad_specs_are_clear_errors(tmp_path: Path) -> None:
         DatasetSpec(samples=5, label_tolerance_m=0.0)
     with pytest.raises(DatasetError, match="only gaikpy labels with 7"):
         make_dataset(DatasetSpec(samples=1, solver="kdl", active_joints=7), tmp_path)
+
+
+def test_a_task_interrupted_mid_scene_leaves_the_worker_a_whole_scene_for_its_next(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Ray's cancel interrupts a worker's task wherever it is: here between taking the object off and putting it
+    back with new shades. The worker's next task must not find the half-rebuilt scene."""
+    real_add = SimWorld.add_object
+    interrupted: list[bool] = []
+
+    def add_once_interrupted(self: SimWorld, item: ObjectConfig) -> SimObject:
+        if not interrupted:
+            interrupted.append(True)
+            raise KeyboardInterrupt
+        return real_add(self, item)
+
+    (tmp_path / "out").mkdir()
+    dataset_module.make_shard(TINY, 0, str(tmp_path / "out"))  # this process's scene, built and kept
+    monkeypatch.setattr(SimWorld, "add_object", add_once_interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        dataset_module.make_shard(TINY, 1, str(tmp_path / "out"))
+    summary = dataset_module.make_shard(TINY, 1, str(tmp_path / "out"))
+    assert summary.samples == 3 and (tmp_path / "out" / shard_name(1)).is_file()
