@@ -70,6 +70,10 @@ POINTING_TOLERANCE = IKTolerance(0.02, 8.0)  # pointing needs the direction, not
 CORRIDOR_HALF_WIDTH_M = 0.035
 FINGER_REACH_M = 0.10
 CORRIDOR_POINTS = 8
+# A grasp coming down from above starts over the objects within this distance of its line down (footprint), the
+# hand's lowest part (the palm's edge, half its width below the tool frame, and a margin) clear over their tops.
+NEAR_DESCENT_M = 0.15
+HAND_BELOW_TOOL_M = 0.06
 
 
 class MotionSkills:
@@ -90,6 +94,9 @@ class MotionSkills:
         self._grasp_heading: dict[Side, tuple[str, float]] = {}
         # The last plan per arm and what it was planned from, so `arm_for` and the reach after it plan once.
         self._last_plan: dict[Side, tuple[Any, JointTrajectory, float | None]] = {}
+        # The last refusal per arm, keyed alike: the reach after an `arm_for` that found neither arm able is refused
+        # with the same reason at once (nothing has changed since), not planned over again.
+        self._last_refusal: dict[Side, tuple[Any, str]] = {}
 
     @property
     def kinematics(self) -> Kinematics:
@@ -127,7 +134,8 @@ class MotionSkills:
     def arm_for(self, goal: GraspObject) -> Side:
         """The arm that can reach the object (the nearer shoulder first); the nearer one when neither can.
 
-        The plan that decided is kept: the reach that follows, from the same start among the same objects, uses it.
+        The plans that decided are kept, refusals too: the reach that follows, from the same start among the same
+        objects, uses the plan or gives the refusal's reason without planning again.
         """
         centre = goal.centre_m
         by_distance = sorted(
@@ -245,18 +253,22 @@ class MotionSkills:
             kept = self._last_plan.get(side)
             if kept is not None and kept[0] == key:
                 return self._taken(side, item, kept[1], kept[2])
+            refused = self._last_refusal.get(side)
+            if refused is not None and refused[0] == key:
+                raise MotionError(refused[1])
             scene = self.planner.scene(side, {item.name})
             # On the way to the pre-grasp pose the object to grasp is an obstacle; one to put down is held.
             transit = scene if placing else self.planner.scene(side)
             headings = self._ranked_headings(side, item, self._headings(side, item, placing), scene)
             first: MotionError | None = None
-            for rank, heading in enumerate(headings):
+            tries = self._approaches(headings, placing)
+            for rank, (heading, from_above, distance) in enumerate(tries):
                 budget = None if rank == 0 else self.config.heading_ik_budget_s
                 final = self.grasp_pose(side, item, heading_rad=heading)
                 final[2, 3] += lift_m
                 try:
                     trajectory = self._plan_to_pose(
-                        side, final, approach, {item.name}, not placing, scene, transit, budget
+                        side, final, approach, {item.name}, not placing, scene, transit, budget, from_above, distance
                     )
                 except MotionError as blocked:
                     first = first or blocked
@@ -264,10 +276,25 @@ class MotionSkills:
                 self._last_plan[side] = (key, trajectory, None if placing else heading)
                 return self._taken(side, item, trajectory, None if placing else heading)
             assert first is not None
-            tried = f"; {len(headings)} approach directions tried, none clear" if len(headings) > 1 else ""
+            tried = f"; {len(tries)} approaches tried, none clear" if len(tries) > 1 else ""
+            self._last_refusal[side] = (key, f"{first}{tried}")
             raise MotionError(f"{first}{tried}")
 
         return plan, item.name
+
+    def _approaches(self, headings: list[float], placing: bool) -> list[tuple[float, bool, float]]:
+        """The ways to try, in order: (heading, from above, pre-grasp distance).
+
+        Every heading straight in; then (a grasp) every heading coming down from above; then the same at the
+        shorter `pre_grasp_fallback_m` (an object at the edge of reach, a neighbour behind the pre-grasp pose).
+        """
+        distances = [self.config.pre_grasp_m]
+        if 0 < self.config.pre_grasp_fallback_m < self.config.pre_grasp_m:
+            distances.append(self.config.pre_grasp_fallback_m)
+        kinds = [False] if placing else [False, True]
+        return [
+            (heading, from_above, distance) for distance in distances for from_above in kinds for heading in headings
+        ]
 
     def _taken(
         self, side: Side, item: GraspObject, trajectory: JointTrajectory, heading: float | None
@@ -286,44 +313,98 @@ class MotionSkills:
         scene: _Scene | None = None,
         transit: _Scene | None = None,
         budget_s: float | None = None,
+        from_above: bool = False,
+        pre_grasp_m: float | None = None,
     ) -> JointTrajectory:
         """From where the arm is to a pre-grasp pose, then straight to `final`; the fingers' closing checked there.
 
         `exclude` are not obstacles at all in `scene` (the target, the held object). `transit` (default: `scene`) is
         what the way to the pre-grasp pose keeps clear of: with the object to grasp among its obstacles, only the
-        final straight line may come near it (the arm does not sweep through it).
+        final straight lines may come near it (the arm does not sweep through it). The pre-grasp pose is
+        `pre_grasp_m` (default: the configured one) back along the approach; `from_above`: that far above a point
+        `from_above_back_m` back, the hand coming straight down to it, then straight in (for a neighbour standing
+        where the arm would be at the usual pre-grasp pose).
         """
         planner = self.planner
+        config = self.config
         direction = final[:3, 0] if approach is None else np.asarray(approach, dtype=float)
-        pre_grasp = final.copy()
-        pre_grasp[:3, 3] -= direction / np.linalg.norm(direction) * self.config.pre_grasp_m
+        direction = direction / np.linalg.norm(direction)
         start = self.robot.arms[side].read_positions()
         scene = planner.scene(side, exclude) if scene is None else scene
         transit_scene = scene if transit is None else transit
+        distance = config.pre_grasp_m if pre_grasp_m is None else pre_grasp_m
+        legs = [final]
+        pre_grasp = final.copy()
+        if from_above:
+            legs.insert(0, final.copy())
+            legs[0][:3, 3] -= direction * config.from_above_back_m
+            rise = max(distance, self._rise_over_m(legs[0], scene))
+            pre_grasp[:3, 3] = legs[0][:3, 3] + np.array([0.0, 0.0, rise])
+        else:
+            pre_grasp[:3, 3] -= direction * distance
         # The pre-grasp pose is a way point: near enough will do, the straight approach is solved exactly.
         at_pre = planner.solve(side, pre_grasp, start, "the pre-grasp pose", PRE_GRASP_TOLERANCE, budget_s)
-        line = planner.straight(side, at_pre, pre_grasp, final)
-        # On the way to the pre-grasp pose the target is an obstacle like any other: only the final straight line
+        lines, joints, here = [], at_pre, pre_grasp
+        for index, there in enumerate(legs):
+            try:
+                lines.append([joints, *planner.straight(side, joints, here, there)])
+            except MotionError:
+                if index > 0:
+                    raise
+                # The pre-grasp joints found may lie on a branch of the arm's solutions the line cannot follow
+                # (a joint at its limit): solve the line's end instead and follow it back to the pre-grasp pose.
+                end = planner.solve(side, there, at_pre, "the end of the straight approach", None, budget_s)
+                backward = [end, *planner.straight(side, end, there, here)]
+                at_pre = backward[-1]
+                lines.append(backward[::-1])
+            joints, here = lines[-1][-1], there
+        # On the way to the pre-grasp pose the target is an obstacle like any other: only the final straight lines
         # may come near it. When the joint path there dips the hand or hits something: go up, across, then down.
-        to_pre = planner.direct_or_detour(
-            side, [start, at_pre], lambda: [start, *planner.via_above(side, start, pre_grasp), at_pre], transit_scene
-        )
-        onto = planner.trajectory(side, [at_pre, *line], scene)
-        trajectory = JointTrajectory(
-            np.concatenate([to_pre.times_s, onto.times_s + to_pre.duration_s]),
-            np.concatenate([to_pre.positions_rad, onto.positions_rad]),
-        )
+        try:
+            to_pre = planner.direct_or_detour(
+                side, [start, at_pre], lambda: [start, *planner.via_above(side, start, pre_grasp), at_pre],
+                transit_scene,
+            )  # fmt: skip
+        except MotionError as blocked:
+            raise MotionError(f"{blocked} on the way to the pre-grasp pose") from None
+        # From rest at the pre-grasp pose (and at each corner) the hand moves on straight lines the arm tracks
+        # closely: there, and for the closing fingers and the lift, the smaller clearance near the target applies.
+        times, positions, elapsed = [to_pre.times_s], [to_pre.positions_rad], to_pre.duration_s
+        for line in lines:
+            try:
+                leg = planner.trajectory(side, line, scene, config.approach_clearance_m)
+            except MotionError as blocked:
+                raise MotionError(f"{blocked} on the straight approach") from None
+            if config.pre_grasp_settle_s > 0:
+                elapsed += config.pre_grasp_settle_s
+                times.append(np.array([elapsed]))
+                positions.append(np.reshape(line[0], (1, -1)))
+            times.append(leg.times_s + elapsed)
+            positions.append(leg.positions_rad)
+            elapsed += leg.duration_s
+        trajectory = JointTrajectory(np.concatenate(times), np.concatenate(positions))
         if closing:
-            planner.check_closing(side, line[-1], scene)
-            self._check_lift(side, line[-1], final, scene)
+            planner.check_closing(side, joints, scene, config.approach_clearance_m)
+            self._check_lift(side, joints, final, scene)
         return trajectory
+
+    def _rise_over_m(self, pose: FloatArray, scene: _Scene) -> float:
+        """How far above `pose` the hand must start to come down clear over the objects standing near it."""
+        x, y, z = (float(value) for value in pose[:3, 3])
+        tops = [
+            obstacle.centre_m[2] + obstacle.size_m[2] / 2.0
+            for obstacle in scene.obstacles
+            if obstacle.footprint_distance_m((x, y)) < NEAR_DESCENT_M
+        ]
+        return max(tops, default=-math.inf) + HAND_BELOW_TOOL_M + self.config.object_clearance_m - z
 
     def _check_lift(self, side: Side, joints: FloatArray, grasp: FloatArray, scene: _Scene) -> None:
         """The lift that follows a grasp must be possible from its pose: else another heading is tried."""
         raised = grasp.copy()
         raised[2, 3] += self.config.lift_m
+        waypoints = [joints, *self.planner.straight(side, joints, grasp, raised)]
         try:
-            self.planner.trajectory(side, [joints, *self.planner.straight(side, joints, grasp, raised)], scene)
+            self.planner.trajectory(side, waypoints, scene, self.config.approach_clearance_m)
         except MotionError as blocked:
             raise MotionError(f"lifting after the grasp: {blocked}") from None
 
@@ -401,6 +482,7 @@ class MotionSkills:
             there = here.copy()
             there[:3, 3] += offset(here)
             waypoints = [start, *self.planner.straight(side, start, here, there)]
-            return self.planner.trajectory(side, waypoints, self.planner.scene(side))
+            # A slow straight line from rest, tracked closely: the clearance near the target applies.
+            return self.planner.trajectory(side, waypoints, self.planner.scene(side), self.config.approach_clearance_m)
 
         return PlanThenMove(f"{what} the {side} hand", self.robot, side, self.executor, plan)

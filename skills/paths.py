@@ -26,7 +26,7 @@ from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 from scipy.spatial.transform import Rotation, Slerp
 
 from nicol.hardware.arrays import FloatArray
@@ -47,7 +47,10 @@ STRAIGHT_ITERATIONS = 200  # damped least-squares steps for one waypoint of a st
 # The links whose swept volume is checked against the objects on the table (suffixes after the side's prefix).
 SWEPT_LINKS = ("link3", "link4", "link5", "link6", "forearm", "palm",
                *(f"{finger}{part}" for finger in "IMRLT" for part in ("proximal", "middle", "tip")))  # fmt: skip
-BOX_PROBE_CELLS = 5  # a box link (the palm) is covered by spheres over a grid of this many cells a side
+# The probe spheres cover each link's collision shape (the physics' own) and overstate its sides by at most this
+# much: a cylinder's (the ends by its radius), a box's faces (its edges by a little more).
+PROBE_EXCESS_M = 0.001
+BOX_PROBE_EXCESS_M = 0.002
 # An object whose shape the backend does not tell is taken as the paper's grasp object (diameter, diameter, height).
 UNKNOWN_OBJECT_SIZE_M = (0.06, 0.06, 0.14)
 # A probe point that starts nearer an object than the clearance (the hand that just let go) may not get nearer.
@@ -92,6 +95,21 @@ class MotionConfig(BaseModel):
     object_clearance_m: float = Field(
         0.015, ge=0, le=0.2, description="arm, hand and held object stay this far from other objects [m]"
     )
+    approach_clearance_m: float = Field(
+        0.005,
+        ge=0,
+        le=0.2,
+        description="the clearance kept instead near the target, on the slow straight motions only: the final "
+        "approach from the settled pre-grasp pose, the fingers' closing sweep, the lift and the retract; the sim "
+        "arm tracks those lines within 0.3 mm (the transit keeps `object_clearance_m`) [m]",
+    )
+    pre_grasp_settle_s: float = Field(
+        0.4,
+        ge=0,
+        le=5.0,
+        description="the hand rests this long at the pre-grasp pose, so the straight approach starts on its line "
+        "(arriving on the move, the sim arm cuts the corner there by up to 7 mm) [s]",
+    )
     place_gap_m: float = Field(0.01, ge=0, le=0.2, description="least gap between a placed object and another [m]")
     pointing_reach_m: float = Field(0.45, gt=0.1, le=0.8, description="hand distance from the shoulder when pointing")
     ik_solver: str = Field("gaikpy", description="IK solver for goals")
@@ -103,6 +121,21 @@ class MotionConfig(BaseModel):
     ik_orientation_deg: float = Field(
         STRICT.orientation_deg, gt=0, description="IK orientation tolerance for motion goals [deg]"
     )
+    from_above_back_m: float = Field(
+        0.01,
+        ge=0,
+        le=0.3,
+        description="a grasp whose straight-in approaches are all blocked comes down from `pre_grasp_m` (or clear "
+        "over the objects near) above a point this far back from the grasp pose, then straight in (the arm then "
+        "never stands where a neighbour behind the hand is) [m]",
+    )
+    pre_grasp_fallback_m: float = Field(
+        0.05,
+        ge=0,
+        le=0.3,
+        description="a shorter pre-grasp distance, tried when no approach at `pre_grasp_m` passes (an object at "
+        "the edge of reach, a neighbour where the arm would stand); none when not shorter than it [m]",
+    )
     park_rad: dict[Side, tuple[float, ...]] = Field(
         default_factory=lambda: dict(PARK_RAD), description="joint values `park` returns an arm to [rad]"
     )
@@ -110,6 +143,16 @@ class MotionConfig(BaseModel):
         default_factory=lambda: dict(DEFAULT_HANDOVER_XYZ_M),
         description="where a hand offers an object when no person is seen [m, world]",
     )
+
+    @model_validator(mode="after")
+    def _near_clearance_not_larger(self) -> MotionConfig:
+        """The clearance near the target relaxes the transit's; a larger one would be a mistake, said at once."""
+        if self.approach_clearance_m > self.object_clearance_m:
+            raise ValueError(
+                f"approach_clearance_m ({self.approach_clearance_m} m) must not exceed object_clearance_m "
+                f"({self.object_clearance_m} m)"
+            )
+        return self
 
 
 @dataclass(frozen=True)
@@ -171,18 +214,25 @@ class _Probe:
 
 
 def _shape_probes(frame: str, shape: Any) -> _Probe | None:
-    """Spheres covering one link primitive: along a cylinder's axis, over a box's two larger faces' middle."""
+    """Spheres covering one link primitive, none reaching more than about `PROBE_EXCESS_M` past its sides.
+
+    A cylinder: spheres along its axis, each wide enough to cover the slice of the cylinder up to halfway to the
+    next (so the cover has no waist between them); only its flat ends are overstated, by a sphere's radius. A box:
+    spheres over a grid of its two larger faces' middle, each covering its cell through the box's thickness.
+    """
     rotation = Rotation.from_euler("xyz", shape.rpy_rad).as_matrix()
     if shape.kind == "cylinder":
         radius, length = shape.size
-        count = max(2, math.ceil(length / radius) + 1)
+        spacing = 2.0 * math.sqrt((radius + PROBE_EXCESS_M) ** 2 - radius**2)
+        count = max(2, math.ceil(length / min(spacing, radius)) + 1)
         local = np.stack([np.zeros(count), np.zeros(count), np.linspace(-length / 2, length / 2, count)], -1)
-        radii = np.full(count, radius)
+        radii = np.full(count, math.hypot(radius, length / (count - 1) / 2.0))
     elif shape.kind == "box":
         half = np.asarray(shape.size) / 2.0
         thin = int(np.argmin(half))
         wide = [axis for axis in range(3) if axis != thin]
-        cells = BOX_PROBE_CELLS
+        cell_reach = math.sqrt((half[thin] + BOX_PROBE_EXCESS_M) ** 2 - half[thin] ** 2)
+        cells = max(1, math.ceil(float(np.hypot(half[wide[0]], half[wide[1]])) / cell_reach))
         grid = [np.linspace(-half[axis] * (1 - 1 / cells), half[axis] * (1 - 1 / cells), cells) for axis in wide]
         local = np.zeros((cells * cells, 3))
         local[:, wide[0]], local[:, wide[1]] = (values.reshape(-1) for values in np.meshgrid(*grid))
@@ -371,18 +421,27 @@ class PathPlanner:
         other_joints = self.robot.arms[other].read_positions()
         self.kinematics.set_joints(dict(zip(arm_joint_names(other), other_joints, strict=True)))
 
-    def _allowed_m(self, scene: _Scene) -> FloatArray:
-        """Per obstacle, the clearance a path must keep: the configured one, less where the hand starts nearer."""
+    def _allowed_m(self, scene: _Scene, clearance_m: float) -> FloatArray:
+        """Per obstacle, the clearance a path must keep: `clearance_m`, less where the hand starts nearer."""
         # An object the hand starts nearer than the clearance (the one it just let go) may only be left behind.
         at_start = self.clearances_m(scene)[0]
-        return np.minimum(self.config.object_clearance_m, at_start - CLOSER_TOLERANCE_M)
+        return np.minimum(clearance_m, at_start - CLOSER_TOLERANCE_M)
 
-    def trajectory(self, side: Side, waypoints: Sequence[FloatArray], scene: _Scene | None = None) -> JointTrajectory:
-        """Check the path through the waypoints (clear of `scene`, default all the objects) and time it."""
+    def trajectory(
+        self,
+        side: Side,
+        waypoints: Sequence[FloatArray],
+        scene: _Scene | None = None,
+        clearance_m: float | None = None,
+    ) -> JointTrajectory:
+        """Check the path through the waypoints (clear of `scene`, default all the objects) and time it.
+
+        `clearance_m` (default `object_clearance_m`) is how far from the objects the path keeps.
+        """
         scene = self.scene(side) if scene is None else scene
         self._pose_other_arm(side)
         self.kinematics.set_joints(dict(zip(arm_joint_names(side), waypoints[0], strict=True)))
-        allowed = self._allowed_m(scene)
+        allowed = self._allowed_m(scene, self.config.object_clearance_m if clearance_m is None else clearance_m)
         times, positions = [], []
         elapsed = 0.0
         for previous, current in itertools.pairwise(waypoints):
@@ -439,14 +498,16 @@ class PathPlanner:
                 hit = hits[0]
                 raise MotionError(f"the {side} arm would collide: {hit.link_a} with {hit.link_b}")
 
-    def check_closing(self, side: Side, joints: FloatArray, scene: _Scene) -> None:
+    def check_closing(self, side: Side, joints: FloatArray, scene: _Scene, clearance_m: float | None = None) -> None:
         """The fingers closing at `joints` (open to fully closed) keep clear of `scene`, else refuse naming it.
 
-        The target is not in `scene`: the fingers stop on it. Checked at the clearance the path is allowed.
+        The target is not in `scene`: the fingers stop on it. Checked at `clearance_m` (default
+        `object_clearance_m`), less where the open hand already is nearer.
         """
         self._pose_other_arm(side)
         self.kinematics.set_joints(dict(zip(arm_joint_names(side), joints, strict=True)))
-        allowed = np.minimum(self.config.object_clearance_m, self._allowed_m(scene) + CLOSER_TOLERANCE_M)
+        clearance = self.config.object_clearance_m if clearance_m is None else clearance_m
+        allowed = np.minimum(clearance, self._allowed_m(scene, clearance) + CLOSER_TOLERANCE_M)
         dof_joints = hand_dof_joints(side)
         try:
             for step in range(1, CLOSING_SWEEP_STEPS + 1):

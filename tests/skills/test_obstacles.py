@@ -13,7 +13,7 @@ from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig, grasp_object
 from nicol.skills.action import SkillStatus
 from nicol.skills.grasp import GraspSkills
-from nicol.skills.motion import PRE_GRASP_TOLERANCE, GraspObject, MotionError, MotionSkills, Obstacle
+from nicol.skills.motion import PRE_GRASP_TOLERANCE, GraspObject, MotionConfig, MotionError, MotionSkills, Obstacle
 
 from .conftest import TICK_S, run
 
@@ -55,6 +55,15 @@ def _item(robot: SimRobot, name: str = "grasp_object") -> GraspObject:
     return GraspObject(name, (x, y, 0.80), state.size_m[2], state.size_m[0] / 2.0)
 
 
+def _straight_in_at_the_object_clearance(robot: SimRobot) -> MotionSkills:
+    """The planner as it was: 15 mm from the neighbours all the way in, straight-in approaches only."""
+    motion = MotionSkills(robot, np.random.default_rng(0), config=MotionConfig(approach_clearance_m=0.015,
+                                                                              pre_grasp_fallback_m=0.0))  # fmt: skip
+    full = motion.config.pre_grasp_m
+    motion._approaches = lambda headings, placing: [(heading, False, full) for heading in headings]  # type: ignore[method-assign]
+    return motion
+
+
 def test_object_states_carry_the_shape() -> None:
     with _robot(grasp_object(), ObjectConfig(name="box", shape="box", position_xy_m=(0.4, 0.2), yaw_rad=0.5,
                                              size_m=(0.1, 0.05, 0.2))) as robot:  # fmt: skip
@@ -90,7 +99,8 @@ def test_a_reach_whose_direct_path_sweeps_through_another_object_goes_around(cro
 
 
 def test_a_reach_that_cannot_keep_clear_is_refused_naming_the_object() -> None:
-    box = ObjectConfig(name="tall_box", shape="box", position_xy_m=(0.5, -0.35), size_m=(0.06, 0.06, 0.2))
+    # 20 mm behind the target: no heading, straight in or from above, keeps the arm clear of it.
+    box = ObjectConfig(name="tall_box", shape="box", position_xy_m=(0.55, -0.23), size_m=(0.06, 0.06, 0.2))
     with _robot(grasp_object((0.55, -0.15)), box) as robot:
         before = robot.object_states()["tall_box"]
         start = robot.arms["right"].read_positions()
@@ -148,7 +158,7 @@ def test_a_neighbour_on_the_natural_approach_line_is_passed_by_another_heading(
         before = robot.object_states()["cup"]
         motion = MotionSkills(robot, np.random.default_rng(0))
         skills = GraspSkills(robot, motion)
-        natural_only = MotionSkills(robot, np.random.default_rng(0))
+        natural_only = _straight_in_at_the_object_clearance(robot)
         monkeypatch.setattr("nicol.skills.motion.approach_headings", lambda side, item: [np.pi / 2])
         refused = natural_only.check_reach("right", _item(robot))
         assert refused.status is SkillStatus.FAILED and "cup" in refused.reason, refused.reason
@@ -179,3 +189,19 @@ def test_arm_for_and_the_reach_after_it_plan_once(monkeypatch: pytest.MonkeyPatc
         moved = motion.check_reach(side, item)  # the arm has moved since: planned afresh
         assert moved.status is not SkillStatus.FAILED or "IK" not in moved.reason
         assert len(solves) > planned
+
+
+def test_a_neighbour_65_mm_behind_the_target_no_longer_blocks_the_pick_up() -> None:
+    # 65 mm footprint gap, right on the right hand's natural line in: every heading used to bring the arm within 15 mm.
+    neighbour = ObjectConfig(name="cup", shape="cylinder", position_xy_m=(0.55, -0.275), radius_m=0.03, height_m=0.14)
+    with _robot(grasp_object((0.55, -0.15)), neighbour) as robot:
+        before = robot.object_states()["cup"]
+        refused = _straight_in_at_the_object_clearance(robot).check_reach("right", _item(robot))
+        assert refused.status is SkillStatus.FAILED and "of cup" in refused.reason, refused.reason
+        assert "clearance allowed 15 mm" in refused.reason
+        motion = MotionSkills(robot, np.random.default_rng(0))
+        pick_up = GraspSkills(robot, motion).pick_up(motion.arm_for(_item(robot)), _item(robot))
+        run(robot, pick_up)
+        assert pick_up.status is SkillStatus.SUCCEEDED, pick_up.reason
+        assert robot.hands["right"].holding() == "grasp_object"
+        _undisturbed(robot, "cup", before)
