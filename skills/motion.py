@@ -39,6 +39,7 @@ from nicol.skills.paths import (
     MotionError,
     Obstacle,
     PathPlanner,
+    UnreachableError,
     _Scene,
     palm_face_offset_m,
     pose_matrix,
@@ -262,7 +263,10 @@ class MotionSkills:
             headings = self._ranked_headings(side, item, self._headings(side, item, placing), scene)
             first: MotionError | None = None
             tries = self._approaches(headings, placing)
+            out_of_reach: set[float] = set()  # headings whose grasp pose itself no IK reaches: no other way in
             for rank, (heading, from_above, distance) in enumerate(tries):
+                if heading in out_of_reach:
+                    continue
                 budget = None if rank == 0 else self.config.heading_ik_budget_s
                 final = self.grasp_pose(side, item, heading_rad=heading)
                 final[2, 3] += lift_m
@@ -272,6 +276,8 @@ class MotionSkills:
                     )
                 except MotionError as blocked:
                     first = first or blocked
+                    if isinstance(blocked, UnreachableError) and not self._reachable(side, final, budget):
+                        out_of_reach.add(heading)
                     continue
                 self._last_plan[side] = (key, trajectory, None if placing else heading)
                 return self._taken(side, item, trajectory, None if placing else heading)
@@ -281,6 +287,14 @@ class MotionSkills:
             raise MotionError(f"{first}{tried}")
 
         return plan, item.name
+
+    def _reachable(self, side: Side, pose: FloatArray, budget_s: float | None) -> bool:
+        """Whether an IK solution puts the tool at `pose` (from where the arm is)."""
+        try:
+            self.planner.solve(side, pose, self.robot.arms[side].read_positions(), "the grasp pose", None, budget_s)
+        except MotionError:
+            return False
+        return True
 
     def _approaches(self, headings: list[float], placing: bool) -> list[tuple[float, bool, float]]:
         """The ways to try, in order: (heading, from above, pre-grasp distance).

@@ -78,6 +78,10 @@ class MotionError(NicolError):
     """A motion that cannot be planned: no IK solution, a collision or the table on the way; says which."""
 
 
+class UnreachableError(MotionError):
+    """No IK solution puts the hand at a pose: the pose is out of the arm's reach (or the solver's time ran out)."""
+
+
 class MotionConfig(BaseModel):
     """How the arms move; units in the names."""
 
@@ -363,7 +367,7 @@ class PathPlanner:
         budget = self.config.ik_budget_s if budget_s is None else budget_s
         result = self.solvers[side].solve(target, seed, budget, tolerance or self.tolerance)
         if result.joints_rad is None or not result.reached:
-            raise MotionError(
+            raise UnreachableError(
                 f"no IK solution for {what} of the {side} hand ({result.solver}: closest "
                 f"{result.position_error_m * 1000:.1f} mm, {result.orientation_error_deg:.1f} deg off)"
             )

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import arm_joint_names
@@ -15,7 +16,7 @@ from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.ik.chain import ArmChain
-from nicol.skills.motion import MotionConfig, MotionError, MotionSkills, pose_matrix
+from nicol.skills.motion import GraspObject, MotionConfig, MotionError, MotionSkills, pose_matrix
 from nicol.skills.paths import _Scene
 
 SMALL_CAMERA = CameraConfig(width_px=160, height_px=120, horizontal_fov_rad=2.5, near_m=0.03)
@@ -171,3 +172,23 @@ def test_straight_line_waypoints_are_warm_started_and_on_the_line_at_the_strict_
         np.testing.assert_allclose(rotation, here[:3, :3], atol=1e-4)
         assert np.max(np.abs(joints - previous)) < 0.1  # each waypoint near the one before: continuous joints
         previous = joints
+
+
+def test_the_clearance_near_the_target_is_checked_against_the_transit_one() -> None:
+    assert MotionConfig().approach_clearance_m < MotionConfig().object_clearance_m
+    with pytest.raises(ValidationError, match=r"approach_clearance_m .* must not exceed object_clearance_m"):
+        MotionConfig(approach_clearance_m=0.02)
+    with pytest.raises(ValidationError, match="approach_clearance_m"):
+        MotionConfig(approach_clearance_m=-0.001)
+    assert MotionConfig(object_clearance_m=0.004, approach_clearance_m=0.004).approach_clearance_m == 0.004
+
+
+def test_a_grasp_rests_at_the_pre_grasp_pose_before_the_straight_approach(robot: SimRobot) -> None:
+    motion = MotionSkills(robot, np.random.default_rng(0), config=MotionConfig(pre_grasp_settle_s=0.4))
+    item = GraspObject("cup", (0.55, -0.15, TABLE_TOP_Z_M), 0.14, 0.03)
+    plan, _ = motion._reach_plan("right", item, None, 0.0)
+    trajectory = plan()
+    waypoints = motion.config.approach_waypoints
+    rest = len(trajectory.times_s) - waypoints - 1  # the knot that holds the pre-grasp pose
+    np.testing.assert_allclose(trajectory.positions_rad[rest], trajectory.positions_rad[rest - 1])
+    assert trajectory.times_s[rest] - trajectory.times_s[rest - 1] == pytest.approx(0.4)

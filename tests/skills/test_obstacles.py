@@ -205,3 +205,24 @@ def test_a_neighbour_65_mm_behind_the_target_no_longer_blocks_the_pick_up() -> N
         assert pick_up.status is SkillStatus.SUCCEEDED, pick_up.reason
         assert robot.hands["right"].holding() == "grasp_object"
         _undisturbed(robot, "cup", before)
+
+
+def test_the_reach_after_a_refused_arm_for_gives_the_reason_without_planning_again(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # 20 mm behind the target for either hand's natural approach: neither arm can.
+    boxes = [ObjectConfig(name=name, shape="box", position_xy_m=(0.55, y), size_m=(0.06, 0.06, 0.2))
+             for name, y in (("tall_box", -0.23), ("other_box", -0.07))]  # fmt: skip
+    with _robot(grasp_object((0.55, -0.15)), *boxes) as robot:
+        quick = MotionConfig(pre_grasp_fallback_m=0.0, heading_ik_budget_s=0.1)  # fewer, shorter tries: a quick test
+        motion = MotionSkills(robot, np.random.default_rng(0), config=quick)
+        solves: list[str] = []
+        solve = motion.planner.solve
+        monkeypatch.setattr(motion.planner, "solve", lambda *args, **kw: solves.append(args[3]) or solve(*args, **kw))
+        item = _item(robot)
+        assert motion.arm_for(item) == "right"  # neither arm can: the nearer one
+        planned = len(solves)
+        reach = motion.reach("right", item)
+        assert reach.status is SkillStatus.FAILED and "_box" in reach.reason, reach.reason
+        assert "approaches tried, none clear" in reach.reason
+        assert len(solves) == planned  # the kept refusal: no new IK

@@ -3,16 +3,28 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
+from nicol.hardware.model.geometry import link_shapes
+from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import grasp_object
 from nicol.skills.grasp_poses import GraspObject
 from nicol.skills.motion import MotionSkills
-from nicol.skills.paths import PRE_GRASP_TOLERANCE, MotionError, Obstacle, _Scene, clearance_refusal
+from nicol.skills.paths import (
+    PRE_GRASP_TOLERANCE,
+    PROBE_EXCESS_M,
+    MotionError,
+    Obstacle,
+    _Scene,
+    _shape_probes,
+    clearance_refusal,
+)
 
 TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
 CAMERAS = CamerasConfig(left_eye=TINY_CAMERA, right_eye=TINY_CAMERA, table=TINY_CAMERA, overview=TINY_CAMERA,
@@ -63,3 +75,36 @@ def test_a_neighbour_clear_of_the_open_hand_but_in_the_closing_fingers_way_is_re
     planner.check_closing("right", joints, far)  # one well away: no refusal
     planner.kinematics.set_arm("right", joints.tolist())
     np.testing.assert_allclose(planner.kinematics.joint("r_jointI1"), 0.0)  # the model's hand is left open
+
+
+def _surface_points(shape: Any, offset_m: float) -> np.ndarray:
+    """Points on a link cylinder's side (and, at offset 0, its end faces), pushed `offset_m` outward, link frame."""
+    radius, length = shape.size
+    angles = np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False)
+    heights = np.linspace(-length / 2.0, length / 2.0, 41)
+    ring = np.stack([np.cos(angles), np.sin(angles)], -1) * (radius + offset_m)
+    side = np.array([[x, y, z] for z in heights for x, y in ring])
+    if offset_m == 0.0:
+        discs = np.array([[r * np.cos(a), r * np.sin(a), z] for z in (-length / 2, length / 2)
+                          for r in np.linspace(0.0, radius, 5) for a in angles])  # fmt: skip
+        side = np.concatenate([side, discs])
+    rotation = Rotation.from_euler("xyz", shape.rpy_rad).as_matrix()
+    return side @ rotation.T + np.asarray(shape.xyz_m)
+
+
+def _inside(probe: Any, points: np.ndarray) -> np.ndarray:
+    """Which points lie in one of the probe's spheres."""
+    gaps = np.linalg.norm(points[:, None, :] - probe.points[None, :, :3], axis=-1) - probe.radii_m[None]
+    return np.asarray(np.min(gaps, axis=1) <= 1e-9)
+
+
+@pytest.mark.parametrize("link", ["r_link3", "r_forearm", "r_Iproximal", "l_link6"])
+def test_the_probe_spheres_cover_the_collision_cylinders_and_little_more(link: str) -> None:
+    kinematics = Kinematics()
+    for shape in link_shapes(kinematics.table, link):
+        if shape.kind != "cylinder":
+            continue
+        probe = _shape_probes(link, shape)
+        assert probe is not None
+        assert _inside(probe, _surface_points(shape, 0.0)).all()  # no waist between two spheres, the rims covered
+        assert not _inside(probe, _surface_points(shape, PROBE_EXCESS_M + 0.0005)).any()  # the sides barely overstated
