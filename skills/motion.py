@@ -264,16 +264,18 @@ class MotionSkills:
             first: MotionError | None = None
             tries = self._approaches(headings, placing)
             out_of_reach: set[float] = set()  # headings whose grasp pose itself no IK reaches: no other way in
-            for rank, (heading, from_above, distance) in enumerate(tries):
+            for rank, (heading, from_above, distance, branch) in enumerate(tries):
                 if heading in out_of_reach:
                     continue
                 budget = None if rank == 0 else self.config.heading_ik_budget_s
                 final = self.grasp_pose(side, item, heading_rad=heading)
                 final[2, 3] += lift_m
+                seed = None if branch == 0 else self.chains[side].random_joints(self.planner.rng)
                 try:
                     trajectory = self._plan_to_pose(
-                        side, final, approach, {item.name}, not placing, scene, transit, budget, from_above, distance
-                    )
+                        side, final, approach, {item.name}, not placing, scene, transit, budget, from_above, distance,
+                        seed,
+                    )  # fmt: skip
                 except MotionError as blocked:
                     first = first or blocked
                     if isinstance(blocked, UnreachableError) and not self._reachable(side, final, budget):
@@ -296,19 +298,21 @@ class MotionSkills:
             return False
         return True
 
-    def _approaches(self, headings: list[float], placing: bool) -> list[tuple[float, bool, float]]:
-        """The ways to try, in order: (heading, from above, pre-grasp distance).
+    def _approaches(self, headings: list[float], placing: bool) -> list[tuple[float, bool, float, int]]:
+        """The ways to try, in order: (heading, from above, pre-grasp distance, IK branch: 0 nearest the arm).
 
         Every heading straight in; then (a grasp) every heading coming down from above; then the same at the
-        shorter `pre_grasp_fallback_m` (an object at the edge of reach, a neighbour behind the pre-grasp pose).
+        shorter `pre_grasp_fallback_m` (an object at the edge of reach, a neighbour behind the pre-grasp pose);
+        then at the full distance from `ik_branches` other IK solutions (the elbow elsewhere).
         """
         distances = [self.config.pre_grasp_m]
         if 0 < self.config.pre_grasp_fallback_m < self.config.pre_grasp_m:
             distances.append(self.config.pre_grasp_fallback_m)
         kinds = [False] if placing else [False, True]
-        return [
-            (heading, from_above, distance) for distance in distances for from_above in kinds for heading in headings
-        ]
+        tries = [(heading, above, distance, 0) for distance in distances for above in kinds for heading in headings]
+        branches = range(1, self.config.ik_branches + 1)
+        return tries + [(heading, above, distances[0], branch) for branch in branches for above in kinds
+                        for heading in headings]  # fmt: skip
 
     def _taken(
         self, side: Side, item: GraspObject, trajectory: JointTrajectory, heading: float | None
@@ -329,6 +333,7 @@ class MotionSkills:
         budget_s: float | None = None,
         from_above: bool = False,
         pre_grasp_m: float | None = None,
+        ik_seed: FloatArray | None = None,
     ) -> JointTrajectory:
         """From where the arm is to a pre-grasp pose, then straight to `final`; the fingers' closing checked there.
 
@@ -337,7 +342,8 @@ class MotionSkills:
         final straight lines may come near it (the arm does not sweep through it). The pre-grasp pose is
         `pre_grasp_m` (default: the configured one) back along the approach; `from_above`: that far above a point
         `from_above_back_m` back, the hand coming straight down to it, then straight in (for a neighbour standing
-        where the arm would be at the usual pre-grasp pose).
+        where the arm would be at the usual pre-grasp pose). `ik_seed`: where the pre-grasp IK starts (default:
+        where the arm is).
         """
         planner = self.planner
         config = self.config
@@ -352,12 +358,13 @@ class MotionSkills:
         if from_above:
             legs.insert(0, final.copy())
             legs[0][:3, 3] -= direction * config.from_above_back_m
-            rise = max(distance, self._rise_over_m(legs[0], scene))
+            rise = max(distance, self._rise_over_m(legs[0], transit_scene))
             pre_grasp[:3, 3] = legs[0][:3, 3] + np.array([0.0, 0.0, rise])
         else:
             pre_grasp[:3, 3] -= direction * distance
         # The pre-grasp pose is a way point: near enough will do, the straight approach is solved exactly.
-        at_pre = planner.solve(side, pre_grasp, start, "the pre-grasp pose", PRE_GRASP_TOLERANCE, budget_s)
+        seed = start if ik_seed is None else ik_seed
+        at_pre = planner.solve(side, pre_grasp, seed, "the pre-grasp pose", PRE_GRASP_TOLERANCE, budget_s)
         lines, joints, here = [], at_pre, pre_grasp
         for index, there in enumerate(legs):
             try:
@@ -384,9 +391,11 @@ class MotionSkills:
         # From rest at the pre-grasp pose (and at each corner) the hand moves on straight lines the arm tracks
         # closely: there, and for the closing fingers and the lift, the smaller clearance near the target applies.
         times, positions, elapsed = [to_pre.times_s], [to_pre.positions_rad], to_pre.duration_s
-        for line in lines:
+        for index, line in enumerate(lines):
+            # Only the last line comes onto the target; the way down beside it keeps clear of it too.
+            near = scene if index == len(lines) - 1 else transit_scene
             try:
-                leg = planner.trajectory(side, line, scene, config.approach_clearance_m)
+                leg = planner.trajectory(side, line, near, config.approach_clearance_m)
             except MotionError as blocked:
                 raise MotionError(f"{blocked} on the straight approach") from None
             if config.pre_grasp_settle_s > 0:

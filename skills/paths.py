@@ -140,6 +140,13 @@ class MotionConfig(BaseModel):
         description="a shorter pre-grasp distance, tried when no approach at `pre_grasp_m` passes (an object at "
         "the edge of reach, a neighbour where the arm would stand); none when not shorter than it [m]",
     )
+    ik_branches: int = Field(
+        3,
+        ge=0,
+        le=20,
+        description="when no approach passes from the pre-grasp IK solution nearest where the arm is, this many "
+        "more solutions, seeded at random, are tried per approach (another elbow position may clear a neighbour)",
+    )
     park_rad: dict[Side, tuple[float, ...]] = Field(
         default_factory=lambda: dict(PARK_RAD), description="joint values `park` returns an arm to [rad]"
     )
@@ -315,6 +322,7 @@ class PathPlanner:
     def __init__(self, robot: Robot, rng: np.random.Generator, config: MotionConfig) -> None:
         self.robot = robot
         self.config = config
+        self.rng = rng  # also draws the seeds of the IK's other branches (`MotionConfig.ik_branches`)
         self.kinematics = Kinematics()
         self.chains: dict[Side, ArmChain] = {side: ArmChain(side) for side in SIDES}
         self.solvers: dict[Side, IKSolver] = {side: make_solver(config.ik_solver, side, rng) for side in SIDES}

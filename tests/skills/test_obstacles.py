@@ -60,7 +60,7 @@ def _straight_in_at_the_object_clearance(robot: SimRobot) -> MotionSkills:
     motion = MotionSkills(robot, np.random.default_rng(0), config=MotionConfig(approach_clearance_m=0.015,
                                                                               pre_grasp_fallback_m=0.0))  # fmt: skip
     full = motion.config.pre_grasp_m
-    motion._approaches = lambda headings, placing: [(heading, False, full) for heading in headings]  # type: ignore[method-assign]
+    motion._approaches = lambda headings, placing: [(heading, False, full, 0) for heading in headings]  # type: ignore[method-assign]
     return motion
 
 
@@ -214,7 +214,7 @@ def test_the_reach_after_a_refused_arm_for_gives_the_reason_without_planning_aga
     boxes = [ObjectConfig(name=name, shape="box", position_xy_m=(0.55, y), size_m=(0.06, 0.06, 0.2))
              for name, y in (("tall_box", -0.23), ("other_box", -0.07))]  # fmt: skip
     with _robot(grasp_object((0.55, -0.15)), *boxes) as robot:
-        quick = MotionConfig(pre_grasp_fallback_m=0.0, heading_ik_budget_s=0.1)  # fewer, shorter tries: a quick test
+        quick = MotionConfig(pre_grasp_fallback_m=0.0, ik_branches=0, heading_ik_budget_s=0.1)  # a quick test
         motion = MotionSkills(robot, np.random.default_rng(0), config=quick)
         solves: list[str] = []
         solve = motion.planner.solve
