@@ -444,8 +444,10 @@ class MotionSkills:
         return PlanThenMove(f"park the {side} arm", self.robot, side, self.executor, plan)
 
     def retract(self, side: Side) -> SkillAction[FloatArray]:
-        """Draw the hand straight back along its palm's normal, away from what it touched."""
-        return self._linear(side, "retract", lambda pose: -pose[:3, 0] * self.config.retract_m)
+        """Draw the hand straight back along its palm's normal, away from what it touched; where that way is
+        blocked (a hand that came down from above beside a neighbour), straight up the way it came."""
+        up = np.array([0.0, 0.0, self.config.retract_m])
+        return self._linear(side, "retract", lambda pose: -pose[:3, 0] * self.config.retract_m, lambda pose: up)
 
     def lift(self, side: Side, height_m: float | None = None) -> SkillAction[FloatArray]:
         """Raise the hand straight up, keeping its orientation (an object held stays upright)."""
@@ -498,14 +500,24 @@ class MotionSkills:
 
         return PlanThenMove(f"point with the {arm} hand", self.robot, arm, self.executor, plan)
 
-    def _linear(self, side: Side, what: str, offset: Callable[[FloatArray], FloatArray]) -> SkillAction[FloatArray]:
+    def _linear(self, side: Side, what: str, *offsets: Callable[[FloatArray], FloatArray]) -> SkillAction[FloatArray]:
+        """A straight move by the first of `offsets` whose path passes the checks; else the first one's reason."""
+
         def plan() -> JointTrajectory:
             start = self.robot.arms[side].read_positions()
             here = pose_matrix(*self.chains[side].pose(start))
-            there = here.copy()
-            there[:3, 3] += offset(here)
-            waypoints = [start, *self.planner.straight(side, start, here, there)]
-            # A slow straight line from rest, tracked closely: the clearance near the target applies.
-            return self.planner.trajectory(side, waypoints, self.planner.scene(side), self.config.approach_clearance_m)
+            scene = self.planner.scene(side)
+            first: MotionError | None = None
+            for offset in offsets:
+                there = here.copy()
+                there[:3, 3] += offset(here)
+                try:
+                    waypoints = [start, *self.planner.straight(side, start, here, there)]
+                    # A slow straight line from rest, tracked closely: the clearance near the target applies.
+                    return self.planner.trajectory(side, waypoints, scene, self.config.approach_clearance_m)
+                except MotionError as blocked:
+                    first = first or blocked
+            assert first is not None
+            raise first
 
         return PlanThenMove(f"{what} the {side} hand", self.robot, side, self.executor, plan)

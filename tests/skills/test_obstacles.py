@@ -8,12 +8,21 @@ import numpy as np
 import pytest
 
 from nicol.hardware.interfaces import ObjectState
+from nicol.hardware.model.grasp_rotations import GRASP_ROTATION
 from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig, grasp_object
 from nicol.skills.action import SkillStatus
 from nicol.skills.grasp import GraspSkills
-from nicol.skills.motion import PRE_GRASP_TOLERANCE, GraspObject, MotionConfig, MotionError, MotionSkills, Obstacle
+from nicol.skills.motion import (
+    PRE_GRASP_TOLERANCE,
+    GraspObject,
+    MotionConfig,
+    MotionError,
+    MotionSkills,
+    Obstacle,
+    pose_matrix,
+)
 
 from .conftest import TICK_S, run
 
@@ -226,3 +235,22 @@ def test_the_reach_after_a_refused_arm_for_gives_the_reason_without_planning_aga
         assert reach.status is SkillStatus.FAILED and "_box" in reach.reason, reach.reason
         assert "approaches tried, none clear" in reach.reason
         assert len(solves) == planned  # the kept refusal: no new IK
+
+
+def test_a_retract_blocked_behind_the_hand_goes_straight_up_instead() -> None:
+    cup = ObjectConfig(name="cup", shape="cylinder", position_xy_m=(0.55, -0.29), radius_m=0.03, height_m=0.14)
+    with _robot(cup) as robot:
+        before = robot.object_states()["cup"]
+        motion = MotionSkills(robot, np.random.default_rng(0))
+        pose = pose_matrix((0.55, -0.15, 0.90), GRASP_ROTATION["right"])  # the palm's normal along +y: back is -y
+        reach = motion.reach("right", pose, approach=(0.0, 0.0, -1.0))  # down from above, as a place comes
+        run(robot, reach)
+        assert reach.status is SkillStatus.SUCCEEDED, reach.reason
+        chain = motion.chains["right"]
+        here = chain.pose(robot.arms["right"].read_positions())[0]
+        retract = motion.retract("right")
+        run(robot, retract)
+        assert retract.status is SkillStatus.SUCCEEDED, retract.reason
+        moved = chain.pose(robot.arms["right"].read_positions())[0] - here
+        np.testing.assert_allclose(moved, [0.0, 0.0, motion.config.retract_m], atol=0.01)  # up, not back
+        _undisturbed(robot, "cup", before)
