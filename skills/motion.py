@@ -5,9 +5,12 @@ injected executor, so a real robot's tick stays short and a simulated run stays 
 executor). A reach to an object tries the approach headings of `nicol.skills.grasp_poses` (the arm's natural one
 first, others turned about the vertical), those whose corridor is clear of the other objects first; each goes to a
 pre-grasp pose drawn back along the palm's normal, then straight onto the object; its final pose must leave room
-for the fingers to close and for the lift after the grasp. The first heading whose whole plan passes the checks
-is taken; when none does, the reach fails with the reason of the first tried. A plan that fails any check fails
-the skill; nothing moves.
+for the fingers to close and for the lift after the grasp. When no heading passes, the same headings come down
+from above beside the object and then straight in, then at a shorter pre-grasp distance, then from other IK
+solutions (`MotionSkills._approaches`). The way to the pre-grasp pose keeps `object_clearance_m` from every object;
+the straight lines from rest near the target keep `approach_clearance_m`. The first way whose whole plan passes
+the checks is taken; when none does, the reach fails with the reason of the first tried. A plan that fails any
+check fails the skill; nothing moves.
 """
 
 from __future__ import annotations

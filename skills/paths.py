@@ -6,8 +6,9 @@ A plan is a joint trajectory through checked waypoints:
   damped least squares on the arm chain, so the hand really moves on the line and the joints move continuously);
 - every waypoint and the joint-space interpolation between them, at `check_step_rad`, checked against the model:
   no self-collision (the table and scaffold are links of the model, so an arm through the table counts) and the
-  hand's frames above the table top by `table_clearance_m`; the forearm, hand and any held object (spheres along
-  their links, from FK) kept `object_clearance_m` clear of every other object the robot knows of
+  hand's frames above the table top by `table_clearance_m`; the forearm, hand and any held object (spheres
+  covering their links' collision shapes, from FK) kept `object_clearance_m` (or, on the slow straight lines near
+  the target, the smaller `approach_clearance_m` a caller asks for) clear of every other object the robot knows of
   (`Robot.object_states()`, read when the plan starts; a backend that knows none leaves only the target known);
 - a grasp's final pose also sweeps the fingers from open to closed (`check_closing`): a neighbour the closing
   fingers would touch refuses the grasp, naming it;
