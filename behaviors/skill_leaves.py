@@ -315,7 +315,7 @@ class PickUpLeaf(GraspLeaf):
 
 
 class ReachLeaf(_ObjectLeaf):
-    """Move the hand to grasp position at the object: pre-grasp, then straight in."""
+    """Move the hand to grasp position at the object: a pre-grasp pose beside it (or above it), then straight in."""
 
     motion = "reach"
 

@@ -368,20 +368,8 @@ class MotionSkills:
         # The pre-grasp pose is a way point: near enough will do, the straight approach is solved exactly.
         seed = start if ik_seed is None else ik_seed
         at_pre = planner.solve(side, pre_grasp, seed, "the pre-grasp pose", PRE_GRASP_TOLERANCE, budget_s)
-        lines, joints, here = [], at_pre, pre_grasp
-        for index, there in enumerate(legs):
-            try:
-                lines.append([joints, *planner.straight(side, joints, here, there)])
-            except MotionError:
-                if index > 0:
-                    raise
-                # The pre-grasp joints found may lie on a branch of the arm's solutions the line cannot follow
-                # (a joint at its limit): solve the line's end instead and follow it back to the pre-grasp pose.
-                end = planner.solve(side, there, at_pre, "the end of the straight approach", None, budget_s)
-                backward = [end, *planner.straight(side, end, there, here)]
-                at_pre = backward[-1]
-                lines.append(backward[::-1])
-            joints, here = lines[-1][-1], there
+        lines = self._straight_legs(side, at_pre, pre_grasp, legs, budget_s)
+        at_pre, joints = lines[0][0], lines[-1][-1]
         # On the way to the pre-grasp pose the target is an obstacle like any other: only the final straight lines
         # may come near it. When the joint path there dips the hand or hits something: go up, across, then down.
         try:
@@ -413,6 +401,26 @@ class MotionSkills:
             planner.check_closing(side, joints, scene, config.approach_clearance_m)
             self._check_lift(side, joints, final, scene)
         return trajectory
+
+    def _straight_legs(
+        self, side: Side, at_pre: FloatArray, pre_grasp: FloatArray, legs: list[FloatArray], budget_s: float | None
+    ) -> list[list[FloatArray]]:
+        """Joint waypoints of each straight leg from the pre-grasp pose through `legs` (the first from `at_pre`)."""
+        planner = self.planner
+        lines: list[list[FloatArray]] = []
+        joints, here = at_pre, pre_grasp
+        for index, there in enumerate(legs):
+            try:
+                lines.append([joints, *planner.straight(side, joints, here, there)])
+            except MotionError:
+                if index > 0:
+                    raise
+                # The pre-grasp joints found may lie on a branch of the arm's solutions the line cannot follow
+                # (a joint at its limit): solve the line's end instead and follow it back to the pre-grasp pose.
+                end = planner.solve(side, there, at_pre, "the end of the straight approach", None, budget_s)
+                lines.append([end, *planner.straight(side, end, there, here)][::-1])
+            joints, here = lines[-1][-1], there
+        return lines
 
     def _rise_over_m(self, pose: FloatArray, scene: _Scene) -> float:
         """How far above `pose` the hand must start to come down clear over the objects standing near it."""
