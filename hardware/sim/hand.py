@@ -8,7 +8,8 @@ ring+little DoF, the thumb stops both thumb DoF.
 The attach rule (when the hand holds an object, and how it lets go):
 - Held: when a closing hand's fingers have all stopped (at contact or fully closed), the thumb and at least
   `GraspConfig.min_touching_fingers` of the four fingers (index, middle, ring, little) touch the same object (a
-  contact within `TOUCH_DISTANCE_M`, at the last step of the close). The object is then
+  contact within `TOUCH_DISTANCE_M`: a finger that stopped on it during the close and is still that near when the
+  last finger stops; pybullet's contact list may drop a resting finger's contact for a step). The object is then
   fixed to the palm where it is, by a constraint whose force is capped at `GraspConfig.hold_force_n`: that is the
   grip. It moves with the hand; the arm's motors carry its weight. While held, the fingers stop colliding with it
   (they are kinematic, a step behind the palm, and would squeeze it out of the grip) and every finger stays where
@@ -85,7 +86,7 @@ class SimHand(RH8DHand):
         self._constraint: int | None = None
         self._grip_position_m: FloatArray | None = None
         self._pull_steps = 0
-        self.touching: dict[str, frozenset[str]] = {}  # object -> fingers touching it, at the latest closing step
+        self.touching: dict[str, frozenset[str]] = {}  # object -> fingers that stopped on it during this close
         self.pulled = False  # set when the held object is pulled (the handover's "they have taken hold")
         world.add_controller(self._after_physics, after_physics=True)
         world.before_render(self._sync)
@@ -194,15 +195,22 @@ class SimHand(RH8DHand):
         return touching
 
     def _stop_touching_fingers(self) -> None:
-        touching = self._touching()
-        self.touching = {name: frozenset(fingers) for name, fingers in touching.items()}
-        for fingers in touching.values():
+        for name, fingers in self._touching().items():
+            self.touching = {**self.touching, name: self.touching.get(name, frozenset()) | fingers}
             for finger in fingers:
                 self._blocked[list(_DOF_OF_FINGER[finger])] = True
 
+    def _fingers_near(self, name: str) -> set[str]:
+        """The fingers within `TOUCH_DISTANCE_M` of an object now, by distance (not by this step's contact list)."""
+        near = pybullet.getClosestPoints(
+            self.body, self.world.objects[name].body, TOUCH_DISTANCE_M, physicsClientId=self.world.client_id
+        )
+        return {self._finger_of_link[point[3]] for point in near if point[3] in self._finger_of_link}
+
     def _grasp_if_held(self) -> None:
-        """The fingers have all stopped: apply the attach rule to what they touch."""
-        for name, fingers in self.touching.items():
+        """The fingers have all stopped: apply the attach rule to those that stopped on an object and still touch it."""
+        for name, stopped_on in self.touching.items():
+            fingers = stopped_on & self._fingers_near(name)
             others = len(fingers - {"thumb"})
             free = self.world.objects[name].held_by is None
             if "thumb" in fingers and others >= self.grasp_config.min_touching_fingers and free:

@@ -13,6 +13,7 @@ from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import HOME_ARM_RAD, Side, hand_joint_names
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.grasp import grasp_pose, solve_arm
+from nicol.hardware.sim.hand import SimHand
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import grasp_object
 
@@ -87,6 +88,31 @@ def test_closing_on_the_object_touches_thumb_and_two_fingers_and_holds_it(grippe
     values = hand.read()
     assert np.all(values < np.pi - 0.1), "closing stopped at contact, short of fully closed"
     np.testing.assert_allclose(gripped.world.object_pose(ITEM.name).position_m[:2], ITEM.position_xy_m, atol=0.005)
+
+
+def test_a_finger_resting_on_the_object_counts_though_the_contact_list_drops_it(
+    item_grasp_joints: tuple[np.ndarray, np.ndarray], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """pybullet may stop listing a resting finger's contact while the others still close (nothing having moved):
+    the thumb that stopped on the object, and is still that near, must count when the last finger stops."""
+    real_touching = SimHand._touching
+    thumb_seen: list[bool] = []
+
+    def thumb_listed_once(self: SimHand) -> dict[str, set[str]]:
+        touching = real_touching(self)
+        for fingers in touching.values():
+            if "thumb" in fingers:
+                if thumb_seen:
+                    fingers.discard("thumb")
+                thumb_seen.append(True)
+        return touching
+
+    monkeypatch.setattr(SimHand, "_touching", thumb_listed_once)
+    with SimRobot(small_config(objects=[ITEM])) as robot:
+        assert approach_and_close(robot, *item_grasp_joints).succeeded
+        assert len(thumb_seen) > 1, "the thumb stopped before the other fingers"
+        assert robot.hands["right"].holding() == ITEM.name
+        assert "thumb" in robot.sim_hands["right"].touching[ITEM.name]
 
 
 def test_a_lifted_object_moves_with_the_hand(gripped: SimRobot, kinematics: Kinematics) -> None:
