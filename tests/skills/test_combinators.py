@@ -6,13 +6,13 @@ from typing import Any
 
 import numpy as np
 
-from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
+from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.skills.action import FinishedAction, InlineExecutor, SkillAction, SkillStatus
 from nicol.skills.combinators import PlanThenMove, SequenceAction
 from nicol.skills.paths import MotionError
 
-TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
+from .conftest import CAMERAS
 
 
 class Ticks(SkillAction[str]):
@@ -52,9 +52,7 @@ def test_a_sequence_fails_with_the_failing_steps_description_and_reason_and_canc
 
 
 def test_plan_then_move_fails_with_the_plans_reason_and_nothing_moves() -> None:
-    cameras = CamerasConfig(left_eye=TINY_CAMERA, right_eye=TINY_CAMERA, table=TINY_CAMERA, overview=TINY_CAMERA,
-                            face=TINY_CAMERA)  # fmt: skip
-    with SimRobot(SimConfig(cameras=cameras)) as robot:
+    with SimRobot(SimConfig(cameras=CAMERAS)) as robot:
         start = robot.arms["right"].read_positions()
 
         def plan() -> Any:

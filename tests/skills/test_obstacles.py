@@ -9,7 +9,7 @@ import pytest
 
 from nicol.hardware.interfaces import ObjectState
 from nicol.hardware.model.grasp_rotations import GRASP_ROTATION
-from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
+from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig, grasp_object
 from nicol.skills.action import SkillStatus
@@ -24,11 +24,8 @@ from nicol.skills.motion import (
     pose_matrix,
 )
 
-from .conftest import TICK_S, run
+from .conftest import CAMERAS, TICK_S, run
 
-TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
-CAMERAS = CamerasConfig(left_eye=TINY_CAMERA, right_eye=TINY_CAMERA, table=TINY_CAMERA, overview=TINY_CAMERA,
-                        face=TINY_CAMERA)  # fmt: skip
 INCIDENTS = ("knocked_over", "off_table", "disturbed", "tipped")
 
 

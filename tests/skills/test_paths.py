@@ -11,7 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from nicol.hardware.model.geometry import link_shapes
 from nicol.hardware.model.kinematics import Kinematics
-from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
+from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import grasp_object
 from nicol.skills.grasp_poses import GraspObject
@@ -26,9 +26,8 @@ from nicol.skills.paths import (
     clearance_refusal,
 )
 
-TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
-CAMERAS = CamerasConfig(left_eye=TINY_CAMERA, right_eye=TINY_CAMERA, table=TINY_CAMERA, overview=TINY_CAMERA,
-                        face=TINY_CAMERA)  # fmt: skip
+from .conftest import CAMERAS
+
 ITEM = GraspObject("grasp_object", (0.55, -0.15, 0.80), 0.14, 0.03)
 
 
