@@ -96,11 +96,9 @@ class MotionSkills:
         self.planner = PathPlanner(robot, rng, self.config)
         # The heading each hand last grasped an object with (name, heading): a place keeps the held object's grip.
         self._grasp_heading: dict[Side, tuple[str, float]] = {}
-        # The last plan per arm and what it was planned from, so `arm_for` and the reach after it plan once.
-        self._last_plan: dict[Side, tuple[Any, JointTrajectory, float | None]] = {}
-        # The last refusal per arm, keyed alike: the reach after an `arm_for` that found neither arm able is refused
-        # with the same reason at once (nothing has changed since), not planned over again.
-        self._last_refusal: dict[Side, tuple[Any, str]] = {}
+        # The last outcome per arm and what it was planned from (the plan and its heading, or the refusal's reason),
+        # so `arm_for` and the reach after it plan once, and a refused one is refused at once with the same reason.
+        self._last_plan: dict[Side, tuple[Any, JointTrajectory | str, float | None]] = {}
 
     @property
     def kinematics(self) -> Kinematics:
@@ -256,10 +254,9 @@ class MotionSkills:
             key = self._plan_key(side, key_goal)
             kept = self._last_plan.get(side)
             if kept is not None and kept[0] == key:
+                if isinstance(kept[1], str):
+                    raise MotionError(kept[1])
                 return self._taken(side, item, kept[1], kept[2])
-            refused = self._last_refusal.get(side)
-            if refused is not None and refused[0] == key:
-                raise MotionError(refused[1])
             scene = self.planner.scene(side, {item.name})
             # On the way to the pre-grasp pose the object to grasp is an obstacle; one to put down is held.
             transit = scene if placing else self.planner.scene(side)
@@ -288,7 +285,7 @@ class MotionSkills:
                 return self._taken(side, item, trajectory, None if placing else heading)
             assert first is not None
             tried = f"; {len(tries)} approaches tried, none clear" if len(tries) > 1 else ""
-            self._last_refusal[side] = (key, f"{first}{tried}")
+            self._last_plan[side] = (key, f"{first}{tried}", None)
             raise MotionError(f"{first}{tried}")
 
         return plan, item.name
