@@ -9,7 +9,7 @@ The attach rule (when the hand holds an object, and how it lets go):
 - Held: when a closing hand's fingers have all stopped (at contact or fully closed), the thumb and at least
   `GraspConfig.min_touching_fingers` of the four fingers (index, middle, ring, little) touch the same object (a
   contact within `TOUCH_DISTANCE_M`: a finger that stopped on it during the close and is still that near when the
-  last finger stops; pybullet's contact list may drop a resting finger's contact for a step). The object is then
+  last finger stops; pybullet's contact list may stop listing a resting finger's contact). The object is then
   fixed to the palm where it is, by a constraint whose force is capped at `GraspConfig.hold_force_n`: that is the
   grip. It moves with the hand; the arm's motors carry its weight. While held, the fingers stop colliding with it
   (they are kinematic, a step behind the palm, and would squeeze it out of the grip) and every finger stays where
@@ -196,7 +196,7 @@ class SimHand(RH8DHand):
 
     def _stop_touching_fingers(self) -> None:
         for name, fingers in self._touching().items():
-            self.touching = {**self.touching, name: self.touching.get(name, frozenset()) | fingers}
+            self.touching[name] = self.touching.get(name, frozenset()) | fingers
             for finger in fingers:
                 self._blocked[list(_DOF_OF_FINGER[finger])] = True
 
