@@ -494,12 +494,7 @@ class DescribedLocator:
         if any(part.sum() < 2 for part in parts):
             return None  # a two-coloured object shows both colours, touching
         window = _Window.around(view, box[0], box[1], box[2] - box[0], box[3] - box[1])
-        if seen.foreign_colours:
-            foreign = np.zeros(blob.size, dtype=bool)
-            for colour in seen.foreign_colours:
-                foreign |= colours.mask(colour)
-            if foreign.any():
-                window = dataclasses.replace(window, visible=(~foreign).astype(np.float64))
+        window = dataclasses.replace(window, visible=colours.visible(seen.foreign_colours))
         judged: list[_Judged] = []
         for start_parts in _starts(parts, blob.shape, seen.shared):
             start_blob = np.clip(sum(start_parts), 0.0, 1.0).reshape(blob.shape) > 0
@@ -595,11 +590,12 @@ class DescribedLocator:
         if explainable_px / max(1.0, blob_px + other_px) <= beat:
             return 0.0  # even a perfect fit of its colours' pixels would not match better
         # what hides the rival: the declared colours it has not (this object's among them), as for this object
-        hiding = np.zeros(blob_flat.shape, dtype=bool)
-        for colour in [*(mine for mine, _, _ in seen.own_parts), *seen.foreign_colours]:
-            if _segmentable(colour) and not any(_same_colour(colour, theirs) for theirs, _, _ in rival.parts()):
-                hiding |= colours.mask(colour)
-        window = dataclasses.replace(window, visible=(~hiding).astype(np.float64) if hiding.any() else None)
+        hiding = [
+            colour
+            for colour in [*(mine for mine, _, _ in seen.own_parts), *seen.foreign_colours]
+            if _segmentable(colour) and not any(_same_colour(colour, theirs) for theirs, _, _ in rival.parts())
+        ]
+        window = dataclasses.replace(window, visible=colours.visible(hiding))
         observed = [_centroid(part, window.centres_u, window.centres_v) for part in seen_parts]
         observed = [(u, v, total) if total >= 2 else (math.nan, math.nan, 0.0) for u, v, total in observed]
         if not any(total > 0 for _, _, total in observed):
@@ -822,6 +818,13 @@ class _WindowColours:
         if colour not in self._masks:
             self._masks[colour] = colour_mask(self._hsv, colour).reshape(-1) > 0
         return self._masks[colour]
+
+    def visible(self, hiding: Sequence[tuple[float, float, float]]) -> FloatArray | None:
+        """Per pixel 0 where one of the `hiding` colours shows (an object in front), else 1; None where none does."""
+        hidden = np.zeros(self._hsv.shape[0] * self._hsv.shape[1], dtype=bool)
+        for colour in hiding:
+            hidden |= self.mask(colour)
+        return (~hidden).astype(np.float64) if hidden.any() else None
 
 
 @dataclass(frozen=True)
