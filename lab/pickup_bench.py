@@ -7,9 +7,9 @@ table, no `knocked_over` / `off_table` event), then `GraspSkills.place` puts it 
 whose failing step is a plan the motion skills would not start (too near an object, no IK solution) is a refusal,
 counted by its reason; one that failed in the world (the hand closed on nothing, a motion stopped short) a failure.
 
-Scenes are deterministic for a seed: `np.random.default_rng(seed)` draws them, and each scene's skills get their
-own generator from the same seed; but for the IK solver's wall-clock budget (`ik_budget_s`): a solve that runs out
-of it on a loaded machine can end differently, so long runs may differ in a few pick-ups. A position is kept only
+Runs are deterministic for a seed: `np.random.default_rng(seed)` draws the scenes, each scene's skills get their
+own generator from the same seed, and the IK budgets count search steps (`MotionConfig.ik_step_s`), not wall-clock
+time, so a loaded machine plans as a quiet one does (only the wall times differ). A position is kept only
 when one arm can reach an object standing there alone (`MotionSkills.check_reach`, on an empty table), and at
 least `MIN_GAP_M` from the objects already placed.
 """

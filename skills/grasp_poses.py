@@ -5,8 +5,10 @@ so that closing wraps them around it. Its tool frame, for a hand approaching alo
 +y, the left toward -y), is `GRASP_ROTATION`: x is the palm's normal (into the object), -y the fingers, z the thumb
 side. Any other approach turns that frame about the vertical, so the fingers still close across the object: the
 approach heading (the palm normal's direction in the table plane) is the one free choice. A cylinder can be
-approached from any heading; a box only square to one of its faces (the palm flat on a face, the fingers closing
-across the two faces beside it), so its headings follow its yaw.
+approached from any heading. A box is approached square to one of its faces first (the palm flat on a face, the
+fingers closing across the two faces beside it), so its headings follow its yaw; then turned `BOX_OBLIQUE_TURN_DEG`
+off a face (the palm on a vertical edge, the fingers across two faces), where the box is no wider across the
+fingers than the widest cylinder taken (`MAX_ACROSS_M`): more ways in past a neighbour than three faces give.
 """
 
 from __future__ import annotations
@@ -30,6 +32,9 @@ FRONTWARD_SENSE: dict[Side, float] = {"right": -1.0, "left": 1.0}
 # the arms' natural approach first, then toward the front (the forearm swings along the body), then back.
 CYLINDER_TURNS_DEG = (0.0, 30.0, -30.0, 60.0, 90.0, -60.0)
 BOX_TURN_LIMIT_DEG = 95.0  # a box's face whose normal is further than this from the default heading is not tried
+BOX_OBLIQUE_TURN_DEG = 30.0  # a box's oblique headings: this far either side of a face's normal
+OBLIQUE_TURN_LIMIT_DEG = 65.0  # an oblique heading further than this from the default heading is not tried
+MAX_ACROSS_M = 0.090  # the widest a grasp closes across: the sim hand holds an oblique 65 mm box (89 mm across)
 
 
 @dataclass(frozen=True)
@@ -73,6 +78,10 @@ class GraspObject:
         x, y, z = self.base_m
         return np.array([x, y, z + self.height_m / 2.0])
 
+    def across_m(self, heading_rad: float) -> float:
+        """The object's extent across a horizontal heading (what the closing fingers span) [m]."""
+        return 2.0 * self.depth_m(heading_rad + math.pi / 2.0)
+
     def depth_m(self, heading_rad: float) -> float:
         """Half the object's extent along a horizontal heading: how far its face is from its centre there."""
         if self.shape != "box" or self.footprint_m is None:
@@ -92,10 +101,17 @@ def approach_headings(side: Side, item: GraspObject) -> list[float]:
     if item.shape != "box" or item.footprint_m is None:
         return [_wrapped(default + sense * math.radians(turn)) for turn in CYLINDER_TURNS_DEG]
     normals = [_wrapped(item.yaw_rad + quarter * math.pi / 2.0) for quarter in range(4)]
-    turns = [(_wrapped(normal - default) * sense, normal) for normal in normals]
-    kept = [(turn, normal) for turn, normal in turns if abs(turn) <= math.radians(BOX_TURN_LIMIT_DEG)]
-    # Nearest the default first; of two as near, the frontward one.
-    return [normal for _, normal in sorted(kept, key=lambda pair: (round(abs(pair[0]), 6), -pair[0]))]
+    oblique = [_wrapped(normal + sign * math.radians(BOX_OBLIQUE_TURN_DEG)) for normal in normals for sign in (1, -1)]
+    square = _nearest_first(default, sense, normals, BOX_TURN_LIMIT_DEG)
+    narrow = [heading for heading in oblique if item.across_m(heading) <= MAX_ACROSS_M + 1e-9]
+    return square + _nearest_first(default, sense, narrow, OBLIQUE_TURN_LIMIT_DEG)
+
+
+def _nearest_first(default: float, sense: float, headings: list[float], limit_deg: float) -> list[float]:
+    """The headings within `limit_deg` of the default; nearest it first, of two as near the frontward one."""
+    turns = [(_wrapped(heading - default) * sense, heading) for heading in headings]
+    kept = [(turn, heading) for turn, heading in turns if abs(turn) <= math.radians(limit_deg)]
+    return [heading for _, heading in sorted(kept, key=lambda pair: (round(abs(pair[0]), 6), -pair[0]))]
 
 
 def grasp_rotation(side: Side, heading_rad: float) -> FloatArray:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -38,7 +39,7 @@ from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import SIDES, Side, arm_joint_names, arm_tool_frame, hand_dof_joints, side_prefix
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.safety import JointTrajectory
-from nicol.skills.ik.base import STRICT, IKSolver, IKTarget, IKTolerance, make_solver
+from nicol.skills.ik.base import STRICT, IKSolver, IKTarget, IKTolerance, StepClock, WallClock, make_solver
 from nicol.skills.ik.chain import ArmChain, Goal
 from nicol.skills.ik.dls import refine_dls
 
@@ -121,6 +122,13 @@ class MotionConfig(BaseModel):
     ik_budget_s: float = Field(1.0, gt=0, description="time per IK solve [s]")
     heading_ik_budget_s: float = Field(
         0.25, gt=0, description="time for the pre-grasp IK of each approach heading after the first [s]"
+    )
+    ik_step_s: float | None = Field(
+        0.001,
+        gt=0,
+        description="each IK search step (a GAIKPy generation, about 0.7-1 ms on one core) counts as this much of "
+        "`ik_budget_s` and `heading_ik_budget_s`, whatever the machine's speed or load, so the same seed plans the "
+        "same everywhere; null: the budgets are wall-clock time [s]",
     )
     ik_position_m: float = Field(STRICT.position_m, gt=0, description="IK position tolerance for motion goals [m]")
     ik_orientation_deg: float = Field(
@@ -317,6 +325,11 @@ def clearance_refusal(side: Side, part: str, obstacle: str, gap_m: float, allowe
     )
 
 
+def _budget_clock(step_s: float | None) -> WallClock:
+    """The clock an IK budget runs on: counted steps (`MotionConfig.ik_step_s`), or the wall clock when None."""
+    return time.perf_counter if step_s is None else StepClock(step_s)
+
+
 class PathPlanner:
     """IK, straight lines and checked, timed joint paths for both arms of one robot (runs in the executor)."""
 
@@ -326,7 +339,9 @@ class PathPlanner:
         self.rng = rng  # also draws the seeds of the IK's other branches (`MotionConfig.ik_branches`)
         self.kinematics = Kinematics()
         self.chains: dict[Side, ArmChain] = {side: ArmChain(side) for side in SIDES}
-        self.solvers: dict[Side, IKSolver] = {side: make_solver(config.ik_solver, side, rng) for side in SIDES}
+        self.solvers: dict[Side, IKSolver] = {
+            side: make_solver(config.ik_solver, side, rng, _budget_clock(config.ik_step_s)) for side in SIDES
+        }
         self.tolerance = IKTolerance(config.ik_position_m, config.ik_orientation_deg)
         self._arm_probes: dict[Side, list[_Probe]] = {side: arm_probes(self.kinematics, side) for side in SIDES}
 
@@ -337,7 +352,12 @@ class PathPlanner:
         return _obstacles(self.robot.object_states(), exclude)
 
     def _held_probe(self, side: Side, states: dict[str, ObjectState]) -> _Probe | None:
-        """Spheres along the object the hand holds, as grasped (its axis along the tool's z, palm against it)."""
+        """Spheres along the object the hand holds, where it sits in the hand (its axis along the tool's z).
+
+        Its place in the tool frame comes from where the backend says it is and the tool's pose now (it moves with
+        the hand), so any grasp is covered: a box taken square to a face or across an edge, a cylinder off-centre.
+        Each sphere spans the object's whole footprint (a box's corners included) over its slice of the height.
+        """
         try:
             held = self.robot.hands[side].holding()
         except (NicolError, KeyError):
@@ -346,12 +366,15 @@ class PathPlanner:
         if state is None:
             return None
         size = state.size_m or UNKNOWN_OBJECT_SIZE_M
-        half_width = max(size[0], size[1]) / 2.0
-        depth = palm_face_offset_m(self.kinematics, side) + half_width + self.config.grasp_clearance_m
-        count = max(2, math.ceil(size[2] / half_width) + 1)
+        position, rotation = self.chains[side].pose(self.robot.arms[side].read_positions())
+        centre = rotation.T @ (np.asarray(state.position_m, dtype=float) - position)
+        across = math.hypot(size[0], size[1]) if state.shape == "box" else max(size[0], size[1])
+        radius = across / 2.0
+        count = max(2, math.ceil(2.0 * size[2] / radius) + 1)  # spaced at most half a radius
         heights = np.linspace(-size[2] / 2.0, size[2] / 2.0, count)
-        points = np.column_stack([np.full(count, depth), np.zeros(count), heights, np.ones(count)])
-        return _Probe(arm_tool_frame(side), points, np.full(count, half_width), f"held {state.name}")
+        points = np.column_stack([np.tile(centre[:2], (count, 1)), centre[2] + heights, np.ones(count)])
+        radii = np.full(count, math.hypot(radius, size[2] / (count - 1) / 2.0))
+        return _Probe(arm_tool_frame(side), points, radii, f"held {state.name}")
 
     def scene(self, side: Side, exclude: Collection[str] = ()) -> _Scene:
         """What a plan for `side` keeps clear of, read once when it starts."""

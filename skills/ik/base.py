@@ -3,12 +3,15 @@
 A solver is built for one arm; targets are world-frame poses of that arm's tool frame (`r_tool0` / `l_tool0`).
 Joint limits are hard: a result's joints are always within them. Solvers register under a name through
 `register_solver`, which refuses a duplicate, so the CLI and the benchmark find them without string switches.
+A solver's budget runs on the clock it is built with: the wall clock, or a `StepClock` that makes it a count of
+search steps (the same on any machine and under any load).
 """
 
 from __future__ import annotations
 
 import abc
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -106,7 +109,27 @@ class IKSolver(abc.ABC):
         """Free what the solver holds (worker processes, a physics client); safe to call twice."""
 
 
-SolverFactory = Callable[[Side, np.random.Generator], IKSolver]
+class StepClock:
+    """A clock for a solver's budget that advances `step_s` at each reading instead of with the wall clock.
+
+    The solvers read their clock once per search step (a GAIKPy generation, a restart from random joints), so a
+    budget on this clock is a number of steps: a solve that ran out of it on a loaded machine would otherwise end
+    differently from the same solve on a quiet one, and the same seed would not plan the same. (TRAC-IK keeps its
+    own wall-clock timeout inside its library.) A result's `time_s` then counts steps, not seconds.
+    """
+
+    def __init__(self, step_s: float) -> None:
+        if not step_s > 0:
+            raise IKError(f"a step clock needs step_s > 0, got {step_s}")
+        self.step_s = step_s
+        self._steps = 0
+
+    def __call__(self) -> float:
+        self._steps += 1
+        return self._steps * self.step_s
+
+
+SolverFactory = Callable[[Side, np.random.Generator, WallClock], IKSolver]
 _SOLVERS: dict[str, SolverFactory] = {}
 
 
@@ -120,9 +143,10 @@ def solver_names() -> list[str]:
     return sorted(_SOLVERS)
 
 
-def make_solver(name: str, side: Side, rng: np.random.Generator) -> IKSolver:
+def make_solver(name: str, side: Side, rng: np.random.Generator, clock: WallClock = time.perf_counter) -> IKSolver:
+    """The solver registered as `name` for one arm; its budget runs on `clock` (the wall clock by default)."""
     factory = _SOLVERS.get(name)
     if factory is None:
         known = ", ".join(solver_names()) or "none"
         raise IKError(f"unknown IK solver {name!r}; known solvers: {known}")
-    return factory(side, rng)
+    return factory(side, rng, clock)

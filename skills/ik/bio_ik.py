@@ -143,4 +143,4 @@ class BioIKSolver(ConfiguredSolver[BioIKConfig]):
         return result_from_errors(joints, reached, errors, generations, self.clock() - start, NAME)
 
 
-register_solver(NAME, lambda side, rng: BioIKSolver(side, rng))
+register_solver(NAME, lambda side, rng, clock: BioIKSolver(side, rng, clock=clock))

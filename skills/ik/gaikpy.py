@@ -292,4 +292,4 @@ class GAIKPySolver(ConfiguredSolver[GAIKPyConfig]):
         )
 
 
-register_solver(PAPER_NAME, lambda side, rng: GAIKPySolver(side, rng))
+register_solver(PAPER_NAME, lambda side, rng, clock: GAIKPySolver(side, rng, clock=clock))

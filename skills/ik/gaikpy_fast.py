@@ -147,4 +147,4 @@ class FastGAIKPySolver(ConfiguredSolver[FastGAIKPyConfig]):
         )
 
 
-register_solver(NAME, lambda side, rng: FastGAIKPySolver(side, rng))
+register_solver(NAME, lambda side, rng, clock: FastGAIKPySolver(side, rng, clock=clock))

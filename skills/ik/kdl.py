@@ -84,4 +84,4 @@ class KDLSolver(ChainSolver):
         )
 
 
-register_solver(NAME, lambda side, rng: KDLSolver(side, rng))
+register_solver(NAME, lambda side, rng, clock: KDLSolver(side, rng, clock=clock))

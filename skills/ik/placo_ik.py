@@ -91,4 +91,4 @@ class PlacoSolver(ChainSolver):
             start = self.chain.random_joints(self.rng)
 
 
-register_solver(NAME, lambda side, rng: PlacoSolver(side, rng))
+register_solver(NAME, lambda side, rng, clock: PlacoSolver(side, rng, clock=clock))

@@ -93,4 +93,4 @@ class PyBulletSolver(ChainSolver):
         )
 
 
-register_solver(NAME, lambda side, rng: PyBulletSolver(side, rng))
+register_solver(NAME, lambda side, rng, clock: PyBulletSolver(side, rng, clock=clock))

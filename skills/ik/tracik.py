@@ -68,4 +68,4 @@ class TracIKSolver(ChainSolver):
         return result_from_errors(joints if reached else None, reached, errors, 1, elapsed, NAME)
 
 
-register_solver(NAME, lambda side, rng: TracIKSolver(side, rng))
+register_solver(NAME, lambda side, rng, clock: TracIKSolver(side, rng, clock=clock))

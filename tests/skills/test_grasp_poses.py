@@ -9,7 +9,7 @@ import pytest
 
 from nicol.hardware.interfaces import ObjectState
 from nicol.hardware.model.grasp_rotations import GRASP_ROTATION
-from nicol.skills.grasp_poses import GraspObject, approach_headings, grasp_rotation
+from nicol.skills.grasp_poses import MAX_ACROSS_M, GraspObject, approach_headings, grasp_rotation
 
 CUP = GraspObject("cup", (0.5, -0.2, 0.8), 0.14, 0.03)
 
@@ -38,7 +38,8 @@ def test_a_box_is_approached_square_to_its_faces_following_its_yaw() -> None:
     box = GraspObject("box", (0.5, -0.2, 0.8), 0.12, 0.025, "box", (0.05, 0.06), math.radians(20.0))
     headings = [math.degrees(heading) for heading in approach_headings("right", box)]
     assert headings[0] == pytest.approx(110.0)  # the face nearest the natural +y approach
-    assert all(round((value - 20.0) % 90.0, 6) in (0.0, 90.0) for value in headings)
+    square = [value for value in headings if round((value - 20.0) % 90.0, 6) in (0.0, 90.0)]
+    assert headings[: len(square)] == square and len(square) == 2  # the faces within 95 deg of it come first
     assert 20.0 in [round(value, 6) for value in headings]  # from the front, square to the x face
     assert box.depth_m(math.radians(110.0)) == pytest.approx(0.03)  # across the y edges
     assert box.depth_m(math.radians(20.0)) == pytest.approx(0.025)
@@ -52,3 +53,17 @@ def test_an_object_state_gives_the_grasp_object() -> None:
     seen = ObjectState("cup", (0.5, 0.1, 0.87), True, True, shape="cylinder", size_m=(0.06, 0.06, 0.14))
     cylinder = GraspObject.from_state(seen)
     assert cylinder.shape == "cylinder" and cylinder.half_width_m == pytest.approx(0.03)
+
+
+def test_a_box_is_also_taken_across_an_edge_where_it_is_narrow_enough() -> None:
+    """After the faces: 30 deg off each, nearest the natural approach first, none wider across than a grasp closes."""
+    narrow = GraspObject("box", (0.5, -0.2, 0.8), 0.12, 0.025, "box", (0.05, 0.06), 0.0)
+    headings = [round(math.degrees(heading), 6) for heading in approach_headings("right", narrow)]
+    assert headings[:3] == [90.0, 0.0, -180.0]
+    assert headings[3:] == [60.0, 120.0, 30.0, 150.0]  # turned 30 deg then 60 deg from the natural approach
+    assert all(narrow.across_m(math.radians(value)) <= MAX_ACROSS_M for value in headings)
+    assert narrow.across_m(math.radians(60.0)) == pytest.approx(0.05 * math.cos(math.radians(30)) + 0.03)
+    wide = GraspObject("box", (0.5, -0.2, 0.8), 0.12, 0.04, "box", (0.08, 0.08), 0.0)
+    assert len(approach_headings("right", wide)) == 3  # 109 mm across an edge: the faces only
+    left = [round(math.degrees(heading), 6) for heading in approach_headings("left", narrow)]
+    assert left == [-90.0, 0.0, -180.0, -60.0, -120.0, -30.0, -150.0]

@@ -251,3 +251,31 @@ def test_a_retract_blocked_behind_the_hand_goes_straight_up_instead() -> None:
         moved = chain.pose(robot.arms["right"].read_positions())[0] - here
         np.testing.assert_allclose(moved, [0.0, 0.0, motion.config.retract_m], atol=0.01)  # up, not back
         _undisturbed(robot, "cup", before)
+
+
+def test_a_box_held_across_its_edge_is_covered_to_its_corners_on_the_way_to_a_place(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The held object's spheres sit where the object is in the hand: an oblique grasp puts it further out."""
+    box = ObjectConfig(name="box", shape="box", position_xy_m=(0.55, -0.2), size_m=(0.065, 0.05, 0.14))
+    monkeypatch.setattr("nicol.skills.motion.approach_headings", lambda side, item: [np.pi / 2 - np.pi / 6])
+    with _robot(box) as robot:
+        motion = MotionSkills(robot, np.random.default_rng(0))
+        pick_up = GraspSkills(robot, motion).pick_up("right", _item(robot, "box"))
+        run(robot, pick_up)
+        assert pick_up.status is SkillStatus.SUCCEEDED, pick_up.reason
+        state = robot.object_states()["box"]
+        planner = motion.planner
+        held = [probe for probe in planner.scene("right").probes if probe.label == "held box"]
+        assert len(held) == 1
+        planner.kinematics.set_arm("right", robot.arms["right"].read_positions())
+        centres = (planner.kinematics.frame_pose(held[0].frame) @ held[0].points.T).T[:, :3]
+        cos, sin = np.cos(state.yaw_rad), np.sin(state.yaw_rad)
+        for dx in (-0.0325, 0.0325):
+            for dy in (-0.025, 0.025):
+                for dz in (-0.07, 0.07):
+                    corner = np.add(state.position_m, (cos * dx - sin * dy, sin * dx + cos * dy, dz))
+                    gaps = np.linalg.norm(centres - corner, axis=1) - held[0].radii_m
+                    assert gaps.min() <= 0.002, f"corner {corner} is {gaps.min() * 1000:.1f} mm outside the spheres"
+        half_diagonal = float(np.hypot(0.065, 0.05) / 2)
+        assert np.all(held[0].radii_m <= half_diagonal * 1.05)  # no more than a box's corners need

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -15,12 +16,15 @@ from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import grasp_object
 from nicol.skills.grasp_poses import GraspObject
+from nicol.skills.ik.base import IKTarget, IKTolerance
 from nicol.skills.motion import MotionSkills
 from nicol.skills.paths import (
     PRE_GRASP_TOLERANCE,
     PROBE_EXCESS_M,
+    MotionConfig,
     MotionError,
     Obstacle,
+    PathPlanner,
     _Scene,
     _shape_probes,
     clearance_refusal,
@@ -107,3 +111,28 @@ def test_the_probe_spheres_cover_the_collision_cylinders_and_little_more(link: s
         assert probe is not None
         assert _inside(probe, _surface_points(shape, 0.0)).all()  # no waist between two spheres, the rims covered
         assert not _inside(probe, _surface_points(shape, PROBE_EXCESS_M + 0.0005)).any()  # the sides barely overstated
+
+
+def _generations_searched(planner: PathPlanner) -> int:
+    """How long the planner's IK searches a pose just out of reach (GAIKPy searches until its budget ends)."""
+    far = IKTarget("right", (1.2, -0.3, 1.0), (0.0, 0.0, 0.0, 1.0))
+    result = planner.solvers["right"].solve(far, np.zeros(8), 0.05, IKTolerance(0.001, 1.0))
+    assert not result.reached
+    return result.iterations
+
+
+def test_the_same_seed_plans_the_same_on_a_machine_ten_times_slower(
+    motion: MotionSkills, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The IK budget counts search steps (`ik_step_s`): a slow or loaded machine gets as many as a quick one."""
+    quick = _generations_searched(PathPlanner(motion.robot, np.random.default_rng(5), MotionConfig()))
+    wall = [0.0]
+
+    def slow_clock() -> float:  # every reading a hundredth of a second later: the machine is busy elsewhere
+        wall[0] += 0.01
+        return wall[0]
+
+    monkeypatch.setattr(time, "perf_counter", slow_clock)
+    assert _generations_searched(PathPlanner(motion.robot, np.random.default_rng(5), MotionConfig())) == quick
+    on_the_wall_clock = MotionConfig(ik_step_s=None)
+    assert _generations_searched(PathPlanner(motion.robot, np.random.default_rng(5), on_the_wall_clock)) < quick / 5

@@ -12,7 +12,17 @@ from scipy.spatial.transform import Rotation
 
 import nicol.skills.ik  # registers the solvers
 from nicol.lab.ik.benchmark import random_reachable_targets
-from nicol.skills.ik.base import PAPER, STRICT, IKError, IKSolver, IKTarget, IKTolerance, make_solver, solver_names
+from nicol.skills.ik.base import (
+    PAPER,
+    STRICT,
+    IKError,
+    IKSolver,
+    IKTarget,
+    IKTolerance,
+    StepClock,
+    make_solver,
+    solver_names,
+)
 from nicol.skills.ik.chain import ArmChain, TargetRefusedError
 
 ALL_SOLVERS = ["bio-ik", "gaikpy", "gaikpy-paper", "kdl", "placo", "pybullet", "trac-ik"]
@@ -148,3 +158,22 @@ def test_solvers_with_resources_close_twice_safely() -> None:
         solver.close()
         assert client is None or not client.isConnected(), f"{name} kept its physics client"
         assert getattr(solver, "_pool", None) is None, f"{name} kept its worker processes"
+
+
+@pytest.mark.parametrize("name", REPEATABLE)
+def test_a_step_clock_makes_the_budget_a_count_of_search_steps(name: str) -> None:
+    """Two solves of an unreachable target on a step clock search exactly as long, whatever the wall clock does."""
+    far = IKTarget("right", (2.5, -2.0, 1.0), (0.0, 0.0, 0.0, 1.0))
+    steps = []
+    for _ in range(2):
+        clock = StepClock(0.001)
+        result = make_solver(name, "right", np.random.default_rng(0), clock).solve(far, budget_s=0.04)
+        assert not result.reached
+        steps.append((result.iterations, clock()))
+    assert steps[0] == steps[1]
+    assert 0.04 <= steps[0][1] <= 0.2  # the budget was read on the step clock, and ended it
+
+
+def test_a_step_clock_refuses_a_step_that_is_not_positive() -> None:
+    with pytest.raises(IKError, match="step_s > 0"):
+        StepClock(0.0)
