@@ -42,6 +42,7 @@ from nicol.skills.paths import (
     MotionError,
     Obstacle,
     PathPlanner,
+    TransitBlockedError,
     UnreachableError,
     _Scene,
     palm_face_offset_m,
@@ -264,25 +265,37 @@ class MotionSkills:
             first: MotionError | None = None
             tries = self._approaches(headings, placing)
             out_of_reach: set[float] = set()  # headings whose grasp pose itself no IK reaches: no other way in
-            for rank, (heading, from_above, distance, branch) in enumerate(tries):
-                if heading in out_of_reach:
-                    continue
-                budget = None if rank == 0 else self.config.heading_ik_budget_s
-                final = self.grasp_pose(side, item, heading_rad=heading)
-                final[2, 3] += lift_m
-                seed = None if branch == 0 else self.chains[side].random_joints(self.planner.rng)
-                try:
-                    trajectory = self._plan_to_pose(
-                        side, final, approach, {item.name}, not placing, scene, transit, budget, from_above, distance,
-                        seed,
-                    )  # fmt: skip
-                except MotionError as blocked:
-                    first = first or blocked
-                    if isinstance(blocked, UnreachableError) and not self._reachable(side, final, budget):
-                        out_of_reach.add(heading)
-                    continue
-                self._last_plan[side] = (key, trajectory, None if placing else heading)
-                return self._taken(side, item, trajectory, None if placing else heading)
+            blocked_on_the_way: list[tuple[int, tuple[float, bool, float, int]]] = []
+            # Every way in as it comes; then the first few blocked only on the way to the pre-grasp pose again,
+            # with a search round the objects there (slower: only when nothing simpler passes).
+            for search in (False, True):
+                ways = blocked_on_the_way[: self.config.transit_search_tries] if search else list(enumerate(tries))
+                if search and not self.config.transit_search_nodes:
+                    break
+                for rank, (heading, from_above, distance, branch) in ways:
+                    if heading in out_of_reach:
+                        continue
+                    budget = None if rank == 0 else self.config.heading_ik_budget_s
+                    final = self.grasp_pose(side, item, heading_rad=heading)
+                    final[2, 3] += lift_m
+                    seed = None if branch == 0 else self.chains[side].random_joints(self.planner.rng)
+                    try:
+                        trajectory = self._plan_to_pose(
+                            side, final, approach, {item.name}, not placing, scene, transit, budget, from_above,
+                            distance, seed, search,
+                        )  # fmt: skip
+                    except TransitBlockedError as blocked:
+                        first = first or blocked
+                        if not search:
+                            blocked_on_the_way.append((rank, (heading, from_above, distance, branch)))
+                        continue
+                    except MotionError as blocked:
+                        first = first or blocked
+                        if isinstance(blocked, UnreachableError) and not self._reachable(side, final, budget):
+                            out_of_reach.add(heading)
+                        continue
+                    self._last_plan[side] = (key, trajectory, None if placing else heading)
+                    return self._taken(side, item, trajectory, None if placing else heading)
             assert first is not None
             tried = f"; {len(tries)} approaches tried, none clear" if len(tries) > 1 else ""
             self._last_plan[side] = (key, f"{first}{tried}", None)
@@ -334,6 +347,7 @@ class MotionSkills:
         from_above: bool = False,
         pre_grasp_m: float | None = None,
         ik_seed: FloatArray | None = None,
+        search_transit: bool = False,
     ) -> JointTrajectory:
         """From where the arm is to a pre-grasp pose, then straight to `final`; the fingers' closing checked there.
 
@@ -343,7 +357,9 @@ class MotionSkills:
         `pre_grasp_m` (default: the configured one) back along the approach; `from_above`: that far above a point
         `from_above_back_m` back, the hand coming straight down to it, then straight in (for a neighbour standing
         where the arm would be at the usual pre-grasp pose). `ik_seed`: where the pre-grasp IK starts (default:
-        where the arm is).
+        where the arm is). A way to the pre-grasp pose that is blocked raises `TransitBlockedError`, after every
+        other check passed; with `search_transit` a search round the objects (`PathPlanner.search_transit`) is
+        tried first.
         """
         planner = self.planner
         config = self.config
@@ -369,23 +385,38 @@ class MotionSkills:
         at_pre, joints = lines[0][0], lines[-1][-1]
         # On the way to the pre-grasp pose the target is an obstacle like any other: only the final straight lines
         # may come near it. When the joint path there dips the hand or hits something: go up, across, then down.
+        on_the_way: str | None = None
         try:
             to_pre = planner.direct_or_detour(
                 side, [start, at_pre], lambda: [start, *planner.via_above(side, start, pre_grasp), at_pre],
-                transit_scene,
+                transit_scene, search=False,
             )  # fmt: skip
         except MotionError as blocked:
-            raise MotionError(f"{blocked} on the way to the pre-grasp pose") from None
+            on_the_way = f"{blocked} on the way to the pre-grasp pose"
+        # The lines from the pre-grasp pose, the closing and the lift do not depend on the way there: a way blocked
+        # only there is worth a search round the objects (`TransitBlockedError`, or at once with `search_transit`).
+        try:
+            checked = [self._checked_line(side, index, line, scene, transit_scene, len(lines) - 1)
+                       for index, line in enumerate(lines)]  # fmt: skip
+            if closing:
+                planner.check_closing(side, joints, scene, config.approach_clearance_m)
+                self._check_lift(side, joints, final, scene)
+        except MotionError:
+            if on_the_way is not None:
+                raise MotionError(on_the_way) from None  # the reason of the first check that failed
+            raise
+        if on_the_way is not None:
+            try:
+                if not search_transit:
+                    raise MotionError(on_the_way)
+                to_pre = planner.trajectory(side, planner.search_transit(side, start, at_pre, transit_scene),
+                                            transit_scene)  # fmt: skip
+            except MotionError:
+                raise TransitBlockedError(on_the_way) from None
         # From rest at the pre-grasp pose (and at each corner) the hand moves on straight lines the arm tracks
         # closely: there, and for the closing fingers and the lift, the smaller clearance near the target applies.
         times, positions, elapsed = [to_pre.times_s], [to_pre.positions_rad], to_pre.duration_s
-        for index, line in enumerate(lines):
-            # Only the last line comes onto the target; the way down beside it keeps clear of it too.
-            near = scene if index == len(lines) - 1 else transit_scene
-            try:
-                leg = planner.trajectory(side, line, near, config.approach_clearance_m)
-            except MotionError as blocked:
-                raise MotionError(f"{blocked} on the straight approach") from None
+        for line, leg in zip(lines, checked, strict=True):
             if config.pre_grasp_settle_s > 0:
                 elapsed += config.pre_grasp_settle_s
                 times.append(np.array([elapsed]))
@@ -393,11 +424,18 @@ class MotionSkills:
             times.append(leg.times_s + elapsed)
             positions.append(leg.positions_rad)
             elapsed += leg.duration_s
-        trajectory = JointTrajectory(np.concatenate(times), np.concatenate(positions))
-        if closing:
-            planner.check_closing(side, joints, scene, config.approach_clearance_m)
-            self._check_lift(side, joints, final, scene)
-        return trajectory
+        return JointTrajectory(np.concatenate(times), np.concatenate(positions))
+
+    def _checked_line(
+        self, side: Side, index: int, line: list[FloatArray], scene: _Scene, transit_scene: _Scene, last: int
+    ) -> JointTrajectory:
+        """One straight leg from the pre-grasp pose, checked at the clearance near the target and timed."""
+        # Only the last line comes onto the target; the way down beside it keeps clear of it too.
+        near = scene if index == last else transit_scene
+        try:
+            return self.planner.trajectory(side, line, near, self.config.approach_clearance_m)
+        except MotionError as blocked:
+            raise MotionError(f"{blocked} on the straight approach") from None
 
     def _straight_legs(
         self, side: Side, at_pre: FloatArray, pre_grasp: FloatArray, legs: list[FloatArray], budget_s: float | None

@@ -84,6 +84,10 @@ class UnreachableError(MotionError):
     """No IK solution puts the hand at a pose: the pose is out of the arm's reach (or the solver's time ran out)."""
 
 
+class TransitBlockedError(MotionError):
+    """The way to a pre-grasp pose is blocked, though the pose and the lines from it pass: a search may go round."""
+
+
 class MotionConfig(BaseModel):
     """How the arms move; units in the names."""
 
@@ -155,6 +159,22 @@ class MotionConfig(BaseModel):
         le=20,
         description="when no approach passes from the pre-grasp IK solution nearest where the arm is, this many "
         "more solutions, seeded at random, are tried per approach (another elbow position may clear a neighbour)",
+    )
+    transit_search_nodes: int = Field(
+        600,
+        ge=0,
+        le=20000,
+        description="when the way to a pose is blocked both directly and up and over (to park, to the handover "
+        "pose, to a pre-grasp pose), a search in joint space round the objects (RRT-Connect) grows this many joint "
+        "positions at most; a reach searches so for the first `transit_search_tries` approaches blocked only on the "
+        "way there, once no approach passes without; 0: no search",
+    )
+    transit_search_tries: int = Field(3, ge=0, le=20, description="approaches searched round as above")
+    transit_step_rad: float = Field(
+        0.3, gt=0, le=1.0, description="the search's step: the largest joint change between two of its positions"
+    )
+    transit_shortcuts: int = Field(
+        80, ge=0, le=2000, description="tries to shorten a found way (two of its positions joined where clear)"
     )
     park_rad: dict[Side, tuple[float, ...]] = Field(
         default_factory=lambda: dict(PARK_RAD), description="joint values `park` returns an arm to [rad]"
@@ -441,16 +461,102 @@ class PathPlanner:
     # --- checked paths ---------------------------------------------------------------------------------------------
 
     def direct_or_detour(
-        self, side: Side, direct: Sequence[FloatArray], detour: Callable[[], Sequence[FloatArray]], scene: _Scene
+        self,
+        side: Side,
+        direct: Sequence[FloatArray],
+        detour: Callable[[], Sequence[FloatArray]],
+        scene: _Scene,
+        search: bool = True,
     ) -> JointTrajectory:
-        """The direct path when it passes the checks, else the detour; when both fail, the direct path's reason."""
+        """The direct path when it passes the checks, else the detour, else (with `search`) a way round the objects
+        from its start to its end (`search_transit`); when all fail, the direct path's reason."""
         try:
             return self.trajectory(side, direct, scene)
         except MotionError as blocked:
             try:
                 return self.trajectory(side, detour(), scene)
             except MotionError:
+                if not search or not self.config.transit_search_nodes:
+                    raise blocked from None
+            try:
+                return self.trajectory(side, self.search_transit(side, direct[0], direct[-1], scene), scene)
+            except MotionError:
                 raise blocked from None
+
+    def search_transit(self, side: Side, start: FloatArray, goal: FloatArray, scene: _Scene) -> list[FloatArray]:
+        """Joint waypoints from `start` to `goal` round the objects, for a way the direct path and the detour over
+        the top both block (a neighbour under the forearm's sweep, an arm that starts beside an object).
+
+        RRT-Connect (Kuffner and LaValle, 2000) in the arm's joint space: two trees, from each end, grow by at
+        most `transit_step_rad` towards joints drawn from the planner's generator, each edge checked as a path is
+        (`check_segment`, at the clearance `trajectory` will keep), until they join or hold `transit_search_nodes`
+        positions; the way found is then shortened by joining two of its positions where clear. The generator is
+        the seeded one, the budget a count, so the same seed finds the same way. Raises MotionError when none.
+        """
+        chain = self.chains[side]
+        lower, upper = chain.lower_rad, chain.upper_rad
+        self._pose_other_arm(side)
+        self.kinematics.set_joints(dict(zip(arm_joint_names(side), start, strict=True)))
+        allowed = self._allowed_m(scene, self.config.object_clearance_m)
+        self.check_segment(side, goal, goal, scene, allowed)  # a goal among the objects: no way there to search for
+        step_rad = self.config.transit_step_rad
+
+        def clear(a: FloatArray, b: FloatArray) -> bool:
+            try:
+                self.check_segment(side, a, b, scene, allowed)
+            except MotionError:
+                return False
+            return True
+
+        def steer(nodes: list[FloatArray], target: FloatArray) -> tuple[int, FloatArray]:
+            """The tree's node nearest `target` and one step from it towards `target`."""
+            nearest = int(np.argmin(np.max(np.abs(np.asarray(nodes) - target), axis=1)))
+            offset = target - nodes[nearest]
+            reach = float(np.max(np.abs(offset)))
+            return nearest, target.copy() if reach <= step_rad else nodes[nearest] + offset * (step_rad / reach)
+
+        trees: tuple[list[FloatArray], list[FloatArray]] = ([start.copy()], [goal.copy()])
+        parents: tuple[list[int], list[int]] = ([-1], [-1])
+        joined: tuple[int, int] | None = None
+        grow = 0  # the tree that grows towards the sample; the other then tries to join it
+        while joined is None and len(trees[0]) + len(trees[1]) < self.config.transit_search_nodes:
+            sample = self.rng.uniform(lower, upper)
+            nearest, new = steer(trees[grow], sample)
+            if clear(trees[grow][nearest], new):
+                trees[grow].append(new)
+                parents[grow].append(nearest)
+                other = 1 - grow
+                while len(trees[0]) + len(trees[1]) < self.config.transit_search_nodes:
+                    near, towards = steer(trees[other], new)
+                    if not clear(trees[other][near], towards):
+                        break
+                    trees[other].append(towards)
+                    parents[other].append(near)
+                    if np.array_equal(towards, new):
+                        joined = (len(trees[0]) - 1, len(trees[1]) - 1)
+                        break
+            grow = 1 - grow
+        if joined is None:
+            raise MotionError(
+                f"no way round the objects for the {side} arm within {self.config.transit_search_nodes} searched "
+                "joint positions"
+            )
+
+        def branch(tree: int, index: int) -> list[FloatArray]:
+            nodes = []
+            while index >= 0:
+                nodes.append(trees[tree][index])
+                index = parents[tree][index]
+            return nodes
+
+        way = branch(0, joined[0])[::-1] + branch(1, joined[1])[1:]
+        for _ in range(self.config.transit_shortcuts):
+            if len(way) < 3:
+                break
+            first, last = sorted(int(index) for index in self.rng.choice(len(way), size=2, replace=False))
+            if last - first > 1 and clear(way[first], way[last]):
+                way = way[: first + 1] + way[last:]
+        return way
 
     def _pose_other_arm(self, side: Side) -> None:
         other: Side = "left" if side == "right" else "right"

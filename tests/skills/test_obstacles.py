@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
 
 from nicol.hardware.interfaces import ObjectState
 from nicol.hardware.model.grasp_rotations import GRASP_ROTATION
+from nicol.hardware.model.parts import arm_joint_names
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig, grasp_object
@@ -279,3 +281,68 @@ def test_a_box_held_across_its_edge_is_covered_to_its_corners_on_the_way_to_a_pl
                     assert gaps.min() <= 0.002, f"corner {corner} is {gaps.min() * 1000:.1f} mm outside the spheres"
         half_diagonal = float(np.hypot(0.065, 0.05) / 2)
         assert np.all(held[0].radii_m <= half_diagonal * 1.05)  # no more than a box's corners need
+
+
+# Where a place left the right forearm, 9 mm from a tall box standing near the body (a pick-up bench scene).
+BESIDE_THE_BOX_RAD = (0.7165, 0.8738, 0.6284, -0.5989, -1.5708, -0.0685, -0.2873, -0.7086)
+
+
+@contextmanager
+def _beside_a_tall_box() -> Iterator[SimRobot]:
+    near = ObjectConfig(name="near_box", shape="box", position_xy_m=(0.2766, -0.1949), size_m=(0.059, 0.059, 0.152),
+                        yaw_rad=0.0072)  # fmt: skip
+    far = ObjectConfig(name="far_box", shape="box", position_xy_m=(0.487, -0.288), size_m=(0.061, 0.061, 0.126))
+    with _robot(near, far) as robot:
+        robot.world.reset_joints(dict(zip(arm_joint_names("right"), BESIDE_THE_BOX_RAD, strict=True)))
+        yield robot
+
+
+@pytest.mark.parametrize("search_nodes", [0, 600])
+def test_an_arm_beside_a_tall_box_goes_round_it_to_park_and_to_the_box_behind(search_nodes: int) -> None:
+    """Both joint paths from there to the park pose, direct and up and over, sweep the forearm into the near box; a
+    search round it in joint space finds a way (0 nodes: no search), and the box behind is reached from there."""
+    with _beside_a_tall_box() as robot:
+        motion = MotionSkills(robot, np.random.default_rng(0), config=MotionConfig(transit_search_nodes=search_nodes))
+        planner = motion.planner
+        start = robot.arms["right"].read_positions()
+        park = np.asarray(motion.config.park_rad["right"], dtype=float)
+        far = GraspObject.box("far_box", (0.487, -0.288, 0.80), (0.061, 0.061, 0.126), 0.0)
+        reach = motion.check_reach("right", far)
+        if search_nodes == 0:
+            with pytest.raises(MotionError, match=r"r_forearm would come within \d+ mm of near_box"):
+                planner.direct_or_detour("right", [start, park], lambda: [start, planner.raised("right", start), park],
+                                         planner.scene("right"))  # fmt: skip
+            return
+        way = planner.direct_or_detour(
+            "right", [start, park], lambda: [start, planner.raised("right", start), park], planner.scene("right")
+        )
+        np.testing.assert_allclose(way.positions_rad[-1], park)
+        assert reach.status is SkillStatus.SUCCEEDED, reach.reason
+
+
+def test_the_search_round_the_objects_finds_the_same_way_for_the_same_seed() -> None:
+    near = ObjectConfig(name="near_box", shape="box", position_xy_m=(0.277, -0.195), size_m=(0.059, 0.059, 0.152))
+    with _robot(near) as robot:
+        ways = []
+        for _ in range(2):
+            motion = MotionSkills(robot, np.random.default_rng(7))
+            planner = motion.planner
+            start = np.asarray(motion.config.park_rad["right"], dtype=float)
+            goal = planner.solve("right", pose_matrix((0.49, -0.40, 0.93), GRASP_ROTATION["right"]), start, "goal")
+            ways.append(planner.search_transit("right", start, goal, planner.scene("right")))
+        assert len(ways[0]) >= 2 and len(ways[0]) == len(ways[1])
+        for first, second in zip(*ways, strict=True):
+            np.testing.assert_array_equal(first, second)
+        np.testing.assert_array_equal(ways[0][0], start)
+        np.testing.assert_allclose(ways[0][-1], goal)
+        motion.planner.trajectory("right", ways[0], motion.planner.scene("right"))  # every segment passes the checks
+
+
+def test_a_search_that_cannot_get_through_says_so() -> None:
+    with _robot() as robot:
+        motion = MotionSkills(robot, np.random.default_rng(0), config=MotionConfig(transit_search_nodes=2))
+        planner = motion.planner
+        start = np.asarray(motion.config.park_rad["right"], dtype=float)
+        goal = planner.solve("right", pose_matrix((0.55, -0.2, 0.95), GRASP_ROTATION["right"]), start, "goal")
+        with pytest.raises(MotionError, match="no way round the objects for the right arm within 2 searched"):
+            planner.search_transit("right", start, goal, planner.scene("right"))
