@@ -80,6 +80,8 @@ class ArmFigures:
     target_knocked: int = 0
     placed_back: int = 0
     place_failed: Counter[str] = field(default_factory=Counter)
+    parked: int = 0  # the arm back at its park pose after each object (a refused park leaves it among them)
+    park_failed: Counter[str] = field(default_factory=Counter)
     pick_up_wall_s: list[float] = field(default_factory=list)
 
     @property
@@ -114,6 +116,8 @@ class PickupFigures:
             both.target_knocked += figures.target_knocked
             both.placed_back += figures.placed_back
             both.place_failed.update(figures.place_failed)
+            both.parked += figures.parked
+            both.park_failed.update(figures.park_failed)
             both.pick_up_wall_s += figures.pick_up_wall_s
         return both
 
@@ -130,6 +134,7 @@ class PickupFigures:
                     f.disturbed,
                     f.target_knocked,
                     f.placed_back,
+                    f.parked,
                 )
                 for side, f in self.per_arm.items()
             },
@@ -299,7 +304,11 @@ def _pick_and_put_back(robot: SimRobot, skills: Skills, config: ObjectConfig, ev
             arm.place_failed[reason_kind(place.reason or place.status.value)] += 1
     if robot.hands[side].holding() is not None:  # a place that failed: let go where the hand is (counted above)
         _run(robot, skills.grasping.release(side))
-    _run(robot, skills.motion.park(side))
+    park = skills.motion.park(side)
+    if _run(robot, park) is SkillStatus.SUCCEEDED:
+        arm.parked += 1
+    else:
+        arm.park_failed[reason_kind(park.reason or park.status.value)] += 1
     hit = sorted(set(hit) | set(_disturbed(states, robot.object_states(), events[seen:], config.name)))
     knocked = [event for event in events[seen:] if event.subject == config.name and event.kind in INCIDENTS]
     arm.target_knocked += int(bool(knocked))
@@ -339,11 +348,11 @@ def pickup_bench(
 CAPTION = (
     "Motion only: the skills get each object's true position from the simulator (no vision). Per object: `arm: "
     "auto`, pick up, held after the lift, other objects undisturbed (< {disturb_mm:.0f} mm, upright, on the table, no "
-    "incident), put back, park. Refused: a planned step (reach, lift) the motion skills would not start, with "
-    "their reason; failed: the hand closed on nothing or a motion stopped short; target incident: the object "
-    "itself was knocked over or left the table. Wall time per pick-up: choosing the arm, planning, grasp and lift. "
-    "{scenes} scenes of {objects} objects ({gap_mm:.0f} mm apart at least), seed {seed}; targets: success >= 99 %, "
-    "0 disturbed."
+    "incident), put back, park (parked: the arm back at its park pose after each). Refused: a planned step (reach, "
+    "lift) the motion skills would not start, with their reason; failed: the hand closed on nothing or a motion "
+    "stopped short; target incident: the object itself was knocked over or left the table. Wall time per pick-up: "
+    "choosing the arm, planning, grasp and lift. {scenes} scenes of {objects} objects ({gap_mm:.0f} mm apart at "
+    "least), seed {seed}; targets: success >= 99 %, 0 disturbed."
 )
 
 
@@ -362,13 +371,14 @@ def pickup_rows(figures: PickupFigures) -> list[list[str]]:
             f"{sum(arm.failed.values())}: {_reasons(arm.failed)}",
             str(arm.target_knocked), str(arm.disturbed),
             f"{arm.placed_back}" + (f" (not: {_reasons(arm.place_failed)})" if arm.place_failed else ""),
+            f"{arm.parked}" + (f" (not: {_reasons(arm.park_failed)})" if arm.park_failed else ""),
             f"{np.mean(wall):.1f} / {np.max(wall):.1f}" if wall else "-",
         ])  # fmt: skip
     return rows
 
 
 HEADERS = ["arm", "tried", "held after lift", "refused (by reason)", "failed (by reason)", "target incident",
-           "others disturbed", "put back", "wall s per pick-up (mean / max)"]  # fmt: skip
+           "others disturbed", "put back", "parked", "wall s per pick-up (mean / max)"]  # fmt: skip
 
 
 def pickup_caption(figures: PickupFigures) -> str:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Collection
 from concurrent.futures import Executor
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -79,6 +80,32 @@ CORRIDOR_POINTS = 8
 # hand's lowest part (the palm's edge, half its width below the tool frame, and a margin) clear over their tops.
 NEAR_DESCENT_M = 0.15
 HAND_BELOW_TOOL_M = 0.06
+# A kept plan still holds when, since it was made, no joint moved further than this (about 2 mm at the hand) and no
+# object further than that: the hand opening before a reach stirs the sim arm by up to 2 mrad, a just placed object
+# settles by up to 0.5 mm, and the plan keeps 5 mm (near the target) to 15 mm (on the way) from the objects.
+KEPT_PLAN_JOINT_RAD = 3e-3
+KEPT_PLAN_OBJECT_M = 1e-3
+
+
+@dataclass(frozen=True)
+class _PlanStart:
+    """What a plan was made for and from: its goal, both arms' joints, the objects where they stood, the held one."""
+
+    goal: Any
+    joints_rad: FloatArray
+    objects: tuple[tuple[str, str | None, bool], ...]  # name, held by, on the table
+    object_positions_m: FloatArray
+    held: str | None
+
+    def still_holds_for(self, now: _PlanStart) -> bool:
+        """The same goal, held object and objects, none of them nor the joints moved by more than a stir."""
+        return (
+            self.goal == now.goal
+            and self.held == now.held
+            and self.objects == now.objects
+            and bool(np.all(np.abs(self.joints_rad - now.joints_rad) <= KEPT_PLAN_JOINT_RAD))
+            and bool(np.all(np.abs(self.object_positions_m - now.object_positions_m) <= KEPT_PLAN_OBJECT_M))
+        )
 
 
 class MotionSkills:
@@ -99,7 +126,7 @@ class MotionSkills:
         self._grasp_heading: dict[Side, tuple[str, float]] = {}
         # The last outcome per arm and what it was planned from (the plan and its heading, or the refusal's reason),
         # so `arm_for` and the reach after it plan once, and a refused one is refused at once with the same reason.
-        self._last_plan: dict[Side, tuple[Any, JointTrajectory | str, float | None]] = {}
+        self._last_plan: dict[Side, tuple[_PlanStart, JointTrajectory | str, float | None]] = {}
 
     @property
     def kinematics(self) -> Kinematics:
@@ -227,18 +254,20 @@ class MotionSkills:
             return [grasped[1]]
         return approach_headings(side, item)
 
-    def _plan_key(self, side: Side, what: Any) -> Any:
-        """What a plan depends on besides its goal: both arms' joints and the objects where they stand."""
-        joints = tuple(np.round(np.concatenate([self.robot.arms[arm].read_positions() for arm in SIDES]), 6))
-        states = tuple(
-            (state.name, tuple(np.round(state.position_m, 4)), state.held_by, state.on_table)
-            for state in self.robot.object_states().values()
-        )
+    def _plan_start(self, side: Side, goal: Any) -> _PlanStart:
+        """What a plan for `goal` depends on besides the goal: both arms' joints and the objects where they stand."""
+        states = list(self.robot.object_states().values())
         try:
             held = self.robot.hands[side].holding()
         except (NicolError, KeyError):  # a backend without the hand: the plan does not hang on it
             held = None
-        return (what, joints, states, held)
+        return _PlanStart(
+            goal,
+            np.concatenate([self.robot.arms[arm].read_positions() for arm in SIDES]),
+            tuple((state.name, state.held_by, state.on_table) for state in states),
+            np.array([state.position_m for state in states], dtype=float).reshape(-1, 3),
+            held,
+        )
 
     def _reach_plan(
         self, side: Side, goal: GraspObject | npt.ArrayLike, approach: npt.ArrayLike | None, lift_m: float
@@ -252,9 +281,9 @@ class MotionSkills:
         key_goal = (item, None if approach is None else tuple(np.asarray(approach, dtype=float)), lift_m)
 
         def plan() -> JointTrajectory:
-            key = self._plan_key(side, key_goal)
+            key = self._plan_start(side, key_goal)
             kept = self._last_plan.get(side)
-            if kept is not None and kept[0] == key:
+            if kept is not None and kept[0].still_holds_for(key):
                 if isinstance(kept[1], str):
                     raise MotionError(kept[1])
                 return self._taken(side, item, kept[1], kept[2])
@@ -273,7 +302,7 @@ class MotionSkills:
                 if search and not self.config.transit_search_nodes:
                     break
                 for rank, (heading, from_above, distance, branch) in ways:
-                    if heading in out_of_reach:
+                    if heading in out_of_reach and not search:  # those searched reached their grasp pose
                         continue
                     budget = None if rank == 0 else self.config.heading_ik_budget_s
                     final = self.grasp_pose(side, item, heading_rad=heading)

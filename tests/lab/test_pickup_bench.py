@@ -30,6 +30,7 @@ def _check_structure(figures: PickupFigures) -> None:
     assert len(total.pick_up_wall_s) == total.tried and all(wall > 0 for wall in total.pick_up_wall_s)
     assert total.disturbed == len(figures.disturbances)
     assert total.placed_back <= total.succeeded
+    assert total.parked + sum(total.park_failed.values()) == total.tried
 
 
 def test_a_tiny_run_has_the_figures_and_is_the_same_for_the_same_seed() -> None:

@@ -199,6 +199,23 @@ def test_arm_for_and_the_reach_after_it_plan_once(monkeypatch: pytest.MonkeyPatc
         assert len(solves) > planned
 
 
+def test_the_pick_up_after_arm_for_moves_on_its_plan_though_opening_the_hand_stirred_the_arm(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    with _robot(grasp_object((0.55, -0.15))) as robot:
+        motion = MotionSkills(robot, np.random.default_rng(0))
+        solves: list[str] = []
+        solve = motion.planner.solve
+        monkeypatch.setattr(motion.planner, "solve", lambda *args, **kw: solves.append(args[3]) or solve(*args, **kw))
+        item = _item(robot)
+        side = motion.arm_for(item)
+        planned = solves.count("the pre-grasp pose")
+        pick_up = GraspSkills(robot, motion).pick_up(side, item)
+        run(robot, pick_up)
+        assert pick_up.status is SkillStatus.SUCCEEDED, pick_up.reason
+        assert solves.count("the pre-grasp pose") == planned  # the reach took arm_for's plan
+
+
 def test_a_neighbour_65_mm_behind_the_target_no_longer_blocks_the_pick_up() -> None:
     # 65 mm footprint gap, right on the right hand's natural line in: every heading used to bring the arm within 15 mm.
     neighbour = ObjectConfig(name="cup", shape="cylinder", position_xy_m=(0.55, -0.275), radius_m=0.03, height_m=0.14)
