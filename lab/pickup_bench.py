@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from rich.table import Table
 
+from nicol.hardware.arrays import FloatArray
 from nicol.hardware.interfaces import ObjectState, RobotEvent, holds
 from nicol.hardware.model.parts import SIDES, Side
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
@@ -32,7 +33,7 @@ from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig
 from nicol.skills.action import SkillAction, SkillStatus
-from nicol.skills.motion import GraspObject, MotionSkills
+from nicol.skills.motion import GraspObject, MotionSkills, Obstacle
 from nicol.skills.toolbox import Skills
 
 TICK_S = 1.0 / 20.0  # the runner's default tick period
@@ -49,6 +50,7 @@ MAX_DRAWS_PER_OBJECT = 40
 CYLINDER_RADIUS_M = (0.025, 0.035)
 BOX_EDGE_M = (0.045, 0.065)
 HEIGHT_M = (0.10, 0.18)
+BOX_YAW_RAD = (-np.pi / 4.0, np.pi / 4.0)  # a box turned by any angle (its footprint repeats every quarter turn)
 PALETTE_RGB: dict[str, tuple[float, float, float]] = {
     "red": (0.85, 0.1, 0.1),
     "green": (0.1, 0.7, 0.2),
@@ -143,26 +145,54 @@ class PickupFigures:
         }
 
 
-def _footprint_half_m(config: ObjectConfig) -> tuple[float, float]:
+def _obstacle(config: ObjectConfig) -> Obstacle:
+    """The object's footprint as the motion skills see it (a box turned by its yaw)."""
     if config.shape == "cylinder":
-        assert config.radius_m is not None
-        return config.radius_m, config.radius_m
+        assert config.radius_m is not None and config.height_m is not None
+        diameter = 2.0 * config.radius_m
+        return Obstacle(config.name, "cylinder", (*config.position_xy_m, TABLE_TOP_Z_M), (diameter, diameter,
+                        config.height_m))  # fmt: skip
     assert config.size_m is not None
-    return config.size_m[0] / 2.0, config.size_m[1] / 2.0
+    return Obstacle(config.name, "box", (*config.position_xy_m, TABLE_TOP_Z_M), config.size_m, config.yaw_rad)
+
+
+def _corners_m(config: ObjectConfig) -> FloatArray:
+    """A box's four footprint corners on the table (x, y rows)."""
+    assert config.size_m is not None
+    cos, sin = np.cos(config.yaw_rad), np.sin(config.yaw_rad)
+    half = np.array([[sx, sy] for sx in (-0.5, 0.5) for sy in (-0.5, 0.5)]) * np.asarray(config.size_m[:2])
+    corners: FloatArray = half @ np.array([[cos, sin], [-sin, cos]]) + np.asarray(config.position_xy_m)
+    return corners
+
+
+def _separation_m(first: FloatArray, second: FloatArray, axes: FloatArray) -> float:
+    """The largest gap between two point sets' projections on any of `axes` (negative: they overlap on all)."""
+    a, b = first @ axes.T, second @ axes.T
+    return float(np.max(np.maximum(b.min(axis=0) - a.max(axis=0), a.min(axis=0) - b.max(axis=0))))
 
 
 def footprint_gap_m(first: ObjectConfig, second: ObjectConfig) -> float:
-    """Gap between two upright, unturned footprints [m] (boxes as their rectangles, cylinders as circles)."""
-    dx = abs(first.position_xy_m[0] - second.position_xy_m[0])
-    dy = abs(first.position_xy_m[1] - second.position_xy_m[1])
-    (ax, ay), (bx, by) = _footprint_half_m(first), _footprint_half_m(second)
+    """Gap between two upright footprints, boxes turned by their yaw [m]; negative where they overlap."""
     if first.shape == "cylinder" and second.shape == "cylinder":
-        return float(np.hypot(dx, dy)) - ax - bx
-    # A circle's square box overestimates the reach of a cylinder's corners: the gap is never overstated.
-    gap_x, gap_y = dx - ax - bx, dy - ay - by
-    if gap_x > 0 and gap_y > 0:
-        return float(np.hypot(gap_x, gap_y))
-    return max(gap_x, gap_y)
+        assert first.radius_m is not None and second.radius_m is not None
+        centres = np.subtract(first.position_xy_m, second.position_xy_m)
+        return float(np.hypot(*centres)) - first.radius_m - second.radius_m
+    if first.shape == "cylinder" or second.shape == "cylinder":
+        circle, box = (first, second) if first.shape == "cylinder" else (second, first)
+        assert circle.radius_m is not None
+        return _obstacle(box).footprint_distance_m(circle.position_xy_m) - circle.radius_m
+    corners = [_corners_m(first), _corners_m(second)]
+    axes = np.array([[np.cos(yaw), np.sin(yaw)] for yaw in (first.yaw_rad, second.yaw_rad)
+                     for yaw in (yaw, yaw + np.pi / 2.0)])  # fmt: skip
+    overlap = _separation_m(corners[0], corners[1], axes)
+    if overlap <= 0.0:
+        return overlap
+    # Apart: the nearest points of two convex footprints include a corner of one of them.
+    return min(
+        _obstacle(box).footprint_distance_m((float(x), float(y)))
+        for box, other in ((first, corners[1]), (second, corners[0]))
+        for x, y in other
+    )
 
 
 def grasp_item(
@@ -178,15 +208,18 @@ def grasp_item(
     return GraspObject.box(config.name, (x, y, TABLE_TOP_Z_M), config.size_m, yaw)
 
 
-def _random_object(rng: np.random.Generator, name: str, colour: str, xy_m: tuple[float, float]) -> ObjectConfig:
+def _random_object(
+    rng: np.random.Generator, name: str, colour: str, xy_m: tuple[float, float], turned_boxes: bool
+) -> ObjectConfig:
     rgb = PALETTE_RGB[colour]
     height = float(rng.uniform(*HEIGHT_M))
     if rng.random() < 0.5:
         return ObjectConfig(name=name, shape="cylinder", position_xy_m=xy_m, radius_m=float(rng.uniform(
             *CYLINDER_RADIUS_M)), height_m=height, mass_kg=0.12, top_colour_rgb=rgb, bottom_colour_rgb=rgb)  # fmt: skip
     edges = (float(rng.uniform(*BOX_EDGE_M)), float(rng.uniform(*BOX_EDGE_M)), height)
-    return ObjectConfig(name=name, shape="box", position_xy_m=xy_m, size_m=edges, mass_kg=0.12, top_colour_rgb=rgb,
-                        bottom_colour_rgb=rgb)  # fmt: skip
+    yaw = round(float(rng.uniform(*BOX_YAW_RAD)), 4) if turned_boxes else 0.0
+    return ObjectConfig(name=name, shape="box", position_xy_m=xy_m, size_m=edges, yaw_rad=yaw, mass_kg=0.12,
+                        top_colour_rgb=rgb, bottom_colour_rgb=rgb)  # fmt: skip
 
 
 def _reachable(probe: MotionSkills, item: GraspObject) -> bool:
@@ -202,15 +235,17 @@ def random_scene(
     probe: MotionSkills,
     object_count: tuple[int, int] = OBJECT_COUNT,
     min_gap_m: float = MIN_GAP_M,
+    turned_boxes: bool = True,
 ) -> list[ObjectConfig]:
-    """Upright objects of distinct colours, each reachable by one arm and `min_gap_m` from the others."""
+    """Upright objects of distinct colours, each reachable by one arm and `min_gap_m` from the others; boxes turned
+    by a random yaw unless not `turned_boxes`."""
     count = int(rng.integers(object_count[0], object_count[1] + 1))
     colours = [str(colour) for colour in rng.choice(list(PALETTE_RGB), size=count, replace=False)]
     kept: list[ObjectConfig] = []
     for colour in colours:
         for _ in range(MAX_DRAWS_PER_OBJECT):
             xy = (round(float(rng.uniform(*AREA_X_M)), 3), round(float(rng.uniform(*AREA_Y_M)), 3))
-            candidate = _random_object(rng, f"{colour}_object", colour, xy)
+            candidate = _random_object(rng, f"{colour}_object", colour, xy, turned_boxes)
             if any(footprint_gap_m(candidate, other) < min_gap_m for other in kept):
                 continue
             if _reachable(probe, grasp_item(candidate)):
@@ -317,10 +352,16 @@ def _pick_and_put_back(robot: SimRobot, skills: Skills, config: ObjectConfig, ev
 
 
 def pickup_bench(
-    scenes: int, seed: int, *, object_count: tuple[int, int] = OBJECT_COUNT, min_gap_m: float = MIN_GAP_M
+    scenes: int,
+    seed: int,
+    *,
+    object_count: tuple[int, int] = OBJECT_COUNT,
+    min_gap_m: float = MIN_GAP_M,
+    turned_boxes: bool = True,
 ) -> PickupFigures:
     """Run `scenes` random scenes from `seed` (`object_count` objects each, both included, at least `min_gap_m`
-    apart); every object of each is picked up in turn, then put back."""
+    apart, boxes at random yaw unless not `turned_boxes`); every object of each is picked up in turn, then put
+    back."""
     if scenes < 1 or not 1 <= object_count[0] <= object_count[1] <= len(PALETTE_RGB) or min_gap_m < 0:
         raise ValueError(f"scenes must be >= 1, object_count within 1..{len(PALETTE_RGB)} and min_gap_m >= 0, got "
                          f"{scenes}, {object_count}, {min_gap_m}")  # fmt: skip
@@ -333,7 +374,7 @@ def pickup_bench(
     with SimRobot(SimConfig(objects=[], cameras=_CAMERAS)) as empty:
         probe = MotionSkills(empty, np.random.default_rng(seed))
         for _ in range(scenes):
-            scene_objects.append(random_scene(rng, probe, object_count, min_gap_m))
+            scene_objects.append(random_scene(rng, probe, object_count, min_gap_m, turned_boxes))
     for index, objects in enumerate(scene_objects):
         with SimRobot(SimConfig(objects=objects, cameras=_CAMERAS)) as robot:
             events: list[RobotEvent] = []

@@ -50,6 +50,23 @@ def test_gaps_follow_the_footprints() -> None:
     box = ObjectConfig(name="box", shape="box", position_xy_m=(0.6, 0.0), size_m=(0.04, 0.06, 0.1))
     assert np.isclose(footprint_gap_m(cup, near), 0.05)
     assert np.isclose(footprint_gap_m(cup, box), 0.05)
+    beside = ObjectConfig(name="beside", shape="box", position_xy_m=(0.6, 0.1), size_m=(0.04, 0.06, 0.1))
+    assert np.isclose(footprint_gap_m(box, beside), 0.04)
+
+
+def test_gaps_follow_turned_boxes_to_their_corners() -> None:
+    def box(name: str, x: float, y: float, yaw_deg: float, size: tuple[float, float] = (0.06, 0.06)) -> ObjectConfig:
+        return ObjectConfig(name=name, shape="box", position_xy_m=(x, y), size_m=(*size, 0.1),
+                            yaw_rad=np.radians(yaw_deg))  # fmt: skip
+
+    half_diagonal = 0.03 * np.sqrt(2.0)
+    cup = ObjectConfig(name="cup", shape="cylinder", position_xy_m=(0.6, 0.0), radius_m=0.03, height_m=0.14)
+    assert np.isclose(footprint_gap_m(box("a", 0.5, 0.0, 45), cup), 0.1 - half_diagonal - 0.03)
+    assert np.isclose(footprint_gap_m(cup, box("a", 0.5, 0.0, 45)), 0.1 - half_diagonal - 0.03)
+    assert np.isclose(footprint_gap_m(box("a", 0.5, 0.0, 45), box("b", 0.6, 0.0, 45)), 0.1 - 2 * half_diagonal)
+    assert np.isclose(footprint_gap_m(box("a", 0.5, 0.0, 45), box("b", 0.6, 0.0, 0)), 0.1 - half_diagonal - 0.03)
+    crossed = footprint_gap_m(box("a", 0.5, 0.0, 0, (0.065, 0.045)), box("b", 0.5, 0.0, 90, (0.065, 0.045)))
+    assert crossed < 0  # a cross: no corner inside the other, still overlapping
 
 
 def test_reasons_of_one_kind_count_together() -> None:
