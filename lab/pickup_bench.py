@@ -104,6 +104,7 @@ class PickupFigures:
     wall_time_s: float
     skipped: list[str] = field(default_factory=list)  # objects not tried: already off the table or fallen
     min_gap_m: float = MIN_GAP_M
+    turned_boxes: bool = True
 
     @property
     def total(self) -> ArmFigures:
@@ -383,7 +384,7 @@ def pickup_bench(
             for config in objects:
                 _pick_and_put_back(robot, skills, config, events, figures, disturbances, skipped, f"scene {index}")
     return PickupFigures(scenes, seed, sum(len(scene) for scene in scene_objects), figures, disturbances,
-                         scene_objects, time.perf_counter() - started, skipped, min_gap_m)  # fmt: skip
+                         scene_objects, time.perf_counter() - started, skipped, min_gap_m, turned_boxes)  # fmt: skip
 
 
 CAPTION = (
@@ -393,7 +394,7 @@ CAPTION = (
     "lift) the motion skills would not start, with their reason; failed: the hand closed on nothing or a motion "
     "stopped short; target incident: the object itself was knocked over or left the table. Wall time per pick-up: "
     "choosing the arm, planning, grasp and lift. {scenes} scenes of {objects} objects ({gap_mm:.0f} mm apart at "
-    "least), seed {seed}; targets: success >= 99 %, 0 disturbed."
+    "least, boxes {boxes}), seed {seed}; targets: success >= 99 %, 0 disturbed."
 )
 
 
@@ -424,7 +425,8 @@ HEADERS = ["arm", "tried", "held after lift", "refused (by reason)", "failed (by
 
 def pickup_caption(figures: PickupFigures) -> str:
     return CAPTION.format(disturb_mm=DISTURB_M * 1000, scenes=figures.scenes, objects=figures.objects,
-                          seed=figures.seed, gap_mm=figures.min_gap_m * 1000)  # fmt: skip
+                          seed=figures.seed, gap_mm=figures.min_gap_m * 1000,
+                          boxes="at random yaw" if figures.turned_boxes else "square to the table")  # fmt: skip
 
 
 def pickup_table(figures: PickupFigures) -> Table:
