@@ -180,12 +180,18 @@ def test_a_neighbour_on_the_natural_approach_line_is_passed_by_another_heading(
         _undisturbed(robot, "cup", before)
 
 
+def _counting_solves(monkeypatch: pytest.MonkeyPatch, motion: MotionSkills) -> list[str]:
+    """What each IK solve of the planner is for, in order, from now on."""
+    solves: list[str] = []
+    solve = motion.planner.solve
+    monkeypatch.setattr(motion.planner, "solve", lambda *args, **kw: solves.append(args[3]) or solve(*args, **kw))
+    return solves
+
+
 def test_arm_for_and_the_reach_after_it_plan_once(monkeypatch: pytest.MonkeyPatch) -> None:
     with _robot(grasp_object((0.55, -0.15))) as robot:
         motion = MotionSkills(robot, np.random.default_rng(0))
-        solves: list[str] = []
-        solve = motion.planner.solve
-        monkeypatch.setattr(motion.planner, "solve", lambda *args, **kw: solves.append(args[3]) or solve(*args, **kw))
+        solves = _counting_solves(monkeypatch, motion)
         item = _item(robot)
         side = motion.arm_for(item)
         planned = len(solves)
@@ -204,9 +210,7 @@ def test_the_pick_up_after_arm_for_moves_on_its_plan_though_opening_the_hand_sti
 ) -> None:
     with _robot(grasp_object((0.55, -0.15))) as robot:
         motion = MotionSkills(robot, np.random.default_rng(0))
-        solves: list[str] = []
-        solve = motion.planner.solve
-        monkeypatch.setattr(motion.planner, "solve", lambda *args, **kw: solves.append(args[3]) or solve(*args, **kw))
+        solves = _counting_solves(monkeypatch, motion)
         item = _item(robot)
         side = motion.arm_for(item)
         planned = solves.count("the pre-grasp pose")
@@ -241,9 +245,7 @@ def test_the_reach_after_a_refused_arm_for_gives_the_reason_without_planning_aga
     with _robot(grasp_object((0.55, -0.15)), *boxes) as robot:
         quick = MotionConfig(pre_grasp_fallback_m=0.0, ik_branches=0, heading_ik_budget_s=0.1)  # a quick test
         motion = MotionSkills(robot, np.random.default_rng(0), config=quick)
-        solves: list[str] = []
-        solve = motion.planner.solve
-        monkeypatch.setattr(motion.planner, "solve", lambda *args, **kw: solves.append(args[3]) or solve(*args, **kw))
+        solves = _counting_solves(monkeypatch, motion)
         item = _item(robot)
         assert motion.arm_for(item) == "right"  # neither arm can: the nearer one
         planned = len(solves)
