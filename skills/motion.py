@@ -275,7 +275,17 @@ class MotionSkills:
         if not isinstance(goal, GraspObject):
             final = np.asarray(goal, dtype=float).copy()
             final[2, 3] += lift_m
-            return lambda: self._plan_to_pose(side, final, approach, set(), closing=False), "pose"
+
+            def plan_pose() -> JointTrajectory:
+                try:
+                    return self._plan_to_pose(side, final, approach, set(), closing=False)
+                except TransitBlockedError as blocked:
+                    try:
+                        return blocked.go_round()
+                    except MotionError:
+                        raise blocked from None
+
+            return plan_pose, "pose"
         item = goal
         placing = approach is not None or lift_m > 0.0
         key_goal = (item, None if approach is None else tuple(np.asarray(approach, dtype=float)), lift_m)
@@ -294,37 +304,37 @@ class MotionSkills:
             first: MotionError | None = None
             tries = self._approaches(headings, placing)
             out_of_reach: set[float] = set()  # headings whose grasp pose itself no IK reaches: no other way in
-            blocked_on_the_way: list[tuple[int, tuple[float, bool, float, int]]] = []
-            # Every way in as it comes; then the first few blocked only on the way to the pre-grasp pose again,
-            # with a search round the objects there (slower: only when nothing simpler passes).
-            for search in (False, True):
-                ways = blocked_on_the_way[: self.config.transit_search_tries] if search else list(enumerate(tries))
-                if search and not self.config.transit_search_nodes:
-                    break
-                for rank, (heading, from_above, distance, branch) in ways:
-                    if heading in out_of_reach and not search:  # those searched reached their grasp pose
-                        continue
-                    budget = None if rank == 0 else self.config.heading_ik_budget_s
-                    final = self.grasp_pose(side, item, heading_rad=heading)
-                    final[2, 3] += lift_m
-                    seed = None if branch == 0 else self.chains[side].random_joints(self.planner.rng)
-                    try:
-                        trajectory = self._plan_to_pose(
-                            side, final, approach, {item.name}, not placing, scene, transit, budget, from_above,
-                            distance, seed, search,
-                        )  # fmt: skip
-                    except TransitBlockedError as blocked:
-                        first = first or blocked
-                        if not search:
-                            blocked_on_the_way.append((rank, (heading, from_above, distance, branch)))
-                        continue
-                    except MotionError as blocked:
-                        first = first or blocked
-                        if isinstance(blocked, UnreachableError) and not self._reachable(side, final, budget):
-                            out_of_reach.add(heading)
-                        continue
-                    self._last_plan[side] = (key, trajectory, None if placing else heading)
-                    return self._taken(side, item, trajectory, None if placing else heading)
+            # The ways blocked only on the way to their pre-grasp pose, with their heading: when no way passes
+            # as it is, the first few go round the objects there (slower: only when nothing simpler passes).
+            blocked_on_the_way: list[tuple[float, TransitBlockedError]] = []
+            for rank, (heading, from_above, distance, branch) in enumerate(tries):
+                if heading in out_of_reach:
+                    continue
+                budget = None if rank == 0 else self.config.heading_ik_budget_s
+                final = self.grasp_pose(side, item, heading_rad=heading)
+                final[2, 3] += lift_m
+                seed = None if branch == 0 else self.chains[side].random_joints(self.planner.rng)
+                try:
+                    trajectory = self._plan_to_pose(
+                        side, final, approach, {item.name}, not placing, scene, transit, budget, from_above, distance,
+                        seed,
+                    )  # fmt: skip
+                except TransitBlockedError as blocked:
+                    first = first or blocked
+                    blocked_on_the_way.append((heading, blocked))
+                    continue
+                except MotionError as blocked:
+                    first = first or blocked
+                    if isinstance(blocked, UnreachableError) and not self._reachable(side, final, budget):
+                        out_of_reach.add(heading)
+                    continue
+                return self._kept(side, key, item, trajectory, None if placing else heading)
+            for heading, on_the_way in blocked_on_the_way[: self.config.transit_search_tries]:
+                try:
+                    trajectory = on_the_way.go_round()
+                except MotionError:
+                    continue
+                return self._kept(side, key, item, trajectory, None if placing else heading)
             assert first is not None
             tried = f"; {len(tries)} approaches tried, none clear" if len(tries) > 1 else ""
             self._last_plan[side] = (key, f"{first}{tried}", None)
@@ -356,6 +366,13 @@ class MotionSkills:
         return tries + [(heading, above, distances[0], branch) for branch in branches for above in kinds
                         for heading in headings]  # fmt: skip
 
+    def _kept(
+        self, side: Side, key: _PlanStart, item: GraspObject, trajectory: JointTrajectory, heading: float | None
+    ) -> JointTrajectory:
+        """The plan found, kept with what it was planned from (`arm_for` and the reach after it plan once)."""
+        self._last_plan[side] = (key, trajectory, heading)
+        return self._taken(side, item, trajectory, heading)
+
     def _taken(
         self, side: Side, item: GraspObject, trajectory: JointTrajectory, heading: float | None
     ) -> JointTrajectory:
@@ -376,7 +393,6 @@ class MotionSkills:
         from_above: bool = False,
         pre_grasp_m: float | None = None,
         ik_seed: FloatArray | None = None,
-        search_transit: bool = False,
     ) -> JointTrajectory:
         """From where the arm is to a pre-grasp pose, then straight to `final`; the fingers' closing checked there.
 
@@ -386,9 +402,8 @@ class MotionSkills:
         `pre_grasp_m` (default: the configured one) back along the approach; `from_above`: that far above a point
         `from_above_back_m` back, the hand coming straight down to it, then straight in (for a neighbour standing
         where the arm would be at the usual pre-grasp pose). `ik_seed`: where the pre-grasp IK starts (default:
-        where the arm is). A way to the pre-grasp pose that is blocked raises `TransitBlockedError`, after every
-        other check passed; with `search_transit` a search round the objects (`PathPlanner.search_transit`) is
-        tried first.
+        where the arm is). A way to the pre-grasp pose that is blocked, where every other check passed, raises
+        `TransitBlockedError`, whose `go_round` completes this plan with a way round the objects.
         """
         planner = self.planner
         config = self.config
@@ -423,7 +438,7 @@ class MotionSkills:
         except MotionError as blocked:
             on_the_way = f"{blocked} on the way to the pre-grasp pose"
         # The lines from the pre-grasp pose, the closing and the lift do not depend on the way there: a way blocked
-        # only there is worth a search round the objects (`TransitBlockedError`, or at once with `search_transit`).
+        # only there is worth a search round the objects (`TransitBlockedError`).
         try:
             checked = [self._checked_line(side, index, line, scene, transit_scene, len(lines) - 1)
                        for index, line in enumerate(lines)]  # fmt: skip
@@ -435,19 +450,22 @@ class MotionSkills:
                 raise MotionError(on_the_way) from None  # the reason of the first check that failed
             raise
         if on_the_way is not None:
-            try:
-                if not search_transit:
-                    raise MotionError(on_the_way)
-                to_pre = planner.trajectory(side, planner.search_transit(side, start, at_pre, transit_scene),
-                                            transit_scene)  # fmt: skip
-            except MotionError:
-                raise TransitBlockedError(on_the_way) from None
+            raise TransitBlockedError(
+                on_the_way, lambda: self._joined(planner.way_round(side, start, at_pre, transit_scene), lines, checked)
+            )
+        return self._joined(to_pre, lines, checked)
+
+    def _joined(
+        self, to_pre: JointTrajectory, lines: list[list[FloatArray]], legs: list[JointTrajectory]
+    ) -> JointTrajectory:
+        """The way to the pre-grasp pose, then each straight leg from rest (the hand settles before each)."""
         # From rest at the pre-grasp pose (and at each corner) the hand moves on straight lines the arm tracks
         # closely: there, and for the closing fingers and the lift, the smaller clearance near the target applies.
+        settle_s = self.config.pre_grasp_settle_s
         times, positions, elapsed = [to_pre.times_s], [to_pre.positions_rad], to_pre.duration_s
-        for line, leg in zip(lines, checked, strict=True):
-            if config.pre_grasp_settle_s > 0:
-                elapsed += config.pre_grasp_settle_s
+        for line, leg in zip(lines, legs, strict=True):
+            if settle_s > 0:
+                elapsed += settle_s
                 times.append(np.array([elapsed]))
                 positions.append(np.reshape(line[0], (1, -1)))
             times.append(leg.times_s + elapsed)

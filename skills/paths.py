@@ -85,7 +85,12 @@ class UnreachableError(MotionError):
 
 
 class TransitBlockedError(MotionError):
-    """The way to a pre-grasp pose is blocked, though the pose and the lines from it pass: a search may go round."""
+    """The way to a pre-grasp pose is blocked, though the pose and the lines from it pass: `go_round` searches a
+    way round the objects there and gives the whole plan (MotionError when there is none)."""
+
+    def __init__(self, reason: str, go_round: Callable[[], JointTrajectory]) -> None:
+        super().__init__(reason)
+        self.go_round = go_round
 
 
 class MotionConfig(BaseModel):
@@ -476,12 +481,16 @@ class PathPlanner:
             try:
                 return self.trajectory(side, detour(), scene)
             except MotionError:
-                if not search or not self.config.transit_search_nodes:
+                if not search:
                     raise blocked from None
             try:
-                return self.trajectory(side, self.search_transit(side, direct[0], direct[-1], scene), scene)
+                return self.way_round(side, direct[0], direct[-1], scene)
             except MotionError:
                 raise blocked from None
+
+    def way_round(self, side: Side, start: FloatArray, goal: FloatArray, scene: _Scene) -> JointTrajectory:
+        """The checked, timed path of `search_transit`'s way from `start` to `goal`."""
+        return self.trajectory(side, self.search_transit(side, start, goal, scene), scene)
 
     def search_transit(self, side: Side, start: FloatArray, goal: FloatArray, scene: _Scene) -> list[FloatArray]:
         """Joint waypoints from `start` to `goal` round the objects, for a way the direct path and the detour over
