@@ -101,19 +101,30 @@ class ColourDetector:
         return red, np.asarray(blue, dtype=np.uint8)
 
     def detect(self, frame_rgb: UInt8Array) -> Detection | None:
+        """The object with the largest red top, or None."""
+        found = self.detect_all(frame_rgb)
+        return found[0] if found else None
+
+    def detect_all(self, frame_rgb: UInt8Array) -> list[Detection]:
+        """Every red top with a blue bottom below it, largest top first; each blue blob is one object's bottom.
+
+        More than one means more than one object looks like the grasp object: the caller must not pick one.
+        """
         t = self.thresholds
         red, blue = self.masks(frame_rgb)
-        tops = _blobs(red, t.min_area_px)
-        if not tops:
-            return None
-        _, top_x, top_y, top_r = tops[0]
-        reach_px = t.max_pair_distance_radii * top_r + 4.0
-        for _, bottom_x, bottom_y, bottom_r in _blobs(blue, t.min_area_px):
-            near = np.hypot(bottom_x - top_x, bottom_y - top_y) <= reach_px
-            if near and bottom_r <= t.max_radius_ratio * top_r + 2.0:
-                height, width = frame_rgb.shape[:2]
-                return Detection((top_x, top_y), top_r, (bottom_x, bottom_y), bottom_r, (int(width), int(height)))
-        return None
+        bottoms = _blobs(blue, t.min_area_px)
+        height, width = frame_rgb.shape[:2]
+        found: list[Detection] = []
+        for _, top_x, top_y, top_r in _blobs(red, t.min_area_px):
+            reach_px = t.max_pair_distance_radii * top_r + 4.0
+            for index, (_, bottom_x, bottom_y, bottom_r) in enumerate(bottoms):
+                near = np.hypot(bottom_x - top_x, bottom_y - top_y) <= reach_px
+                if near and bottom_r <= t.max_radius_ratio * top_r + 2.0:
+                    found.append(Detection((top_x, top_y), top_r, (bottom_x, bottom_y), bottom_r,
+                                           (int(width), int(height))))  # fmt: skip
+                    del bottoms[index]
+                    break
+        return found
 
 
 def downsample(frame_rgb: UInt8Array, size_px: tuple[int, int] = (96, 64)) -> UInt8Array:

@@ -8,7 +8,8 @@ hint picks the nearest, none is "not found". Its confidence is the seen share of
 The paper's learned pipelines, the CNN (picture -> table x, y) and the colour detector + MLP, know only the
 paper's object: the skill turns the head to the look-at-table pose the models were trained in and takes one
 left-eye frame. "Not found" is a failure, never a guess: the colour detector must see the object's red top and
-blue bottom, and the answer must lie inside the area the models were trained on. Their confidence is the agreement
+blue bottom, only one such pair ("ambiguous" otherwise), and the answer must lie inside the area the models were
+trained on. Their confidence is the agreement
 of the two, exp(-d / 10 mm) for a distance d between their answers.
 """
 
@@ -152,9 +153,16 @@ class Locator:
                 f"no model knows an object named {object_name!r} (known: {', '.join(KNOWN_OBJECTS)})"
             )
         self._check_aspect(frame_rgb)
-        detection = self.detector.detect(frame_rgb)
-        if detection is None:
+        detections = self.detector.detect_all(frame_rgb)
+        if not detections:
             raise ObjectNotFoundError(f"{object_name} not found: no red top with a blue bottom in the picture")
+        if len(detections) > 1:  # the models answer for one object: never pick one of several alike
+            places = ", ".join(f"({x:.3f}, {y:.3f})" for x, y in map(self.predict_colour, detections))
+            raise ObjectNotFoundError(
+                f"{object_name} is ambiguous: {len(detections)} red tops over blue bottoms in the picture, at about "
+                f"{places} m; use `pipeline: describe` with `near:` to choose"
+            )
+        detection = detections[0]
         colour_xy = self.predict_colour(detection)
         cnn_xy = self.predict_cnn(frame_rgb)
         chosen = cnn_xy if pipeline == "cnn" else colour_xy

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import re
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future
 from typing import Any
@@ -14,7 +16,7 @@ from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import grasp_object
 from nicol.lab.vision.scene import Randomisation, VisionScene, draw_scene
 from nicol.skills.action import SkillAction, SkillStatus
-from nicol.skills.vision.detector import VisionError
+from nicol.skills.vision.detector import ColourDetector, VisionError
 from nicol.skills.vision.locate import WEIGHTS_DIR, Location, Locator, ObjectNotFoundError, locate
 
 # The accuracy the shipped models are held to on fresh scenes (docs/benchmarks.md has the measured figures).
@@ -98,6 +100,33 @@ def test_the_skill_fails_clearly_without_the_object(locator: Locator) -> None:
     with SimRobot(SimConfig(objects=[])) as robot:
         unknown = locate(robot, "teapot", locator)
         assert unknown.status is SkillStatus.FAILED and "teapot" in unknown.reason
+
+
+@pytest.mark.parametrize("pipeline", ["cnn", "colour"])
+def test_a_second_object_that_looks_the_same_is_ambiguous_not_answered(locator: Locator, pipeline: str) -> None:
+    """Observed: with a second red/blue cylinder on the table, both learned pipelines answered for the decoy."""
+    objects = [grasp_object((0.5, -0.3)), grasp_object((0.4, -0.6), name="decoy")]
+    with SimRobot(SimConfig(objects=objects)) as robot:
+        action = locate(robot, "grasp_object", locator, pipeline=pipeline)  # type: ignore[arg-type]
+        _run(robot, action)
+        assert action.status is SkillStatus.FAILED, action.value
+        assert "ambiguous: 2 red tops" in action.reason and "pipeline: describe" in action.reason
+        named = [tuple(map(float, pair)) for pair in re.findall(r"\((-?[0-9.]+), (-?[0-9.]+)\)", action.reason)]
+        for truth in ((0.5, -0.3), (0.4, -0.6)):
+            assert any(math.dist(place, truth) < COLOUR_TOLERANCE_M for place in named), (truth, named)
+
+
+def test_a_red_top_without_a_blue_bottom_does_not_hide_the_object() -> None:
+    """The largest red blob (a red box) has no blue bottom: the next red top, which has, is the object."""
+    detector = ColourDetector()
+    frame = np.zeros((48, 64, 3), dtype=np.uint8)
+    frame[5:20, 5:20] = (220, 20, 20)  # a big red box, nothing blue under it
+    frame[30:34, 40:44] = (220, 20, 20)  # the object's red top
+    frame[34:40, 40:44] = (20, 40, 220)  # and its blue bottom
+    found = detector.detect_all(frame)
+    assert len(found) == 1
+    detection = detector.detect(frame)
+    assert detection is not None and abs(detection.top_xy_px[0] - 41.5) < 0.5
 
 
 class _HeldExecutor(Executor):
