@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 APT_PACKAGES := espeak-ng libespeak-ng1 graphviz chromium
 OUT ?= out
-MODULE_DIRS := app behaviors skills hardware face lab
+MODULE_DIRS := config app behaviors skills hardware face lab
 
 .PHONY: run test lint typecheck setup system-packages bench wheel-check clean
 
@@ -54,7 +54,7 @@ wheel-check: setup
 	rm -rf build/wheel-check && $(BIN)/python -m build -q --wheel --outdir build/wheel-check .
 	$(PYTHON) -m venv build/wheel-check/venv
 	build/wheel-check/venv/bin/pip install -q build/wheel-check/*.whl
-	cd build && wheel-check/venv/bin/python -c "import nicol.app, nicol.hardware, nicol.face, nicol.skills, nicol.behaviors, nicol.lab; print('wheel imports')"
+	cd build && wheel-check/venv/bin/python -c "import nicol.config, nicol.app, nicol.hardware, nicol.face, nicol.skills, nicol.behaviors, nicol.lab; print('wheel imports')"
 
 clean:
 	rm -rf $(VENV) build .typecheck .mypy_cache .pytest_cache .ruff_cache $(OUT)

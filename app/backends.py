@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from nicol.behaviors.scenario import WorldConfig
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 from nicol.hardware.interfaces import HumanSensor, HumanState, Robot
 from nicol.hardware.sim.config import CamerasConfig, SimConfig, SpeakerConfig
 
@@ -102,8 +102,9 @@ class _EyeHumanSensor(HumanSensor):
             assert self.robot is not None
             camera = self.robot.cameras.get("left_eye")
             if camera is None:
-                raise ConfigError("the real backend sees people through a camera named left_eye: add it to the robot "
-                                  "configuration")  # fmt: skip
+                raise ConfigError(
+                    "the real backend sees people through a camera named left_eye: add it to the robot configuration"
+                )
             config = CameraHumanSensorConfig(camera="left_eye", horizontal_fov_rad=EYE_FOV_RAD)
             self._sensor = CameraHumanSensor(camera, self.robot.head, config)
         return self._sensor.sense()
@@ -114,8 +115,11 @@ def _build_real(options: BackendOptions) -> Robot:
 
     config = _robot_config(options)
     if config is None:
-        raise ConfigError("the real backend needs the robot's configuration: --robot-config robot.yaml "
-                          "(`nicol-app config example` writes one to start from)", field="--robot-config")  # fmt: skip
+        raise ConfigError(
+            "the real backend needs the robot's configuration: --robot-config robot.yaml "
+            "(`nicol-app config example` writes one to start from)",
+            field="--robot-config",
+        )
     sensor = _EyeHumanSensor()
     robot = build_real_robot(config, human_sensor=sensor)
     sensor.robot = robot
@@ -144,7 +148,8 @@ def backend_names() -> list[str]:
 
 register_backend(Backend("sim", "pybullet simulator, headless (the default)", SIM_CAPABILITIES, _build_sim))
 register_backend(
-    Backend("emulated", "the real drivers on byte-level bus emulators (no cameras)", EMULATED_CAPABILITIES,
-            _build_emulated)
-)  # fmt: skip
+    Backend(
+        "emulated", "the real drivers on byte-level bus emulators (no cameras)", EMULATED_CAPABILITIES, _build_emulated
+    )
+)
 register_backend(Backend("real", "NICOL itself, from --robot-config", REAL_CAPABILITIES, _build_real))

@@ -9,8 +9,8 @@ from rich.console import Console
 from rich.markup import escape
 
 from nicol.app.commands import register_commands
+from nicol.config.errors import NicolError
 from nicol.face import FaceError
-from nicol.hardware.errors import NicolError
 
 EXIT_OK = 0
 EXIT_FAILED = 1

@@ -8,7 +8,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 from nicol.hardware.real.dynamixel_bus import DEFAULT_BAUD_RATE, MAX_SERVO_ID, DynamixelBus
 
 hw_app = typer.Typer(no_args_is_help=True)

@@ -28,8 +28,8 @@ from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from nicol.hardware.errors import ConfigError
-from nicol.hardware.files import open_regular_file
+from nicol.config.errors import ConfigError
+from nicol.config.files import open_regular_file
 from nicol.hardware.model.parts import SIDES, Side
 from nicol.skills.ik.base import PAPER, STRICT, IKError, IKResult, IKTarget, IKTolerance, solver_names
 from nicol.skills.ik.batch import CLOSEST_SOLVERS, BatchJob, BatchSolver
@@ -110,8 +110,10 @@ def _target_id(record: dict[str, Any], where: str, line: int) -> str | int:
         return value
     raise ConfigError(
         f"must be a string of at most {MAX_ID_CHARS} characters or an integer below 2**63, got {_brief(value)}",
-        source=where, line=line, field="id",
-    )  # fmt: skip
+        source=where,
+        line=line,
+        field="id",
+    )
 
 
 def parse_target_line(text: str, where: str, line: int, chains: dict[Side, ArmChain]) -> TargetLine:
@@ -248,9 +250,13 @@ def parse_tolerance(text: str) -> IKTolerance:
 
 def progress_bar() -> Progress:
     return Progress(
-        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-        console=_stderr, transient=True,
-    )  # fmt: skip
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=_stderr,
+        transient=True,
+    )
 
 
 def check_solver(name: str) -> None:

@@ -21,13 +21,35 @@ from pathlib import Path
 from typing import Any
 
 from nicol.app.study_log import read_records
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 CSV_COLUMNS = (
-    "log", "study", "participant", "session", "condition", "trial", "record", "type", "tick", "sim_time_s",
-    "wall_time_s", "utc", "node", "status", "cue_id", "cue", "value", "event", "subject", "outcome",
-    "started_sim_s", "started_wall_s", "ended_sim_s", "ended_wall_s", "detail",
-)  # fmt: skip
+    "log",
+    "study",
+    "participant",
+    "session",
+    "condition",
+    "trial",
+    "record",
+    "type",
+    "tick",
+    "sim_time_s",
+    "wall_time_s",
+    "utc",
+    "node",
+    "status",
+    "cue_id",
+    "cue",
+    "value",
+    "event",
+    "subject",
+    "outcome",
+    "started_sim_s",
+    "started_wall_s",
+    "ended_sim_s",
+    "ended_wall_s",
+    "detail",
+)
 _IN_COLUMNS = frozenset(CSV_COLUMNS) | {"text", "target", "expression", "motion"}
 ELAN_TIERS = ("utterances", "gaze", "expressions", "motions", "person", "operator", "tree")
 CUE_TIERS = {"utterance": "utterances", "gaze": "gaze", "expression": "expressions", "motion": "motions"}
@@ -90,14 +112,19 @@ def cue_timings(records: Iterable[dict[str, Any]]) -> list[CueTiming]:
         begin, end = started.get(cue_id), ended.get(cue_id)
         timings.append(
             CueTiming(
-                cue_id, str(record.get("cue")), str(record.get("node", "")), cue_value(record),
-                float(record.get("sim_time_s", 0.0)), float(record.get("wall_time_s", 0.0)),
+                cue_id,
+                str(record.get("cue")),
+                str(record.get("node", "")),
+                cue_value(record),
+                float(record.get("sim_time_s", 0.0)),
+                float(record.get("wall_time_s", 0.0)),
                 None if begin is None else float(begin["sim_time_s"]),
                 None if begin is None else float(begin["wall_time_s"]),
-                None if end is None else float(end["sim_time_s"]), None if end is None else float(end["wall_time_s"]),
+                None if end is None else float(end["sim_time_s"]),
+                None if end is None else float(end["wall_time_s"]),
                 None if end is None else str(end.get("outcome")),
             )
-        )  # fmt: skip
+        )
     return timings
 
 
@@ -123,21 +150,33 @@ def csv_rows(log: Path, records: Sequence[dict[str, Any]]) -> list[dict[str, Any
         detail = {key: value for key, value in record.items() if key not in _IN_COLUMNS}
         rows.append(
             {
-                "log": str(log), "study": study.get("name"), "participant": header.get("participant"),
-                "session": header.get("session"), "condition": header.get("condition"), "trial": study.get("trial"),
-                "record": number, "type": kind, "tick": record.get("tick"), "sim_time_s": record.get("sim_time_s"),
+                "log": str(log),
+                "study": study.get("name"),
+                "participant": header.get("participant"),
+                "session": header.get("session"),
+                "condition": header.get("condition"),
+                "trial": study.get("trial"),
+                "record": number,
+                "type": kind,
+                "tick": record.get("tick"),
+                "sim_time_s": record.get("sim_time_s"),
                 "wall_time_s": wall,
                 "utc": (origin + timedelta(seconds=float(wall))).isoformat() if isinstance(wall, int | float) else None,
-                "node": record.get("node"), "status": record.get("status"), "cue_id": cue_id, "cue": record.get("cue"),
-                "value": cue_value(record) if kind == "cue" else None, "event": record.get("event"),
-                "subject": record.get("subject"), "outcome": record.get("outcome"),
+                "node": record.get("node"),
+                "status": record.get("status"),
+                "cue_id": cue_id,
+                "cue": record.get("cue"),
+                "value": cue_value(record) if kind == "cue" else None,
+                "event": record.get("event"),
+                "subject": record.get("subject"),
+                "outcome": record.get("outcome"),
                 "started_sim_s": None if cue is None else cue.started_sim_s,
                 "started_wall_s": None if cue is None else cue.started_wall_s,
                 "ended_sim_s": None if cue is None else cue.ended_sim_s,
                 "ended_wall_s": None if cue is None else cue.ended_wall_s,
                 "detail": json.dumps(detail, sort_keys=True) if detail else "",
             }
-        )  # fmt: skip
+        )
     return rows
 
 
@@ -213,8 +252,9 @@ def elan_annotations(
                 open_steps[subject] = float(wall)
             elif event == "person_step_done" and subject in open_steps:
                 begin = open_steps.pop(subject)
-                annotations.append(Annotation("person", ms(begin), max(ms(wall), ms(begin) + MIN_ANNOTATION_MS),
-                                              subject))  # fmt: skip
+                annotations.append(
+                    Annotation("person", ms(begin), max(ms(wall), ms(begin) + MIN_ANNOTATION_MS), subject)
+                )
             else:
                 annotations.append(Annotation("person", ms(wall), ms(wall) + POINT_EVENT_MS, f"{event} {subject}"))
         elif kind == "operator":
@@ -265,8 +305,10 @@ def export_elan(
     offset_s = 0.0
     if video_start_utc is not None:
         if video_start_utc.tzinfo is None:
-            raise ExportError("give the video's start with its time zone (for example 2026-05-04T10:00:00+00:00)",
-                              field="--video-start")  # fmt: skip
+            raise ExportError(
+                "give the video's start with its time zone (for example 2026-05-04T10:00:00+00:00)",
+                field="--video-start",
+            )
         offset_s = (origin - video_start_utc).total_seconds()
     annotations = elan_annotations(log, records, offset_s, clock=clock)
     eaf = pympi.Elan.Eaf(author="nicol-app")
@@ -287,5 +329,10 @@ def export_elan(
 
 
 def _mimetype(video: Path) -> str:
-    return {".mp4": "video/mp4", ".mov": "video/quicktime", ".wav": "audio/x-wav", ".mpg": "video/mpeg",
-            ".avi": "video/x-msvideo"}.get(video.suffix.lower(), "video/mp4")  # fmt: skip
+    return {
+        ".mp4": "video/mp4",
+        ".mov": "video/quicktime",
+        ".wav": "audio/x-wav",
+        ".mpg": "video/mpeg",
+        ".avi": "video/x-msvideo",
+    }.get(video.suffix.lower(), "video/mp4")

@@ -12,8 +12,15 @@ from nicol.app.log_export import ELAN_TIERS, ExportError, elan_annotations
 from nicol.app.study_log import read_records
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
-TIER_COLOURS = {"utterances": "tab:blue", "gaze": "tab:green", "expressions": "tab:orange", "motions": "tab:red",
-                "person": "tab:purple", "operator": "tab:brown", "tree": "tab:gray"}  # fmt: skip
+TIER_COLOURS = {
+    "utterances": "tab:blue",
+    "gaze": "tab:green",
+    "expressions": "tab:orange",
+    "motions": "tab:red",
+    "person": "tab:purple",
+    "operator": "tab:brown",
+    "tree": "tab:gray",
+}
 
 
 def plot_log(log: Path, out: Path, *, clock: str = "sim", overwrite: bool = False) -> int:

@@ -18,7 +18,8 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from nicol.hardware.errors import ConfigError, ModelError
+from nicol.config.errors import ConfigError
+from nicol.hardware.errors import ModelError
 from nicol.hardware.model.kinematics import Kinematics, all_movable_joint_names
 from nicol.hardware.model.parts import (
     EYE_CAMERA_FRAMES,

@@ -160,8 +160,16 @@ class FedLocateAction(SkillAction["Location"]):
                 for x, y, c in record.get("candidates") or []
                 if isinstance(x, float | int)
             )
-            self._succeed(Location(str(record.get("object")), x_m, y_m, float(record.get("confidence", 0.0)),
-                                   record.get("pipeline", "describe"), candidates=candidates))  # fmt: skip
+            self._succeed(
+                Location(
+                    str(record.get("object")),
+                    x_m,
+                    y_m,
+                    float(record.get("confidence", 0.0)),
+                    record.get("pipeline", "describe"),
+                    candidates=candidates,
+                )
+            )
         else:
             self._fail(str(record.get("reason") or "not found (as logged)"))
 
@@ -303,8 +311,9 @@ def replay_log(
         raise LogError("a replay never drives the real robot: use --backend sim or emulated", field="--backend")
     path = against or scenario or Path(str(header.get("scenario_file", "")))
     if not path.is_file():
-        raise LogError(f"the logged scenario {str(path)!r} is not there; give its place with --scenario",
-                       source=str(log))  # fmt: skip
+        raise LogError(
+            f"the logged scenario {str(path)!r} is not there; give its place with --scenario", source=str(log)
+        )
     loaded = load_scenario(path)
     if against is None and loaded.sha256 != header.get("scenario_sha256"):
         raise LogError(
@@ -313,8 +322,10 @@ def replay_log(
             source=str(log),
         )
     with_ticks = logged_backend == chosen_backend
-    feeders = [factory([r for r in records if r.get("type") == kind], header, chosen_backend)
-               for kind, factory in FEEDERS.items()]  # fmt: skip
+    feeders = [
+        factory([r for r in records if r.get("type") == kind], header, chosen_backend)
+        for kind, factory in FEEDERS.items()
+    ]
     world = None
     if feeds_person(header, chosen_backend) and loaded.header.world.person is not None:
         person = loaded.header.world.person.model_copy(update={"script": []})
@@ -323,8 +334,15 @@ def replay_log(
     overrides = header.get("blackboard_overrides") if isinstance(header.get("blackboard_overrides"), dict) else None
     now: list[tuple[int, ScenarioEvent]] = []
     with tempfile.TemporaryDirectory(prefix="nicol-replay-") as scratch:
-        run = make_run(path, backend=chosen_backend, seed=int(header.get("seed", 0)), blackboard=overrides,
-                       skills=skills, world=world, output_dir=Path(scratch))  # fmt: skip
+        run = make_run(
+            path,
+            backend=chosen_backend,
+            seed=int(header.get("seed", 0)),
+            blackboard=overrides,
+            skills=skills,
+            world=world,
+            output_dir=Path(scratch),
+        )
         run.events.listen(lambda event: now.append((run.ticks, event)))
         with run:
             for feeder in feeders:
@@ -341,13 +359,24 @@ def replay_log(
     divergence = first_divergence(logged_steps, now_steps)
     notes = []
     if not with_ticks:
-        notes.append(f"a {logged_backend} log on the {chosen_backend}: the order of decisions is compared, not their "
-                     "ticks (motions take their own time here)")  # fmt: skip
+        notes.append(
+            f"a {logged_backend} log on the {chosen_backend}: the order of decisions is compared, not their "
+            "ticks (motions take their own time here)"
+        )
     for feeder in feeders:
         if isinstance(feeder, PerceptionFeeder) and feeder.unlogged:
             notes.append(f"{feeder.unlogged} locate(s) had no logged answer: vision answered")
-    return ReplayResult(log, path, divergence is None, divergence, len(logged_steps), summary.ticks, summary.status,
-                        against is not None, notes)  # fmt: skip
+    return ReplayResult(
+        log,
+        path,
+        divergence is None,
+        divergence,
+        len(logged_steps),
+        summary.ticks,
+        summary.status,
+        against is not None,
+        notes,
+    )
 
 
 def _plain(fields: dict[str, Any]) -> dict[str, Any]:

@@ -49,8 +49,8 @@ from nicol.behaviors.operator_nodes import OperatorError, open_decision
 from nicol.behaviors.registry import NodeRegistry, default_registry
 from nicol.behaviors.scenario import Scenario, WorldConfig, build_tree, load_scenario
 from nicol.behaviors.skill_leaves import LookAtParams, TargetError, gaze_target
+from nicol.config.errors import ConfigError, NicolError
 from nicol.face.presets import PRESET_NAMES
-from nicol.hardware.errors import ConfigError, NicolError
 from nicol.hardware.interfaces import INCIDENT_KINDS, Robot, RobotEvent
 from nicol.hardware.sim.config import CamerasConfig
 from nicol.skills.action import SkillAction, SkillStatus
@@ -146,8 +146,9 @@ def fresh_output_dir(root: Path, scenario: str, started_utc: datetime) -> Path:
                 continue
             return folder
     except OSError as error:
-        raise ConfigError(f"cannot make the run's output folder: {error.strerror or error}", source=str(root),
-                          field="--out-dir") from None  # fmt: skip
+        raise ConfigError(
+            f"cannot make the run's output folder: {error.strerror or error}", source=str(root), field="--out-dir"
+        ) from None
     raise AssertionError("unreachable")  # pragma: no cover
 
 
@@ -168,8 +169,9 @@ def claim_output_dir(folder: Path, *, overwrite: bool) -> Path:
             path.unlink()
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
-        raise ConfigError(f"cannot use the output folder: {error.strerror or error}", source=str(folder),
-                          field="--out-dir") from None  # fmt: skip
+        raise ConfigError(
+            f"cannot use the output folder: {error.strerror or error}", source=str(folder), field="--out-dir"
+        ) from None
     return folder
 
 

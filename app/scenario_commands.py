@@ -28,7 +28,7 @@ from nicol.app.tree_display import StatusChanges, check_drawing_suffix, live_tre
 from nicol.behaviors.reference import node_reference, scenario_schema
 from nicol.behaviors.registry import default_registry
 from nicol.behaviors.scenario import load_scenario
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 _console = Console(highlight=False, soft_wrap=True, emoji=False)
 _stderr = Console(stderr=True, highlight=False, soft_wrap=True, emoji=False)
@@ -79,17 +79,30 @@ def run(
     1: failed or stopped; 2: invalid input, or the set-up failed (the study log still ends with its summary).
     """
     study = StudyFields(participant, session, condition)
-    live = ConsoleSession(ConsoleOptions(console, console_host, console_port, console_token, pace), backend,
-                          say=lambda line: _console.print(line, markup=False))  # fmt: skip
+    live = ConsoleSession(
+        ConsoleOptions(console, console_host, console_port, console_token, pace),
+        backend,
+        say=lambda line: _console.print(line, markup=False),
+    )
     try:
         _run_scenario(live, scenario, backend, seed, show, log, study, robot_config, out_dir, overwrite, snapshot)
     finally:
         live.close()
 
 
-def _run_scenario(live: ConsoleSession, scenario: Path, backend: str, seed: int | None, show: bool,
-                  log: Path | None, study: StudyFields, robot_config: Path | None, out_dir: Path | None,
-                  overwrite: bool, snapshot: Path | None) -> None:  # fmt: skip
+def _run_scenario(
+    live: ConsoleSession,
+    scenario: Path,
+    backend: str,
+    seed: int | None,
+    show: bool,
+    log: Path | None,
+    study: StudyFields,
+    robot_config: Path | None,
+    out_dir: Path | None,
+    overwrite: bool,
+    snapshot: Path | None,
+) -> None:
     scenario_run = ScenarioRun(
         scenario,
         backend=backend,
@@ -161,13 +174,16 @@ def _print_summary(summary: RunSummary, log: Path | None, out_dir: Path | None, 
         rows.append(("failed node", summary.failed_node))
     rows += [
         ("sim time", f"{summary.sim_time_s:.2f} s"),
-        ("wall time", f"{summary.wall_time_s:.2f} s (set-up {summary.setup_wall_time_s:.2f} s, then "
-                      f"{summary.real_time_factor:.1f}x real time)"),
+        (
+            "wall time",
+            f"{summary.wall_time_s:.2f} s (set-up {summary.setup_wall_time_s:.2f} s, then "
+            f"{summary.real_time_factor:.1f}x real time)",
+        ),
         ("ticks", str(summary.ticks)),
         ("cues", ", ".join(f"{kind} {count}" for kind, count in summary.cues.items()) or "none"),
         ("human events", str(summary.human_events)),
         ("incidents", _incident_lines(summary.incidents)),
-    ]  # fmt: skip
+    ]
     if log is not None:
         rows.append(("study log", str(log)))
     if out_dir is not None and any(out_dir.glob(RUN_OUTPUT_FILES)):

@@ -10,9 +10,9 @@ from PIL import Image
 from pydantic import ValidationError
 from rich.console import Console
 
+from nicol.config.errors import ConfigError
+from nicol.config.loader import load_yaml_model
 from nicol.face import PRESET_NAMES, preset
-from nicol.hardware.config_loader import load_yaml_model
-from nicol.hardware.errors import ConfigError
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import CAMERA_NAMES, SimRobot
 from nicol.hardware.world import grasp_object

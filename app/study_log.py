@@ -25,8 +25,8 @@ from pathlib import Path
 from typing import IO, Any
 
 from nicol.behaviors.context import ScenarioEvent
-from nicol.hardware.errors import ConfigError
-from nicol.hardware.files import read_bounded_text
+from nicol.config.errors import ConfigError
+from nicol.config.files import read_bounded_text
 from nicol.hardware.interfaces import ObjectState
 from nicol.hardware.world import ObjectConfig
 
@@ -94,8 +94,18 @@ class StudyLog:
         self.failure: str | None = None  # the first write that failed, in one line
         self._closed = False
 
-    def header(self, *, scenario: str, scenario_file: str, scenario_sha256: str, seed: int, backend: str,
-               study: StudyFields, started_utc: datetime, extra: dict[str, Any] | None = None) -> None:  # fmt: skip
+    def header(
+        self,
+        *,
+        scenario: str,
+        scenario_file: str,
+        scenario_sha256: str,
+        seed: int,
+        backend: str,
+        study: StudyFields,
+        started_utc: datetime,
+        extra: dict[str, Any] | None = None,
+    ) -> None:
         self._write(
             {
                 "type": "header",

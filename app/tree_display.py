@@ -25,7 +25,7 @@ from rich.tree import Tree
 
 from nicol.behaviors.failures import failure_chain
 from nicol.behaviors.scenario import NodeDef, Scenario
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 DRAWINGS = (".svg", ".png", ".dot", ".txt")
 MAX_LABEL_CHARS = 48  # parameters beyond this are cut short in a picture (the file has them all)

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 
 def vision_locate(
@@ -17,8 +17,9 @@ def vision_locate(
     weights: Annotated[Path | None, typer.Option("--weights", help="folder with cnn_xy.pt and mlp_xy.pt")] = None,
 ) -> None:
     """Where the grasp object stands on the table, as JSON (exit 1 with found false when it is not seen)."""
-    from nicol.skills.vision.locate import LEARNED_PIPELINES, Locator, ObjectNotFoundError
+    from nicol.skills.vision.locate import Locator, ObjectNotFoundError
     from nicol.skills.vision.pictures import read_picture
+    from nicol.skills.vision.pipelines import LEARNED_PIPELINES
 
     if pipeline not in LEARNED_PIPELINES:
         raise ConfigError(f"unknown pipeline {pipeline!r}; choose cnn or colour", field="--pipeline")

@@ -117,8 +117,9 @@ class Near(ParamsNode):
 
 NODE_SPECS: tuple[NodeSpec, ...] = (
     leaf_spec("set", SetValue, SetParams, extra_writes=lambda params: [params.key]),
-    leaf_spec("add", AddToValue, AddParams, extra_writes=lambda params: [params.key],
-              extra_reads=lambda params: [params.key]),
+    leaf_spec(
+        "add", AddToValue, AddParams, extra_writes=lambda params: [params.key], extra_reads=lambda params: [params.key]
+    ),
     leaf_spec("check", CheckValue, CheckParams),
     leaf_spec("near", Near, NearParams),
-)  # fmt: skip
+)

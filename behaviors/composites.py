@@ -349,18 +349,26 @@ NODE_SPECS: tuple[NodeSpec, ...] = (
     NodeSpec("sequence", "composite", SequenceNode, SequenceParams, _sequence, child_fields=_MANY),
     NodeSpec("selector", "composite", SelectorNode, SelectorParams, _selector, child_fields=_MANY),
     NodeSpec("parallel", "composite", ParallelNode, ParallelParams, _parallel, child_fields=_MANY),
-    NodeSpec("if", "composite", IfThenElse, IfParams, _if, child_fields=("condition", "then", "else"),
-             optional_children=("else",)),
+    NodeSpec(
+        "if",
+        "composite",
+        IfThenElse,
+        IfParams,
+        _if,
+        child_fields=("condition", "then", "else"),
+        optional_children=("else",),
+    ),
     NodeSpec("timeout", "decorator", ClockTimeout, TimeoutParams, _timeout, child_fields=_ONE),
     NodeSpec("retry", "decorator", BlackboardRetry, RetryParams, _retry, child_fields=_ONE),
     NodeSpec("repeat", "decorator", BlackboardRepeat, RepeatParams, _repeat, child_fields=_ONE),
     NodeSpec("inverter", "decorator", InverterNode, PlainDecoratorParams, _inverter, child_fields=_ONE),
     NodeSpec("succeed_anyway", "decorator", SucceedAnyway, PlainDecoratorParams, _succeed_anyway, child_fields=_ONE),
     NodeSpec("until", "decorator", Until, PlainDecoratorParams, _until, child_fields=_ONE),
-    NodeSpec("if_capable", "decorator", _if_capable, PlainDecoratorParams, _if_capable,
-             child_fields=("child", "otherwise")),
+    NodeSpec(
+        "if_capable", "decorator", _if_capable, PlainDecoratorParams, _if_capable, child_fields=("child", "otherwise")
+    ),
     NodeSpec("guard", "decorator", Guard, GuardParams, _guard, child_fields=("condition", "child")),
-)  # fmt: skip
+)
 
 
 def _because(what: str, child: py_trees.behaviour.Behaviour) -> str:

@@ -25,7 +25,7 @@ from nicol.behaviors.specs import (
     takes_none,
     text_fields,
 )
-from nicol.hardware.errors import NicolError
+from nicol.config.errors import NicolError
 from nicol.hardware.interfaces import Robot
 from nicol.skills.toolbox import Skills
 

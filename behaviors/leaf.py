@@ -21,7 +21,7 @@ from nicol.behaviors.context import (
     resolve_params,
 )
 from nicol.behaviors.specs import NodeParams
-from nicol.hardware.errors import NicolError
+from nicol.config.errors import NicolError
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
 
 ParamsT = TypeVar("ParamsT", bound=NodeParams)
@@ -205,8 +205,9 @@ class CueTiming:
             self.events.record("cue_started", node=self.node, cue_id=self.cue_id)
         if action.arrived or action.done or ending:
             outcome = "reached" if action.arrived else action.status.value
-            self.events.record("cue_ended", node=self.node, cue_id=self.cue_id, outcome=outcome,
-                               reason=_one_line(action.reason))  # fmt: skip
+            self.events.record(
+                "cue_ended", node=self.node, cue_id=self.cue_id, outcome=outcome, reason=_one_line(action.reason)
+            )
             return True
         return False
 

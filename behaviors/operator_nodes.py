@@ -25,7 +25,7 @@ from nicol.behaviors.specs import (
     leaf_spec,
     output_key,
 )
-from nicol.hardware.errors import NicolError
+from nicol.config.errors import NicolError
 
 
 class OperatorError(NicolError):
@@ -54,8 +54,9 @@ class AskOperatorParams(NodeParams):
     options: OptionsOrKey = Field(description="the answers offered: distinct, non-empty texts (or `$key`)")
     output: str = output_key("answer", "blackboard key the chosen option is written to")
     timeout_s: PositiveNumberOrKey = Field(20.0, description="how long to wait on the robot's clock [s]")
-    default: DefaultOrKey | None = Field(None, description="taken when nobody answers in time: one of the options "
-                                         "(left out: the first)")  # fmt: skip
+    default: DefaultOrKey | None = Field(
+        None, description="taken when nobody answers in time: one of the options (left out: the first)"
+    )
 
     @field_validator("options")
     @classmethod
@@ -114,9 +115,15 @@ class AskOperator(ContextNode):
         self.deadline_s = self.context.now_s() + timeout_s
         self.is_open = True
         self.context.events.record(
-            "decision", node=self.name, state="open", question=self.question, options=self.options,
-            default=self.default, timeout_s=timeout_s, output=self.params.output,
-        )  # fmt: skip
+            "decision",
+            node=self.name,
+            state="open",
+            question=self.question,
+            options=self.options,
+            default=self.default,
+            timeout_s=timeout_s,
+            output=self.params.output,
+        )
 
     def answer(self, option: str) -> None:
         """The operator's choice, taken at this node's next tick; OperatorError when it cannot be."""
@@ -142,17 +149,27 @@ class AskOperator(ContextNode):
         self.is_open = False
         self.context.blackboard.set(self.params.output, option)
         self.context.events.record(
-            "decision", node=self.name, state="answered", question=self.question, option=option, source=source,
+            "decision",
+            node=self.name,
+            state="answered",
+            question=self.question,
+            option=option,
+            source=source,
             output=self.params.output,
-        )  # fmt: skip
+        )
         self.feedback_message = f"{option} ({'the operator' if source == 'operator' else 'nobody answered: default'})"
         return Status.SUCCESS
 
     def terminate(self, new_status: Status) -> None:
         if self.is_open and new_status is not Status.SUCCESS:
             self.is_open = False
-            self.context.events.record("decision", node=self.name, state="closed", question=self.question,
-                                       reason=f"ended {new_status.value} before an answer")  # fmt: skip
+            self.context.events.record(
+                "decision",
+                node=self.name,
+                state="closed",
+                question=self.question,
+                reason=f"ended {new_status.value} before an answer",
+            )
 
 
 NODE_SPECS: tuple[NodeSpec, ...] = (leaf_spec("ask_operator", AskOperator, AskOperatorParams),)
@@ -169,5 +186,10 @@ def open_decision(root: Behaviour) -> AskOperator | None:
 def decision_view(node: AskOperator | None) -> dict[str, Any] | None:
     if node is None:
         return None
-    return {"node": node.name, "question": node.question, "options": node.options,
-            "default": node.default, "deadline_s": round(node.deadline_s, 3)}  # fmt: skip
+    return {
+        "node": node.name,
+        "question": node.question,
+        "options": node.options,
+        "default": node.default,
+        "deadline_s": round(node.deadline_s, 3),
+    }

@@ -36,16 +36,17 @@ from nicol.behaviors.specs import (
     field_marker,
     suggestion,
 )
-from nicol.hardware.config_loader import (
+from nicol.config.errors import ConfigError
+from nicol.config.loader import (
     ConfigFileError,
     ConfigIssue,
     SourceMap,
     load_yaml_data,
     model_from_data,
 )
-from nicol.hardware.errors import ConfigError
 from nicol.hardware.world import ObjectConfig, PersonConfig, default_objects, unique_object_names
 from nicol.skills.toolbox import SkillsConfig
+from nicol.skills.vision.pipelines import DESCRIBE_PIPELINE, LEARNED_PIPELINES, LOCATE_PIPELINES
 
 SUBTREE = "subtree"
 IF_CAPABLE = "if_capable"  # chooses a branch by what the backend can do, when the tree is built
@@ -383,7 +384,9 @@ def check_blackboard(root: NodeDef, initial_keys: Sequence[str]) -> list[ConfigI
     return issues
 
 
-def check_names(nodes: Iterable[NodeDef], world: WorldConfig, vision_pipeline: str = "describe") -> list[ConfigIssue]:
+def check_names(
+    nodes: Iterable[NodeDef], world: WorldConfig, vision_pipeline: str = DESCRIBE_PIPELINE
+) -> list[ConfigIssue]:
     """Names the parameter models cannot judge alone: objects against the scenario's world (every field marked
     `world_object`), and, for a `vision_object` field of a node whose pipeline is a learned one (its `pipeline:` or
     the scenario's `skills.vision_pipeline`), against what the shipped models know. A `$key` waits for the run."""
@@ -402,14 +405,11 @@ def check_names(nodes: Iterable[NodeDef], world: WorldConfig, vision_pipeline: s
                     issues.append(node.issue(name, f"no object {value!r} in the world{hint} (world.objects: {listed})"))
                 elif field_marker(info, VISION_OBJECT) and value not in vision_objects():
                     pipeline = getattr(node.params, "pipeline", None) or vision_pipeline
-                    if pipeline in LEARNED_PIPELINE_NAMES:
+                    if pipeline in LEARNED_PIPELINES:
                         known = ", ".join(vision_objects())
                         message = f"the {pipeline} pipeline's models know only {known}, not {value!r}"
                         issues.append(node.issue(name, f"{message} (use pipeline: describe)"))
     return issues
-
-
-LEARNED_PIPELINE_NAMES = ("cnn", "colour")  # trained on the paper's object; `describe` finds any declared one
 
 
 def vision_objects() -> tuple[str, ...]:
@@ -506,10 +506,8 @@ def _with_pipeline_hint(issue: ConfigIssue, data: Any) -> ConfigIssue:
     value = skills.get("vision_pipeline") if isinstance(skills, dict) else None
     if issue.field != "skills.vision_pipeline" or not isinstance(value, str):
         return issue
-    from nicol.behaviors.skill_leaves import PIPELINE_NAMES  # the skill leaves import pybullet: only when asked
-
-    known = ", ".join(PIPELINE_NAMES)
-    message = f"unknown vision pipeline {value!r}{suggestion(value, PIPELINE_NAMES)} (known: {known})"
+    known = ", ".join(LOCATE_PIPELINES)
+    message = f"unknown vision pipeline {value!r}{suggestion(value, LOCATE_PIPELINES)} (known: {known})"
     return ConfigIssue(issue.source, issue.line, issue.column, issue.field, message)
 
 

@@ -9,7 +9,6 @@ where an object of the paper's size has its middle.
 from __future__ import annotations
 
 import dataclasses
-import typing
 from collections.abc import Callable
 from typing import Annotated, Any
 
@@ -33,15 +32,16 @@ from nicol.behaviors.specs import (
     output_key,
     world_object_field,
 )
+from nicol.config.errors import NicolError
 from nicol.face.presets import PRESET_NAMES
-from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import holds
 from nicol.hardware.model.parts import SIDES, Side
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
 from nicol.skills.gaze import GazeTarget
 from nicol.skills.motion import GraspObject
-from nicol.skills.toolbox import Skills, SkillsConfig
+from nicol.skills.toolbox import Skills
+from nicol.skills.vision.pipelines import LOCATE_PIPELINES
 
 GRASP_OBJECT_MID_HEIGHT_M = 0.07
 PERSON_TARGETS: dict[str, Callable[[Skills], GazeTarget]] = {
@@ -82,9 +82,8 @@ def _target_text(value: Any) -> str:
 
 
 PERSON_TARGET_NAMES: tuple[str, ...] = tuple(PERSON_TARGETS)
-PIPELINE_NAMES: tuple[str, ...] = typing.get_args(SkillsConfig.model_fields["vision_pipeline"].annotation)
 ExpressionOrKey = Annotated[str, Param(str, "an expression", names=PRESET_NAMES, kind="expression")]
-PipelineOrKey = Annotated[str, Param(str, "a vision pipeline", names=PIPELINE_NAMES, kind="vision pipeline")]
+PipelineOrKey = Annotated[str, Param(str, "a vision pipeline", names=LOCATE_PIPELINES, kind="vision pipeline")]
 
 
 GazeTargetParam = Annotated[
@@ -212,11 +211,12 @@ RegionOrKey = Annotated[str, Param(str, "table, left or right", names=REGION_NAM
 
 class LocateParams(NodeParams):
     object: ObjectNameOrKey = world_object_field(
-        "grasp_object", "what to look for: an object of `world.objects` (the learned pipelines: the paper's object)",
+        "grasp_object",
+        "what to look for: an object of `world.objects` (the learned pipelines: the paper's object)",
         vision=True,
-    )  # fmt: skip
+    )
     pipeline: PipelineOrKey | None = Field(
-        None, description=f"{' or '.join(PIPELINE_NAMES)} (default: the scenario's `skills.vision_pipeline`)"
+        None, description=f"{' or '.join(LOCATE_PIPELINES)} (default: the scenario's `skills.vision_pipeline`)"
     )
     output: str = output_key("object_position", "the object's table [x, y] [m]")
     min_confidence: Annotated[float | str, Param(Annotated[StrictFloat, Field(ge=0, le=1)], "a number 0..1")] = Field(
@@ -243,8 +243,9 @@ def _grasp_object(leaf: ActionLeaf[Any], params: dict[str, Any], where: str = "a
         width_m, depth_m, box_height_m = declared.size_m
         height_m = height_m if "height_m" in given else box_height_m
         if "radius_m" not in given:
-            return GraspObject(name, base, height_m, min(width_m, depth_m) / 2.0, "box", (width_m, depth_m),
-                               declared.yaw_rad)  # fmt: skip
+            return GraspObject(
+                name, base, height_m, min(width_m, depth_m) / 2.0, "box", (width_m, depth_m), declared.yaw_rad
+            )
     elif declared is not None:
         height_m = height_m if "height_m" in given or declared.height_m is None else declared.height_m
         radius_m = radius_m if "radius_m" in given or declared.radius_m is None else declared.radius_m
@@ -446,20 +447,32 @@ class LocateLeaf(ActionLeaf[LocateParams]):
         if action.status is SkillStatus.SUCCEEDED and value is not None:
             candidates = [[round(float(x), 4), round(float(y), 4), round(float(c), 3)] for x, y, c in value.candidates]
             self.context.events.record(
-                "perception", node=self.name, object=value.object_name, found=True,
+                "perception",
+                node=self.name,
+                object=value.object_name,
+                found=True,
                 position_m=[round(float(value.x_m), 4), round(float(value.y_m), 4)],
-                confidence=round(float(value.confidence), 4), pipeline=value.pipeline, candidates=candidates,
+                confidence=round(float(value.confidence), 4),
+                pipeline=value.pipeline,
+                candidates=candidates,
                 refused=self.refusal(value),
-            )  # fmt: skip
+            )
         else:
             from nicol.skills.vision.locate import DescribeLocateAction  # imports torch: only once a locate ran
 
             seen = action.candidates_seen if isinstance(action, DescribeLocateAction) else ()
             candidates = [[round(float(x), 4), round(float(y), 4), round(float(c), 3)] for x, y, c in seen]
             self.context.events.record(
-                "perception", node=self.name, object=str(self.values.get("object")), found=False,
-                position_m=None, confidence=0.0, pipeline=str(chosen), candidates=candidates, reason=action.reason,
-            )  # fmt: skip
+                "perception",
+                node=self.name,
+                object=str(self.values.get("object")),
+                found=False,
+                position_m=None,
+                confidence=0.0,
+                pipeline=str(chosen),
+                candidates=candidates,
+                reason=action.reason,
+            )
 
     def refusal(self, value: Any) -> str | None:
         if value.confidence < float(self.values["min_confidence"]):
@@ -476,8 +489,14 @@ NODE_SPECS: tuple[NodeSpec, ...] = (
     leaf_spec("say", SayLeaf, SayParams, requires=frozenset({"speaker"}), shorthand="text", cue="utterance"),
     leaf_spec("look_at", LookAtLeaf, LookAtParams, requires=frozenset({"head"}), shorthand="target", cue="gaze"),
     leaf_spec("follow", FollowLeaf, LookAtParams, requires=frozenset({"head"}), shorthand="target", cue="gaze"),
-    leaf_spec("show_expression", ShowExpressionLeaf, ShowExpressionParams, requires=frozenset({"face"}),
-              shorthand="expression", cue="expression"),
+    leaf_spec(
+        "show_expression",
+        ShowExpressionLeaf,
+        ShowExpressionParams,
+        requires=frozenset({"face"}),
+        shorthand="expression",
+        cue="expression",
+    ),
     leaf_spec("locate", LocateLeaf, LocateParams, requires=frozenset({"head", "cameras"}), shorthand="object"),
     leaf_spec("reach", ReachLeaf, ObjectParams, requires=_ARMS, cue="motion"),
     leaf_spec("can_reach", CanReachLeaf, ObjectParams, requires=_ARMS),
@@ -488,7 +507,13 @@ NODE_SPECS: tuple[NodeSpec, ...] = (
     leaf_spec("park", ParkLeaf, ArmParams, requires=_ARMS, shorthand="arm"),
     leaf_spec("lift", LiftLeaf, LiftParams, requires=_ARMS, shorthand="arm"),
     leaf_spec("retract", RetractLeaf, ArmParams, requires=_ARMS, shorthand="arm"),
-    leaf_spec("move_to_handover_pose", HandoverLeaf, HandoverParams, requires=_ARMS | frozenset({"human_sensor"}),
-              shorthand="arm", cue="motion"),
+    leaf_spec(
+        "move_to_handover_pose",
+        HandoverLeaf,
+        HandoverParams,
+        requires=_ARMS | frozenset({"human_sensor"}),
+        shorthand="arm",
+        cue="motion",
+    ),
     leaf_spec("point_at", PointAtLeaf, PointAtParams, requires=_ARMS, shorthand="target", cue="motion"),
-)  # fmt: skip
+)

@@ -38,7 +38,7 @@ from pydantic import (
 from pydantic.json_schema import JsonSchemaValue
 from pydantic_core import CoreSchema, PydanticCustomError, core_schema
 
-from nicol.hardware.errors import NicolError
+from nicol.config.errors import NicolError
 from nicol.hardware.model.parts import Side
 
 NodeKind = Literal["leaf", "composite", "decorator"]

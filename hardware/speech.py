@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 
-from nicol.hardware.errors import NicolError
+from nicol.config.errors import NicolError
 from nicol.hardware.interfaces import Utterance
 
 Int16Array = npt.NDArray[np.int16]

@@ -2,7 +2,7 @@
 
 The simulator builds these as bodies; the real and the emulated robot need them too (where an object stands, what
 the person does), so the schema belongs to no backend. Typed models checked on load (positions on the table,
-positive sizes and speeds); YAML files are read through `nicol.hardware.config_loader`, which turns a failed check
+positive sizes and speeds); YAML files are read through `nicol.config.loader`, which turns a failed check
 into `file:line:col: field: message`.
 """
 

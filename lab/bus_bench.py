@@ -13,9 +13,9 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from nicol.config.errors import ConfigError
 from nicol.hardware.commands import CommandHandle, CommandStatus
 from nicol.hardware.emulated.robot import EmulatedNicol, EmulatedRobot, build_emulated_robot
-from nicol.hardware.errors import ConfigError
 from nicol.hardware.model.parts import HOME_ARM_RAD, SIDES
 from nicol.hardware.real.config import JointConfig, default_robot_config
 from nicol.hardware.real.dynamixel_bus import DEFAULT_BAUD_RATE

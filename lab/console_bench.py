@@ -106,8 +106,10 @@ def measure_run(scenario: Path, ticks: int, kind: str) -> list[float]:
                 bridge.end(run)
                 reader.close()
                 server.stop()
-                _console.print(f"{kind}: {run.ticks} ticks, {run.sim_time_s:.1f} s of robot time; the stream client "
-                               f"read {reader.messages} messages, the page {poller.pictures} pictures")  # fmt: skip
+                _console.print(
+                    f"{kind}: {run.ticks} ticks, {run.sim_time_s:.1f} s of robot time; the stream client "
+                    f"read {reader.messages} messages, the page {poller.pictures} pictures"
+                )
     return times
 
 
@@ -141,7 +143,13 @@ def bench_console(
             if kind == "off"
             else (f"{100 * (mean_s / base_mean_s - 1):+.1f} % / {100 * (median_s / base_median_s - 1):+.1f} %")
         )
-        table.add_row(kind, str(len(values)), f"{1000 * mean_s:.2f} ms", f"{1000 * median_s:.2f} ms", overhead,
-                      "<= 10 %" if kind == "stream" else "-")  # fmt: skip
+        table.add_row(
+            kind,
+            str(len(values)),
+            f"{1000 * mean_s:.2f} ms",
+            f"{1000 * median_s:.2f} ms",
+            overhead,
+            "<= 10 %" if kind == "stream" else "-",
+        )
     _console.print(table)
     _console.print(f"median without the console: {1000 * base_median_s:.2f} ms")

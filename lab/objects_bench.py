@@ -25,7 +25,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 from nicol.hardware.model.parts import HEAD_JOINTS
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
@@ -94,13 +94,26 @@ def draw_scene(rng: np.random.Generator) -> list[ObjectConfig]:
         name = f"object_{len(placed)}"
         if shape == "cylinder":
             radius_m, height_m = float(rng.uniform(0.025, 0.045)), float(rng.uniform(0.08, 0.18))
-            item = ObjectConfig(name=name, shape="cylinder", position_xy_m=xy, radius_m=radius_m, height_m=height_m,
-                                top_colour_rgb=PALETTE_RGB[top], bottom_colour_rgb=PALETTE_RGB[bottom])  # fmt: skip
+            item = ObjectConfig(
+                name=name,
+                shape="cylinder",
+                position_xy_m=xy,
+                radius_m=radius_m,
+                height_m=height_m,
+                top_colour_rgb=PALETTE_RGB[top],
+                bottom_colour_rgb=PALETTE_RGB[bottom],
+            )
         else:
             size = (float(rng.uniform(0.04, 0.08)), float(rng.uniform(0.04, 0.08)), float(rng.uniform(0.05, 0.15)))
-            item = ObjectConfig(name=name, shape="box", position_xy_m=xy, size_m=size,
-                                yaw_rad=float(rng.uniform(-math.pi, math.pi)), top_colour_rgb=PALETTE_RGB[bottom],
-                                bottom_colour_rgb=PALETTE_RGB[bottom])  # fmt: skip
+            item = ObjectConfig(
+                name=name,
+                shape="box",
+                position_xy_m=xy,
+                size_m=size,
+                yaw_rad=float(rng.uniform(-math.pi, math.pi)),
+                top_colour_rgb=PALETTE_RGB[bottom],
+                bottom_colour_rgb=PALETTE_RGB[bottom],
+            )
         placed.append(item)
     return placed
 
@@ -172,13 +185,18 @@ def vision_table(figures: ObjectsFigures, scenes: int, seed: int) -> Table:
     found = sum(1 for t in trials if t.error_m is not None and not t.wrong)
     wrong = sum(1 for t in trials if t.wrong)
     times_ms = [t.search_s * 1000 for t in trials]
-    table = Table(title=f"nicol-app bench objects --scenes {scenes} --seed {seed}: locate by description "
-                        f"({len(trials)} locates in {figures.scenes} scenes)")  # fmt: skip
+    table = Table(
+        title=f"nicol-app bench objects --scenes {scenes} --seed {seed}: locate by description "
+        f"({len(trials)} locates in {figures.scenes} scenes)"
+    )
     table.add_column("measure")
     table.add_column("result", justify="right")
     table.add_column("target", justify="right")
-    table.add_row("position error per object found, median", f"{statistics.median(errors_mm):.2f} mm"
-                  if errors_mm else "-", "<= 3 mm")  # fmt: skip
+    table.add_row(
+        "position error per object found, median",
+        f"{statistics.median(errors_mm):.2f} mm" if errors_mm else "-",
+        "<= 3 mm",
+    )
     table.add_row("position error, 99th percentile", f"{_percentile(errors_mm, 99):.2f} mm", "<= 10 mm")
     table.add_row("position error, largest", f"{max(errors_mm, default=math.nan):.2f} mm", "")
     table.add_row("wrong answers (another object's position)", f"{wrong}", "0")

@@ -67,7 +67,7 @@ PHYSICAL_FAILURES = ("hold: ", "short of its target", "does not hold it")
 _TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
 _CAMERAS = CamerasConfig(
     left_eye=_TINY_CAMERA, right_eye=_TINY_CAMERA, table=_TINY_CAMERA, overview=_TINY_CAMERA, face=_TINY_CAMERA
-)  # fmt: skip  (no camera is read: small images keep connect cheap)
+)  # (no camera is read: small images keep connect cheap)
 
 
 @dataclass
@@ -151,8 +151,9 @@ def _obstacle(config: ObjectConfig) -> Obstacle:
     if config.shape == "cylinder":
         assert config.radius_m is not None and config.height_m is not None
         diameter = 2.0 * config.radius_m
-        return Obstacle(config.name, "cylinder", (*config.position_xy_m, TABLE_TOP_Z_M), (diameter, diameter,
-                        config.height_m))  # fmt: skip
+        return Obstacle(
+            config.name, "cylinder", (*config.position_xy_m, TABLE_TOP_Z_M), (diameter, diameter, config.height_m)
+        )
     assert config.size_m is not None
     return Obstacle(config.name, "box", (*config.position_xy_m, TABLE_TOP_Z_M), config.size_m, config.yaw_rad)
 
@@ -183,8 +184,9 @@ def footprint_gap_m(first: ObjectConfig, second: ObjectConfig) -> float:
         assert circle.radius_m is not None
         return _obstacle(box).footprint_distance_m(circle.position_xy_m) - circle.radius_m
     corners = [_corners_m(first), _corners_m(second)]
-    axes = np.array([[np.cos(yaw), np.sin(yaw)] for yaw in (first.yaw_rad, second.yaw_rad)
-                     for yaw in (yaw, yaw + np.pi / 2.0)])  # fmt: skip
+    axes = np.array(
+        [[np.cos(yaw), np.sin(yaw)] for yaw in (first.yaw_rad, second.yaw_rad) for yaw in (yaw, yaw + np.pi / 2.0)]
+    )
     overlap = _separation_m(corners[0], corners[1], axes)
     if overlap <= 0.0:
         return overlap
@@ -215,12 +217,28 @@ def _random_object(
     rgb = PALETTE_RGB[colour]
     height = float(rng.uniform(*HEIGHT_M))
     if rng.random() < 0.5:
-        return ObjectConfig(name=name, shape="cylinder", position_xy_m=xy_m, radius_m=float(rng.uniform(
-            *CYLINDER_RADIUS_M)), height_m=height, mass_kg=0.12, top_colour_rgb=rgb, bottom_colour_rgb=rgb)  # fmt: skip
+        return ObjectConfig(
+            name=name,
+            shape="cylinder",
+            position_xy_m=xy_m,
+            radius_m=float(rng.uniform(*CYLINDER_RADIUS_M)),
+            height_m=height,
+            mass_kg=0.12,
+            top_colour_rgb=rgb,
+            bottom_colour_rgb=rgb,
+        )
     edges = (float(rng.uniform(*BOX_EDGE_M)), float(rng.uniform(*BOX_EDGE_M)), height)
     yaw = round(float(rng.uniform(*BOX_YAW_RAD)), 4) if turned_boxes else 0.0
-    return ObjectConfig(name=name, shape="box", position_xy_m=xy_m, size_m=edges, yaw_rad=yaw, mass_kg=0.12,
-                        top_colour_rgb=rgb, bottom_colour_rgb=rgb)  # fmt: skip
+    return ObjectConfig(
+        name=name,
+        shape="box",
+        position_xy_m=xy_m,
+        size_m=edges,
+        yaw_rad=yaw,
+        mass_kg=0.12,
+        top_colour_rgb=rgb,
+        bottom_colour_rgb=rgb,
+    )
 
 
 def _reachable(probe: MotionSkills, item: GraspObject) -> bool:
@@ -300,9 +318,16 @@ def _disturbed(
     return sorted(hit)
 
 
-def _pick_and_put_back(robot: SimRobot, skills: Skills, config: ObjectConfig, events: list[RobotEvent],
-                       figures: dict[Side, ArmFigures], disturbances: list[str], skipped: list[str],
-                       label: str) -> None:  # fmt: skip
+def _pick_and_put_back(
+    robot: SimRobot,
+    skills: Skills,
+    config: ObjectConfig,
+    events: list[RobotEvent],
+    figures: dict[Side, ArmFigures],
+    disturbances: list[str],
+    skipped: list[str],
+    label: str,
+) -> None:
     """One object: auto arm, pick up, check held and the others, place back, park; figures go to its arm."""
     states = robot.object_states()
     if not (states[config.name].upright and states[config.name].on_table):
@@ -364,8 +389,10 @@ def pickup_bench(
     apart, boxes at random yaw unless not `turned_boxes`); every object of each is picked up in turn, then put
     back."""
     if scenes < 1 or not 1 <= object_count[0] <= object_count[1] <= len(PALETTE_RGB) or min_gap_m < 0:
-        raise ValueError(f"scenes must be >= 1, object_count within 1..{len(PALETTE_RGB)} and min_gap_m >= 0, got "
-                         f"{scenes}, {object_count}, {min_gap_m}")  # fmt: skip
+        raise ValueError(
+            f"scenes must be >= 1, object_count within 1..{len(PALETTE_RGB)} and min_gap_m >= 0, got "
+            f"{scenes}, {object_count}, {min_gap_m}"
+        )
     started = time.perf_counter()
     rng = np.random.default_rng(seed)
     figures: dict[Side, ArmFigures] = {side: ArmFigures() for side in SIDES}
@@ -383,8 +410,18 @@ def pickup_bench(
             skills = Skills(robot, np.random.default_rng([seed, index]))
             for config in objects:
                 _pick_and_put_back(robot, skills, config, events, figures, disturbances, skipped, f"scene {index}")
-    return PickupFigures(scenes, seed, sum(len(scene) for scene in scene_objects), figures, disturbances,
-                         scene_objects, time.perf_counter() - started, skipped, min_gap_m, turned_boxes)  # fmt: skip
+    return PickupFigures(
+        scenes,
+        seed,
+        sum(len(scene) for scene in scene_objects),
+        figures,
+        disturbances,
+        scene_objects,
+        time.perf_counter() - started,
+        skipped,
+        min_gap_m,
+        turned_boxes,
+    )
 
 
 CAPTION = (
@@ -407,26 +444,46 @@ def pickup_rows(figures: PickupFigures) -> list[list[str]]:
     rows = []
     for label, arm in [*figures.per_arm.items(), ("both", figures.total)]:
         wall = arm.pick_up_wall_s
-        rows.append([
-            label, str(arm.tried), f"{arm.succeeded} ({arm.success_percent:.1f} %)",
-            f"{sum(arm.refused.values())}: {_reasons(arm.refused)}",
-            f"{sum(arm.failed.values())}: {_reasons(arm.failed)}",
-            str(arm.target_knocked), str(arm.disturbed),
-            f"{arm.placed_back}" + (f" (not: {_reasons(arm.place_failed)})" if arm.place_failed else ""),
-            f"{arm.parked}" + (f" (not: {_reasons(arm.park_failed)})" if arm.park_failed else ""),
-            f"{np.mean(wall):.1f} / {np.max(wall):.1f}" if wall else "-",
-        ])  # fmt: skip
+        rows.append(
+            [
+                label,
+                str(arm.tried),
+                f"{arm.succeeded} ({arm.success_percent:.1f} %)",
+                f"{sum(arm.refused.values())}: {_reasons(arm.refused)}",
+                f"{sum(arm.failed.values())}: {_reasons(arm.failed)}",
+                str(arm.target_knocked),
+                str(arm.disturbed),
+                f"{arm.placed_back}" + (f" (not: {_reasons(arm.place_failed)})" if arm.place_failed else ""),
+                f"{arm.parked}" + (f" (not: {_reasons(arm.park_failed)})" if arm.park_failed else ""),
+                f"{np.mean(wall):.1f} / {np.max(wall):.1f}" if wall else "-",
+            ]
+        )
     return rows
 
 
-HEADERS = ["arm", "tried", "held after lift", "refused (by reason)", "failed (by reason)", "target incident",
-           "others disturbed", "put back", "parked", "wall s per pick-up (mean / max)"]  # fmt: skip
+HEADERS = [
+    "arm",
+    "tried",
+    "held after lift",
+    "refused (by reason)",
+    "failed (by reason)",
+    "target incident",
+    "others disturbed",
+    "put back",
+    "parked",
+    "wall s per pick-up (mean / max)",
+]
 
 
 def pickup_caption(figures: PickupFigures) -> str:
-    return CAPTION.format(disturb_mm=DISTURB_M * 1000, scenes=figures.scenes, objects=figures.objects,
-                          seed=figures.seed, gap_mm=figures.min_gap_m * 1000,
-                          boxes="at random yaw" if figures.turned_boxes else "square to the table")  # fmt: skip
+    return CAPTION.format(
+        disturb_mm=DISTURB_M * 1000,
+        scenes=figures.scenes,
+        objects=figures.objects,
+        seed=figures.seed,
+        gap_mm=figures.min_gap_m * 1000,
+        boxes="at random yaw" if figures.turned_boxes else "square to the table",
+    )
 
 
 def pickup_table(figures: PickupFigures) -> Table:
@@ -441,8 +498,7 @@ def pickup_table(figures: PickupFigures) -> Table:
 
 def pickup_markdown(figures: PickupFigures) -> str:
     """The figures as a Markdown table with its caption, and the disturbances and skipped objects listed."""
-    lines = [f"*{pickup_caption(figures)}*", "", "| " + " | ".join(HEADERS) + " |",
-             "|" + "---|" * len(HEADERS)]  # fmt: skip
+    lines = [f"*{pickup_caption(figures)}*", "", "| " + " | ".join(HEADERS) + " |", "|" + "---|" * len(HEADERS)]
     lines += ["| " + " | ".join(cell.replace("|", "/") for cell in row) + " |" for row in pickup_rows(figures)]
     lines += [f"- {line}" for line in figures.disturbances + figures.skipped]
     lines.append(f"\nWall time {figures.wall_time_s:.0f} s.")

@@ -32,8 +32,14 @@ PERSON_PAUSE_S = 1.5  # the person waits up to this long before each step of the
 
 def fifty_node_tree(branches: int = 10) -> str:
     """A parallel of `branches` sequences of four nodes each, plus one note: 1 + 10 * 5 = 51 nodes."""
-    lines = ["scenario: fifty nodes", "blackboard: {count: 0}", "tree:", "  parallel:", "    policy: all",
-             "    children:"]  # fmt: skip
+    lines = [
+        "scenario: fifty nodes",
+        "blackboard: {count: 0}",
+        "tree:",
+        "  parallel:",
+        "    policy: all",
+        "    children:",
+    ]
     for index in range(branches):
         lines += [
             "      - sequence:",

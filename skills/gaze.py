@@ -21,9 +21,9 @@ import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field
 from scipy import optimize
 
+from nicol.config.errors import NicolError
 from nicol.hardware.arrays import FloatArray
 from nicol.hardware.commands import CommandHandle, CommandStatus
-from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import ArmMove, Head, HumanSensor, RobotClock
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.parts import GAZE_FRAMES, HEAD_JOINTS

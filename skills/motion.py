@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from nicol.config.errors import NicolError
 from nicol.hardware.arrays import FloatArray
-from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import Robot
 from nicol.hardware.model.grasp_rotations import GRASP_ROTATION
 from nicol.hardware.model.kinematics import Kinematics
@@ -316,9 +316,18 @@ class MotionSkills:
                 seed = None if branch == 0 else self.chains[side].random_joints(self.planner.rng)
                 try:
                     trajectory = self._plan_to_pose(
-                        side, final, approach, {item.name}, not placing, scene, transit, budget, from_above, distance,
+                        side,
+                        final,
+                        approach,
+                        {item.name},
+                        not placing,
+                        scene,
+                        transit,
+                        budget,
+                        from_above,
+                        distance,
                         seed,
-                    )  # fmt: skip
+                    )
                 except TransitBlockedError as blocked:
                     first = first or blocked
                     blocked_on_the_way.append((heading, blocked))
@@ -363,8 +372,9 @@ class MotionSkills:
         kinds = [False] if placing else [False, True]
         tries = [(heading, above, distance, 0) for distance in distances for above in kinds for heading in headings]
         branches = range(1, self.config.ik_branches + 1)
-        return tries + [(heading, above, distances[0], branch) for branch in branches for above in kinds
-                        for heading in headings]  # fmt: skip
+        return tries + [
+            (heading, above, distances[0], branch) for branch in branches for above in kinds for heading in headings
+        ]
 
     def _kept(
         self, side: Side, key: _PlanStart, item: GraspObject, trajectory: JointTrajectory, heading: float | None
@@ -432,16 +442,21 @@ class MotionSkills:
         on_the_way: str | None = None
         try:
             to_pre = planner.direct_or_detour(
-                side, [start, at_pre], lambda: [start, *planner.via_above(side, start, pre_grasp), at_pre],
-                transit_scene, search=False,
-            )  # fmt: skip
+                side,
+                [start, at_pre],
+                lambda: [start, *planner.via_above(side, start, pre_grasp), at_pre],
+                transit_scene,
+                search=False,
+            )
         except MotionError as blocked:
             on_the_way = f"{blocked} on the way to the pre-grasp pose"
         # The lines from the pre-grasp pose, the closing and the lift do not depend on the way there: a way blocked
         # only there is worth a search round the objects (`TransitBlockedError`).
         try:
-            checked = [self._checked_line(side, index, line, scene, transit_scene, len(lines) - 1)
-                       for index, line in enumerate(lines)]  # fmt: skip
+            checked = [
+                self._checked_line(side, index, line, scene, transit_scene, len(lines) - 1)
+                for index, line in enumerate(lines)
+            ]
             if closing:
                 planner.check_closing(side, joints, scene, config.approach_clearance_m)
                 self._check_lift(side, joints, final, scene)
@@ -561,9 +576,11 @@ class MotionSkills:
             _, rotation = self.chains[side].pose(start)
             joints = self.planner.solve(side, pose_matrix(position, rotation), start, "the handover pose")
             return self.planner.direct_or_detour(
-                side, [start, joints], lambda: [start, self.planner.raised(side, start), joints],
+                side,
+                [start, joints],
+                lambda: [start, self.planner.raised(side, start), joints],
                 self.planner.scene(side),
-            )  # fmt: skip
+            )
 
         return PlanThenMove(f"offer with the {side} hand", self.robot, side, self.executor, plan)
 

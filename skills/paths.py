@@ -31,8 +31,8 @@ import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from scipy.spatial.transform import Rotation, Slerp
 
+from nicol.config.errors import NicolError
 from nicol.hardware.arrays import FloatArray
-from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import ObjectState, Robot
 from nicol.hardware.model.geometry import link_shapes
 from nicol.hardware.model.kinematics import Kinematics
@@ -47,8 +47,15 @@ PRE_GRASP_TOLERANCE = IKTolerance(0.010, 5.0)  # [m], [deg]
 HAND_CHECK_FRAMES = ("palm", "tool0", "Itip", "Mtip", "Rtip", "Ltip", "Ttip")
 STRAIGHT_ITERATIONS = 200  # damped least-squares steps for one waypoint of a straight line (a few are used)
 # The links whose swept volume is checked against the objects on the table (suffixes after the side's prefix).
-SWEPT_LINKS = ("link3", "link4", "link5", "link6", "forearm", "palm",
-               *(f"{finger}{part}" for finger in "IMRLT" for part in ("proximal", "middle", "tip")))  # fmt: skip
+SWEPT_LINKS = (
+    "link3",
+    "link4",
+    "link5",
+    "link6",
+    "forearm",
+    "palm",
+    *(f"{finger}{part}" for finger in "IMRLT" for part in ("proximal", "middle", "tip")),
+)
 # The probe spheres cover each link's collision shape (the physics' own) and overstate its sides by at most this
 # much: a cylinder's (the ends by its radius), a box's faces (its edges by a little more).
 PROBE_EXCESS_M = 0.001

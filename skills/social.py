@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy.typing as npt
 
+from nicol.config.errors import NicolError
 from nicol.face import FaceFrame, morph
 from nicol.face.presets import PRESET_NAMES, PRESETS
-from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import FaceDisplay, Robot, Speaker, Utterance
 from nicol.skills.action import CommandAction, SkillAction
 from nicol.skills.gaze import (

@@ -19,6 +19,7 @@ from nicol.skills.action import FinishedAction, InlineExecutor, SkillAction
 from nicol.skills.grasp import GraspSkills
 from nicol.skills.motion import MotionConfig, MotionSkills
 from nicol.skills.social import SocialSkills
+from nicol.skills.vision.pipelines import DESCRIBE_PIPELINE, LocatePipeline
 
 if TYPE_CHECKING:
     from nicol.skills.vision.describe import ObjectDeclaration
@@ -33,8 +34,8 @@ class SkillsConfig(BaseModel):
     ik_solver: str = Field("gaikpy", description="IK solver used by reach and grasp")
     ik_budget_s: float = Field(1.0, gt=0, description="time allowed per IK solve [s]")
     arm_speed_rad_s: float = Field(0.5, gt=0, description="largest joint speed of planned arm motions [rad/s]")
-    vision_pipeline: Literal["describe", "cnn", "colour"] = Field(
-        "describe",
+    vision_pipeline: LocatePipeline = Field(
+        DESCRIBE_PIPELINE,
         description="how locate finds the object: describe (any declared object, by its shape, size and colours) "
         "or the paper's learned cnn / colour (the paper's object only, right half of the table)",
     )
@@ -94,7 +95,7 @@ class Skills:
     def locate(
         self,
         object_name: str,
-        pipeline: Literal["describe", "cnn", "colour"] | None = None,
+        pipeline: LocatePipeline | None = None,
         *,
         eye: Literal["left", "right"] = "left",
         near_xy_m: tuple[float, float] | None = None,
@@ -106,7 +107,7 @@ class Skills:
     def _locate(
         self,
         object_name: str,
-        pipeline: Literal["describe", "cnn", "colour"] | None,
+        pipeline: LocatePipeline | None,
         *,
         eye: Literal["left", "right"],
         near_xy_m: tuple[float, float] | None,
@@ -116,7 +117,7 @@ class Skills:
         from nicol.skills.vision.locate import DescribeRequest, locate
 
         chosen = pipeline or self.config.vision_pipeline
-        if chosen != "describe":
+        if chosen != DESCRIBE_PIPELINE:
             return locate(self.robot, object_name, self.locator, pipeline=chosen, executor=self.executor)
         declared = {item.name: item for item in self.objects}
         if object_name not in declared:
@@ -125,6 +126,9 @@ class Skills:
                 f"locate {object_name}", failure=f"no object {object_name!r} is declared (world.objects: {listed})"
             )
         others = tuple(ObjectLooks.from_declaration(item) for name, item in declared.items() if name != object_name)
-        request = DescribeRequest(ObjectLooks.from_declaration(declared[object_name]), others, eye=eye,
-                                  near_xy_m=near_xy_m, region=region)  # fmt: skip
-        return locate(self.robot, object_name, None, pipeline="describe", executor=self.executor, request=request)
+        request = DescribeRequest(
+            ObjectLooks.from_declaration(declared[object_name]), others, eye=eye, near_xy_m=near_xy_m, region=region
+        )
+        return locate(
+            self.robot, object_name, None, pipeline=DESCRIBE_PIPELINE, executor=self.executor, request=request
+        )

@@ -1,6 +1,8 @@
 """The rooms and their arrows (docs/architecture.md), read off every module's imports.
 
-Arrows point down only: app -> behaviors -> skills -> hardware -> face. The lab (datasets, training, evaluation,
+Arrows point down only: app -> behaviors -> skills -> hardware -> face, and every room may read files through the
+bottom room, config (bounded reads, YAML with source maps, the one-line error), which imports nothing of the
+project's and of the outside world only the standard library and its parsers. The lab (datasets, training, evaluation,
 benchmarks) may import every runtime room; no runtime room imports it, and the CLI root reaches it through one
 module name (`nicol.app.commands.LAB_COMMANDS`). Imports inside functions count as much as those at the top, and so
 does a module name handed to `importlib.import_module`.
@@ -14,14 +16,15 @@ from collections.abc import Iterator
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-RUNTIME_ROOMS = ("app", "behaviors", "skills", "hardware", "face")
+RUNTIME_ROOMS = ("app", "behaviors", "skills", "hardware", "face", "config")
 # What each room may import of the others.
 MAY_IMPORT: dict[str, frozenset[str]] = {
-    "face": frozenset(),
-    "hardware": frozenset({"face"}),
-    "skills": frozenset({"hardware", "face"}),
-    "behaviors": frozenset({"skills", "hardware", "face"}),
-    "app": frozenset({"behaviors", "skills", "hardware", "face"}),
+    "config": frozenset(),
+    "face": frozenset({"config"}),
+    "hardware": frozenset({"face", "config"}),
+    "skills": frozenset({"hardware", "face", "config"}),
+    "behaviors": frozenset({"skills", "hardware", "face", "config"}),
+    "app": frozenset({"behaviors", "skills", "hardware", "face", "config"}),
     "lab": frozenset(RUNTIME_ROOMS),
 }
 # The one runtime module that names the lab, and how: a module name the CLI loads when it is built.
@@ -29,6 +32,8 @@ LAB_DOOR = ("app/commands.py", "nicol.lab.commands")
 # Backends a skill never sees: what it is given is the robot's interfaces and model, whatever runs them.
 BACKENDS = ("nicol.hardware.sim", "nicol.hardware.real", "nicol.hardware.emulated")
 FACE_THIRD_PARTY = frozenset({"numpy"})
+# The bottom room's parsers and checks: YAML with source maps, and the typed models its errors are mapped from.
+CONFIG_THIRD_PARTY = frozenset({"ruamel", "pydantic"})
 
 
 def _imported(tree: ast.AST) -> Iterator[tuple[int, str]]:
@@ -73,6 +78,9 @@ def room_violations(root: Path) -> list[str]:
                 outside = top != "nicol" and top not in sys.stdlib_module_names and top not in FACE_THIRD_PARTY
                 if room == "face" and outside:
                     found.append(f"{where}:{line}: face imports {module} (numpy and the standard library only)")
+                config_outside = top != "nicol" and top not in sys.stdlib_module_names and top not in CONFIG_THIRD_PARTY
+                if room == "config" and config_outside:
+                    found.append(f"{where}:{line}: config imports {module} (the standard library and its parsers)")
             if room != "lab":
                 for line, name in _lab_names(tree):
                     if (where, name) != LAB_DOOR:
@@ -103,7 +111,8 @@ def _tree(root: Path, files: dict[str, str]) -> Path:
 
 def test_a_planted_violation_of_each_rule_is_found(tmp_path: Path) -> None:
     clean = {
-        "face/bitmaps.py": "import numpy\nimport zlib\n",
+        "config/loader.py": "import pydantic\nfrom ruamel.yaml import YAML\n",
+        "face/bitmaps.py": "import numpy\nimport zlib\nfrom nicol.config.errors import ConfigError\n",
         "hardware/robot.py": "from nicol.face import preset\n",
         "skills/gaze.py": "from nicol.hardware.interfaces import Robot\n",
         "behaviors/leaf.py": "from nicol.skills.action import SkillAction\n",
@@ -119,9 +128,10 @@ def test_a_planted_violation_of_each_rule_is_found(tmp_path: Path) -> None:
         "face/draw.py": "import cv2\n",
         "behaviors/run.py": "from nicol.lab.vision import dataset\n",
         "app/runner.py": "import importlib\nimportlib.import_module('nicol.lab.ik.benchmark')\n",
+        "config/files.py": "from nicol.hardware.model import table\nimport numpy\n",
     }
     found = room_violations(_tree(tmp_path / "planted", {**clean, **planted}))
-    assert len(found) == 7, found
+    assert len(found) == 9, found
     expected = [
         "hardware/robot.py:2: hardware imports nicol.skills.motion",
         "skills/look.py:1: skills imports nicol.behaviors.leaf",
@@ -130,6 +140,8 @@ def test_a_planted_violation_of_each_rule_is_found(tmp_path: Path) -> None:
         "behaviors/run.py:1: behaviors imports nicol.lab.vision",
         "app/runner.py:2: app imports nicol.lab.ik.benchmark",
         "app/runner.py:2: app names the lab (nicol.lab.ik.benchmark)",
+        "config/files.py:1: config imports nicol.hardware.model",
+        "config/files.py:2: config imports numpy",
     ]
     for start in expected:
         assert any(line.startswith(start) for line in found), (start, found)

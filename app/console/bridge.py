@@ -174,10 +174,16 @@ class ConsoleBridge:
 
     def _state_of(self, run: ScenarioRun) -> dict[str, Any]:
         nodes = [
-            {"id": node_id, "label": node.name, "status": node.status.name, "depth": depth,
-             "kind": type(node).__name__, "message": node.feedback_message if node.status.name != "INVALID" else ""}
+            {
+                "id": node_id,
+                "label": node.name,
+                "status": node.status.name,
+                "depth": depth,
+                "kind": type(node).__name__,
+                "message": node.feedback_message if node.status.name != "INVALID" else "",
+            }
             for node_id, node, depth in run.node_table()
-        ]  # fmt: skip
+        ]
         incidents = run.incidents
         connected = run.connected
         return {
@@ -212,8 +218,11 @@ class ConsoleBridge:
     def _on_event(self, event: ScenarioEvent) -> None:
         """Keep a timeline record for late pages and queue every record while a page listens (none built else)."""
         if event.kind == "status" and event.fields.get("status") == "FAILURE":
-            self._last_failure = {"node": event.fields.get("node"), "reason": event.fields.get("message", ""),
-                                  "sim_time_s": round(event.sim_time_s, 6)}  # fmt: skip
+            self._last_failure = {
+                "node": event.fields.get("node"),
+                "reason": event.fields.get("message", ""),
+                "sim_time_s": round(event.sim_time_s, 6),
+            }
         timeline = event.kind in TIMELINE_KINDS
         with self._lock:
             if not (timeline or self._clients):

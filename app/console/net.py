@@ -7,7 +7,7 @@ import errno
 import ipaddress
 import socket
 
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 
 def is_loopback(host: str) -> bool:

@@ -30,8 +30,8 @@ from PIL import Image
 from nicol.app.console.bridge import ConsoleBridge, Frame
 from nicol.app.console.net import is_loopback
 from nicol.behaviors.operator_nodes import OperatorError
+from nicol.config.errors import ConfigError
 from nicol.face.render import encode_png, render_face
-from nicol.hardware.errors import ConfigError
 
 ASSETS = {"index.html": "text/html", "console.js": "text/javascript", "console.css": "text/css"}
 TOKEN_HEADER = "x-console-token"
@@ -144,8 +144,11 @@ def _api_routes(app: FastAPI, bridge: ConsoleBridge) -> None:
         frame = bridge.face()
         if frame is None:
             return Response(status_code=204)
-        return Response(encode_png(render_face(frame, led_pitch_px=6)), media_type="image/png",
-                        headers={"Cache-Control": "no-store"})  # fmt: skip
+        return Response(
+            encode_png(render_face(frame, led_pitch_px=6)),
+            media_type="image/png",
+            headers={"Cache-Control": "no-store"},
+        )
 
 
 def _stream_route(app: FastAPI, bridge: ConsoleBridge, access: Access) -> None:
@@ -195,8 +198,9 @@ class ConsoleServer:
 
     def __init__(self, app: FastAPI, sock: socket.socket) -> None:
         self._sock = sock
-        config = uvicorn.Config(app, log_level="warning", lifespan="off", ws="auto", timeout_graceful_shutdown=1,
-                                access_log=False)  # fmt: skip
+        config = uvicorn.Config(
+            app, log_level="warning", lifespan="off", ws="auto", timeout_graceful_shutdown=1, access_log=False
+        )
         self._server = uvicorn.Server(config)
         self._thread = threading.Thread(target=self._serve, name="nicol-console", daemon=True)
         self._failure: BaseException | None = None

@@ -16,7 +16,7 @@ from nicol.app.console.bridge import ConsoleBridge
 from nicol.app.console.live import LiveHook, Pacer
 from nicol.app.console.net import is_loopback, listening_socket
 from nicol.app.console.options import CONSOLE_PORT
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 if TYPE_CHECKING:
     from nicol.app.console.server import ConsoleServer
@@ -39,8 +39,9 @@ def chosen_pace(options: ConsoleOptions, backend: str) -> float:
         if options.pace != options.pace or options.pace < 0:  # NaN or negative
             raise ConfigError(f"must be 0 (as fast as possible) or more, not {options.pace:g}", field="--pace")
         if backend != "sim" and options.pace != 0:
-            raise ConfigError(f"applies to the simulator only: the {backend} backend runs on its own clock",
-                              field="--pace")  # fmt: skip
+            raise ConfigError(
+                f"applies to the simulator only: the {backend} backend runs on its own clock", field="--pace"
+            )
         return options.pace
     return CONSOLE_PACE if options.enabled and backend == "sim" else 0.0
 

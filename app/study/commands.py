@@ -17,7 +17,7 @@ from rich.text import Text
 
 from nicol.app.console.options import CONSOLE_PORT, ConsoleFlag, ConsoleHost, ConsolePort, ConsoleToken, Pace
 from nicol.app.console.session import ConsoleOptions, chosen_pace
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 DEFAULT_STUDIES = Path("studies")
 _console = Console(highlight=False, soft_wrap=True, emoji=False)
@@ -75,8 +75,9 @@ def study_run(
     study = load_study(study_file, backend=backend, capabilities=chosen.capabilities)
     live = ConsoleOptions(console, console_host, console_port, console_token, pace)
     chosen_pace(live, backend)  # a bad pace is one line before anything runs
-    options = SessionOptions(backend=backend, robot_config=robot_config, fields=_fields(field or []), redo=redo,
-                             console=live)  # fmt: skip
+    options = SessionOptions(
+        backend=backend, robot_config=robot_config, fields=_fields(field or []), redo=redo, console=live
+    )
 
     def announce(number: int, condition: str, folder: Path) -> None:
         _console.print(f"trial {number}/{study.trials}: {condition} -> {folder}", markup=False)

@@ -19,7 +19,7 @@ import re
 import numpy as np
 
 from nicol.app.study.spec import Study
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 
 def williams_rows(count: int) -> list[list[int]]:
@@ -50,8 +50,10 @@ def participant_number(study: Study, participant: str) -> int:
         return declared.index(participant)
     found = re.search(r"(\d+)$", participant)
     if found is None:
-        raise ConfigError(f"{participant!r} does not end with a number, and {study.name} lists no `participants` "
-                          "to number it by", field="--participant")  # fmt: skip
+        raise ConfigError(
+            f"{participant!r} does not end with a number, and {study.name} lists no `participants` to number it by",
+            field="--participant",
+        )
     return max(0, int(found.group(1)) - 1)
 
 

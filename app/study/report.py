@@ -27,8 +27,15 @@ from nicol.app.study.trials import LOG_NAME, participants_in, trial_states
 from nicol.app.study_log import read_records
 
 PERSON_TARGETS = ("person_face", "person_hand", "person_left_hand")
-METRICS = ("duration_s", "handover_latency_s", "gaze_to_speech_lag_s", "utterance_onset_s", "gaze_onset_s",
-           "expression_onset_s", "motion_onset_s")  # fmt: skip
+METRICS = (
+    "duration_s",
+    "handover_latency_s",
+    "gaze_to_speech_lag_s",
+    "utterance_onset_s",
+    "gaze_onset_s",
+    "expression_onset_s",
+    "motion_onset_s",
+)
 REPORT_FILES = ("report.md", "trials.csv", "durations.png", "latencies.png")
 
 
@@ -121,33 +128,53 @@ def write_report(study: Study, source: Path, out: Path, *, overwrite: bool = Fal
     """Write `report.md`, `trials.csv` and the plots into `out`; returns the Markdown page's path."""
     existing = [name for name in REPORT_FILES if (out / name).exists()]
     if existing and not overwrite:
-        raise ExportError(f"already holds a report ({existing[0]}); choose another --out or pass --overwrite",
-                          source=str(out))  # fmt: skip
+        raise ExportError(
+            f"already holds a report ({existing[0]}); choose another --out or pass --overwrite", source=str(out)
+        )
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise ExportError(f"cannot make the folder: {error.strerror or error}", source=str(out)) from None
     trials, conditions = collect(study, source)
-    lines = [f"# {study.name}", "", study.spec.description.strip() or "", "",
-             f"Design: {study.spec.design}, {study.trials} trials per participant; trials read from `{source}`.", "",
-             "All times on the robot's clock [s], mean ± SD (n trials with the figure).", "",
-             "| condition | trials done | success | aborted | to do | " + " | ".join(METRICS) + " |",
-             "|---" * (5 + len(METRICS)) + "|"]  # fmt: skip
+    lines = [
+        f"# {study.name}",
+        "",
+        study.spec.description.strip() or "",
+        "",
+        f"Design: {study.spec.design}, {study.trials} trials per participant; trials read from `{source}`.",
+        "",
+        "All times on the robot's clock [s], mean ± SD (n trials with the figure).",
+        "",
+        "| condition | trials done | success | aborted | to do | " + " | ".join(METRICS) + " |",
+        "|---" * (5 + len(METRICS)) + "|",
+    ]
     for figures in conditions.values():
         rate = f"{figures.successes}/{figures.trials}" + (
             f" ({100 * figures.successes / figures.trials:.0f} %)" if figures.trials else ""
         )
         cells = [_spread(figures.values.get(name, [])) for name in METRICS]
-        lines.append(f"| {figures.condition} | {figures.trials} | {rate} | {figures.aborted} | {figures.to_do} | "
-                     + " | ".join(cells) + " |")  # fmt: skip
-    lines += ["", "## Trials", "", "| participant | session | trial | condition | status | duration_s | "
-              "handover_latency_s | gaze_to_speech_lag_s |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+        lines.append(
+            f"| {figures.condition} | {figures.trials} | {rate} | {figures.aborted} | {figures.to_do} | "
+            + " | ".join(cells)
+            + " |"
+        )
+    lines += [
+        "",
+        "## Trials",
+        "",
+        "| participant | session | trial | condition | status | duration_s | "
+        "handover_latency_s | gaze_to_speech_lag_s |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for trial in trials:
         shown = [
             _number(trial.values.get(name)) for name in ("duration_s", "handover_latency_s", "gaze_to_speech_lag_s")
         ]
-        lines.append(f"| {trial.participant} | {trial.session} | {trial.trial} | {trial.condition} | {trial.status} | "
-                     + " | ".join(shown) + " |")  # fmt: skip
+        lines.append(
+            f"| {trial.participant} | {trial.session} | {trial.trial} | {trial.condition} | {trial.status} | "
+            + " | ".join(shown)
+            + " |"
+        )
     lines += ["", "![durations](durations.png)", "", "![latencies](latencies.png)", ""]
     try:
         (out / "report.md").write_text("\n".join(lines), encoding="utf-8")
@@ -155,8 +182,16 @@ def write_report(study: Study, source: Path, out: Path, *, overwrite: bool = Fal
             writer = csv.writer(handle, lineterminator="\n")
             writer.writerow(["participant", "session", "trial", "condition", "status", *METRICS])
             for trial in trials:
-                writer.writerow([trial.participant, trial.session, trial.trial, trial.condition, trial.status,
-                                 *(_number(trial.values.get(name), "") for name in METRICS)])  # fmt: skip
+                writer.writerow(
+                    [
+                        trial.participant,
+                        trial.session,
+                        trial.trial,
+                        trial.condition,
+                        trial.status,
+                        *(_number(trial.values.get(name), "") for name in METRICS),
+                    ]
+                )
         _plots(conditions, out)
     except OSError as error:
         raise ExportError(f"cannot write the report: {error.strerror or error}", source=str(out)) from None

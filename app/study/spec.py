@@ -28,8 +28,8 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from nicol.behaviors.scenario import Scenario, load_scenario
-from nicol.hardware.config_loader import ConfigFileError, ConfigIssue, load_yaml_data, model_from_data
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
+from nicol.config.loader import ConfigFileError, ConfigIssue, load_yaml_data, model_from_data
 from nicol.skills.toolbox import SkillsConfig
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"  # names that become folder names: no separators, no dots
@@ -37,10 +37,29 @@ NAME_RULE = "letters, digits, - and _ (at most 64, starting with a letter or dig
 _NAME = re.compile(NAME_PATTERN)
 # Header fields the runner writes itself: a study's log field must not shadow one of them.
 RESERVED_HEADER_FIELDS = frozenset(
-    {"type", "tick", "log_format", "started_utc", "scenario", "scenario_file", "scenario_sha256", "version", "seed",
-     "backend", "participant", "session", "condition", "tick_rate_hz", "output_dir", "blackboard_overrides",
-     "skills", "study", "sim_time_s", "wall_time_s"}
-)  # fmt: skip
+    {
+        "type",
+        "tick",
+        "log_format",
+        "started_utc",
+        "scenario",
+        "scenario_file",
+        "scenario_sha256",
+        "version",
+        "seed",
+        "backend",
+        "participant",
+        "session",
+        "condition",
+        "tick_rate_hz",
+        "output_dir",
+        "blackboard_overrides",
+        "skills",
+        "study",
+        "sim_time_s",
+        "wall_time_s",
+    }
+)
 MAX_CONDITIONS = 64
 MAX_TRIALS = 1000
 MAX_PARTICIPANTS = 10_000
@@ -131,21 +150,25 @@ class Study:
         for condition in self.conditions:
             if condition.name == name:
                 return condition
-        raise ConfigError(f"no condition {name!r} (conditions: {', '.join(c.name for c in self.conditions)})",
-                          source=str(self.path))  # fmt: skip
+        raise ConfigError(
+            f"no condition {name!r} (conditions: {', '.join(c.name for c in self.conditions)})", source=str(self.path)
+        )
 
     def log_fields(self, given: dict[str, str]) -> dict[str, Any]:
         """The header fields of a trial's log: the file's values with those given on the command line."""
         unknown = sorted(set(given) - set(self.spec.log_fields))
         if unknown:
             declared = ", ".join(self.spec.log_fields) or "none"
-            raise ConfigError(f"{unknown[0]!r} is not a log field of the study (log_fields: {declared})",
-                              field="--field")  # fmt: skip
+            raise ConfigError(
+                f"{unknown[0]!r} is not a log field of the study (log_fields: {declared})", field="--field"
+            )
         fields: dict[str, Any] = {**self.spec.log_fields, **given}
         missing = [name for name, value in fields.items() if value is None]
         if missing:
-            raise ConfigError(f"log field {missing[0]!r} has no value in {self.path}: give it with --field "
-                              f"{missing[0]}=VALUE", field="--field")  # fmt: skip
+            raise ConfigError(
+                f"log field {missing[0]!r} has no value in {self.path}: give it with --field {missing[0]}=VALUE",
+                field="--field",
+            )
         return fields
 
 
@@ -175,8 +198,9 @@ def load_study(path: Path, *, backend: str | None = None, capabilities: frozense
     """Read and check a study file and each condition's scenario; every mistake in one ConfigFileError."""
     document = load_yaml_data(path)
     if not (isinstance(document.data, dict) and {"study", "conditions"} & set(document.data)):
-        issue = ConfigIssue(document.source_map.source_name, 1, 1, "", "not a study file (a mapping with `study:` "
-                            "and `conditions:`)")  # fmt: skip
+        issue = ConfigIssue(
+            document.source_map.source_name, 1, 1, "", "not a study file (a mapping with `study:` and `conditions:`)"
+        )
         raise ConfigFileError([issue])
     spec = model_from_data(document.data, StudyFile, document.source_map)
     where = document.source_map
@@ -187,16 +211,22 @@ def load_study(path: Path, *, backend: str | None = None, capabilities: frozense
             issues.append(where.issue(("conditions", index, "name"), f"condition {name!r} is named twice"))
     for name in spec.log_fields:
         if name in RESERVED_HEADER_FIELDS or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,63}", name):
-            issues.append(where.issue(("log_fields", name), f"{name!r} cannot be a log field (a name of letters, "
-                                      "digits and _ that the log header does not use itself)"))  # fmt: skip
+            issues.append(
+                where.issue(
+                    ("log_fields", name),
+                    f"{name!r} cannot be a log field (a name of letters, "
+                    "digits and _ that the log header does not use itself)",
+                )
+            )
     conditions: list[Condition] = []
     scenarios: dict[Path, Scenario] = {}  # conditions often share one scenario: each file is loaded once
     for index, item in enumerate(spec.conditions):
         at = ("conditions", index)
         scenario_path = (path.parent / item.scenario) if not Path(item.scenario).is_absolute() else Path(item.scenario)
         if not scenario_path.is_file():
-            issues.append(where.issue((*at, "scenario"), f"no scenario file {item.scenario!r} (relative to the "
-                                      "study file)"))  # fmt: skip
+            issues.append(
+                where.issue((*at, "scenario"), f"no scenario file {item.scenario!r} (relative to the study file)")
+            )
             continue
         scenario = scenarios.get(scenario_path.resolve())
         if scenario is None:
@@ -206,15 +236,25 @@ def load_study(path: Path, *, backend: str | None = None, capabilities: frozense
         for key, value in item.blackboard.items():
             if key not in header.blackboard:
                 known = ", ".join(header.blackboard) or "none"
-                issues.append(where.issue((*at, "blackboard", key), f"{scenario.name} has no blackboard key {key!r} "
-                                          f"(its keys: {known})"))  # fmt: skip
+                issues.append(
+                    where.issue(
+                        (*at, "blackboard", key), f"{scenario.name} has no blackboard key {key!r} (its keys: {known})"
+                    )
+                )
             elif _kind(value) != (kind := _kind(header.blackboard[key])) and header.blackboard[key] is not None:
-                issues.append(where.issue((*at, "blackboard", key), f"{scenario.name} holds {kind} in {key!r}, not "
-                                          f"{_kind(value)}"))  # fmt: skip
+                issues.append(
+                    where.issue(
+                        (*at, "blackboard", key), f"{scenario.name} holds {kind} in {key!r}, not {_kind(value)}"
+                    )
+                )
         for key in item.skills:
             if key not in SkillsConfig.model_fields:
-                issues.append(where.issue((*at, "skills", key), f"no skill setting {key!r} (settings: "
-                                          f"{', '.join(SkillsConfig.model_fields)})"))  # fmt: skip
+                issues.append(
+                    where.issue(
+                        (*at, "skills", key),
+                        f"no skill setting {key!r} (settings: {', '.join(SkillsConfig.model_fields)})",
+                    )
+                )
         if set(item.skills) <= set(SkillsConfig.model_fields):
             try:
                 SkillsConfig.model_validate({**header.skills.model_dump(), **item.skills})

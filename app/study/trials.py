@@ -25,7 +25,7 @@ from nicol.app.runner import RunSummary, ScenarioRun, stop_on_signals
 from nicol.app.study.design import trial_order
 from nicol.app.study.spec import NAME_PATTERN, Study, check_participant
 from nicol.app.study_log import StudyFields
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 DONE_STATUSES = frozenset({"success", "failure", "timeout"})
 LOG_NAME = "log.jsonl"
@@ -95,8 +95,11 @@ def trial_states(out: Path, study: Study, participant: str, session: int) -> lis
             states.append(TrialState(number, condition, "done", status, kept, aborted))
         elif aborted or kept.exists():
             last = last_summary(aborted[-1] / LOG_NAME) if aborted else summary
-            states.append(TrialState(number, condition, "aborted", None if last is None else str(last.get("status")),
-                                     None, aborted))  # fmt: skip
+            states.append(
+                TrialState(
+                    number, condition, "aborted", None if last is None else str(last.get("status")), None, aborted
+                )
+            )
         else:
             states.append(TrialState(number, condition, "to do", None, None, aborted))
     return states
@@ -194,8 +197,9 @@ def run_session(
         if on_trial is not None:
             on_trial(state.number, state.condition, folder)
         try:
-            trial = _run_trial(study, participant, session, state.number, state.condition, folder, fields, options,
-                               make_run)  # fmt: skip
+            trial = _run_trial(
+                study, participant, session, state.number, state.condition, folder, fields, options, make_run
+            )
         except BaseException:
             if folder.exists():
                 set_aside(folder)

@@ -154,9 +154,18 @@ def build_part_urdf(
 
 def _display_joint() -> JointSpec:
     return JointSpec(
-        "joint_face_display", "fixed", "face_link", FACE_DISPLAY_LINK, FACE_DISPLAY_XYZ_M, (0.0, 0.0, 0.0),
-        None, None, None, None, None,
-    )  # fmt: skip
+        "joint_face_display",
+        "fixed",
+        "face_link",
+        FACE_DISPLAY_LINK,
+        FACE_DISPLAY_XYZ_M,
+        (0.0, 0.0, 0.0),
+        None,
+        None,
+        None,
+        None,
+        None,
+    )
 
 
 def write_urdf(path: Path, *, for_physics: bool = False) -> Path:

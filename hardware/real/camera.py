@@ -12,8 +12,8 @@ from typing import Any
 import cv2
 import numpy as np
 
+from nicol.config.errors import NicolError
 from nicol.hardware.arrays import UInt8Array
-from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import Camera
 from nicol.hardware.real.config import CameraDeviceConfig
 

@@ -2,7 +2,7 @@
 
 Typed models checked on load; cross-checks the models cannot make alone (a joint on a bus that is not defined, one
 ID used twice on a bus, a joint missing from an arm) are reported with the file, line and column of the entry at
-fault through `nicol.hardware.config_loader`. `default_robot_config()` is NICOL as the facts describe it; the
+fault through `nicol.config.loader`. `default_robot_config()` is NICOL as the facts describe it; the
 example file `robot.example.yaml` next to this module spells the same out for a user to edit.
 """
 
@@ -15,7 +15,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from nicol.hardware.config_loader import (
+from nicol.config.errors import ConfigError
+from nicol.config.loader import (
     ConfigFileError,
     ConfigIssue,
     SourceMap,
@@ -23,7 +24,6 @@ from nicol.hardware.config_loader import (
     load_yaml_data,
     model_from_data,
 )
-from nicol.hardware.errors import ConfigError
 from nicol.hardware.model.parts import HAND_DOF_NAMES, HEAD_JOINTS, SIDES, Side, arm_joint_names
 from nicol.hardware.real.control_tables import MODEL_NAMES, ControlTable, control_table
 from nicol.hardware.real.dynamixel_bus import DEFAULT_BAUD_RATE, DEFAULT_REPLY_TIMEOUT_S, DEFAULT_RETRIES, MAX_SERVO_ID

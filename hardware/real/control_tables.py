@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 

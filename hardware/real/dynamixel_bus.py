@@ -40,7 +40,8 @@ from dynamixel_sdk import (
     PortHandler,
 )
 
-from nicol.hardware.errors import NicolError, require_non_negative, require_positive
+from nicol.config.errors import NicolError
+from nicol.hardware.errors import require_non_negative, require_positive
 from nicol.hardware.real.control_tables import (
     STATUS_ALERT_BIT,
     STATUS_ERRORS,

@@ -19,10 +19,11 @@ from typing import Any, Protocol
 import serial
 from serial.tools import list_ports as serial_list_ports
 
+from nicol.config.errors import NicolError
 from nicol.face import FaceFrame
 from nicol.face.codec import FacePart, decode_command, encode_frame
 from nicol.face.presets import CLEAR, EXPRESSION_NAMES, preset
-from nicol.hardware.errors import NicolError, require_non_negative, require_positive
+from nicol.hardware.errors import require_non_negative, require_positive
 from nicol.hardware.real.port_errors import port_failure_reason
 
 BAUD_RATE = 115200

@@ -23,8 +23,8 @@ from typing import Any, NamedTuple, Protocol
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from nicol.config.errors import NicolError
 from nicol.hardware.arrays import FloatArray, UInt8Array
-from nicol.hardware.errors import NicolError
 from nicol.hardware.interfaces import Camera, Head, HumanSensor, HumanState
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, HEAD_JOINTS

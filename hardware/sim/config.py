@@ -1,7 +1,7 @@
 """The simulator's configuration: physics, the cameras, the grasp rule and the speaker, around the declared world.
 
 Typed models checked on load (positions on the table, positive sizes and speeds); YAML files are read through
-`nicol.hardware.config_loader`, which turns a failed check into `file:line:col: field: message`.
+`nicol.config.loader`, which turns a failed check into `file:line:col: field: message`.
 """
 
 from __future__ import annotations

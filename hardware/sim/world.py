@@ -223,9 +223,13 @@ class SimWorld:
         for sim_object in self.objects.values():
             if sim_object.push_n is not None:
                 pybullet.applyExternalForce(
-                    sim_object.body, -1, sim_object.push_n, sim_object.position_m, pybullet.WORLD_FRAME,
+                    sim_object.body,
+                    -1,
+                    sim_object.push_n,
+                    sim_object.position_m,
+                    pybullet.WORLD_FRAME,
                     physicsClientId=self.client_id,
-                )  # fmt: skip
+                )
         pybullet.stepSimulation(physicsClientId=self.client_id)
         self.step_count += 1
         self.time_s = self.step_count * dt

@@ -70,8 +70,13 @@ def random_reachable_targets(count: int, rng: np.random.Generator) -> list[IKTar
         if position[2] < TABLE_TOP_Z_M:
             continue
         x, y, z, w = Rotation.from_matrix(rotation).as_quat()
-        targets.append(IKTarget(side, (float(position[0]), float(position[1]), float(position[2])),
-                                (float(x), float(y), float(z), float(w))))  # fmt: skip
+        targets.append(
+            IKTarget(
+                side,
+                (float(position[0]), float(position[1]), float(position[2])),
+                (float(x), float(y), float(z), float(w)),
+            )
+        )
     return targets
 
 

@@ -102,8 +102,9 @@ def _bench_throughput(
         with progress_bar() as progress:
             for round_index in range(THROUGHPUT_ROUNDS):
                 for name, batch in batches.items():
-                    task = progress.add_task(f"{name}: batch on {workers} workers, round {round_index + 1}",
-                                             total=len(random_poses))  # fmt: skip
+                    task = progress.add_task(
+                        f"{name}: batch on {workers} workers, round {round_index + 1}", total=len(random_poses)
+                    )
                     timing = timed_batch(batch, random_poses, progress=functools.partial(progress.advance, task))
                     rates[name].append(timing.targets_per_s)
     return {name: float(np.median(values)) for name, values in rates.items()}

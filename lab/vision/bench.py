@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 from nicol.lab.vision.dataset import Dataset, DatasetSpec, load_dataset, make_dataset
 from nicol.lab.vision.evaluate import (
     CrossValidation,
@@ -137,13 +137,22 @@ def dataset_lines(data: Dataset, rate: str) -> list[str]:
 def train_config(plan: VisionBenchPlan, pipeline: str) -> TrainConfig:
     """Each pipeline's training: the MLP's cheap epochs, the x, y CNN's step and model, the paper's end-to-end CNN."""
     if pipeline == "mlp-xy":
-        return TrainConfig(plan.mlp_learning_rate, BATCH_SIZE, plan.mlp_max_epochs, plan.mlp_patience, plan.seed,
-                           plan.threads)  # fmt: skip
+        return TrainConfig(
+            plan.mlp_learning_rate, BATCH_SIZE, plan.mlp_max_epochs, plan.mlp_patience, plan.seed, plan.threads
+        )
     if pipeline == "cnn-xy":
         paper_cnn = plan.xy_architecture == "paper"
         step = plan.xy_learning_rate or (1e-4 if paper_cnn else 3e-3)
-        return TrainConfig(step, BATCH_SIZE, plan.xy_max_epochs, plan.xy_patience, plan.seed, plan.threads,
-                           cosine=not paper_cnn, architecture=plan.xy_architecture)  # fmt: skip
+        return TrainConfig(
+            step,
+            BATCH_SIZE,
+            plan.xy_max_epochs,
+            plan.xy_patience,
+            plan.seed,
+            plan.threads,
+            cosine=not paper_cnn,
+            architecture=plan.xy_architecture,
+        )
     return TrainConfig(1e-4, BATCH_SIZE, plan.max_epochs, plan.patience, plan.seed, plan.threads)  # the paper's step
 
 

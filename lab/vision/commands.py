@@ -12,7 +12,7 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 dataset_app = typer.Typer(no_args_is_help=True)
 _console = Console(highlight=False, emoji=False)
@@ -237,10 +237,28 @@ def bench_vision(
     from nicol.lab.vision.bench import VisionBenchPlan, run
 
     plan = VisionBenchPlan(
-        samples, folds, dataset, out, seed, workers, max_epochs, patience, xy_max_epochs, xy_patience,
-        xy_architecture, xy_learning_rate, mlp_learning_rate, mlp_max_epochs, mlp_patience, ik_samples, ik_budget_s,
-        frames, threads, jobs, pipelines,
-    )  # fmt: skip
+        samples,
+        folds,
+        dataset,
+        out,
+        seed,
+        workers,
+        max_epochs,
+        patience,
+        xy_max_epochs,
+        xy_patience,
+        xy_architecture,
+        xy_learning_rate,
+        mlp_learning_rate,
+        mlp_max_epochs,
+        mlp_patience,
+        ik_samples,
+        ik_budget_s,
+        frames,
+        threads,
+        jobs,
+        pipelines,
+    )
     text = run(plan, _command_line(ctx), _stderr.print)
     _console.print(text, markup=False)
     if markdown is not None:

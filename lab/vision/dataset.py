@@ -34,8 +34,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
+from nicol.config.files import BYTES_PER_MIB, open_regular_file
 from nicol.hardware.arrays import FloatArray
-from nicol.hardware.files import BYTES_PER_MIB, open_regular_file
 from nicol.hardware.model.grasp_rotations import PAPER_GRASP_ROTATION_RIGHT
 from nicol.hardware.sim.config import SimConfig
 from nicol.lab.vision.scene import (

@@ -40,7 +40,8 @@ from nicol.skills.ik.base import (
 )
 from nicol.skills.ik.gaikpy import NAME as GAIKPY_NAME
 from nicol.skills.vision.detector import ColourDetector
-from nicol.skills.vision.locate import LEARNED_PIPELINES, Locator, ObjectNotFoundError
+from nicol.skills.vision.locate import Locator, ObjectNotFoundError
+from nicol.skills.vision.pipelines import LEARNED_PIPELINES
 
 Progress = Callable[[str], None]
 # What the solvers are asked for on the way to a grasp: far inside the grasp's own 10 mm / 20 deg, so that a solver

@@ -90,11 +90,12 @@ class _Optimiser:
     def of(cls, model: nn.Module, config: TrainConfig, batches: int) -> _Optimiser:
         adam = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
         plateau = (
-            torch.optim.lr_scheduler.ReduceLROnPlateau(adam, factor=config.plateau_factor,
-                                                       patience=config.plateau_patience)
+            torch.optim.lr_scheduler.ReduceLROnPlateau(
+                adam, factor=config.plateau_factor, patience=config.plateau_patience
+            )
             if config.plateau_patience > 0
             else None
-        )  # fmt: skip
+        )
         cosine = (
             torch.optim.lr_scheduler.CosineAnnealingLR(adam, T_max=config.max_epochs * batches)
             if config.cosine

@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from nicol.config.errors import NicolError
 from nicol.hardware.arrays import FloatArray
-from nicol.hardware.errors import NicolError
 from nicol.hardware.model.parts import Side
 
 WallClock = Callable[[], float]  # seconds for a solver's time budget; time.perf_counter unless a test injects one
@@ -85,9 +85,15 @@ def result_from_errors(
     """An IKResult from the (position error [m], orientation error [rad]) pair the solvers measure."""
     position_error_m, orientation_error_rad = errors
     return IKResult(
-        joints_rad, reached, position_error_m, math.degrees(orientation_error_rad), iterations, time_s, solver,
+        joints_rad,
+        reached,
+        position_error_m,
+        math.degrees(orientation_error_rad),
+        iterations,
+        time_s,
+        solver,
         notes or {},
-    )  # fmt: skip
+    )
 
 
 class IKSolver(abc.ABC):

@@ -305,9 +305,17 @@ def refine_population(
         if not todo[index]:
             continue
         position_error, angle, iterations = _refine(
-            population[index], chain, lower, upper, goal_position, goal_rotation, full_pose, aim_position_m,
-            aim_angle_rad, max_iterations,
-        )  # fmt: skip
+            population[index],
+            chain,
+            lower,
+            upper,
+            goal_position,
+            goal_rotation,
+            full_pose,
+            aim_position_m,
+            aim_angle_rad,
+            max_iterations,
+        )
         used += iterations
         errors_out[index, 0] = position_error
         errors_out[index, 1] = angle
@@ -336,9 +344,17 @@ def refine_dls(
     position, rotation, full_pose = goal_arrays(goal)
     aim_position_m, aim_angle_rad = aim(tolerance)
     _, _, iterations = _refine(
-        joints, chain.kernel_arrays(), chain.lower_rad, chain.upper_rad, position, rotation, full_pose,
-        aim_position_m, aim_angle_rad, max_iterations,
-    )  # fmt: skip
+        joints,
+        chain.kernel_arrays(),
+        chain.lower_rad,
+        chain.upper_rad,
+        position,
+        rotation,
+        full_pose,
+        aim_position_m,
+        aim_angle_rad,
+        max_iterations,
+    )
     joints = chain.clip(joints)
     return joints, goal.errors(*chain.pose(joints)), int(iterations)
 
@@ -355,7 +371,17 @@ def warm_up(chain: ArmChain) -> None:
     joints = np.zeros((1, chain.dof))
     position, rotation, _ = goal_arrays(Goal(chain, _REFERENCE_TARGET[chain.side]))
     refine_population(
-        joints, chain.kernel_arrays(), chain.lower_rad, chain.upper_rad, position, rotation, True, 1.0, 1.0, 1,
-        np.ones(1, dtype=np.bool_), np.empty((1, 2)),
-    )  # fmt: skip
+        joints,
+        chain.kernel_arrays(),
+        chain.lower_rad,
+        chain.upper_rad,
+        position,
+        rotation,
+        True,
+        1.0,
+        1.0,
+        1,
+        np.ones(1, dtype=np.bool_),
+        np.empty((1, 2)),
+    )
     _warm = True

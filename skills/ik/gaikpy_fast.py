@@ -101,9 +101,19 @@ class FastGAIKPySolver(ConfiguredSolver[FastGAIKPyConfig]):
         while True:
             generations += 1
             found, used = dls.refine_population(
-                population, arrays, chain.lower_rad, chain.upper_rad, position, rotation, full_pose,
-                aim_position_m, aim_angle_rad, config.refine_iterations, todo, errors,
-            )  # fmt: skip
+                population,
+                arrays,
+                chain.lower_rad,
+                chain.upper_rad,
+                position,
+                rotation,
+                full_pose,
+                aim_position_m,
+                aim_angle_rad,
+                config.refine_iterations,
+                todo,
+                errors,
+            )
             iterations += int(used)
             if found >= 0:
                 return self._result(goal, population[found], generations, iterations, start)

@@ -127,12 +127,25 @@ class ObjectLooks:
             if item.size_m is None:
                 raise VisionError(f"object {item.name!r}: a box needs size_m")
             x, y, z = (float(v) for v in item.size_m)
-            return cls(item.name, "box", z, size_m=(x, y, z), yaw_rad=float(item.yaw_rad), top_colour_rgb=top,
-                       bottom_colour_rgb=bottom)  # fmt: skip
+            return cls(
+                item.name,
+                "box",
+                z,
+                size_m=(x, y, z),
+                yaw_rad=float(item.yaw_rad),
+                top_colour_rgb=top,
+                bottom_colour_rgb=bottom,
+            )
         if item.height_m is None or item.radius_m is None:
             raise VisionError(f"object {item.name!r}: a cylinder needs radius_m and height_m")
-        return cls(item.name, "cylinder", float(item.height_m), radius_m=float(item.radius_m), top_colour_rgb=top,
-                   bottom_colour_rgb=bottom)  # fmt: skip
+        return cls(
+            item.name,
+            "cylinder",
+            float(item.height_m),
+            radius_m=float(item.radius_m),
+            top_colour_rgb=top,
+            bottom_colour_rgb=bottom,
+        )
 
     def parts(self) -> list[tuple[tuple[float, float, float], float, float]]:
         """(colour, lowest z, highest z above the table [m]) of each differently coloured part."""
@@ -277,8 +290,9 @@ def _hsv_bounds(colour_rgb: tuple[float, float, float]) -> tuple[tuple[UInt8Arra
         ranges.append((256 + low, 255))  # the hue circle wraps (red)
     if high > 255:
         ranges.append((0, high - 256))
-    return tuple((np.array([h_low, low_s, low_v], np.uint8), np.array([h_high, 255, 255], np.uint8))
-                 for h_low, h_high in ranges)  # fmt: skip
+    return tuple(
+        (np.array([h_low, low_s, low_v], np.uint8), np.array([h_high, 255, 255], np.uint8)) for h_low, h_high in ranges
+    )
 
 
 @lru_cache(maxsize=256)
@@ -365,8 +379,16 @@ def _warm_up() -> None:
     cylinder = ObjectLooks("warm-up", "cylinder", 0.1, radius_m=0.03)
     shares = np.empty((1, 1))
     rays = np.array([[0.0, 0.0, -1.0]])
-    _cover_shares(rays, np.array([0.5, 0.0, 1.5]), _shape_parameters(cylinder, np.array([0.5, 0.0])),
-                  np.zeros(1), np.ones(1), 1, 1, shares)  # fmt: skip
+    _cover_shares(
+        rays,
+        np.array([0.5, 0.0, 1.5]),
+        _shape_parameters(cylinder, np.array([0.5, 0.0])),
+        np.zeros(1),
+        np.ones(1),
+        1,
+        1,
+        shares,
+    )
 
 
 def _shape_parameters(looks: ObjectLooks, xy_m: FloatArray) -> tuple[float, ...]:
@@ -409,8 +431,9 @@ class _Window:
         high = np.array([part[2] for part in parts])
         shares = np.empty((len(parts), self.width * self.height))
         shape = _shape_parameters(looks, xy_m)
-        _cover_shares(self.rays, np.ascontiguousarray(origin, dtype=np.float64), shape, low, high, self.width,
-                      SUPERSAMPLE, shares)  # fmt: skip
+        _cover_shares(
+            self.rays, np.ascontiguousarray(origin, dtype=np.float64), shape, low, high, self.width, SUPERSAMPLE, shares
+        )
         if hidden and self.visible is not None:
             shares *= self.visible
         return shares
@@ -457,9 +480,15 @@ class DescribedLocator:
         masks = [colour_mask(hsv, colour) for colour, _, _ in looks.parts()]
         union = masks[0] if len(masks) == 1 else np.asarray(cv2.bitwise_or(masks[0], masks[1]), dtype=np.uint8)
         count, labels, stats = _blobs(_Placed(union, left, top))
-        seen = _Seen(_Placed(hsv, left, top), [_Placed(mask, left, top) for mask in masks], labels,
-                     _partner_colours(looks, others), looks.parts(), _rivals(looks, others),
-                     _foreign_colours(looks, others))  # fmt: skip
+        seen = _Seen(
+            _Placed(hsv, left, top),
+            [_Placed(mask, left, top) for mask in masks],
+            labels,
+            _partner_colours(looks, others),
+            looks.parts(),
+            _rivals(looks, others),
+            _foreign_colours(looks, others),
+        )
         for label in range(1, count):
             area = int(stats[label, cv2.CC_STAT_AREA])
             if area < MIN_BLOB_PX:
@@ -484,8 +513,12 @@ class DescribedLocator:
         if max(w, h) > MAX_SIZE_RATIO * widest_px + 3:
             return None  # far bigger than the object would look there: something else of its colours
         margin = max(3, int(0.15 * max(w, h)))
-        box = (max(0, x0 - margin), max(0, y0 - margin), min(view.width_px, x0 + w + margin),
-               min(view.height_px, y0 + h + margin))  # fmt: skip
+        box = (
+            max(0, x0 - margin),
+            max(0, y0 - margin),
+            min(view.width_px, x0 + w + margin),
+            min(view.height_px, y0 + h + margin),
+        )
         blob = seen.labels.cut(box) == label
         hsv = seen.hsv.cut(box)
         colours = _WindowColours(hsv)
@@ -506,8 +539,9 @@ class DescribedLocator:
             return None
         best = max(judged, key=lambda j: j.match)
         if window.visible is not None:  # the confidence is the seen share of all the object, hidden parts included
-            whole_px = float(np.clip(window.predicted(looks, best.xy, view.position_m, hidden=False).sum(axis=0),
-                                     0.0, 1.0).sum())  # fmt: skip
+            whole_px = float(
+                np.clip(window.predicted(looks, best.xy, view.position_m, hidden=False).sum(axis=0), 0.0, 1.0).sum()
+            )
             best = dataclasses.replace(best, coverage=min(1.0, best.covered / max(1e-9, whole_px)))
         if best.excess > MAX_EXCESS_SHARE or best.coverage < MIN_COVERAGE or best.residual_px > MAX_RESIDUAL_PX:
             return None
@@ -522,8 +556,9 @@ class DescribedLocator:
                 best.match + needed
             ):
                 return None
-        return Candidate(float(best.xy[0]), float(best.xy[1]), best.coverage, best.excess, best.residual_px,
-                         int(blob.sum()))  # fmt: skip
+        return Candidate(
+            float(best.xy[0]), float(best.xy[1]), best.coverage, best.excess, best.residual_px, int(blob.sum())
+        )
 
     def _trimmed(
         self,
@@ -584,8 +619,11 @@ class DescribedLocator:
             else:
                 seen_parts.append((colours.mask(colour) & ~blob_flat).astype(np.float64))
         blob_px = float(blob_flat.sum())
-        other_px = sum(float(part.sum()) for part, (colour, _, _) in zip(seen_parts, rival.parts(), strict=True)
-                       if not any(_same_colour(colour, mine) for mine, _, _ in seen.own_parts))  # fmt: skip
+        other_px = sum(
+            float(part.sum())
+            for part, (colour, _, _) in zip(seen_parts, rival.parts(), strict=True)
+            if not any(_same_colour(colour, mine) for mine, _, _ in seen.own_parts)
+        )
         explainable_px = sum(float(part.sum()) for part in seen_parts)
         if explainable_px / max(1.0, blob_px + other_px) <= beat:
             return 0.0  # even a perfect fit of its colours' pixels would not match better
@@ -700,10 +738,14 @@ class DescribedLocator:
 
 def _part_jacobian(view: CameraView, looks: ObjectLooks, xy: FloatArray, used: list[bool]) -> FloatArray:
     """d(image u, v of each used part's middle) / d(table x, y) [px / m]: rows u, v of each, as `_residual` stacks."""
-    heights = [TABLE_TOP_Z_M + (low_m + high_m) / 2.0 for (_, low_m, high_m), use in zip(looks.parts(), used,
-               strict=True) if use]  # fmt: skip
-    points = np.array([[xy[0] + dx, xy[1] + dy, z] for z in heights for dx, dy in ((0, 0), (REFINE_STEP_M, 0),
-                       (0, REFINE_STEP_M))])  # fmt: skip
+    heights = [
+        TABLE_TOP_Z_M + (low_m + high_m) / 2.0
+        for (_, low_m, high_m), use in zip(looks.parts(), used, strict=True)
+        if use
+    ]
+    points = np.array(
+        [[xy[0] + dx, xy[1] + dy, z] for z in heights for dx, dy in ((0, 0), (REFINE_STEP_M, 0), (0, REFINE_STEP_M))]
+    )
     pixels = view.project(points).reshape(len(heights), 3, 2)
     rows = [((at[1:] - at[0]) / REFINE_STEP_M).T for at in pixels]
     return np.asarray(np.vstack(rows), dtype=np.float64)
@@ -716,8 +758,9 @@ def _stands_on_table(x_m: float, y_m: float, margin_m: float = 0.0) -> bool:
 
 def table_window(view: CameraView, object_height_m: float) -> tuple[int, int, int, int]:
     """The frame's part (left, top, right, bottom) where an object standing on the table can show."""
-    corners = np.array([[x, y, TABLE_TOP_Z_M + z] for x in TABLE_X_RANGE_M for y in TABLE_Y_RANGE_M
-                        for z in (0.0, object_height_m)])  # fmt: skip
+    corners = np.array(
+        [[x, y, TABLE_TOP_Z_M + z] for x in TABLE_X_RANGE_M for y in TABLE_Y_RANGE_M for z in (0.0, object_height_m)]
+    )
     pixels = view.project(corners)
     if not np.all(np.isfinite(pixels)):
         return 0, 0, view.width_px, view.height_px  # a corner behind the camera: the table's outline is unbounded
@@ -770,8 +813,10 @@ class _Seen:
     @property
     def shared(self) -> list[bool]:
         """Per own colour part, whether a rival has that colour too."""
-        return [any(_same_colour(colour, theirs) for rival in self.rivals for theirs, _, _ in rival.parts())
-                for colour, _, _ in self.own_parts]  # fmt: skip
+        return [
+            any(_same_colour(colour, theirs) for rival in self.rivals for theirs, _, _ in rival.parts())
+            for colour, _, _ in self.own_parts
+        ]
 
 
 def _blobs(mask: _Placed) -> tuple[int, _Placed, npt.NDArray[np.int32]]:
@@ -885,8 +930,12 @@ def _rivals(looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[ObjectLoo
     """The other declared objects that have one of this object's colours (and another description): a blob of that
     colour may be theirs."""
     own = [colour for colour, _, _ in looks.parts()]
-    return [other for other in others if other.description() != looks.description()
-            and any(_same_colour(colour, mine) for colour, _, _ in other.parts() for mine in own)]  # fmt: skip
+    return [
+        other
+        for other in others
+        if other.description() != looks.description()
+        and any(_same_colour(colour, mine) for colour, _, _ in other.parts() for mine in own)
+    ]
 
 
 def _foreign_colours(looks: ObjectLooks, others: Sequence[ObjectLooks]) -> list[tuple[float, float, float]]:
@@ -917,8 +966,7 @@ def _ring_colours(
     grown = cv2.dilate(blob.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
     ring = (grown & ~blob).reshape(-1)
     ring_px = max(1, int(ring.sum()))
-    return [colour for colour in partners
-            if float((ring & colours.mask(colour)).sum()) / ring_px > PARTNER_RING_SHARE]  # fmt: skip
+    return [colour for colour in partners if float((ring & colours.mask(colour)).sum()) / ring_px > PARTNER_RING_SHARE]
 
 
 def merge_candidates(candidates: Sequence[Candidate], footprint_radius_m: float = 0.0) -> list[Candidate]:

@@ -14,8 +14,8 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from nicol.config.errors import NicolError
 from nicol.hardware.arrays import FloatArray, UInt8Array
-from nicol.hardware.errors import NicolError
 
 FEATURE_NAMES = ("top_x", "top_y", "top_radius", "bottom_x", "bottom_y", "bottom_radius")
 
@@ -120,8 +120,9 @@ class ColourDetector:
             for index, (_, bottom_x, bottom_y, bottom_r) in enumerate(bottoms):
                 near = np.hypot(bottom_x - top_x, bottom_y - top_y) <= reach_px
                 if near and bottom_r <= t.max_radius_ratio * top_r + 2.0:
-                    found.append(Detection((top_x, top_y), top_r, (bottom_x, bottom_y), bottom_r,
-                                           (int(width), int(height))))  # fmt: skip
+                    found.append(
+                        Detection((top_x, top_y), top_r, (bottom_x, bottom_y), bottom_r, (int(width), int(height)))
+                    )
                     del bottoms[index]
                     break
         return found

@@ -50,12 +50,10 @@ from nicol.skills.vision.describe import (
 )
 from nicol.skills.vision.detector import ColourDetector, Detection, VisionError, check_frame, downsample
 from nicol.skills.vision.models import ModelCard, images_to_tensor, load_model
+from nicol.skills.vision.pipelines import DESCRIBE_PIPELINE, LEARNED_PIPELINES, LOCATE_PIPELINES, LocatePipeline
 
 ValueT = TypeVar("ValueT")
 WorkT = TypeVar("WorkT")
-LocatePipeline = Literal["describe", "cnn", "colour"]
-LOCATE_PIPELINES: tuple[LocatePipeline, ...] = ("describe", "cnn", "colour")
-LEARNED_PIPELINES: tuple[LocatePipeline, ...] = ("cnn", "colour")
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 CNN_WEIGHTS = "cnn_xy.pt"
 MLP_WEIGHTS = "mlp_xy.pt"
@@ -95,7 +93,7 @@ class Location:
         if self.cnn_xy_m is not None and self.colour_xy_m is not None:
             found["cnn_xy_m"] = [round(v, 5) for v in self.cnn_xy_m]
             found["colour_xy_m"] = [round(v, 5) for v in self.colour_xy_m]
-        if self.pipeline == "describe":
+        if self.pipeline == DESCRIBE_PIPELINE:
             found["candidates"] = [[round(x, 4), round(y, 4), round(c, 3)] for x, y, c in self.candidates]
         return found
 
@@ -376,7 +374,7 @@ def decide(request: DescribeRequest, found: Sequence[Candidate]) -> Location:
     else:
         chosen = found[0]
     candidates = tuple((c.x_m, c.y_m, c.confidence) for c in found)
-    return Location(name, chosen.x_m, chosen.y_m, chosen.confidence, "describe", candidates=candidates)
+    return Location(name, chosen.x_m, chosen.y_m, chosen.confidence, DESCRIBE_PIPELINE, candidates=candidates)
 
 
 def _describe(looks: ObjectLooks) -> str:
@@ -413,7 +411,7 @@ def locate(
     """
     if pipeline not in LOCATE_PIPELINES:
         return FinishedAction(f"locate {object_name}", failure=f"unknown pipeline {pipeline!r}")
-    if pipeline == "describe":
+    if pipeline == DESCRIBE_PIPELINE:
         if request is None:
             return FinishedAction(f"locate {object_name}", failure=f"no object named {object_name!r} is declared")
         if request.region not in SCAN_HEAD_POSES_RAD:

@@ -25,7 +25,7 @@ import numpy.typing as npt
 import torch
 from torch import nn
 
-from nicol.hardware.files import BYTES_PER_MIB, read_bounded_bytes, read_bounded_text
+from nicol.config.files import BYTES_PER_MIB, read_bounded_bytes, read_bounded_text
 from nicol.skills.vision.detector import VisionError
 
 IMAGE_SHAPE = (3, 64, 96)  # channels, height, width

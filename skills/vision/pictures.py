@@ -1,7 +1,7 @@
 """Reading a picture a user gives (`vision locate --image`), bounded before it is decoded.
 
 A PNG of a few hundred KiB can claim 400 million pixels and take gigabytes to decode. The file is opened through
-`nicol.hardware.files` (a regular file of at most `MAX_PICTURE_FILE_BYTES`: no device, pipe or folder), PIL reads
+`nicol.config.files` (a regular file of at most `MAX_PICTURE_FILE_BYTES`: no device, pipe or folder), PIL reads
 only its header (`Image.open` is lazy), and the size the header claims is checked against `MAX_PICTURE_SIDE_PX`
 and `MAX_PICTURE_PIXELS` before any pixel is decoded. A truncated, damaged or non-picture file is one
 `PictureError` naming the file, never a traceback.
@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
+from nicol.config.files import BYTES_PER_MIB, open_regular_file
 from nicol.hardware.arrays import UInt8Array
-from nicol.hardware.files import BYTES_PER_MIB, open_regular_file
 from nicol.skills.vision.detector import VisionError
 
 MAX_PICTURE_SIDE_PX = 8192  # the largest camera width or height a robot configuration accepts

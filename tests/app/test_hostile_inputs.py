@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from nicol.app.cli import main
-from nicol.hardware import config_loader
+from nicol.config import loader as config_loader
 
 FAKE_PASSWORD_LINES = (
     "operator:x:1001:1001:Hostile Fixture Secret Line One:/home/operator:/bin/sh",

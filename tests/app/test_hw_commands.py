@@ -9,9 +9,9 @@ import pytest
 
 from nicol.app.cli import main
 from nicol.app.hw_commands import parse_id_ranges
+from nicol.config.errors import ConfigError
 from nicol.hardware.emulated.dynamixel_bus import DynamixelBusEmulator
 from nicol.hardware.emulated.servo import EmulatedServo
-from nicol.hardware.errors import ConfigError
 from nicol.hardware.real.config import example_config_text
 from nicol.hardware.real.control_tables import MX_64_2, PH54_200_S500_R
 

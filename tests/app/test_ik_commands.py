@@ -79,8 +79,9 @@ def test_solve_with_another_solver_and_unreachable_answers_null(tmp_path: Path) 
     path = tmp_path / "t.jsonl"
     path.write_text(json.dumps({"id": 1, "arm": "right", "position": [2.5, -2.0, 1.0], "orientation": [0, 0, 0, 1]}))
     out = tmp_path / "a.jsonl"
-    result = runner.invoke(cli, ["ik", "solve", "--targets", str(path), "--out", str(out), "--solver", "kdl",
-                                    "--budget-s", "0.05"])  # fmt: skip
+    result = runner.invoke(
+        cli, ["ik", "solve", "--targets", str(path), "--out", str(out), "--solver", "kdl", "--budget-s", "0.05"]
+    )
     assert result.exit_code == 0, result.output
     answer = json.loads(out.read_text())
     assert answer["joints"] is None and answer["position_error_m"] > 1.0
@@ -88,8 +89,9 @@ def test_solve_with_another_solver_and_unreachable_answers_null(tmp_path: Path) 
 
 def test_a_target_the_solver_cannot_take_is_skipped_with_its_line(targets_file: Path, tmp_path: Path) -> None:
     out = tmp_path / "answers.jsonl"
-    result = runner.invoke(cli, ["ik", "solve", "--targets", str(targets_file), "--out", str(out), "--solver",
-                                 "trac-ik"])  # fmt: skip
+    result = runner.invoke(
+        cli, ["ik", "solve", "--targets", str(targets_file), "--out", str(out), "--solver", "trac-ik"]
+    )
     assert result.exit_code == 1, result.output
     assert f"{targets_file}:8: trac-ik solves full poses only" in result.output
     assert [json.loads(line)["id"] for line in out.read_text().splitlines()] == ["a", 7]
@@ -99,8 +101,9 @@ def test_closest_mode_answers_joints_for_an_unreachable_target(tmp_path: Path) -
     path = tmp_path / "t.jsonl"
     path.write_text(json.dumps({"id": 1, "arm": "right", "position": [1.9, -1.2, 1.1]}))
     out = tmp_path / "a.jsonl"
-    result = runner.invoke(cli, ["ik", "solve", "--targets", str(path), "--out", str(out), "--closest",
-                                    "--budget-s", "0.5"])  # fmt: skip
+    result = runner.invoke(
+        cli, ["ik", "solve", "--targets", str(path), "--out", str(out), "--closest", "--budget-s", "0.5"]
+    )
     assert result.exit_code == 0, result.output
     answer = json.loads(out.read_text())
     assert len(answer["joints"]) == 8 and answer["position_error_m"] > 0.3
@@ -244,8 +247,9 @@ def test_tolerance_in_millimetres_and_degrees_and_closest_reports_not_reached(tm
     path = tmp_path / "t.jsonl"
     path.write_text(json.dumps({"id": 1, "arm": "right", "position": [1.9, -1.2, 1.1], "orientation": [0, 0, 0, 1]}))
     out = tmp_path / "a.jsonl"
-    result = runner.invoke(cli, ["ik", "solve", "--targets", str(path), "--out", str(out), "--closest",
-                                 "--budget-s", "0.2"])  # fmt: skip
+    result = runner.invoke(
+        cli, ["ik", "solve", "--targets", str(path), "--out", str(out), "--closest", "--budget-s", "0.2"]
+    )
     assert result.exit_code == 0, result.output
     answer = json.loads(out.read_text())
     assert answer["reached"] is False and len(answer["joints"]) == 8 and answer["position_error_m"] > 0.3
@@ -269,8 +273,9 @@ def test_the_papers_configuration_is_still_there(tmp_path: Path) -> None:
     path = tmp_path / "t.jsonl"
     path.write_text(reachable_line("a", "right", 5) + "\n")
     out = tmp_path / "a.jsonl"
-    result = runner.invoke(cli, ["ik", "solve", "--targets", str(path), "--out", str(out), "--config", "paper",
-                                 "--tolerance", "paper"])  # fmt: skip
+    result = runner.invoke(
+        cli, ["ik", "solve", "--targets", str(path), "--out", str(out), "--config", "paper", "--tolerance", "paper"]
+    )
     assert result.exit_code == 0, result.output
     assert "gaikpy-paper: 1/1 reached (paper: 10 mm, 20 deg)" in result.output
 

@@ -9,20 +9,36 @@ from pathlib import Path
 import pytest
 
 from nicol.app.log_export import cue_timings, elan_annotations, export_csv, export_elan
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 RECORDS = [
     {"type": "header", "started_utc": "2026-05-04T10:00:05+00:00", "scenario": "s", "participant": "P01"},
     {"type": "status", "tick": 0, "sim_time_s": 0.0, "wall_time_s": 0.5, "node": "root", "status": "started"},
-    {"type": "cue", "tick": 2, "sim_time_s": 0.1, "wall_time_s": 1.0, "node": "say", "cue_id": 7, "cue": "utterance",
-     "text": "Hello"},
+    {
+        "type": "cue",
+        "tick": 2,
+        "sim_time_s": 0.1,
+        "wall_time_s": 1.0,
+        "node": "say",
+        "cue_id": 7,
+        "cue": "utterance",
+        "text": "Hello",
+    },
     {"type": "cue_started", "tick": 3, "sim_time_s": 0.15, "wall_time_s": 1.25, "node": "say", "cue_id": 7},
     {"type": "human", "tick": 4, "sim_time_s": 0.2, "wall_time_s": 1.5, "event": "person_took", "subject": "cup"},
-    {"type": "cue_ended", "tick": 40, "sim_time_s": 2.0, "wall_time_s": 3.0, "node": "say", "cue_id": 7,
-     "outcome": "reached", "reason": ""},
+    {
+        "type": "cue_ended",
+        "tick": 40,
+        "sim_time_s": 2.0,
+        "wall_time_s": 3.0,
+        "node": "say",
+        "cue_id": 7,
+        "outcome": "reached",
+        "reason": "",
+    },
     {"type": "operator", "tick": 41, "sim_time_s": 2.05, "wall_time_s": 3.1, "action": "pause"},
     {"type": "summary", "status": "success", "sim_time_s": 2.1, "wall_time_s": 3.2},
-]  # fmt: skip
+]
 
 
 def _log(tmp_path: Path) -> Path:

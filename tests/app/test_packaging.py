@@ -84,7 +84,7 @@ def test_every_module_lives_under_nicol(wheel: BuiltWheel) -> None:
         "nicol/app/cli.py",
         "nicol/app/model_commands.py",
         "nicol/face/__init__.py",
-        "nicol/hardware/config_loader.py",
+        "nicol/config/loader.py",
         "nicol/hardware/model/table.py",
         "nicol/hardware/model/joints.csv",
         "nicol/hardware/model/links.csv",

@@ -11,7 +11,7 @@ import pytest
 from nicol.app.cli import main
 from nicol.app.replay import FEEDERS, first_divergence, replay_log, steps_of
 from nicol.app.study_log import read_records
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 SCENARIO = """\
 scenario: short
@@ -33,10 +33,34 @@ def _records(*records: dict[str, object]) -> list[dict[str, object]]:
 
 
 def test_steps_leave_out_the_clocks_and_compare_the_decisions_with_their_ticks() -> None:
-    logged = steps_of(_records({"type": "status", "tick": 3, "sim_time_s": 0.15, "wall_time_s": 9.0, "node": "a",
-                                "status": "SUCCESS", "message": "x"}), with_ticks=True)  # fmt: skip
-    now = steps_of(_records({"type": "status", "tick": 3, "sim_time_s": 0.15, "wall_time_s": 1.0, "node": "a",
-                             "status": "SUCCESS", "message": "y"}), with_ticks=True)  # fmt: skip
+    logged = steps_of(
+        _records(
+            {
+                "type": "status",
+                "tick": 3,
+                "sim_time_s": 0.15,
+                "wall_time_s": 9.0,
+                "node": "a",
+                "status": "SUCCESS",
+                "message": "x",
+            }
+        ),
+        with_ticks=True,
+    )
+    now = steps_of(
+        _records(
+            {
+                "type": "status",
+                "tick": 3,
+                "sim_time_s": 0.15,
+                "wall_time_s": 1.0,
+                "node": "a",
+                "status": "SUCCESS",
+                "message": "y",
+            }
+        ),
+        with_ticks=True,
+    )
     assert first_divergence(logged, now) is None
     later = steps_of(_records({"type": "status", "tick": 4, "node": "a", "status": "SUCCESS"}), with_ticks=True)
     found = first_divergence(logged, later)
@@ -44,8 +68,13 @@ def test_steps_leave_out_the_clocks_and_compare_the_decisions_with_their_ticks()
     assert "logged a: status" in str(found) and "at tick 4" in str(found)
     assert first_divergence(logged, []) is not None and "nothing (the run ended)" in str(first_divergence(logged, []))
     unticked = steps_of(_records({"type": "status", "tick": 9, "node": "a", "status": "SUCCESS"}), with_ticks=False)
-    assert first_divergence(steps_of(_records({"type": "status", "tick": 3, "node": "a", "status": "SUCCESS"}),
-                                     with_ticks=False), unticked) is None  # fmt: skip
+    assert (
+        first_divergence(
+            steps_of(_records({"type": "status", "tick": 3, "node": "a", "status": "SUCCESS"}), with_ticks=False),
+            unticked,
+        )
+        is None
+    )
 
 
 def test_the_feeders_are_a_table_keyed_by_the_log_record_kind() -> None:
@@ -80,8 +109,9 @@ def test_a_short_run_replays_identical_and_never_on_the_real_robot(tmp_path: Pat
         replay_log(log, backend="real")
 
 
-def test_a_missing_scenario_file_is_one_line_naming_the_option(tmp_path: Path,
-                                                               capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+def test_a_missing_scenario_file_is_one_line_naming_the_option(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     log = _logged_run(tmp_path)
     (tmp_path / "short.yaml").unlink()
     capsys.readouterr()

@@ -129,7 +129,7 @@ def test_a_set_up_that_fails_leaves_the_robot_disconnected(
 
 
 def test_an_unwritable_study_log_is_refused_before_the_robot_starts(tmp_path: Path) -> None:
-    from nicol.hardware.errors import ConfigError
+    from nicol.config.errors import ConfigError
 
     blocker = tmp_path / "file"
     blocker.write_text("")
@@ -292,7 +292,7 @@ def test_an_error_inside_the_run_ends_the_log_with_an_error_summary(tmp_path: Pa
 def test_a_fault_while_stopping_still_leaves_the_reason_in_the_summary(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from nicol.hardware.errors import NicolError
+    from nicol.config.errors import NicolError
 
     def faulted(reason: str = "") -> None:
         raise NicolError("right_arm bus: no answer from servo 3")

@@ -54,8 +54,17 @@ def _child_env() -> dict[str, str]:
 @pytest.mark.parametrize("signal_name", ["SIGTERM", "SIGHUP"])
 def test_a_signal_to_nicol_app_run_stops_it_with_a_summary(tmp_path: Path, signal_name: str) -> None:
     log = tmp_path / "run.jsonl"
-    command = [sys.executable, "-m", "nicol.app.cli", "run", str(_write(tmp_path, LONG_WAIT)), "--log", str(log),
-               "--out-dir", str(tmp_path / "out")]  # fmt: skip
+    command = [
+        sys.executable,
+        "-m",
+        "nicol.app.cli",
+        "run",
+        str(_write(tmp_path, LONG_WAIT)),
+        "--log",
+        str(log),
+        "--out-dir",
+        str(tmp_path / "out"),
+    ]
     child = subprocess.Popen(command, env=_child_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + STARTUP_TIMEOUT_S

@@ -15,7 +15,7 @@ import pytest
 from nicol.app.cli import main
 from nicol.app.runner import ScenarioRun
 from nicol.app.study_log import StudyLog, read_log
-from nicol.hardware.errors import ConfigError, NicolError
+from nicol.config.errors import ConfigError, NicolError
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.robot import SimRobot
 
@@ -53,8 +53,10 @@ def test_an_existing_log_is_refused_before_anything_is_built(
 def test_overwrite_replaces_an_existing_log(tmp_path: Path) -> None:
     log = tmp_path / "run.jsonl"
     log.write_text("an earlier run\n", encoding="utf-8")
-    assert main(["run", str(_write(tmp_path, SHORT)), "--log", str(log), "--out-dir", str(tmp_path / "o"),
-                 "--overwrite"]) == 0  # fmt: skip
+    assert (
+        main(["run", str(_write(tmp_path, SHORT)), "--log", str(log), "--out-dir", str(tmp_path / "o"), "--overwrite"])
+        == 0
+    )
     records = read_log(log)
     assert records[0]["type"] == "header" and records[-1]["type"] == "summary"
 

@@ -22,8 +22,20 @@ LINE = re.compile(
 ANSI = re.compile(r"\x1b\[[0-9;]*m")
 SVG = "{http://www.w3.org/2000/svg}"
 # What py_trees' own displays and decorators print: symbols, status marks and bookkeeping.
-PY_TREES_WORDS = ("{-}", "-->", "-^-", "[o]", "/_/", "[✓]", "[✕]", "[*]", "success -> failure", "[status:",
-                  "failure is running", "pastafarianism")  # fmt: skip
+PY_TREES_WORDS = (
+    "{-}",
+    "-->",
+    "-^-",
+    "[o]",
+    "/_/",
+    "[✓]",
+    "[✕]",
+    "[*]",
+    "success -> failure",
+    "[status:",
+    "failure is running",
+    "pastafarianism",
+)
 
 REPEATED = """\
 scenario: greeting twice

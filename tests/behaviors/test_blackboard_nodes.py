@@ -55,9 +55,14 @@ def test_check_of_values_that_cannot_be_compared_fails_and_says_so(tree_from: Tr
     assert tree.root.feedback_message == "cannot compare 2 < two"
 
 
-@pytest.mark.parametrize(("b", "within_m", "expected"), [("[0.5, -0.3]", 0.01, Status.SUCCESS),
-                                                        ("[0.5, -0.25]", 0.01, Status.FAILURE),
-                                                        ("[0.5, -0.25]", 0.06, Status.SUCCESS)])  # fmt: skip
+@pytest.mark.parametrize(
+    ("b", "within_m", "expected"),
+    [
+        ("[0.5, -0.3]", 0.01, Status.SUCCESS),
+        ("[0.5, -0.25]", 0.01, Status.FAILURE),
+        ("[0.5, -0.25]", 0.06, Status.SUCCESS),
+    ],
+)
 def test_near_measures_between_two_points(tree_from: TreeFrom, b: str, within_m: float, expected: Status) -> None:
     tree = tree_from(f"scenario: s\ntree:\n  near: {{a: [0.5, -0.3], b: {b}, within_m: {within_m}}}\n")
     assert tree.tick() is expected

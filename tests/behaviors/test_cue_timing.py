@@ -31,8 +31,9 @@ def _run(tmp_path: Path) -> tuple[ScenarioRun, list[dict[str, object]]]:
     path.write_text(CUES, encoding="utf-8")
     counter = itertools.count()
     seen: dict[str, bool] = {}
-    run = ScenarioRun(path, log_path=tmp_path / "log.jsonl", output_dir=tmp_path / "out",
-                      wall_clock=lambda: next(counter) * 0.001)  # fmt: skip
+    run = ScenarioRun(
+        path, log_path=tmp_path / "log.jsonl", output_dir=tmp_path / "out", wall_clock=lambda: next(counter) * 0.001
+    )
     with run:
 
         def check(r: ScenarioRun) -> None:

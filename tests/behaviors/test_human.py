@@ -55,9 +55,13 @@ def test_wait_for_take_fails_at_once_when_nothing_is_held(leaf_harness: Harness)
 
 @pytest.mark.parametrize(
     ("held", "wanted", "status"),
-    [("cup", None, Status.SUCCESS), ("cup", "cup", Status.SUCCESS), ("cup", "grasp_object", Status.FAILURE),
-     (None, None, Status.FAILURE)],
-)  # fmt: skip
+    [
+        ("cup", None, Status.SUCCESS),
+        ("cup", "cup", Status.SUCCESS),
+        ("cup", "grasp_object", Status.FAILURE),
+        (None, None, Status.FAILURE),
+    ],
+)
 def test_holding_answers_whether_the_hand_holds_the_object(
     leaf_harness: Harness, held: str | None, wanted: str | None, status: Status
 ) -> None:
@@ -68,11 +72,13 @@ def test_holding_answers_whether_the_hand_holds_the_object(
 
 @pytest.mark.parametrize(
     ("hands", "status", "message"),
-    [({"right": [0.5, 0.0, 1.0]}, Status.SUCCESS, "nearest hand 0.00 m away"),
-     ({"right": [0.9, 0.0, 1.0], "left": [0.5, 0.1, 1.0]}, Status.SUCCESS, "nearest hand 0.10 m away"),
-     ({"right": [0.9, 0.0, 1.0]}, Status.FAILURE, "nearest hand 0.40 m away"),
-     ({}, Status.FAILURE, "no hand in view")],
-)  # fmt: skip
+    [
+        ({"right": [0.5, 0.0, 1.0]}, Status.SUCCESS, "nearest hand 0.00 m away"),
+        ({"right": [0.9, 0.0, 1.0], "left": [0.5, 0.1, 1.0]}, Status.SUCCESS, "nearest hand 0.10 m away"),
+        ({"right": [0.9, 0.0, 1.0]}, Status.FAILURE, "nearest hand 0.40 m away"),
+        ({}, Status.FAILURE, "no hand in view"),
+    ],
+)
 def test_person_hand_near_measures_to_the_nearest_hand(
     leaf_harness: Harness, hands: dict[str, list[float]], status: Status, message: str
 ) -> None:

@@ -15,7 +15,7 @@ from py_trees.common import Status
 
 from nicol.behaviors.skill_leaves import TargetError, gaze_target
 from nicol.behaviors.timing import Wait, WaitParams
-from nicol.hardware.errors import NicolError
+from nicol.config.errors import NicolError
 from nicol.skills.motion import GraspObject
 
 Harness = Callable[..., Any]
@@ -25,29 +25,68 @@ POINT = [0.5, 0.0, 1.0]
 # node, parameters, the skill it calls, the arguments it passes (checked), the cue it records (None: no cue)
 LEAVES: list[tuple[str, dict[str, Any], str, Callable[[tuple[Any, ...]], bool], dict[str, Any] | None]] = [
     ("say", {"text": "Hello"}, "social.say", lambda args: args == ("Hello",), {"cue": "utterance", "text": "Hello"}),
-    ("look_at", {"target": POINT}, "social.look_at", lambda args: np.allclose(args[0], POINT),
-     {"cue": "gaze", "target": "[0.5, 0.0, 1.0]"}),
-    ("follow", {"target": POINT}, "social.follow", lambda args: np.allclose(args[0], POINT),
-     {"cue": "gaze", "target": "[0.5, 0.0, 1.0]", "follow": True}),
-    ("show_expression", {"expression": "happiness", "morph_steps": 3}, "social.show_expression",
-     lambda args: args == ("happiness", 3), {"cue": "expression", "expression": "happiness"}),
-    ("reach", {"at": AT}, "motion.reach", lambda args: args[0] == "right" and isinstance(args[1], GraspObject),
-     {"cue": "motion", "motion": "reach", "arm": "right", "object": "grasp_object"}),
+    (
+        "look_at",
+        {"target": POINT},
+        "social.look_at",
+        lambda args: np.allclose(args[0], POINT),
+        {"cue": "gaze", "target": "[0.5, 0.0, 1.0]"},
+    ),
+    (
+        "follow",
+        {"target": POINT},
+        "social.follow",
+        lambda args: np.allclose(args[0], POINT),
+        {"cue": "gaze", "target": "[0.5, 0.0, 1.0]", "follow": True},
+    ),
+    (
+        "show_expression",
+        {"expression": "happiness", "morph_steps": 3},
+        "social.show_expression",
+        lambda args: args == ("happiness", 3),
+        {"cue": "expression", "expression": "happiness"},
+    ),
+    (
+        "reach",
+        {"at": AT},
+        "motion.reach",
+        lambda args: args[0] == "right" and isinstance(args[1], GraspObject),
+        {"cue": "motion", "motion": "reach", "arm": "right", "object": "grasp_object"},
+    ),
     ("can_reach", {"arm": "left", "at": AT}, "motion.check_reach", lambda args: args[0] == "left", None),
-    ("grasp", {"at": AT}, "grasping.grasp", lambda args: args[1].base_m[:2] == (0.5, -0.3),
-     {"cue": "motion", "motion": "grasp", "arm": "right", "object": "grasp_object"}),
-    ("pick_up", {"at": AT}, "grasping.pick_up", lambda args: args[0] == "right",
-     {"cue": "motion", "motion": "pick_up", "arm": "right", "object": "grasp_object"}),
-    ("place", {"at": AT, "to": [0.4, -0.2]}, "grasping.place", lambda args: args[2][:2] == (0.4, -0.2),
-     {"cue": "motion", "motion": "place", "arm": "right", "object": "grasp_object"}),
+    (
+        "grasp",
+        {"at": AT},
+        "grasping.grasp",
+        lambda args: args[1].base_m[:2] == (0.5, -0.3),
+        {"cue": "motion", "motion": "grasp", "arm": "right", "object": "grasp_object"},
+    ),
+    (
+        "pick_up",
+        {"at": AT},
+        "grasping.pick_up",
+        lambda args: args[0] == "right",
+        {"cue": "motion", "motion": "pick_up", "arm": "right", "object": "grasp_object"},
+    ),
+    (
+        "place",
+        {"at": AT, "to": [0.4, -0.2]},
+        "grasping.place",
+        lambda args: args[2][:2] == (0.4, -0.2),
+        {"cue": "motion", "motion": "place", "arm": "right", "object": "grasp_object"},
+    ),
     ("release", {"arm": "left"}, "grasping.release", lambda args: args == ("left",), None),
     ("retract", {"arm": "left"}, "motion.retract", lambda args: args == ("left",), None),
     ("park", {}, "motion.park", lambda args: args == ("right",), None),
     ("lift", {"height_m": 0.2}, "motion.lift", lambda args: args == ("right", 0.2), None),
-    ("point_at", {"target": POINT, "arm": "left"}, "motion.point_at",
-     lambda args: np.allclose(args[0], POINT) and args[1] == "left", {"cue": "motion", "motion": "point",
-                                                                      "target": "[0.5, 0.0, 1.0]"}),
-]  # fmt: skip
+    (
+        "point_at",
+        {"target": POINT, "arm": "left"},
+        "motion.point_at",
+        lambda args: np.allclose(args[0], POINT) and args[1] == "left",
+        {"cue": "motion", "motion": "point", "target": "[0.5, 0.0, 1.0]"},
+    ),
+]
 IDS = [leaf[0] for leaf in LEAVES]
 
 

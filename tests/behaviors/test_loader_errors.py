@@ -13,7 +13,7 @@ import pytest
 
 from nicol.app.cli import main
 from nicol.behaviors.scenario import MAX_INCLUDED_FILES, load_scenario, vision_objects
-from nicol.hardware.config_loader import ConfigFileError
+from nicol.config.loader import ConfigFileError
 
 Write = Callable[..., Path]
 TreeOf = Callable[..., Any]

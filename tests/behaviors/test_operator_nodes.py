@@ -39,8 +39,10 @@ def test_mistakes_are_refused_at_their_line(
 
 
 def test_its_output_is_a_written_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    body = ('    - ask_operator: {question: "Go?", options: ["yes", "no"], output: go, default: "no"}\n'
-            '    - check: {value: $go, op: "==", against: "yes"}\n')  # fmt: skip
+    body = (
+        '    - ask_operator: {question: "Go?", options: ["yes", "no"], output: go, default: "no"}\n'
+        '    - check: {value: $go, op: "==", against: "yes"}\n'
+    )
     assert _check(tmp_path, body, capsys)[0] == 0
     body_read_first = '    - check: {value: $go, op: "==", against: "yes"}\n' + body
     code, err = _check(tmp_path, body_read_first, capsys)

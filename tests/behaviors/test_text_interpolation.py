@@ -13,7 +13,7 @@ from py_trees.common import Status
 from nicol.behaviors.context import format_value
 from nicol.behaviors.scenario import load_scenario
 from nicol.behaviors.specs import parse_text, text_reads
-from nicol.hardware.config_loader import ConfigFileError
+from nicol.config.loader import ConfigFileError
 
 Write = Callable[..., Path]
 TreeFrom = Callable[..., Any]
@@ -21,13 +21,18 @@ TreeFrom = Callable[..., Any]
 
 # the scenario's blackboard and notes -> the lines the notes wrote, in order
 NOTES = [
-    ("{round: 1, rounds: 3}", ['note: "Round ${round} of ${rounds}."', "add: {key: round}",
-                               'note: "Round ${ round } of ${rounds}."'], ["Round 1 of 3.", "Round 2 of 3."]),
-    ("{round: 3.0, where: [0.55, -0.35], ok: true, who: P07}",
-     ["note: $round", "note: $where", "note: $ok", "note: $who", 'note: "at ${where}, ${ok}"'],
-     ["3", "[0.55, -0.35]", "true", "P07", "at [0.55, -0.35], true"]),
+    (
+        "{round: 1, rounds: 3}",
+        ['note: "Round ${round} of ${rounds}."', "add: {key: round}", 'note: "Round ${ round } of ${rounds}."'],
+        ["Round 1 of 3.", "Round 2 of 3."],
+    ),
+    (
+        "{round: 3.0, where: [0.55, -0.35], ok: true, who: P07}",
+        ["note: $round", "note: $where", "note: $ok", "note: $who", 'note: "at ${where}, ${ok}"'],
+        ["3", "[0.55, -0.35]", "true", "P07", "at [0.55, -0.35], true"],
+    ),
     ("{n: 2}", ['note: "costs $5, $$n is ${n}, $${n} stays"', "note: $$n"], ["costs $5, $n is 2, ${n} stays", "$n"]),
-]  # fmt: skip
+]
 
 
 @pytest.mark.parametrize(("blackboard", "steps", "lines"), NOTES, ids=["keys", "whole_values", "literal_dollar"])

@@ -15,7 +15,7 @@ from nicol.behaviors.context import Blackboard, EventRecord, ScenarioContext
 from nicol.behaviors.registry import default_registry
 from nicol.behaviors.scenario import build_tree, load_scenario
 from nicol.behaviors.world_nodes import OBJECT_TRACKING, OnTable
-from nicol.hardware.config_loader import ConfigFileError
+from nicol.config.loader import ConfigFileError
 from nicol.hardware.interfaces import ObjectState, Robot
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot

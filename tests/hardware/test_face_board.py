@@ -11,11 +11,11 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from nicol.config.errors import NicolError
 from nicol.face import FaceError, FaceFrame
 from nicol.face.codec import encode_frame
 from nicol.face.presets import PRESET_NAMES, preset
 from nicol.hardware.emulated.face_board import FaceBoardEmulator
-from nicol.hardware.errors import NicolError
 from nicol.hardware.real.face_board import (
     DEFAULT_RESET_WAIT_S,
     FaceBoard,

@@ -13,8 +13,9 @@ def test_scenes_are_unambiguous_and_on_reach() -> None:
     for _ in range(20):
         objects = draw_scene(rng)
         assert 2 <= len(objects) <= 5
-        assert len({(o.shape, o.top_colour_rgb if o.shape == "cylinder" else None, o.bottom_colour_rgb)
-                    for o in objects}) == len(objects)  # fmt: skip
+        assert len(
+            {(o.shape, o.top_colour_rgb if o.shape == "cylinder" else None, o.bottom_colour_rgb) for o in objects}
+        ) == len(objects)
 
 
 def test_one_scene_is_measured_and_tabled() -> None:

@@ -56,8 +56,9 @@ def test_gaps_follow_the_footprints() -> None:
 
 def test_gaps_follow_turned_boxes_to_their_corners() -> None:
     def box(name: str, x: float, y: float, yaw_deg: float, size: tuple[float, float] = (0.06, 0.06)) -> ObjectConfig:
-        return ObjectConfig(name=name, shape="box", position_xy_m=(x, y), size_m=(*size, 0.1),
-                            yaw_rad=np.radians(yaw_deg))  # fmt: skip
+        return ObjectConfig(
+            name=name, shape="box", position_xy_m=(x, y), size_m=(*size, 0.1), yaw_rad=np.radians(yaw_deg)
+        )
 
     half_diagonal = 0.03 * np.sqrt(2.0)
     cup = ObjectConfig(name="cup", shape="cylinder", position_xy_m=(0.6, 0.0), radius_m=0.03, height_m=0.14)

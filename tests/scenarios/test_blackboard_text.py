@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from nicol.app.runner import ScenarioRun
-from nicol.hardware.config_loader import ConfigFileError
+from nicol.config.loader import ConfigFileError
 
 
 def _said(run: ScenarioRun) -> list[str]:

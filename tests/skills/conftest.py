@@ -11,8 +11,9 @@ from nicol.skills.action import SkillAction, SkillStatus
 
 TICK_S = 1.0 / 60.0
 TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
-CAMERAS = CamerasConfig(left_eye=TINY_CAMERA, right_eye=TINY_CAMERA, table=TINY_CAMERA, overview=TINY_CAMERA,
-                        face=TINY_CAMERA)  # fmt: skip
+CAMERAS = CamerasConfig(
+    left_eye=TINY_CAMERA, right_eye=TINY_CAMERA, table=TINY_CAMERA, overview=TINY_CAMERA, face=TINY_CAMERA
+)
 
 
 def run(robot: SimRobot, action: SkillAction[Any], max_ticks: int = 1500) -> None:

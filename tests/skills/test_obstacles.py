@@ -65,16 +65,19 @@ def _item(robot: SimRobot, name: str = "grasp_object") -> GraspObject:
 
 def _straight_in_at_the_object_clearance(robot: SimRobot) -> MotionSkills:
     """The planner as it was: 15 mm from the neighbours all the way in, straight-in approaches only."""
-    motion = MotionSkills(robot, np.random.default_rng(0), config=MotionConfig(approach_clearance_m=0.015,
-                                                                              pre_grasp_fallback_m=0.0))  # fmt: skip
+    motion = MotionSkills(
+        robot, np.random.default_rng(0), config=MotionConfig(approach_clearance_m=0.015, pre_grasp_fallback_m=0.0)
+    )
     full = motion.config.pre_grasp_m
     motion._approaches = lambda headings, placing: [(heading, False, full, 0) for heading in headings]  # type: ignore[method-assign]
     return motion
 
 
 def test_object_states_carry_the_shape() -> None:
-    with _robot(grasp_object(), ObjectConfig(name="box", shape="box", position_xy_m=(0.4, 0.2), yaw_rad=0.5,
-                                             size_m=(0.1, 0.05, 0.2))) as robot:  # fmt: skip
+    with _robot(
+        grasp_object(),
+        ObjectConfig(name="box", shape="box", position_xy_m=(0.4, 0.2), yaw_rad=0.5, size_m=(0.1, 0.05, 0.2)),
+    ) as robot:
         states = robot.object_states()
     assert states["grasp_object"].shape == "cylinder" and states["grasp_object"].size_m == (0.06, 0.06, 0.14)
     assert states["box"].shape == "box" and states["box"].size_m == (0.1, 0.05, 0.2)
@@ -240,8 +243,10 @@ def test_the_reach_after_a_refused_arm_for_gives_the_reason_without_planning_aga
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     # 20 mm behind the target for either hand's natural approach: neither arm can.
-    boxes = [ObjectConfig(name=name, shape="box", position_xy_m=(0.55, y), size_m=(0.06, 0.06, 0.2))
-             for name, y in (("tall_box", -0.23), ("other_box", -0.07))]  # fmt: skip
+    boxes = [
+        ObjectConfig(name=name, shape="box", position_xy_m=(0.55, y), size_m=(0.06, 0.06, 0.2))
+        for name, y in (("tall_box", -0.23), ("other_box", -0.07))
+    ]
     with _robot(grasp_object((0.55, -0.15)), *boxes) as robot:
         quick = MotionConfig(pre_grasp_fallback_m=0.0, ik_branches=0, heading_ik_budget_s=0.1)  # a quick test
         motion = MotionSkills(robot, np.random.default_rng(0), config=quick)
@@ -308,8 +313,9 @@ BESIDE_THE_BOX_RAD = (0.7165, 0.8738, 0.6284, -0.5989, -1.5708, -0.0685, -0.2873
 
 @contextmanager
 def _beside_a_tall_box() -> Iterator[SimRobot]:
-    near = ObjectConfig(name="near_box", shape="box", position_xy_m=(0.2766, -0.1949), size_m=(0.059, 0.059, 0.152),
-                        yaw_rad=0.0072)  # fmt: skip
+    near = ObjectConfig(
+        name="near_box", shape="box", position_xy_m=(0.2766, -0.1949), size_m=(0.059, 0.059, 0.152), yaw_rad=0.0072
+    )
     far = ObjectConfig(name="far_box", shape="box", position_xy_m=(0.487, -0.288), size_m=(0.061, 0.061, 0.126))
     with _robot(near, far) as robot:
         robot.world.reset_joints(dict(zip(arm_joint_names("right"), BESIDE_THE_BOX_RAD, strict=True)))
@@ -329,8 +335,12 @@ def test_an_arm_beside_a_tall_box_goes_round_it_to_park_and_to_the_box_behind(se
         reach = motion.check_reach("right", far)
         if search_nodes == 0:
             with pytest.raises(MotionError, match=r"r_forearm would come within \d+ mm of near_box"):
-                planner.direct_or_detour("right", [start, park], lambda: [start, planner.raised("right", start), park],
-                                         planner.scene("right"))  # fmt: skip
+                planner.direct_or_detour(
+                    "right",
+                    [start, park],
+                    lambda: [start, planner.raised("right", start), park],
+                    planner.scene("right"),
+                )
             return
         way = planner.direct_or_detour(
             "right", [start, park], lambda: [start, planner.raised("right", start), park], planner.scene("right")

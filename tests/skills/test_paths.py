@@ -88,8 +88,14 @@ def _surface_points(shape: Any, offset_m: float) -> np.ndarray:
     ring = np.stack([np.cos(angles), np.sin(angles)], -1) * (radius + offset_m)
     side = np.array([[x, y, z] for z in heights for x, y in ring])
     if offset_m == 0.0:
-        discs = np.array([[r * np.cos(a), r * np.sin(a), z] for z in (-length / 2, length / 2)
-                          for r in np.linspace(0.0, radius, 5) for a in angles])  # fmt: skip
+        discs = np.array(
+            [
+                [r * np.cos(a), r * np.sin(a), z]
+                for z in (-length / 2, length / 2)
+                for r in np.linspace(0.0, radius, 5)
+                for a in angles
+            ]
+        )
         side = np.concatenate([side, discs])
     rotation = Rotation.from_euler("xyz", shape.rpy_rad).as_matrix()
     return side @ rotation.T + np.asarray(shape.xyz_m)

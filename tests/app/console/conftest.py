@@ -20,8 +20,9 @@ def small_cameras() -> CamerasConfig:
 
 @pytest.fixture
 def decision_run(tmp_path: Path) -> Iterator[ScenarioRun]:
-    with ScenarioRun(DECISION_SCENARIO, log_path=tmp_path / "log.jsonl", output_dir=tmp_path / "out",
-                     cameras=small_cameras()) as run:  # fmt: skip
+    with ScenarioRun(
+        DECISION_SCENARIO, log_path=tmp_path / "log.jsonl", output_dir=tmp_path / "out", cameras=small_cameras()
+    ) as run:
         yield run
 
 

@@ -46,8 +46,14 @@ def test_state_has_the_documented_fields(client: TestClient, decision_run: Scena
     assert {"scenario", "status", "sim_time_s", "paused", "nodes", "blackboard"} <= set(state)
     assert state["scenario"] == "console_check" and state["status"] == "running" and state["paused"] is False
     assert state["sim_time_s"] == pytest.approx(0.05)
-    assert state["nodes"][0] == {"id": "n0", "label": "sequence", "status": "RUNNING", "depth": 0,
-                                 "kind": "SequenceNode", "message": ""}  # fmt: skip
+    assert state["nodes"][0] == {
+        "id": "n0",
+        "label": "sequence",
+        "status": "RUNNING",
+        "depth": 0,
+        "kind": "SequenceNode",
+        "message": "",
+    }
     assert {node["label"] for node in state["nodes"]} >= {"wait a moment", "ready?", "branch"}
     assert state["running_path"] == ["n0", "n1"]
 
@@ -62,8 +68,10 @@ def test_choose_goes_through_the_run_and_the_tree_takes_that_branch(
     assert client.get("/api/state").json()["decision"]["options"] == ["yes", "no"]
     assert _post(client, {"action": "choose", "option": "maybe"}).status_code == 409
     accepted = _post(client, {"action": "choose", "option": "yes"})
-    assert accepted.status_code == 200 and accepted.json() == {"ok": True, "queued": {"action": "choose",
-                                                                                     "option": "yes"}}  # fmt: skip
+    assert accepted.status_code == 200 and accepted.json() == {
+        "ok": True,
+        "queued": {"action": "choose", "option": "yes"},
+    }
     bridge.after_tick(decision_run)  # between ticks, in the run's thread
     decision_run.run()
     assert decision_run.summary().status == "success" and decision_run.blackboard.get("ready") == "yes"
@@ -85,9 +93,15 @@ def test_pause_through_the_api_stops_the_clock(
 
 @pytest.mark.parametrize(
     "body",
-    [{"action": "dance"}, {"action": "succeed"}, {"action": "succeed", "node": "ready?"}, {"action": "say", "text": ""},
-     [1, 2], {"action": "expression", "expression": "smug"}],
-)  # fmt: skip
+    [
+        {"action": "dance"},
+        {"action": "succeed"},
+        {"action": "succeed", "node": "ready?"},
+        {"action": "say", "text": ""},
+        [1, 2],
+        {"action": "expression", "expression": "smug"},
+    ],
+)
 def test_actions_that_do_not_apply_are_4xx_with_one_line(client: TestClient, body: Any) -> None:
     answer = _post(client, body)
     assert 400 <= answer.status_code < 500
@@ -129,8 +143,15 @@ def test_only_the_pages_own_files_are_served(client: TestClient) -> None:
     assert page.status_code == 200 and "operator console" in page.text
     assert client.get("/console.js").headers["content-type"].startswith("text/javascript")
     assert client.get("/console.css").status_code == 200
-    outside = ["/pyproject.toml", "/../pyproject.toml", "/assets/index.html", "/console.js/../server.py",
-               "/api/camera/..%2F..%2Fpyproject.toml.jpg", "/api/camera/table.jpg", "/%2e%2e/etc/passwd"]  # fmt: skip
+    outside = [
+        "/pyproject.toml",
+        "/../pyproject.toml",
+        "/assets/index.html",
+        "/console.js/../server.py",
+        "/api/camera/..%2F..%2Fpyproject.toml.jpg",
+        "/api/camera/table.jpg",
+        "/%2e%2e/etc/passwd",
+    ]
     for path in outside:
         assert client.get(path).status_code == 404, path
 

@@ -35,8 +35,13 @@ def console_url(tmp_path: Path) -> Iterator[tuple[str, ScenarioRun]]:
     """A paced run with its console on a free loopback port, ticking in a thread of its own (as the CLI's main
     thread does); it starts paused, so the page is open before the robot moves."""
     cameras = None if os.environ.get("NICOL_CONSOLE_SCREENSHOT") else small_cameras()  # the README's: full size
-    run = ScenarioRun(DECISION_SCENARIO, blackboard={"answer_within_s": 60.0}, output_dir=tmp_path / "out",
-                      log_path=tmp_path / "log.jsonl", cameras=cameras).start()  # fmt: skip
+    run = ScenarioRun(
+        DECISION_SCENARIO,
+        blackboard={"answer_within_s": 60.0},
+        output_dir=tmp_path / "out",
+        log_path=tmp_path / "log.jsonl",
+        cameras=cameras,
+    ).start()
     run.pause()
     bridge = ConsoleBridge(pace=1.0)
     bridge.attach(run)
@@ -92,16 +97,18 @@ def test_the_page_follows_the_run_and_drives_it(console_url: tuple[str, Scenario
             page.fill("#say-text", "One moment, please.")
             page.click("#say-form button")
             expect(page.locator("#timeline")).to_contain_text("utterance One moment, please.", timeout=WAIT_MS)
-            page.wait_for_function("document.querySelector(\"#cameras img[data-camera='overview']\").naturalWidth > 0",
-                                   timeout=WAIT_MS)  # fmt: skip
+            page.wait_for_function(
+                "document.querySelector(\"#cameras img[data-camera='overview']\").naturalWidth > 0", timeout=WAIT_MS
+            )
             page.wait_for_function("document.querySelector('#face').naturalWidth > 0", timeout=WAIT_MS)
             page.screenshot(path=str(tmp_path / "console.png"))
             if os.environ.get("NICOL_CONSOLE_SCREENSHOT"):
                 page.screenshot(path=os.environ["NICOL_CONSOLE_SCREENSHOT"])
             page.click("#options button[data-option='yes']")
 
-            expect(page.locator("#tree li", has_text="go on")).to_have_attribute("data-status", "SUCCESS",
-                                                                                 timeout=WAIT_MS)  # fmt: skip
+            expect(page.locator("#tree li", has_text="go on")).to_have_attribute(
+                "data-status", "SUCCESS", timeout=WAIT_MS
+            )
             expect(page.locator("#run-status")).to_have_text("success", timeout=WAIT_MS)
             expect(page.locator("#timeline")).to_contain_text(re.compile(r"ready\?: answered yes \(operator\)"))
         finally:

@@ -43,16 +43,31 @@ def test_a_port_in_use_is_one_line(capsys: pytest.CaptureFixture[str], tmp_path:
         taken.bind(("127.0.0.1", 0))
         taken.listen(1)
         port = taken.getsockname()[1]
-        assert main(["run", str(DECISION_SCENARIO), "--console", "--console-port", str(port),
-                     "--out-dir", str(tmp_path)]) == 2  # fmt: skip
+        assert (
+            main(["run", str(DECISION_SCENARIO), "--console", "--console-port", str(port), "--out-dir", str(tmp_path)])
+            == 2
+        )
     assert f"127.0.0.1:{port}: in use" in _one_line_error(capsys)
 
 
 def test_a_console_run_prints_its_address_and_lets_the_port_go(
     capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
-    code = main(["run", str(DECISION_SCENARIO), "--console", "--console-port", "0", "--pace", "0",
-                 "--log", str(tmp_path / "log.jsonl"), "--out-dir", str(tmp_path / "out")])  # fmt: skip
+    code = main(
+        [
+            "run",
+            str(DECISION_SCENARIO),
+            "--console",
+            "--console-port",
+            "0",
+            "--pace",
+            "0",
+            "--log",
+            str(tmp_path / "log.jsonl"),
+            "--out-dir",
+            str(tmp_path / "out"),
+        ]
+    )
     out = capsys.readouterr().out
     assert code == 1  # nobody answered: the default, no, takes the failing branch
     line = next(line for line in out.splitlines() if line.startswith("operator console: "))

@@ -22,8 +22,16 @@ def test_choose_answers_the_decision_and_the_tree_takes_that_branch(decision_run
     assert summary.status == "success"
     assert decision_run.blackboard.get("ready") == "yes"
     answered = [e.fields for e in decision_run.events.of_kind("decision") if e.fields["state"] == "answered"]
-    assert answered == [{"node": "ready?", "state": "answered", "question": "Is the person ready?", "option": "yes",
-                         "source": "operator", "output": "ready"}]  # fmt: skip
+    assert answered == [
+        {
+            "node": "ready?",
+            "state": "answered",
+            "question": "Is the person ready?",
+            "option": "yes",
+            "source": "operator",
+            "output": "ready",
+        }
+    ]
 
 
 def test_without_an_answer_the_default_is_taken_at_the_timeout(decision_run: ScenarioRun) -> None:
@@ -44,8 +52,10 @@ def test_an_option_not_offered_or_no_open_decision_is_refused(decision_run: Scen
     with pytest.raises(OperatorError, match=r"'maybe' is not an option \(yes, no\)"):
         decision_run.choose("maybe")
     refused = [e.fields for e in decision_run.events.of_kind("operator")]
-    assert [item["refused"] for item in refused] == ["no decision is waiting for an answer",
-                                                     "'maybe' is not an option (yes, no)"]  # fmt: skip
+    assert [item["refused"] for item in refused] == [
+        "no decision is waiting for an answer",
+        "'maybe' is not an option (yes, no)",
+    ]
 
 
 def test_pause_stops_the_robot_clock_and_the_tree(decision_run: ScenarioRun) -> None:
@@ -62,8 +72,9 @@ def test_pause_stops_the_robot_clock_and_the_tree(decision_run: ScenarioRun) -> 
     assert decision_run.sim_time_s > clock_s
 
 
-@pytest.mark.parametrize(("action", "status"), [("succeed", Status.SUCCESS), ("fail", Status.FAILURE),
-                                                ("skip", Status.SUCCESS)])  # fmt: skip
+@pytest.mark.parametrize(
+    ("action", "status"), [("succeed", Status.SUCCESS), ("fail", Status.FAILURE), ("skip", Status.SUCCESS)]
+)
 def test_forcing_the_running_leaf(decision_run: ScenarioRun, action: str, status: Status) -> None:
     decision_run.tick_until(lambda run: run.node("wait a moment").status is Status.RUNNING)
     with pytest.raises(OperatorError, match="is not running"):
@@ -94,8 +105,11 @@ def test_say_expression_and_look_at_are_operator_cues(decision_run: ScenarioRun)
         decision_run.operator({"action": "expression", "expression": "smug"})
     cues = [(e.fields["cue"], e.fields["source"]) for e in decision_run.cues()]
     assert ("utterance", "tree") in cues
-    assert [cue for cue in cues if cue[1] == "operator"] == [("utterance", "operator"), ("expression", "operator"),
-                                                             ("gaze", "operator")]  # fmt: skip
+    assert [cue for cue in cues if cue[1] == "operator"] == [
+        ("utterance", "operator"),
+        ("expression", "operator"),
+        ("gaze", "operator"),
+    ]
     for _ in range(10):
         decision_run.tick()
     assert decision_run.robot.face.current is not None
@@ -117,8 +131,17 @@ def test_estop_and_stop_end_the_run(tmp_path: Path) -> None:
         assert run.summary().status == "stopped" and run.summary().reason == "stopped by the operator"
 
 
-@pytest.mark.parametrize("request_", [{}, {"action": "dance"}, {"action": "say"}, {"action": "say", "text": " "},
-                                      {"action": "look_at", "target": [1, 2, 3, 4]}, "pause"])  # fmt: skip
+@pytest.mark.parametrize(
+    "request_",
+    [
+        {},
+        {"action": "dance"},
+        {"action": "say"},
+        {"action": "say", "text": " "},
+        {"action": "look_at", "target": [1, 2, 3, 4]},
+        "pause",
+    ],
+)
 def test_malformed_requests_are_one_line(decision_run: ScenarioRun, request_: object) -> None:
     with pytest.raises(OperatorError) as raised:
         decision_run.operator(request_)  # type: ignore[arg-type]
@@ -135,7 +158,9 @@ def test_the_study_log_holds_every_operator_action_and_the_cue_source(tmp_path: 
     records = read_log(log)
     operator = [r for r in records if r["type"] == "operator"]
     assert [(r["action"], r.get("text"), r.get("option")) for r in operator] == [
-        ("say", "Are you ready?", None), ("choose", None, "yes")]  # fmt: skip
+        ("say", "Are you ready?", None),
+        ("choose", None, "yes"),
+    ]
     assert all(isinstance(r["tick"], int) and r["changed"] and "sim_time_s" in r for r in operator)
     cues = [r for r in records if r["type"] == "cue"]
     assert {r["source"] for r in cues} == {"tree", "operator"}

@@ -24,8 +24,19 @@ ORDERS = {"P01": ["1-gaze-on", "2-gaze-off"], "P02": ["1-gaze-off", "2-gaze-on"]
 def out(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("studies")
     for participant in ORDERS:
-        code = main(["study", "run", str(STUDY), "--participant", participant, "--out", str(folder),
-                     "--field", "experimenter=T"])  # fmt: skip
+        code = main(
+            [
+                "study",
+                "run",
+                str(STUDY),
+                "--participant",
+                participant,
+                "--out",
+                str(folder),
+                "--field",
+                "experimenter=T",
+            ]
+        )
         assert code == 0
     return folder
 
@@ -89,8 +100,9 @@ def _tampered(source: Path, target: Path, change: object) -> Path:
     return target
 
 
-def test_a_changed_decision_is_reported_at_its_tick_and_node(out: Path, tmp_path: Path,
-                                                             capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+def test_a_changed_decision_is_reported_at_its_tick_and_node(
+    out: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     def change(records: list[dict[str, object]]) -> None:
         status = [r for r in records if r["type"] == "status" and r["status"] == "SUCCESS"][5]
         status["status"] = "FAILURE"
@@ -104,8 +116,9 @@ def test_a_changed_decision_is_reported_at_its_tick_and_node(out: Path, tmp_path
     assert f"diverged at tick {seen['tick']}, node {seen['node']!r}" in line and "FAILURE" in line and "SUCCESS" in line
 
 
-def test_the_logged_perception_answer_is_fed_not_seen_again(out: Path, tmp_path: Path,
-                                                             capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+def test_the_logged_perception_answer_is_fed_not_seen_again(
+    out: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     def change(records: list[dict[str, object]]) -> None:
         perception = next(r for r in records if r["type"] == "perception")
         perception["position_m"] = [0.5, -0.3]
@@ -215,10 +228,27 @@ def test_a_study_run_again_has_nothing_left_and_redo_keeps_the_first(out: Path, 
     copy = tmp_path / "copy"
     shutil.copytree(out, copy)
     first = _log(copy, "P02", "1-gaze-off").read_bytes()
-    assert main(["study", "run", str(STUDY), "--participant", "P02", "--out", str(copy), "--field",
-                 "experimenter=T"]) == 0  # fmt: skip
+    assert (
+        main(["study", "run", str(STUDY), "--participant", "P02", "--out", str(copy), "--field", "experimenter=T"]) == 0
+    )
     assert _log(copy, "P02", "1-gaze-off").read_bytes() == first
-    assert main(["study", "run", str(STUDY), "--participant", "P02", "--out", str(copy), "--field",
-                 "experimenter=T", "--redo", "1"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "study",
+                "run",
+                str(STUDY),
+                "--participant",
+                "P02",
+                "--out",
+                str(copy),
+                "--field",
+                "experimenter=T",
+                "--redo",
+                "1",
+            ]
+        )
+        == 0
+    )
     assert (_trial(copy, "P02", "1-gaze-off.aborted-1") / "log.jsonl").read_bytes() == first
     assert _log(copy, "P02", "1-gaze-off").read_bytes() != first

@@ -8,17 +8,17 @@ import pytest
 
 from nicol.app.study.design import participant_number, trial_order, williams_rows
 from nicol.app.study.spec import load_study
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 SCENARIO = "scenario: tiny\nblackboard: {flag: true}\ntree: {wait: 0.1}\n"
 
 
-def _study(tmp_path: Path, conditions: int, design: str = "latin_square", trials: int | None = None,
-           extra: str = "") -> Path:  # fmt: skip
+def _study(
+    tmp_path: Path, conditions: int, design: str = "latin_square", trials: int | None = None, extra: str = ""
+) -> Path:
     (tmp_path / "tiny.yaml").write_text(SCENARIO, encoding="utf-8")
     listed = "".join(f"  - {{name: c{index}, scenario: tiny.yaml}}\n" for index in range(conditions))
-    text = (f"study: s\nconditions:\n{listed}design: {design}\n"
-            f"trials_per_participant: {trials or conditions}\n{extra}")  # fmt: skip
+    text = f"study: s\nconditions:\n{listed}design: {design}\ntrials_per_participant: {trials or conditions}\n{extra}"
     path = tmp_path / "study.yaml"
     path.write_text(text, encoding="utf-8")
     return path

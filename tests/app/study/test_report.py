@@ -37,7 +37,10 @@ def test_handover_latency_gaze_to_speech_lag_and_onsets_come_from_the_cue_record
 
 
 def test_a_trial_without_a_handover_or_gaze_at_the_person_has_no_such_figure() -> None:
-    records = [{"type": "header"}, *_cue(1, "utterance", 0.0, 0.05, 1.0, text="hi"),
-               {"type": "summary", "status": "failure", "sim_time_s": 2.0}]  # fmt: skip
+    records = [
+        {"type": "header"},
+        *_cue(1, "utterance", 0.0, 0.05, 1.0, text="hi"),
+        {"type": "summary", "status": "failure", "sim_time_s": 2.0},
+    ]
     figures = trial_figures(records)
     assert figures["handover_latency_s"] is None and figures["gaze_to_speech_lag_s"] is None

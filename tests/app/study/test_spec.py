@@ -8,8 +8,8 @@ import pytest
 
 from nicol.app.cli import main
 from nicol.app.study.spec import check_participant, load_study
-from nicol.hardware.config_loader import ConfigFileError
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
+from nicol.config.loader import ConfigFileError
 
 SCENARIO = "scenario: tiny\nblackboard: {flag: true, rounds: 2}\ntree: {wait: 0.1}\n"
 GOOD = """\
@@ -56,12 +56,18 @@ def test_a_good_study_loads_with_its_conditions_scenarios(tmp_path: Path) -> Non
     ("change", "expected"),
     [
         (("design: latin_square", "design: latin"), "study.yaml:10:1: design: "),
-        (("    scenario: tiny.yaml\n    blackboard: {flag: false}", "    scenario: gone.yaml\n    blackboard: {}"),
-         "study.yaml:7:5: conditions[1].scenario: no scenario file 'gone.yaml'"),
-        (("blackboard: {flag: false}", "blackboard: {flg: false}"),
-         "study.yaml:8:18: conditions[1].blackboard.flg: tiny has no blackboard key 'flg' (its keys: flag, rounds)"),
-        (("blackboard: {flag: false}", "blackboard: {flag: 'no'}"),
-         "study.yaml:8:18: conditions[1].blackboard.flag: tiny holds a flag (true / false) in 'flag', not text"),
+        (
+            ("    scenario: tiny.yaml\n    blackboard: {flag: false}", "    scenario: gone.yaml\n    blackboard: {}"),
+            "study.yaml:7:5: conditions[1].scenario: no scenario file 'gone.yaml'",
+        ),
+        (
+            ("blackboard: {flag: false}", "blackboard: {flg: false}"),
+            "study.yaml:8:18: conditions[1].blackboard.flg: tiny has no blackboard key 'flg' (its keys: flag, rounds)",
+        ),
+        (
+            ("blackboard: {flag: false}", "blackboard: {flag: 'no'}"),
+            "study.yaml:8:18: conditions[1].blackboard.flag: tiny holds a flag (true / false) in 'flag', not text",
+        ),
         (("{arm_speed_rad_s: 0.3}", "{arm_speed_rad_s: -1}"), "study.yaml:9:14: conditions[1].skills.arm_speed_rad_s:"),
         (("{arm_speed_rad_s: 0.3}", "{arm_speed: 1}"), "conditions[1].skills.arm_speed: no skill setting 'arm_speed'"),
         (("name: flag-off", "name: ../up"), "study.yaml:6:5: conditions[1].name: "),
@@ -71,7 +77,7 @@ def test_a_good_study_loads_with_its_conditions_scenarios(tmp_path: Path) -> Non
         (("study: pilot", "study: a/b"), "study.yaml:1:1: study: "),
         (("design: latin_square", "desgn: latin_square"), "study.yaml:10:1: desgn: "),
     ],
-)  # fmt: skip
+)
 def test_each_mistake_is_one_line_naming_file_line_column_and_field(
     tmp_path: Path, change: tuple[str, str], expected: str
 ) -> None:

@@ -12,7 +12,7 @@ from nicol.app.runner import ScenarioRun
 from nicol.app.study.spec import load_study
 from nicol.app.study.trials import SessionOptions, run_session, trial_states
 from nicol.app.study_log import read_log
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 SCENARIO = """\
 scenario: tiny
@@ -55,8 +55,11 @@ def test_a_session_runs_each_trial_into_its_folder_with_the_study_in_every_heade
     out = tmp_path / "out"
     runs = run_session(study, "P02", 3, out, _options())
     assert [(run.number, run.condition, run.summary.status) for run in runs] == [
-        (1, "fail", "failure"), (2, "pass", "success"), (3, "fail", "failure"), (4, "pass", "success")
-    ]  # fmt: skip
+        (1, "fail", "failure"),
+        (2, "pass", "success"),
+        (3, "fail", "failure"),
+        (4, "pass", "success"),
+    ]
     session = out / "pilot" / "P02" / "session-3"
     assert sorted(path.name for path in session.iterdir()) == ["1-fail", "2-pass", "3-fail", "4-pass"]
     header = read_log(session / "1-fail" / "log.jsonl")[0]
@@ -131,8 +134,9 @@ def test_a_long_summary_and_a_cut_off_log_are_read_for_what_they_are(tmp_path: P
 
     log = tmp_path / "log.jsonl"
     incidents = [{"kind": "clipped", "detail": "x" * 100}] * 3000  # about 400 kB on one line
-    log.write_text('{"type": "header"}\n' + json.dumps({"type": "summary", "status": "success",
-                                                        "incidents": incidents}) + "\n")  # fmt: skip
+    log.write_text(
+        '{"type": "header"}\n' + json.dumps({"type": "summary", "status": "success", "incidents": incidents}) + "\n"
+    )
     summary = last_summary(log)
     assert summary is not None and summary["status"] == "success"
     log.write_text('{"type": "header"}\n{"type": "status", "tick": 3}\n{"type": "summ')
@@ -177,7 +181,20 @@ def test_a_bad_pace_for_a_study_is_one_line_before_anything_runs(
     from nicol.app.cli import main
 
     out = tmp_path / "out"
-    code = main(["study", "run", str(study_path), "--participant", "P01", "--field", "experimenter=AB",
-                 "--out", str(out), "--pace", "-1"])  # fmt: skip
+    code = main(
+        [
+            "study",
+            "run",
+            str(study_path),
+            "--participant",
+            "P01",
+            "--field",
+            "experimenter=AB",
+            "--out",
+            str(out),
+            "--pace",
+            "-1",
+        ]
+    )
     assert code == 2 and not out.exists()
     assert "--pace" in capsys.readouterr().err.strip()

@@ -10,7 +10,8 @@ import pytest
 from typer.testing import CliRunner, Result
 
 from nicol.app.model_commands import model_app, parse_arm_joints
-from nicol.hardware.errors import ConfigError, ModelError
+from nicol.config.errors import ConfigError
+from nicol.hardware.errors import ModelError
 from nicol.hardware.model.kinematics import all_movable_joint_names
 from nicol.hardware.model.urdf import build_urdf
 

@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from nicol.hardware.errors import NicolError
+from nicol.config.errors import NicolError
 from nicol.hardware.real.camera import CameraError, OpenCvCamera
 from nicol.hardware.real.config import CameraDeviceConfig
 

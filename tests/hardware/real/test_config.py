@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from nicol.hardware.config_loader import ConfigFileError
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
+from nicol.config.loader import ConfigFileError
 from nicol.hardware.real.config import (
     BusConfig,
     RobotConfig,

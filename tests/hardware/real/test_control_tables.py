@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 from nicol.hardware.real.control_tables import (
     CONTROL_TABLES,
     MX_64_2,

@@ -8,10 +8,10 @@ from collections.abc import Iterator
 
 import pytest
 
+from nicol.config.errors import NicolError
 from nicol.hardware.emulated.dynamixel_bus import DynamixelBusEmulator
 from nicol.hardware.emulated.emulated_time import EmulatedTime
 from nicol.hardware.emulated.servo import EmulatedServo
-from nicol.hardware.errors import NicolError
 from nicol.hardware.real.control_tables import PH42_020_S300_R, PH54_200_S500_R, RH8D_ACTUATOR
 from nicol.hardware.real.dynamixel_bus import (
     BusCommunicationError,

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nicol.hardware.config_loader import load_yaml_model
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
+from nicol.config.loader import load_yaml_model
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import grasp_object

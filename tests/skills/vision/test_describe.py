@@ -37,8 +37,14 @@ RED = (0.85, 0.1, 0.1)
 
 
 def green_box(xy: tuple[float, float], name: str = "green_box") -> ObjectConfig:
-    return ObjectConfig(name=name, shape="box", position_xy_m=xy, size_m=(0.06, 0.06, 0.1), top_colour_rgb=GREEN,
-                        bottom_colour_rgb=GREEN)  # fmt: skip
+    return ObjectConfig(
+        name=name,
+        shape="box",
+        position_xy_m=xy,
+        size_m=(0.06, 0.06, 0.1),
+        top_colour_rgb=GREEN,
+        bottom_colour_rgb=GREEN,
+    )
 
 
 def run(robot: SimRobot, action: SkillAction[Location], limit_s: float = 8.0) -> SkillAction[Location]:
@@ -86,8 +92,14 @@ def test_near_picks_the_closest_of_two_alike() -> None:
 
 
 def test_a_red_box_never_answers_for_the_red_and_blue_cylinder() -> None:
-    red_box = ObjectConfig(name="red_box", shape="box", position_xy_m=(0.5, 0.0), size_m=(0.06, 0.06, 0.1),
-                           top_colour_rgb=RED, bottom_colour_rgb=RED)  # fmt: skip
+    red_box = ObjectConfig(
+        name="red_box",
+        shape="box",
+        position_xy_m=(0.5, 0.0),
+        size_m=(0.06, 0.06, 0.1),
+        top_colour_rgb=RED,
+        bottom_colour_rgb=RED,
+    )
     action = locate([grasp_object((0.5, -0.3)), red_box], "grasp_object")
     assert action.status is SkillStatus.SUCCEEDED, action.reason
     assert near(action.value, (0.5, -0.3))
@@ -96,8 +108,15 @@ def test_a_red_box_never_answers_for_the_red_and_blue_cylinder() -> None:
 
 
 def test_an_object_on_the_left_half_is_found_with_either_eye() -> None:
-    cup = ObjectConfig(name="cup", shape="cylinder", position_xy_m=(0.45, 0.55), radius_m=0.035, height_m=0.1,
-                       top_colour_rgb=(0.9, 0.8, 0.1), bottom_colour_rgb=(0.9, 0.8, 0.1))  # fmt: skip
+    cup = ObjectConfig(
+        name="cup",
+        shape="cylinder",
+        position_xy_m=(0.45, 0.55),
+        radius_m=0.035,
+        height_m=0.1,
+        top_colour_rgb=(0.9, 0.8, 0.1),
+        bottom_colour_rgb=(0.9, 0.8, 0.1),
+    )
     for eye in ("left", "right"):
         action = locate([grasp_object((0.5, -0.3)), cup], "cup", eye=eye, region="left")
         assert action.status is SkillStatus.SUCCEEDED, action.reason
@@ -109,9 +128,14 @@ def screen_between_eye_and(target_xy: tuple[float, float], share: float) -> Obje
     eye = EyeModel().view("left_eye", SCAN_HEAD_POSES_RAD["right"][0], 640, 480, 2.5).position_m
     middle = np.array([*target_xy, 0.80 + 0.07])
     at = eye + share * (middle - eye)
-    return ObjectConfig(name="screen", shape="box", position_xy_m=(float(at[0]), float(at[1])),
-                        size_m=(0.01, 0.012, float(at[2]) - 0.80 + 0.01), top_colour_rgb=(0.6, 0.6, 0.6),
-                        bottom_colour_rgb=(0.6, 0.6, 0.6))  # fmt: skip
+    return ObjectConfig(
+        name="screen",
+        shape="box",
+        position_xy_m=(float(at[0]), float(at[1])),
+        size_m=(0.01, 0.012, float(at[2]) - 0.80 + 0.01),
+        top_colour_rgb=(0.6, 0.6, 0.6),
+        bottom_colour_rgb=(0.6, 0.6, 0.6),
+    )
 
 
 def test_an_occluded_object_is_less_sure_and_min_confidence_refuses() -> None:
@@ -130,8 +154,14 @@ def test_an_undeclared_object_fails_naming_the_declared_ones() -> None:
 
 
 def test_the_persons_blue_shirt_and_hand_never_answer_for_a_blue_box() -> None:
-    blue_box = ObjectConfig(name="blue_box", shape="box", position_xy_m=(0.5, 0.2), size_m=(0.06, 0.06, 0.1),
-                            top_colour_rgb=(0.1, 0.25, 0.85), bottom_colour_rgb=(0.1, 0.25, 0.85))  # fmt: skip
+    blue_box = ObjectConfig(
+        name="blue_box",
+        shape="box",
+        position_xy_m=(0.5, 0.2),
+        size_m=(0.06, 0.06, 0.1),
+        top_colour_rgb=(0.1, 0.25, 0.85),
+        bottom_colour_rgb=(0.1, 0.25, 0.85),
+    )
     with SimRobot(SimConfig(objects=[grasp_object((0.5, -0.3))])) as robot:
         skills = Skills(robot, np.random.default_rng(0), objects=[grasp_object((0.5, -0.3)), blue_box])
         action = run(robot, skills.locate("blue_box"))
@@ -236,16 +266,41 @@ CYAN, MAGENTA, BLUE = (0.1, 0.75, 0.8), (0.9, 0.1, 0.6), (0.1, 0.25, 0.85)
 ORANGE, PURPLE, YELLOW = (0.95, 0.5, 0.05), (0.6, 0.15, 0.85), (0.9, 0.85, 0.1)
 
 
-def cylinder(name: str, xy: tuple[float, float], radius_m: float, height_m: float, top: tuple[float, float, float],
-             bottom: tuple[float, float, float]) -> ObjectConfig:  # fmt: skip
-    return ObjectConfig(name=name, shape="cylinder", position_xy_m=xy, radius_m=radius_m, height_m=height_m,
-                        top_colour_rgb=top, bottom_colour_rgb=bottom)  # fmt: skip
+def cylinder(
+    name: str,
+    xy: tuple[float, float],
+    radius_m: float,
+    height_m: float,
+    top: tuple[float, float, float],
+    bottom: tuple[float, float, float],
+) -> ObjectConfig:
+    return ObjectConfig(
+        name=name,
+        shape="cylinder",
+        position_xy_m=xy,
+        radius_m=radius_m,
+        height_m=height_m,
+        top_colour_rgb=top,
+        bottom_colour_rgb=bottom,
+    )
 
 
-def box(name: str, xy: tuple[float, float], size_m: tuple[float, float, float], yaw_rad: float,
-        colour: tuple[float, float, float]) -> ObjectConfig:  # fmt: skip
-    return ObjectConfig(name=name, shape="box", position_xy_m=xy, size_m=size_m, yaw_rad=yaw_rad, top_colour_rgb=colour,
-                        bottom_colour_rgb=colour)  # fmt: skip
+def box(
+    name: str,
+    xy: tuple[float, float],
+    size_m: tuple[float, float, float],
+    yaw_rad: float,
+    colour: tuple[float, float, float],
+) -> ObjectConfig:
+    return ObjectConfig(
+        name=name,
+        shape="box",
+        position_xy_m=xy,
+        size_m=size_m,
+        yaw_rad=yaw_rad,
+        top_colour_rgb=colour,
+        bottom_colour_rgb=colour,
+    )
 
 
 def scan_candidates(objects: list[ObjectConfig]) -> dict[str, list[Candidate]]:
@@ -277,37 +332,46 @@ def assert_each_found_once(objects: list[ObjectConfig], tolerance_m: float = 0.0
 def test_a_box_is_not_taken_for_the_top_of_a_cylinder_of_its_colour_seen_from_above() -> None:
     """Near the robot the eye sees a cylinder's top steeply: its cap hides its other colour, and the cap's disc
     fits a box of the cap's colour (an ambiguous answer, before); the cylinder, declared, explains it better."""
-    assert_each_found_once([
-        cylinder("cup", (0.3717, 0.0684), 0.0417, 0.1629, YELLOW, BLUE),
-        box("yellow_box", (0.6413, 0.1432), (0.0534, 0.0789, 0.0967), 0.368, YELLOW),
-    ])  # fmt: skip
+    assert_each_found_once(
+        [
+            cylinder("cup", (0.3717, 0.0684), 0.0417, 0.1629, YELLOW, BLUE),
+            box("yellow_box", (0.6413, 0.1432), (0.0534, 0.0789, 0.0967), 0.368, YELLOW),
+        ]
+    )
 
 
 def test_two_cylinders_sharing_a_bottom_colour_one_behind_the_other_are_both_found_where_they_stand() -> None:
     """The far one's bottom shows as a sliver touching the near one's top: it must neither pull the near one's fit
     off (an answer 18 mm off, before) nor hide the far one."""
-    assert_each_found_once([
-        cylinder("near", (0.57, -0.255), 0.041, 0.17, MAGENTA, GREEN),
-        cylinder("far", (0.715, -0.40), 0.034, 0.10, CYAN, GREEN),
-    ], tolerance_m=0.005)  # fmt: skip
+    assert_each_found_once(
+        [
+            cylinder("near", (0.57, -0.255), 0.041, 0.17, MAGENTA, GREEN),
+            cylinder("far", (0.715, -0.40), 0.034, 0.10, CYAN, GREEN),
+        ],
+        tolerance_m=0.005,
+    )
 
 
 def test_a_cylinder_in_front_of_one_sharing_its_bottom_colour_is_found() -> None:
     """The one behind shows its other colour beside the front one's blob: not a reason to refuse the front one."""
-    assert_each_found_once([
-        cylinder("front", (0.522, 0.26), 0.031, 0.13, PURPLE, ORANGE),
-        cylinder("behind", (0.618, 0.379), 0.041, 0.125, GREEN, ORANGE),
-    ])  # fmt: skip
+    assert_each_found_once(
+        [
+            cylinder("front", (0.522, 0.26), 0.031, 0.13, PURPLE, ORANGE),
+            cylinder("behind", (0.618, 0.379), 0.041, 0.125, GREEN, ORANGE),
+        ]
+    )
 
 
 def test_objects_far_to_the_side_or_back_are_placed_to_a_few_millimetres() -> None:
     """Far off, a refinement step of half a millimetre moves the outline a tenth of a pixel: the fit must still
     converge (the cylinder was placed 13 mm off, before)."""
-    assert_each_found_once([
-        cylinder("cup", (0.5998293, -0.6373612), 0.04475674, 0.10695342, ORANGE, BLUE),
-        box("red_box", (0.40, 0.68), (0.05, 0.07, 0.14), 1.2, RED),
-        box("cyan_box", (0.70, 0.42), (0.06, 0.045, 0.12), -0.7, CYAN),
-    ])  # fmt: skip
+    assert_each_found_once(
+        [
+            cylinder("cup", (0.5998293, -0.6373612), 0.04475674, 0.10695342, ORANGE, BLUE),
+            box("red_box", (0.40, 0.68), (0.05, 0.07, 0.14), 1.2, RED),
+            box("cyan_box", (0.70, 0.42), (0.06, 0.045, 0.12), -0.7, CYAN),
+        ]
+    )
 
 
 def test_an_object_partly_behind_another_declared_one_is_placed_well_and_less_sure() -> None:
@@ -327,8 +391,9 @@ def camera_towards(position: list[float], target: list[float]) -> CameraView:
     ahead /= np.linalg.norm(ahead)
     right = np.cross(ahead, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
-    return CameraView(np.asarray(position, dtype=np.float64), np.stack([right, np.cross(ahead, right), ahead], axis=1),
-                      640, 480, 1.2)  # fmt: skip
+    return CameraView(
+        np.asarray(position, dtype=np.float64), np.stack([right, np.cross(ahead, right), ahead], axis=1), 640, 480, 1.2
+    )
 
 
 def test_colours_whose_centroids_cannot_be_one_object_are_refused() -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from nicol.hardware.files import FileRefusedError
+from nicol.config.files import FileRefusedError
 from nicol.lab.vision.dataset import MANIFEST, DatasetError, load_dataset
 from nicol.skills.vision.detector import VisionError
 from nicol.skills.vision.locate import CNN_WEIGHTS, WEIGHTS_DIR

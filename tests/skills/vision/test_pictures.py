@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from nicol.hardware.files import FileRefusedError
+from nicol.config.files import FileRefusedError
 from nicol.skills.vision.pictures import MAX_PICTURE_PIXELS, MAX_PICTURE_SIDE_PX, PictureError, read_picture
 
 from ...conftest import MemoryLimitedRun

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from nicol.hardware.errors import ConfigError
-from nicol.hardware.files import (
+from nicol.config.errors import ConfigError
+from nicol.config.files import (
     FileRefusedError,
     NotTextError,
     format_size,

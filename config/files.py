@@ -21,7 +21,7 @@ import stat
 from pathlib import Path
 from typing import BinaryIO
 
-from nicol.hardware.errors import ConfigError
+from nicol.config.errors import ConfigError
 
 BYTES_PER_KIB = 1024
 BYTES_PER_MIB = 1024 * 1024

@@ -12,7 +12,9 @@ from typing import Annotated, Literal
 import pytest
 from pydantic import BaseModel, ConfigDict, Field
 
-from nicol.hardware.config_loader import (
+from nicol.config.errors import ConfigError, NicolError
+from nicol.config.files import format_size
+from nicol.config.loader import (
     MAX_YAML_DEPTH,
     MAX_YAML_FILE_BYTES,
     MAX_YAML_NODES,
@@ -22,8 +24,6 @@ from nicol.hardware.config_loader import (
     load_yaml_model,
     model_from_data,
 )
-from nicol.hardware.errors import ConfigError, NicolError
-from nicol.hardware.files import format_size
 
 from ..conftest import MemoryLimitedRun
 
@@ -293,8 +293,8 @@ def test_an_alias_bomb_is_refused_within_a_small_memory_limit(
     program = (
         "import sys\n"
         "from pathlib import Path\n"
-        "from nicol.hardware.config_loader import load_yaml_data\n"
-        "from nicol.hardware.errors import ConfigError\n"
+        "from nicol.config.loader import load_yaml_data\n"
+        "from nicol.config.errors import ConfigError\n"
         "try:\n"
         "    load_yaml_data(Path(sys.argv[1]))\n"
         "except ConfigError as error:\n"

@@ -8,7 +8,7 @@ Nothing here knows about NICOL: robot configuration and scenarios both load thro
 `extra="forbid"` so that a misspelt key is an error (reported with its line and the keys that are allowed).
 
 Every file is treated as possibly hostile, since a path on a command line (or in an `include:`) can name anything.
-A file is read through `nicol.hardware.files` (a regular file of at most `MAX_YAML_FILE_BYTES`), then the parser's
+A file is read through `nicol.config.files` (a regular file of at most `MAX_YAML_FILE_BYTES`), then the parser's
 event stream is checked before any Python object is built: nesting deeper than `MAX_YAML_DEPTH`, more than
 `MAX_YAML_NODES` values once aliases are counted as the size of what they name (a "billion laughs" file of a few
 hundred bytes names billions), an alias inside the collection it names (an endless structure), and any tag beyond
@@ -50,8 +50,8 @@ from ruamel.yaml.parser import RoundTripParser
 from ruamel.yaml.reader import ReaderError
 from ruamel.yaml.scalarbool import ScalarBoolean
 
-from nicol.hardware.errors import ConfigError
-from nicol.hardware.files import BYTES_PER_KIB, FileRefusedError, NotTextError, format_size, read_bounded_text
+from nicol.config.errors import ConfigError
+from nicol.config.files import BYTES_PER_KIB, FileRefusedError, NotTextError, format_size, read_bounded_text
 
 ModelT = TypeVar("ModelT", bound=pydantic.BaseModel)
 
