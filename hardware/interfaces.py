@@ -7,11 +7,10 @@ called by whoever owns the tick loop, so a test can step a whole run one period 
 from __future__ import annotations
 
 import abc
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
-import numpy as np
 import numpy.typing as npt
 
 from nicol.face import FaceFrame
@@ -347,8 +346,3 @@ class Robot(abc.ABC):
 
     def __exit__(self, *exc: object) -> None:
         self.disconnect()
-
-
-def joint_vector(names: Sequence[str], values: Mapping[str, float]) -> FloatArray:
-    """Values ordered as `names`, for callers that hold joint values by name."""
-    return np.array([values[name] for name in names], dtype=float)

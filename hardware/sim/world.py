@@ -114,16 +114,6 @@ class SimWorld:
             ref = self.bodies.joint(name)
             self.client.resetJointState(ref.body, ref.index, float(value))
 
-    def joint_positions(self, names: list[str]) -> FloatArray:
-        """Joint angles [rad] by name, read one body at a time."""
-        refs = [self.bodies.joint(name) for name in names]
-        values: dict[tuple[int, int], float] = {}
-        for body in dict.fromkeys(ref.body for ref in refs):
-            indices = [ref.index for ref in refs if ref.body == body]
-            states = pybullet.getJointStates(body, indices, physicsClientId=self.client_id)
-            values.update({(body, index): state[0] for index, state in zip(indices, states, strict=True)})
-        return np.array([values[(ref.body, ref.index)] for ref in refs])
-
     def frame_pose(self, name: str) -> Pose:
         return self.bodies.frame_pose(name)
 
