@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Literal
 
 Side = Literal["right", "left"]
@@ -17,6 +18,17 @@ def side_prefix(side: Side) -> str:
 def arm_joint_names(side: Side) -> list[str]:
     """joint1..joint8 of one arm; 7 and 8 are the RH8D wrist."""
     return [f"{side_prefix(side)}joint{index}" for index in range(1, ARM_JOINT_COUNT + 1)]
+
+
+# The two arms are one design mounted turned against each other: the left arm takes the mirror image of the right
+# arm's hand in the robot's x-z plane (y -> -y: the wrist, palm and tool frame) when joints 1, 4, 6 and 7
+# turn the other way (home: joint1 at +1.57 and -1.57).
+LEFT_MIRROR_JOINT_SIGNS: tuple[float, ...] = (-1.0, 1.0, 1.0, -1.0, 1.0, -1.0, -1.0, 1.0)
+
+
+def mirrored_arm_rad(joints_rad: Sequence[float]) -> tuple[float, ...]:
+    """The other arm's joint values that put its hand at the mirror image of this one's (the same either way)."""
+    return tuple(sign * value for sign, value in zip(LEFT_MIRROR_JOINT_SIGNS, joints_rad, strict=True))
 
 
 def arm_tool_frame(side: Side) -> str:

@@ -17,7 +17,7 @@ from pybullet_utils.bullet_client import BulletClient
 from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.batch_fk import ChainFK
 from nicol.hardware.model.kinematics import Kinematics
-from nicol.hardware.model.parts import arm_joint_names
+from nicol.hardware.model.parts import arm_joint_names, mirrored_arm_rad
 from nicol.hardware.model.table import load_table
 from nicol.hardware.model.urdf import write_urdf
 
@@ -124,6 +124,21 @@ def test_chain_fk_of_an_arm_runs_through_its_eight_joints() -> None:
     assert ChainFK("r_tool0").joint_names == arm_joint_names("right")
     assert ChainFK("l_tool0").joint_names == arm_joint_names("left")
     assert ChainFK("left_eye_cam").joint_names == ["joint_head_z", "joint_head_y"]
+
+
+@pytest.mark.parametrize("link", ["link2", "link5", "forearm", "palm", "tool0"])
+def test_the_mirrored_joints_mirror_the_other_arms_joints_and_hand(link: str) -> None:
+    """Both ways, for random joints within the limits. (The two arms are the same arm mounted turned: the links'
+    own frames between the joints, link3, link4 and link6, sit on the other side and do not mirror.)"""
+    right, left = ChainFK(f"r_{link}"), ChainFK(f"l_{link}")
+    lower, upper = load_table().limits(arm_joint_names("right"))
+    left_lower, left_upper = load_table().limits(arm_joint_names("left"))
+    for joints in np.random.default_rng(SEED).uniform(lower, upper, size=(50, len(lower))):
+        mirrored = np.array(mirrored_arm_rad(joints.tolist()))
+        assert np.all(mirrored >= left_lower) and np.all(mirrored <= left_upper)
+        seen_left = left.positions(mirrored[None, : left.dof])[0]
+        np.testing.assert_allclose(seen_left, right.positions(joints[None, : right.dof])[0] * [1, -1, 1], atol=1e-12)
+        np.testing.assert_allclose(mirrored_arm_rad(mirrored.tolist()), joints)
 
 
 def test_the_agreement_check_can_fail(kinematics: Kinematics) -> None:
