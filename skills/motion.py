@@ -108,6 +108,30 @@ class _PlanStart:
         )
 
 
+@dataclass(frozen=True, eq=False)
+class _PoseRequest:
+    """One way a reach may take to its final tool pose, for `MotionSkills._plan_to_pose`.
+
+    `scene` is what the plan keeps clear of (the target and a held object left out); `transit` (default: `scene`)
+    what the way to the pre-grasp pose keeps clear of: with the object to grasp among its obstacles, only the final
+    straight lines may come near it (the arm does not sweep through it). `closing`: a grasp, whose fingers' closing
+    and the lift after it are checked too.
+    """
+
+    final: FloatArray
+    approach: npt.ArrayLike | None  # the world direction of the final straight move (default: the palm's normal)
+    scene: _Scene
+    transit: _Scene | None = None
+    closing: bool = False
+    # The pre-grasp pose: `pre_grasp_m` (default: the configured one) back along the approach; `from_above`: that far
+    # above a point `from_above_back_m` back, the hand coming straight down to it, then straight in (for a neighbour
+    # standing where the arm would be at the usual pre-grasp pose).
+    from_above: bool = False
+    pre_grasp_m: float | None = None
+    ik_seed: FloatArray | None = None  # where the pre-grasp IK starts (default: where the arm is)
+    budget_s: float | None = None  # the IK's time budget (default: the solver's)
+
+
 class MotionSkills:
     """Reach, retract, lift, park, handover and pointing for both arms of one robot."""
 
@@ -272,84 +296,87 @@ class MotionSkills:
     def _reach_plan(
         self, side: Side, goal: GraspObject | npt.ArrayLike, approach: npt.ArrayLike | None, lift_m: float
     ) -> tuple[Callable[[], JointTrajectory], str]:
+        """The planning a reach runs (in the executor, when it starts) and what it reaches, for the action's name."""
         if not isinstance(goal, GraspObject):
             final = np.asarray(goal, dtype=float).copy()
             final[2, 3] += lift_m
+            return lambda: self._plan_reach_to_pose(side, final, approach), "pose"
+        return lambda: self._plan_reach_to_object(side, goal, approach, lift_m), goal.name
 
-            def plan_pose() -> JointTrajectory:
-                try:
-                    return self._plan_to_pose(side, final, approach, set(), closing=False)
-                except TransitBlockedError as blocked:
-                    try:
-                        return blocked.go_round()
-                    except MotionError:
-                        raise blocked from None
+    def _plan_reach_to_pose(self, side: Side, final: FloatArray, approach: npt.ArrayLike | None) -> JointTrajectory:
+        """Straight in along `approach` to a tool pose; round the objects when only the way there is blocked."""
+        try:
+            return self._plan_to_pose(side, _PoseRequest(final, approach, self.planner.scene(side, set())))
+        except TransitBlockedError as blocked:
+            try:
+                return blocked.go_round()
+            except MotionError:
+                raise blocked from None
 
-            return plan_pose, "pose"
-        item = goal
+    def _plan_reach_to_object(
+        self, side: Side, item: GraspObject, approach: npt.ArrayLike | None, lift_m: float
+    ) -> JointTrajectory:
+        """A grasp of `item` (no `approach`, no lift) or the put-down of it: the first of `_approaches` that passes.
+
+        The plan kept from `arm_for` (or the refusal's reason) is given again while it still holds.
+        """
         placing = approach is not None or lift_m > 0.0
         key_goal = (item, None if approach is None else tuple(np.asarray(approach, dtype=float)), lift_m)
-
-        def plan() -> JointTrajectory:
-            key = self._plan_start(side, key_goal)
-            kept = self._last_plan.get(side)
-            if kept is not None and kept[0].still_holds_for(key):
-                if isinstance(kept[1], str):
-                    raise MotionError(kept[1])
-                return self._taken(side, item, kept[1], kept[2])
-            scene = self.planner.scene(side, {item.name})
-            # On the way to the pre-grasp pose the object to grasp is an obstacle; one to put down is held.
-            transit = scene if placing else self.planner.scene(side)
-            headings = self._ranked_headings(side, item, self._headings(side, item, placing), scene)
-            first: MotionError | None = None
-            tries = self._approaches(headings, placing)
-            out_of_reach: set[float] = set()  # headings whose grasp pose itself no IK reaches: no other way in
-            # The ways blocked only on the way to their pre-grasp pose, with their heading: when no way passes
-            # as it is, the first few go round the objects there (slower: only when nothing simpler passes).
-            blocked_on_the_way: list[tuple[float, TransitBlockedError]] = []
-            for rank, (heading, from_above, distance, branch) in enumerate(tries):
-                if heading in out_of_reach:
-                    continue
-                budget = None if rank == 0 else self.config.heading_ik_budget_s
-                final = self.grasp_pose(side, item, heading_rad=heading)
-                final[2, 3] += lift_m
-                seed = None if branch == 0 else self.chains[side].random_joints(self.planner.rng)
-                try:
-                    trajectory = self._plan_to_pose(
-                        side,
-                        final,
-                        approach,
-                        {item.name},
-                        not placing,
-                        scene,
-                        transit,
-                        budget,
-                        from_above,
-                        distance,
-                        seed,
-                    )
-                except TransitBlockedError as blocked:
-                    first = first or blocked
-                    blocked_on_the_way.append((heading, blocked))
-                    continue
-                except MotionError as blocked:
-                    first = first or blocked
-                    if isinstance(blocked, UnreachableError) and not self._reachable(side, final, budget):
-                        out_of_reach.add(heading)
-                    continue
-                return self._kept(side, key, item, trajectory, None if placing else heading)
-            for heading, on_the_way in blocked_on_the_way[: self.config.transit_search_tries]:
-                try:
-                    trajectory = on_the_way.go_round()
-                except MotionError:
-                    continue
-                return self._kept(side, key, item, trajectory, None if placing else heading)
-            assert first is not None
-            tried = f"; {len(tries)} approaches tried, none clear" if len(tries) > 1 else ""
-            self._last_plan[side] = (key, f"{first}{tried}", None)
-            raise MotionError(f"{first}{tried}")
-
-        return plan, item.name
+        key = self._plan_start(side, key_goal)
+        kept = self._last_plan.get(side)
+        if kept is not None and kept[0].still_holds_for(key):
+            if isinstance(kept[1], str):
+                raise MotionError(kept[1])
+            return self._taken(side, item, kept[1], kept[2])
+        scene = self.planner.scene(side, {item.name})
+        # On the way to the pre-grasp pose the object to grasp is an obstacle; one to put down is held.
+        transit = scene if placing else self.planner.scene(side)
+        headings = self._ranked_headings(side, item, self._headings(side, item, placing), scene)
+        first: MotionError | None = None
+        tries = self._approaches(headings, placing)
+        out_of_reach: set[float] = set()  # headings whose grasp pose itself no IK reaches: no other way in
+        # The ways blocked only on the way to their pre-grasp pose, with their heading: when no way passes as it is,
+        # the first few go round the objects there (slower: only when nothing simpler passes).
+        blocked_on_the_way: list[tuple[float, TransitBlockedError]] = []
+        for rank, (heading, from_above, distance, branch) in enumerate(tries):
+            if heading in out_of_reach:
+                continue
+            budget = None if rank == 0 else self.config.heading_ik_budget_s
+            final = self.grasp_pose(side, item, heading_rad=heading)
+            final[2, 3] += lift_m
+            request = _PoseRequest(
+                final,
+                approach,
+                scene,
+                transit,
+                closing=not placing,
+                from_above=from_above,
+                pre_grasp_m=distance,
+                ik_seed=None if branch == 0 else self.chains[side].random_joints(self.planner.rng),
+                budget_s=budget,
+            )
+            try:
+                trajectory = self._plan_to_pose(side, request)
+            except TransitBlockedError as blocked:
+                first = first or blocked
+                blocked_on_the_way.append((heading, blocked))
+                continue
+            except MotionError as blocked:
+                first = first or blocked
+                if isinstance(blocked, UnreachableError) and not self._reachable(side, final, budget):
+                    out_of_reach.add(heading)
+                continue
+            return self._kept(side, key, item, trajectory, None if placing else heading)
+        for heading, on_the_way in blocked_on_the_way[: self.config.transit_search_tries]:
+            try:
+                trajectory = on_the_way.go_round()
+            except MotionError:
+                continue
+            return self._kept(side, key, item, trajectory, None if placing else heading)
+        assert first is not None
+        tried = f"; {len(tries)} approaches tried, none clear" if len(tries) > 1 else ""
+        self._last_plan[side] = (key, f"{first}{tried}", None)
+        raise MotionError(f"{first}{tried}")
 
     def _reachable(self, side: Side, pose: FloatArray, budget_s: float | None) -> bool:
         """Whether an IK solution puts the tool at `pose` (from where the arm is)."""
@@ -390,42 +417,24 @@ class MotionSkills:
             self._grasp_heading[side] = (item.name, heading)
         return trajectory
 
-    def _plan_to_pose(
-        self,
-        side: Side,
-        final: FloatArray,
-        approach: npt.ArrayLike | None,
-        exclude: Collection[str],
-        closing: bool,
-        scene: _Scene | None = None,
-        transit: _Scene | None = None,
-        budget_s: float | None = None,
-        from_above: bool = False,
-        pre_grasp_m: float | None = None,
-        ik_seed: FloatArray | None = None,
-    ) -> JointTrajectory:
-        """From where the arm is to a pre-grasp pose, then straight to `final`; the fingers' closing checked there.
+    def _plan_to_pose(self, side: Side, request: _PoseRequest) -> JointTrajectory:
+        """From where the arm is to a pre-grasp pose, then straight to `request.final`; the fingers' closing checked
+        there when `request.closing`.
 
-        `exclude` are not obstacles at all in `scene` (the target, the held object). `transit` (default: `scene`) is
-        what the way to the pre-grasp pose keeps clear of: with the object to grasp among its obstacles, only the
-        final straight lines may come near it (the arm does not sweep through it). The pre-grasp pose is
-        `pre_grasp_m` (default: the configured one) back along the approach; `from_above`: that far above a point
-        `from_above_back_m` back, the hand coming straight down to it, then straight in (for a neighbour standing
-        where the arm would be at the usual pre-grasp pose). `ik_seed`: where the pre-grasp IK starts (default:
-        where the arm is). A way to the pre-grasp pose that is blocked, where every other check passed, raises
-        `TransitBlockedError`, whose `go_round` completes this plan with a way round the objects.
+        A way to the pre-grasp pose that is blocked, where every other check passed, raises `TransitBlockedError`,
+        whose `go_round` completes this plan with a way round the objects.
         """
         planner = self.planner
         config = self.config
-        direction = final[:3, 0] if approach is None else np.asarray(approach, dtype=float)
+        final, scene, closing, budget_s = request.final, request.scene, request.closing, request.budget_s
+        direction = final[:3, 0] if request.approach is None else np.asarray(request.approach, dtype=float)
         direction = direction / np.linalg.norm(direction)
         start = self.robot.arms[side].read_positions()
-        scene = planner.scene(side, exclude) if scene is None else scene
-        transit_scene = scene if transit is None else transit
-        distance = config.pre_grasp_m if pre_grasp_m is None else pre_grasp_m
+        transit_scene = scene if request.transit is None else request.transit
+        distance = config.pre_grasp_m if request.pre_grasp_m is None else request.pre_grasp_m
         legs = [final]
         pre_grasp = final.copy()
-        if from_above:
+        if request.from_above:
             legs.insert(0, final.copy())
             legs[0][:3, 3] -= direction * config.from_above_back_m
             rise = max(distance, self._rise_over_m(legs[0], transit_scene))
@@ -433,7 +442,7 @@ class MotionSkills:
         else:
             pre_grasp[:3, 3] -= direction * distance
         # The pre-grasp pose is a way point: near enough will do, the straight approach is solved exactly.
-        seed = start if ik_seed is None else ik_seed
+        seed = start if request.ik_seed is None else request.ik_seed
         at_pre = planner.solve(side, pre_grasp, seed, "the pre-grasp pose", PRE_GRASP_TOLERANCE, budget_s)
         lines = self._straight_legs(side, at_pre, pre_grasp, legs, budget_s)
         at_pre, joints = lines[0][0], lines[-1][-1]
