@@ -7,7 +7,8 @@ The state is read off the folders, never kept apart from them: a trial is `done`
 a summary whose status is success, failure or timeout (the tree's own outcome), `aborted` when only set-aside
 attempts exist, `to do` otherwise. A run that ends any other way (Ctrl-C, SIGTERM, an e-stop, an error, a set-up
 that failed) is set aside at once as `.aborted-<m>`, so the next `study run` does that trial again; `--redo K`
-sets a done trial aside the same way and runs it again. Nothing is ever overwritten or deleted.
+sets a done trial aside the same way and runs it again. Nothing is ever overwritten or deleted. A participant's
+sessions run one at a time (`lock.py`), so a folder is only set aside by the one process that may run its trial.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from typing import Any
 from nicol.app.console.session import ConsoleOptions, ConsoleSession
 from nicol.app.runner import RunSummary, ScenarioRun, stop_on_signals
 from nicol.app.study.design import trial_order
+from nicol.app.study.lock import participant_lock
 from nicol.app.study.spec import NAME_PATTERN, Study, check_participant
 from nicol.app.study_log import StudyFields
 from nicol.config.errors import ConfigError
@@ -126,6 +128,10 @@ def set_aside(folder: Path) -> Path:
         number += 1
 
 
+class FolderTaken(ConfigError):
+    """A trial's folder made by someone else between the check and the trial's start: left as it is."""
+
+
 def participants_in(out: Path, study: Study) -> list[tuple[str, int]]:
     """(participant, session) pairs with a folder under `out`, and the study's declared participants' session 1."""
     found: set[tuple[str, int]] = set()
@@ -182,33 +188,39 @@ def run_session(
     if not 1 <= session <= MAX_SESSION:
         raise ConfigError(f"the session is a number 1..{MAX_SESSION}, got {session}", field="--session")
     fields = study.log_fields(options.fields or {})
-    states = trial_states(out, study, participant, session)
-    if options.redo is not None:
-        if not 1 <= options.redo <= len(states):
-            raise ConfigError(f"{study.name} has trials 1..{len(states)}, not {options.redo}", field="--redo")
-        chosen = [states[options.redo - 1]]
-    else:
-        chosen = [state for state in states if state.state != "done"]
-    runs: list[TrialRun] = []
-    for state in chosen:
-        folder = trial_dir(out, study, participant, session, state.number, state.condition)
-        if folder.exists():  # a done trial redone, or an attempt cut off too hard to be set aside (power loss)
-            set_aside(folder)
-        if on_trial is not None:
-            on_trial(state.number, state.condition, folder)
-        try:
-            trial = _run_trial(
-                study, participant, session, state.number, state.condition, folder, fields, options, make_run
-            )
-        except BaseException:
-            if folder.exists():
+    trials = len(trial_order(study, participant))  # a participant the design cannot place: refused, nothing written
+    if options.redo is not None and not 1 <= options.redo <= trials:
+        raise ConfigError(f"{study.name} has trials 1..{trials}, not {options.redo}", field="--redo")
+    # Read and changed under the participant's lock only: a folder without a summary is then an attempt cut off
+    # (a crash, a power loss), never the live trial of another `study run`.
+    with participant_lock(session_dir(out, study, participant, session).parent):
+        states = trial_states(out, study, participant, session)
+        if options.redo is not None:
+            chosen = [states[options.redo - 1]]
+        else:
+            chosen = [state for state in states if state.state != "done"]
+        runs: list[TrialRun] = []
+        for state in chosen:
+            folder = trial_dir(out, study, participant, session, state.number, state.condition)
+            if folder.exists():  # a done trial redone, or an attempt cut off too hard to be set aside (power loss)
                 set_aside(folder)
-            raise
-        runs.append(trial)
-        if trial.summary.status not in DONE_STATUSES:
-            trial.set_aside_to = set_aside(folder)
-            break
-    return runs
+            if on_trial is not None:
+                on_trial(state.number, state.condition, folder)
+            try:
+                trial = _run_trial(
+                    study, participant, session, state.number, state.condition, folder, fields, options, make_run
+                )
+            except FolderTaken:  # made by someone else since: theirs, never set aside
+                raise
+            except BaseException:
+                if folder.exists():
+                    set_aside(folder)
+                raise
+            runs.append(trial)
+            if trial.summary.status not in DONE_STATUSES:
+                trial.set_aside_to = set_aside(folder)
+                break
+        return runs
 
 
 def _run_trial(
@@ -247,7 +259,13 @@ def _run_trial(
     )
     live = ConsoleSession(options.console, options.backend)  # a port in use is one line before the folder is made
     try:
-        folder.mkdir(parents=True, exist_ok=False)
+        try:
+            folder.mkdir(parents=True, exist_ok=False)
+        except FileExistsError:
+            raise FolderTaken(
+                "the trial's folder appeared while the trial started: something besides this study run writes there",
+                source=str(folder),
+            ) from None
         with stop_on_signals(scenario_run), scenario_run:
             live.start(scenario_run)
             scenario_run.run(on_tick=live.hook())

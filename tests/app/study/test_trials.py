@@ -198,3 +198,97 @@ def test_a_bad_pace_for_a_study_is_one_line_before_anything_runs(
     )
     assert code == 2 and not out.exists()
     assert "--pace" in capsys.readouterr().err.strip()
+
+
+# A second process runs P01's session and stops in the middle of trial 1 (its folder live, its log unfinished)
+# until it is told to go on: it says so on stdout and waits on stdin, so nothing here sleeps.
+_SESSION_IN_ANOTHER_PROCESS = """\
+import sys
+from pathlib import Path
+from nicol.app.runner import ScenarioRun
+from nicol.app.study.spec import load_study
+from nicol.app.study.trials import SessionOptions, run_session
+
+class PausedInTheFirstTrial(ScenarioRun):
+    paused = False
+
+    def tick(self):
+        if self.ticks == 1 and not PausedInTheFirstTrial.paused:
+            PausedInTheFirstTrial.paused = True
+            print("live", flush=True)
+            sys.stdin.readline()
+        return super().tick()
+
+options = SessionOptions(fields={"experimenter": "AB"}, picture=False)
+runs = run_session(load_study(Path(sys.argv[1])), "P01", 1, Path(sys.argv[2]), options, make_run=PausedInTheFirstTrial)
+print(" ".join(run.summary.status for run in runs), flush=True)
+"""
+
+
+def test_a_second_run_for_the_participant_is_refused_naming_the_holder_and_leaves_its_live_trial_alone(
+    study_path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import socket
+    import subprocess
+    import sys
+
+    from nicol.app.cli import main
+
+    out = tmp_path / "out"
+    session = out / "pilot" / "P01" / "session-1"
+    other = subprocess.Popen(
+        [sys.executable, "-c", _SESSION_IN_ANOTHER_PROCESS, str(study_path), str(out)],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert other.stdout is not None and other.stdout.readline() == "live\n"
+        live_log = (session / "1-pass" / "log.jsonl").read_bytes()
+        code = main(
+            ["study", "run", str(study_path), "--participant", "P01", "--field", "experimenter=AB", "--out", str(out)]
+        )
+        error = capsys.readouterr().err.strip()
+        assert code == 2 and len(error.splitlines()) == 1
+        assert str(out / "pilot" / "P01" / "session.lock") in error
+        assert f"pid {other.pid} on host {socket.gethostname()} since " in error and "in a session already" in error
+        assert sorted(path.name for path in session.iterdir()) == ["1-pass"]  # the live folder kept its name
+        assert (session / "1-pass" / "log.jsonl").read_bytes().startswith(live_log)
+    finally:
+        finished, _ = other.communicate("go on\n", timeout=120)
+    assert other.returncode == 0 and finished.split() == ["success", "failure", "success", "failure"]
+    assert sorted(path.name for path in session.iterdir()) == ["1-pass", "2-fail", "3-pass", "4-fail"]
+    assert [state.state for state in trial_states(out, load_study(study_path), "P01", 1)] == ["done"] * 4
+
+
+def test_a_lock_file_left_by_a_crash_blocks_nothing_and_its_cut_off_trial_is_set_aside(
+    study_path: Path, tmp_path: Path
+) -> None:
+    study = load_study(study_path)
+    out = tmp_path / "out"
+    session = out / "pilot" / "P01" / "session-1"
+    (session / "1-pass").mkdir(parents=True)
+    (session / "1-pass" / "log.jsonl").write_text('{"type": "header"}\n{"type": "status", "tick": 3}\n')
+    lock = out / "pilot" / "P01" / "session.lock"
+    lock.write_text('{"pid": 4194304, "host": "crashed", "started_utc": "2020-01-01T00:00:00+00:00"}')
+    runs = run_session(study, "P01", 1, out, _options())
+    assert [run.summary.status for run in runs] == ["success", "failure", "success", "failure"]
+    assert (session / "1-pass.aborted-1" / "log.jsonl").read_text().endswith('"tick": 3}\n')
+    assert lock.read_text() == ""  # let go: no holder named any more
+
+
+def test_a_trial_folder_made_by_someone_else_meanwhile_is_refused_and_never_set_aside(
+    study_path: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "out"
+
+    def make_run(*args: Any, **kwargs: Any) -> ScenarioRun:
+        kwargs["output_dir"].mkdir(parents=True)
+        (kwargs["output_dir"] / "theirs.txt").write_text("not this run's")
+        return ScenarioRun(*args, **kwargs)
+
+    with pytest.raises(ConfigError, match=r"1-pass: the trial's folder appeared while the trial started"):
+        run_session(load_study(study_path), "P01", 1, out, _options(), make_run=make_run)
+    session = out / "pilot" / "P01" / "session-1"
+    assert sorted(path.name for path in session.iterdir()) == ["1-pass"]
+    assert (session / "1-pass" / "theirs.txt").read_text() == "not this run's"
