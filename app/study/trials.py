@@ -128,7 +128,7 @@ def set_aside(folder: Path) -> Path:
         number += 1
 
 
-class FolderTaken(ConfigError):
+class TrialFolderTakenError(ConfigError):
     """A trial's folder made by someone else between the check and the trial's start: left as it is."""
 
 
@@ -210,7 +210,7 @@ def run_session(
                 trial = _run_trial(
                     study, participant, session, state.number, state.condition, folder, fields, options, make_run
                 )
-            except FolderTaken:  # made by someone else since: theirs, never set aside
+            except TrialFolderTakenError:  # made by someone else since: theirs, never set aside
                 raise
             except BaseException:
                 if folder.exists():
@@ -262,7 +262,7 @@ def _run_trial(
         try:
             folder.mkdir(parents=True, exist_ok=False)
         except FileExistsError:
-            raise FolderTaken(
+            raise TrialFolderTakenError(
                 "the trial's folder appeared while the trial started: something besides this study run writes there",
                 source=str(folder),
             ) from None
