@@ -143,20 +143,20 @@ def _check_png(stream: BinaryIO, source: str) -> None:
         length, kind = struct.unpack(">I4s", head)
         name = kind.decode("latin-1")
         if length > _PNG_MAX_CHUNK_BYTES:
-            raise _damaged(source, f"the PNG's chunk at byte {offset} claims {length} bytes")
+            raise _damaged(source, f"the PNG's chunk from byte {offset} claims {length} bytes")
         crc = zlib.crc32(kind)
         left = length
         while left:
             piece = stream.read(min(left, _READ_PIECE_BYTES))
             if not piece:
-                raise _damaged(source, f"the PNG ends inside its {name!r} chunk at byte {offset}")
+                raise _damaged(source, f"the PNG ends inside its {name!r} chunk (from byte {offset})")
             crc = zlib.crc32(piece, crc)
             left -= len(piece)
         stored = stream.read(4)
         if len(stored) < 4:
-            raise _damaged(source, f"the PNG ends inside its {name!r} chunk at byte {offset}")
+            raise _damaged(source, f"the PNG ends inside its {name!r} chunk (from byte {offset})")
         if struct.unpack(">I", stored)[0] != crc & 0xFFFFFFFF:
-            raise _damaged(source, f"the PNG's {name!r} chunk at byte {offset} fails its CRC check")
+            raise _damaged(source, f"the PNG's {name!r} chunk (from byte {offset}) fails its CRC check")
         offset += 12 + length
         if kind == b"IEND":
             break
