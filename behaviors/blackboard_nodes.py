@@ -18,6 +18,7 @@ from nicol.behaviors.specs import (
     NodeSpec,
     NumberOrKey,
     Param,
+    ParamValues,
     PointOrKey,
     PositiveNumberOrKey,
     leaf_spec,
@@ -29,9 +30,19 @@ class SetParams(NodeParams):
     value: Any = Field(description="the value (a `$key` copies another key)")
 
 
+class SetValues(ParamValues):
+    key: str
+    value: Any  # whatever the file or the key holds
+
+
 class AddParams(NodeParams):
     key: str = Field(pattern=KEY_PATTERN, description="blackboard key holding a number")
     amount: NumberOrKey = Field(1, description="added to the key's value (negative to count down)")
+
+
+class AddValues(ParamValues):
+    key: str
+    amount: float
 
 
 COMPARE: dict[str, Callable[[Any, Any], bool]] = {
@@ -52,31 +63,39 @@ class CheckParams(NodeParams):
     against: Any = Field(True, description="the other side of the comparison (a value or `$key`)")
 
 
+class CheckValues(ParamValues):
+    value: Any  # compared as they are: a comparison that does not apply fails with the two values shown
+    op: str
+    against: Any
+
+
 class NearParams(NodeParams):
     a: PointOrKey = Field(description="a point [x, y] or [x, y, z] [m], usually `$key`")
     b: PointOrKey = Field(description="the other point, the same size")
     within_m: PositiveNumberOrKey = Field(0.01, description="how close counts [m]")
 
 
-class SetValue(ParamsNode):
+class NearValues(ParamValues):
+    a: tuple[float, ...]
+    b: tuple[float, ...]
+    within_m: float
+
+
+class SetValue(ParamsNode[SetParams, SetValues]):
     """Write a value to the blackboard (a `$key` value copies another key)."""
 
-    params: SetParams
-
-    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
-        self.context.blackboard.set(self.params.key, values["value"])
-        return Status.SUCCESS, f"{self.params.key} = {format_value(values['value'])}"
+    def check(self, values: SetValues) -> tuple[Status, str]:
+        self.context.blackboard.set(values.key, values.value)
+        return Status.SUCCESS, f"{values.key} = {format_value(values.value)}"
 
 
-class AddToValue(ParamsNode):
+class AddToValue(ParamsNode[AddParams, AddValues]):
     """Add a number to a blackboard value (count rounds); fails when the key holds no number."""
 
-    params: AddParams
-
-    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
-        key = self.params.key
+    def check(self, values: AddValues) -> tuple[Status, str]:
+        key = values.key
         current = self.context.blackboard.get(key)
-        amount = float(values["amount"])
+        amount = values.amount
         if isinstance(current, bool) or not isinstance(current, int | float):
             return Status.FAILURE, f"{self.name}: cannot add to {key}, which holds {format_value(current)!r}"
         value: float = current + amount
@@ -86,14 +105,14 @@ class AddToValue(ParamsNode):
         return Status.SUCCESS, f"{key} = {format_value(value)}"
 
 
-class CheckValue(ParamsNode):
+class CheckValue(ParamsNode[CheckParams, CheckValues]):
     """Succeed when a comparison holds, fail otherwise (a condition).
 
     Values that cannot be compared (a number with a text) fail with the two values shown, rather than crash.
     """
 
-    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
-        left, right, op = values["value"], values["against"], values["op"]
+    def check(self, values: CheckValues) -> tuple[Status, str]:
+        left, right, op = values.value, values.against, values.op
         shown = f"{format_value(left)} {op} {format_value(right)}"
         try:
             holds = bool(COMPARE[op](left, right))
@@ -102,16 +121,16 @@ class CheckValue(ParamsNode):
         return (Status.SUCCESS if holds else Status.FAILURE), f"{shown}: {format_value(holds)}"
 
 
-class Near(ParamsNode):
+class Near(ParamsNode[NearParams, NearValues]):
     """Succeed when two points are within a distance (a condition); the feedback says how far apart they are."""
 
-    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
-        a = np.asarray(values["a"], dtype=float)
-        b = np.asarray(values["b"], dtype=float)
+    def check(self, values: NearValues) -> tuple[Status, str]:
+        a = np.asarray(values.a)
+        b = np.asarray(values.b)
         if a.shape != b.shape:
             return Status.FAILURE, f"cannot measure between {format_value(a)} and {format_value(b)}: sizes differ"
         distance_m = float(np.linalg.norm(a - b))
-        holds = distance_m <= float(values["within_m"])
+        holds = distance_m <= values.within_m
         return (Status.SUCCESS if holds else Status.FAILURE), f"{distance_m * 1000:.1f} mm apart"
 
 

@@ -8,6 +8,7 @@ decorator with one line saying so.
 
 from __future__ import annotations
 
+import abc
 from collections.abc import Iterator, Sequence
 from typing import Annotated, Any, Literal
 
@@ -16,8 +17,8 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import ParallelPolicy, Status
 from pydantic import AfterValidator, Field, StrictInt
 
-from nicol.behaviors.leaf import ContextNode
-from nicol.behaviors.specs import CountOrKey, NodeParams, NodeSpec, Param, PositiveNumberOrKey
+from nicol.behaviors.leaf import ContextNode, ParamsT, ValuesT
+from nicol.behaviors.specs import CountOrKey, NodeParams, NodeSpec, Param, ParamValues, PositiveNumberOrKey
 
 
 class SequenceParams(NodeParams):
@@ -50,16 +51,28 @@ class TimeoutParams(NodeParams):
     )
 
 
+class TimeoutValues(ParamValues):
+    duration_s: float
+
+
 class RetryParams(NodeParams):
     attempts: CountOrKey = Field(
         2, description="how many times the child may run before the retry fails (a number or `$key`)"
     )
 
 
+class RetryValues(ParamValues):
+    attempts: int
+
+
 class RepeatParams(NodeParams):
     times: Annotated[int | str, Param(REPEAT_COUNT, "a whole number >= 1, or -1 (until failure)")] = Field(
         description="successes needed (a number or `$key`); -1 repeats until failure"
     )
+
+
+class RepeatValues(ParamValues):
+    times: int
 
 
 class PlainDecoratorParams(NodeParams):
@@ -70,15 +83,15 @@ class GuardParams(NodeParams):
     pass
 
 
-class ParamsDecorator(ContextNode, py_trees.decorators.Decorator):
+class ParamsDecorator(ContextNode[ParamsT, ValuesT], py_trees.decorators.Decorator):
     """A decorator whose parameters may be `$key`: read when it starts; one that does not do fails it at once."""
 
-    def __init__(self, name: str, child: Behaviour, params: NodeParams) -> None:
+    def __init__(self, name: str, child: Behaviour, params: ParamsT) -> None:
         super().__init__(name=name, child=child)
         self.params = params
 
     def tick(self) -> Iterator[Behaviour]:
-        if self.status is not Status.RUNNING and not self.resolve_parameters():
+        if self.status is not Status.RUNNING and self.resolve_parameters() is None:
             self.stop(Status.FAILURE)
             self.feedback_message = self.refused or ""
             yield self
@@ -110,7 +123,7 @@ class Until(py_trees.decorators.FailureIsRunning):
     """Keep running until the child (a condition) succeeds."""
 
 
-class ClockTimeout(ParamsDecorator):
+class ClockTimeout(ParamsDecorator[TimeoutParams, TimeoutValues]):
     """Fail the child when it runs too long (robot clock).
 
     The deadline is read off the robot's clock, not the wall clock, so a run times out at the same tick every time.
@@ -122,7 +135,7 @@ class ClockTimeout(ParamsDecorator):
         self.deadline_s = 0.0
 
     def initialise(self) -> None:
-        self.duration_s = float(self.values["duration_s"])
+        self.duration_s = self.resolved().duration_s
         self.deadline_s = self.context.now_s() + self.duration_s
         self.feedback_message = ""
 
@@ -134,28 +147,31 @@ class ClockTimeout(ParamsDecorator):
         return self.decorated.status
 
 
-class _CountingDecorator(ParamsDecorator):
-    """A decorator that counts its child's outcomes up to a limit read when it starts (parameter `limit_param`)."""
+class _CountingDecorator(ParamsDecorator[ParamsT, ValuesT], abc.ABC):
+    """A decorator that counts its child's outcomes up to a limit read when it starts (`limit_of` its values)."""
 
-    limit_param = ""
-
-    def __init__(self, name: str, child: Behaviour, params: NodeParams) -> None:
+    def __init__(self, name: str, child: Behaviour, params: ParamsT) -> None:
         super().__init__(name, child, params)
         self.limit = 0
         self.count = 0
 
+    @abc.abstractmethod
+    def limit_of(self, values: ValuesT) -> int:
+        """The limit, from the parameters read when the decorator starts."""
+
     def initialise(self) -> None:
-        self.limit = int(self.values[self.limit_param])
+        self.limit = self.limit_of(self.resolved())
         self.count = 0
 
 
-class BlackboardRepeat(_CountingDecorator):
+class BlackboardRepeat(_CountingDecorator[RepeatParams, RepeatValues]):
     """Run the child until it has succeeded `times` times.
 
     py_trees' `Repeat` with its count read when it starts (`times: $rounds`): the child's nth success is the repeat's.
     """
 
-    limit_param = "times"
+    def limit_of(self, values: RepeatValues) -> int:
+        return values.times
 
     def update(self) -> Status:
         status = self.decorated.status
@@ -173,13 +189,14 @@ class BlackboardRepeat(_CountingDecorator):
         return "unlimited" if self.limit < 0 else str(self.limit)
 
 
-class BlackboardRetry(_CountingDecorator):
+class BlackboardRetry(_CountingDecorator[RetryParams, RetryValues]):
     """Run the child again after a failure, up to `attempts` runs.
 
     py_trees' `Retry` with its attempts read when it starts: a failure runs the child again until they are used.
     """
 
-    limit_param = "attempts"
+    def limit_of(self, values: RetryValues) -> int:
+        return values.attempts
 
     def update(self) -> Status:
         status = self.decorated.status

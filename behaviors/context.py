@@ -8,7 +8,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Collection
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import py_trees
 
@@ -17,6 +17,7 @@ from nicol.behaviors.specs import (
     WORLD_OBJECT,
     WRITES,
     NodeParams,
+    ParamValues,
     TextKey,
     field_marker,
     param_of,
@@ -30,6 +31,7 @@ from nicol.hardware.interfaces import Robot
 from nicol.skills.toolbox import Skills
 
 _RUN_NUMBERS = itertools.count(1)
+ValuesT = TypeVar("ValuesT", bound=ParamValues)
 
 
 class ScenarioRuntimeError(NicolError):
@@ -155,11 +157,13 @@ def fill_text(text: str, blackboard: Blackboard) -> str:
 
 def resolve_params(
     params: NodeParams,
+    values_model: type[ValuesT],
     blackboard: Blackboard,
     node: str,
     world_objects: Callable[[], Collection[str]] | None = None,
-) -> dict[str, Any]:
-    """A node's parameters with every `$key` and `${key}` filled in and each blackboard value checked.
+) -> ValuesT:
+    """A node's parameters with every `$key` and `${key}` filled in and each blackboard value checked, as the
+    node's values model (`values_model`: the same fields with the value types).
 
     A value the parameter cannot take (a `$key` holding text where a number belongs, a name no object has)
     raises ParameterValueError with one line naming the node, the parameter, the key and the value.
@@ -188,7 +192,7 @@ def resolve_params(
         if world_objects is not None and field_marker(info, WORLD_OBJECT):
             _check_objects(node, name, raw, value, world_objects)
         resolved[name] = value
-    return resolved
+    return values_model.model_validate(resolved)
 
 
 def _check_objects(node: str, name: str, raw: Any, value: Any, world_objects: Callable[[], Collection[str]]) -> None:

@@ -6,33 +6,43 @@ a sim person's pull or for the real hand's current change.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from py_trees.common import Status
 from pydantic import Field
 
-from nicol.behaviors.leaf import ParamsNode
+from nicol.behaviors.leaf import ParamsNode, ParamsT, ValuesT
 from nicol.behaviors.specs import (
     ArmOrKey,
     NodeParams,
     NodeSpec,
+    NoValues,
     ObjectNameOrKey,
+    ParamValues,
     PositiveNumberOrKey,
     WorldPointOrKey,
     leaf_spec,
     world_object_field,
 )
 from nicol.hardware.interfaces import holds
+from nicol.hardware.model.parts import Side
 
 
 class WaitForTakeParams(NodeParams):
     arm: ArmOrKey = Field("right", description="the hand holding the object")
 
 
+class WaitForTakeValues(ParamValues):
+    arm: Side
+
+
 class HoldingParams(NodeParams):
     arm: ArmOrKey = Field("right", description="which hand")
     object: ObjectNameOrKey | None = world_object_field(None, "the object it must hold (any object when left out)")
+
+
+class HoldingValues(ParamValues):
+    arm: Side
+    object: str | None
 
 
 class PersonHandNearParams(NodeParams):
@@ -42,22 +52,27 @@ class PersonHandNearParams(NodeParams):
     radius_m: PositiveNumberOrKey = Field(0.15, description="how near counts [m]")
 
 
+class PersonHandNearValues(ParamValues):
+    point_m: tuple[float, float, float]
+    radius_m: float
+
+
 class PersonSeenParams(NodeParams):
     pass
 
 
-class HumanNode(ParamsNode):
+class HumanNode(ParamsNode[ParamsT, ValuesT]):
     """A condition or wait on the person: its parameters are read when it starts; `check` answers each tick."""
 
 
-class WaitForTake(HumanNode):
+class WaitForTake(HumanNode[WaitForTakeParams, WaitForTakeValues]):
     """Wait until the person pulls the held object (contact and pull).
 
     Running while the hand holds the object and nobody pulls; fails at once when nothing is held any more.
     """
 
-    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
-        arm = values["arm"]
+    def check(self, values: WaitForTakeValues) -> tuple[Status, str]:
+        arm = values.arm
         hand = self.context.robot.hands[arm]
         if hand.pulled:
             return Status.SUCCESS, "the person has taken hold"
@@ -66,34 +81,34 @@ class WaitForTake(HumanNode):
         return Status.RUNNING, "waiting for the person to take it"
 
 
-class Holding(HumanNode):
+class Holding(HumanNode[HoldingParams, HoldingValues]):
     """Succeed while the hand holds the object (a condition); with no object named, any object counts."""
 
-    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
-        held = self.context.robot.hands[values["arm"]].holding()
+    def check(self, values: HoldingValues) -> tuple[Status, str]:
+        held = self.context.robot.hands[values.arm].holding()
         message = f"holding {held}" if held else "holding nothing"
-        return (Status.SUCCESS if holds(held, values["object"]) else Status.FAILURE), message
+        return (Status.SUCCESS if holds(held, values.object) else Status.FAILURE), message
 
 
-class PersonHandNear(HumanNode):
+class PersonHandNear(HumanNode[PersonHandNearParams, PersonHandNearValues]):
     """Succeed when one of the person's hands is near a point; the feedback says how far the nearest one is."""
 
-    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
-        point = np.asarray(values["point_m"], dtype=float)
+    def check(self, values: PersonHandNearValues) -> tuple[Status, str]:
+        point = np.asarray(values.point_m)
         state = self.context.robot.human_sensor.sense()
         distances = [float(np.linalg.norm(hand - point)) for hand in state.hand_positions_m.values()]
         if not distances:
             return Status.FAILURE, "no hand in view"
         nearest = min(distances)
-        return (Status.SUCCESS if nearest <= float(values["radius_m"]) else Status.FAILURE), (
+        return (Status.SUCCESS if nearest <= values.radius_m else Status.FAILURE), (
             f"nearest hand {nearest:.2f} m away"
         )
 
 
-class PersonSeen(HumanNode):
+class PersonSeen(HumanNode[PersonSeenParams, NoValues]):
     """Succeed when the person's face is in view (a condition)."""
 
-    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
+    def check(self, values: NoValues) -> tuple[Status, str]:
         seen = self.context.robot.human_sensor.sense().face_position_m is not None
         return (Status.SUCCESS if seen else Status.FAILURE), ("a face is in view" if seen else "nobody in view")
 

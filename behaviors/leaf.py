@@ -8,7 +8,8 @@ with the node's parameters, so a study log shows what the robot did and why it s
 from __future__ import annotations
 
 import abc
-from typing import Any, Generic, TypeVar
+import typing
+from typing import Any, ClassVar, Generic, TypeVar, cast
 
 import py_trees
 from py_trees.common import Status
@@ -20,11 +21,12 @@ from nicol.behaviors.context import (
     ScenarioRuntimeError,
     resolve_params,
 )
-from nicol.behaviors.specs import NodeParams
+from nicol.behaviors.specs import NodeParams, ParamValues, values_model_problem
 from nicol.config.errors import NicolError
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
 
 ParamsT = TypeVar("ParamsT", bound=NodeParams)
+ValuesT = TypeVar("ValuesT", bound=ParamValues)
 
 SKILL_TO_TREE_STATUS = {
     SkillStatus.RUNNING: Status.RUNNING,
@@ -34,32 +36,55 @@ SKILL_TO_TREE_STATUS = {
 }
 
 
-class ContextNode(py_trees.behaviour.Behaviour):
+class ContextNode(py_trees.behaviour.Behaviour, Generic[ParamsT, ValuesT]):
     """A node that needs the scenario context; `setup(context=...)` hands it over.
 
-    A node built with its parameters reads them with `resolve_parameters()` when it starts: `values` then holds
-    them with every `$key` and `${key}` filled in, or `refused` says in one line why a blackboard value does not do.
+    A node built with its parameters (`ContextNode[SomeParams, SomeValues]`: the parameter model as written and its
+    values model) reads them with `resolve_parameters()` when it starts: `values` then holds them typed, with every
+    `$key` and `${key}` filled in, or it is None and `refused` says in one line why a blackboard value does not do.
     """
 
     _context: ScenarioContext | None = None
-    params: NodeParams | None = None
-    values: dict[str, Any]
+    _values_model: ClassVar[type[ParamValues] | None] = None  # the class's values model, from its type arguments
+    params: ParamsT
+    values: ValuesT | None = None
     refused: str | None = None
 
-    def resolve_parameters(self) -> bool:
-        """Fill in the parameters from the blackboard; False (the reason in `refused` and the feedback) if one fails."""
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        for base in cls.__dict__.get("__orig_bases__", ()):
+            arguments = [item for item in typing.get_args(base) if isinstance(item, type)]
+            params = next((item for item in arguments if issubclass(item, NodeParams)), None)
+            values = next((item for item in arguments if issubclass(item, ParamValues)), None)
+            if params is not None and values is not None:
+                problem = values_model_problem(params, values)
+                if problem is not None:
+                    raise TypeError(f"{cls.__name__}: {problem}")
+                cls._values_model = values
+
+    def resolve_parameters(self) -> ValuesT | None:
+        """The parameters read from the blackboard, also kept in `values`; None (the reason in `refused` and the
+        feedback) when one does not do."""
         self.refused = None
-        self.values = {}
-        if self.params is None:
-            return True
+        self.values = None
+        if self._values_model is None:
+            raise TypeError(f"{type(self).__name__} names no values model: subclass ContextNode[Params, Values]")
+        values_model = cast("type[ValuesT]", self._values_model)  # the type argument, found when the class was made
         context = self.context
         try:
-            self.values = resolve_params(self.params, context.blackboard, self.name, context.world_objects)
+            self.values = resolve_params(
+                self.params, values_model, context.blackboard, self.name, context.world_objects
+            )
         except ScenarioRuntimeError as error:  # a value it cannot take, or a key a skipped branch never wrote
             self.refused = str(error) if isinstance(error, ParameterValueError) else f"{self.name}: {error}"
             self.feedback_message = self.refused
-            return False
-        return True
+        return self.values
+
+    def resolved(self) -> ValuesT:
+        """The values this activation read (once they were read and did)."""
+        if self.values is None:
+            raise RuntimeError(f"{self.name}: its parameters were used before they were read")
+        return self.values
 
     def setup(self, **kwargs: Any) -> None:
         context = kwargs.get("context")
@@ -74,11 +99,11 @@ class ContextNode(py_trees.behaviour.Behaviour):
         return self._context
 
 
-class ParamsNode(ContextNode):
+class ParamsNode(ContextNode[ParamsT, ValuesT]):
     """A node that reads its parameters when it starts and answers each tick from them (`check`); a parameter it
     cannot read (a `$key` holding the wrong value) fails it with that one-line reason instead."""
 
-    def __init__(self, label: str, params: NodeParams) -> None:
+    def __init__(self, label: str, params: ParamsT) -> None:
         super().__init__(label)
         self.params = params
 
@@ -86,22 +111,21 @@ class ParamsNode(ContextNode):
         self.resolve_parameters()
 
     def update(self) -> Status:
-        if self.refused is not None:
-            self.feedback_message = self.refused
+        if self.values is None:
+            self.feedback_message = self.refused or ""
             return Status.FAILURE
         status, self.feedback_message = self.check(self.values)
         return status
 
-    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
+    def check(self, values: ValuesT) -> tuple[Status, str]:
         """The status and its reason, from the resolved parameters."""
         raise NotImplementedError
 
 
-class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
+class ActionLeaf(ContextNode[ParamsT, ValuesT], abc.ABC):
     """Runs one skill call per activation. Subclasses say how to start it and what its result writes."""
 
     node_type = "leaf"
-    params: ParamsT
 
     def __init__(self, label: str, params: ParamsT) -> None:
         super().__init__(label)
@@ -110,7 +134,7 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
         self._cue: CueTiming | None = None  # the cue this activation emitted, until its end is recorded
 
     @abc.abstractmethod
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
+    def start(self, values: ValuesT) -> SkillAction[Any]:
         """Begin the skill with the parameters resolved against the blackboard."""
 
     def outputs(self, value: Any) -> dict[str, Any]:
@@ -121,26 +145,26 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
         """Why a successful action's value is not good enough (nothing is written then), or None to accept it."""
         return None
 
-    def cue(self, params: dict[str, Any]) -> dict[str, Any] | None:
+    def cue(self, values: ValuesT) -> dict[str, Any] | None:
         """A social or motion cue the start emits (for the study log), if the node makes one."""
         return None
 
     def initialise(self) -> None:
         context = self.context
-        if not self.resolve_parameters():
+        values = self.resolve_parameters()
+        if values is None:
             raw = {key: value for key, value in self.params.model_dump().items() if key != "name"}
             context.events.record("leaf_start", node=self.name, node_type=self.node_type, params=_jsonable(raw))
             self.action = FinishedAction(self.name, failure=self.refused or "")
             return
-        resolved = self.values
-        context.events.record("leaf_start", node=self.name, node_type=self.node_type, params=_jsonable(resolved))
+        context.events.record("leaf_start", node=self.name, node_type=self.node_type, params=_jsonable(dict(values)))
         try:
-            self.action = self.start(resolved)
+            self.action = self.start(values)
         except NicolError as error:  # a refused command (out of reach, bad target) is a failure, not a crash
             self.action = FinishedAction(self.name, failure=_one_line(str(error)))
-        cue = self.cue(resolved)
         self._cue = None
-        if cue is not None and self.action.status is not SkillStatus.FAILED:
+        cue = None if self.action.status is SkillStatus.FAILED else self.cue(values)  # a cue of what started
+        if cue is not None:
             self._cue = CueTiming.record(context.events, self.name, _jsonable(cue), self.action, source="tree")
 
     def update(self) -> Status:

@@ -20,6 +20,7 @@ from nicol.behaviors.specs import (
     NodeParams,
     NodeSpec,
     Param,
+    ParamValues,
     PositiveNumberOrKey,
     Text,
     leaf_spec,
@@ -78,7 +79,15 @@ class AskOperatorParams(NodeParams):
         return default
 
 
-class AskOperator(ContextNode):
+class AskOperatorValues(ParamValues):
+    question: str
+    options: list[str]
+    output: str
+    timeout_s: float
+    default: str | None
+
+
+class AskOperator(ContextNode[AskOperatorParams, AskOperatorValues]):
     """Ask the operator at the console a question; writes the chosen option to `output` (the default when nobody
     answers within `timeout_s` on the robot's clock, so a run without a console goes on by itself).
 
@@ -86,7 +95,6 @@ class AskOperator(ContextNode):
     """
 
     node_type = "leaf"
-    params: AskOperatorParams
 
     def __init__(self, label: str, params: AskOperatorParams) -> None:
         super().__init__(label)
@@ -101,17 +109,17 @@ class AskOperator(ContextNode):
     def initialise(self) -> None:
         self._answer = None
         self.is_open = False
-        if not self.resolve_parameters():
+        values = self.resolve_parameters()
+        if values is None:
             return
-        self.question = str(self.values["question"])
-        options = [str(option) for option in self.values["options"]]
-        default = self.values["default"]
-        problem = option_problem(options, None if default is None else str(default))
+        self.question = values.question
+        options, default = list(values.options), values.default
+        problem = option_problem(options, default)
         if problem is not None:  # options or default from the blackboard that do not fit
             self.refused = f"{self.name}: {problem}"
             return
-        self.options, self.default = options, options[0] if default is None else str(default)
-        timeout_s = float(self.values["timeout_s"])
+        self.options, self.default = options, options[0] if default is None else default
+        timeout_s = values.timeout_s
         self.deadline_s = self.context.now_s() + timeout_s
         self.is_open = True
         self.context.events.record(

@@ -9,14 +9,16 @@ where an object of the paper's size has its middle.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
-from typing import Annotated, Any
+import math
+import typing
+from collections.abc import Callable, Sequence, Set
+from typing import TYPE_CHECKING, Annotated, Any, Final, Literal, TypeAlias
 
 import numpy as np
 from py_trees.common import Status
 from pydantic import Field, StrictFloat, StrictInt
 
-from nicol.behaviors.leaf import ActionLeaf
+from nicol.behaviors.leaf import ActionLeaf, ParamsT
 from nicol.behaviors.specs import (
     ARM_NAMES,
     POINT,
@@ -26,6 +28,7 @@ from nicol.behaviors.specs import (
     NodeSpec,
     ObjectNameOrKey,
     Param,
+    ParamValues,
     TablePointOrKey,
     Text,
     leaf_spec,
@@ -33,15 +36,20 @@ from nicol.behaviors.specs import (
     world_object_field,
 )
 from nicol.config.errors import NicolError
+from nicol.face.frame import FaceFrame
 from nicol.face.presets import PRESET_NAMES
-from nicol.hardware.interfaces import holds
+from nicol.hardware.arrays import FloatArray
+from nicol.hardware.interfaces import Robot, Utterance, holds
 from nicol.hardware.model.parts import SIDES, Side
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
-from nicol.skills.gaze import GazeTarget
+from nicol.skills.gaze import GazeSolution, GazeTarget
 from nicol.skills.motion import GraspObject
 from nicol.skills.toolbox import Skills
-from nicol.skills.vision.pipelines import LOCATE_PIPELINES
+from nicol.skills.vision.pipelines import LOCATE_PIPELINES, LocatePipeline
+
+if TYPE_CHECKING:
+    from nicol.skills.vision.locate import Location
 
 GRASP_OBJECT_MID_HEIGHT_M = 0.07
 PERSON_TARGETS: dict[str, Callable[[Skills], GazeTarget]] = {
@@ -49,26 +57,38 @@ PERSON_TARGETS: dict[str, Callable[[Skills], GazeTarget]] = {
     "person_hand": lambda skills: skills.social.person_hand("right"),
     "person_left_hand": lambda skills: skills.social.person_hand("left"),
 }
+Cue = dict[str, str | bool]  # a cue's fields in the study log
 
 
 class TargetError(NicolError):
     """A gaze or reach target that is neither a known name nor a point."""
 
 
-def point_from(value: Any, what: str) -> np.ndarray:
+def _not_a_point(what: str, value: object) -> TargetError:
+    return TargetError(f"{what}: expected a point [x, y, z] or table [x, y], got {value!r}")
+
+
+def point_from(value: Sequence[float], what: str) -> FloatArray:
     """A world point from `[x, y, z]`, or from table `[x, y]` at an object's mid-height."""
-    try:
-        point = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise TargetError(f"{what}: expected a point [x, y, z] or table [x, y], got {value!r}") from None
+    point = np.asarray(value, dtype=float).reshape(-1)
     if point.size == 2:
         point = np.array([point[0], point[1], TABLE_TOP_Z_M + GRASP_OBJECT_MID_HEIGHT_M])
     if point.size != 3 or not np.all(np.isfinite(point)):
-        raise TargetError(f"{what}: expected a point [x, y, z] or table [x, y], got {value!r}")
+        raise _not_a_point(what, value)
     return point
 
 
-def gaze_target(skills: Skills, value: Any) -> GazeTarget | np.ndarray:
+def table_point(value: tuple[float, float], what: str) -> tuple[float, float]:
+    """A table point [x, y] that is a place on the table (a YAML `.inf` is a float too)."""
+    if not all(math.isfinite(item) for item in value):
+        raise _not_a_point(what, value)
+    return value
+
+
+GazeTargetValue = str | tuple[float, ...]  # a person target's name, or a point
+
+
+def gaze_target(skills: Skills, value: GazeTargetValue) -> GazeTarget | FloatArray:
     if isinstance(value, str):
         named = PERSON_TARGETS.get(value)
         if named is not None:
@@ -77,7 +97,7 @@ def gaze_target(skills: Skills, value: Any) -> GazeTarget | np.ndarray:
     return point_from(value, "target")
 
 
-def _target_text(value: Any) -> str:
+def _target_text(value: GazeTargetValue) -> str:
     return value if isinstance(value, str) else str(np.round(np.asarray(value, dtype=float), 3).tolist())
 
 
@@ -96,10 +116,18 @@ class SayParams(NodeParams):
     text: Text = Field(min_length=1, description="what NICOL says; `${key}` in it says a blackboard value")
 
 
+class SayValues(ParamValues):
+    text: str
+
+
 class LookAtParams(NodeParams):
     target: GazeTargetParam = Field(
         description="person_face, person_hand, person_left_hand, [x, y, z] or table [x, y] [m]"
     )
+
+
+class LookAtValues(ParamValues):
+    target: GazeTargetValue
 
 
 class ShowExpressionParams(NodeParams):
@@ -109,52 +137,80 @@ class ShowExpressionParams(NodeParams):
     )
 
 
-class SayLeaf(ActionLeaf[SayParams]):
+class ShowExpressionValues(ParamValues):
+    expression: str
+    morph_steps: int
+
+
+class SayLeaf(ActionLeaf[SayParams, SayValues]):
     """Say something; succeeds when the speech has finished."""
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.social.say(params["text"])
+    def start(self, values: SayValues) -> SkillAction[Utterance]:
+        return self.context.skills.social.say(values.text)
 
-    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
-        return {"cue": "utterance", "text": params["text"]}
+    def cue(self, values: SayValues) -> Cue:
+        return {"cue": "utterance", "text": values.text}
 
 
-class LookAtLeaf(ActionLeaf[LookAtParams]):
+class LookAtLeaf(ActionLeaf[LookAtParams, LookAtValues]):
     """Turn the head so the gaze meets a target (clamped at the head's limits)."""
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.social.look_at(gaze_target(self.context.skills, params["target"]))
+    def start(self, values: LookAtValues) -> SkillAction[GazeSolution]:
+        return self.context.skills.social.look_at(gaze_target(self.context.skills, values.target))
 
-    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
-        return {"cue": "gaze", "target": _target_text(params["target"])}
+    def cue(self, values: LookAtValues) -> Cue:
+        return {"cue": "gaze", "target": _target_text(values.target)}
 
 
-class FollowLeaf(ActionLeaf[LookAtParams]):
+class FollowLeaf(ActionLeaf[LookAtParams, LookAtValues]):
     """Keep the gaze on a moving target until interrupted (use in a parallel)."""
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.social.follow(gaze_target(self.context.skills, params["target"]))
+    def start(self, values: LookAtValues) -> SkillAction[GazeSolution]:
+        return self.context.skills.social.follow(gaze_target(self.context.skills, values.target))
 
-    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
-        return {"cue": "gaze", "target": _target_text(params["target"]), "follow": True}
+    def cue(self, values: LookAtValues) -> Cue:
+        return {"cue": "gaze", "target": _target_text(values.target), "follow": True}
 
 
-class ShowExpressionLeaf(ActionLeaf[ShowExpressionParams]):
+class ShowExpressionLeaf(ActionLeaf[ShowExpressionParams, ShowExpressionValues]):
     """Morph the LED face into an expression."""
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.social.show_expression(params["expression"], int(params["morph_steps"]))
+    def start(self, values: ShowExpressionValues) -> SkillAction[FaceFrame]:
+        return self.context.skills.social.show_expression(values.expression, values.morph_steps)
 
-    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
-        return {"cue": "expression", "expression": str(params["expression"])}
+    def cue(self, values: ShowExpressionValues) -> Cue:
+        return {"cue": "expression", "expression": values.expression}
 
 
-AUTO_ARM = "auto"
+AUTO_ARM: Final = "auto"
+ArmChoice: TypeAlias = Side | Literal["auto"]  # an arm, or `auto`: the node chooses when it starts
 ArmOrAutoOrKey = Annotated[str, Param(str, "right, left or auto", names=(*ARM_NAMES, AUTO_ARM), kind="arm")]
 
 
-def arm_output_field() -> Any:
+def arm_output_field() -> Any:  # a pydantic Field, typed Any as pydantic types it
     return output_key("arm", "where the arm used (right or left) is written when the node starts")
+
+
+class ArmChoiceValues(ParamValues):
+    """The values of a node that may choose its arm when it starts (`arm: auto`) and writes the one it used."""
+
+    arm: ArmChoice
+    arm_output: str
+
+
+ArmChoiceT = typing.TypeVar("ArmChoiceT", bound=ArmChoiceValues)
+
+
+class _ArmChoosingLeaf(ActionLeaf[ParamsT, ArmChoiceT]):
+    """A leaf whose `arm: auto` it chooses when it starts; the arm it uses is `arm_used` (its cue names it)."""
+
+    arm_used: Side = "right"
+
+    def use_arm(self, values: ArmChoiceT, auto: Callable[[], Side]) -> Side:
+        """The arm this activation uses (`auto` chooses it now), kept in `arm_used` and written to `arm_output`."""
+        self.arm_used = auto() if values.arm == AUTO_ARM else values.arm
+        self.context.blackboard.set(values.arm_output, self.arm_used)
+        return self.arm_used
 
 
 class ObjectParams(NodeParams):
@@ -176,19 +232,38 @@ class ObjectParams(NodeParams):
     )
 
 
+class ObjectValues(ArmChoiceValues):
+    object: str
+    at: tuple[float, float]
+    height_m: float
+    radius_m: float
+
+
 class PlaceParams(ObjectParams):
     arm: ArmOrAutoOrKey = Field("right", description="which hand; auto: the one that holds the object")
     to: TablePointOrKey = Field(description="where to stand it: table [x, y] [m] or `$key`")
+
+
+class PlaceValues(ObjectValues):
+    to: tuple[float, float]
 
 
 class ArmParams(NodeParams):
     arm: ArmOrKey = Field("right", description="which arm")
 
 
+class ArmValues(ParamValues):
+    arm: Side
+
+
 class LiftParams(ArmParams):
     height_m: Annotated[float | str, Param(Annotated[StrictFloat, Field(gt=0, le=0.4)], "a height 0..0.4 m")] = Field(
         0.10, description="how far up [m]"
     )
+
+
+class LiftValues(ArmValues):
+    height_m: float
 
 
 class HandoverParams(NodeParams):
@@ -198,13 +273,25 @@ class HandoverParams(NodeParams):
     output: str = output_key("handover_point", "where the hand ends up [m, world]")
 
 
+class HandoverValues(ArmChoiceValues):
+    toward_person: bool
+    output: str
+
+
 class PointAtParams(NodeParams):
     target: GazeTargetParam = Field(description="person_face, person_hand, [x, y, z] or table [x, y] [m]")
     arm: ArmOrKey | None = Field(None, description="which arm (default: the one on the target's side)")
 
 
-EYE_NAMES: tuple[str, ...] = ("left", "right")
-REGION_NAMES: tuple[str, ...] = ("table", "left", "right")
+class PointAtValues(ParamValues):
+    target: GazeTargetValue
+    arm: Side | None
+
+
+Eye = Literal["left", "right"]
+Region = Literal["table", "left", "right"]
+EYE_NAMES: tuple[str, ...] = typing.get_args(Eye)
+REGION_NAMES: tuple[str, ...] = typing.get_args(Region)
 EyeOrKey = Annotated[str, Param(str, "left or right", names=EYE_NAMES, kind="eye")]
 RegionOrKey = Annotated[str, Param(str, "table, left or right", names=REGION_NAMES, kind="region")]
 
@@ -229,16 +316,25 @@ class LocateParams(NodeParams):
     eye: EyeOrKey = Field("left", description="describe: which eye camera looks")
 
 
-def _grasp_object(leaf: ActionLeaf[Any], params: dict[str, Any], where: str = "at") -> GraspObject:
-    """The object as the motion skills plan for it, at the point `where` gives: its size and shape from the node's
-    `height_m` / `radius_m` when given, else from its `world.objects` declaration (a box grasped square to its faces,
-    turned by its declared yaw), else the paper's object."""
-    xy = point_from(params[where], where)
-    name = str(params["object"])
-    base = (float(xy[0]), float(xy[1]), TABLE_TOP_Z_M)
-    given = leaf.params.model_fields_set
-    height_m, radius_m = float(params["height_m"]), float(params["radius_m"])
-    declared = next((item for item in leaf.context.skills.objects if item.name == name), None)
+class LocateValues(ParamValues):
+    object: str
+    pipeline: LocatePipeline | None
+    output: str
+    min_confidence: float
+    near: tuple[float, float] | None
+    region: Region
+    eye: Eye
+
+
+def _grasp_object(skills: Skills, values: ObjectValues, given: Set[str]) -> GraspObject:
+    """The object as the motion skills plan for it, where it stands (`at`): its size and shape from the node's
+    `height_m` / `radius_m` when given (`given`: the parameters the file wrote), else from its `world.objects`
+    declaration (a box grasped square to its faces, turned by its declared yaw), else the paper's object."""
+    x_m, y_m = table_point(values.at, "at")
+    name = values.object
+    base = (x_m, y_m, TABLE_TOP_Z_M)
+    height_m, radius_m = values.height_m, values.radius_m
+    declared = next((item for item in skills.objects if item.name == name), None)
     if declared is not None and declared.shape == "box" and declared.size_m is not None:
         width_m, depth_m, box_height_m = declared.size_m
         height_m = height_m if "height_m" in given else box_height_m
@@ -252,39 +348,30 @@ def _grasp_object(leaf: ActionLeaf[Any], params: dict[str, Any], where: str = "a
     return GraspObject(name, base, height_m, radius_m)
 
 
-def _side(params: dict[str, Any]) -> Side:
-    return "left" if params["arm"] == "left" else "right"
-
-
-def _holding_side(leaf: ActionLeaf[Any], wanted: str | None = None) -> Side | None:
+def _holding_side(robot: Robot, wanted: str | None = None) -> Side | None:
     """The hand that holds `wanted` (or anything, when None); None when neither does."""
     for side in SIDES:
-        held = leaf.context.robot.hands[side].holding()
+        held = robot.hands[side].holding()
         if held is not None and (wanted is None or holds(held, wanted)):
             return side
     return None
 
 
-def _use_arm(leaf: ActionLeaf[Any], params: dict[str, Any], auto: Callable[[], Side]) -> Side:
-    """The arm the node uses (`auto` chooses it now), written to the params and to the node's `arm_output` key."""
-    side = auto() if params["arm"] == AUTO_ARM else _side(params)
-    params["arm"] = side
-    leaf.context.blackboard.set(params["arm_output"], side)
-    return side
-
-
-class _ObjectLeaf(ActionLeaf[ObjectParams]):
+class _ObjectLeaf(_ArmChoosingLeaf[ObjectParams, ObjectValues]):
     """A leaf about an object on the table: `arm: auto` takes the arm that can reach it."""
 
     motion: str | None = None  # the motion its cue names (the study log's `motion: grasp`); None: it makes no cue
 
-    def _arm(self, params: dict[str, Any], item: GraspObject) -> Side:
-        return _use_arm(self, params, lambda: self.context.skills.motion.arm_for(item))
+    def _arm(self, values: ObjectValues, item: GraspObject) -> Side:
+        return self.use_arm(values, lambda: self.context.skills.motion.arm_for(item))
 
-    def cue(self, params: dict[str, Any]) -> dict[str, Any] | None:
+    def _object(self, values: ObjectValues) -> GraspObject:
+        return _grasp_object(self.context.skills, values, self.params.model_fields_set)
+
+    def cue(self, values: ObjectValues) -> Cue | None:
         if self.motion is None:
             return None
-        return {"cue": "motion", "motion": self.motion, "arm": params["arm"], "object": params["object"]}
+        return {"cue": "motion", "motion": self.motion, "arm": self.arm_used, "object": values.object}
 
 
 class GraspLeaf(_ObjectLeaf):
@@ -292,17 +379,17 @@ class GraspLeaf(_ObjectLeaf):
 
     motion = "grasp"
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        item = _grasp_object(self, params)
-        return self.context.skills.grasping.grasp(self._arm(params, item), item)
+    def start(self, values: ObjectValues) -> SkillAction[Any]:
+        item = self._object(values)
+        return self.context.skills.grasping.grasp(self._arm(values, item), item)
 
 
 class CanReachLeaf(_ObjectLeaf):
     """Succeed when the hand can reach the object (plans, does not move)."""
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        item = _grasp_object(self, params)
-        return self.context.skills.motion.check_reach(self._arm(params, item), item)
+    def start(self, values: ObjectValues) -> SkillAction[Any]:
+        item = self._object(values)
+        return self.context.skills.motion.check_reach(self._arm(values, item), item)
 
 
 class PickUpLeaf(GraspLeaf):
@@ -310,9 +397,9 @@ class PickUpLeaf(GraspLeaf):
 
     motion = "pick_up"  # its own word in the log and the annotation tiers, apart from a grasp that does not lift
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        item = _grasp_object(self, params)
-        return self.context.skills.grasping.pick_up(self._arm(params, item), item)
+    def start(self, values: ObjectValues) -> SkillAction[Any]:
+        item = self._object(values)
+        return self.context.skills.grasping.pick_up(self._arm(values, item), item)
 
 
 class ReachLeaf(_ObjectLeaf):
@@ -320,95 +407,93 @@ class ReachLeaf(_ObjectLeaf):
 
     motion = "reach"
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        item = _grasp_object(self, params)
-        return self.context.skills.motion.reach(self._arm(params, item), item)
+    def start(self, values: ObjectValues) -> SkillAction[Any]:
+        item = self._object(values)
+        return self.context.skills.motion.reach(self._arm(values, item), item)
 
 
-class PlaceLeaf(ActionLeaf[PlaceParams]):
+class PlaceLeaf(_ArmChoosingLeaf[PlaceParams, PlaceValues]):
     """Stand the held object on the table at a point, let go, draw back.
 
     `arm: auto` takes the hand that holds the object (the one that can reach the spot when neither does)."""
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        to = point_from(params["to"], "to")
-        base = (float(to[0]), float(to[1]), TABLE_TOP_Z_M)
-        item = _grasp_object(self, params)
+    def start(self, values: PlaceValues) -> SkillAction[Any]:
+        to_x_m, to_y_m = table_point(values.to, "to")
+        base = (to_x_m, to_y_m, TABLE_TOP_Z_M)
+        item = _grasp_object(self.context.skills, values, self.params.model_fields_set)
         there = dataclasses.replace(item, base_m=base)
-        side = _use_arm(
-            self,
-            params,
-            lambda: _holding_side(self, item.name) or self.context.skills.motion.arm_for(there),
+        side = self.use_arm(
+            values, lambda: _holding_side(self.context.robot, item.name) or self.context.skills.motion.arm_for(there)
         )
         return self.context.skills.grasping.place(side, item, base)
 
-    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
-        return {"cue": "motion", "motion": "place", "arm": params["arm"], "object": params["object"]}
+    def cue(self, values: PlaceValues) -> Cue:
+        return {"cue": "motion", "motion": "place", "arm": self.arm_used, "object": values.object}
 
 
-class ReleaseLeaf(ActionLeaf[ArmParams]):
+class ReleaseLeaf(ActionLeaf[ArmParams, ArmValues]):
     """Open the hand and draw it back."""
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.grasping.release(_side(params))
+    def start(self, values: ArmValues) -> SkillAction[Any]:
+        return self.context.skills.grasping.release(values.arm)
 
 
-class RetractLeaf(ActionLeaf[ArmParams]):
+class RetractLeaf(ActionLeaf[ArmParams, ArmValues]):
     """Draw the hand straight back along the palm's normal."""
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.motion.retract(_side(params))
+    def start(self, values: ArmValues) -> SkillAction[FloatArray]:
+        return self.context.skills.motion.retract(values.arm)
 
 
-class ParkLeaf(ActionLeaf[ArmParams]):
+class ParkLeaf(ActionLeaf[ArmParams, ArmValues]):
     """Move the arm back to its park pose, out of the way and out of view."""
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.motion.park(_side(params))
+    def start(self, values: ArmValues) -> SkillAction[FloatArray]:
+        return self.context.skills.motion.park(values.arm)
 
 
-class LiftLeaf(ActionLeaf[LiftParams]):
+class LiftLeaf(ActionLeaf[LiftParams, LiftValues]):
     """Raise the hand straight up."""
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        return self.context.skills.motion.lift(_side(params), float(params["height_m"]))
+    def start(self, values: LiftValues) -> SkillAction[FloatArray]:
+        return self.context.skills.motion.lift(values.arm, values.height_m)
 
 
-class HandoverLeaf(ActionLeaf[HandoverParams]):
+class HandoverLeaf(_ArmChoosingLeaf[HandoverParams, HandoverValues]):
     """Offer the held object in front of the person (toward the person's hand when it is seen)."""
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        side = _use_arm(self, params, lambda: _holding_side(self) or "right")
+    def start(self, values: HandoverValues) -> SkillAction[FloatArray]:
+        side = self.use_arm(values, lambda: _holding_side(self.context.robot) or "right")
         person_hand = None
-        if params["toward_person"]:
+        if values.toward_person:
             person_hand = self.context.robot.human_sensor.sense().hand_positions_m.get("right")
         return self.context.skills.motion.move_to_handover_pose(side, person_hand)
 
-    def outputs(self, value: Any) -> dict[str, Any]:
-        side = _side(self.values)
+    def outputs(self, value: object) -> dict[str, list[float]]:
+        side = self.arm_used
         joints = self.context.robot.arms[side].read_positions()
         position, _ = self.context.skills.motion.chains[side].pose(joints)
         return {self.params.output: [round(float(item), 4) for item in position]}
 
-    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
-        return {"cue": "motion", "motion": "handover", "arm": params["arm"]}
+    def cue(self, values: HandoverValues) -> Cue:
+        return {"cue": "motion", "motion": "handover", "arm": self.arm_used}
 
 
-class PointAtLeaf(ActionLeaf[PointAtParams]):
+class PointAtLeaf(ActionLeaf[PointAtParams, PointAtValues]):
     """Point the hand at a target."""
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        target = gaze_target(self.context.skills, params["target"])
+    def start(self, values: PointAtValues) -> SkillAction[FloatArray]:
+        target = gaze_target(self.context.skills, values.target)
         point = target if isinstance(target, np.ndarray) else target.locate()
         if point is None:
-            return FinishedAction("point", failure=f"cannot see {params['target']}")
-        return self.context.skills.motion.point_at(point, params["arm"])
+            return FinishedAction("point", failure=f"cannot see {values.target}")
+        return self.context.skills.motion.point_at(point, values.arm)
 
-    def cue(self, params: dict[str, Any]) -> dict[str, Any]:
-        return {"cue": "motion", "motion": "point", "target": _target_text(params["target"])}
+    def cue(self, values: PointAtValues) -> Cue:
+        return {"cue": "motion", "motion": "point", "target": _target_text(values.target)}
 
 
-class LocateLeaf(ActionLeaf[LocateParams]):
+class LocateLeaf(ActionLeaf[LocateParams, LocateValues]):
     """Find a declared object on the table by how it looks; writes its table [x, y].
 
     The answer (or why there is none) also goes to the study log as a `perception` event.
@@ -425,12 +510,10 @@ class LocateLeaf(ActionLeaf[LocateParams]):
         self._logged = False
         super().initialise()
 
-    def start(self, params: dict[str, Any]) -> SkillAction[Any]:
-        near = params.get("near")
-        near_point = None if near is None else point_from(near, "near")
-        near_xy = None if near_point is None else (float(near_point[0]), float(near_point[1]))
+    def start(self, values: LocateValues) -> SkillAction[Location]:
+        near_xy_m = None if values.near is None else table_point(values.near, "near")
         return self.context.skills.locate(
-            str(params["object"]), params["pipeline"], eye=params["eye"], near_xy_m=near_xy, region=params["region"]
+            values.object, values.pipeline, eye=values.eye, near_xy_m=near_xy_m, region=values.region
         )
 
     def update(self) -> Status:
@@ -441,8 +524,9 @@ class LocateLeaf(ActionLeaf[LocateParams]):
             self._record(action)
         return status
 
-    def _record(self, action: SkillAction[Any]) -> None:
-        chosen = self.values.get("pipeline") or self.context.skills.config.vision_pipeline
+    def _record(self, action: SkillAction[Location]) -> None:
+        values = self.values  # None when a `$key` refused: the record then names no object
+        chosen = (values.pipeline if values is not None else None) or self.context.skills.config.vision_pipeline
         value = action.value
         if action.status is SkillStatus.SUCCEEDED and value is not None:
             candidates = [[round(float(x), 4), round(float(y), 4), round(float(c), 3)] for x, y, c in value.candidates]
@@ -465,21 +549,22 @@ class LocateLeaf(ActionLeaf[LocateParams]):
             self.context.events.record(
                 "perception",
                 node=self.name,
-                object=str(self.values.get("object")),
+                object=str(values.object if values is not None else None),
                 found=False,
                 position_m=None,
                 confidence=0.0,
-                pipeline=str(chosen),
+                pipeline=chosen,
                 candidates=candidates,
                 reason=action.reason,
             )
 
-    def refusal(self, value: Any) -> str | None:
-        if value.confidence < float(self.values["min_confidence"]):
-            return f"only {value.confidence:.2f} sure where {self.values['object']} is"
+    def refusal(self, value: Location) -> str | None:
+        values = self.resolved()
+        if value.confidence < values.min_confidence:
+            return f"only {value.confidence:.2f} sure where {values.object} is"
         return None
 
-    def outputs(self, value: Any) -> dict[str, Any]:
+    def outputs(self, value: Location) -> dict[str, list[float]]:
         return {self.params.output: [round(float(value.x_m), 4), round(float(value.y_m), 4)]}
 
 

@@ -293,6 +293,32 @@ class NodeParams(BaseModel):
     name: str | None = Field(None, description="label shown in the tree display and the study log")
 
 
+class ParamValues(BaseModel):
+    """A node's parameters as it reads them when it starts: each `$key` and `${key}` filled in, each value of its
+    value type (`morph_steps: int`, `at: tuple[float, float]`), so a node reads typed attributes and casts nothing.
+
+    Each parameter model has one, with the same fields in the same order (less `name`; `values_model_problem` says
+    where they differ). The node checks a `$key`'s value against the parameter's own value type first (that check
+    words the one-line reason); pydantic then builds these values in strict mode, so nothing is converted on the
+    way and the study log records the values as they were read.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+class NoValues(ParamValues):
+    """The values of a node whose only parameter is its `name`."""
+
+
+def values_model_problem(params: type[NodeParams], values: type[ParamValues]) -> str | None:
+    """How a values model's fields differ from its parameter model's (less `name`), or None when they match."""
+    wanted = [name for name in params.model_fields if name != "name"]
+    have = list(values.model_fields)
+    if have == wanted:
+        return None
+    return f"{values.__name__} has the fields {have}, {params.__name__} has {wanted} (in this order)"
+
+
 def output_key(default: str, description: str) -> Any:
     """A parameter naming the blackboard key a node writes its result to."""
     return Field(default, pattern=KEY_PATTERN, description=description, json_schema_extra={WRITES: True})

@@ -8,7 +8,7 @@ from py_trees.common import Status
 from pydantic import Field, StrictFloat
 
 from nicol.behaviors.leaf import ContextNode
-from nicol.behaviors.specs import NodeParams, NodeSpec, Param, leaf_spec
+from nicol.behaviors.specs import NodeParams, NodeSpec, Param, ParamValues, leaf_spec
 
 
 class WaitParams(NodeParams):
@@ -17,7 +17,11 @@ class WaitParams(NodeParams):
     )
 
 
-class Wait(ContextNode):
+class WaitValues(ParamValues):
+    duration_s: float
+
+
+class Wait(ContextNode[WaitParams, WaitValues]):
     """Wait for a time on the robot's clock.
 
     The robot's clock is the physics clock in the simulator, so a wait never depends on how fast the CPU is.
@@ -29,8 +33,9 @@ class Wait(ContextNode):
         self.until_s = 0.0
 
     def initialise(self) -> None:
-        if self.resolve_parameters():
-            self.until_s = self.context.now_s() + float(self.values["duration_s"])
+        values = self.resolve_parameters()
+        if values is not None:
+            self.until_s = self.context.now_s() + values.duration_s
 
     def update(self) -> Status:
         if self.refused is not None:

@@ -6,12 +6,10 @@ They read `Robot.object_states()`, which a backend that tracks objects (the simu
 
 from __future__ import annotations
 
-from typing import Any
-
 from py_trees.common import Status
 
 from nicol.behaviors.leaf import ParamsNode
-from nicol.behaviors.specs import NodeParams, NodeSpec, ObjectNameOrKey, leaf_spec, world_object_field
+from nicol.behaviors.specs import NodeParams, NodeSpec, ObjectNameOrKey, ParamValues, leaf_spec, world_object_field
 from nicol.hardware.interfaces import ObjectState
 
 OBJECT_TRACKING = "object_tracking"
@@ -21,15 +19,19 @@ class OnTableParams(NodeParams):
     object: ObjectNameOrKey = world_object_field(..., "a declared object (world.objects), or `$key`")
 
 
-class OnTable(ParamsNode):
+class OnTableValues(ParamValues):
+    object: str
+
+
+class OnTable(ParamsNode[OnTableParams, OnTableValues]):
     """Succeed when the object stands upright on the table top (a condition); the reason says why not.
 
     Why not, in the feedback: held by a hand, off the table, tipped over, or not an object this backend knows.
     A condition answers on its first tick, so it fits a `guard`, an `if` or a `check` after a placing move.
     """
 
-    def check(self, values: dict[str, Any]) -> tuple[Status, str]:
-        name = str(values["object"])
+    def check(self, values: OnTableValues) -> tuple[Status, str]:
+        name = values.object
         standing, reason = judge_on_table(name, self.context.robot.object_states().get(name))
         return (Status.SUCCESS if standing else Status.FAILURE), reason
 
