@@ -42,6 +42,7 @@ from nicol.hardware.arrays import FloatArray
 from nicol.hardware.interfaces import Robot, Utterance, holds
 from nicol.hardware.model.parts import SIDES, Side
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
+from nicol.hardware.safety import JointTrajectory
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
 from nicol.skills.gaze import GazeSolution, GazeTarget
 from nicol.skills.motion import GraspObject
@@ -387,7 +388,7 @@ class GraspLeaf(_ObjectLeaf):
 class CanReachLeaf(_ObjectLeaf):
     """Succeed when the hand can reach the object (plans, does not move)."""
 
-    def start(self, values: ObjectValues) -> SkillAction[Any]:
+    def start(self, values: ObjectValues) -> SkillAction[JointTrajectory]:
         item = self._object(values)
         return self.context.skills.motion.check_reach(self._arm(values, item), item)
 
@@ -407,7 +408,7 @@ class ReachLeaf(_ObjectLeaf):
 
     motion = "reach"
 
-    def start(self, values: ObjectValues) -> SkillAction[Any]:
+    def start(self, values: ObjectValues) -> SkillAction[FloatArray]:
         item = self._object(values)
         return self.context.skills.motion.reach(self._arm(values, item), item)
 
@@ -525,7 +526,7 @@ class LocateLeaf(ActionLeaf[LocateParams, LocateValues]):
         return status
 
     def _record(self, action: SkillAction[Location]) -> None:
-        values = self.values  # None when a `$key` refused: the record then names no object
+        values = self.values  # None when a `$key` refused
         chosen = (values.pipeline if values is not None else None) or self.context.skills.config.vision_pipeline
         value = action.value
         if action.status is SkillStatus.SUCCEEDED and value is not None:
@@ -549,7 +550,7 @@ class LocateLeaf(ActionLeaf[LocateParams, LocateValues]):
             self.context.events.record(
                 "perception",
                 node=self.name,
-                object=str(values.object if values is not None else None),
+                object=values.object if values is not None else "None",  # a refused `$key`: none was read
                 found=False,
                 position_m=None,
                 confidence=0.0,
