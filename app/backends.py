@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 from nicol.behaviors.scenario import WorldConfig
 from nicol.config.errors import ConfigError
 from nicol.hardware.interfaces import HumanSensor, HumanState, Robot
+from nicol.hardware.model.camera import EYE_HORIZONTAL_FOV_RAD
 from nicol.hardware.sim.config import CamerasConfig, SimConfig, SpeakerConfig
 
 if TYPE_CHECKING:
@@ -26,7 +27,6 @@ SIM_CAPABILITIES = frozenset(
 # The emulators model the buses and the face board; no camera, and a stand-in person (hardware/emulated/robot.py).
 EMULATED_CAPABILITIES = frozenset({"arms", "hands", "head", "face", "speaker", "human_sensor"})
 REAL_CAPABILITIES = frozenset({"arms", "hands", "head", "face", "speaker", "cameras", "human_sensor"})
-EYE_FOV_RAD = 2.5  # horizontal field of view of the rectified eye image the real cameras give
 HANDOVER_PULL_AFTER_S = 12.0  # the emulated partner pulls this long after the grasp (the offer takes ~8 s)
 
 
@@ -105,7 +105,7 @@ class _EyeHumanSensor(HumanSensor):
                 raise ConfigError(
                     "the real backend sees people through a camera named left_eye: add it to the robot configuration"
                 )
-            config = CameraHumanSensorConfig(camera="left_eye", horizontal_fov_rad=EYE_FOV_RAD)
+            config = CameraHumanSensorConfig(camera="left_eye", horizontal_fov_rad=EYE_HORIZONTAL_FOV_RAD)
             self._sensor = CameraHumanSensor(camera, self.robot.head, config)
         return self._sensor.sense()
 

@@ -26,11 +26,13 @@ from rich.console import Console
 from rich.table import Table
 
 from nicol.config.errors import ConfigError
+from nicol.hardware.model.camera import frame_intrinsics
 from nicol.hardware.model.parts import HEAD_JOINTS
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig
-from nicol.skills.vision.describe import Candidate, DescribedLocator, ObjectLooks, horizontal_fov_rad, merge_candidates
+from nicol.skills.vision.describe import Candidate, DescribedLocator, merge_candidates
+from nicol.skills.vision.looks import ObjectLooks
 
 _console = Console(highlight=False, soft_wrap=True, emoji=False)
 
@@ -139,7 +141,7 @@ def measure_scene(
         into.render_s.append(time.perf_counter() - start)
         height, width = frame.shape[:2]
         frames.append(
-            (frame, locator.eye_model.view("left_eye", (yaw, pitch), width, height, horizontal_fov_rad(camera)))
+            (frame, locator.eye_model.view("left_eye", (yaw, pitch), frame_intrinsics(camera, width, height)))
         )
     declared = [ObjectLooks.from_declaration(item) for item in objects]
     for item, looks in zip(objects, declared, strict=True):

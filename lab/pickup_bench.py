@@ -27,6 +27,7 @@ from rich.table import Table
 
 from nicol.hardware.arrays import FloatArray
 from nicol.hardware.interfaces import ObjectState, RobotEvent, holds
+from nicol.hardware.model.camera import EYE_HORIZONTAL_FOV_RAD
 from nicol.hardware.model.parts import SIDES, Side
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
@@ -64,7 +65,7 @@ INCIDENTS = ("knocked_over", "off_table")
 # What a failure that happened in the world says (the rest are plans the motion skills would not start): the hand
 # closed on nothing, a motion stopped short of its goal (blocked), nothing held after the lift.
 PHYSICAL_FAILURES = ("hold: ", "short of its target", "does not hold it")
-_TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
+_TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=EYE_HORIZONTAL_FOV_RAD, near_m=0.03)
 _CAMERAS = CamerasConfig(
     left_eye=_TINY_CAMERA, right_eye=_TINY_CAMERA, table=_TINY_CAMERA, overview=_TINY_CAMERA, face=_TINY_CAMERA
 )  # (no camera is read: small images keep connect cheap)

@@ -22,8 +22,8 @@ from nicol.skills.social import SocialSkills
 from nicol.skills.vision.pipelines import DESCRIBE_PIPELINE, LocatePipeline
 
 if TYPE_CHECKING:
-    from nicol.skills.vision.describe import ObjectDeclaration
     from nicol.skills.vision.locate import Location, Locator
+    from nicol.skills.vision.looks import ObjectDeclaration
 
 
 class SkillsConfig(BaseModel):
@@ -113,8 +113,8 @@ class Skills:
         near_xy_m: tuple[float, float] | None,
         region: Literal["table", "left", "right"],
     ) -> SkillAction[Location]:
-        from nicol.skills.vision.describe import ObjectLooks
         from nicol.skills.vision.locate import DescribeRequest, locate
+        from nicol.skills.vision.looks import ObjectLooks
 
         chosen = pipeline or self.config.vision_pipeline
         if chosen != DESCRIBE_PIPELINE:

@@ -7,16 +7,14 @@ loaded from the cascade files OpenCV ships (`cv2.data.haarcascades`), so nothing
 cascades out of the main package; with such an OpenCV, `HaarFaceDetector` refuses with what to install, or takes
 a cascade file from configuration.
 
-The mapping assumes a pinhole image: the eye cameras' fisheye frames must be rectified first (the intrinsics given
-here are those of the rectified image).
+The mapping is the robot's pinhole camera model (`nicol.hardware.model.camera`, as `locate` uses it): the eye
+cameras' fisheye frames must be rectified first (the intrinsics given here are those of the rectified image).
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple, Protocol
 
@@ -26,9 +24,9 @@ from pydantic import BaseModel, ConfigDict, Field
 from nicol.config.errors import NicolError
 from nicol.hardware.arrays import FloatArray, UInt8Array
 from nicol.hardware.interfaces import Camera, Head, HumanSensor, HumanState
-from nicol.hardware.model.batch_fk import ChainFK
-from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, HEAD_JOINTS
-from nicol.hardware.model.table import KinematicsTable, load_table
+from nicol.hardware.model.camera import CameraView, EyeModel, PinholeIntrinsics, frame_intrinsics
+from nicol.hardware.model.parts import EYE_CAMERA_FRAMES
+from nicol.hardware.model.table import KinematicsTable
 
 FRONTAL_FACE_CASCADE = "haarcascade_frontalface_default.xml"
 
@@ -116,22 +114,6 @@ def haar_detector_available() -> bool:
     return True
 
 
-@dataclass(frozen=True)
-class PinholeIntrinsics:
-    """Focal lengths and principal point [px] of a rectified image."""
-
-    fx_px: float
-    fy_px: float
-    cx_px: float
-    cy_px: float
-
-    @classmethod
-    def from_fov(cls, width_px: int, height_px: int, horizontal_fov_rad: float) -> PinholeIntrinsics:
-        """Square pixels, principal point at the image centre."""
-        focal = (width_px / 2.0) / math.tan(horizontal_fov_rad / 2.0)
-        return cls(focal, focal, width_px / 2.0, height_px / 2.0)
-
-
 def face_point_m(
     box: FaceBox, intrinsics: PinholeIntrinsics, camera_pose: FloatArray, face_width_m: float
 ) -> FloatArray:
@@ -143,15 +125,9 @@ def face_point_m(
         raise NicolError(f"a face box needs a positive width, got {box.width_px} px")
     depth_m = intrinsics.fx_px * face_width_m / box.width_px
     u, v = box.centre_px
-    optical = np.array(
-        [
-            (u - intrinsics.cx_px) * depth_m / intrinsics.fx_px,
-            (v - intrinsics.cy_px) * depth_m / intrinsics.fy_px,
-            depth_m,
-        ]
-    )
-    position: FloatArray = camera_pose[:3, :3] @ optical + camera_pose[:3, 3]
-    return position
+    view = CameraView.from_pose(intrinsics, camera_pose)
+    point: FloatArray = view.unproject(np.array([u]), np.array([v]), depth_m)[0]
+    return point
 
 
 class CameraHumanSensorConfig(BaseModel):
@@ -178,24 +154,20 @@ class CameraHumanSensor(HumanSensor):
         table: KinematicsTable | None = None,
         now_s: Callable[[], float] = time.monotonic,
     ) -> None:
-        frame = EYE_CAMERA_FRAMES.get(config.camera)
-        if frame is None:
+        if config.camera not in EYE_CAMERA_FRAMES:
             raise NicolError(f"camera: {config.camera!r} is not an eye camera; choose {', '.join(EYE_CAMERA_FRAMES)}")
         self.camera = camera
         self.head = head
         self.config = config
         self.detector = detector or HaarFaceDetector(config.cascade_path)
-        self.intrinsics = PinholeIntrinsics.from_fov(camera.width_px, camera.height_px, config.horizontal_fov_rad)
-        self._eye_chain = ChainFK(frame, table or load_table())
-        if tuple(self._eye_chain.joint_names) != HEAD_JOINTS:
-            raise NicolError(f"the eye camera {frame!r} should hang on {HEAD_JOINTS}")
+        self.intrinsics = frame_intrinsics(camera, camera.width_px, camera.height_px, config.horizontal_fov_rad)
+        self._eyes = EyeModel(table)
         self._now_s = now_s
         self.last_boxes: list[FaceBox] = []
 
     def camera_pose(self) -> FloatArray:
         """The eye camera's optical frame in the world at the head's measured angles."""
-        pose: FloatArray = self._eye_chain.forward(np.asarray(self.head.read(), dtype=float))
-        return pose
+        return self._eyes.pose(self.config.camera, self.head.read())
 
     def sense(self) -> HumanState:
         pose = self.camera_pose()

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from pydantic import Field, field_validator
 
+from nicol.hardware.model.camera import EYE_HORIZONTAL_FOV_RAD
 from nicol.hardware.model.parts import LOOK_AT_TABLE_HEAD_RAD
 from nicol.hardware.safety import SpeedCaps
 from nicol.hardware.speech import VoiceConfig
@@ -30,8 +31,7 @@ class CameraConfig(StrictModel):
 
 
 def _eye() -> CameraConfig:
-    # The NICOL Gazebo model renders the eyes with a 2.5 rad horizontal field of view.
-    return CameraConfig(width_px=640, height_px=480, horizontal_fov_rad=2.5, near_m=0.03)
+    return CameraConfig(width_px=640, height_px=480, horizontal_fov_rad=EYE_HORIZONTAL_FOV_RAD, near_m=0.03)
 
 
 class CamerasConfig(StrictModel):

@@ -27,6 +27,7 @@ from nicol.hardware.interfaces import (
     HumanState,
     RobotClock,
 )
+from nicol.hardware.model.camera import PinholeIntrinsics
 from nicol.hardware.model.geometry import FACE_DISPLAY_SIZE_M
 from nicol.hardware.model.parts import FACE_DISPLAY_LINK, HEAD_JOINTS, Side, arm_joint_names
 from nicol.hardware.model.urdf import cached_text_file
@@ -263,10 +264,9 @@ class SimCamera(Camera):
         self.fixed = (fixed_eye_m, fixed_target_m)
         self.facing = facing
         self.facing_distance_m = facing_distance_m
-        aspect = config.width_px / config.height_px
-        vertical_fov_deg = math.degrees(2.0 * math.atan(math.tan(config.horizontal_fov_rad / 2.0) / aspect))
+        intrinsics = PinholeIntrinsics.from_fov(config.width_px, config.height_px, config.horizontal_fov_rad)
         self._projection = world.client.computeProjectionMatrixFOV(
-            vertical_fov_deg, aspect, config.near_m, config.far_m
+            math.degrees(intrinsics.vertical_fov_rad), config.width_px / config.height_px, config.near_m, config.far_m
         )
 
     def view_matrix(self) -> list[float]:

@@ -115,13 +115,14 @@ PICKUP_OBJECTS_XY_M = ((0.45, -0.30), (0.55, -0.25), (0.50, -0.40), (0.60, -0.35
 
 def pickup_planning_ms(count: int) -> list[float]:
     """Wall time of planning one pick-up's reach on the simulator (nothing moves): objects on the right half."""
+    from nicol.hardware.model.camera import EYE_HORIZONTAL_FOV_RAD
     from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
     from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
     from nicol.hardware.sim.robot import SimRobot
     from nicol.skills.action import SkillStatus
     from nicol.skills.motion import GraspObject, MotionSkills
 
-    small = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=2.5, near_m=0.03)
+    small = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=EYE_HORIZONTAL_FOV_RAD, near_m=0.03)
     times_ms = []
     # An empty table: the timed reach is to a stand-in object, which the declared grasp object would be in the way of.
     with SimRobot(SimConfig(objects=[], cameras=CamerasConfig(left_eye=small, right_eye=small))) as robot:

@@ -18,6 +18,7 @@ import numpy.typing as npt
 import pybullet
 
 from nicol.hardware.arrays import FloatArray, UInt8Array
+from nicol.hardware.model.camera import PinholeIntrinsics
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, HEAD_JOINTS
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.config import SimConfig
@@ -186,10 +187,9 @@ class VisionScene:
         world = self.robot.world
         camera = self.config.cameras.left_eye
         self.frame_size_px = (camera.width_px, camera.height_px)
-        aspect = camera.width_px / camera.height_px
-        vertical_fov_deg = math.degrees(2.0 * math.atan(math.tan(camera.horizontal_fov_rad / 2.0) / aspect))
+        intrinsics = PinholeIntrinsics.from_fov(camera.width_px, camera.height_px, camera.horizontal_fov_rad)
         self._projection = world.client.computeProjectionMatrixFOV(
-            vertical_fov_deg, aspect, camera.near_m, camera.far_m
+            math.degrees(intrinsics.vertical_fov_rad), camera.width_px / camera.height_px, camera.near_m, camera.far_m
         )
         world.prepare_render()
 

@@ -29,6 +29,7 @@ import torch
 from nicol.hardware.arrays import UInt8Array
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import ArmMove, Robot
+from nicol.hardware.model.camera import CameraView, frame_intrinsics
 from nicol.hardware.model.parts import LOOK_AT_TABLE_HEAD_RAD
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.skills.action import (
@@ -40,15 +41,9 @@ from nicol.skills.action import (
     WorkerAction,
 )
 from nicol.skills.gaze import GazeSolver
-from nicol.skills.vision.describe import (
-    CameraView,
-    Candidate,
-    DescribedLocator,
-    ObjectLooks,
-    horizontal_fov_rad,
-    merge_candidates,
-)
+from nicol.skills.vision.describe import Candidate, DescribedLocator, merge_candidates
 from nicol.skills.vision.detector import ColourDetector, Detection, VisionError, check_frame, downsample
+from nicol.skills.vision.looks import ObjectLooks
 from nicol.skills.vision.models import ModelCard, images_to_tensor, load_model
 from nicol.skills.vision.pipelines import DESCRIBE_PIPELINE, LEARNED_PIPELINES, LOCATE_PIPELINES, LocatePipeline
 
@@ -319,7 +314,7 @@ class DescribeLocateAction(_LookingAction[Location, list[Candidate]]):
                 frame = camera.capture()
                 height, width = frame.shape[:2]
                 view = self._locator.eye_model.view(
-                    self._camera_name, self._robot.head.read(), width, height, horizontal_fov_rad(camera)
+                    self._camera_name, self._robot.head.read(), frame_intrinsics(camera, width, height)
                 )
                 job = partial(self._search, frame, view, self._request.looks)
                 self._work = WorkerAction(self.description, self._executor, job)

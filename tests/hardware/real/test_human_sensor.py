@@ -20,13 +20,13 @@ import pytest
 
 from nicol.hardware.arrays import UInt8Array
 from nicol.hardware.interfaces import Camera
+from nicol.hardware.model.camera import PinholeIntrinsics
 from nicol.hardware.real.human_sensor import (
     CameraHumanSensor,
     CameraHumanSensorConfig,
     FaceBox,
     FaceDetectorUnavailableError,
     HaarFaceDetector,
-    PinholeIntrinsics,
     face_point_m,
     haar_detector_available,
 )

@@ -6,8 +6,14 @@ import math
 import re
 
 import numpy as np
-import pytest
 
+from nicol.hardware.model.camera import (
+    SIM_PRINCIPAL_OFFSET_PX,
+    CameraView,
+    EyeModel,
+    PinholeIntrinsics,
+    frame_intrinsics,
+)
 from nicol.hardware.model.parts import HEAD_JOINTS
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.config import SimConfig
@@ -15,21 +21,10 @@ from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig, grasp_object
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.toolbox import Skills
-from nicol.skills.vision.describe import (
-    CameraView,
-    Candidate,
-    DescribedLocator,
-    EyeModel,
-    ObjectLooks,
-    _hit_height,
-    _Placed,
-    _shape_parameters,
-    _Window,
-    colour_mask,
-    merge_candidates,
-)
-from nicol.skills.vision.detector import VisionError
+from nicol.skills.vision.describe import Candidate, DescribedLocator, merge_candidates
 from nicol.skills.vision.locate import SCAN_HEAD_POSES_RAD, Location
+from nicol.skills.vision.looks import ObjectLooks
+from nicol.skills.vision.silhouette import Window
 
 TOLERANCE_M = 0.006
 GREEN = (0.1, 0.7, 0.2)
@@ -125,7 +120,7 @@ def test_an_object_on_the_left_half_is_found_with_either_eye() -> None:
 
 def screen_between_eye_and(target_xy: tuple[float, float], share: float) -> ObjectConfig:
     """A grey board on the line from the right-half look's left eye to the object's middle, as tall as that line."""
-    eye = EyeModel().view("left_eye", SCAN_HEAD_POSES_RAD["right"][0], 640, 480, 2.5).position_m
+    eye = EyeModel().pose("left_eye", SCAN_HEAD_POSES_RAD["right"][0])[:3, 3]
     middle = np.array([*target_xy, 0.80 + 0.07])
     at = eye + share * (middle - eye)
     return ObjectConfig(
@@ -178,86 +173,22 @@ def test_a_region_or_eye_from_the_blackboard_that_is_unknown_fails_clearly() -> 
     assert eye.status is SkillStatus.FAILED and "eye: unknown 'third'" in eye.reason
 
 
-# The search's parts, on their own: the compiled ray casting, the cut of a window's arrays, a frame without the table.
-
-LOOKING_DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])  # camera x: world x, ahead: down
-
-
-def marched_heights(looks: ObjectLooks, xy: tuple[float, float], origin: np.ndarray, rays: np.ndarray) -> np.ndarray:
-    """Height above the table of each ray's first point inside the object (NaN: none), by marching 0.2 mm steps."""
-    t = np.arange(0.3, 0.7, 0.0002)  # the objects below stand 0.4-0.6 m from the eye
-    points = origin[None, None, :] + t[None, :, None] * rays[:, None, :]
-    rel = points - np.array([xy[0], xy[1], TABLE_TOP_Z_M])
-    within_height = (rel[..., 2] >= 0.0) & (rel[..., 2] <= looks.height_m)
-    if looks.shape == "cylinder":
-        inside = within_height & (rel[..., 0] ** 2 + rel[..., 1] ** 2 <= looks.radius_m**2)
-    else:
-        cos_y, sin_y = math.cos(looks.yaw_rad), math.sin(looks.yaw_rad)
-        local_x = cos_y * rel[..., 0] + sin_y * rel[..., 1]
-        local_y = -sin_y * rel[..., 0] + cos_y * rel[..., 1]
-        half = np.array(looks.size_m) / 2.0
-        inside = within_height & (np.abs(local_x) <= half[0]) & (np.abs(local_y) <= half[1])
-    first = np.argmax(inside, axis=1)
-    heights = rel[np.arange(len(rays)), first, 2]
-    return np.where(inside.any(axis=1), heights, np.nan)
+def sim_view(position_m: np.ndarray, rotation: np.ndarray, horizontal_fov_rad: float) -> CameraView:
+    """A 640 x 480 pinhole camera with the simulator's principal point (x right, y down, z ahead)."""
+    intrinsics = PinholeIntrinsics.from_fov(640, 480, horizontal_fov_rad, SIM_PRINCIPAL_OFFSET_PX)
+    return CameraView(intrinsics, position_m, rotation)
 
 
-def test_the_compiled_ray_casting_meets_a_marched_one_for_a_cylinder_and_a_turned_box() -> None:
-    origin = np.array([0.35, 0.05, 1.3])
-    rng = np.random.default_rng(5)
-    objects = [
-        ObjectLooks("cup", "cylinder", 0.12, radius_m=0.035),
-        ObjectLooks("box", "box", 0.09, size_m=(0.07, 0.04, 0.09), yaw_rad=0.6),
-    ]
-    for looks in objects:
-        xy = (0.5, -0.05)
-        target = np.array([xy[0], xy[1], TABLE_TOP_Z_M + looks.height_m / 2.0])
-        rays = (target - origin) + rng.uniform(-0.06, 0.06, size=(1000, 3))
-        rays /= np.linalg.norm(rays, axis=1, keepdims=True)
-        shape = _shape_parameters(looks, np.array(xy))
-        cast = np.array([_hit_height(*origin, *ray, shape) for ray in rays])
-        marched = marched_heights(looks, xy, origin, rays)
-        agree = np.isnan(cast) == np.isnan(marched)
-        assert agree.mean() > 0.99, looks.shape  # only rays grazing the outline may disagree, by a step
-        both = ~np.isnan(cast) & ~np.isnan(marched)
-        assert both.sum() > 150 and (~np.isnan(cast)).sum() < len(rays) - 150  # hits and misses both tried
-        assert np.nanmax(np.abs(cast[both] - marched[both])) < 0.003
-
-
-def test_a_cylinders_top_seen_from_straight_above_covers_its_disc() -> None:
-    looks = ObjectLooks("cup", "cylinder", 0.1, radius_m=0.04, top_colour_rgb=RED, bottom_colour_rgb=GREEN)
-    view = CameraView(np.array([0.5, 0.0, 1.5]), LOOKING_DOWN, 640, 480, 1.0)
-    centre_u, centre_v = view.project(np.array([[0.5, 0.0, TABLE_TOP_Z_M + 0.1]]))[0]
-    window = _Window.around(view, int(centre_u) - 40, int(centre_v) - 40, 80, 80)
-    bottom, top = window.predicted(looks, np.array([0.5, 0.0]), view.position_m)
-    disc_px = math.pi * (0.04 * view.focal_px / 0.6) ** 2
-    assert abs(top.sum() - disc_px) < 0.01 * disc_px
-    assert bottom.sum() == 0.0  # the lower half hides under the top, seen from straight above
-    assert top.min() >= 0.0 and top.max() <= 1.0
-
-
-def test_a_windows_cut_is_zero_where_it_leaves_the_array() -> None:
-    placed = _Placed(np.arange(1, 13, dtype=np.int32).reshape(3, 4), left=10, top=20)
-    inside = placed.cut((11, 21, 13, 23))
-    assert inside.tolist() == [[6, 7], [10, 11]]
-    across = placed.cut((8, 19, 12, 22))
-    assert across.tolist() == [[0, 0, 0, 0], [0, 0, 1, 2], [0, 0, 5, 6]]
-    assert placed.cut((0, 0, 5, 5)).tolist() == [[0] * 5] * 5
+# A frame without the table (the search's parts on their own: tests/skills/vision/test_silhouette.py and
+# test_segmentation.py).
 
 
 def test_a_frame_that_does_not_show_the_table_has_no_candidates() -> None:
     ahead_x = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])  # looks along world x, over the table
-    view = CameraView(np.array([-3.0, 0.0, 3.0]), ahead_x, 640, 480, 0.5)
+    view = sim_view(np.array([-3.0, 0.0, 3.0]), ahead_x, 0.5)
     frame = np.full((480, 640, 3), 128, dtype=np.uint8)
     found = DescribedLocator(EyeModel()).search(frame, view, ObjectLooks("cup", "cylinder", 0.1, radius_m=0.03))
     assert found.candidates == [] and found.blobs_judged == 0
-
-
-def test_a_grey_colour_is_refused_every_time_it_is_asked_for() -> None:
-    hsv = np.zeros((4, 4, 3), dtype=np.uint8)
-    for _ in range(2):
-        with pytest.raises(VisionError, match="too grey"):
-            colour_mask(hsv, (0.5, 0.5, 0.52))
 
 
 # Scenes like the objects bench's: every declared object searched for in the whole-table scan's three looks.
@@ -313,7 +244,9 @@ def scan_candidates(objects: list[ObjectConfig]) -> dict[str, list[Candidate]]:
         for head_rad in SCAN_HEAD_POSES_RAD["table"]:
             robot.world.reset_joints(dict(zip(HEAD_JOINTS, head_rad, strict=True)))
             frame = camera.capture()
-            view = locator.eye_model.view("left_eye", head_rad, frame.shape[1], frame.shape[0], 2.5)
+            view = locator.eye_model.view(
+                "left_eye", head_rad, frame_intrinsics(camera, frame.shape[1], frame.shape[0])
+            )
             for looks in declared:
                 others = [other for other in declared if other is not looks]
                 seen = locator.search(frame, view, looks, others).candidates
@@ -391,8 +324,8 @@ def camera_towards(position: list[float], target: list[float]) -> CameraView:
     ahead /= np.linalg.norm(ahead)
     right = np.cross(ahead, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
-    return CameraView(
-        np.asarray(position, dtype=np.float64), np.stack([right, np.cross(ahead, right), ahead], axis=1), 640, 480, 1.2
+    return sim_view(
+        np.asarray(position, dtype=np.float64), np.stack([right, np.cross(ahead, right), ahead], axis=1), 1.2
     )
 
 
@@ -401,7 +334,7 @@ def test_colours_whose_centroids_cannot_be_one_object_are_refused() -> None:
     colours (the earlier search answered 5.5 mm off with confidence 0.89); unmoved, it is placed exactly."""
     view = camera_towards([0.05, 0.0, 1.35], [0.5, 0.0, TABLE_TOP_Z_M])
     looks = ObjectLooks("cup", "cylinder", 0.12, radius_m=0.04, top_colour_rgb=RED, bottom_colour_rgb=BLUE)
-    bottom, top = _Window.around(view, 0, 0, 640, 480).predicted(looks, np.array([0.5, 0.05]), view.position_m)
+    bottom, top = Window.around(view, 0, 0, 640, 480).predicted(looks, np.array([0.5, 0.05]), view.position_m)
     locator = DescribedLocator(EyeModel())
     for shift_px, expected in ((0, 1), (8, 0)):
         frame = np.full((480, 640, 3), (222, 217, 204), dtype=np.uint8)
