@@ -31,22 +31,12 @@ from nicol.hardware.model.parts import HEAD_JOINTS
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig
+from nicol.lab.palette import PALETTE_RGB
 from nicol.skills.vision.describe import Candidate, DescribedLocator, merge_candidates
 from nicol.skills.vision.looks import ObjectLooks
 
 _console = Console(highlight=False, soft_wrap=True, emoji=False)
 
-# Clearly distinct hues (at least 25 degrees apart), saturated enough to tell from the table, the arms and skin.
-PALETTE_RGB: dict[str, tuple[float, float, float]] = {
-    "red": (0.85, 0.1, 0.1),
-    "orange": (0.95, 0.5, 0.05),
-    "yellow": (0.9, 0.85, 0.1),
-    "green": (0.1, 0.7, 0.2),
-    "cyan": (0.1, 0.75, 0.8),
-    "blue": (0.1, 0.25, 0.85),
-    "purple": (0.6, 0.15, 0.85),
-    "magenta": (0.9, 0.1, 0.6),
-}
 REACH_X_M = (0.30, 0.75)  # where either arm reaches on the table (right: y < 0, left: y > 0)
 REACH_Y_M = (-0.70, 0.70)
 MIN_SEPARATION_M = 0.15  # objects stand at least this far apart (centre to centre)

@@ -33,6 +33,7 @@ from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig
+from nicol.lab.palette import PALETTE_RGB
 from nicol.skills.action import SkillAction, SkillStatus
 from nicol.skills.motion import GraspObject, MotionSkills, Obstacle
 from nicol.skills.toolbox import Skills
@@ -52,15 +53,6 @@ CYLINDER_RADIUS_M = (0.025, 0.035)
 BOX_EDGE_M = (0.045, 0.065)
 HEIGHT_M = (0.10, 0.18)
 BOX_YAW_RAD = (-np.pi / 4.0, np.pi / 4.0)  # a box turned by any angle (its footprint repeats every quarter turn)
-PALETTE_RGB: dict[str, tuple[float, float, float]] = {
-    "red": (0.85, 0.1, 0.1),
-    "green": (0.1, 0.7, 0.2),
-    "blue": (0.1, 0.25, 0.85),
-    "yellow": (0.9, 0.8, 0.1),
-    "orange": (0.95, 0.5, 0.1),
-    "purple": (0.55, 0.2, 0.7),
-    "white": (0.9, 0.9, 0.9),
-}
 INCIDENTS = ("knocked_over", "off_table")
 # What a failure that happened in the world says (the rest are plans the motion skills would not start): the hand
 # closed on nothing, a motion stopped short of its goal (blocked), nothing held after the lift.
