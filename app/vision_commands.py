@@ -148,7 +148,7 @@ def _locate_described(scenario: Path, name: str, pictures: list[Picture], eye: s
     from nicol.behaviors.scenario import load_scenario
     from nicol.behaviors.specs import suggestion
     from nicol.skills.action import SkillStatus
-    from nicol.skills.vision.describe import ObjectLooks
+    from nicol.skills.vision.looks import ObjectLooks
     from nicol.skills.vision.locate import DescribeRequest, ObjectNotFoundError, locate
 
     declared = {item.name: item for item in load_scenario(scenario).header.world.table_objects()}
