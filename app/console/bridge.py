@@ -1,12 +1,14 @@
 """The thread-safe bridge between a run (its own thread, ticking the tree) and the console server (another).
 
-The run side, between ticks: `after_tick(run)` applies the operator actions the server queued, publishes a state
+The run side, between ticks: `after_tick(run)` applies the operator actions the server handed over, publishes a state
 snapshot at a bounded rate (plain values built on the tick, as the tree may not be read from another thread; the
 JSON text is made off the tick) and renders a camera picture only while a page is looking at it, at a few frames
 per second. Log records go out to the stream's clients in batches, and are built only while one listens (the
 timeline's few kinds are always kept, for a page that connects late). The server side never touches the tree: it
-reads the last snapshot, checks an operator request against it (4xx at once when it does not apply) and queues the
-rest.
+reads the last snapshot, checks an operator request against it (4xx at once when it does not apply) and hands the
+rest to the run with a future that the run completes with its answer, after the state that shows the change is
+published. The console's own refusals go to the run the same way, so the run's thread writes them to the study log
+(the log is written from that one thread only); the tick never waits for the server.
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ import queue
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -45,6 +48,38 @@ CLIENT_QUEUE = 1000  # messages a slow client may fall behind before it is sent 
 SHOWN_CAMERAS = ("left_eye", "right_eye", "overview")
 TIMELINE_KINDS = frozenset({"cue", "human", "operator", "decision", "incident", "note"})
 MAX_VALUE_CHARS = 200
+ANSWER_TIMEOUT_S = 5.0  # how long a request waits for the run to take it before it is withdrawn (wall)
+MAX_BACKLOG = 10_000  # requests and refusals waiting for the run; beyond, refused and counted in one record
+MAX_ACTION_CHARS = 40  # a refused request's action, as the log records it
+
+
+class RunBusyError(OperatorError):
+    """The run is not taking requests now (too many wait): the console answers 503."""
+
+
+@dataclass(frozen=True)
+class _Waiting:
+    """A request checked against the last state; the run completes `answer` when it has applied or refused it."""
+
+    request: OperatorRequest
+    answer: Future[dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class _Refused:
+    """A request the console refused before the run saw it, for the run to record in its log."""
+
+    action: str
+    reason: str
+
+
+_Answers = list[tuple[Future[dict[str, Any]], dict[str, Any] | BaseException]]  # the run's answers to hand back
+
+
+def action_of(request: Any) -> str:
+    """A request's action as the log records it, also for a malformed one (the run's own refusals do the same)."""
+    action = request.get("action") if isinstance(request, Mapping) else None
+    return str(action)[:MAX_ACTION_CHARS]
 
 
 def jsonable(value: Any) -> Any:
@@ -84,11 +119,19 @@ class _Snapshot:
 
 
 class ConsoleBridge:
-    def __init__(self, *, wall_clock: Callable[[], float] = time.monotonic, pace: float | None = None) -> None:
+    def __init__(
+        self,
+        *,
+        wall_clock: Callable[[], float] = time.monotonic,
+        pace: float | None = None,
+        answer_timeout_s: float = ANSWER_TIMEOUT_S,
+    ) -> None:
         self._wall_clock = wall_clock
+        self.answer_timeout_s = answer_timeout_s
         self._lock = threading.Lock()
         self._snapshot = _Snapshot()
-        self._actions: queue.Queue[OperatorRequest] = queue.Queue()
+        self._inbox: queue.Queue[_Waiting | _Refused] = queue.Queue()
+        self._unrecorded = 0  # refusals made while the backlog was full, recorded as one record
         self.action_arrived = threading.Event()
         self._clients: list[_Client] = []
         self._recent: deque[dict[str, Any]] = deque(maxlen=RECENT_RECORDS)
@@ -117,23 +160,46 @@ class ConsoleBridge:
         self.publish(run, force=True)
 
     def after_tick(self, run: ScenarioRun) -> None:
-        """Apply queued operator actions, then publish the state and any wanted picture; never waits."""
-        applied = self.apply_actions(run)
-        self.flush_records(force=applied or run.done)
-        self.publish(run, force=applied or run.done)
+        """Apply the operator's requests and record the console's refusals, publish the state, then answer each
+        request (its answer is seen with the state it made) and render any wanted picture; never waits."""
+        answers: _Answers = []
+        try:
+            applied = self.apply_actions(run, answers)
+            self.flush_records(force=applied or run.done)
+            self.publish(run, force=applied or run.done)
+        finally:
+            _settle(answers)
         self._render_wanted(run)
 
-    def apply_actions(self, run: ScenarioRun) -> bool:
-        applied = False
+    def apply_actions(self, run: ScenarioRun, answers: _Answers) -> bool:
+        """Take everything handed over since the last tick, in order; the answers to give are added to `answers`."""
+        handled = False
         self.action_arrived.clear()
         while True:
             try:
-                request = self._actions.get_nowait()
+                item = self._inbox.get_nowait()
             except queue.Empty:
-                return applied
-            applied = True
-            with contextlib.suppress(OperatorError):  # refused now (the run moved on): recorded by the run
-                run.operator(request.as_fields())
+                break
+            handled = True
+            if isinstance(item, _Refused):
+                run.events.record("operator", action=item.action, tick=run.ticks, refused=item.reason)
+            elif not item.answer.set_running_or_notify_cancel():  # the console gave up waiting: never applied
+                reason = f"withdrawn: the run did not take it within {self.answer_timeout_s:g} s"
+                run.events.record("operator", action=item.request.action, tick=run.ticks, refused=reason)
+            else:
+                try:
+                    answers.append((item.answer, run.operator(item.request.as_fields())))
+                except OperatorError as error:  # refused now (the run moved on): recorded by the run
+                    answers.append((item.answer, error))
+                except BaseException as error:  # a fault of the run's: it ends the run, the console says so
+                    answers.append((item.answer, error))
+                    raise
+        with self._lock:
+            unrecorded, self._unrecorded = self._unrecorded, 0
+        if unrecorded:
+            reason = f"{unrecorded} requests refused while {MAX_BACKLOG} waited for the run (not recorded one by one)"
+            run.events.record("operator", action="None", tick=run.ticks, refused=reason)
+        return handled
 
     def publish(self, run: ScenarioRun, *, force: bool = False) -> None:
         now_s = self._wall_clock()
@@ -163,7 +229,16 @@ class ConsoleBridge:
                 self._send(client, {"type": "records", "records": batch})
 
     def end(self, run: ScenarioRun) -> None:
-        """The run is over: the last records and state, then every stream is told so and closed."""
+        """The run is over: what was handed over is recorded (a request refused by the run, as it has ended), the
+        last records and state go out, then every stream is told so and closed. Later requests are refused at
+        once, unrecorded: the log is finished."""
+        with self._lock:
+            self.ended = True
+        answers: _Answers = []
+        try:
+            self.apply_actions(run, answers)
+        finally:
+            _settle(answers)
         self.flush_records(force=True)
         self.publish(run, force=True)
         self.ended = True
@@ -269,17 +344,42 @@ class ConsoleBridge:
         with self._lock:
             return list(self._recent)
 
-    def submit(self, request: Any) -> OperatorRequest:
-        """Check a request against the last state and queue it for the run; OperatorError when it does not apply."""
-        parsed = parse_request(request)
-        with self._lock:
-            view = self._snapshot.view
+    def submit(self, request: Any) -> Future[dict[str, Any]]:
+        """Check a request against the last state and hand it to the run; the future brings the run's answer.
+        OperatorError (one line) when it does not apply, handed to the run's log as well; RunBusyError when too many
+        wait for the run."""
         if self.ended:
             raise OperatorError("the run has ended")
-        check_applies(parsed, view)
-        self._actions.put(parsed)
+        try:
+            parsed = parse_request(request)
+            with self._lock:
+                view = self._snapshot.view
+            check_applies(parsed, view)
+        except OperatorError as error:
+            self.refuse(action_of(request), str(error))
+            raise
+        answer: Future[dict[str, Any]] = Future()
+        if not self._hand(_Waiting(parsed, answer)):
+            if self.ended:
+                raise OperatorError("the run has ended")
+            raise RunBusyError(f"the run is not taking requests now ({MAX_BACKLOG} wait): try again")
+        return answer
+
+    def refuse(self, action: str, reason: str) -> None:
+        """Hand a refusal the console made to the run, which records it (once the run has ended: not recorded)."""
+        self._hand(_Refused(action[:MAX_ACTION_CHARS], reason))
+
+    def _hand(self, item: _Waiting | _Refused) -> bool:
+        """Give an item to the run's thread; False when the run has ended or too many wait (a refusal is counted)."""
+        with self._lock:
+            if self.ended:
+                return False
+            if self._inbox.qsize() >= MAX_BACKLOG:
+                self._unrecorded += 1
+                return False
+            self._inbox.put(item)
         self.action_arrived.set()
-        return parsed
+        return True
 
     def frame(self, camera: str) -> Frame | None:
         """The last picture of a camera, and a note that a page wants the next ones."""
@@ -316,3 +416,12 @@ class ConsoleBridge:
 
         with contextlib.suppress(RuntimeError):  # its loop has closed
             client.loop.call_soon_threadsafe(put)
+
+
+def _settle(answers: _Answers) -> None:
+    """Complete each request's future with the run's answer or refusal (the console's handler is waiting)."""
+    for answer, outcome in answers:
+        if isinstance(outcome, BaseException):
+            answer.set_exception(outcome)
+        else:
+            answer.set_result(outcome)

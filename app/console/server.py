@@ -5,6 +5,11 @@ Safe by default: it binds to loopback; any other address needs a token on every 
 are refused (a rebound DNS name), and so are state-changing ones from another page's Origin or without a JSON body
 (a web page open in the operator's browser cannot drive the robot). Nothing is served from the file system but the
 page's own three assets, read from the package by fixed names.
+
+An operator request's body is bounded (MAX_BODY_BYTES, refused as it arrives, before it is read whole), its
+nesting too, and its numbers are finite. The answer comes once the run has applied the action at its next safe
+point (or refused it), within a bounded wait. Every refusal of a request that passed the access checks is one line
+to the client and one `operator` record of the study log, written by the run's thread.
 """
 
 from __future__ import annotations
@@ -13,10 +18,12 @@ import asyncio
 import contextlib
 import io
 import json
+import math
 import secrets
 import socket
 import threading
 from collections.abc import Awaitable, Callable, Iterable
+from concurrent.futures import Future
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -27,8 +34,15 @@ from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import HTMLResponse, JSONResponse, PlainTextResponse, Response
 from PIL import Image
 
-from nicol.app.console.bridge import ConsoleBridge, Frame
-from nicol.app.console.net import is_loopback
+from nicol.app.console.bridge import ConsoleBridge, Frame, RunBusyError, action_of
+from nicol.app.console.net import (
+    LOOPBACK_NAMES,
+    is_every_address,
+    is_loopback,
+    is_own_address,
+    machine_names,
+    split_host,
+)
 from nicol.behaviors.operator_nodes import OperatorError
 from nicol.config.errors import ConfigError
 from nicol.face.render import encode_png, render_face
@@ -37,6 +51,9 @@ ASSETS = {"index.html": "text/html", "console.js": "text/javascript", "console.c
 TOKEN_HEADER = "x-console-token"
 STARTUP_TIMEOUT_S = 10.0
 JPEG_QUALITY = 80
+MAX_BODY_BYTES = 64 * 1024  # an operator request is a few hundred bytes; a say text at most 500 characters
+MAX_NESTING = 16  # brackets deep (a request is two)
+MAX_NUMBER_DIGITS = 30  # an integer longer than this is not a coordinate
 
 
 @lru_cache(maxsize=len(ASSETS))
@@ -51,16 +68,33 @@ class Access:
 
     hosts: frozenset[str]
     token: str | None = None
+    every_address_port: int | None = None  # bound to every address: any Host naming this machine on this port
+    machine_names: frozenset[str] = frozenset()
 
     @classmethod
     def for_address(cls, host: str, port: int, token: str | None) -> Access:
-        names = {host} | ({"127.0.0.1", "localhost", "::1"} if is_loopback(host) else set())
-        return cls(frozenset(f"[{name}]:{port}" if ":" in name else f"{name}:{port}" for name in names), token)
+        names = {host} | (set(LOOPBACK_NAMES) if is_loopback(host) else set())
+        hosts = frozenset(f"[{name}]:{port}" if ":" in name else f"{name}:{port}" for name in names)
+        if is_every_address(host):
+            return cls(hosts, token, every_address_port=port, machine_names=machine_names())
+        return cls(hosts, token)
+
+    def accepts_host(self, value: str) -> bool:
+        """Whether a Host header (`name:port`) names the console: its own address or, bound to every address, one
+        of this machine's names or addresses with its port. A foreign name (DNS rebinding) never does."""
+        if value in self.hosts:
+            return True
+        if self.every_address_port is None:
+            return False
+        named = split_host(value)
+        if named is None or named[1] != self.every_address_port:
+            return False
+        return named[0] in self.machine_names or is_own_address(named[0])
 
     def refusal(self, headers: Any, query: Any, *, changes_state: bool) -> tuple[int, str] | None:
         """Why a request is refused (status and one line), or None."""
         host = headers.get("host", "")
-        if host not in self.hosts:
+        if not self.accepts_host(host):
             return 421, f"unexpected Host {host[:60]!r}: open the console at its own address"
         if self.token is not None:
             given = headers.get(TOKEN_HEADER) or query.get("token") or ""
@@ -70,7 +104,11 @@ class Access:
             if not secrets.compare_digest(given.encode(), self.token.encode()):
                 return 401, "this console needs its token (?token=... or the X-Console-Token header)"
         origin = headers.get("origin")
-        if changes_state and origin is not None and origin not in {f"http://{name}" for name in self.hosts}:
+        if (
+            changes_state
+            and origin is not None
+            and not (origin.startswith("http://") and self.accepts_host(origin[7:]))
+        ):
             return 403, f"refused: a request from another page ({origin[:60]})"
         return None
 
@@ -78,14 +116,17 @@ class Access:
 def create_app(bridge: ConsoleBridge, access: Access) -> FastAPI:
     """The console's ASGI app: the page's own three assets, the JSON API and the stream, behind the access guard."""
     app = FastAPI(title="nicol-app operator console", docs_url=None, redoc_url=None, openapi_url=None)
-    _guard(app, access)
+    _guard(app, access, bridge)
     _page_routes(app)
     _api_routes(app, bridge)
     _stream_route(app, bridge, access)
     return app
 
 
-def _guard(app: FastAPI, access: Access) -> None:
+def _guard(app: FastAPI, access: Access, bridge: ConsoleBridge) -> None:
+    """Host, token and Origin first (refusals not recorded: they are not the operator's, and a stranger must not
+    write the study log); then a state-changing request must be JSON (refused and recorded)."""
+
     @app.middleware("http")
     async def guard(request: Request, call_next: Callable[[Request], Awaitable[Response]]) -> Response:
         changes_state = request.method not in ("GET", "HEAD")
@@ -93,7 +134,9 @@ def _guard(app: FastAPI, access: Access) -> None:
         if refused is not None:
             return PlainTextResponse(refused[1] + "\n", status_code=refused[0])
         if changes_state and request.headers.get("content-type", "").split(";")[0].strip() != "application/json":
-            return PlainTextResponse("a request that changes the run is a JSON body (application/json)\n", 415)
+            reason = "a request that changes the run is a JSON body (application/json)"
+            bridge.refuse("None", reason)
+            return PlainTextResponse(reason + "\n", 415, headers={"Connection": "close"})
         return await call_next(request)
 
 
@@ -121,14 +164,17 @@ def _api_routes(app: FastAPI, bridge: ConsoleBridge) -> None:
     @app.post("/api/operator")
     async def operator(request: Request) -> JSONResponse:
         try:
-            body = await request.json()
-        except ValueError:
-            return JSONResponse({"ok": False, "error": "the body is not JSON"}, status_code=400)
+            body = decoded_body(await bounded_body(request))
+        except BodyRefusedError as refused:
+            bridge.refuse("None" if refused.body is None else action_of(refused.body), str(refused))
+            return _refusal(refused.status, str(refused))
         try:
-            parsed = bridge.submit(body)
+            answer = bridge.submit(body)
+        except RunBusyError as error:
+            return _refusal(503, str(error))
         except OperatorError as error:
-            return JSONResponse({"ok": False, "error": str(error)}, status_code=409)
-        return JSONResponse({"ok": True, "queued": parsed.as_fields()})
+            return _refusal(409, str(error))
+        return await _run_answer(answer, bridge.answer_timeout_s)
 
     @app.get("/api/camera/{camera}.jpg")
     async def camera(camera: str) -> Response:
@@ -149,6 +195,106 @@ def _api_routes(app: FastAPI, bridge: ConsoleBridge) -> None:
             media_type="image/png",
             headers={"Cache-Control": "no-store"},
         )
+
+
+class BodyRefusedError(ValueError):
+    """An operator request's body that is refused before its action is looked at: status and one line."""
+
+    def __init__(self, status: int, reason: str, body: Any = None) -> None:
+        super().__init__(reason)
+        self.status = status
+        self.body = body  # what could be read of it, for the log's action
+
+
+def _refusal(status: int, reason: str) -> JSONResponse:
+    """A refused operator request: one line; the connection closes after a body that may not have been read."""
+    headers = {"Connection": "close"} if status == 413 else None
+    return JSONResponse({"ok": False, "error": reason}, status_code=status, headers=headers)
+
+
+async def bounded_body(request: Request, limit_bytes: int = MAX_BODY_BYTES) -> bytes:
+    """The body, refused (413) as soon as it is known to be larger than `limit_bytes`: by its Content-Length before
+    anything is read, or, chunked, as it arrives (the rest is never read)."""
+    too_large = BodyRefusedError(413, f"the body is larger than {limit_bytes} bytes")
+    declared = request.headers.get("content-length")
+    if declared is not None and (not declared.isdigit() or len(declared) > 12 or int(declared) > limit_bytes):
+        raise too_large
+    body = bytearray()
+    async for chunk in request.stream():
+        body += chunk
+        if len(body) > limit_bytes:
+            raise too_large
+    return bytes(body)
+
+
+def _not_finite(text: str) -> Any:
+    raise BodyRefusedError(400, f"the body holds {text[:30]}: not a finite number")
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    return value if math.isfinite(value) else _not_finite(text)
+
+
+def _bounded_int(text: str) -> int:
+    return int(text) if len(text) <= MAX_NUMBER_DIGITS else _not_finite(text[:20] + "...")
+
+
+def nesting_depth(text: bytes) -> int:
+    """How deep the body's brackets go, strings left out (counted without parsing, so without recursion)."""
+    depth = deepest = 0
+    in_string = escaped = False
+    for byte in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif byte == 0x5C:  # backslash
+                escaped = True
+            elif byte == 0x22:  # quote
+                in_string = False
+        elif byte == 0x22:
+            in_string = True
+        elif byte in (0x5B, 0x7B):  # [ {
+            depth += 1
+            deepest = max(deepest, depth)
+        elif byte in (0x5D, 0x7D):
+            depth -= 1
+    return deepest
+
+
+def decoded_body(body: bytes) -> Any:
+    """The body as JSON: nesting bounded, numbers finite (NaN, Infinity, 1e309 and huge integers are refused)."""
+    if nesting_depth(body) > MAX_NESTING:
+        raise BodyRefusedError(400, f"the body is nested deeper than {MAX_NESTING} brackets")
+    try:
+        return json.loads(body, parse_float=_finite_float, parse_int=_bounded_int, parse_constant=_not_finite)
+    except BodyRefusedError:
+        raise
+    except json.JSONDecodeError as error:
+        raise BodyRefusedError(
+            400, f"the body is not JSON: {error.msg} (line {error.lineno}, column {error.colno})"
+        ) from None
+    except ValueError as error:  # not UTF-8
+        raise BodyRefusedError(400, f"the body is not JSON: {' '.join(str(error).split())[:80]}") from None
+
+
+async def _run_answer(answer: Future[dict[str, Any]], timeout_s: float) -> JSONResponse:
+    """Wait (without blocking the loop, bounded) for the run to apply the request at its next safe point; a request
+    it has not taken by then is withdrawn (the run records that it was never applied)."""
+    waited = asyncio.wrap_future(answer)
+    done, _ = await asyncio.wait({waited}, timeout=timeout_s)
+    if not done:
+        if answer.cancel():
+            return _refusal(504, f"the run did not take the action within {timeout_s:g} s: withdrawn, not applied")
+        done, _ = await asyncio.wait({waited}, timeout=timeout_s)  # taken: being applied now
+        if not done:
+            return _refusal(504, f"the run took the action but did not answer within {2 * timeout_s:g} s")
+    try:
+        return JSONResponse(waited.result())
+    except OperatorError as error:  # refused by the run (it moved on since the last state), and recorded
+        return _refusal(409, str(error))
+    except Exception as error:  # a fault of the run's, which ends it
+        return _refusal(500, f"the run failed applying it: {' '.join(str(error).split())[:200]}")
 
 
 def _stream_route(app: FastAPI, bridge: ConsoleBridge, access: Access) -> None:
@@ -199,7 +345,13 @@ class ConsoleServer:
     def __init__(self, app: FastAPI, sock: socket.socket) -> None:
         self._sock = sock
         config = uvicorn.Config(
-            app, log_level="warning", lifespan="off", ws="auto", timeout_graceful_shutdown=1, access_log=False
+            app,
+            log_level="warning",
+            lifespan="off",
+            ws="auto",
+            ws_max_size=MAX_BODY_BYTES,  # the stream only sends; nothing large is taken from a client
+            timeout_graceful_shutdown=1,
+            access_log=False,
         )
         self._server = uvicorn.Server(config)
         self._thread = threading.Thread(target=self._serve, name="nicol-console", daemon=True)
@@ -236,5 +388,8 @@ class ConsoleServer:
 
 
 def urls(host: str, port: int, token: str | None) -> Iterable[str]:
-    shown = f"[{host}]" if ":" in host else host
-    yield f"http://{shown}:{port}/" + (f"?token={token}" if token else "")
+    """The addresses to open: the bound one, or bound to every address, loopback and this machine's name."""
+    query = f"?token={token}" if token else ""
+    shown = [host] if not is_every_address(host) else ["127.0.0.1", socket.gethostname()]
+    for name in shown:
+        yield f"http://{f'[{name}]' if ':' in name else name}:{port}/{query}"

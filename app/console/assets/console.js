@@ -20,7 +20,7 @@ async function act(body) {
   const answer = await response.json().catch(() => ({error: response.statusText}));
   const message = $("message");
   message.classList.toggle("error", !response.ok);
-  message.textContent = response.ok ? `${body.action}: sent` : `${body.action}: ${answer.error}`;
+  message.textContent = `${body.action}: ${response.ok ? answer.changed : answer.error}`;
   return response.ok;
 }
 

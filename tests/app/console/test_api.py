@@ -17,7 +17,7 @@ from nicol.app.console.bridge import ConsoleBridge, Frame
 from nicol.app.console.server import Access, create_app
 from nicol.app.runner import ScenarioRun
 
-from .conftest import at_decision
+from .conftest import at_decision, between_ticks
 
 BASE = "http://127.0.0.1:8765"
 
@@ -67,12 +67,8 @@ def test_choose_goes_through_the_run_and_the_tree_takes_that_branch(
     bridge.publish(decision_run, force=True)
     assert client.get("/api/state").json()["decision"]["options"] == ["yes", "no"]
     assert _post(client, {"action": "choose", "option": "maybe"}).status_code == 409
-    accepted = _post(client, {"action": "choose", "option": "yes"})
-    assert accepted.status_code == 200 and accepted.json() == {
-        "ok": True,
-        "queued": {"action": "choose", "option": "yes"},
-    }
-    bridge.after_tick(decision_run)  # between ticks, in the run's thread
+    accepted = between_ticks(bridge, decision_run, lambda: _post(client, {"action": "choose", "option": "yes"}))
+    assert accepted.status_code == 200 and accepted.json() == {"ok": True, "action": "choose", "changed": "ready?: yes"}
     decision_run.run()
     assert decision_run.summary().status == "success" and decision_run.blackboard.get("ready") == "yes"
 
@@ -82,8 +78,7 @@ def test_pause_through_the_api_stops_the_clock(
 ) -> None:
     decision_run.tick()
     assert _post(client, {"action": "resume"}).status_code == 409
-    assert _post(client, {"action": "pause"}).status_code == 200
-    bridge.after_tick(decision_run)
+    assert between_ticks(bridge, decision_run, lambda: _post(client, {"action": "pause"})).status_code == 200
     clock_s = decision_run.sim_time_s
     decision_run.tick()
     bridge.after_tick(decision_run)
@@ -115,14 +110,17 @@ def test_a_body_that_is_not_json_is_refused(client: TestClient) -> None:
     assert broken.status_code == 400
 
 
-def test_another_pages_origin_and_a_foreign_host_are_refused(client: TestClient, decision_run: ScenarioRun) -> None:
+def test_another_pages_origin_and_a_foreign_host_are_refused(
+    client: TestClient, decision_run: ScenarioRun, bridge: ConsoleBridge
+) -> None:
     assert _post(client, {"action": "estop"}, Origin="http://evil.example").status_code == 403
-    assert _post(client, {"action": "pause"}, Origin="http://127.0.0.1:8765").status_code == 200
+    own_page = between_ticks(bridge, decision_run, lambda: _post(client, {"action": "pause"}, Origin=BASE))
+    assert own_page.status_code == 200
     assert client.get("/api/state", headers={"Host": "evil.example:8765"}).status_code == 421
     assert decision_run.robot.estop_reason() is None
 
 
-def test_a_token_is_needed_on_every_request_and_the_stream(bridge: ConsoleBridge) -> None:
+def test_a_token_is_needed_on_every_request_and_the_stream(bridge: ConsoleBridge, decision_run: ScenarioRun) -> None:
     access = Access.for_address("192.0.2.7", 8765, "s3cret")
     with TestClient(create_app(bridge, access), base_url="http://192.0.2.7:8765") as client:
         assert client.get("/api/state").status_code == 401
@@ -131,7 +129,10 @@ def test_a_token_is_needed_on_every_request_and_the_stream(bridge: ConsoleBridge
         assert _post(client, {"action": "pause"}, **{"X-Console-Token": "wrong"}).status_code == 401
         assert client.get("/api/state?token=s3cret").status_code == 200
         assert client.get("/api/state", headers={"Authorization": "Bearer s3cret"}).status_code == 200
-        assert _post(client, {"action": "pause"}, **{"X-Console-Token": "s3cret"}).status_code == 200
+        with_token = between_ticks(
+            bridge, decision_run, lambda: _post(client, {"action": "pause"}, **{"X-Console-Token": "s3cret"})
+        )
+        assert with_token.status_code == 200
         with pytest.raises(WebSocketDisconnect), client.websocket_connect("ws://192.0.2.7:8765/api/stream") as socket:
             socket.receive_json()
         with client.websocket_connect("ws://192.0.2.7:8765/api/stream?token=s3cret") as socket:
