@@ -82,7 +82,8 @@ def is_own_address(name: str) -> bool:
 def listening_socket(host: str, port: int) -> socket.socket:
     """The console's socket, bound here so a port in use is one line before the run starts (port 0: any free)."""
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
-    sock = socket.socket(family, socket.SOCK_STREAM)
+    # named TCP, so the event loop sets TCP_NODELAY on each connection (else a keep-alive answer waits ~40 ms)
+    sock = socket.socket(family, socket.SOCK_STREAM, socket.IPPROTO_TCP)
     try:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         sock.bind((host, port))

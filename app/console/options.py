@@ -12,7 +12,10 @@ ConsoleFlag = Annotated[
 ]
 ConsolePort = Annotated[int, typer.Option("--console-port", help="the console's port (0: any free)")]
 ConsoleHost = Annotated[
-    str, typer.Option("--console-host", help="the console's address; any but loopback needs a token")
+    str,
+    typer.Option(
+        "--console-host", help="the console's address (0.0.0.0: every address); any but loopback needs a token"
+    ),
 ]
 ConsoleToken = Annotated[
     str | None, typer.Option("--console-token", help="needed on every console request (generated off loopback)")

@@ -18,7 +18,7 @@ from fastapi.testclient import TestClient
 from nicol.app.console.bridge import ConsoleBridge
 from nicol.app.console.live import LiveHook, Pacer
 from nicol.app.console.net import listening_socket
-from nicol.app.console.server import MAX_BODY_BYTES, MAX_NESTING, Access, ConsoleServer, create_app
+from nicol.app.console.server import MAX_BODY_BYTES, MAX_NESTING, Access, ConsoleServer, create_app, urls
 from nicol.app.runner import ScenarioRun
 from nicol.app.study_log import read_log
 
@@ -221,6 +221,8 @@ def test_bound_to_every_address_the_machines_own_names_get_through(bridge: Conso
         for host in foreign:
             assert client.get("/api/state", headers={"Host": host, **token}).status_code == 421, host
         assert client.get("/api/state", headers={"Host": "127.0.0.1:8765"}).status_code == 401
+        for url in urls(bound, 8765, "s3cret"):  # what the console prints gets through
+            assert client.get(url.replace("/?", "/api/state?")).status_code == 200, url
         evil = {"host": "127.0.0.1:8765", "origin": "http://evil.example:8765", **token}
         assert access.refusal(evil, {}, changes_state=True) == (
             403,
@@ -236,3 +238,13 @@ def _own_addresses() -> list[str]:
         return []
     addresses = {str(item[4][0]) for item in found if "%" not in str(item[4][0])}
     return [f"[{address}]" if ":" in address else address for address in sorted(addresses)]
+
+
+def test_the_console_socket_is_tcp_so_each_answer_goes_out_at_once() -> None:
+    """The event loop sets TCP_NODELAY only on a socket named TCP: without it an answer on a kept-alive connection
+    waited ~40 ms for the client's delayed ACK (1,000 refused requests took 48 s, now about 4 s)."""
+    sock = listening_socket("127.0.0.1", 0)
+    try:
+        assert sock.proto == socket.IPPROTO_TCP
+    finally:
+        sock.close()
