@@ -9,7 +9,9 @@ packet's error byte, the alert bit with its Hardware Error Status: overload, ove
 A transfer never leaves the port unusable: the SDK's `is_using` flag is cleared after every SDK call, however it
 ended (an error, a KeyboardInterrupt or a signal's exception landing inside it), and bytes left on the line by an
 interrupted transfer or a reply that came after its timeout are dropped before the next request (`late_bytes`
-counts them), so a late reply is never read as the answer to a later request.
+counts them), so a late reply is never read as the answer to a later request. A reply that is still on its way
+holds the line, so the next request's first servo seems silent too: until a Sync Read gets every reply, its
+failures name the servo whose reply went missing first.
 """
 
 from __future__ import annotations
@@ -196,6 +198,7 @@ class DynamixelBus:
         self.retries_used = 0  # how many attempts had to be repeated since opening (a health figure)
         self.late_bytes = 0  # bytes found waiting before a request: replies that came after their timeout
         self.reply_waits_s: dict[int, float] = {}  # the last sync read: how long each servo's reply took [s]
+        self._missing_since: int | None = None  # the servo whose missing reply began this run of failed sync reads
 
     # --- lifecycle -----------------------------------------------------------------------------------------------
     @property
@@ -310,7 +313,8 @@ class DynamixelBus:
 
         The SDK's GroupSyncRead sends the instruction; each status packet is then taken with the packet handler's
         `readRx` so its error byte is checked too (GroupSyncRead itself drops it). `reply_waits_s` records how long
-        each reply took to arrive.
+        each reply took to arrive. A failure names the servo whose reply went missing first since the last Sync
+        Read that got every reply (a late reply holds the line: the next request's servos seem silent too).
         """
         if not ids:
             return {}
@@ -338,12 +342,15 @@ class DynamixelBus:
                 data, result, error = self._guarded(dxl_id, "sync read", read_reply)
                 self.reply_waits_s[dxl_id] = time.monotonic() - waited_from_s
                 if result != COMM_SUCCESS or len(data) < length:
-                    first_failure = first_failure or self._failed(dxl_id, "sync read", result, tries)
+                    if self._missing_since is None:
+                        self._missing_since = dxl_id
+                    first_failure = first_failure or self._failed(self._missing_since, "sync read", result, tries)
                     break
                 if error:
                     self._raise_device_error(dxl_id, "sync read", error)
                 replies[dxl_id] = bytes(data)
             else:
+                self._missing_since = None
                 return replies
         assert first_failure is not None
         raise first_failure

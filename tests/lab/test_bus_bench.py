@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+
 import pytest
 
 from nicol.app.cli import main
@@ -24,3 +26,16 @@ def test_the_fault_bench_times_a_silent_servo(capsys: pytest.CaptureFixture[str]
     assert "r_joint2 (ID 2" in result.reason and result.wall_s > 0 and result.healthy_wall_s > 0
     assert main(["bench", "bus", "--fault", "unheard-of"]) == 2
     assert "--fault: unknown fault 'unheard-of'" in capsys.readouterr().err
+
+
+def test_the_late_fault_bench_blames_the_late_servo_in_every_hold_warning(caplog: pytest.LogCaptureFixture) -> None:
+    """A reply 0.3 s late still holds the line when the hold goals are checked at disconnect: the servo that did not
+    answer first (r_joint4) is the one named, never the first servo of the next request (r_joint1)."""
+    with caplog.at_level(logging.WARNING, logger="nicol.dynamixel"):
+        result = measure_fault("late", robot_s=0.6)
+    assert "r_joint4 (ID 4" in result.reason
+    warnings = [record.getMessage() for record in caplog.records if record.levelno == logging.WARNING]
+    holds = [message for message in warnings if "hold" in message]
+    assert holds, warnings
+    assert all("r_joint4 (ID 4" in message for message in holds), holds
+    assert not any("r_joint1" in message for message in warnings), warnings
