@@ -228,6 +228,7 @@ INCIDENT_KINDS = frozenset(
         "knocked_over",  # an object no hand holds was moved or tipped
         "bus_error",  # a bus transfer failed (subject: the bus, detail: the servo and the error)
         "bus_fault",  # a bus was marked faulted and its parts stopped
+        "part_fault",  # a part stopped working (subject: the part, `r_joint4`, `right hand index`, `head`, `face`)
         "clipped",  # safety changed a command (limits, speed caps, workspace fence)
         "estop",  # the e-stop engaged (detail: why)
     }
@@ -236,8 +237,8 @@ INCIDENT_KINDS = frozenset(
 
 @dataclass(frozen=True)
 class RobotEvent:
-    """Something a backend noticed: an object grasped, slipped or dropped, the person taking hold, a pull; or an
-    incident (`INCIDENT_KINDS`)."""
+    """Something a backend noticed: an object grasped, slipped or dropped, the person taking hold, a pull, a part
+    working again (`part_recovered`); or an incident (`INCIDENT_KINDS`)."""
 
     time_s: float
     kind: str

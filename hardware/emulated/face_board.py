@@ -44,6 +44,8 @@ class FaceBoardEmulator(PtyServer):
         require_positive("frame_gap_s", frame_gap_s)
         self._frame_gap_s = frame_gap_s
         self._lock = threading.Lock()
+        self._served = threading.Condition(self._lock)
+        self._answered = 0  # commands served (answered, or ignored while silent)
         self._frame = FaceFrame.blank()
         self._touch_values = _touch_tuple(touch_values)
         self._commands: list[str] = []
@@ -81,6 +83,12 @@ class FaceBoardEmulator(PtyServer):
         with self._lock:
             self._touch_values = checked
 
+    def wait_served(self, commands: int, timeout_s: float = 1.0) -> bool:
+        """Wait until the first `commands` commands sent to the board have been served (their replies written);
+        False when that did not happen within `timeout_s` or the board is not running (unplugged, stopped)."""
+        with self._served:
+            return self._served.wait_for(lambda: not self.is_running or self._answered >= commands, timeout=timeout_s)
+
     def go_silent(self) -> None:
         """Keep reading commands but answer none (a hung firmware)."""
         with self._lock:
@@ -114,9 +122,15 @@ class FaceBoardEmulator(PtyServer):
         with self._lock:
             self._commands.append(command)
             silent, garbage, junk = self._silent, self._garbage, self._junk
-        if silent:
-            return
-        reply = junk if garbage else (self._execute(command) + "\r\n").encode("ascii")
+        try:
+            if not silent:
+                self._reply(master_fd, junk if garbage else (self._execute(command) + "\r\n").encode("ascii"))
+        finally:
+            with self._served:
+                self._answered += 1
+                self._served.notify_all()
+
+    def _reply(self, master_fd: int, reply: bytes) -> None:
         try:
             while reply:
                 written = os.write(master_fd, reply)

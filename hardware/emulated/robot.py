@@ -44,16 +44,21 @@ EMULATED_REPLY_TIMEOUT_S = 0.1  # the emulator answers in-process; a loaded mach
 class EmulatedTimeSource:
     """The control loop's time on the emulators: waiting a period moves the emulated time by it.
 
-    It first lets every bus emulator serve all the bytes its driver has sent (`watch`), so that motion does not
-    depend on how the threads were scheduled: the same commands give the same run.
+    It first lets every bus emulator serve all the bytes its driver has sent (`watch`), and the face board every
+    command (`watch_face`), so that motion and the face board's health do not depend on how the threads were
+    scheduled: the same commands give the same run.
     """
 
     def __init__(self, time: EmulatedTime) -> None:
         self.time = time
         self._watched: list[tuple[DynamixelBusEmulator, Callable[[], int]]] = []
+        self._faces: list[tuple[FaceBoardEmulator, Callable[[], int]]] = []
 
     def watch(self, emulator: DynamixelBusEmulator, bytes_sent: Callable[[], int]) -> None:
         self._watched.append((emulator, bytes_sent))
+
+    def watch_face(self, emulator: FaceBoardEmulator, commands_sent: Callable[[], int]) -> None:
+        self._faces.append((emulator, commands_sent))
 
     def now_s(self) -> float:
         return self.time.now_s()
@@ -62,6 +67,8 @@ class EmulatedTimeSource:
         """Let every watched bus emulator serve what its driver has sent (each wait bounded by the emulator)."""
         for emulator, bytes_sent in self._watched:
             emulator.wait_served(bytes_sent())
+        for face, commands_sent in self._faces:
+            face.wait_served(commands_sent())
 
     def wait(self, period_s: float) -> None:
         self.settle()
@@ -273,6 +280,8 @@ class EmulatedRobot(RealRobot):
             raise
         for name, bus in self.buses.items():
             self.emulated_time.watch(self.nicol.buses[name], _bytes_written_by(bus.bus))
+        board = self.face_board
+        self.emulated_time.watch_face(self.nicol.face_board, lambda: board.commands_sent)
 
     def disconnect(self) -> None:
         try:

@@ -4,6 +4,9 @@ The protocol is plain ASCII with no terminator: the firmware frames a command by
 sends one command, waits for its CRLF-terminated reply and checks it before sending the next. Every read is bounded:
 a board that is unplugged, silent or confused becomes a `FaceBoardError` that names the port and the command, never
 a hang. Wire-level strings (commands and the replies the firmware prints) live here and nowhere above.
+
+A control loop checks the board without waiting on it: `start_poll()` sends a touch-pad read, `poll_reply()` looks,
+never waiting, whether its reply has come; the next command finishes a poll still open.
 """
 
 from __future__ import annotations
@@ -148,6 +151,8 @@ class FaceBoard:
         self._serial: Any = None
         self._pending = bytearray()
         self._shown: FaceFrame | None = None
+        self._polling = False
+        self.commands_sent = 0  # commands written to the port (an emulator serves as many)
 
     @property
     def port(self) -> str | None:
@@ -186,6 +191,7 @@ class FaceBoard:
         """Close the port; safe to call twice or after the board vanished."""
         connection, self._serial = self._serial, None
         self._pending.clear()
+        self._polling = False
         if connection is None:
             return
         with contextlib.suppress(serial.SerialException, OSError):  # the port is gone already (unplugged)
@@ -227,7 +233,43 @@ class FaceBoard:
 
     def read_touch(self) -> tuple[int, int, int, int]:
         """The four capacitive touch pads' readings."""
-        reply = self.send_command(COMMAND_READ_TOUCH)
+        return self._touch_readings(self.send_command(COMMAND_READ_TOUCH))
+
+    def start_poll(self) -> None:
+        """Send a touch-pad read that checks the board answers, without waiting for its reply (`poll_reply`)."""
+        self._finish_poll()
+        self._write(COMMAND_READ_TOUCH)
+        self._polling = True
+
+    def poll_reply(self) -> bool:
+        """Whether the poll's reply has come (and is four touch readings), without waiting; FaceBoardError when the
+        port failed or the reply is not one. True when no poll is open."""
+        if not self._polling:
+            return True
+        connection = self._require_connection(COMMAND_READ_TOUCH)
+        try:
+            waiting = connection.in_waiting
+            if waiting:
+                self._pending.extend(connection.read(waiting))
+        except (serial.SerialException, OSError) as error:
+            self._polling = False
+            raise self._disconnected(COMMAND_READ_TOUCH, error) from None
+        if b"\n" not in self._pending:
+            return False
+        self._polling = False
+        self._touch_readings(self._take_line(COMMAND_READ_TOUCH))
+        return True
+
+    def abandon_poll(self) -> None:
+        """Give up waiting for the poll's reply; should it come later, it is dropped before the next command."""
+        self._polling = False
+
+    def _finish_poll(self) -> None:
+        if self._polling:
+            self._polling = False
+            self._touch_readings(self._read_line(COMMAND_READ_TOUCH))
+
+    def _touch_readings(self, reply: str) -> tuple[int, int, int, int]:
         match = _TOUCH_REPLY.fullmatch(reply)
         if match is None:
             raise FaceBoardReplyError(
@@ -249,9 +291,23 @@ class FaceBoard:
 
         Raises FaceBoardUnknownCommandError when the board does not understand it.
         """
-        connection = self._require_connection(command)
+        self._require_connection(command)
         if not command or not command.isascii() or any(char in command for char in "\r\n"):
             raise FaceBoardError(f"a face board command is one line of ASCII, got {command!r}", port=self._port)
+        self._finish_poll()
+        self._write(command)
+        reply = self._read_line(command)
+        if reply.startswith(REPLY_UNKNOWN):
+            raise FaceBoardUnknownCommandError(
+                f"face board on {self._port} does not know the command {command!r} (it answered {reply!r})",
+                port=self._port,
+                command=command,
+            )
+        return reply
+
+    def _write(self, command: str) -> None:
+        """Drop what nobody asked for, then send one command."""
+        connection = self._require_connection(command)
         self._drain(command)
         try:
             connection.write(command.encode("ascii"))
@@ -264,14 +320,7 @@ class FaceBoard:
             ) from None
         except (serial.SerialException, OSError) as error:
             raise self._disconnected(command, error) from None
-        reply = self._read_line(command)
-        if reply.startswith(REPLY_UNKNOWN):
-            raise FaceBoardUnknownCommandError(
-                f"face board on {self._port} does not know the command {command!r} (it answered {reply!r})",
-                port=self._port,
-                command=command,
-            )
-        return reply
+        self.commands_sent += 1
 
     def _expect(self, command: str, expected: str) -> None:
         reply = self.send_command(command)
@@ -320,6 +369,10 @@ class FaceBoard:
             except (serial.SerialException, OSError) as error:
                 raise self._disconnected(command, error) from None
             self._pending.extend(chunk)
+        return self._take_line(command)
+
+    def _take_line(self, command: str) -> str:
+        """The first complete line of what has arrived, without its CRLF."""
         end = self._pending.index(b"\n")
         raw_line = bytes(self._pending[:end]).rstrip(b"\r")
         del self._pending[: end + 1]

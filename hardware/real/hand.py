@@ -22,7 +22,7 @@ from nicol.hardware.hand import RH8DHand
 from nicol.hardware.interfaces import UNKNOWN_HELD_OBJECT
 from nicol.hardware.model.parts import HAND_CLOSED_RAD, HAND_DOF_NAMES, HAND_OPEN_RAD, Side
 from nicol.hardware.real.config import ControlConfig, HandConfig
-from nicol.hardware.real.motion import bus_fault
+from nicol.hardware.real.motion import part_fault
 from nicol.hardware.real.servo_bus import JointServo, ServoBus, set_goals
 from nicol.hardware.safety import ClipReport, GuardedTargets
 from nicol.hardware.workspace import EStop
@@ -79,12 +79,15 @@ class RealHand(RH8DHand):
         self.halt("stopped", cancel=True)
 
     # --- commands ------------------------------------------------------------------------------------------------
+    def _blocked_reason(self) -> str | None:
+        return self.estop.refusal() or part_fault(f"{self.side} hand", self.servos, [self.bus])
+
     def _commanded_rad(self) -> FloatArray:
         return self.setpoint
 
     def _command(self, goal: FloatArray, until_contact: bool, description: str) -> CommandHandle[GuardedTargets]:
         guarded = self.guard.guard_targets(goal)
-        reason = self.estop.refusal() or bus_fault([self.bus])
+        reason = self._blocked_reason()
         if reason is not None:
             return CommandHandle.refused(description, guarded, reason)
         if self._handle is not None and not self._handle.done:
@@ -115,7 +118,7 @@ class RealHand(RH8DHand):
 
     # --- the control tick ------------------------------------------------------------------------------------------
     def update(self, now_s: float, dt_s: float) -> None:
-        reason = self.estop.refusal() or bus_fault([self.bus])
+        reason = self._blocked_reason()
         if reason is not None:
             if self._moving:
                 self.halt(reason)

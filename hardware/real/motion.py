@@ -5,7 +5,8 @@ follows a trajectory's samples; each tick it becomes the servos' goal positions,
 connect keeps the servos themselves under the part's speed cap. A command whose joint-space path would enter the
 workspace fence is refused when it is given (the simulator's check, the same words); every tick the motion then
 checks the part's buses: a bus error stops the part where it is and fails the running command with the error's
-message; so does the e-stop, and a setpoint that would enter the fence.
+message, after the part's name (and the servo's, when it is the part's own: `right arm: r_joint4 is out of action:
+...`); so does the e-stop, and a setpoint that would enter the fence.
 """
 
 from __future__ import annotations
@@ -32,6 +33,18 @@ def bus_fault(buses: Sequence[ServoBus]) -> str | None:
         if not bus.connected:
             return f"bus {bus.port} is not connected"
     return None
+
+
+def part_fault(part: str, servos: Sequence[JointServo], buses: Sequence[ServoBus]) -> str | None:
+    """Why a part cannot move, in words that name it: the first fault among its buses after the part's name, and
+    the servo's where the fault is one of the part's own servos."""
+    reason = bus_fault(buses)
+    if reason is None:
+        return None
+    culprit = next((bus.fault_servo for bus in buses if bus.fault is not None), None)
+    if culprit is not None and any(servo is culprit for servo in servos):
+        return f"{part}: {culprit.name} is out of action: {reason}"
+    return f"{part}: {reason}"
 
 
 class ServoMotion:
@@ -69,7 +82,7 @@ class ServoMotion:
         return np.array([servo.current_ma for servo in self.servos])
 
     def _blocked(self) -> str | None:
-        return self.estop.refusal() or bus_fault(self.buses)
+        return self.estop.refusal() or part_fault(self.guard.part, self.servos, self.buses)
 
     def _replace(self, handle: CommandHandle[ArmMove] | CommandHandle[JointTrajectory]) -> None:
         if self._handle is not None and not self._handle.done:

@@ -7,7 +7,10 @@ or a trigger from another thread), let each part compute its setpoints (limits, 
 apply there), write every bus (one Sync Write per goal register).
 A bus error never escapes the tick: the bus is marked faulted (`bus_fault`), the parts on it stop and fail their
 running commands with the error's message and refuse new ones until a probe finds the bus answering again; a dead
-bus is probed sparingly, so it does not slow the others (`ServoBus.tick_read`). `disconnect()` (also via `with`,
+bus is probed sparingly, so it does not slow the others (`ServoBus.tick_read`). Each fault is also a `part_fault`
+incident at the tick it is found, naming the part (the joint `r_joint4`, the finger `right hand index`, `head`);
+the face board is checked every `FACE_POLL_INTERVAL_S` without waiting on it, and its fault is a `part_fault` of
+`face` as soon as it is seen; a part that works again is a `part_recovered` event. `disconnect()` (also via `with`,
 also on Ctrl-C, even one landing inside a bus transfer) sends every servo a hold goal and closes the ports.
 """
 
@@ -43,6 +46,9 @@ from nicol.hardware.real.servo_bus import JointServo, ServoBus
 from nicol.hardware.workspace import EStop
 
 log = logging.getLogger("nicol.robot")
+FACE_POLL_INTERVAL_S = 0.2  # how often the face board is asked to answer [s of robot time]
+FACE_REPLY_DEADLINE_S = 0.2  # a poll not answered this long after it was sent faults the face [s of robot time]
+PartEvents = Callable[[str, str], None]  # (kind, detail) of one part's fault or recovery
 
 
 class TimeSource(Protocol):
@@ -102,21 +108,70 @@ class ControlClock(RobotClock):
 
 
 class BoardFace(FaceDisplay):
-    """The face shown on NICO's face board; a board error fails the handle instead of escaping the tick."""
+    """The face shown on NICO's face board; a board error fails the handle instead of escaping the tick.
 
-    def __init__(self, board: FaceBoard) -> None:
+    `tick` polls the board once per `FACE_POLL_INTERVAL_S` without waiting on it, so a board unplugged, silent or
+    answering garbage is a fault when it happens, not at the next expression; while faulted, `show` refuses at once
+    (no waiting on a dead board), and the first good poll reply clears the fault. `events` hears each fault and
+    recovery once.
+    """
+
+    def __init__(self, board: FaceBoard, events: PartEvents | None = None) -> None:
         self.board = board
+        self.events = events
+        self.fault: str | None = None
         self._frame = FaceFrame.blank()
+        self._poll_sent_s: float | None = None
+        self._next_poll_s = 0.0
 
     def show(self, frame: FaceFrame) -> CommandHandle[FaceFrame]:
+        if self.fault is not None:
+            return CommandHandle.refused("show face", frame, self.fault)
         try:
             self.board.show(frame)
         except FaceBoardError as error:
-            handle: CommandHandle[FaceFrame] = CommandHandle("show face", frame)
-            handle.fail(str(error))
-            return handle
+            self._faulted(str(error))
+            return CommandHandle.refused("show face", frame, str(error))
         self._frame = frame
         return CommandHandle.completed("show face", frame)
+
+    def tick(self, now_s: float) -> None:
+        """One control tick: look for the open poll's reply, or send the next poll when it is due."""
+        try:
+            if self._poll_sent_s is not None:
+                if self.board.poll_reply():
+                    self._poll_sent_s = None
+                    self._answered()
+                elif now_s - self._poll_sent_s >= FACE_REPLY_DEADLINE_S - 1e-9:
+                    self.board.abandon_poll()
+                    self._poll_sent_s = None
+                    self._faulted(
+                        f"face board on {self.board.port} did not answer a touch-pad read within "
+                        f"{FACE_REPLY_DEADLINE_S:g} s"
+                    )
+                return
+            if now_s + 1e-9 >= self._next_poll_s:
+                self._next_poll_s = now_s + FACE_POLL_INTERVAL_S
+                self.board.start_poll()
+                self._poll_sent_s = now_s
+        except FaceBoardError as error:
+            self.board.abandon_poll()
+            self._poll_sent_s = None
+            self._faulted(str(error))
+
+    def _faulted(self, reason: str) -> None:
+        if self.fault is None:
+            log.error("face: %s", reason)
+            self.fault = reason
+            if self.events is not None:
+                self.events("part_fault", reason)
+
+    def _answered(self) -> None:
+        if self.fault is not None:
+            log.warning("face board answers again after: %s", self.fault)
+            if self.events is not None:
+                self.events("part_recovered", f"the face board answers again after: {self.fault}")
+            self.fault = None
 
     @property
     def current(self) -> FaceFrame:
@@ -150,6 +205,7 @@ class RealRobot(Robot):
         self.estop = estop or EStop()
         self.speaker.estop = self.estop
         self.buses: dict[str, ServoBus] = {}
+        self._servo_parts: dict[tuple[str, int], tuple[str, str]] = {}  # (bus, ID) -> (incident subject, part)
         self._connected = False
         self.ticks = 0
         self.clock = ControlClock(self.time_source, self.control_tick, config.control.period_s)
@@ -164,8 +220,27 @@ class RealRobot(Robot):
     def _bus_events(self, bus_name: str) -> Callable[[str, str], None]:
         def publish(kind: str, detail: str) -> None:
             self._event(kind, self.config.buses[bus_name].port, detail)
+            if kind == "bus_fault":
+                self._part_event("part_fault", bus_name)
+            elif kind == "bus_recovered":
+                self._part_event("part_recovered", bus_name)
 
         return publish
+
+    def _part_event(self, kind: str, bus_name: str) -> None:
+        """A bus's fault (or recovery) as the part it concerns: the servo's part where the fault names a servo
+        (`r_joint4`, `right hand index`, `head`), else every part on the bus; the detail says what stopped."""
+        bus = self.buses.get(bus_name)
+        if bus is None:
+            return
+        parts = list(dict.fromkeys(part for (name, _), (_, part) in self._servo_parts.items() if name == bus_name))
+        servo = bus.fault_servo
+        subject = self._servo_parts[(bus_name, servo.dxl_id)][0] if servo is not None else ", ".join(parts)
+        if kind == "part_fault":
+            detail = f"{bus.fault} (bus {bus_name}; stopped: {', '.join(parts)})"
+        else:
+            detail = f"bus {bus_name} answers again after: {bus.fault}"
+        self._event(kind, subject, detail)
 
     def _clipped(self, part: str, detail: str) -> None:
         self._event("clipped", part, detail)
@@ -211,7 +286,7 @@ class RealRobot(Robot):
             self._build_parts()
             self.face_board.connect()
             opened_board = True
-            self.face = BoardFace(self.face_board)
+            self.face = BoardFace(self.face_board, lambda kind, detail: self._event(kind, "face", detail))
             self.cameras = self._cameras_given if self._cameras_given is not None else self._open_cameras()
         except BaseException:
             for bus in opened:
@@ -279,6 +354,15 @@ class RealRobot(Robot):
         self.arms: dict[Side, Arm] = dict(self.real_arms)
         self.hands: dict[Side, Hand] = dict(self.real_hands)
         self.head = self.real_head
+        parts: dict[tuple[str, int], tuple[str, str]] = {}
+        for side in SIDES:
+            for servo in self.real_arms[side].servos:
+                parts[(servo.config.bus, servo.dxl_id)] = (servo.name, f"{side} arm")
+            for servo in self.real_hands[side].servos:
+                parts[(servo.config.bus, servo.dxl_id)] = (f"{side} hand {servo.name}", f"{side} hand")
+        for servo in self.real_head.servos:
+            parts[(servo.config.bus, servo.dxl_id)] = ("head", "head")
+        self._servo_parts = parts
 
     def _parts(self) -> list[RealArm | RealHand | RealHead]:
         return [*self.real_arms.values(), *self.real_hands.values(), self.real_head]
@@ -304,6 +388,8 @@ class RealRobot(Robot):
             for bus in self.buses.values():
                 if bus.fault is None:
                     bus.tick_write(now_s)
+        if isinstance(self.face, BoardFace):
+            self.face.tick(now_s)
         for ticker in self._tickers:
             ticker(now_s)
 

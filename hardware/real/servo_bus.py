@@ -10,7 +10,10 @@ Health (`tick_read` / `tick_write`, once per control tick): a transfer error mar
 reason, its parts stop and refuse commands). A faulted bus is not re-read with full retries every tick: it is
 probed with a single attempt, one tick later, then at doubling intervals up to `FAULT_PROBE_MAX_INTERVAL_S`, so a
 dead bus costs the other buses' control period almost nothing, and it recovers on the first clean probe. A bus
-whose reads overrun the control period for `overrun_limit_s` in a row (a servo answering late) is faulted too.
+whose reads overrun the control period for `overrun_limit_s` in a row (a servo answering late) is faulted too. A
+model without a Hardware Error Status (the RH8D's actuators) flags no overload in its replies, only drops its
+torque: its Torque Enable is read every `TORQUE_CHECK_INTERVAL_S`, and a servo found with its torque off faults the
+bus as an alert would. `fault_servo` is the servo a fault names, when it names one.
 Every outcome goes to `events(kind, detail)`: `bus_error` (rate-limited to one per `BUS_ERROR_EVENT_INTERVAL_S`
 per bus, the rest counted), `bus_fault`, `bus_recovered`.
 """
@@ -29,6 +32,8 @@ from nicol.hardware.real.dynamixel_bus import BusError, DeviceError, DynamixelBu
 log = logging.getLogger("nicol.dynamixel")
 FAULT_PROBE_MAX_INTERVAL_S = 1.0  # a faulted bus is probed at least this often [s of robot time]
 BUS_ERROR_EVENT_INTERVAL_S = 1.0  # at most one bus_error event per bus in this long [s of robot time]
+TORQUE_CHECK_INTERVAL_S = 0.1  # how often the torque of servos without a Hardware Error Status is read [s]
+TORQUE_OFF = "its torque is off: the actuator shut itself down (overload or overheating)"
 BusEvents = Callable[[str, str], None]  # (kind, detail): the robot publishes them with the bus's port
 
 
@@ -113,6 +118,7 @@ class ServoBus:
         )
         self.fault: str | None = None
         self.fault_error: BusError | None = None
+        self.fault_servo: JointServo | None = None
         self.connected = False
         self.control_period_s = control_period_s
         self.overrun_limit_s = overrun_limit_s
@@ -127,6 +133,12 @@ class ServoBus:
         self._last_error_event_s: float | None = None
         self._errors_unreported = 0
         self._state_layouts = self._layouts()
+        self._torque_watched = [
+            servo
+            for servo in self.servos
+            if not servo.table.has("hardware_error_status") and servo.table.has("torque_enable")
+        ]
+        self._torque_checked_s: float | None = None
 
     @property
     def port(self) -> str:
@@ -207,6 +219,7 @@ class ServoBus:
         started_s = self.wall_clock()
         try:
             self.read_state(retries=0 if probing else None)
+            self._check_torque(now_s, retries=0 if probing else None, due=probing)
         except BusError as error:
             self.last_read_s = self.wall_clock() - started_s
             self._failed(now_s, error)
@@ -235,6 +248,30 @@ class ServoBus:
             return False
         return True
 
+    def _check_torque(self, now_s: float, *, retries: int | None, due: bool) -> None:
+        """Read the Torque Enable of the servos that flag no hardware error (when `due`, or once the interval has
+        passed); DeviceError for the first found with its torque off."""
+        if not self._torque_watched:
+            return
+        last = self._torque_checked_s
+        if not due and last is not None and now_s - last < TORQUE_CHECK_INTERVAL_S - 1e-9:
+            return
+        self._torque_checked_s = now_s
+        grouped: dict[Register, list[JointServo]] = {}
+        for servo in self._torque_watched:
+            grouped.setdefault(servo.table.register("torque_enable"), []).append(servo)
+        for register, servos in grouped.items():
+            ids = [servo.dxl_id for servo in servos]
+            replies = self.bus.sync_read(register.address, register.size, ids, retries=retries)
+            for servo in servos:
+                if not register.decode(replies[servo.dxl_id]):
+                    raise DeviceError(
+                        f"{servo.name} (ID {servo.dxl_id} on {self.port}): {TORQUE_OFF}",
+                        port=self.port,
+                        dxl_id=servo.dxl_id,
+                        joint=servo.name,
+                    )
+
     def _watch_overrun(self, now_s: float, took_s: float) -> None:
         if took_s <= self.control_period_s:
             self._overrun_since_s = None
@@ -249,13 +286,19 @@ class ServoBus:
                 f"{self.control_period_s:g} s control period for {self.overrun_limit_s:g} s",
             )
 
-    def _slowest_reply(self) -> str:
+    def _slowest_id(self) -> int | None:
         waits = self.bus.reply_waits_s
-        if not waits:
+        return max(waits, key=lambda key: waits[key]) if waits else None
+
+    def _servo_with_id(self, dxl_id: int | None) -> JointServo | None:
+        return next((servo for servo in self.servos if servo.dxl_id == dxl_id), None) if dxl_id is not None else None
+
+    def _slowest_reply(self) -> str:
+        dxl_id = self._slowest_id()
+        if dxl_id is None:
             return f"bus {self.port}"
-        dxl_id = max(waits, key=lambda key: waits[key])
-        joint = next((servo.name for servo in self.servos if servo.dxl_id == dxl_id), None)
-        return f"{joint} (ID {dxl_id} on {self.port})" if joint else f"ID {dxl_id} on {self.port}"
+        servo = self._servo_with_id(dxl_id)
+        return f"{servo.name} (ID {dxl_id} on {self.port})" if servo else f"ID {dxl_id} on {self.port}"
 
     def _failed(self, now_s: float, error: BusError | None, message: str | None = None) -> None:
         """A transfer failed (or overran): report it, mark the bus faulted, schedule the next probe."""
@@ -266,6 +309,7 @@ class ServoBus:
             self._faulted_late = error is None
             log.error("bus %s: %s", self.name, reason)
             self.fault, self.fault_error = reason, error
+            self.fault_servo = self._servo_with_id(error.dxl_id if error is not None else self._slowest_id())
             self.probes = 0
             self._probe_interval_s = 0.0
             if self.events is not None:
@@ -292,7 +336,7 @@ class ServoBus:
         log.warning("bus %s answers again after: %s", self.name, self.fault)
         if self.events is not None:
             self.events("bus_recovered", f"bus {self.name}: {self.fault}")
-        self.fault = self.fault_error = None
+        self.fault = self.fault_error = self.fault_servo = None
         self._probe_interval_s = 0.0
 
     def diagnose(self, servo: JointServo) -> str:
@@ -304,7 +348,7 @@ class ServoBus:
                 if status:
                     return f"it reports {describe_hardware_error(status)}"
             if not self.bus.read(dxl_id, table.register("torque_enable"), retries=0, check_alert=False):
-                return "its torque is off: the actuator shut itself down (overload or overheating)"
+                return TORQUE_OFF
         except BusError as error:
             return f"it could not be asked why: {error}"
         return "it reports no error (blocked?)"
