@@ -45,6 +45,7 @@ class ContextNode(py_trees.behaviour.Behaviour):
     params: NodeParams | None = None
     values: dict[str, Any]
     refused: str | None = None
+    optional_parts: frozenset[str] = frozenset()  # the parts the scenario goes on without (`optional_parts:`)
 
     def resolve_parameters(self) -> bool:
         """Fill in the parameters from the blackboard; False (the reason in `refused` and the feedback) if one fails."""

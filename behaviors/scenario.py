@@ -20,11 +20,12 @@ from __future__ import annotations
 from collections.abc import Hashable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import py_trees
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from nicol.behaviors.leaf import ContextNode
 from nicol.behaviors.registry import NodeRegistry, default_registry
 from nicol.behaviors.specs import (
     BLACKBOARD_REF,
@@ -53,6 +54,7 @@ IF_CAPABLE = "if_capable"  # chooses a branch by what the backend can do, when t
 NAME_KEY = "name"
 MAX_SUBTREE_DEPTH = 32
 MAX_INCLUDED_FILES = 64  # files one scenario may include, all levels together
+OptionalPart = Literal["face"]  # the parts a scenario may declare it can do without
 
 
 class WorldConfig(BaseModel):
@@ -92,6 +94,11 @@ class ScenarioHeader(BaseModel):
     subtrees: dict[str, Any] = Field(default_factory=dict, description="named trees, used with `subtree: name`")
     world: WorldConfig = Field(default_factory=WorldConfig)
     skills: SkillsConfig = Field(default_factory=SkillsConfig)
+    optional_parts: list[OptionalPart] = Field(
+        default_factory=list,
+        description="parts the run goes on without when they fail (face: an expression the face cannot show is "
+        "skipped); the fault is an incident either way",
+    )
     tree: Any = Field(description="the behaviour tree")
 
 
@@ -126,6 +133,7 @@ class NodeDef:
     field_path: str
     source_map: SourceMap | None = None  # the file the node was written in, for a parameter's own position
     data_path: tuple[Hashable, ...] = ()  # the node's path in that file (its type key last)
+    optional_parts: frozenset[str] = frozenset()  # the scenario's `optional_parts`, handed to the built node
 
     def issue(self, parameter: str, message: str) -> ConfigIssue:
         """A problem with one parameter, at the line it was written on (the node's own, for a shorthand)."""
@@ -497,6 +505,8 @@ def load_scenario(
         )
         raise ConfigFileError(_unique(issues))
     assert root is not None
+    for node in root.walk():
+        node.optional_parts = frozenset(header.optional_parts)
     return Scenario(header, root, path, document.sha256, [str(path.resolve()), *parser.files])
 
 
@@ -543,4 +553,7 @@ def build_tree(node: NodeDef, capabilities: frozenset[str] | None = None) -> py_
     if node.spec.name == IF_CAPABLE:
         return build_tree(chosen_branch(node, capabilities), capabilities)
     children = [build_tree(child, capabilities) for child in node.children]
-    return node.spec.build(node.label, node.params, children)
+    built = node.spec.build(node.label, node.params, children)
+    if isinstance(built, ContextNode):
+        built.optional_parts = node.optional_parts
+    return built

@@ -40,6 +40,7 @@ from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
 from nicol.skills.gaze import GazeTarget
 from nicol.skills.motion import GraspObject
+from nicol.skills.social import ShowExpressionAction
 from nicol.skills.toolbox import Skills
 from nicol.skills.vision.pipelines import LOCATE_PIPELINES
 
@@ -140,10 +141,24 @@ class FollowLeaf(ActionLeaf[LookAtParams]):
 
 
 class ShowExpressionLeaf(ActionLeaf[ShowExpressionParams]):
-    """Morph the LED face into an expression."""
+    """Morph the LED face into an expression.
+
+    Where the scenario lists `face` in `optional_parts`, a face that cannot show it does not fail the node: the
+    run goes on (a `note` in the log says so; the face's fault is an incident of its own).
+    """
 
     def start(self, params: dict[str, Any]) -> SkillAction[Any]:
         return self.context.skills.social.show_expression(params["expression"], int(params["morph_steps"]))
+
+    def update(self) -> Status:
+        status = super().update()
+        action = self.action
+        face_failed = isinstance(action, ShowExpressionAction) and action.status is SkillStatus.FAILED
+        if status is Status.FAILURE and face_failed and "face" in self.optional_parts:
+            self.feedback_message = f"went on without the face (optional): {self.feedback_message}"
+            self.context.events.record("note", node=self.name, message=self.feedback_message)
+            return Status.SUCCESS
+        return status
 
     def cue(self, params: dict[str, Any]) -> dict[str, Any]:
         return {"cue": "expression", "expression": str(params["expression"])}

@@ -324,3 +324,17 @@ def test_yaml_syntax_errors_keep_their_position(write: Write) -> None:
     path = write("scenario: s\ntree:\n  sequence: [wait: 1\n")
     (error,) = _errors(path)
     assert error.startswith("4:1: : YAML syntax:")
+
+
+# --- optional parts ------------------------------------------------------------------------------------------------
+
+
+def test_an_unknown_optional_part_is_refused_at_its_line(write: Write) -> None:
+    (error,) = _errors(write("scenario: s\noptional_parts: [face, legs]\ntree:\n  succeed:\n"))
+    assert error.startswith("2:") and "optional_parts" in error and "'face'" in error, error
+
+
+def test_the_face_may_be_optional(write: Write) -> None:
+    scenario = load_scenario(write("scenario: s\noptional_parts: [face]\ntree:\n  show_expression: happiness\n"))
+    assert scenario.header.optional_parts == ["face"]
+    assert all(node.optional_parts == {"face"} for node in scenario.nodes())
