@@ -1,5 +1,6 @@
 """`nicol-app bench bus`: the control loop on the emulated buses (period, bytes on the wire), and with `--fault`
-what a bus fault costs: how soon it stops the part, and the wall time of the ticks after it."""
+what a fault costs: how soon it is an incident naming the part and stops the part, and the wall time of the ticks
+after it."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from rich.table import Table
 from nicol.config.errors import ConfigError
 from nicol.hardware.commands import CommandHandle, CommandStatus
 from nicol.hardware.emulated.robot import EmulatedNicol, EmulatedRobot, build_emulated_robot
+from nicol.hardware.interfaces import RobotEvent
 from nicol.hardware.model.parts import HOME_ARM_RAD, SIDES
 from nicol.hardware.real.config import JointConfig, default_robot_config
 from nicol.hardware.real.dynamixel_bus import DEFAULT_BAUD_RATE
@@ -136,12 +138,42 @@ def _finger_overload(robot: EmulatedRobot) -> None:
     robot.nicol.servo("index", "right").overload()
 
 
+def _overload(robot: EmulatedRobot) -> None:
+    robot.nicol.servo("r_joint5").overload()
+
+
+def _head_unplugged(robot: EmulatedRobot) -> None:
+    robot.nicol.buses["head"].unplug()
+
+
+def _head_silent(robot: EmulatedRobot) -> None:
+    robot.nicol.servo("joint_head_y").silent = True
+
+
+def _face_unplugged(robot: EmulatedRobot) -> None:
+    robot.nicol.face_board.unplug()
+
+
+def _face_silent(robot: EmulatedRobot) -> None:
+    robot.nicol.face_board.go_silent()
+
+
+def _face_garbage(robot: EmulatedRobot) -> None:
+    robot.nicol.face_board.reply_garbage()
+
+
 BENCH_FAULTS: dict[str, Callable[[EmulatedRobot], None]] = {
     "silent": _silent,
     "late": _late,
     "slow": _slow,
     "corrupt": _corrupt,
+    "overload": _overload,
     "finger-overload": _finger_overload,
+    "head-unplugged": _head_unplugged,
+    "head-silent": _head_silent,
+    "face-unplugged": _face_unplugged,
+    "face-silent": _face_silent,
+    "face-garbage": _face_garbage,
 }
 
 
@@ -155,25 +187,46 @@ class FaultBenchResult:
     healthy_wall_s: float  # the same ticks without the fault
     detected_after_s: float | None  # robot time from the fault to the failed command; None: it never failed
     reason: str
+    incident_after_s: float | None = None  # robot time from the fault to the part_fault incident; None: none came
+    incident_subject: str = ""  # the part the incident names
 
 
 def measure_fault(fault: str, robot_s: float = 4.0, period_s: float = 0.02) -> FaultBenchResult:
     """The right arm reaching and the right hand closing on the emulators; `fault` at 0.2 s; `robot_s` of ticks."""
     if fault not in BENCH_FAULTS:
         raise ConfigError(f"unknown fault {fault!r}; choose one of {', '.join(BENCH_FAULTS)}", field="--fault")
-    healthy_wall_s = _run_with_fault(None, robot_s, period_s)[0]
-    wall_s, detected, reason = _run_with_fault(BENCH_FAULTS[fault], robot_s, period_s)
-    return FaultBenchResult(fault, robot_s, wall_s, healthy_wall_s, detected, reason)
+    healthy = _run_with_fault(None, robot_s, period_s)
+    run = _run_with_fault(BENCH_FAULTS[fault], robot_s, period_s)
+    incident = run.incident
+    return FaultBenchResult(
+        fault,
+        robot_s,
+        run.wall_s,
+        healthy.wall_s,
+        None if run.failed_at_s is None else run.failed_at_s - FAULT_AT_S,
+        run.reason,
+        None if incident is None else incident.time_s - FAULT_AT_S,
+        "" if incident is None else incident.subject,
+    )
 
 
-def _run_with_fault(
-    fault: Callable[[EmulatedRobot], None] | None, robot_s: float, period_s: float
-) -> tuple[float, float | None, str]:
-    """Wall time of the ticks, robot time from the fault to the first failed command, and its reason."""
+@dataclass(frozen=True)
+class _FaultRun:
+    wall_s: float  # of the ticks
+    failed_at_s: float | None  # robot time the first command failed
+    reason: str  # why it failed
+    incident: RobotEvent | None  # the first part_fault
+
+
+def _run_with_fault(fault: Callable[[EmulatedRobot], None] | None, robot_s: float, period_s: float) -> _FaultRun:
+    """The right arm reaching, the right hand closing and the head turning; `fault` switched on at `FAULT_AT_S`."""
     with build_emulated_robot() as robot:
+        incidents: list[RobotEvent] = []
+        robot.subscribe(lambda event: incidents.append(event) if event.kind == "part_fault" else None)
         handles: list[CommandHandle[object]] = [
             robot.arms["right"].move_to(FAULT_BENCH_REACH_RAD),  # type: ignore[list-item]
             robot.hands["right"].close(),  # type: ignore[list-item]
+            robot.head.move_to(0.3, 0.6),  # type: ignore[list-item]
         ]
         started = time.perf_counter()
         failed_at_s: float | None = None
@@ -185,7 +238,7 @@ def _run_with_fault(
                 failed_at_s = robot.clock.now_s()
         wall_s = time.perf_counter() - started
         reason = next((handle.reason for handle in handles if handle.status is CommandStatus.FAILED), "")
-    return wall_s, None if failed_at_s is None else failed_at_s - FAULT_AT_S, reason
+    return _FaultRun(wall_s, failed_at_s, reason, incidents[0] if incidents else None)
 
 
 def bench_bus(
@@ -221,6 +274,9 @@ def _print_fault(result: FaultBenchResult) -> None:
     table = Table(title=f"nicol-app bench bus --fault {result.fault} (switched on at {FAULT_AT_S:g} s, mid-move)")
     table.add_column("measure")
     table.add_column("result", justify="right")
+    incident = "none" if result.incident_after_s is None else f"{result.incident_after_s:.2f} s"
+    subject = f" ({result.incident_subject})" if result.incident_subject else ""
+    table.add_row(f"robot time from the fault to the part_fault incident{subject}", incident)
     detected = "never" if result.detected_after_s is None else f"{result.detected_after_s:.2f} s"
     table.add_row("robot time from the fault to the failed command", detected)
     table.add_row(f"wall time of {result.robot_s:g} s of robot time, with the fault", f"{result.wall_s:.2f} s")

@@ -6,7 +6,8 @@ connect keeps the servos themselves under the part's speed cap. A command whose 
 workspace fence is refused when it is given (the simulator's check, the same words); every tick the motion then
 checks the part's buses: a bus error stops the part where it is and fails the running command with the error's
 message, after the part's name (and the servo's, when it is the part's own: `right arm: r_joint4 is out of action:
-...`); so does the e-stop, and a setpoint that would enter the fence.
+...`, else the bus's: `right arm: bus right_hand stopped: index ...`); so does the e-stop, and a setpoint that would
+enter the fence.
 """
 
 from __future__ import annotations
@@ -37,14 +38,17 @@ def bus_fault(buses: Sequence[ServoBus]) -> str | None:
 
 def part_fault(part: str, servos: Sequence[JointServo], buses: Sequence[ServoBus]) -> str | None:
     """Why a part cannot move, in words that name it: the first fault among its buses after the part's name, and
-    the servo's where the fault is one of the part's own servos."""
+    the servo's where the fault is one of the part's own servos (the bus's, where it is another part's)."""
     reason = bus_fault(buses)
     if reason is None:
         return None
-    culprit = next((bus.fault_servo for bus in buses if bus.fault is not None), None)
-    if culprit is not None and any(servo is culprit for servo in servos):
+    faulted = next((bus for bus in buses if bus.fault is not None), None)
+    culprit = faulted.fault_servo if faulted is not None else None
+    if culprit is None or faulted is None:
+        return f"{part}: {reason}"
+    if any(servo is culprit for servo in servos):
         return f"{part}: {culprit.name} is out of action: {reason}"
-    return f"{part}: {reason}"
+    return f"{part}: bus {faulted.name} stopped: {reason}"
 
 
 class ServoMotion:

@@ -39,3 +39,18 @@ def test_the_late_fault_bench_blames_the_late_servo_in_every_hold_warning(caplog
     assert holds, warnings
     assert all("r_joint4 (ID 4" in message for message in holds), holds
     assert not any("r_joint1" in message for message in warnings), warnings
+
+
+@pytest.mark.parametrize(
+    ("fault", "subject"),
+    [("finger-overload", "right hand index"), ("head-unplugged", "head"), ("face-silent", "face")],
+)
+def test_the_fault_bench_times_the_incident_naming_the_part(fault: str, subject: str) -> None:
+    result = measure_fault(fault, robot_s=0.6)
+    assert result.incident_subject == subject
+    assert result.incident_after_s is not None and result.incident_after_s <= 0.5
+
+
+def test_the_fault_bench_prints_the_incident(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "bus", "--fault", "head-unplugged"]) == 0
+    assert "robot time from the fault to the part_fault incident (head)" in capsys.readouterr().out

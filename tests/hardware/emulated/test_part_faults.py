@@ -95,6 +95,8 @@ def test_an_overloaded_finger_is_an_incident_at_once_and_fails_the_hand_command_
     assert close.status is SkillStatus.FAILED
     assert close.reason.startswith("right hand: index is out of action: "), close.reason
     assert "torque is off" in close.reason and "overload" in close.reason
+    wrist = robot.arms["right"].move_to(REACH)  # joints 7 and 8 are on the hand's bus
+    assert wrist.status.value == "failed" and wrist.reason.startswith("right arm: bus right_hand stopped: index (ID")
     assert robot.hands["left"].close(0.5).status.value == "running"  # the other hand is untouched
 
 
