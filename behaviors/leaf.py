@@ -49,6 +49,7 @@ class ContextNode(py_trees.behaviour.Behaviour, Generic[ParamsT, ValuesT]):
     params: ParamsT
     values: ValuesT | None = None
     refused: str | None = None
+    optional_parts: frozenset[str] = frozenset()  # the parts the scenario goes on without (`optional_parts:`)
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)

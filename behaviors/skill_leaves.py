@@ -46,6 +46,7 @@ from nicol.hardware.safety import JointTrajectory
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
 from nicol.skills.gaze import GazeSolution, GazeTarget
 from nicol.skills.motion import GraspObject
+from nicol.skills.social import ShowExpressionAction
 from nicol.skills.toolbox import Skills
 from nicol.skills.vision.pipelines import LOCATE_PIPELINES, LocatePipeline
 
@@ -174,10 +175,24 @@ class FollowLeaf(ActionLeaf[LookAtParams, LookAtValues]):
 
 
 class ShowExpressionLeaf(ActionLeaf[ShowExpressionParams, ShowExpressionValues]):
-    """Morph the LED face into an expression."""
+    """Morph the LED face into an expression.
+
+    Where the scenario lists `face` in `optional_parts`, a face that cannot show it does not fail the node: the
+    run goes on (a `note` in the log says so; the face's fault is an incident of its own).
+    """
 
     def start(self, values: ShowExpressionValues) -> SkillAction[FaceFrame]:
         return self.context.skills.social.show_expression(values.expression, values.morph_steps)
+
+    def update(self) -> Status:
+        status = super().update()
+        action = self.action
+        face_failed = isinstance(action, ShowExpressionAction) and action.status is SkillStatus.FAILED
+        if status is Status.FAILURE and face_failed and "face" in self.optional_parts:
+            self.feedback_message = f"went on without the face (optional): {self.feedback_message}"
+            self.context.events.record("note", node=self.name, message=self.feedback_message)
+            return Status.SUCCESS
+        return status
 
     def cue(self, values: ShowExpressionValues) -> Cue:
         return {"cue": "expression", "expression": values.expression}
