@@ -1,4 +1,4 @@
-"""`nicol-app ik solve`: a batch of targets from JSON lines (the lab's `nicol-app bench ik` reuses its parsing).
+"""`nicol-app ik solve`: a batch of targets from JSON lines.
 
 Input lines: {"id": ..., "arm": "right"|"left", "position": [x, y, z], "orientation": [qx, qy, qz, qw]}, the world
 pose of r_tool0 / l_tool0 ("orientation" may be left out for a position-only goal); "id" a string or an integer.
@@ -8,7 +8,8 @@ unless `--tolerance` says otherwise; `--closest` answers the nearest pose found 
 
 A bad line (bad JSON, a missing or wrong field, a target under the table, not UTF-8, longer than `MAX_LINE_BYTES`,
 nested deeper than `MAX_NESTING`) is reported as file:line: what is wrong, without echoing the line, and skipped;
-the rest run, and the exit code is then 1. A targets file that is not a regular file (a device such as /dev/zero,
+the rest run, and the exit code is then 1; when no line is left to solve, the first bad one is the one-line error,
+exit code 2. A targets file that is not a regular file (a device such as /dev/zero,
 a pipe, a directory) or is larger than `MAX_TARGETS_FILE_BYTES` is refused with one line, exit code 2.
 """
 
@@ -31,7 +32,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from nicol.config.errors import ConfigError
 from nicol.config.files import open_regular_file
 from nicol.hardware.model.parts import SIDES, Side
-from nicol.skills.ik.base import PAPER, STRICT, IKError, IKResult, IKTarget, IKTolerance, solver_names
+from nicol.skills.ik.base import IKError, IKResult, IKTarget, check_solver, parse_tolerance, tolerance_text
 from nicol.skills.ik.batch import CLOSEST_SOLVERS, BatchJob, BatchSolver
 from nicol.skills.ik.chain import ArmChain, check_target
 from nicol.skills.ik.gaikpy import PAPER_NAME as GAIKPY_PAPER
@@ -231,23 +232,6 @@ def answer_record(target_id: Any, result: IKResult) -> dict[str, Any]:
     }
 
 
-def parse_tolerance(text: str) -> IKTolerance:
-    """`strict` (TRAC-IK's 1e-5 m / 1e-5 rad), `paper` (10 mm / 20 deg) or `MM,DEG`."""
-    named = {"strict": STRICT, "paper": PAPER}
-    if text.strip().lower() in named:
-        return named[text.strip().lower()]
-    parts = text.split(",")
-    if len(parts) != 2:
-        raise ConfigError(f"must be strict, paper or MM,DEG, got {text[:40]!r}", field="--tolerance")
-    try:
-        millimetres, degrees = float(parts[0]), float(parts[1])
-    except ValueError:
-        raise ConfigError(f"must be strict, paper or MM,DEG, got {text[:40]!r}", field="--tolerance") from None
-    if not (math.isfinite(millimetres) and math.isfinite(degrees) and millimetres > 0 and degrees > 0):
-        raise ConfigError(f"MM and DEG must be positive finite numbers, got {text[:40]!r}", field="--tolerance")
-    return IKTolerance(millimetres / 1000.0, degrees)
-
-
 def progress_bar() -> Progress:
     return Progress(
         TextColumn("{task.description}"),
@@ -259,11 +243,6 @@ def progress_bar() -> Progress:
     )
 
 
-def check_solver(name: str) -> None:
-    if name not in solver_names():
-        raise ConfigError(f"unknown solver {name!r}; known: {', '.join(solver_names())}", field="--solver")
-
-
 def _solver_for(solver: str, config: str) -> str:
     if config not in CONFIGS:
         raise ConfigError(f"must be one of {', '.join(CONFIGS)}, got {config[:40]!r}", field="--config")
@@ -273,6 +252,18 @@ def _solver_for(solver: str, config: str) -> str:
         return GAIKPY_PAPER
     check_solver(solver)
     return solver
+
+
+def nothing_to_solve(errors: list[ConfigError], bad_lines: int) -> ConfigError:
+    """The one-line error of a targets file with no line to solve: its first bad line, and that all are bad."""
+    first = min(errors, key=lambda error: error.line or 0)
+    lines = f"{bad_lines} line{'s' if bad_lines != 1 else ''}"
+    return ConfigError(
+        f"{first.message}; nothing to solve: every line of the file is bad ({lines})",
+        source=first.source,
+        line=first.line,
+        field=first.field,
+    )
 
 
 @ik_app.command("solve")
@@ -301,6 +292,8 @@ def solve(
     job = BatchJob(name, wanted, budget_s, seed, closest)
     read = read_targets(targets)
     good, bad, bad_lines = read.targets, read.errors, read.bad_lines
+    if not good and bad:
+        raise nothing_to_solve(bad, bad_lines)
     for error in bad:
         _stderr.print(f"[yellow]skipped[/] {escape(str(error))}", soft_wrap=True)
     if bad_lines > len(bad):
@@ -317,11 +310,14 @@ def solve(
             if answer.result is None:  # a target this solver cannot take (trac-ik: no orientation)
                 bad_lines += 1
                 refused = ConfigError(answer.refused or "refused", source=str(targets), line=item.line)
+                bad.append(refused)
                 _stderr.print(f"[yellow]skipped[/] {escape(str(refused))}", soft_wrap=True)
                 continue
             solved += 1
             reached += answer.result.reached
             sink.write(json.dumps(answer_record(item.id, answer.result)) + "\n")
+    if not solved and bad:
+        raise nothing_to_solve(bad, bad_lines)
     elapsed = time.perf_counter() - started
     rate = solved / elapsed if elapsed > 0 else 0.0
     _stdout.print(
@@ -332,11 +328,3 @@ def solve(
     if bad_lines:
         _stdout.print(f"{bad_lines} bad line(s) skipped")
         raise typer.Exit(EXIT_SKIPPED_LINES)
-
-
-def tolerance_text(tolerance: IKTolerance) -> str:
-    if tolerance == STRICT:
-        return "strict: 1e-5 m, 1e-5 rad"
-    if tolerance == PAPER:
-        return "paper: 10 mm, 20 deg"
-    return f"{tolerance.position_m * 1000:g} mm, {tolerance.orientation_deg:g} deg"

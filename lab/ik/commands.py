@@ -12,13 +12,22 @@ from typing import Annotated
 import numpy as np
 import typer
 from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from nicol.app.ik_commands import check_solver, parse_tolerance, progress_bar, tolerance_text
 from nicol.lab.ik import benchmark
-from nicol.skills.ik.base import IKError, IKTarget, IKTolerance, solver_names
+from nicol.skills.ik.base import (
+    IKError,
+    IKTarget,
+    IKTolerance,
+    check_solver,
+    parse_tolerance,
+    solver_names,
+    tolerance_text,
+)
 from nicol.skills.ik.batch import BatchJob, BatchSolver, timed_batch
 
 _stdout = Console(highlight=False, emoji=False)
+_stderr = Console(stderr=True, highlight=False, emoji=False)
 
 THROUGHPUT_ROUNDS = 3
 
@@ -66,6 +75,18 @@ def bench_ik(
         )
     if map_grid > 0:
         _bench_map(map_grid, map_budget_s, seed, map_out)
+
+
+def progress_bar() -> Progress:
+    """The bench's progress on stderr, gone when done, so stdout holds only the tables."""
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=_stderr,
+        transient=True,
+    )
 
 
 def _bench_sets(

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from nicol.config.errors import NicolError
+from nicol.config.errors import ConfigError, NicolError
 from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.parts import Side
 
@@ -54,6 +54,33 @@ class IKTolerance:
 
 PAPER = IKTolerance()
 STRICT = IKTolerance(STRICT_TOLERANCE, math.degrees(STRICT_TOLERANCE))
+
+
+def parse_tolerance(text: str, option: str = "--tolerance") -> IKTolerance:
+    """A tolerance as a user writes it (the command-line `option` named in its error): `strict` (TRAC-IK's 1e-5 m /
+    1e-5 rad), `paper` (10 mm / 20 deg) or `MM,DEG`."""
+    named = {"strict": STRICT, "paper": PAPER}
+    if text.strip().lower() in named:
+        return named[text.strip().lower()]
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise ConfigError(f"must be strict, paper or MM,DEG, got {text[:40]!r}", field=option)
+    try:
+        millimetres, degrees = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise ConfigError(f"must be strict, paper or MM,DEG, got {text[:40]!r}", field=option) from None
+    if not (math.isfinite(millimetres) and math.isfinite(degrees) and millimetres > 0 and degrees > 0):
+        raise ConfigError(f"MM and DEG must be positive finite numbers, got {text[:40]!r}", field=option)
+    return IKTolerance(millimetres / 1000.0, degrees)
+
+
+def tolerance_text(tolerance: IKTolerance) -> str:
+    """A tolerance as `parse_tolerance` reads it, for reports."""
+    if tolerance == STRICT:
+        return "strict: 1e-5 m, 1e-5 rad"
+    if tolerance == PAPER:
+        return "paper: 10 mm, 20 deg"
+    return f"{tolerance.position_m * 1000:g} mm, {tolerance.orientation_deg:g} deg"
 
 
 @dataclass(frozen=True)
@@ -147,6 +174,12 @@ def register_solver(name: str, factory: SolverFactory) -> None:
 
 def solver_names() -> list[str]:
     return sorted(_SOLVERS)
+
+
+def check_solver(name: str, option: str = "--solver") -> None:
+    """A solver name a user gave (the command-line `option` named in its error) is a registered one."""
+    if name not in solver_names():
+        raise ConfigError(f"unknown solver {name!r}; known: {', '.join(solver_names())}", field=option)
 
 
 def make_solver(name: str, side: Side, rng: np.random.Generator, clock: WallClock = time.perf_counter) -> IKSolver:

@@ -240,7 +240,7 @@ def test_a_bad_tolerance_is_a_user_error(
 
 
 def test_tolerance_in_millimetres_and_degrees_and_closest_reports_not_reached(tmp_path: Path) -> None:
-    from nicol.app.ik_commands import parse_tolerance
+    from nicol.skills.ik.base import parse_tolerance
 
     assert parse_tolerance("2.5,3") == IKTolerance(0.0025, 3.0)
     assert parse_tolerance("paper") == IKTolerance(0.010, 20.0)
@@ -301,3 +301,27 @@ def test_a_line_at_the_length_limit_is_read(tmp_path: Path) -> None:
     path.write_text(padded + "\n" + padded + " \n")
     read = read_targets(path)
     assert len(read.targets) == 1 and read.bad_lines == 1
+
+
+def test_a_file_whose_every_line_is_bad_is_a_user_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Nothing to solve is not "0/0 reached": exit 2, one line naming the file and the first bad line."""
+    path = tmp_path / "t.jsonl"
+    path.write_text("\n{bad\n" + json.dumps({"id": 1, "arm": "middle", "position": [0.5, 0.0, 1.0]}) + "\n")
+    out = tmp_path / "a.jsonl"
+    assert main(["ik", "solve", "--targets", str(path), "--out", str(out)]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert err.count("\n") == 0, err
+    assert f"{path}:2: not JSON" in err and "every line of the file is bad (2 lines)" in err
+    assert "reached" not in captured.out and not out.exists()
+
+
+def test_a_file_whose_every_target_the_solver_refuses_is_a_user_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "t.jsonl"
+    path.write_text(json.dumps({"id": 1, "arm": "right", "position": [0.55, -0.35, 1.0]}) + "\n")
+    out = tmp_path / "a.jsonl"
+    assert main(["ik", "solve", "--targets", str(path), "--out", str(out), "--solver", "trac-ik"]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}:1: trac-ik solves full poses only" in err and "every line of the file is bad (1 line)" in err

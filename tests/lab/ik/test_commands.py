@@ -29,3 +29,15 @@ def test_bench_prints_the_tables_and_writes_the_map(tmp_path: Path) -> None:
     assert "reachability (2 x 2 grid" in result.output
     with Image.open(png) as image:
         assert image.width > 3 * 2 * 16
+
+
+def test_the_bench_takes_its_helpers_from_the_ik_room_not_from_a_cli_module() -> None:
+    """The tolerance parsing and the solver check live beside the tolerances (`skills/ik/base.py`)."""
+    import ast
+    import inspect
+
+    from nicol.lab.ik import commands
+
+    tree = ast.parse(inspect.getsource(commands))
+    imported = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module}
+    assert not any(module.startswith("nicol.app") for module in imported), imported
