@@ -2,15 +2,16 @@
 
 Input lines: {"id": ..., "arm": "right"|"left", "position": [x, y, z], "orientation": [qx, qy, qz, qw]}, the world
 pose of r_tool0 / l_tool0 ("orientation" may be left out for a position-only goal); "id" a string or an integer.
-Output lines: {"id": ..., "joints": [8 values] or null, "reached": true|false, "time_s": ...,
-"position_error_m": ..., "orientation_error_deg": ...}. Every solve stops at TRAC-IK's tolerance (1e-5 m, 1e-5 rad)
-unless `--tolerance` says otherwise; `--closest` answers the nearest pose found when none meets it.
+Output lines: {"id": ..., "joints": [8 values] or null, "reached": true|false, "time_s": ..., "position_error_m": ...,
+"orientation_error_deg": ...}, and "out_of_reach": why, for a target beyond the arm's reach (answered at once, without
+a search; its position error is the least any pose of the arm has). Every solve stops at TRAC-IK's tolerance (1e-5 m,
+1e-5 rad) unless `--tolerance` says otherwise; `--closest` answers the nearest pose found when none meets it.
 
 A bad line (bad JSON, a missing or wrong field, a target under the table, not UTF-8, longer than `MAX_LINE_BYTES`,
 nested deeper than `MAX_NESTING`) is reported as file:line: what is wrong, without echoing the line, and skipped;
 the rest run, and the exit code is then 1; when no line is left to solve, the first bad one is the one-line error,
-exit code 2. A targets file that is not a regular file (a device such as /dev/zero,
-a pipe, a directory) or is larger than `MAX_TARGETS_FILE_BYTES` is refused with one line, exit code 2.
+exit code 2. A targets file that is not a regular file (a device such as /dev/zero, a pipe, a directory) or is
+larger than `MAX_TARGETS_FILE_BYTES` is refused with one line, exit code 2.
 """
 
 from __future__ import annotations
@@ -222,7 +223,7 @@ def _finite_or_none(value: float) -> float | None:
 
 
 def answer_record(target_id: Any, result: IKResult) -> dict[str, Any]:
-    return {
+    record = {
         "id": target_id,
         "joints": None if result.joints_rad is None else [float(value) for value in result.joints_rad],
         "reached": result.reached,
@@ -230,6 +231,9 @@ def answer_record(target_id: Any, result: IKResult) -> dict[str, Any]:
         "position_error_m": _finite_or_none(result.position_error_m),
         "orientation_error_deg": _finite_or_none(result.orientation_error_deg),
     }
+    if result.out_of_reach is not None:
+        record["out_of_reach"] = result.out_of_reach
+    return record
 
 
 def progress_bar() -> Progress:

@@ -430,6 +430,8 @@ class PathPlanner:
         target = pose_target(side, pose[:3, 3], pose[:3, :3])
         budget = self.config.ik_budget_s if budget_s is None else budget_s
         result = self.solvers[side].solve(target, seed, budget, tolerance or self.tolerance)
+        if result.out_of_reach is not None:
+            raise UnreachableError(f"no IK solution for {what} of the {side} hand: {result.out_of_reach}")
         if result.joints_rad is None or not result.reached:
             raise UnreachableError(
                 f"no IK solution for {what} of the {side} hand ({result.solver}: closest "

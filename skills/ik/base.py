@@ -87,7 +87,9 @@ def tolerance_text(tolerance: IKTolerance) -> str:
 class IKResult:
     """What a solve gave: `joints_rad` (joint1..joint8) is None when nothing met the tolerance.
 
-    In not-reachable mode a solver returns its closest pose in `joints_rad` with `reached` False.
+    In not-reachable mode a solver returns its closest pose in `joints_rad` with `reached` False. A target beyond
+    the arm's reach is answered without a search: `out_of_reach` says why, the position error is the least any pose
+    of the arm has (the orientation error, never searched for, is infinite), and no time or iteration is spent.
     """
 
     joints_rad: FloatArray | None
@@ -98,6 +100,7 @@ class IKResult:
     time_s: float
     solver: str
     notes: dict[str, float] = field(default_factory=dict)
+    out_of_reach: str | None = None
 
 
 def result_from_errors(

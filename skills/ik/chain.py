@@ -8,6 +8,7 @@ same table placo and `ChainFK` use), so one pose with its 6 x 8 Jacobian is a fe
 from __future__ import annotations
 
 import abc
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -24,6 +25,7 @@ from nicol.hardware.model.parts import Side, arm_joint_names, arm_tool_frame
 from nicol.hardware.model.table import load_table
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M as TABLE_TOP_Z_M  # a tool-frame target below it is refused
 from nicol.skills.ik.base import STRICT, IKError, IKResult, IKSolver, IKTarget, IKTolerance, result_from_errors
+from nicol.skills.ik.reach import ReachBound, reach_bound
 
 ConfigT = TypeVar("ConfigT")
 
@@ -149,6 +151,13 @@ class ArmChain:
         return self.clip(seed_rad) if seed_rad is not None else self.random_joints(rng)
 
 
+@functools.cache
+def arm_reach(side: Side) -> ReachBound:
+    """How far the arm reaches (`reach.py`), from its chain with all 8 joints (fewer reach no farther); computed
+    once per process."""
+    return reach_bound(side, ArmChain(side).kernel_arrays())
+
+
 class Goal:
     """A checked target in the solver's terms: position, rotation matrix (None for position-only)."""
 
@@ -208,9 +217,28 @@ class ChainSolver(IKSolver):
         tolerance: IKTolerance | None = None,
     ) -> IKResult:
         """The opening every chain solver shares (the target checked for this arm, the tolerance: strict when
-        None), then the solver's own search."""
+        None; a target beyond the arm's reach answered not reached at once), then the solver's own search.
+
+        A solver asked for the closest pose (`answers_closest`) searches even then: the caller wants that pose.
+        """
         goal, wanted = solve_goal(self.chain, target, tolerance)
+        self._check_target(target)
+        if not self.answers_closest:
+            reach = arm_reach(self.side)
+            why = reach.out_of_reach(goal.position_m, goal.rotation, wanted)
+            if why is not None:  # no search step taken: the budget's clock is not read either
+                floor_m = reach.position_error_floor_m(goal.position_m)
+                orientation_deg = 0.0 if goal.rotation is None else math.inf  # unknown: never searched for
+                return IKResult(None, False, floor_m, orientation_deg, 0, 0.0, self.name, out_of_reach=why)
         return self._search(SolveRequest(target, goal, wanted, seed_rad, budget_s))
+
+    @property
+    def answers_closest(self) -> bool:
+        """Whether a solve that misses still answers the closest pose it found (then it always searches)."""
+        return False
+
+    def _check_target(self, target: IKTarget) -> None:
+        """Raise IKError for a target this solver cannot take at all, before the reach bound would answer it."""
 
     @abc.abstractmethod
     def _search(self, request: SolveRequest) -> IKResult:

@@ -214,6 +214,10 @@ class GAIKPySolver(ConfiguredSolver[GAIKPyConfig]):
         self._pool: multiprocessing.pool.Pool | None = None
         self._stop: multiprocessing.synchronize.Event | None = None
 
+    @property
+    def answers_closest(self) -> bool:
+        return self.config.not_reachable_mode
+
     def _ensure_pool(self) -> tuple[multiprocessing.pool.Pool, multiprocessing.synchronize.Event]:
         if self._pool is None or self._stop is None:
             context = multiprocessing.get_context("spawn")

@@ -62,6 +62,10 @@ class FastGAIKPySolver(ConfiguredSolver[FastGAIKPyConfig]):
     def _prepare(self) -> None:
         dls.warm_up(self.chain)
 
+    @property
+    def answers_closest(self) -> bool:
+        return self.config.closest
+
     def _fitness(self, errors: FloatArray, full_pose: bool) -> FloatArray:
         if not full_pose:
             return np.sqrt(errors[:, 0])

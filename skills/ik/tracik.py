@@ -18,7 +18,7 @@ import pytracik
 
 from nicol.hardware.model.parts import Side
 from nicol.hardware.model.urdf import build_urdf
-from nicol.skills.ik.base import IKError, IKResult, WallClock, register_solver, result_from_errors
+from nicol.skills.ik.base import IKError, IKResult, IKTarget, WallClock, register_solver, result_from_errors
 from nicol.skills.ik.chain import ChainSolver, SolveRequest, unit_quaternion
 from nicol.skills.ik.kdl import component_eps
 
@@ -49,12 +49,15 @@ class TracIKSolver(ChainSolver):
             self._solvers[key] = solver
         return solver
 
-    def _search(self, request: SolveRequest) -> IKResult:
-        target, goal, tolerance, seed_rad, budget_s = request
+    def _check_target(self, target: IKTarget) -> None:
         if target.orientation_xyzw is None:
             raise IKError("trac-ik solves full poses only: give the target an orientation")
+
+    def _search(self, request: SolveRequest) -> IKResult:
+        target, goal, tolerance, seed_rad, budget_s = request
         solver = self._solver(budget_s, component_eps(tolerance))
         seed = self.chain.start_joints(seed_rad, self.rng)
+        assert target.orientation_xyzw is not None  # `_check_target` refused a position-only target
         qx, qy, qz, qw = (float(value) for value in unit_quaternion(target.orientation_xyzw))
         x, y, z = target.position_m
         start = self.clock()

@@ -25,6 +25,7 @@ from nicol.skills.paths import (
     MotionError,
     Obstacle,
     PathPlanner,
+    UnreachableError,
     _Scene,
     _shape_probes,
     clearance_refusal,
@@ -120,8 +121,9 @@ def test_the_probe_spheres_cover_the_collision_cylinders_and_little_more(link: s
 
 
 def _generations_searched(planner: PathPlanner) -> int:
-    """How long the planner's IK searches a pose just out of reach (GAIKPy searches until its budget ends)."""
-    far = IKTarget("right", (1.2, -0.3, 1.0), (0.0, 0.0, 0.0, 1.0))
+    """How long the planner's IK searches a pose out of reach (GAIKPy searches until its budget ends): behind the
+    robot, where the joint limits keep the hand, inside the reach sphere that answers farther poses at once."""
+    far = IKTarget("right", (-0.5, -0.3, 1.0), (0.0, 0.0, 0.0, 1.0))
     result = planner.solvers["right"].solve(far, np.zeros(8), 0.05, IKTolerance(0.001, 1.0))
     assert not result.reached
     return result.iterations
@@ -142,3 +144,11 @@ def test_the_same_seed_plans_the_same_on_a_machine_ten_times_slower(
     assert _generations_searched(PathPlanner(motion.robot, np.random.default_rng(5), MotionConfig())) == quick
     on_the_wall_clock = MotionConfig(ik_step_s=None)
     assert _generations_searched(PathPlanner(motion.robot, np.random.default_rng(5), on_the_wall_clock)) < quick / 5
+
+
+def test_a_pose_beyond_the_arms_reach_is_refused_at_once_saying_why(motion: MotionSkills) -> None:
+    pose = np.eye(4)
+    pose[:3, 3] = (1.8, -1.5, 1.0)
+    expected = r"no IK solution for the goal of the right hand: the target is 1\.\d{3} m beyond the right arm's reach"
+    with pytest.raises(UnreachableError, match=expected):
+        motion.planner.solve("right", pose, np.zeros(8), "the goal")

@@ -162,8 +162,11 @@ def test_solvers_with_resources_close_twice_safely() -> None:
 
 @pytest.mark.parametrize("name", REPEATABLE)
 def test_a_step_clock_makes_the_budget_a_count_of_search_steps(name: str) -> None:
-    """Two solves of an unreachable target on a step clock search exactly as long, whatever the wall clock does."""
-    far = IKTarget("right", (2.5, -2.0, 1.0), (0.0, 0.0, 0.0, 1.0))
+    """Two solves of an unreachable target on a step clock search exactly as long, whatever the wall clock does.
+
+    The target is behind the robot, where the joint limits keep the hand from, inside the reach sphere (a target
+    beyond it would be answered without a search)."""
+    far = IKTarget("right", (-0.5, -0.3, 1.0), (0.0, 0.0, 0.0, 1.0))
     steps = []
     for _ in range(2):
         clock = StepClock(0.001)
