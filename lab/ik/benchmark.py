@@ -3,16 +3,17 @@
 Grasp targets follow the paper's experiment: an object (the grasp cylinder, 0.14 m high, standing on the table top
 at z 0.80 m) anywhere on the right half of the table (x 0..1 m, y -1..0 m), and the right tool frame at the object's
 centre at mid-height with the NICOL paper's grasp orientation (fingers along +x, palm sideways). Some of those
-positions no arm can reach; as in the paper a target counts as reachable when some solver reached it, and success
-is reported both over all targets and over the reachable ones. Random reachable poses are forward kinematics of
-uniform random joints of both arms, kept when the tool is above the table; they are solved at TRAC-IK's strict
-tolerance (1e-5 m and 1e-5 rad). The reachability map repeats the grasp targets on a grid for 6, 7 and 8 active
-joints.
+positions no arm can reach; as in the paper a target counts as reachable when some solver reached it, and success is
+reported both over all targets and over the reachable ones. Random reachable poses are forward kinematics of uniform
+random joints of both arms, kept when the tool is above the table; they are solved at TRAC-IK's strict tolerance
+(1e-5 m and 1e-5 rad). Unreachable poses (1.2 to 1.6 m from the shoulder) time how soon a solver says so. The
+reachability map repeats the grasp targets on a grid for 6, 7 and 8 active joints.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -27,7 +28,7 @@ from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import SIDES, Side, arm_joint_names, arm_tool_frame
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.skills.ik.base import PAPER, STRICT, IKResult, IKTarget, IKTolerance, make_solver
-from nicol.skills.ik.chain import ArmChain
+from nicol.skills.ik.chain import ArmChain, arm_reach
 from nicol.skills.ik.gaikpy import GAIKPySolver
 
 GRASP_OBJECT_HEIGHT_M = 0.14
@@ -80,6 +81,31 @@ def random_reachable_targets(count: int, rng: np.random.Generator) -> list[IKTar
     return targets
 
 
+UNREACHABLE_DISTANCE_M = (1.2, 1.6)  # from the shoulder: beyond either arm's reach (about 0.92 m)
+
+
+def unreachable_targets(count: int, rng: np.random.Generator) -> list[IKTarget]:
+    """Poses no arm reaches: 1.2 to 1.6 m from the shoulder in a uniform direction, above the table top, with a
+    uniform orientation; arms alternating."""
+    shoulders = {side: arm_reach(side).shoulder_m for side in SIDES}
+    targets: list[IKTarget] = []
+    while len(targets) < count:
+        side = SIDES[len(targets) % 2]
+        direction = rng.normal(size=3)
+        position = shoulders[side] + rng.uniform(*UNREACHABLE_DISTANCE_M) * direction / np.linalg.norm(direction)
+        if position[2] < TABLE_TOP_Z_M:
+            continue
+        x, y, z, w = Rotation.random(random_state=rng).as_quat()
+        targets.append(
+            IKTarget(
+                side,
+                (float(position[0]), float(position[1]), float(position[2])),
+                (float(x), float(y), float(z), float(w)),
+            )
+        )
+    return targets
+
+
 @dataclass(frozen=True)
 class SolverRun:
     solver: str
@@ -110,6 +136,34 @@ def run_solver(
         for solver in solvers.values():
             solver.close()
     return SolverRun(name, target_set, tolerance, tuple(results), tuple(targets))
+
+
+@dataclass(frozen=True)
+class UnreachableRun:
+    """One solver on poses no arm reaches: how many it answered not reached, and the wall time of all solves."""
+
+    solver: str
+    targets: int
+    not_reached: int
+    refused_at_once: int  # answered by the reach bound, without a search
+    wall_s: float
+
+
+def run_unreachable(
+    name: str, targets: Sequence[IKTarget], tolerance: IKTolerance, budget_s: float, seed: int
+) -> UnreachableRun:
+    """Every target solved in turn on the wall clock (the solvers built before the clock starts)."""
+    solvers = {side: make_solver(name, side, np.random.default_rng(seed)) for side in SIDES}
+    try:
+        started = time.perf_counter()
+        results = [solvers[target.side].solve(target, budget_s=budget_s, tolerance=tolerance) for target in targets]
+        wall_s = time.perf_counter() - started
+    finally:
+        for solver in solvers.values():
+            solver.close()
+    not_reached = sum(not result.reached for result in results)
+    refused = sum(result.out_of_reach is not None for result in results)
+    return UnreachableRun(name, len(targets), not_reached, refused, wall_s)
 
 
 @dataclass(frozen=True)

@@ -41,6 +41,9 @@ def bench_ik(
     ] = "strict",
     seed: Annotated[int, typer.Option("--seed", help="seed of the targets and the solvers")] = 0,
     workers: Annotated[int, typer.Option("--workers", min=1, help="processes of the batch throughput run")] = 2,
+    unreachable: Annotated[
+        int, typer.Option("--unreachable", min=0, help="poses 1.2-1.6 m from the shoulder, timed (0: none)")
+    ] = 200,
     pickups: Annotated[int, typer.Option("--pickups", min=0, help="pick-ups whose planning is timed (0: none)")] = 5,
     map_grid: Annotated[int, typer.Option("--map-grid", min=0, help="map: grid points per side (0: none)")] = 12,
     map_budget_s: Annotated[float, typer.Option("--map-budget-s", min=0.001, help="map: time per solve [s]")] = 0.3,
@@ -67,6 +70,14 @@ def bench_ik(
     typer.echo(benchmark.speed_table(rows, reachable, len(grasp), len(random_poses), workers))
     for line in benchmark.ratio_lines(rows):
         typer.echo(line)
+    if unreachable > 0:
+        far = benchmark.unreachable_targets(unreachable, np.random.default_rng([seed, 3]))
+        for name in names:
+            run = benchmark.run_unreachable(name, far, wanted, budget_s, seed)
+            typer.echo(
+                f"unreachable poses (1.2-1.6 m from the shoulder), {name}: {run.not_reached}/{run.targets} not "
+                f"reached ({run.refused_at_once} by the reach bound, without a search) in {run.wall_s:.3f} s"
+            )
     if pickups > 0:
         times_ms = pickup_planning_ms(pickups)
         typer.echo(

@@ -67,3 +67,17 @@ def test_map_shows_every_grid_cell() -> None:
     image = render_map(ReachabilityMap(np.linspace(0, 1, 3), np.linspace(-1, 0, 3), accepted), cell_px=10)
     assert image.size == (3 * (30 + 10) + 10, 30 + 18 + 20)
     assert image.getpixel((10 + 5, 28 + 5)) in {(40, 170, 60), (210, 60, 50)}
+
+
+def test_unreachable_poses_lie_beyond_the_reach_and_are_answered_without_a_search() -> None:
+    from nicol.lab.ik.benchmark import run_unreachable, unreachable_targets
+    from nicol.skills.ik.base import STRICT
+    from nicol.skills.ik.chain import arm_reach
+
+    targets = unreachable_targets(40, np.random.default_rng(3))
+    assert [target.side for target in targets[:2]] == ["right", "left"]
+    for target in targets:
+        distance_m = np.linalg.norm(np.asarray(target.position_m) - arm_reach(target.side).shoulder_m)
+        assert 1.2 <= distance_m <= 1.6 and target.position_m[2] >= TABLE_TOP_Z_M
+    run = run_unreachable("gaikpy", targets, STRICT, 1.0, 0)
+    assert run.targets == run.not_reached == run.refused_at_once == 40
