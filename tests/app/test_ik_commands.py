@@ -325,3 +325,15 @@ def test_a_file_whose_every_target_the_solver_refuses_is_a_user_error(
     assert main(["ik", "solve", "--targets", str(path), "--out", str(out), "--solver", "trac-ik"]) == 2
     err = capsys.readouterr().err
     assert f"{path}:1: trac-ik solves full poses only" in err and "every line of the file is bad (1 line)" in err
+
+
+def test_a_target_beyond_the_arms_reach_is_answered_at_once_with_the_reason(tmp_path: Path) -> None:
+    path = tmp_path / "t.jsonl"
+    path.write_text(json.dumps({"id": 1, "arm": "left", "position": [1.2, 1.0, 1.2], "orientation": [0, 0, 0, 1]}))
+    out = tmp_path / "a.jsonl"
+    result = runner.invoke(cli, ["ik", "solve", "--targets", str(path), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    answer = json.loads(out.read_text())
+    assert answer["reached"] is False and answer["joints"] is None and answer["time_s"] == 0.0
+    assert "beyond the left arm's reach of 0.915 m from its shoulder" in answer["out_of_reach"]
+    assert answer["position_error_m"] > 0.5 and answer["orientation_error_deg"] is None
