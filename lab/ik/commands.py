@@ -12,13 +12,22 @@ from typing import Annotated
 import numpy as np
 import typer
 from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from nicol.app.ik_commands import check_solver, parse_tolerance, progress_bar, tolerance_text
 from nicol.lab.ik import benchmark
-from nicol.skills.ik.base import IKError, IKTarget, IKTolerance, solver_names
+from nicol.skills.ik.base import (
+    IKError,
+    IKTarget,
+    IKTolerance,
+    check_solver,
+    parse_tolerance,
+    solver_names,
+    tolerance_text,
+)
 from nicol.skills.ik.batch import BatchJob, BatchSolver, timed_batch
 
 _stdout = Console(highlight=False, emoji=False)
+_stderr = Console(stderr=True, highlight=False, emoji=False)
 
 THROUGHPUT_ROUNDS = 3
 
@@ -32,6 +41,9 @@ def bench_ik(
     ] = "strict",
     seed: Annotated[int, typer.Option("--seed", help="seed of the targets and the solvers")] = 0,
     workers: Annotated[int, typer.Option("--workers", min=1, help="processes of the batch throughput run")] = 2,
+    unreachable: Annotated[
+        int, typer.Option("--unreachable", min=0, help="poses 1.2-1.6 m from the shoulder, timed (0: none)")
+    ] = 200,
     pickups: Annotated[int, typer.Option("--pickups", min=0, help="pick-ups whose planning is timed (0: none)")] = 5,
     map_grid: Annotated[int, typer.Option("--map-grid", min=0, help="map: grid points per side (0: none)")] = 12,
     map_budget_s: Annotated[float, typer.Option("--map-budget-s", min=0.001, help="map: time per solve [s]")] = 0.3,
@@ -58,6 +70,14 @@ def bench_ik(
     typer.echo(benchmark.speed_table(rows, reachable, len(grasp), len(random_poses), workers))
     for line in benchmark.ratio_lines(rows):
         typer.echo(line)
+    if unreachable > 0:
+        far = benchmark.unreachable_targets(unreachable, np.random.default_rng([seed, 3]))
+        for name in names:
+            run = benchmark.run_unreachable(name, far, wanted, budget_s, seed)
+            typer.echo(
+                f"unreachable poses (1.2-1.6 m from the shoulder), {name}: {run.not_reached}/{run.targets} not "
+                f"reached ({run.refused_at_once} by the reach bound, without a search) in {run.wall_s:.3f} s"
+            )
     if pickups > 0:
         times_ms = pickup_planning_ms(pickups)
         typer.echo(
@@ -66,6 +86,18 @@ def bench_ik(
         )
     if map_grid > 0:
         _bench_map(map_grid, map_budget_s, seed, map_out)
+
+
+def progress_bar() -> Progress:
+    """The bench's progress on stderr, gone when done, so stdout holds only the tables."""
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=_stderr,
+        transient=True,
+    )
 
 
 def _bench_sets(
