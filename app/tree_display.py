@@ -25,7 +25,7 @@ from rich.tree import Tree
 
 from nicol.behaviors.failures import failure_chain
 from nicol.behaviors.scenario import NodeDef, Scenario
-from nicol.config.errors import ConfigError
+from nicol.config.errors import ConfigError, joined_lines
 
 DRAWINGS = (".svg", ".png", ".dot", ".txt")
 MAX_LABEL_CHARS = 48  # parameters beyond this are cut short in a picture (the file has them all)
@@ -94,7 +94,7 @@ def tree_text(scenario: Scenario) -> str:
         branch = "└── " if last else "├── "
         note = _type_note(node)
         role_text = f"{role}: " if role else ""
-        label = _one_line(display_label(node))
+        label = joined_lines(display_label(node))
         lines.append(f"{prefix}{branch}{role_text}{label}" + (f"  ({note})" if note else ""))
         inner = prefix + ("    " if last else "│   ")
         for index, (child, child_role) in enumerate(zip(node.children, _field_names(node), strict=True)):
@@ -102,10 +102,6 @@ def tree_text(scenario: Scenario) -> str:
 
     walk(scenario.root, "", True, "")
     return "\n".join(lines) + "\n"
-
-
-def _one_line(text: str) -> str:
-    return " ".join(str(text).split())
 
 
 def _quoted(text: str) -> str:
@@ -203,9 +199,9 @@ def failure_reason(node: py_trees.behaviour.Behaviour) -> str:
 
 def status_line(time_s: float, node: py_trees.behaviour.Behaviour) -> str:
     """One line: robot time, the node, its new status, and why when it failed."""
-    line = f"{time_s:8.2f} s  {_one_line(node.name)}: {STATUS_WORDS[node.status]}"
+    line = f"{time_s:8.2f} s  {joined_lines(node.name)}: {STATUS_WORDS[node.status]}"
     if node.status is Status.FAILURE:
-        reason = _one_line(failure_reason(node))
+        reason = joined_lines(failure_reason(node))
         if reason:
             line += f" ({reason})"
     return line

@@ -1,4 +1,5 @@
-"""The project's root exception and the one-line error of a file a user wrote: the bottom of every room."""
+"""The project's root exception, the one-line error of a file a user wrote, and an error or a reason on one line:
+the bottom of every room."""
 
 from __future__ import annotations
 
@@ -20,3 +21,17 @@ class ConfigError(NicolError):
             where = f"{source}:{line}: " if line is not None else f"{source}: "
         what = f"{field}: " if field else ""
         super().__init__(f"{where}{what}{message}")
+
+
+def one_line(error: BaseException) -> str:
+    """An error's message as the one line a summary or a refusal shows: its first line, or its type when it has
+    none (Ctrl-C says so)."""
+    if isinstance(error, KeyboardInterrupt):
+        return "stopped by Ctrl-C"
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    return lines[0] if lines else type(error).__name__
+
+
+def joined_lines(text: str) -> str:
+    """A reason or a label on one line: every line kept, joined by single spaces (a log line, a table cell)."""
+    return " ".join(str(text).split())

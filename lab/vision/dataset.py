@@ -34,6 +34,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
+from nicol.config.errors import one_line
 from nicol.config.files import BYTES_PER_MIB, open_regular_file
 from nicol.hardware.arrays import FloatArray
 from nicol.hardware.model.grasp_rotations import PAPER_GRASP_ROTATION_RIGHT
@@ -413,7 +414,7 @@ def _run_on_ray(spec: DatasetSpec, shards: list[int], folder: Path, address: str
         try:
             ray.init(address=address, log_to_driver=False)
         except (ConnectionError, ValueError) as error:
-            reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+            reason = one_line(error)
             raise DatasetError(f"--ray {address}: no Ray cluster to use there ({reason})") from None
     try:
         remote = ray.remote(make_shard)
