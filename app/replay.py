@@ -10,7 +10,7 @@ A replay feeds each back at its logged tick through one *input feeder* per log r
   so the events are compared, not fed; a log from another backend has its person's steps replayed by the
   simulated person at their ticks (its own script is switched off), a `pulled` as a grab and a pull.
 - `operator` (what the operator at the console did: forced a node, chose an option, said a text, ...): done again
-  through `ScenarioRun.operator` before the tick it was logged at. Pauses are left out (a paused simulator does not
+  through `operator.apply_operator` before the tick it was logged at. Pauses are left out (a paused simulator does not
   tick, so they change no decision), and so are refused actions (they changed nothing).
 
 Each feeder is an `InputFeeder`: `attach` once the run has started, then `before_tick` before each tree tick.
@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
+from nicol.app.operator import OPERATOR_ARGUMENTS, apply_operator
 from nicol.app.runner import ScenarioRun
 from nicol.app.study_log import LogError, read_records
 from nicol.behaviors.context import ScenarioEvent
@@ -46,7 +47,6 @@ COMPARED_KINDS = ("status", "cue", "cue_started", "cue_ended", "human", "percept
 UNCOMPARED_FIELDS = frozenset(
     {"type", "tick", "sim_time_s", "wall_time_s", "message", "reason", "candidates", "cue_id"}
 )
-OPERATOR_ARGUMENTS = ("node", "text", "expression", "target", "option")
 NOT_REPLAYED_ACTIONS = frozenset({"pause", "resume"})  # a paused simulator does not tick: no decision changes
 PERSON_ACTIONS = ("reach_handover", "grab", "pull", "withdraw", "release")
 PULL_DISTANCE_M = 0.25  # a logged pull does not say how far; the scripts' usual distance
@@ -59,9 +59,6 @@ class Step:
     tick: int | None
     node: str
     what: str
-
-    def shown(self) -> str:
-        return self.what
 
 
 def steps_of(records: Iterable[dict[str, Any]], *, with_ticks: bool, fed: Iterable[str] = ()) -> list[Step]:
@@ -254,7 +251,7 @@ class OperatorFeeder:
             request = {"action": record.get("action")}
             request.update({name: record[name] for name in OPERATOR_ARGUMENTS if name in record})
             with contextlib.suppress(OperatorError):  # a changed tree (--against) may not offer it: it is logged
-                run.operator(request)
+                apply_operator(run, request)
 
 
 FeederFactory = Callable[[list[dict[str, Any]], dict[str, Any], str], InputFeeder]

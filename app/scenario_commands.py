@@ -22,7 +22,10 @@ from rich.text import Text
 from nicol.app.backends import backend_named, backend_names
 from nicol.app.console.options import CONSOLE_PORT, ConsoleFlag, ConsoleHost, ConsolePort, ConsoleToken, Pace
 from nicol.app.console.session import ConsoleOptions, ConsoleSession
-from nicol.app.runner import RUN_OUTPUT_FILES, Incident, RunSummary, ScenarioRun, stop_on_signals
+from nicol.app.run_output import RUN_OUTPUT_FILES
+from nicol.app.run_signals import stop_on_signals
+from nicol.app.run_summary import Incident, RunSummary
+from nicol.app.runner import ScenarioRun
 from nicol.app.study_log import StudyFields
 from nicol.app.tree_display import StatusChanges, check_drawing_suffix, live_tree, write_drawing
 from nicol.behaviors.reference import node_reference, scenario_schema

@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field, fields
 from datetime import datetime
 from importlib import metadata
 from pathlib import Path
@@ -48,6 +48,60 @@ def package_version() -> str:
         return metadata.version("nicol-app")
     except metadata.PackageNotFoundError:
         return "unknown"
+
+
+@dataclass(frozen=True)
+class StudyTrial:
+    """Which trial of which study a run is: the header's `study` block, which `study run` fills."""
+
+    name: str
+    file: str
+    sha256: str
+    design: str
+    trial: int
+    trials: int
+
+
+@dataclass(frozen=True)
+class LogHeader:
+    """The header record: its fields are the header's, in the order they are written (after `type` and
+    `log_format`); `study` only for a study's trial, then the study's own `log_fields`."""
+
+    started_utc: datetime
+    scenario: str
+    scenario_file: str
+    scenario_sha256: str
+    version: str
+    seed: int
+    backend: str
+    participant: str | None
+    session: str | None
+    condition: str | None
+    tick_rate_hz: float
+    output_dir: str | None
+    blackboard_overrides: dict[str, Any]
+    skills: dict[str, Any]
+    study: StudyTrial | None = None
+    log_fields: dict[str, Any] = field(default_factory=dict)
+
+    def record(self) -> dict[str, Any]:
+        record: dict[str, Any] = {"type": "header", "log_format": LOG_FORMAT_VERSION}
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if item.name == "started_utc":
+                record[item.name] = value.isoformat(timespec="microseconds")
+            elif item.name == "study":
+                if value is not None:
+                    record[item.name] = asdict(value)
+            elif item.name != "log_fields":
+                record[item.name] = value
+        return {**record, **self.log_fields}
+
+
+# What a header holds besides a study's log fields (which may not shadow one of these, nor a field every other
+# record carries: `RECORD_FIELDS`).
+HEADER_FIELDS = ("type", "log_format", *(item.name for item in fields(LogHeader) if item.name != "log_fields"))
+RECORD_FIELDS = ("tick", "sim_time_s", "wall_time_s")
 
 
 def refuse_existing_log(path: Path, *, overwrite: bool) -> None:
@@ -94,35 +148,8 @@ class StudyLog:
         self.failure: str | None = None  # the first write that failed, in one line
         self._closed = False
 
-    def header(
-        self,
-        *,
-        scenario: str,
-        scenario_file: str,
-        scenario_sha256: str,
-        seed: int,
-        backend: str,
-        study: StudyFields,
-        started_utc: datetime,
-        extra: dict[str, Any] | None = None,
-    ) -> None:
-        self._write(
-            {
-                "type": "header",
-                "log_format": LOG_FORMAT_VERSION,
-                "started_utc": started_utc.isoformat(timespec="microseconds"),
-                "scenario": scenario,
-                "scenario_file": scenario_file,
-                "scenario_sha256": scenario_sha256,
-                "version": package_version(),
-                "seed": seed,
-                "backend": backend,
-                "participant": study.participant,
-                "session": study.session,
-                "condition": study.condition,
-                **(extra or {}),
-            }
-        )
+    def header(self, header: LogHeader) -> None:
+        self._write(header.record())
 
     def world(self, objects: list[dict[str, Any]], *, sim_time_s: float) -> None:
         """Where each declared object truly is when the run starts (`world_objects` makes the entries)."""

@@ -8,6 +8,7 @@ with the node's parameters, so a study log shows what the robot did and why it s
 from __future__ import annotations
 
 import abc
+from collections.abc import Iterator
 from typing import Any, Generic, TypeVar
 
 import py_trees
@@ -21,7 +22,8 @@ from nicol.behaviors.context import (
     resolve_params,
 )
 from nicol.behaviors.specs import NodeParams
-from nicol.config.errors import NicolError
+from nicol.config.errors import NicolError, joined_lines
+from nicol.hardware.arrays import jsonable
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
 
 ParamsT = TypeVar("ParamsT", bound=NodeParams)
@@ -34,7 +36,33 @@ SKILL_TO_TREE_STATUS = {
 }
 
 
-class ContextNode(py_trees.behaviour.Behaviour):
+# --- forcing: the operator's succeed, fail and skip ---------------------------------------------------------------
+class Forcible(py_trees.behaviour.Behaviour):
+    """A node the operator may force (every leaf is one, through `ContextNode`): its next tick answers the forced
+    status in place of its own `update`, which answers again from the tick after; nothing of the node is replaced."""
+
+    _forced: tuple[Status, str] | None = None
+
+    def force(self, status: Status, message: str) -> None:
+        """Answer `status` (SUCCESS or FAILURE) at the next tick, with `message` as the feedback."""
+        self._forced = (status, message)
+
+    def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
+        """py_trees' tick, but for the one tick after `force`: the forced status takes the place of `update`."""
+        forced = self._forced
+        if forced is None:
+            yield from super().tick()
+            return
+        self._forced = None
+        if self.status != Status.RUNNING:
+            self.initialise()
+        status, self.feedback_message = forced
+        self.stop(status)
+        yield self
+
+
+# --- the leaves' bases ----------------------------------------------------------------------------------------------
+class ContextNode(Forcible):
     """A node that needs the scenario context; `setup(context=...)` hands it over.
 
     A node built with its parameters reads them with `resolve_parameters()` when it starts: `values` then holds
@@ -129,19 +157,19 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
         context = self.context
         if not self.resolve_parameters():
             raw = {key: value for key, value in self.params.model_dump().items() if key != "name"}
-            context.events.record("leaf_start", node=self.name, node_type=self.node_type, params=_jsonable(raw))
+            context.events.record("leaf_start", node=self.name, node_type=self.node_type, params=jsonable(raw))
             self.action = FinishedAction(self.name, failure=self.refused or "")
             return
         resolved = self.values
-        context.events.record("leaf_start", node=self.name, node_type=self.node_type, params=_jsonable(resolved))
+        context.events.record("leaf_start", node=self.name, node_type=self.node_type, params=jsonable(resolved))
         try:
             self.action = self.start(resolved)
         except NicolError as error:  # a refused command (out of reach, bad target) is a failure, not a crash
-            self.action = FinishedAction(self.name, failure=_one_line(str(error)))
+            self.action = FinishedAction(self.name, failure=joined_lines(str(error)))
         cue = self.cue(resolved)
         self._cue = None
         if cue is not None and self.action.status is not SkillStatus.FAILED:
-            self._cue = CueTiming.record(context.events, self.name, _jsonable(cue), self.action, source="tree")
+            self._cue = CueTiming.record(context.events, self.name, jsonable(cue), self.action, source="tree")
 
     def update(self) -> Status:
         assert self.action is not None
@@ -154,7 +182,7 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
                 return Status.FAILURE
             for key, value in self.outputs(self.action.value).items():
                 self.context.blackboard.set(key, value)
-        self.feedback_message = _one_line(self.action.reason) if self.action.reason else status.value
+        self.feedback_message = joined_lines(self.action.reason) if self.action.reason else status.value
         return SKILL_TO_TREE_STATUS[status]
 
     def terminate(self, new_status: Status) -> None:
@@ -172,6 +200,12 @@ class ActionLeaf(ContextNode, Generic[ParamsT], abc.ABC):
     def _record_cue_timing(self, *, ending: bool = False) -> None:
         if self._cue is not None and self._cue.update(ending=ending):
             self._cue = None
+
+    def force(self, status: Status, message: str) -> None:
+        """Cancel what the leaf drives (so nothing it would write is written), then answer `status` at the next tick."""
+        if self.action is not None and not self.action.done:
+            self.action.cancel(message)
+        super().force(status, message)
 
 
 class CueTiming:
@@ -206,25 +240,7 @@ class CueTiming:
         if action.arrived or action.done or ending:
             outcome = "reached" if action.arrived else action.status.value
             self.events.record(
-                "cue_ended", node=self.node, cue_id=self.cue_id, outcome=outcome, reason=_one_line(action.reason)
+                "cue_ended", node=self.node, cue_id=self.cue_id, outcome=outcome, reason=joined_lines(action.reason)
             )
             return True
         return False
-
-
-def _one_line(text: str) -> str:
-    """A failure's reason as the one line a summary shows (a multi-line message is joined)."""
-    return " ".join(text.split())
-
-
-def _jsonable(value: Any) -> Any:
-    """Parameters and cues as plain JSON values (arrays become lists) for the study log."""
-    if isinstance(value, dict):
-        return {str(key): _jsonable(item) for key, item in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(item) for item in value]
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    if isinstance(value, str | int | float | bool) or value is None:
-        return value
-    return str(value)

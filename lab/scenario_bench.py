@@ -18,6 +18,7 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
+from nicol.app.run_status import RunStatus
 from nicol.app.runner import ScenarioRun
 from nicol.behaviors.scenario import WorldConfig, load_scenario
 from nicol.hardware.world import PersonConfig, grasp_object
@@ -68,7 +69,7 @@ def tick_overhead_ms(ticks: int = 400) -> tuple[float, float, int]:
     return float(times_ms.mean()), float(np.percentile(times_ms, 95)), count
 
 
-def handover_runs(seeds: int, scenario: Path) -> list[tuple[int, str, float, float, str]]:
+def handover_runs(seeds: int, scenario: Path) -> list[tuple[int, RunStatus, float, float, str]]:
     """Run the handover over seeds, each with a random object position and random pauses of the person."""
     results = []
     base = load_scenario(scenario).header.world  # read once; each run varies it
@@ -111,12 +112,12 @@ def bench_scenario(
     table.add_row(f"tick overhead, {nodes}-node tree (mean / p95)", f"{mean_ms:.3f} / {p95_ms:.3f} ms", "<= 0.5 ms")
     if seeds > 0:
         results = handover_runs(seeds, scenario)
-        successes = [result for result in results if result[1] == "success"]
+        successes = [result for result in results if result[1] == RunStatus.SUCCESS]
         factors = [sim / wall for _, _, sim, wall, _ in results if wall > 0]
         table.add_row(f"handover success, {seeds} seeds", f"{100.0 * len(successes) / len(results):.1f} %", ">= 99 %")
         table.add_row("handover sim time / wall time (median)", f"{statistics.median(factors):.1f}x", ">= 10x")
         table.add_row("handover sim time (median)", f"{statistics.median(r[2] for r in results):.1f} s", "-")
         for seed, status, _, _, reason in results:
-            if status != "success":
+            if status != RunStatus.SUCCESS:
                 _console.print(f"seed {seed}: {status}: {reason}")
     _console.print(table)

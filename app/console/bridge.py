@@ -23,13 +23,21 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from nicol.app.operator import OperatorRequest, OperatorView, check_applies, parse_request
+from nicol.app.operator import (
+    OperatorRequest,
+    OperatorView,
+    apply_operator,
+    check_applies,
+    operator_view,
+    parse_request,
+)
 from nicol.app.study_log import event_record
 from nicol.behaviors.context import ScenarioEvent
 from nicol.behaviors.operator_nodes import OperatorError, decision_view, open_decision
 from nicol.behaviors.skill_leaves import PERSON_TARGET_NAMES
 from nicol.face.frame import FaceFrame
 from nicol.face.presets import PRESET_NAMES
+from nicol.hardware.arrays import jsonable
 from nicol.hardware.interfaces import Camera
 
 if TYPE_CHECKING:
@@ -44,23 +52,14 @@ RECENT_RECORDS = 300  # records a page that connects late is sent first
 CLIENT_QUEUE = 1000  # messages a slow client may fall behind before it is sent a fresh state instead
 SHOWN_CAMERAS = ("left_eye", "right_eye", "overview")
 TIMELINE_KINDS = frozenset({"cue", "human", "operator", "decision", "incident", "note"})
-MAX_VALUE_CHARS = 200
+MAX_VALUE_CHARS = 200  # a page is sent values cut: texts this long, lists of 50, floats to 4 digits
+MAX_VALUE_ITEMS = 50
+VALUE_DIGITS = 4
 
 
-def jsonable(value: Any) -> Any:
-    """A blackboard or record value as plain JSON (arrays as lists, long texts cut)."""
-    if isinstance(value, dict):
-        return {str(key): jsonable(item) for key, item in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(item) for item in value[:50]]
-    if hasattr(value, "tolist"):
-        return jsonable(value.tolist())
-    if isinstance(value, float):
-        return round(value, 4)
-    if isinstance(value, str | int | bool) or value is None:
-        return value
-    text = str(value)
-    return text if len(text) <= MAX_VALUE_CHARS else text[: MAX_VALUE_CHARS - 3] + "..."
+def _shown(value: Any) -> Any:
+    """A blackboard value as a page is sent it (arrays as lists, long lists and texts cut, floats rounded)."""
+    return jsonable(value, float_digits=VALUE_DIGITS, max_items=MAX_VALUE_ITEMS, max_text_chars=MAX_VALUE_CHARS)
 
 
 @dataclass
@@ -133,7 +132,7 @@ class ConsoleBridge:
                 return applied
             applied = True
             with contextlib.suppress(OperatorError):  # refused now (the run moved on): recorded by the run
-                run.operator(request.as_fields())
+                apply_operator(run, request.as_fields())
 
     def publish(self, run: ScenarioRun, *, force: bool = False) -> None:
         now_s = self._wall_clock()
@@ -141,7 +140,7 @@ class ConsoleBridge:
             return
         self._last_state_s = now_s
         state = self._state_of(run)
-        view = run.operator_view()
+        view = operator_view(run)
         face = run.robot.face.current if run.connected else self._snapshot.face
         with self._lock:
             self._snapshot = _Snapshot(state, view, face)
@@ -173,6 +172,7 @@ class ConsoleBridge:
             self._send(client, {"type": "end"})
 
     def _state_of(self, run: ScenarioRun) -> dict[str, Any]:
+        live = run.live
         nodes = [
             {
                 "id": node_id,
@@ -182,7 +182,7 @@ class ConsoleBridge:
                 "kind": type(node).__name__,
                 "message": node.feedback_message if node.status.name != "INVALID" else "",
             }
-            for node_id, node, depth in run.node_table()
+            for node_id, node, depth in ([] if live is None else live.nodes)
         ]
         incidents = run.incidents
         connected = run.connected
@@ -199,8 +199,8 @@ class ConsoleBridge:
             "nodes": nodes,
             "running_path": [node["id"] for node in nodes if node["status"] == "RUNNING"],
             "last_failure": self._last_failure,
-            "blackboard": jsonable(run.blackboard.snapshot()) if hasattr(run, "blackboard") else {},
-            "decision": decision_view(open_decision(run.root)),
+            "blackboard": {} if live is None else _shown(live.blackboard.snapshot()),
+            "decision": None if live is None else decision_view(open_decision(live.root)),
             "safety": {
                 "estop": run.robot.estop_reason() if connected else None,
                 "clipped": sum(1 for incident in incidents if incident.kind == "clipped"),
@@ -296,11 +296,6 @@ class ConsoleBridge:
     def unsubscribe(self, messages: asyncio.Queue[dict[str, Any]]) -> None:
         with self._lock:
             self._clients = [client for client in self._clients if client.messages is not messages]
-
-    @property
-    def client_count(self) -> int:
-        with self._lock:
-            return len(self._clients)
 
     def _send(self, client: _Client, message: dict[str, Any]) -> None:
         """Hand a message to a client's loop; a client too far behind misses records (a fresh state follows)."""

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from nicol.app.log_export import ExportError, cue_timings
+from nicol.app.run_status import RunStatus
 from nicol.app.study.spec import Study
 from nicol.app.study.trials import LOG_NAME, participants_in, trial_states
 from nicol.app.study_log import read_records
@@ -109,7 +110,7 @@ def collect(study: Study, source: Path) -> tuple[list[TrialFigures], dict[str, C
             values = trial_figures(records)
             trials.append(TrialFigures(participant, session, state.number, state.condition, str(state.status), values))
             figures.trials += 1
-            figures.successes += state.status == "success"
+            figures.successes += state.status == RunStatus.SUCCESS
             for name, value in values.items():
                 if value is not None and math.isfinite(value):
                     figures.values.setdefault(name, []).append(float(value))

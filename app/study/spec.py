@@ -27,6 +27,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from nicol.app.study_log import HEADER_FIELDS, RECORD_FIELDS
 from nicol.behaviors.scenario import Scenario, load_scenario
 from nicol.config.errors import ConfigError
 from nicol.config.loader import ConfigFileError, ConfigIssue, load_yaml_data, model_from_data
@@ -35,31 +36,8 @@ from nicol.skills.toolbox import SkillsConfig
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"  # names that become folder names: no separators, no dots
 NAME_RULE = "letters, digits, - and _ (at most 64, starting with a letter or digit)"
 _NAME = re.compile(NAME_PATTERN)
-# Header fields the runner writes itself: a study's log field must not shadow one of them.
-RESERVED_HEADER_FIELDS = frozenset(
-    {
-        "type",
-        "tick",
-        "log_format",
-        "started_utc",
-        "scenario",
-        "scenario_file",
-        "scenario_sha256",
-        "version",
-        "seed",
-        "backend",
-        "participant",
-        "session",
-        "condition",
-        "tick_rate_hz",
-        "output_dir",
-        "blackboard_overrides",
-        "skills",
-        "study",
-        "sim_time_s",
-        "wall_time_s",
-    }
-)
+# Header fields the runner writes itself, and those of every record: a study's log field must not shadow one.
+RESERVED_HEADER_FIELDS = frozenset(HEADER_FIELDS) | frozenset(RECORD_FIELDS)
 MAX_CONDITIONS = 64
 MAX_TRIALS = 1000
 MAX_PARTICIPANTS = 10_000

@@ -21,13 +21,15 @@ from pathlib import Path
 from typing import Any
 
 from nicol.app.console.session import ConsoleOptions, ConsoleSession
-from nicol.app.runner import RunSummary, ScenarioRun, stop_on_signals
+from nicol.app.run_signals import stop_on_signals
+from nicol.app.run_status import TREE_OUTCOMES
+from nicol.app.run_summary import RunSummary
+from nicol.app.runner import ScenarioRun
 from nicol.app.study.design import trial_order
 from nicol.app.study.spec import NAME_PATTERN, Study, check_participant
-from nicol.app.study_log import StudyFields
+from nicol.app.study_log import StudyFields, StudyTrial
 from nicol.config.errors import ConfigError
 
-DONE_STATUSES = frozenset({"success", "failure", "timeout"})
 LOG_NAME = "log.jsonl"
 PICTURE_NAME = "end.png"
 PICTURE_CAMERA = "overview"
@@ -91,7 +93,7 @@ def trial_states(out: Path, study: Study, participant: str, session: int) -> lis
         aborted = tuple(sorted(folder.glob(f"{number}-{condition}.aborted-*"), key=_attempt_number))
         summary = last_summary(kept / LOG_NAME) if kept.is_dir() else None
         status = None if summary is None else str(summary.get("status"))
-        if status in DONE_STATUSES:
+        if status in TREE_OUTCOMES:
             states.append(TrialState(number, condition, "done", status, kept, aborted))
         elif aborted or kept.exists():
             last = last_summary(aborted[-1] / LOG_NAME) if aborted else summary
@@ -205,7 +207,7 @@ def run_session(
                 set_aside(folder)
             raise
         runs.append(trial)
-        if trial.summary.status not in DONE_STATUSES:
+        if trial.summary.status not in TREE_OUTCOMES:
             trial.set_aside_to = set_aside(folder)
             break
     return runs
@@ -223,17 +225,7 @@ def _run_trial(
     make_run: Callable[..., ScenarioRun],
 ) -> TrialRun:
     condition = study.condition(condition_name)
-    header = {
-        "study": {
-            "name": study.name,
-            "file": str(study.path),
-            "sha256": study.sha256,
-            "design": study.spec.design,
-            "trial": number,
-            "trials": study.trials,
-        },
-        **fields,
-    }
+    trial = StudyTrial(study.name, str(study.path), study.sha256, study.spec.design, number, study.trials)
     scenario_run = make_run(
         condition.scenario_path,
         backend=options.backend,
@@ -243,7 +235,8 @@ def _run_trial(
         output_dir=folder,
         log_path=folder / LOG_NAME,
         study=StudyFields(participant, str(session), condition.name),
-        header_extra=header,
+        trial=trial,
+        log_fields=fields,
     )
     live = ConsoleSession(options.console, options.backend)  # a port in use is one line before the folder is made
     try:

@@ -138,7 +138,7 @@ def test_an_unwritable_study_log_is_refused_before_the_robot_starts(tmp_path: Pa
 
 
 def test_incidents_are_logged_as_they_happen_and_listed_in_the_summary(tmp_path: Path) -> None:
-    from nicol.app.runner import Incident
+    from nicol.app.run_summary import Incident
     from nicol.hardware.interfaces import RobotEvent
 
     log = tmp_path / "run.jsonl"

@@ -15,7 +15,9 @@ import numpy as np
 import pytest
 
 import nicol.app
-from nicol.app.runner import Incident, ScenarioRun, stop_on_signals
+from nicol.app.run_signals import stop_on_signals
+from nicol.app.run_summary import Incident
+from nicol.app.runner import ScenarioRun
 from nicol.app.study_log import read_log
 from nicol.hardware.interfaces import RobotEvent
 

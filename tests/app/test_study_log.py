@@ -296,3 +296,24 @@ def test_the_emulated_robot_knows_no_objects_so_its_world_record_holds_the_decla
         ("cup", "declared", [0.45, 0.12, None]),
         ("block", "declared", [0.6, -0.4, None]),
     ]
+
+
+def test_the_header_holds_the_fields_of_its_one_model_in_order(tmp_path: Path) -> None:
+    from nicol.app.study.spec import RESERVED_HEADER_FIELDS
+    from nicol.app.study_log import HEADER_FIELDS, RECORD_FIELDS, StudyTrial
+
+    trial = StudyTrial("gaze", "study.yaml", "ab" * 32, "fixed", 2, 4)
+    log = tmp_path / "run.jsonl"
+    with ScenarioRun(_write(tmp_path, SHORT), log_path=log, trial=trial, log_fields={"site": "Hamburg"}) as run:
+        run.run()
+    header = read_log(log)[0]
+    assert list(header) == [*HEADER_FIELDS, "site"]
+    assert header["study"] == {"name": "gaze", "file": "study.yaml", "sha256": "ab" * 32, "design": "fixed"} | {
+        "trial": 2,
+        "trials": 4,
+    }
+    assert set(HEADER_FIELDS) | set(RECORD_FIELDS) == RESERVED_HEADER_FIELDS
+    plain = tmp_path / "plain.jsonl"
+    with ScenarioRun(_write(tmp_path, SHORT), log_path=plain) as run:
+        run.run()
+    assert list(read_log(plain)[0]) == [name for name in HEADER_FIELDS if name != "study"]
