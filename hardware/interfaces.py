@@ -232,6 +232,17 @@ INCIDENT_KINDS = frozenset(
         "estop",  # the e-stop engaged (detail: why)
     }
 )
+# Event kinds of the person across the table: the study log's `human` records, which a study's measures may name.
+PERSON_EVENT_KINDS = frozenset(
+    {
+        "person_step",  # a step of the person's script began (subject: its action, `reach_handover`, `grab`...)
+        "person_step_done",  # that step ended (subject: its action)
+        "person_grabbed",  # the person's hand closed on an object (subject: the object)
+        "person_took",  # the person holds the object alone: no robot hand holds it any more (subject: the object)
+        "person_released",  # the person let go of the object (subject: the object)
+        "pulled",  # someone pulls at the object a robot hand holds (subject: the object, detail: the force)
+    }
+)
 
 
 @dataclass(frozen=True)

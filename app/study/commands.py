@@ -1,4 +1,4 @@
-"""`nicol-app study run | status | report`, `nicol-app log export | plot` and `nicol-app replay`.
+"""`nicol-app study check | run | status | report`, `nicol-app log export | plot` and `nicol-app replay`.
 
 Exit codes: 0 done (every trial asked for ran to the tree's own outcome; a replay identical), 1 stopped or aborted
 (Ctrl-C, a signal, an e-stop; a replay that diverged), 2 invalid input (one line: file:line:col or the option).
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from datetime import datetime
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
@@ -19,8 +19,12 @@ from nicol.app.console.options import CONSOLE_PORT, ConsoleFlag, ConsoleHost, Co
 from nicol.app.console.session import ConsoleOptions, chosen_pace
 from nicol.config.errors import ConfigError
 
+if TYPE_CHECKING:
+    from nicol.app.study.spec import Study
+
 DEFAULT_STUDIES = Path("studies")
 _console = Console(highlight=False, soft_wrap=True, emoji=False)
+_stderr = Console(stderr=True, highlight=False, soft_wrap=True, emoji=False)
 
 study_app = typer.Typer(no_args_is_help=True)
 log_app = typer.Typer(no_args_is_help=True)
@@ -37,6 +41,31 @@ def _fields(given: list[str]) -> dict[str, str]:
             raise ConfigError(f"expected NAME=VALUE, got {item!r}", field="--field")
         fields[name.strip()] = value
     return fields
+
+
+def _warn(study: Study) -> None:
+    """The study file's doubtful but possible lines (a measure's words no `say` of the trees says), on stderr."""
+    for issue in study.warnings:
+        _stderr.print(f"warning: {issue}", markup=False)
+
+
+@study_app.command("check")
+def study_check(
+    study_file: StudyArgument,
+    backend: Annotated[str, typer.Option("--backend", help="sim (default), emulated or real")] = "sim",
+) -> None:
+    """Check a study file, its conditions' scenarios and its measures without running anything."""
+    from nicol.app.backends import backend_named
+    from nicol.app.study.spec import load_study
+
+    study = load_study(study_file, backend=backend, capabilities=backend_named(backend).capabilities)
+    _warn(study)
+    measures = len(study.spec.measures)
+    _console.print(
+        f"{study_file}: ok ({len(study.conditions)} conditions, {study.trials} trials per participant, "
+        f"{measures} measure{'' if measures == 1 else 's'}, backend {backend})",
+        markup=False,
+    )
 
 
 @study_app.command("run")
@@ -73,6 +102,7 @@ def study_run(
     check_participant(participant)
     chosen = backend_named(backend)
     study = load_study(study_file, backend=backend, capabilities=chosen.capabilities)
+    _warn(study)
     live = ConsoleOptions(console, console_host, console_port, console_token, pace)
     chosen_pace(live, backend)  # a bad pace is one line before anything runs
     options = SessionOptions(
@@ -129,11 +159,14 @@ def study_report(
     source: FromOption = DEFAULT_STUDIES,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="replace an earlier report in --out")] = False,
 ) -> None:
-    """Per condition: trials, success rate, durations and cue latencies (mean ± SD), as Markdown and plots."""
+    """Per condition: trials, success rate, durations, cue latencies and the study's measures (mean ± SD), as
+    Markdown, a CSV of every trial and plots."""
     from nicol.app.study.report import write_report
     from nicol.app.study.spec import load_study
 
-    page = write_report(load_study(study_file), source, out, overwrite=overwrite)
+    study = load_study(study_file)
+    _warn(study)
+    page = write_report(study, source, out, overwrite=overwrite)
     _console.print(f"report: {page}", markup=False)
 
 

@@ -12,10 +12,16 @@
     design: latin_square                          # latin_square (Williams), fixed, or random (with `seed`)
     trials_per_participant: 4
     log_fields: {site: Hamburg, experimenter: null}   # null: given at `study run --field experimenter=AB`
+    measures:                                     # the study's own measures (measures.py), beside the report's
+      - name: take_latency_s
+        from: {cue: utterance, text: "Please take it.", at: start}
+        to: {person: person_took}
 
 Read through the hostile-file-safe YAML loader and checked with pydantic like a scenario; every mistake is one
 line `file:line:col: field: message`, including those only the scenarios can tell (a blackboard key the scenario
-does not have, a skill setting it cannot take). Each condition's scenario is loaded and checked too.
+does not have, a skill setting it cannot take, a measure's event that no condition's tree can make). Each
+condition's scenario is loaded and checked too. What is doubtful but possible (a measure's words that only an
+operator could say) is kept in `Study.warnings`, lines of the same shape.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from nicol.app.study.measures import MAX_MEASURES, MeasureSpec, check_measures
 from nicol.behaviors.scenario import Scenario, load_scenario
 from nicol.config.errors import ConfigError
 from nicol.config.loader import ConfigFileError, ConfigIssue, load_yaml_data, model_from_data
@@ -103,6 +110,9 @@ class StudyFile(BaseModel):
     log_fields: dict[str, str | int | float | bool | None] = Field(
         default_factory=dict, description="fields every log header carries; null: given with `--field NAME=VALUE`"
     )
+    measures: list[MeasureSpec] = Field(
+        default_factory=list, max_length=MAX_MEASURES, description="times between named events, per trial [s]"
+    )
 
     @field_validator("study")
     @classmethod
@@ -137,6 +147,7 @@ class Study:
     sha256: str
     spec: StudyFile
     conditions: tuple[Condition, ...]
+    warnings: tuple[ConfigIssue, ...] = ()  # `file:line:col: field: message`, doubtful but possible
 
     @property
     def name(self) -> str:
@@ -263,7 +274,12 @@ def load_study(path: Path, *, backend: str | None = None, capabilities: frozense
                     key = str(problem["loc"][0]) if problem["loc"] else ""
                     issues.append(where.issue((*at, "skills", key), str(problem["msg"])))
         conditions.append(Condition(item.name, scenario_path, scenario, dict(item.blackboard), dict(item.skills)))
+    warnings: list[ConfigIssue] = []
+    if len(conditions) == len(spec.conditions):  # the measures are checked against every condition's tree
+        wrong, warnings = check_measures(spec.measures, list(scenarios.values()), where)
+        issues += wrong
     if issues:
         issues.sort(key=lambda issue: (issue.line, issue.column))
         raise ConfigFileError(issues)
-    return Study(path, document.sha256, spec, tuple(conditions))
+    warnings.sort(key=lambda issue: (issue.line, issue.column))
+    return Study(path, document.sha256, spec, tuple(conditions), tuple(warnings))
