@@ -19,3 +19,8 @@ trials_per_participant: 2
 log_fields:
   site: Hamburg
   experimenter: null       # give it at the session: --field experimenter=AB
+measures:                  # the study's own, beside the report's built-in figures (docs/studies.md)
+  - name: take_latency_s
+    from: {cue: utterance, text: "Please take it.", at: start}
+    to: {person: person_took}
+    description: from NICOL starting to ask the person to take the cup to the person holding it alone

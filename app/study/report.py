@@ -6,9 +6,10 @@ control clock), from the cue timing records (`log_export.cue_timings`):
 
 - handover latency: from the start of the handover motion cue to the person taking the object (`person_took`);
 - gaze-to-speech lag: from the head reaching the person (a gaze cue at a person target ending `reached`) to the
-  start of the next utterance;
+  start of the utterance that goes with it (`gaze_to_speech_lags`);
 - onset latency per modality: from a cue being asked to the robot reporting it started;
-- duration: the run's robot time, from the first tick to its end.
+- duration: the run's robot time, from the first tick to its end;
+- the study's own measures (`measures.py`), one column each, after these.
 """
 
 from __future__ import annotations
@@ -21,21 +22,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from nicol.app.log_export import ExportError, cue_timings
+from nicol.app.log_export import CueTiming, ExportError, cue_timings
+from nicol.app.study.measures import BUILT_IN_FIGURES, TRIAL_COLUMNS, MeasureSpec, measure_value
 from nicol.app.study.spec import Study
 from nicol.app.study.trials import LOG_NAME, participants_in, trial_states
 from nicol.app.study_log import read_records
 
 PERSON_TARGETS = ("person_face", "person_hand", "person_left_hand")
-METRICS = (
-    "duration_s",
-    "handover_latency_s",
-    "gaze_to_speech_lag_s",
-    "utterance_onset_s",
-    "gaze_onset_s",
-    "expression_onset_s",
-    "motion_onset_s",
-)
+METRICS = BUILT_IN_FIGURES
+# An utterance goes with a gaze at the person when it starts while the head turns to them or at most this long after
+# the head reached them (and before the next gaze cue): speakers look at the addressee just before speaking.
+GAZE_SPEECH_WINDOW_S = 1.0
 REPORT_FILES = ("report.md", "trials.csv", "durations.png", "latencies.png")
 
 
@@ -53,8 +50,40 @@ def _mean(values: Sequence[float]) -> float | None:
     return statistics.fmean(values) if values else None
 
 
-def trial_figures(records: Sequence[dict[str, Any]]) -> dict[str, float | None]:
-    """The figures of one trial's log (None where the trial has none: no handover, no gaze at the person)."""
+def gaze_to_speech_lags(cues: Sequence[CueTiming]) -> list[float]:
+    """Each gaze at the person that reached them, paired with the utterance that goes with it: the first to start
+    from the gaze cue's start to `GAZE_SPEECH_WINDOW_S` after the head reached the person, before the next gaze cue
+    is asked; each utterance goes with one gaze at most. The lag is the utterance's start less the head's arrival
+    (negative: speech began while the head still turned). A gaze with no such utterance has no lag: the next words
+    after a motion belong to the motion, not to the gaze."""
+    ordered = sorted(cues, key=lambda item: (item.asked_sim_s, item.cue_id))
+    gaze_asked = [cue.asked_sim_s for cue in ordered if cue.cue == "gaze"]
+    utterances = sorted(
+        (cue for cue in ordered if cue.cue == "utterance" and cue.started_sim_s is not None),
+        key=lambda item: (item.started_sim_s or 0.0, item.cue_id),
+    )
+    paired: set[int] = set()
+    lags: list[float] = []
+    for gaze in ordered:
+        reached = gaze.ended_sim_s
+        at_person = gaze.cue == "gaze" and gaze.value.split(" ")[0] in PERSON_TARGETS and gaze.outcome == "reached"
+        if not at_person or reached is None:
+            continue
+        begin = gaze.started_sim_s if gaze.started_sim_s is not None else gaze.asked_sim_s
+        later_gazes = [asked for asked in gaze_asked if asked > gaze.asked_sim_s]
+        until = min([reached + GAZE_SPEECH_WINDOW_S, *later_gazes])
+        for utterance in utterances:
+            start = utterance.started_sim_s
+            if start is not None and utterance.cue_id not in paired and begin <= start <= until:
+                paired.add(utterance.cue_id)
+                lags.append(round(start - reached, 6))
+                break
+    return lags
+
+
+def trial_figures(records: Sequence[dict[str, Any]], measures: Sequence[MeasureSpec] = ()) -> dict[str, float | None]:
+    """The figures of one trial's log, the built-in ones and the study's `measures` (None where the trial has
+    none: no handover, no gaze at the person, a measure's event that did not happen)."""
     summary = records[-1] if records[-1].get("type") == "summary" else {}
     cues = cue_timings(records)
     figures: dict[str, float | None] = {"duration_s": summary.get("sim_time_s")}
@@ -66,20 +95,14 @@ def trial_figures(records: Sequence[dict[str, Any]]) -> dict[str, float | None]:
         after = [moment for moment in took if moment >= start]
         latency = after[0] - start if after else None
     figures["handover_latency_s"] = latency
-    lags: list[float] = []
-    reached_at: float | None = None
-    for cue in sorted(cues, key=lambda item: item.asked_sim_s):
-        if cue.cue == "gaze" and cue.value.split(" ")[0] in PERSON_TARGETS and cue.outcome == "reached":
-            reached_at = cue.ended_sim_s
-        elif cue.cue == "utterance" and reached_at is not None and cue.started_sim_s is not None:
-            lags.append(cue.started_sim_s - reached_at)
-            reached_at = None
-    figures["gaze_to_speech_lag_s"] = _mean(lags)
+    figures["gaze_to_speech_lag_s"] = _mean(gaze_to_speech_lags(cues))
     for modality in ("utterance", "gaze", "expression", "motion"):
         onsets = [
             cue.started_sim_s - cue.asked_sim_s for cue in cues if cue.cue == modality and cue.started_sim_s is not None
         ]
         figures[f"{modality}_onset_s"] = _mean(onsets)
+    for measure in measures:
+        figures[measure.name] = measure_value(records, measure)
     return figures
 
 
@@ -106,7 +129,7 @@ def collect(study: Study, source: Path) -> tuple[list[TrialFigures], dict[str, C
                     figures.to_do += 1
                 continue
             records = read_records(state.folder / LOG_NAME)
-            values = trial_figures(records)
+            values = trial_figures(records, study.spec.measures)
             trials.append(TrialFigures(participant, session, state.number, state.condition, str(state.status), values))
             figures.trials += 1
             figures.successes += state.status == "success"
@@ -175,12 +198,14 @@ def write_report(study: Study, source: Path, out: Path, *, overwrite: bool = Fal
             + " | ".join(shown)
             + " |"
         )
+    lines += _measure_lines(study, conditions)
     lines += ["", "![durations](durations.png)", "", "![latencies](latencies.png)", ""]
     try:
         (out / "report.md").write_text("\n".join(lines), encoding="utf-8")
         with (out / "trials.csv").open("w", encoding="utf-8", newline="") as handle:
             writer = csv.writer(handle, lineterminator="\n")
-            writer.writerow(["participant", "session", "trial", "condition", "status", *METRICS])
+            columns = [*METRICS, *(measure.name for measure in study.spec.measures)]
+            writer.writerow([*TRIAL_COLUMNS, *columns])
             for trial in trials:
                 writer.writerow(
                     [
@@ -189,13 +214,41 @@ def write_report(study: Study, source: Path, out: Path, *, overwrite: bool = Fal
                         trial.trial,
                         trial.condition,
                         trial.status,
-                        *(_number(trial.values.get(name), "") for name in METRICS),
+                        *(_number(trial.values.get(name), "") for name in columns),
                     ]
                 )
         _plots(conditions, out)
     except OSError as error:
         raise ExportError(f"cannot write the report: {error.strerror or error}", source=str(out)) from None
     return out / "report.md"
+
+
+def _measure_lines(study: Study, conditions: dict[str, ConditionFigures]) -> list[str]:
+    """The study's own measures per condition, like the built-in figures, with the trials that lack each."""
+    measures = study.spec.measures
+    if not measures:
+        return []
+    lines = [
+        "",
+        "## Measures",
+        "",
+        "The study file's own, on the robot's clock [s]: mean ± SD (n trials with the figure); missing: trials done "
+        "in which an event of the measure did not happen.",
+        "",
+        "| measure | " + " | ".join(conditions) + " |",
+        "|---" * (1 + len(conditions)) + "|",
+    ]
+    for measure in measures:
+        cells = []
+        for figures in conditions.values():
+            values = figures.values.get(measure.name, [])
+            cells.append(f"{_spread(values)}, missing {figures.trials - len(values)}")
+        lines.append(f"| {measure.name} | " + " | ".join(cells) + " |")
+    lines.append("")
+    for measure in measures:
+        about = f": {measure.description.strip()}" if measure.description.strip() else ""
+        lines.append(f"- `{measure.name}`: from {measure.from_.describe()} to {measure.to.describe()}{about}")
+    return lines
 
 
 def _number(value: float | None, absent: str = "-") -> str:

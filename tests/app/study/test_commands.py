@@ -5,6 +5,7 @@ One module-wide run of `studies/gaze_handover.yaml` for P01 and P02 (four handov
 
 from __future__ import annotations
 
+import csv
 import json
 import shutil
 import xml.etree.ElementTree as ET
@@ -13,7 +14,9 @@ from pathlib import Path
 import pytest
 
 from nicol.app.cli import main
+from nicol.app.study.report import GAZE_SPEECH_WINDOW_S
 from nicol.app.study_log import read_log
+from nicol.hardware.interfaces import PERSON_EVENT_KINDS
 
 REPO = Path(__file__).resolve().parents[3]
 STUDY = REPO / "studies" / "gaze_handover.yaml"
@@ -81,7 +84,36 @@ def test_the_report_has_each_condition_with_success_durations_and_latencies(out:
     assert "(n=2)" in rows["gaze-on"].split("|")[8] and rows["gaze-off"].split("|")[8].strip() == "-"
     for name in ("durations.png", "latencies.png", "trials.csv"):
         assert (tmp_path / "report" / name).stat().st_size > 0
+    assert "| take_latency_s |" in page and "- `take_latency_s`: from cue utterance, text 'Please take it.'" in page
     assert main(["study", "report", str(STUDY), "--from", str(out), "--out", str(tmp_path / "report")]) == 2
+
+
+def test_the_study_measure_and_the_gaze_to_speech_lag_per_trial_come_from_its_log(out: Path, tmp_path: Path) -> None:
+    assert main(["study", "report", str(STUDY), "--from", str(out), "--out", str(tmp_path / "report")]) == 0
+    with (tmp_path / "report" / "trials.csv").open(encoding="utf-8", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 4
+    for row in rows:
+        records = read_log(_log(out, row["participant"], f"{row['trial']}-{row['condition']}"))
+        assert {r["event"] for r in records if r["type"] == "human"} <= PERSON_EVENT_KINDS
+        cues = {r["cue_id"]: r for r in records if r["type"] == "cue"}
+        started = {r["cue_id"]: r["sim_time_s"] for r in records if r["type"] == "cue_started"}
+        ask = next(started[i] for i, cue in cues.items() if cue.get("text") == "Please take it.")
+        took = next(r["sim_time_s"] for r in records if r.get("event") == "person_took")
+        assert float(row["take_latency_s"]) == pytest.approx(took - ask, abs=5e-4)
+        if row["condition"] == "gaze-off":
+            assert row["gaze_to_speech_lag_s"] == ""
+            continue
+        # Two gazes at the person: the greeting's is followed by "Hello!" within the window; the offer's head
+        # arrives before a long arm motion, so "Please take it." goes with the handover, not with that gaze.
+        reached = [
+            r["sim_time_s"]
+            for r in records
+            if r["type"] == "cue_ended" and cues[r["cue_id"]].get("target") == "person_face"
+        ]
+        hello = next(started[i] for i, cue in cues.items() if str(cue.get("text")).startswith("Hello"))
+        assert len(reached) == 2 and ask - reached[1] > GAZE_SPEECH_WINDOW_S
+        assert float(row["gaze_to_speech_lag_s"]) == pytest.approx(hello - reached[0], abs=5e-4)
 
 
 def test_every_trial_replays_identical(out: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from nicol.app.study.report import trial_figures
+from nicol.app.log_export import cue_timings
+from nicol.app.study.report import gaze_to_speech_lags, trial_figures
 
 
 def _cue(
@@ -44,3 +45,31 @@ def test_a_trial_without_a_handover_or_gaze_at_the_person_has_no_such_figure() -
     ]
     figures = trial_figures(records)
     assert figures["handover_latency_s"] is None and figures["gaze_to_speech_lag_s"] is None
+
+
+def test_a_gaze_is_not_paired_with_words_said_after_a_motion_long_after_it() -> None:
+    # The offer: the head reaches the person at 9.3 s, the arm moves for 1.7 s, then "Please take it." at 11.1 s.
+    # Those words belong to the handover, not to the gaze: only the greeting's lag (1.0 - 0.75) counts.
+    records = [
+        {"type": "header"},
+        *_cue(1, "gaze", 0.0, 0.05, 0.75, target="person_face"),
+        *_cue(2, "utterance", 0.95, 1.0, 3.65, text="Hello!"),
+        *_cue(3, "gaze", 8.5, 8.55, 9.3, target="person_face"),
+        *_cue(4, "motion", 9.3, 9.35, 11.0, motion="handover", arm="right"),
+        *_cue(5, "utterance", 11.05, 11.1, 12.4, text="Please take it."),
+        {"type": "summary", "status": "success", "sim_time_s": 16.0},
+    ]
+    assert math.isclose(trial_figures(records)["gaze_to_speech_lag_s"] or 0, 0.25)
+
+
+def test_words_begun_while_the_head_turns_have_a_negative_lag_and_a_later_gaze_ends_the_window() -> None:
+    records = [
+        {"type": "header"},
+        *_cue(1, "gaze", 0.0, 0.05, 0.8, target="person_face"),
+        *_cue(2, "utterance", 0.5, 0.6, 2.0, text="Hi there"),  # begun before the head arrived: -0.2
+        *_cue(3, "gaze", 3.0, 3.05, 3.5, target="person_hand"),
+        *_cue(4, "gaze", 3.6, 3.65, 4.0, target="[0.5, -0.3]"),  # the head leaves before anything is said
+        *_cue(5, "utterance", 4.1, 4.2, 5.0, text="not the hand's: the head looked away"),
+        {"type": "summary", "status": "success", "sim_time_s": 6.0},
+    ]
+    assert gaze_to_speech_lags(cue_timings(records)) == [-0.2]
