@@ -339,6 +339,8 @@ def _status_times(records: Sequence[dict[str, Any]], event: EventSpec) -> list[f
     for record in records:
         if record.get("type") != "status" or record.get("node") != event.node:
             continue
+        if not isinstance(record.get("sim_time_s"), int | float):
+            continue
         status = str(record.get("status"))
         if event.status == "started":
             happened = status == "started" or (status in (RUNNING, "SUCCESS", "FAILURE") and before != RUNNING)
