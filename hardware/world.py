@@ -9,18 +9,22 @@ into `file:line:col: field: message`.
 from __future__ import annotations
 
 import math
-from typing import Literal
+from dataclasses import dataclass
+from typing import Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from nicol.hardware.model.parts import Side
 from nicol.hardware.model.table_plate import TABLE_X_RANGE_M, TABLE_Y_RANGE_M
+from nicol.hardware.phrases import spoken_words
 
 Vector3 = tuple[float, float, float]
 Rgb = tuple[float, float, float]
 
 # Where the person expects each robot hand to offer an object: in front of it, on its own side [m, world].
 HANDOVER_ZONE_CENTRES_M: dict[Side, Vector3] = {"right": (0.75, -0.25, 1.05), "left": (0.75, 0.25, 1.05)}
+GRAB_REACH_M = 0.09  # the person's hand grabs an object whose centre is this close to it [m]
+HEAD_SPEED_M_S = 0.5  # how fast the person moves their head [m/s]
 
 
 class StrictModel(BaseModel):
@@ -120,27 +124,83 @@ def grasp_object(position_xy_m: tuple[float, float] = (0.55, -0.35), name: str =
     )
 
 
+PersonAction = Literal["move_hand", "reach_handover", "grab", "pull", "release", "withdraw", "move_head", "wait"]
+PersonParameter = Literal["to_m", "distance_m", "speed_m_s"]
+
+
+@dataclass(frozen=True)
+class PersonActionInfo:
+    """What one action of the person's script does, the parameters it takes and whether its step lasts until the
+    hand has arrived (else the step is done as soon as it starts)."""
+
+    what: str
+    parameters: tuple[PersonParameter, ...] = ()
+    until_hand_arrives: bool = False
+
+
+# The one home of what the simulated person can do: its script's checks, the simulator and the docs read it.
+PERSON_ACTIONS: dict[PersonAction, PersonActionInfo] = {
+    "move_hand": PersonActionInfo("move the hand to a point", ("to_m", "speed_m_s"), until_hand_arrives=True),
+    "reach_handover": PersonActionInfo(
+        "reach for the object a robot hand offers in its handover zone, else to the zone of the hand that holds one "
+        "(the right hand's when none does)",
+        ("speed_m_s",),
+        until_hand_arrives=True,
+    ),
+    "grab": PersonActionInfo(
+        f"close the hand on the nearest object whose centre is within {GRAB_REACH_M} m of it (nothing within reach: "
+        "nothing happens), holding it with `grip_force_n`"
+    ),
+    "pull": PersonActionInfo(
+        "draw the hand back toward its rest position by `distance_m`", ("distance_m", "speed_m_s"), True
+    ),
+    "release": PersonActionInfo("let go of what the hand holds"),
+    "withdraw": PersonActionInfo("move the hand back to `hand_rest_m`", ("speed_m_s",), until_hand_arrives=True),
+    "move_head": PersonActionInfo(
+        f"move the head to a point at {HEAD_SPEED_M_S} m/s (the step does not wait)", ("to_m",)
+    ),
+    "wait": PersonActionInfo("nothing: a step that only waits for its trigger"),
+}
+assert set(PERSON_ACTIONS) == set(get_args(PersonAction)), "every action of PersonAction needs its PERSON_ACTIONS entry"
+
+
 class PersonStep(StrictModel):
     """One thing the simulated person does, and when.
 
-    Triggers (all given must hold; steps run in order, each after the previous finished):
+    Triggers (all given must hold; steps run in order, each after the previous finished; none given: at once):
     `at_s` sim time reached, `after_s` seconds since the previous step ended, `robot_says` the robot has started
-    saying text containing this since the previous step began (so a phrase said again starts a new round),
-    `robot_hand_in_zone` a robot hand is inside the handover zone.
+    saying this phrase since the previous step began (so a phrase said again starts a new round; matched by
+    `nicol.hardware.phrases`), `robot_hand_in_zone` a robot hand is inside its handover zone.
     """
 
-    action: Literal["move_hand", "reach_handover", "grab", "pull", "release", "withdraw", "move_head", "wait"]
-    at_s: float | None = Field(None, ge=0)
-    after_s: float | None = Field(None, ge=0)
-    robot_says: str | None = None
-    robot_hand_in_zone: bool = False
+    action: PersonAction = Field(description="what the person does (see the actions)")
+    at_s: float | None = Field(None, ge=0, description="start once the sim time has reached this [s]")
+    after_s: float | None = Field(None, ge=0, description="start this long after the previous step ended [s]")
+    robot_says: str | None = Field(
+        None, description="start once the robot has started saying this phrase since the previous step began"
+    )
+    robot_hand_in_zone: bool = Field(False, description="start only while a robot hand is inside its handover zone")
     to_m: Vector3 | None = Field(None, description="target for move_hand / move_head [m, world]")
     distance_m: float = Field(0.25, gt=0, description="how far `pull` draws the hand back [m]")
-    speed_m_s: float | None = Field(None, gt=0, description="hand speed for this step [m/s]")
+    speed_m_s: float | None = Field(
+        None, gt=0, description="hand speed for this step [m/s] (default: the person's `hand_speed_m_s`)"
+    )
+
+    @field_validator("robot_says")
+    @classmethod
+    def _has_words(cls, phrase: str | None) -> str | None:
+        if phrase is not None and not spoken_words(phrase):
+            raise ValueError("robot_says needs a word to listen for (punctuation and case do not count)")
+        return phrase
 
     @model_validator(mode="after")
-    def _target(self) -> PersonStep:
-        if self.action in ("move_hand", "move_head") and self.to_m is None:
+    def _parameters(self) -> PersonStep:
+        takes = PERSON_ACTIONS[self.action].parameters
+        unused = [name for name in get_args(PersonParameter) if name in self.model_fields_set and name not in takes]
+        if unused:
+            uses = ", ".join(takes) or "no parameters"
+            raise ValueError(f"{self.action} does not use {', '.join(unused)} (it takes {uses})")
+        if "to_m" in takes and self.to_m is None:
             raise ValueError(f"{self.action} needs to_m")
         return self
 
@@ -148,17 +208,21 @@ class PersonStep(StrictModel):
 class PersonConfig(StrictModel):
     """The person across the table: a head for gaze and a hand that reaches, grabs and pulls."""
 
-    enabled: bool = True
-    head_position_m: Vector3 = (1.35, -0.1, 1.45)
-    hand_rest_m: Vector3 = (1.2, -0.3, 0.95)
-    hand_speed_m_s: float = Field(0.35, gt=0, le=3.0)
+    enabled: bool = Field(True, description="false: the simulator puts no person at the table")
+    head_position_m: Vector3 = Field((1.35, -0.1, 1.45), description="where the head starts [m, world]")
+    hand_rest_m: Vector3 = Field(
+        (1.2, -0.3, 0.95), description="where the hand starts and `withdraw` takes it [m, world]"
+    )
+    hand_speed_m_s: float = Field(0.35, gt=0, le=3.0, description="the hand's speed where a step sets none [m/s]")
     grip_force_n: float = Field(25.0, gt=0, description="how hard the person's hand holds and pulls [N]")
     handover_zone_centre_m: Vector3 | None = Field(
         None,
-        description="one handover zone for both robot hands [m, world]; None: one in front of each hand, on its side",
+        description="one handover zone for both robot hands [m, world]; unset: one in front of each hand, on its side",
     )
-    handover_zone_radius_m: float = Field(0.15, gt=0)
-    script: list[PersonStep] = Field(default_factory=list)
+    handover_zone_radius_m: float = Field(
+        0.15, gt=0, description="a robot hand this close to its zone's centre is in the zone [m]"
+    )
+    script: list[PersonStep] = Field(default_factory=list, description="what the person does, step by step")
 
     def handover_zone_m(self, side: Side) -> Vector3:
         """Where the person expects the robot's `side` hand to offer an object."""

@@ -15,10 +15,10 @@ import pybullet
 from nicol.hardware.arrays import FloatArray
 from nicol.hardware.interfaces import RobotEvent
 from nicol.hardware.model.parts import SIDES, Side, arm_tool_frame
+from nicol.hardware.phrases import phrase_is_said
 from nicol.hardware.sim.world import SimWorld
-from nicol.hardware.world import PersonConfig, PersonStep
+from nicol.hardware.world import GRAB_REACH_M, HEAD_SPEED_M_S, PERSON_ACTIONS, PersonConfig, PersonStep
 
-GRAB_REACH_M = 0.09  # an object's centre this close to the hand can be grabbed
 ARRIVAL_M = 0.005
 HAND_HOLD_FORCE_N = 300.0
 
@@ -91,11 +91,11 @@ class SimPerson:
         self.world.emit("person_grabbed", nearest)
         return True
 
-    def pull(self, distance_m: float) -> None:
+    def pull(self, distance_m: float, speed_m_s: float | None = None) -> None:
         """Draw the hand back toward the person by `distance_m`."""
         direction = np.array(self.config.hand_rest_m) - self.hand_position_m
         norm = float(np.linalg.norm(direction)) or 1.0
-        self.move_hand(self.hand_position_m + direction / norm * distance_m)
+        self.move_hand(self.hand_position_m + direction / norm * distance_m, speed_m_s)
 
     def release(self) -> None:
         if self._grip is not None:
@@ -156,7 +156,7 @@ class SimPerson:
         head_offset = self._head_goal - self.head_position_m
         head_distance = float(np.linalg.norm(head_offset))
         if head_distance > 0:
-            head_step = min(head_distance, 0.5 * dt)
+            head_step = min(head_distance, HEAD_SPEED_M_S * dt)
             self.head_position_m = self.head_position_m + head_offset * (head_step / head_distance)
             self.world.client.resetBasePositionAndOrientation(
                 self.head_body, self.head_position_m.tolist(), [0, 0, 0, 1]
@@ -182,8 +182,8 @@ class SimPerson:
             return False
         if step.robot_says is not None:
             # A reaction to something said since the previous step began, so a repeated phrase starts a new round.
-            wanted = step.robot_says.lower()
-            if not any(wanted in said.lower() for at_s, said in self._heard if at_s >= self._previous_start_s):
+            heard = (said for at_s, said in self._heard if at_s >= self._previous_start_s)
+            if not any(phrase_is_said(step.robot_says, said) for said in heard):
                 return False
         return not (step.robot_hand_in_zone and not self.robot_hand_in_zone())
 
@@ -195,7 +195,7 @@ class SimPerson:
                     return
                 self._start(step)
                 self._step_started = True
-            if step.action in ("move_hand", "reach_handover", "pull", "withdraw") and not self.hand_arrived():
+            if PERSON_ACTIONS[step.action].until_hand_arrives and not self.hand_arrived():
                 return
             self.world.emit("person_step_done", step.action)
             self._step_index += 1
@@ -216,7 +216,7 @@ class SimPerson:
         elif step.action == "grab":
             self.grab()
         elif step.action == "pull":
-            self.pull(step.distance_m)
+            self.pull(step.distance_m, step.speed_m_s)
         elif step.action == "release":
             self.release()
         elif step.action == "withdraw":

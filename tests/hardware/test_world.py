@@ -2,11 +2,22 @@
 
 from __future__ import annotations
 
+from typing import get_args
+
 import pytest
 from pydantic import ValidationError
 
 from nicol.hardware.model.table_plate import TABLE_X_RANGE_M, TABLE_Y_RANGE_M
-from nicol.hardware.world import HANDOVER_ZONE_CENTRES_M, ObjectConfig, PersonConfig, default_objects, grasp_object
+from nicol.hardware.world import (
+    HANDOVER_ZONE_CENTRES_M,
+    PERSON_ACTIONS,
+    ObjectConfig,
+    PersonAction,
+    PersonConfig,
+    PersonStep,
+    default_objects,
+    grasp_object,
+)
 
 
 def test_each_hand_has_a_zone_on_its_own_side() -> None:
@@ -41,3 +52,25 @@ def test_the_default_world_is_the_grasp_object_alone() -> None:
 def test_a_person_stands_across_the_table() -> None:
     with pytest.raises(ValidationError, match="across the table"):
         PersonConfig(head_position_m=(TABLE_X_RANGE_M[1] - 0.5, 0.0, 1.4))
+
+
+def test_a_script_step_refuses_a_parameter_its_action_does_not_use() -> None:
+    with pytest.raises(ValidationError, match=r"grab does not use to_m \(it takes no parameters\)"):
+        PersonStep(action="grab", to_m=(0.5, 0.0, 1.0))
+    with pytest.raises(ValidationError, match=r"move_hand does not use distance_m \(it takes to_m, speed_m_s\)"):
+        PersonStep(action="move_hand", to_m=(0.5, 0.0, 1.0), distance_m=0.1)
+    with pytest.raises(ValidationError, match="move_head needs to_m"):
+        PersonStep(action="move_head")
+    assert PersonStep(action="pull", distance_m=0.1, speed_m_s=0.5).speed_m_s == 0.5
+
+
+def test_a_script_step_listens_for_words() -> None:
+    with pytest.raises(ValidationError, match="robot_says needs a word to listen for"):
+        PersonStep(action="wait", robot_says=" ?! ")
+    assert PersonStep(action="wait", robot_says="Take it!").robot_says == "Take it!"
+
+
+def test_every_action_says_what_it_does_and_takes_only_step_parameters() -> None:
+    assert set(PERSON_ACTIONS) == set(get_args(PersonAction))
+    for info in PERSON_ACTIONS.values():
+        assert info.what and set(info.parameters) <= set(PersonStep.model_fields)

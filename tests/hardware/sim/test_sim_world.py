@@ -89,3 +89,32 @@ def test_bad_configuration_is_refused_naming_the_field(tmp_path: Path, yaml_text
         load_yaml_model(path, SimConfig)
     assert expected in str(caught.value)
     assert str(path) in str(caught.value)
+
+
+def test_the_person_hears_a_phrase_whatever_the_punctuation_but_only_its_own_words() -> None:
+    from nicol.hardware.world import PersonConfig, PersonStep
+
+    script = [
+        PersonStep(action="wait", robot_says="here you are please"),
+        PersonStep(action="wait", robot_says="take it"),
+    ]
+    with SimRobot(small_config(person=PersonConfig(script=script))) as robot:
+        robot.world.emit("robot_said", "speaker", "Here you are, please take the cup.")
+        robot.clock.advance(0.1)
+        steps = [event.kind for event in robot.world.events if event.kind.startswith("person_step")]
+        assert steps == ["person_step", "person_step_done"]  # the first heard; `take it` is not `take the cup`
+        robot.world.emit("robot_said", "speaker", "Please TAKE it!")
+        robot.clock.advance(0.1)
+        steps = [event.kind for event in robot.world.events if event.kind.startswith("person_step")]
+        assert steps == ["person_step", "person_step_done"] * 2
+
+
+def test_a_pull_goes_at_its_step_s_speed(robot: SimRobot) -> None:
+    person = robot.person
+    assert person is not None
+    person.move_hand((0.8, -0.3, 1.0), speed_m_s=1.0)
+    run_until(robot, person.hand_arrived)
+    start = person.hand_position_m.copy()
+    person.pull(0.3, speed_m_s=1.0)  # the person's own speed is 0.35 m/s
+    robot.clock.advance(0.1)
+    assert float(np.linalg.norm(person.hand_position_m - start)) == pytest.approx(0.1, abs=0.01)
