@@ -29,6 +29,7 @@ from nicol.behaviors.reference import node_reference, scenario_schema
 from nicol.behaviors.registry import default_registry
 from nicol.behaviors.scenario import load_scenario
 from nicol.config.errors import ConfigError
+from nicol.config.loader import ConfigIssue
 
 _console = Console(highlight=False, soft_wrap=True, emoji=False)
 _stderr = Console(stderr=True, highlight=False, soft_wrap=True, emoji=False)
@@ -36,6 +37,7 @@ RUN_OUTPUT_ROOT = Path("out/run")  # each run without --out-dir makes a folder o
 SHOWN_INCIDENTS = 10
 BackendOption = Annotated[str, typer.Option("--backend", help="sim (default), emulated or real")]
 SNAPSHOT_CAMERA = "overview"
+STRICT_WARNINGS_EXIT = 2  # `check --strict`: a warning refuses the file, as invalid input does
 
 
 def run(
@@ -115,6 +117,7 @@ def _run_scenario(
         output_root=RUN_OUTPUT_ROOT if out_dir is None else None,
     )
     with stop_on_signals(scenario_run), scenario_run:
+        _print_warnings(scenario_run.scenario.warnings)
         _console.print(f"running [bold]{scenario_run.scenario.name}[/] on {backend} (seed {scenario_run.seed})")
         watcher = _TreeWatcher() if show else None
         live.start(scenario_run)
@@ -210,12 +213,25 @@ def _incident_lines(incidents: Sequence[Incident]) -> str:
 def check(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
     backend: BackendOption = "sim",
+    strict: Annotated[bool, typer.Option("--strict", help="a warning is an error (exit 2)")] = False,
 ) -> None:
-    """Validate a scenario without running it."""
+    """Validate a scenario without running it. What may be a mistake but does not stop a run (a person waiting for
+    words the tree never says) is a warning line: exit 0, or 2 with --strict."""
     chosen = backend_named(backend)
     loaded = load_scenario(scenario, backend=backend, capabilities=chosen.capabilities)
     count = sum(1 for _ in loaded.nodes())
-    _console.print(f"{scenario}: ok ({count} nodes, backend {backend})")
+    _print_warnings(loaded.warnings)
+    warned = len(loaded.warnings)
+    counted = f"{warned} warning{'s' if warned != 1 else ''}"
+    if warned and strict:
+        _stderr.print(f"{scenario}: refused: {counted} and --strict", markup=False)
+        raise typer.Exit(STRICT_WARNINGS_EXIT)
+    _console.print(f"{scenario}: ok ({count} nodes, backend {backend}{', ' + counted if warned else ''})")
+
+
+def _print_warnings(warnings: Sequence[ConfigIssue]) -> None:
+    for warning in warnings:
+        _console.print(f"warning: {warning}", markup=False)
 
 
 def show(

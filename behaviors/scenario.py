@@ -26,6 +26,7 @@ import py_trees
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from nicol.behaviors.leaf import ContextNode
+from nicol.behaviors.person_script import person_script_warnings
 from nicol.behaviors.registry import NodeRegistry, default_registry
 from nicol.behaviors.specs import (
     BLACKBOARD_REF,
@@ -154,6 +155,7 @@ class Scenario:
     path: Path | None
     sha256: str
     files: list[str] = field(default_factory=list)
+    warnings: list[ConfigIssue] = field(default_factory=list)  # what may be a mistake but does not stop a run
 
     @property
     def name(self) -> str:
@@ -507,7 +509,8 @@ def load_scenario(
     assert root is not None
     for node in root.walk():
         node.optional_parts = frozenset(header.optional_parts)
-    return Scenario(header, root, path, document.sha256, [str(path.resolve()), *parser.files])
+    warnings = person_script_warnings(header.world.person, root, header.blackboard, document.source_map)
+    return Scenario(header, root, path, document.sha256, [str(path.resolve()), *parser.files], warnings)
 
 
 def _with_pipeline_hint(issue: ConfigIssue, data: Any) -> ConfigIssue:

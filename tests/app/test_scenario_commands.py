@@ -44,6 +44,44 @@ def test_a_valid_file_checks_clean(tmp_path: Path, capsys: pytest.CaptureFixture
     assert "ok (3 nodes, backend sim)" in capsys.readouterr().out
 
 
+MISHEARD = """scenario: misheard
+world:
+  person:
+    script:
+      - {action: reach_handover, robot_says: please take it}
+tree:
+  say: Here you are, please take the cup.
+"""
+
+
+def test_check_warns_of_a_phrase_the_tree_never_says_and_strict_refuses_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "misheard.yaml"
+    path.write_text(MISHEARD)
+    assert main(["check", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert (
+        f"warning: {path}:5:34: world.person.script[0].robot_says: 'please take it' matches nothing the tree says "
+        "(it says: 'Here you are, please take the cup.'); only an operator's `say` could; "
+        "did you mean 'please take the cup'?"
+    ) in out
+    assert f"{path}: ok (1 nodes, backend sim, 1 warning)" in out
+    assert main(["check", str(path), "--strict"]) == 2
+    assert f"{path}: refused: 1 warning and --strict" in capsys.readouterr().err
+    path.write_text(MISHEARD.replace("robot_says: please take it", "robot_says: Take the cup!"))
+    assert main(["check", str(path), "--strict"]) == 0
+    assert "warning" not in capsys.readouterr().out
+
+
+def test_run_shows_the_warnings_before_it_starts(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "misheard.yaml"
+    path.write_text(MISHEARD.replace("tree:\n  say:", "max_sim_time_s: 30\ntree:\n  say:"))
+    assert main(["run", str(path), "--out-dir", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert out.index("'please take it' matches nothing the tree says") < out.index("running misheard")
+
+
 def test_show_draws_without_a_robot(tmp_path: Path) -> None:
     path = tmp_path / "ok.yaml"
     path.write_text("scenario: ok\ntree:\n  sequence: [{wait: 0.1}, {note: hi}]\n")
