@@ -11,23 +11,30 @@ from __future__ import annotations
 
 import difflib
 import re
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 from nicol.behaviors.context import format_value
-from nicol.behaviors.specs import BLACKBOARD_REF, TextKey, parse_text, text_fields
+from nicol.behaviors.specs import BLACKBOARD_REF, NodeParams, NodeSpec, TextKey, parse_text, text_fields
 from nicol.config.loader import ConfigIssue, SourceMap
 from nicol.hardware.phrases import ANY_WORDS, SpeechPart, joined_parts, phrase_is_said, spoken_words
 from nicol.hardware.world import PersonConfig
-
-if TYPE_CHECKING:
-    from nicol.behaviors.scenario import NodeDef
 
 SPEAKING_CUE = "utterance"  # the cue of a node that says its text aloud (`say`)
 SHOWN_TEXTS = 3  # texts the warning quotes, the closest to the phrase first
 SUGGESTION_CUTOFF = 0.6
 _CLAUSE_END = re.compile(r"[.,;:!?]")
+
+
+class TreeNode(Protocol):
+    """A checked node of the tree, as the loader's `NodeDef` is."""
+
+    @property
+    def spec(self) -> NodeSpec: ...
+
+    @property
+    def params(self) -> NodeParams: ...
 
 
 @dataclass(frozen=True)
@@ -38,9 +45,9 @@ class TreeText:
     speech: tuple[SpeechPart, ...]
 
 
-def tree_texts(root: NodeDef, blackboard: Mapping[str, Any]) -> list[TreeText]:
+def tree_texts(tree: Iterable[TreeNode], blackboard: Mapping[str, Any]) -> list[TreeText]:
     """Every text the tree's speaking nodes can say (each once, in tree order), `${key}` filled in where known."""
-    nodes = list(root.walk())
+    nodes = list(tree)
     written_keys = {key for node in nodes for key in node.spec.writes(node.params)}
     known = {key: value for key, value in blackboard.items() if key not in written_keys}
     found: dict[str, TreeText] = {}
@@ -71,12 +78,13 @@ def _speech(text: str, known: Mapping[str, Any]) -> tuple[SpeechPart, ...]:
 
 
 def person_script_warnings(
-    person: PersonConfig | None, root: NodeDef, blackboard: Mapping[str, Any], source_map: SourceMap
+    person: PersonConfig | None, tree: Iterable[TreeNode], blackboard: Mapping[str, Any], source_map: SourceMap
 ) -> list[ConfigIssue]:
-    """One warning for each `robot_says` of the person's script that nothing the tree says would match."""
+    """One warning for each `robot_says` of the person's script that nothing the tree's nodes (all of them, every
+    branch) say would match."""
     if person is None or not person.enabled:
         return []
-    texts = tree_texts(root, blackboard)
+    texts = tree_texts(tree, blackboard)
     warnings = []
     for index, step in enumerate(person.script):
         phrase = step.robot_says

@@ -509,7 +509,7 @@ def load_scenario(
     assert root is not None
     for node in root.walk():
         node.optional_parts = frozenset(header.optional_parts)
-    warnings = person_script_warnings(header.world.person, root, header.blackboard, document.source_map)
+    warnings = person_script_warnings(header.world.person, root.walk(), header.blackboard, document.source_map)
     return Scenario(header, root, path, document.sha256, [str(path.resolve()), *parser.files], warnings)
 
 
