@@ -31,10 +31,12 @@ import typing
 from collections.abc import Iterable, Iterator, Sequence
 from typing import Any, Literal
 
+from py_trees.common import Status
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from nicol.app.log_export import cue_timings
-from nicol.app.operator import ACTIONS
+from nicol.app.operator import OPERATOR_ACTIONS as ACTIONS
+from nicol.app.run_status import RunStatus
 from nicol.behaviors.scenario import Scenario
 from nicol.behaviors.specs import suggestion
 from nicol.config.loader import ConfigIssue, SourceMap
@@ -71,8 +73,11 @@ OPERATOR_CUES = {"say": "utterance", "look_at": "gaze", "expression": "expressio
 OPERATOR_NODE = "operator"  # the node an operator's cues are logged under
 PERSON_STEP_KINDS = frozenset({"person_step", "person_step_done"})
 PERSON_STEP_ACTIONS: tuple[str, ...] = typing.get_args(PersonStep.model_fields["action"].annotation)
-RUNNING = "RUNNING"
-ENDED_STATUSES = frozenset({"SUCCESS", "FAILURE", "stopped", "timeout", "estop", "error"})
+RUNNING = Status.RUNNING.value
+# A node's status record that ends it: the tree's own outcomes, or the way the run ended (on the root).
+ENDED_STATUSES = frozenset({Status.SUCCESS.value, Status.FAILURE.value}) | (
+    frozenset(RunStatus) - {RunStatus.RUNNING, RunStatus.SUCCESS, RunStatus.FAILURE}
+)
 
 
 class EventSpec(BaseModel):

@@ -22,13 +22,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-<<<<<<< HEAD
-from nicol.app.log_export import ExportError, cue_timings
-from nicol.app.run_status import RunStatus
-=======
 from nicol.app.log_export import CueTiming, ExportError, cue_timings
+from nicol.app.run_status import RunStatus
 from nicol.app.study.measures import BUILT_IN_FIGURES, TRIAL_COLUMNS, MeasureSpec, measure_value
->>>>>>> measures
 from nicol.app.study.spec import Study
 from nicol.app.study.trials import LOG_NAME, participants_in, trial_states
 from nicol.app.study_log import read_records
