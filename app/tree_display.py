@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+import textwrap
 from pathlib import Path
 
 import py_trees
@@ -29,6 +30,7 @@ from nicol.config.errors import ConfigError
 
 DRAWINGS = (".svg", ".png", ".dot", ".txt")
 MAX_LABEL_CHARS = 48  # parameters beyond this are cut short in a picture (the file has them all)
+LABEL_LINE_CHARS = 20  # a picture's labels are wrapped to lines this long, so the columns stay narrow
 STATUS_WORDS = {
     Status.RUNNING: "running",
     Status.SUCCESS: "success",
@@ -113,41 +115,52 @@ def _quoted(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ") + '"'
 
 
+def _wrapped(text: str, role: str) -> str:
+    """A graphviz label on lines of at most `LABEL_LINE_CHARS` (a longer word stays whole), below the node's role
+    for its parent (`condition:`, `then:`) where it has one: in the node, as an edge label would double the ranks."""
+    lines = textwrap.wrap(_one_line(text), LABEL_LINE_CHARS, break_long_words=False, break_on_hyphens=False)
+    return "\\n".join(_quoted(line)[1:-1] for line in [f"{role}:"] * bool(role) + (lines or [""])).join('""')
+
+
 def _looks(node: NodeDef) -> dict[str, str]:
     kind = node.spec.kind
     colour = {"selector": _SELECTOR_COLOUR, "parallel": _PARALLEL_COLOUR}.get(node.spec.name, _COLOURS[kind])
-    shape = _SHAPES.get(node.spec.name, "box" if kind == "composite" else "ellipse")
-    return {"shape": shape, "style": "filled", "fillcolor": _quoted(colour)}
+    if node.spec.name in _SHAPES or kind == "composite":
+        return {"shape": _SHAPES.get(node.spec.name, "box"), "style": "filled", "fillcolor": _quoted(colour)}
+    return {"shape": "box", "style": '"rounded,filled"', "fillcolor": _quoted(colour)}  # narrower than an ellipse
 
 
 def tree_graph(scenario: Scenario) -> pydot.Dot:
-    """The tree as a graphviz graph: unique node ids, labels as written, the scenario's name as the title."""
+    """The tree as a graphviz graph: unique node ids, labels as written, the scenario's name as the title.
+
+    Drawn left to right with wrapped labels: a tree is far wider (its leaves) than deep, so top-down it would be a
+    strip several pages wide; this way the shipped scenarios fit a page's width (at most 2000 px)."""
     graph = pydot.Dot(
         graph_name=_quoted(scenario.name),
         graph_type="digraph",
         label=_quoted(scenario.name),
         labelloc="t",
+        rankdir="LR",
+        ranksep="0.15",
+        nodesep="0.1",
         ordering="out",
         fontname="sans-serif",
     )
-    graph.set_node_defaults(fontname="sans-serif", fontsize="11")
-    graph.set_edge_defaults(fontname="sans-serif", fontsize="9")
+    graph.set_node_defaults(fontname="sans-serif", fontsize="10", margin=_quoted("0.06,0.04"))
     ids = (f"n{number}" for number in range(1_000_000))
 
-    def add(node: NodeDef) -> str:
+    def add(node: NodeDef, role: str) -> str:
         node_id = next(ids)
         tooltip = f"{node.spec.name}, line {node.where.line}"
-        drawn = pydot.Node(node_id, label=_quoted(display_label(node)), tooltip=_quoted(tooltip))
+        drawn = pydot.Node(node_id, label=_wrapped(display_label(node), role), tooltip=_quoted(tooltip))
         for name, value in _looks(node).items():
             drawn.set(name, value)
         graph.add_node(drawn)
-        for child, role in zip(node.children, _field_names(node), strict=True):
-            child_id = add(child)
-            edge = pydot.Edge(node_id, child_id, label=_quoted(role)) if role else pydot.Edge(node_id, child_id)
-            graph.add_edge(edge)
+        for child, child_role in zip(node.children, _field_names(node), strict=True):
+            graph.add_edge(pydot.Edge(node_id, add(child, child_role)))
         return node_id
 
-    add(scenario.root)
+    add(scenario.root, "")
     return graph
 
 

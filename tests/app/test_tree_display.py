@@ -185,3 +185,15 @@ tree:
         match["node"]: match["why"] for match in map(LINE.match, lines) if match and match["status"] == "failure"
     }
     assert failures["together"] == "the real cause", lines
+
+
+MAX_PAGE_WIDTH_PX = 2000  # a picture this wide still reads when scaled to a page's width
+
+
+@pytest.mark.parametrize("scenario", sorted((Path(__file__).resolve().parents[2] / "scenarios").glob("*.yaml")))
+def test_every_shipped_scenarios_tree_fits_a_page(scenario: Path, tmp_path: Path) -> None:
+    out = tmp_path / "tree.png"
+    assert main(["show", str(scenario), "--out", str(out)]) == 0
+    picture = Image.open(out)
+    assert picture.width <= MAX_PAGE_WIDTH_PX, picture.size
+    assert 1 / 3 <= picture.width / picture.height <= 3, picture.size  # neither a strip nor a column
