@@ -9,22 +9,30 @@ control clock), from the cue timing records (`log_export.cue_timings`):
   start of the next utterance;
 - onset latency per modality: from a cue being asked to the robot reporting it started;
 - duration: the run's robot time, from the first tick to its end.
+
+Statistics are scipy.stats': the mean, the sample standard deviation (n - 1) and the 95 % confidence interval of
+the mean (Student's t); a figure of fewer than two trials has a mean and no SD ("—" in the page, empty in the CSV).
 """
 
 from __future__ import annotations
 
 import csv
 import math
-import statistics
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+from scipy import stats
 
 from nicol.app.log_export import ExportError, cue_timings
 from nicol.app.study.spec import Study
 from nicol.app.study.trials import LOG_NAME, participants_in, trial_states
 from nicol.app.study_log import read_records
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 PERSON_TARGETS = ("person_face", "person_hand", "person_left_hand")
 METRICS = (
@@ -36,7 +44,11 @@ METRICS = (
     "expression_onset_s",
     "motion_onset_s",
 )
-REPORT_FILES = ("report.md", "trials.csv", "durations.png", "latencies.png")
+REPORT_FILES = ("report.md", "trials.csv", "conditions.csv", "durations.png", "latencies.png")
+LATENCY_PLOTS = ("handover_latency_s", "gaze_to_speech_lag_s")
+JITTER_SEED = 0  # the dots' sideways spread: the same picture from the same trials
+JITTER_HALF_WIDTH = 0.12  # [tick spacing]
+NO_SD = "—"
 
 
 @dataclass
@@ -50,7 +62,39 @@ class TrialFigures:
 
 
 def _mean(values: Sequence[float]) -> float | None:
-    return statistics.fmean(values) if values else None
+    return float(stats.tmean(values)) if values else None
+
+
+@dataclass(frozen=True)
+class Spread:
+    """One figure over a condition's trials: n, the mean, and where n >= 2 the sample SD and the mean's 95 % CI."""
+
+    n: int
+    mean: float
+    sd: float | None
+    ci95: tuple[float, float] | None
+
+
+def spread(values: Sequence[float]) -> Spread | None:
+    if not values:
+        return None
+    mean = float(stats.tmean(values))
+    if len(values) < 2:
+        return Spread(len(values), mean, None, None)
+    if min(values) == max(values):  # (scipy warns of precision lost on identical values; their SD is 0)
+        return Spread(len(values), mean, 0.0, (mean, mean))
+    sd = float(stats.tstd(values))  # ddof=1
+    low, high = stats.t.interval(0.95, len(values) - 1, loc=mean, scale=stats.sem(values))
+    return Spread(len(values), mean, sd, (float(low), float(high)))
+
+
+def spread_text(values: Sequence[float]) -> str:
+    """`mean ± SD (n=...)`, with "—" for the SD of a single trial; "-" for none."""
+    found = spread(values)
+    if found is None:
+        return "-"
+    sd = NO_SD if found.sd is None else f"{found.sd:.3f}"
+    return f"{found.mean:.3f} ± {sd} (n={found.n})"
 
 
 def trial_figures(records: Sequence[dict[str, Any]]) -> dict[str, float | None]:
@@ -116,14 +160,6 @@ def collect(study: Study, source: Path) -> tuple[list[TrialFigures], dict[str, C
     return trials, conditions
 
 
-def _spread(values: Sequence[float]) -> str:
-    if not values:
-        return "-"
-    mean = statistics.fmean(values)
-    sd = statistics.stdev(values) if len(values) > 1 else 0.0
-    return f"{mean:.3f} ± {sd:.3f} (n={len(values)})"
-
-
 def write_report(study: Study, source: Path, out: Path, *, overwrite: bool = False) -> Path:
     """Write `report.md`, `trials.csv` and the plots into `out`; returns the Markdown page's path."""
     existing = [name for name in REPORT_FILES if (out / name).exists()]
@@ -143,7 +179,8 @@ def write_report(study: Study, source: Path, out: Path, *, overwrite: bool = Fal
         "",
         f"Design: {study.spec.design}, {study.trials} trials per participant; trials read from `{source}`.",
         "",
-        "All times on the robot's clock [s], mean ± SD (n trials with the figure).",
+        "All times on the robot's clock [s], mean ± SD (n trials with the figure; SD is the sample SD, "
+        f"{NO_SD} for a single trial). Per condition with the 95 % CI of the mean: `conditions.csv`.",
         "",
         "| condition | trials done | success | aborted | to do | " + " | ".join(METRICS) + " |",
         "|---" * (5 + len(METRICS)) + "|",
@@ -152,7 +189,7 @@ def write_report(study: Study, source: Path, out: Path, *, overwrite: bool = Fal
         rate = f"{figures.successes}/{figures.trials}" + (
             f" ({100 * figures.successes / figures.trials:.0f} %)" if figures.trials else ""
         )
-        cells = [_spread(figures.values.get(name, [])) for name in METRICS]
+        cells = [spread_text(figures.values.get(name, [])) for name in METRICS]
         lines.append(
             f"| {figures.condition} | {figures.trials} | {rate} | {figures.aborted} | {figures.to_do} | "
             + " | ".join(cells)
@@ -192,6 +229,7 @@ def write_report(study: Study, source: Path, out: Path, *, overwrite: bool = Fal
                         *(_number(trial.values.get(name), "") for name in METRICS),
                     ]
                 )
+        _write_conditions_csv(conditions, out / "conditions.csv")
         _plots(conditions, out)
     except OSError as error:
         raise ExportError(f"cannot write the report: {error.strerror or error}", source=str(out)) from None
@@ -202,38 +240,102 @@ def _number(value: float | None, absent: str = "-") -> str:
     return absent if value is None else f"{value:.3f}"
 
 
-def _plots(conditions: dict[str, ConditionFigures], out: Path) -> None:
+def _write_conditions_csv(conditions: dict[str, ConditionFigures], path: Path) -> None:
+    """One row per condition and figure: n, mean, SD and the mean's 95 % CI (empty where n < 2)."""
+    with path.open("w", encoding="utf-8", newline="") as handle:
+        writer = csv.writer(handle, lineterminator="\n")
+        writer.writerow(["condition", "metric", "n", "mean", "sd", "ci95_low", "ci95_high"])
+        for figures in conditions.values():
+            for metric in METRICS:
+                found = spread(figures.values.get(metric, []))
+                if found is None:
+                    writer.writerow([figures.condition, metric, 0, "", "", "", ""])
+                    continue
+                low, high = found.ci95 if found.ci95 is not None else (None, None)
+                writer.writerow(
+                    [
+                        figures.condition,
+                        metric,
+                        found.n,
+                        _number(found.mean, ""),
+                        _number(found.sd, ""),
+                        _number(low, ""),
+                        _number(high, ""),
+                    ]
+                )
+
+
+def _pyplot() -> Any:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def durations_figure(conditions: dict[str, ConditionFigures]) -> Figure:
+    """Each trial's duration per condition, from zero (differences of a few seconds in half a minute look their
+    size), with the mean ± SD and n per condition."""
     names = list(conditions)
-    figure, axes = plt.subplots(figsize=(max(4, 1.6 * len(names)), 3.5))
-    data = [conditions[name].values.get("duration_s", []) for name in names]
-    _strip(axes, data, names)
+    figure, axes = _pyplot().subplots(figsize=(max(4.5, 1.6 * len(names)), 3.8))
+    _strip(axes, [conditions[name].values.get("duration_s", []) for name in names], names)
+    axes.set_title("Trial duration per condition", fontsize=10)
     axes.set_ylabel("trial duration [s, robot clock]")
+    axes.legend(loc="best", fontsize=8, framealpha=0.9)
     figure.tight_layout()
-    figure.savefig(out / "durations.png", dpi=110)
-    plt.close(figure)
-    latencies = ("handover_latency_s", "gaze_to_speech_lag_s")
-    figure, panels = plt.subplots(1, len(latencies), figsize=(max(6, 3 * len(names)), 3.5))
-    for panel, metric in zip(panels, latencies, strict=True):
+    return figure
+
+
+def latencies_figure(conditions: dict[str, ConditionFigures]) -> Figure:
+    """The handover latency and the gaze-to-speech lag per condition, one panel each, from zero."""
+    names = list(conditions)
+    figure, panels = _pyplot().subplots(1, len(LATENCY_PLOTS), figsize=(max(7, 3 * len(names)), 3.8))
+    titles = {"handover_latency_s": "Handover latency", "gaze_to_speech_lag_s": "Gaze-to-speech lag"}
+    for panel, metric in zip(panels, LATENCY_PLOTS, strict=True):
         _strip(panel, [conditions[name].values.get(metric, []) for name in names], names)
-        panel.set_title(metric.removesuffix("_s").replace("_", " ") + " [s]", fontsize=9)
+        panel.set_title(titles[metric], fontsize=10)
+        panel.set_ylabel(f"{titles[metric].lower()} [s, robot clock]")
+        panel.legend(loc="best", fontsize=8, framealpha=0.9)
     figure.tight_layout()
-    figure.savefig(out / "latencies.png", dpi=110)
-    plt.close(figure)
+    return figure
 
 
-def _strip(axes: Any, data: list[list[float]], names: list[str]) -> None:
-    """Each trial as a dot, the mean as a bar with ± SD: readable for the few trials of a pilot too."""
+def _plots(conditions: dict[str, ConditionFigures], out: Path) -> None:
+    plt = _pyplot()
+    for name, figure in (
+        ("durations.png", durations_figure(conditions)),
+        ("latencies.png", latencies_figure(conditions)),
+    ):
+        try:
+            figure.savefig(out / name, dpi=110)
+        finally:
+            plt.close(figure)
+
+
+def _strip(axes: Axes, data: list[list[float]], names: list[str]) -> None:
+    """Each trial as a dot, spread evenly sideways in a seeded order (equal values stay apart, the same way on
+    every run); beside them the mean as a black diamond with its SD as a bar (none for a single trial). The y axis
+    starts at zero, so a gap looks its size."""
+    import numpy as np
+
+    jitter = np.random.default_rng(JITTER_SEED)
+    xs: list[float] = []
+    ys: list[float] = []
+    means: list[tuple[float, float, float]] = []
     for index, values in enumerate(data):
-        if not values:
-            continue
-        axes.scatter([index] * len(values), values, s=14, alpha=0.7)
-        mean = statistics.fmean(values)
-        sd = statistics.stdev(values) if len(values) > 1 else 0.0
-        axes.errorbar([index + 0.15], [mean], yerr=[sd], fmt="o", color="black", capsize=4)
-    axes.set_xticks(range(len(names)), names)
+        offsets = jitter.permutation(np.linspace(-JITTER_HALF_WIDTH, JITTER_HALF_WIDTH, len(values)))
+        xs += [index + float(offset) for offset in (offsets if len(values) != 1 else [0.0])]
+        ys += values
+        found = spread(values)
+        if found is not None:
+            means.append((index + 0.3, found.mean, found.sd or 0.0))
+    axes.scatter(xs, ys, s=16, alpha=0.7, color="tab:blue", label="one trial", zorder=3)
+    if means:
+        x, mean, sd = zip(*means, strict=True)
+        axes.errorbar(x, mean, yerr=sd, fmt="D", color="black", markersize=5, capsize=4, label="mean ± SD (n ≥ 2)")
+    axes.set_xticks(range(len(names)), [f"{name}\n(n={len(values)})" for name, values in zip(names, data, strict=True)])
     axes.set_xlim(-0.5, len(names) - 0.5)
+    top = max([*ys, *[mean + sd for _, mean, sd in means]], default=1.0)
+    axes.set_ylim(0, top * 1.08)
+    axes.grid(axis="y", alpha=0.3)

@@ -79,9 +79,26 @@ def test_the_report_has_each_condition_with_success_durations_and_latencies(out:
         cells = [cell.strip() for cell in row.split("|")[1:-1]]
         assert cells[1] == "2" and cells[2].startswith("2/2") and "(n=2)" in cells[5] and "(n=2)" in cells[6]
     assert "(n=2)" in rows["gaze-on"].split("|")[8] and rows["gaze-off"].split("|")[8].strip() == "-"
-    for name in ("durations.png", "latencies.png", "trials.csv"):
+    for name in ("durations.png", "latencies.png", "trials.csv", "conditions.csv"):
         assert (tmp_path / "report" / name).stat().st_size > 0
     assert main(["study", "report", str(STUDY), "--from", str(out), "--out", str(tmp_path / "report")]) == 2
+
+
+def test_a_report_of_one_trial_per_condition_gives_means_without_a_standard_deviation(
+    out: Path, tmp_path: Path
+) -> None:
+    import csv
+
+    only = tmp_path / "P01-only"
+    shutil.copytree(out / "gaze_handover" / "P01", only / "gaze_handover" / "P01")
+    assert main(["study", "report", str(STUDY), "--from", str(only), "--out", str(tmp_path / "report")]) == 0
+    page = (tmp_path / "report" / "report.md").read_text(encoding="utf-8")
+    assert "± 0.000" not in page and page.count("± — (n=1)") >= 4  # duration and latency of both conditions
+    with (tmp_path / "report" / "conditions.csv").open(encoding="utf-8") as handle:
+        rows = list(csv.DictReader(handle))
+    durations = [row for row in rows if row["metric"] == "duration_s"]
+    assert [row["condition"] for row in durations] == ["gaze-on", "gaze-off"]
+    assert all(row["n"] == "1" and row["sd"] == "" and float(row["mean"]) > 0 for row in durations)
 
 
 def test_every_trial_replays_identical(out: Path, capsys: pytest.CaptureFixture[str]) -> None:

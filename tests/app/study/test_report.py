@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import math
 
-from nicol.app.study.report import trial_figures
+from matplotlib.artist import Artist
+from matplotlib.axes import Axes
+from matplotlib.collections import PathCollection
+
+from nicol.app.study.report import ConditionFigures, durations_figure, latencies_figure, trial_figures
 
 
 def _cue(
@@ -44,3 +48,69 @@ def test_a_trial_without_a_handover_or_gaze_at_the_person_has_no_such_figure() -
     ]
     figures = trial_figures(records)
     assert figures["handover_latency_s"] is None and figures["gaze_to_speech_lag_s"] is None
+
+
+def test_one_trial_has_a_mean_and_no_standard_deviation() -> None:
+    from nicol.app.study.report import spread_text
+
+    assert spread_text([31.5]) == "31.500 ± — (n=1)"
+    assert spread_text([31.0, 33.0]) == "32.000 ± 1.414 (n=2)"  # the sample SD (n - 1)
+    assert spread_text([]) == "-"
+
+
+def _conditions() -> dict[str, ConditionFigures]:
+    return {
+        "gaze-on": ConditionFigures("gaze-on", values={"duration_s": [31.5, 31.5, 33.6], "handover_latency_s": [2.0]}),
+        "gaze-off": ConditionFigures("gaze-off", values={"duration_s": [29.5]}),
+    }
+
+
+def _legend_entries(axes: Axes) -> list[str]:
+    legend = axes.get_legend() or (axes.figure.legends[0] if axes.figure.legends else None)
+    assert legend is not None
+    return [text.get_text() for text in legend.get_texts()]
+
+
+def _unexplained_markers(axes: Axes, entries: list[str]) -> list[Artist]:
+    """Markers and bars drawn without a legend entry: a scatter, a line with markers, an error bar's caps and bars
+    count as explained when their container (the error bar) has an entry."""
+    explained: set[int] = set()
+    for container in axes.containers:
+        if container.get_label() in entries:
+            explained.update(id(child) for child in container.get_children())
+    drawn = [*axes.collections, *[line for line in axes.lines if line.get_marker() not in (None, "None", "")]]
+    return [a for a in drawn if id(a) not in explained and a.get_label() not in entries]
+
+
+def test_the_durations_plot_has_a_title_a_zero_based_axis_a_legend_for_every_marker_and_n_per_condition() -> None:
+    figure = durations_figure(_conditions())
+    (axes,) = figure.axes
+    assert axes.get_title()
+    assert axes.get_ylim()[0] == 0 and axes.get_ylim()[1] > 33.6
+    entries = _legend_entries(axes)
+    assert any("trial" in entry for entry in entries) and any("mean" in entry and "SD" in entry for entry in entries)
+    assert _unexplained_markers(axes, entries) == []
+    assert [label.get_text() for label in axes.get_xticklabels()] == ["gaze-on\n(n=3)", "gaze-off\n(n=1)"]
+
+
+def _points(axes: Axes) -> list[tuple[float, float]]:
+    """The scattered dots (an error bar's lines are a collection too, without dots)."""
+    dots = [collection for collection in axes.collections if isinstance(collection, PathCollection)]
+    return [(float(x), float(y)) for collection in dots for x, y in collection.get_offsets()]
+
+
+def test_points_of_one_condition_are_jittered_apart_the_same_way_every_time() -> None:
+    points = _points(durations_figure(_conditions()).axes[0])
+    on = [(x, y) for x, y in points if abs(x) < 0.5]
+    assert len(on) == 3 and len({x for x, _ in on}) == 3  # the two 31.5 s trials are two dots, side by side
+    assert all(abs(x) <= 0.25 for x, _ in on)  # still over their condition's tick
+    assert points == _points(durations_figure(_conditions()).axes[0])
+
+
+def test_the_latency_panels_have_titles_zero_based_axes_a_legend_and_n_per_condition() -> None:
+    figure = latencies_figure(_conditions())
+    for axes in figure.axes:
+        assert axes.get_title() and axes.get_ylim()[0] == 0
+        assert _unexplained_markers(axes, _legend_entries(axes)) == []
+    ticks = [label.get_text() for label in figure.axes[0].get_xticklabels()]
+    assert ticks == ["gaze-on\n(n=1)", "gaze-off\n(n=0)"]
