@@ -114,24 +114,41 @@ class ClockTimeout(ParamsDecorator):
     """Fail the child when it runs too long (robot clock).
 
     The deadline is read off the robot's clock, not the wall clock, so a run times out at the same tick every time.
+    Logged as a `wait` for its child (started with its duration; ended timed out, or as the child ended), so a
+    timeline shows the window the robot gave.
     """
 
     def __init__(self, name: str, child: Behaviour, params: TimeoutParams) -> None:
         super().__init__(name, child, params)
         self.duration_s = 0.0
         self.deadline_s = 0.0
+        self.waiting = False
+        self.timed_out = False
 
     def initialise(self) -> None:
         self.duration_s = float(self.values["duration_s"])
         self.deadline_s = self.context.now_s() + self.duration_s
         self.feedback_message = ""
+        self.waiting, self.timed_out = True, False
+        self.context.events.record(
+            "wait", node=self.name, state="started", duration_s=self.duration_s, waits_for=self.decorated.name
+        )
 
     def update(self) -> Status:
         if self.decorated.status is Status.RUNNING and self.context.now_s() >= self.deadline_s - 1e-9:
             self.feedback_message = f"timed out after {self.duration_s:g} s"
+            self.timed_out = True
             self.decorated.stop(Status.INVALID)
             return Status.FAILURE
         return self.decorated.status
+
+    def terminate(self, new_status: Status) -> None:
+        if self.waiting:
+            self.waiting = False
+            outcome = {Status.SUCCESS: "succeeded", Status.FAILURE: "failed"}.get(new_status, "interrupted")
+            self.context.events.record(
+                "wait", node=self.name, state="ended", outcome="timed out" if self.timed_out else outcome
+            )
 
 
 class _CountingDecorator(ParamsDecorator):

@@ -1,4 +1,8 @@
-"""Timing nodes: wait on the robot's clock, so a scenario's pauses last the same ticks on every run."""
+"""Timing nodes: wait on the robot's clock, so a scenario's pauses last the same ticks on every run.
+
+A wait is logged (`wait` records: started with its duration, ended with its outcome), so a timeline shows the
+robot waiting rather than a gap; a `timeout` logs itself the same way (`composites.ClockTimeout`).
+"""
 
 from __future__ import annotations
 
@@ -27,10 +31,14 @@ class Wait(ContextNode):
         super().__init__(label)
         self.params = params
         self.until_s = 0.0
+        self.waiting = False
 
     def initialise(self) -> None:
         if self.resolve_parameters():
-            self.until_s = self.context.now_s() + float(self.values["duration_s"])
+            duration_s = float(self.values["duration_s"])
+            self.until_s = self.context.now_s() + duration_s
+            self.waiting = True
+            self.context.events.record("wait", node=self.name, state="started", duration_s=duration_s, waits_for="time")
 
     def update(self) -> Status:
         if self.refused is not None:
@@ -39,6 +47,12 @@ class Wait(ContextNode):
         left = self.until_s - self.context.now_s()
         self.feedback_message = f"{max(left, 0.0):.2f} s left"
         return Status.SUCCESS if left <= 1e-9 else Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if self.waiting:  # (a finished wait reset by its parent is no news)
+            self.waiting = False
+            outcome = "elapsed" if new_status is Status.SUCCESS else "interrupted"
+            self.context.events.record("wait", node=self.name, state="ended", outcome=outcome)
 
 
 NODE_SPECS: tuple[NodeSpec, ...] = (leaf_spec("wait", Wait, WaitParams, shorthand="duration_s"),)

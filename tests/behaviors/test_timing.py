@@ -30,3 +30,36 @@ def test_a_zero_wait_succeeds_on_its_first_tick(tree_from: TreeFrom) -> None:
 def test_a_wait_started_again_waits_again(tree_from: TreeFrom) -> None:
     tree = tree_from("scenario: s\ntree:\n  repeat: {times: 3, child: {wait: 0.2}}\n")
     assert tree.run() == (Status.SUCCESS, 9)  # each start measures from its own start time
+
+
+def _waits(tree: Any) -> list[tuple[float, dict[str, Any]]]:
+    return [(event.sim_time_s, event.fields) for event in tree.events.of_kind("wait")]
+
+
+def test_a_wait_is_logged_from_its_start_to_its_end_so_a_timeline_shows_it(tree_from: TreeFrom) -> None:
+    tree = tree_from("scenario: s\ntree:\n  sequence: [{wait: 0.5}, {wait: 0.2}]\n")
+    assert tree.run() == (Status.SUCCESS, 8)
+    (start, started), (end, ended), (_, again), _ = _waits(tree)
+    assert started == {"node": "wait 0.5", "state": "started", "duration_s": 0.5, "waits_for": "time"}
+    assert ended == {"node": "wait 0.5", "state": "ended", "outcome": "elapsed"}
+    assert (start, round(end, 6)) == (0.0, 0.5) and again["node"] == "wait 0.2"
+
+
+def test_a_timeout_is_logged_as_a_wait_for_its_child_that_ends_timed_out_or_with_the_child(
+    tree_from: TreeFrom,
+) -> None:
+    slow = tree_from("scenario: s\ntree:\n  timeout: {duration_s: 0.2, child: {wait: 1}}\n")
+    assert slow.run()[0] is Status.FAILURE
+    timeouts = [fields for _, fields in _waits(slow) if fields["node"].startswith("timeout")]
+    assert timeouts[0] == {
+        "node": "timeout",
+        "state": "started",
+        "duration_s": 0.2,
+        "waits_for": "wait 1.0",
+    }
+    assert timeouts[1] == {"node": "timeout", "state": "ended", "outcome": "timed out"}
+    inner = [fields for _, fields in _waits(slow) if fields["node"] == "wait 1.0"]
+    assert inner[-1]["outcome"] == "interrupted"
+    quick = tree_from("scenario: s\ntree:\n  timeout: {duration_s: 1, child: {wait: 0.2}}\n", name="quick.yaml")
+    assert quick.run()[0] is Status.SUCCESS
+    assert _waits(quick)[-1][1] == {"node": "timeout", "state": "ended", "outcome": "succeeded"}
