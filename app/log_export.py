@@ -2,6 +2,8 @@
 
 Both read the records as the log holds them; a cue's timing is joined from its `cue` (asked), `cue_started` and
 `cue_ended` records by `cue_id` (`cue_timings`), so a cue row or annotation carries all three on both clocks.
+Decisions (an `ask_operator` from its question to the answer, the operator's or the default after its timeout),
+waits (a `wait`, or a `timeout` giving its child a window) and notes (a `note` node's line) have tiers of their own.
 ELAN times are milliseconds on the wall clock counted from the log's `started_utc` (the one origin of every wall
 time in a log), so the tiers line up with a video of the session: `video_start_utc` shifts them onto a video
 that started at another instant.
@@ -51,7 +53,18 @@ CSV_COLUMNS = (
     "detail",
 )
 _IN_COLUMNS = frozenset(CSV_COLUMNS) | {"text", "target", "expression", "motion"}
-ELAN_TIERS = ("utterances", "gaze", "expressions", "motions", "person", "operator", "tree")
+ELAN_TIERS = (
+    "utterances",
+    "gaze",
+    "expressions",
+    "motions",
+    "person",
+    "operator",
+    "decisions",
+    "waits",
+    "notes",
+    "tree",
+)
 CUE_TIERS = {"utterance": "utterances", "gaze": "gaze", "expression": "expressions", "motion": "motions"}
 POINT_EVENT_MS = 100  # an instantaneous event (a person grabbing, an operator's action) as an annotation this long
 MIN_ANNOTATION_MS = 1
@@ -260,8 +273,65 @@ def elan_annotations(
         elif kind == "operator":
             action = str(record.get("action", "operator"))
             annotations.append(Annotation("operator", ms(wall), ms(wall) + POINT_EVENT_MS, action))
+        elif kind == "note":
+            annotations.append(Annotation("notes", ms(wall), ms(wall) + POINT_EVENT_MS, str(record.get("message", ""))))
+    annotations.extend(_spans(records, ms))
     annotations.extend(_tree_status(records, ms))
     return annotations
+
+
+def _spans(records: Sequence[dict[str, Any]], ms: Any) -> list[Annotation]:
+    """Decisions from their question to their answer and waits from start to end, by node; one the log ends
+    before closing runs to the log's last moment."""
+    opened: dict[tuple[str, str], tuple[float, dict[str, Any]]] = {}
+    spans: list[Annotation] = []
+
+    def add(tier: str, begin: float, end: float, value: str) -> None:
+        spans.append(Annotation(tier, ms(begin), max(ms(end), ms(begin) + MIN_ANNOTATION_MS), value))
+
+    last_wall = 0.0
+    for record in records:
+        kind, wall, node = record.get("type"), record.get("wall_time_s"), str(record.get("node", ""))
+        if not isinstance(wall, int | float):
+            continue
+        last_wall = float(wall)
+        if kind not in ("decision", "wait"):
+            continue
+        if record.get("state") in ("open", "started"):
+            opened[(str(kind), node)] = (float(wall), record)
+        elif (str(kind), node) in opened:
+            begin, start = opened.pop((str(kind), node))
+            if kind == "decision":
+                add("decisions", begin, float(wall), _decision_text(start, record))
+            else:
+                add("waits", begin, float(wall), _wait_text(start, record))
+    for (kind, _), (begin, start) in opened.items():
+        if kind == "decision":
+            add("decisions", begin, last_wall, _decision_text(start, None))
+        else:
+            add("waits", begin, last_wall, _wait_text(start, None))
+    return spans
+
+
+def _decision_text(asked: dict[str, Any], answered: dict[str, Any] | None) -> str:
+    question = str(asked.get("question", asked.get("node", "")))
+    if answered is None:
+        return f"{question} → no answer (log ends)"
+    if answered.get("state") != "answered":
+        reason = answered.get("reason")
+        return f"{question} → closed" + (f": {reason}" if reason else "")
+    option = answered.get("option")
+    if answered.get("source") == "default":
+        return f"{question} → {option} (nobody answered in {float(asked.get('timeout_s', 0.0)):g} s: default)"
+    return f"{question} → {option} (operator)"
+
+
+def _wait_text(started: dict[str, Any], ended: dict[str, Any] | None) -> str:
+    duration = f"{float(started.get('duration_s', 0.0)):g} s"
+    outcome = "(log ends)" if ended is None else str(ended.get("outcome", ""))
+    if started.get("waits_for", "time") == "time":
+        return f"wait {duration}" + ("" if outcome == "elapsed" else f" → {outcome}")
+    return f"up to {duration} for {started.get('waits_for')} → {outcome}"
 
 
 def _sim_of_wall(records: Sequence[dict[str, Any]]) -> dict[float, float]:

@@ -80,3 +80,110 @@ def test_the_csv_row_of_a_cue_carries_its_timing_and_an_existing_file_is_kept(tm
     with pytest.raises(ConfigError, match="already exists"):
         export_csv([_log(tmp_path)], out)
     assert len(out.read_text(encoding="utf-8").splitlines()) == len(lines)
+
+
+DECIDED = [
+    {"type": "header", "started_utc": "2026-05-04T10:00:05+00:00", "scenario": "s"},
+    {"type": "status", "tick": 0, "sim_time_s": 0.0, "wall_time_s": 0.0, "node": "root", "status": "started"},
+    {
+        "type": "decision",
+        "sim_time_s": 1.6,
+        "wall_time_s": 1.6,
+        "node": "wants it?",
+        "state": "open",
+        "question": "Did they say yes?",
+        "options": ["yes", "no"],
+        "default": "yes",
+        "timeout_s": 10.0,
+    },
+    {
+        "type": "decision",
+        "sim_time_s": 11.6,
+        "wall_time_s": 11.6,
+        "node": "wants it?",
+        "state": "answered",
+        "question": "Did they say yes?",
+        "option": "yes",
+        "source": "default",
+    },
+    {"type": "note", "sim_time_s": 11.6, "wall_time_s": 11.6, "node": "note", "message": "answered yes"},
+    {
+        "type": "wait",
+        "sim_time_s": 11.6,
+        "wall_time_s": 11.6,
+        "node": "wait 15.0",
+        "state": "started",
+        "duration_s": 15.0,
+        "waits_for": "time",
+    },
+    {
+        "type": "wait",
+        "sim_time_s": 26.6,
+        "wall_time_s": 26.6,
+        "node": "wait 15.0",
+        "state": "ended",
+        "outcome": "elapsed",
+    },
+    {
+        "type": "decision",
+        "sim_time_s": 26.6,
+        "wall_time_s": 26.6,
+        "node": "again?",
+        "state": "open",
+        "question": "Again?",
+        "options": ["yes", "no"],
+        "default": "no",
+        "timeout_s": 5.0,
+    },
+    {
+        "type": "decision",
+        "sim_time_s": 27.0,
+        "wall_time_s": 27.0,
+        "node": "again?",
+        "state": "answered",
+        "question": "Again?",
+        "option": "yes",
+        "source": "operator",
+    },
+    {"type": "status", "tick": 9, "sim_time_s": 27.1, "wall_time_s": 27.1, "node": "root", "status": "FAILURE"},
+    {"type": "summary", "status": "failure", "sim_time_s": 27.1, "wall_time_s": 27.1},
+]
+
+
+def test_decisions_waits_and_notes_are_annotations_of_their_own_in_the_elan_file(tmp_path: Path) -> None:
+    import pympi
+
+    log = tmp_path / "log.jsonl"
+    log.write_text("".join(json.dumps(record) + "\n" for record in DECIDED), encoding="utf-8")
+    out = tmp_path / "s.eaf"
+    export_elan(log, out)
+    eaf = pympi.Elan.Eaf(str(out))
+    assert {"decisions", "waits", "notes"} <= set(eaf.get_tier_names())
+    decisions = sorted(eaf.get_annotation_data_for_tier("decisions"))
+    assert decisions == [
+        (1600, 11600, "Did they say yes? → yes (nobody answered in 10 s: default)"),
+        (26600, 27000, "Again? → yes (operator)"),
+    ]
+    assert eaf.get_annotation_data_for_tier("waits") == [(11600, 26600, "wait 15 s")]
+    (note,) = eaf.get_annotation_data_for_tier("notes")
+    assert note[0] == 11600 and note[2] == "answered yes"
+    (tree,) = eaf.get_annotation_data_for_tier("tree")
+    assert tree[2].endswith(": failure")
+
+
+def test_a_timeout_shows_what_it_waited_for_and_how_it_ended() -> None:
+    records = [
+        DECIDED[0],
+        {"type": "wait", "sim_time_s": 1.0, "wall_time_s": 1.0, "node": "timeout", "state": "started"}
+        | {"duration_s": 15.0, "waits_for": "wait_for_take 'right'"},
+        {"type": "wait", "sim_time_s": 16.0, "wall_time_s": 16.0, "node": "timeout", "state": "ended"}
+        | {"outcome": "timed out"},
+        {"type": "decision", "sim_time_s": 17.0, "wall_time_s": 17.0, "node": "d", "state": "open"}
+        | {"question": "Go?", "timeout_s": 10.0},  # the log was cut off before an answer
+        {"type": "status", "sim_time_s": 19.0, "wall_time_s": 19.0, "node": "root", "status": "RUNNING"},
+    ]
+    by_tier = {item.tier: item for item in elan_annotations(Path("log.jsonl"), records)}
+    assert (by_tier["waits"].start_ms, by_tier["waits"].end_ms) == (1000, 16000)
+    assert by_tier["waits"].value == "up to 15 s for wait_for_take 'right' → timed out"
+    assert (by_tier["decisions"].start_ms, by_tier["decisions"].end_ms) == (17000, 19000)
+    assert by_tier["decisions"].value == "Go? → no answer (log ends)"

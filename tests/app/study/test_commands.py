@@ -183,7 +183,18 @@ def test_the_elan_export_is_a_valid_eaf_with_one_tier_per_modality(out: Path, tm
     eaf_path = tmp_path / "trial.eaf"
     assert main(["log", "export", str(_log(out)), "--to", "elan", "--out", str(eaf_path)]) == 0
     eaf = pympi.Elan.Eaf(str(eaf_path))
-    assert set(eaf.get_tier_names()) == {"utterances", "gaze", "expressions", "motions", "person", "operator", "tree"}
+    assert set(eaf.get_tier_names()) == {
+        "utterances",
+        "gaze",
+        "expressions",
+        "motions",
+        "person",
+        "operator",
+        "decisions",
+        "waits",
+        "notes",
+        "tree",
+    }
     records = read_log(_log(out))
     said = [r for r in records if r["type"] == "cue" and r["cue"] == "utterance"]
     utterances = sorted(eaf.get_annotation_data_for_tier("utterances"))
