@@ -265,20 +265,20 @@ def _write_conditions_csv(conditions: dict[str, ConditionFigures], path: Path) -
                 )
 
 
-def _pyplot() -> Any:
+def _headless() -> None:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def durations_figure(conditions: dict[str, ConditionFigures]) -> Figure:
     """Each trial's duration per condition, from zero (differences of a few seconds in half a minute look their
     size), with the mean ± SD and n per condition."""
+    _headless()
+    import matplotlib.pyplot as plt
+
     names = list(conditions)
-    figure, axes = _pyplot().subplots(figsize=(max(4.5, 1.6 * len(names)), 3.8))
+    figure, axes = plt.subplots(figsize=(max(4.5, 1.6 * len(names)), 3.8))
     _strip(axes, [conditions[name].values.get("duration_s", []) for name in names], names)
     axes.set_title("Trial duration per condition", fontsize=10)
     axes.set_ylabel("trial duration [s, robot clock]")
@@ -289,8 +289,11 @@ def durations_figure(conditions: dict[str, ConditionFigures]) -> Figure:
 
 def latencies_figure(conditions: dict[str, ConditionFigures]) -> Figure:
     """The handover latency and the gaze-to-speech lag per condition, one panel each, from zero."""
+    _headless()
+    import matplotlib.pyplot as plt
+
     names = list(conditions)
-    figure, panels = _pyplot().subplots(1, len(LATENCY_PLOTS), figsize=(max(7, 3 * len(names)), 3.8))
+    figure, panels = plt.subplots(1, len(LATENCY_PLOTS), figsize=(max(7, 3 * len(names)), 3.8))
     titles = {"handover_latency_s": "Handover latency", "gaze_to_speech_lag_s": "Gaze-to-speech lag"}
     for panel, metric in zip(panels, LATENCY_PLOTS, strict=True):
         _strip(panel, [conditions[name].values.get(metric, []) for name in names], names)
@@ -302,11 +305,11 @@ def latencies_figure(conditions: dict[str, ConditionFigures]) -> Figure:
 
 
 def _plots(conditions: dict[str, ConditionFigures], out: Path) -> None:
-    plt = _pyplot()
-    for name, figure in (
-        ("durations.png", durations_figure(conditions)),
-        ("latencies.png", latencies_figure(conditions)),
-    ):
+    _headless()
+    import matplotlib.pyplot as plt
+
+    for name, draw in (("durations.png", durations_figure), ("latencies.png", latencies_figure)):
+        figure = draw(conditions)
         try:
             figure.savefig(out / name, dpi=110)
         finally:
