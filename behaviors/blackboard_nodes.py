@@ -21,6 +21,7 @@ from nicol.behaviors.specs import (
     ParamValues,
     PointOrKey,
     PositiveNumberOrKey,
+    blackboard_reads,
     leaf_spec,
 )
 
@@ -134,8 +135,13 @@ class Near(ParamsNode[NearParams, NearValues]):
         return (Status.SUCCESS if holds else Status.FAILURE), f"{distance_m * 1000:.1f} mm apart"
 
 
+def _literal(params: SetParams) -> dict[str, tuple[str, Any]]:
+    """What a `set` writes, when the file holds it (not a copy of another key): checked against later reads."""
+    return {} if any(blackboard_reads(params.value)) else {params.key: ("value", params.value)}
+
+
 NODE_SPECS: tuple[NodeSpec, ...] = (
-    leaf_spec("set", SetValue, SetParams, extra_writes=lambda params: [params.key]),
+    leaf_spec("set", SetValue, SetParams, extra_writes=lambda params: [params.key], known_writes=_literal),
     leaf_spec(
         "add", AddToValue, AddParams, extra_writes=lambda params: [params.key], extra_reads=lambda params: [params.key]
     ),

@@ -17,7 +17,7 @@ chosen backend cannot run, subtrees that use themselves and files that include t
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Iterable, Iterator, Sequence
+from collections.abc import Hashable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -37,6 +37,7 @@ from nicol.behaviors.specs import (
     field_marker,
     suggestion,
 )
+from nicol.behaviors.value_checks import ValueProblem, start_value_problems, written_value_problems
 from nicol.config.errors import ConfigError
 from nicol.config.loader import (
     ConfigFileError,
@@ -392,6 +393,66 @@ def check_blackboard(root: NodeDef, initial_keys: Sequence[str]) -> list[ConfigI
     return issues
 
 
+def check_blackboard_values(root: NodeDef, header: ScenarioHeader, source_map: SourceMap) -> list[ConfigIssue]:
+    """The header's starting values against every read of them, and each value a `set` writes from the file
+    against the reads after it: a value no parameter reading it can take is refused at the value's line."""
+    objects = header.world.object_names()
+    starting = {key: value for key, value in header.blackboard.items() if _valid_key(key)}
+    issues = []
+    for problem in start_value_problems(root, starting, objects, source_map.source_name):
+        line, column = source_map.value_position(("blackboard", problem.key))
+        issues.append(
+            ConfigIssue(
+                source_map.source_name,
+                line,
+                column,
+                source_map.field_name(("blackboard", problem.key)),
+                problem.message,
+            )
+        )
+    issues.extend(
+        problem.writer.issue(problem.parameter, problem.message) for problem in written_value_problems(root, objects)
+    )
+    return issues
+
+
+def override_problems(scenario: Scenario, overrides: Mapping[str, Any], shown_from: str | None) -> list[ValueProblem]:
+    """Values given for a scenario's starting keys (a study condition's, `run --set`): an unknown key with the
+    nearest known one, each value against every read of it, and else of the kind the scenario's own value is
+    (a flag for a flag: a comparison such as `check` takes anything). `shown_from` names the file the problems are
+    reported in (None: the command line)."""
+    starting = scenario.header.blackboard
+    problems = []
+    for key in overrides:
+        if key not in starting:
+            listed = ", ".join(starting) or "none"
+            message = f"{scenario.name} has no blackboard key {key!r} (its keys: {listed}){suggestion(key, starting)}"
+            problems.append(ValueProblem(key, message))
+    known = {key: value for key, value in overrides.items() if key in starting}
+    misused = start_value_problems(scenario.root, known, scenario.header.world.object_names(), shown_from)
+    problems.extend(misused)
+    for key, value in known.items():
+        kind = value_kind(starting[key])
+        if key not in {problem.key for problem in misused} and starting[key] is not None and value_kind(value) != kind:
+            problems.append(ValueProblem(key, f"{scenario.name} holds {kind} in {key!r}, not {value_kind(value)}"))
+    return problems
+
+
+def value_kind(value: Any) -> str:
+    """A blackboard value's kind as a person names it: an override must be of the scenario's kind."""
+    if isinstance(value, bool):
+        return "a flag (true / false)"
+    if isinstance(value, int | float):
+        return "a number"
+    if isinstance(value, str):
+        return "text"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, dict):
+        return "a mapping"
+    return "null" if value is None else type(value).__name__
+
+
 def check_names(
     nodes: Iterable[NodeDef], world: WorldConfig, vision_pipeline: str = DESCRIBE_PIPELINE
 ) -> list[ConfigIssue]:
@@ -497,6 +558,7 @@ def load_scenario(
             if not _valid_key(name):
                 issues.append(document.source_map.issue(("blackboard", name), f"{name!r} is not a valid key"))
         issues.extend(check_blackboard(root, list(header.blackboard)))
+        issues.extend(check_blackboard_values(root, header, document.source_map))
         if backend is not None and capabilities is not None:
             issues.extend(check_backend(root, backend, capabilities))
     if issues:

@@ -375,6 +375,8 @@ class NodeSpec:
     optional_children: tuple[str, ...] = ()  # child fields that may be left out
     extra_writes: Callable[[Any], list[str]] | None = None  # keys written beyond the output fields
     extra_reads: Callable[[Any], list[str]] | None = None  # keys read beyond the `$key` values
+    # keys written with a value known before the run (a `set` of a literal): key -> (its parameter, the value)
+    known_writes: Callable[[Any], dict[str, tuple[str, Any]]] | None = None
     shorthand: str | None = None  # the parameter a bare value sets: `say: Hello` means `say: {text: Hello}`
     cue: str | None = None  # the kind of cue the node emits: gaze, expression, utterance, motion
 
@@ -398,6 +400,11 @@ class NodeSpec:
         if self.extra_writes is not None:
             keys.extend(self.extra_writes(params))
         return keys
+
+    def written_values(self, params: NodeParams) -> dict[str, tuple[str, Any]]:
+        """The keys this node writes with a value the file already holds, so later reads can be checked against
+        it before the run: key -> (the parameter holding the value, the value)."""
+        return {} if self.known_writes is None else self.known_writes(params)
 
 
 def docstring_summary(documented: Callable[..., Any]) -> str:

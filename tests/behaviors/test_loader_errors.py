@@ -70,7 +70,7 @@ def test_a_dollar_that_is_not_a_key_is_refused(write: Write) -> None:
 
 @pytest.mark.parametrize("node", ["wait: $d", "timeout: {duration_s: $d, child: {succeed: }}", "lift: {height_m: $d}"])
 def test_a_key_where_a_number_belongs_is_accepted(write: Write, node: str) -> None:
-    load_scenario(write("scenario: s\nblackboard: {d: 1}\ntree:\n  " + node + "\n"))
+    load_scenario(write("scenario: s\nblackboard: {d: 0.2}\ntree:\n  " + node + "\n"))  # lift: 0..0.4 m
 
 
 # --- names: expressions, gaze targets, arms, pipelines, objects, subtrees --------------------------------------

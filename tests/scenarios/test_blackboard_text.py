@@ -30,12 +30,15 @@ def test_say_fills_in_the_round(tmp_path: Path) -> None:
 
 def test_a_gaze_key_that_is_not_a_point_fails_the_run_in_one_line(tmp_path: Path) -> None:
     path = tmp_path / "gaze.yaml"
-    path.write_text("scenario: gaze\nblackboard: {p: somewhere}\ntree:\n  sequence:\n    - look_at: $p\n")
-    with ScenarioRun(path) as run:
+    path.write_text("scenario: gaze\nblackboard: {p: person_face}\ntree:\n  sequence:\n    - look_at: $p\n")
+    with ScenarioRun(path, blackboard={"p": "somewhere"}) as run:  # a caller's override: the run checks it
         summary = run.run()
     assert summary.status == "failure" and summary.exit_code == 1
     assert "target is $p, which holds 'somewhere': unknown gaze target" in summary.reason
     assert "\n" not in summary.reason and "Traceback" not in summary.reason
+    path.write_text("scenario: gaze\nblackboard: {p: somewhere}\ntree:\n  sequence:\n    - look_at: $p\n")
+    with pytest.raises(ConfigFileError, match=r"gaze.yaml:2:17: blackboard.p: 'somewhere' is used as look_at.target"):
+        ScenarioRun(path)  # the same value as the file's own is refused before the run
 
 
 def test_a_wait_that_is_not_a_number_never_starts_the_robot(tmp_path: Path) -> None:
