@@ -17,6 +17,7 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import ParallelPolicy, Status
 from pydantic import AfterValidator, Field, StrictInt
 
+from nicol.behaviors.failures import failure_chain
 from nicol.behaviors.leaf import ContextNode, ParamsT, ValuesT
 from nicol.behaviors.specs import CountOrKey, NodeParams, NodeSpec, Param, ParamValues, PositiveNumberOrKey
 
@@ -105,6 +106,20 @@ class SequenceNode(py_trees.composites.Sequence):
 
 class SelectorNode(py_trees.composites.Selector):
     """Try children in order; succeed at the first that succeeds."""
+
+    def __init__(self, name: str, memory: bool, children: Sequence[Behaviour]) -> None:
+        super().__init__(name, memory=memory, children=list(children))
+        # the chain of causes of each child this activation fell back from, taken as it failed: py_trees marks a
+        # memory selector's earlier children interrupted on the next tick, and the run's blame needs them
+        self.failed_branches: list[list[Behaviour]] = []
+
+    def tick(self) -> Iterator[Behaviour]:
+        if self.status is not Status.RUNNING or not self.memory:  # a reactive selector tries them all each tick
+            self.failed_branches = []
+        for node in super().tick():
+            if node.status is Status.FAILURE and any(node is child for child in self.children):
+                self.failed_branches.append(failure_chain(node))
+            yield node
 
 
 class ParallelNode(py_trees.composites.Parallel):
@@ -311,7 +326,7 @@ def _sequence(label: str, params: SequenceParams, children: Sequence[Behaviour])
 
 
 def _selector(label: str, params: SelectorParams, children: Sequence[Behaviour]) -> Behaviour:
-    return SelectorNode(label, memory=params.memory, children=list(children))
+    return SelectorNode(label, params.memory, children)
 
 
 def _parallel(label: str, params: ParallelParams, children: Sequence[Behaviour]) -> Behaviour:

@@ -305,3 +305,26 @@ def test_a_fault_while_stopping_still_leaves_the_reason_in_the_summary(
         run.stop("e-stop pressed")
     summary = read_log(log)[-1]
     assert summary["status"] == "stopped" and summary["reason"] == "e-stop pressed"
+
+
+def test_a_refused_value_that_sent_a_selector_to_its_fallback_is_blamed(tmp_path: Path) -> None:
+    """The handover's mistake: a timeout given '15 s' fails at once, the put-back branch runs and fails too; the
+    summary names the timeout's refused value, the first error, not the put-back's last leaf."""
+    text = """\
+scenario: timed handover
+tick_rate_hz: 20
+blackboard: {take_timeout_s: 15}
+tree:
+  selector:
+    - name: wait for the take
+      timeout: {duration_s: $take_timeout_s, child: {wait: 5}}
+    - name: put it back
+      sequence: [{wait: 0.2}, {fail: the left hand closed on nothing}]
+"""
+    # an override given in code is the runner's caller's to check (`run --set` and studies check theirs)
+    with ScenarioRun(_write(tmp_path, text), blackboard={"take_timeout_s": "15 s"}) as run:
+        summary = run.run()
+    assert summary.status == "failure" and summary.failed_node == "wait for the take"
+    assert "take_timeout_s, which holds '15 s': expected a number > 0" in summary.reason
+    with ScenarioRun(_write(tmp_path, text.replace("15}", "0.1}"))) as run:
+        assert run.run().failed_node == "fail 'the left hand closed on nothing'"
