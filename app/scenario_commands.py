@@ -10,7 +10,7 @@ import atexit
 import json
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from PIL import Image
@@ -27,8 +27,9 @@ from nicol.app.study_log import StudyFields
 from nicol.app.tree_display import StatusChanges, check_drawing_suffix, live_tree, write_drawing
 from nicol.behaviors.reference import node_reference, scenario_schema
 from nicol.behaviors.registry import default_registry
-from nicol.behaviors.scenario import load_scenario
+from nicol.behaviors.scenario import Scenario, load_scenario, override_problems
 from nicol.config.errors import ConfigError
+from nicol.config.loader import ConfigFileError, load_yaml_data
 
 _console = Console(highlight=False, soft_wrap=True, emoji=False)
 _stderr = Console(stderr=True, highlight=False, soft_wrap=True, emoji=False)
@@ -49,6 +50,14 @@ def run(
     participant: Annotated[str | None, typer.Option("--participant", help="study log: participant id")] = None,
     session: Annotated[str | None, typer.Option("--session", help="study log: session id")] = None,
     condition: Annotated[str | None, typer.Option("--condition", help="study log: experimental condition")] = None,
+    set_values: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            help="a starting blackboard value, KEY=VALUE (the value read as YAML: 15, true, [0.5, -0.3], text); "
+            "repeatable, checked against every node that reads the key",
+        ),
+    ] = None,
     robot_config: Annotated[Path | None, typer.Option("--robot-config", help="robot YAML (real backend)")] = None,
     out_dir: Annotated[
         Path | None,
@@ -79,13 +88,16 @@ def run(
     1: failed or stopped; 2: invalid input, or the set-up failed (the study log still ends with its summary).
     """
     study = StudyFields(participant, session, condition)
+    overrides = checked_overrides(scenario, backend, set_values or [])
     live = ConsoleSession(
         ConsoleOptions(console, console_host, console_port, console_token, pace),
         backend,
         say=lambda line: _console.print(line, markup=False),
     )
     try:
-        _run_scenario(live, scenario, backend, seed, show, log, study, robot_config, out_dir, overwrite, snapshot)
+        _run_scenario(
+            live, scenario, backend, seed, show, log, study, robot_config, out_dir, overwrite, snapshot, overrides
+        )
     finally:
         live.close()
 
@@ -102,11 +114,13 @@ def _run_scenario(
     out_dir: Path | None,
     overwrite: bool,
     snapshot: Path | None,
+    overrides: dict[str, Any],
 ) -> None:
     scenario_run = ScenarioRun(
         scenario,
         backend=backend,
         seed=seed,
+        blackboard=overrides,
         log_path=log,
         overwrite=overwrite,
         study=study,
@@ -127,6 +141,62 @@ def _run_scenario(
     if scenario_run.log_failure is not None:
         _stderr.print(f"warning: the study log is incomplete: {scenario_run.log_failure}", markup=False)
     raise typer.Exit(summary.exit_code)
+
+
+def parse_set(item: str) -> tuple[str, Any]:
+    """`KEY=VALUE` from `--set`: the value read as one YAML scalar or flow value (`15`, `true`, `[0.5, -0.3]`)."""
+    key, equals, text = item.partition("=")
+    key = key.strip()
+    if not equals or not key:
+        raise ConfigError(f"expected KEY=VALUE, got {item!r}", field="--set")
+    if "\n" in text or "\r" in text:
+        raise ConfigError(f"the value of {key} is one line", field="--set")
+    try:
+        document = load_yaml_data(f"value: {text}\n", source_name="--set")
+    except ConfigError:
+        raise ConfigError(
+            f"{key}={text}: not one YAML value (a number, true/false, text, [a, b] or {{k: v}})", field="--set"
+        ) from None
+    data = document.data
+    if not isinstance(data, dict) or set(data) != {"value"}:
+        raise ConfigError(f"{key}={text}: not one YAML value", field="--set")
+    return key, data["value"]
+
+
+def checked_overrides(scenario: Path, backend: str, items: Sequence[str]) -> dict[str, Any]:
+    """The `--set` values, each checked like a study condition's override: a key the scenario's `blackboard:`
+    has (else the nearest one), a value every node reading the key can take."""
+    overrides = dict(parse_set(item) for item in items)
+    if not overrides:
+        return overrides
+    loaded = _load_checked(scenario, backend)
+    problems = override_problems(loaded, overrides, None)
+    if problems:
+        raise ConfigError(
+            "\n".join(f"--set {problem.key}: {problem.message}" for problem in problems), source=str(scenario)
+        )
+    return overrides
+
+
+def _load_checked(scenario: Path, backend: str) -> Scenario:
+    """The scenario loaded and checked for `backend`; a study file is answered with the command that checks it."""
+    chosen = backend_named(backend)
+    try:
+        return load_scenario(scenario, backend=backend, capabilities=chosen.capabilities)
+    except ConfigFileError:
+        if _is_study_file(scenario):
+            raise ConfigError(
+                f"a study file, not a scenario: check it with `nicol-app study check {scenario}`", source=str(scenario)
+            ) from None
+        raise
+
+
+def _is_study_file(path: Path) -> bool:
+    try:
+        data = load_yaml_data(path).data
+    except ConfigError:
+        return False
+    return isinstance(data, dict) and {"study", "conditions"} <= set(data) and not {"scenario", "tree"} & set(data)
 
 
 def _save_snapshot(scenario_run: ScenarioRun, out: Path) -> None:
@@ -211,9 +281,8 @@ def check(
     scenario: Annotated[Path, typer.Argument(help="scenario YAML file")],
     backend: BackendOption = "sim",
 ) -> None:
-    """Validate a scenario without running it."""
-    chosen = backend_named(backend)
-    loaded = load_scenario(scenario, backend=backend, capabilities=chosen.capabilities)
+    """Validate a scenario without running it (a study file: `nicol-app study check`)."""
+    loaded = _load_checked(scenario, backend)
     count = sum(1 for _ in loaded.nodes())
     _console.print(f"{scenario}: ok ({count} nodes, backend {backend})")
 

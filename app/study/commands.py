@@ -1,4 +1,4 @@
-"""`nicol-app study run | status | report`, `nicol-app log export | plot` and `nicol-app replay`.
+"""`nicol-app study check | run | status | report`, `nicol-app log export | plot` and `nicol-app replay`.
 
 Exit codes: 0 done (every trial asked for ran to the tree's own outcome; a replay identical), 1 stopped or aborted
 (Ctrl-C, a signal, an e-stop; a replay that diverged), 2 invalid input (one line: file:line:col or the option).
@@ -95,6 +95,28 @@ def study_run(
         _console.print(line, markup=False)
     aborted = any(trial.set_aside_to is not None for trial in runs)
     raise typer.Exit(1 if aborted else 0)
+
+
+@study_app.command("check")
+def study_check(
+    study_file: StudyArgument,
+    backend: Annotated[str, typer.Option("--backend", help="sim (default), emulated or real")] = "sim",
+) -> None:
+    """Check a study without running it: the file, and each condition's scenario with the condition's overrides
+    (keys the scenario has, values every node reading them can take, skill settings)."""
+    from nicol.app.backends import backend_named
+    from nicol.app.study.spec import load_study
+    from nicol.behaviors.context import format_value
+
+    chosen = backend_named(backend)
+    study = load_study(study_file, backend=backend, capabilities=chosen.capabilities)
+    for condition in study.conditions:
+        count = sum(1 for _ in condition.scenario.nodes())
+        given = {**condition.blackboard, **condition.skills}
+        changed = ", ".join(f"{key}={format_value(value)}" for key, value in given.items())
+        shown = f"{condition.name}: {condition.scenario.name} ({count} nodes)" + (f", {changed}" if changed else "")
+        _console.print(shown, markup=False)
+    _console.print(f"{study_file}: ok ({len(study.conditions)} conditions, backend {backend})", markup=False)
 
 
 @study_app.command("status")

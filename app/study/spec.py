@@ -15,7 +15,8 @@
 
 Read through the hostile-file-safe YAML loader and checked with pydantic like a scenario; every mistake is one
 line `file:line:col: field: message`, including those only the scenarios can tell (a blackboard key the scenario
-does not have, a skill setting it cannot take). Each condition's scenario is loaded and checked too.
+does not have, a value a node reading the key cannot take, a skill setting it cannot take). Each condition's
+scenario is loaded and checked too.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from nicol.behaviors.scenario import Scenario, load_scenario
+from nicol.behaviors.scenario import Scenario, load_scenario, override_problems
 from nicol.config.errors import ConfigError
 from nicol.config.loader import ConfigFileError, ConfigIssue, load_yaml_data, model_from_data
 from nicol.skills.toolbox import SkillsConfig
@@ -172,21 +173,6 @@ class Study:
         return fields
 
 
-def _kind(value: Any) -> str:
-    """A blackboard value's kind as a person names it: a condition's value must be of the scenario's kind."""
-    if isinstance(value, bool):
-        return "a flag (true / false)"
-    if isinstance(value, int | float):
-        return "a number"
-    if isinstance(value, str):
-        return "text"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, dict):
-        return "a mapping"
-    return "null" if value is None else type(value).__name__
-
-
 def check_participant(participant: str) -> str:
     """A participant id from the command line: it names a folder, so no separators, dots or odd characters."""
     if not _NAME.fullmatch(participant):
@@ -233,20 +219,8 @@ def load_study(path: Path, *, backend: str | None = None, capabilities: frozense
             scenario = load_scenario(scenario_path, backend=backend, capabilities=capabilities)
             scenarios[scenario_path.resolve()] = scenario
         header = scenario.header
-        for key, value in item.blackboard.items():
-            if key not in header.blackboard:
-                known = ", ".join(header.blackboard) or "none"
-                issues.append(
-                    where.issue(
-                        (*at, "blackboard", key), f"{scenario.name} has no blackboard key {key!r} (its keys: {known})"
-                    )
-                )
-            elif _kind(value) != (kind := _kind(header.blackboard[key])) and header.blackboard[key] is not None:
-                issues.append(
-                    where.issue(
-                        (*at, "blackboard", key), f"{scenario.name} holds {kind} in {key!r}, not {_kind(value)}"
-                    )
-                )
+        problems = override_problems(scenario, item.blackboard, where.source_name)
+        issues.extend(where.issue((*at, "blackboard", problem.key), problem.message) for problem in problems)
         for key in item.skills:
             if key not in SkillsConfig.model_fields:
                 issues.append(

@@ -137,3 +137,69 @@ def test_run_shows_incidents_and_the_failed_node(
     assert "t = 0.05 s bus_error [/dev/ttyUSB0]: [bold]servo 3[/x]" in out  # brackets never read as markup
     assert "t = 0.05 s off_table mug_0: fell off the edge" in out and "mug_8" in out and "mug_9" not in out
     assert "... and 3 more" in out
+
+
+TIMED = """\
+scenario: timed
+blackboard:
+  take_timeout_s: 15 s
+tree:
+  timeout: {duration_s: $take_timeout_s, child: {wait: 5}}
+"""
+
+
+def test_check_refuses_a_starting_value_its_reader_cannot_take(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "timed.yaml"
+    path.write_text(TIMED, encoding="utf-8")
+    assert main(["check", str(path)]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    expected = "timed.yaml:3:19: blackboard.take_timeout_s: '15 s' is used as timeout.duration_s (line 5), which takes"
+    assert expected in err and "a number > 0 [s]" in err, err
+
+
+def test_check_on_a_study_file_names_study_check(capsys: pytest.CaptureFixture[str]) -> None:
+    study = TESTS.parent / "studies" / "gaze_handover.yaml"
+    assert main(["check", str(study)]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert f"a study file, not a scenario: check it with `nicol-app study check {study}`" in err, err
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[path.stem for path in SCENARIOS])
+def test_every_shipped_scenario_checks_clean(path: Path) -> None:
+    assert main(["check", str(path)]) == 0
+
+
+@pytest.mark.parametrize(
+    ("given", "expected"),
+    [
+        ("take_timeout_s=15 s", "--set take_timeout_s: '15 s' is used as timeout.duration_s ("),
+        ("take_timeot_s=3", "timed has no blackboard key 'take_timeot_s' (its keys: take_timeout_s); did you mean"),
+        ("take_timeout_s", "--set: expected KEY=VALUE, got 'take_timeout_s'"),
+        ("take_timeout_s=[1, 2", "--set: take_timeout_s=[1, 2: not one YAML value"),
+    ],
+)
+def test_run_set_is_checked_before_anything_moves(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], given: str, expected: str
+) -> None:
+    path = tmp_path / "timed.yaml"
+    path.write_text(TIMED.replace("15 s", "0.2"), encoding="utf-8")
+    assert main(["run", str(path), "--set", given, "--out-dir", str(tmp_path / "out")]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert expected in err and "Traceback" not in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_run_set_values_reach_the_run_and_its_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from nicol.app.study_log import read_log
+
+    path = tmp_path / "waits.yaml"
+    path.write_text("scenario: waits\nblackboard: {d: 0.1, word: hi}\ntree: {wait: $d}\n", encoding="utf-8")
+    log = tmp_path / "run.jsonl"
+    argv = ["run", str(path), "--set", "d=0.5", "--set", "word=hello there", "--log", str(log)]
+    assert main([*argv, "--out-dir", str(tmp_path / "out"), "--condition", "slow"]) == 0
+    records = read_log(log)
+    assert records[0]["blackboard_overrides"] == {"d": 0.5, "word": "hello there"}
+    assert records[0]["condition"] == "slow"
+    assert records[-1]["sim_time_s"] == pytest.approx(0.5, abs=0.06)

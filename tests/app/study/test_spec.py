@@ -111,3 +111,61 @@ def test_the_cli_refuses_a_bad_participant_with_one_line_and_exit_2(
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and "--participant" in err
     assert not (tmp_path / "out").exists()
+
+
+TIMED = """\
+scenario: timed
+blackboard: {take_timeout_s: 15, silent: false}
+tree:
+  timeout: {duration_s: $take_timeout_s, child: {wait: 5}}
+"""
+TIMED_STUDY = """\
+study: timing
+conditions:
+  - name: patient
+    scenario: timed.yaml
+    blackboard: {take_timeout_s: 30}
+  - name: impatient
+    scenario: timed.yaml
+    blackboard: {take_timeout_s: 15 s}
+trials_per_participant: 2
+"""
+
+
+def _timed(tmp_path: Path, study: str) -> Path:
+    (tmp_path / "timed.yaml").write_text(TIMED, encoding="utf-8")
+    path = tmp_path / "study.yaml"
+    path.write_text(study, encoding="utf-8")
+    return path
+
+
+def test_a_condition_value_is_checked_against_every_node_reading_it(tmp_path: Path) -> None:
+    with pytest.raises(ConfigFileError) as caught:
+        load_study(_timed(tmp_path, TIMED_STUDY))
+    (issue,) = caught.value.issues
+    assert (issue.line, issue.field) == (8, "conditions[1].blackboard.take_timeout_s")
+    assert issue.message == (
+        f"'15 s' is used as timeout.duration_s ({tmp_path / 'timed.yaml'}:4), which takes a number > 0 [s]"
+    )
+
+
+def test_study_check_checks_each_condition_with_its_overrides(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = _timed(tmp_path, TIMED_STUDY.replace("15 s", "5"))
+    assert main(["study", "check", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert (
+        "patient: timed (2 nodes), take_timeout_s=30" in out and "impatient: timed (2 nodes), take_timeout_s=5" in out
+    )
+    assert f"{path}: ok (2 conditions, backend sim)" in " ".join(out.split())
+    assert main(["study", "check", str(_timed(tmp_path, TIMED_STUDY))]) == 2
+    err = " ".join(capsys.readouterr().err.split())
+    assert "study.yaml:8:18: conditions[1].blackboard.take_timeout_s: '15 s' is used as timeout.duration_s" in err
+
+
+def test_the_shipped_studies_check_clean() -> None:
+    studies = sorted((Path(__file__).resolve().parents[3] / "studies").glob("*.yaml"))
+    assert studies
+    for study in studies:
+        assert main(["study", "check", str(study)]) == 0, study
