@@ -84,7 +84,6 @@ class KeyRead:
                 return f"which names an object of the world{suggestion(name, objects)} (world.objects: {listed})"
         return None
 
-
     def _takes(self) -> str:
         """What the parameter takes, its names listed where its description leaves them out."""
         assert self.param is not None
