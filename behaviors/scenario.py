@@ -426,7 +426,9 @@ def override_problems(scenario: Scenario, overrides: Mapping[str, Any], shown_fr
     for key in overrides:
         if key not in starting:
             listed = ", ".join(starting) or "none"
-            message = f"{scenario.name} has no blackboard key {key!r} (its keys: {listed}){suggestion(key, starting)}"
+            message = (
+                f"{scenario.name} has no blackboard key {key!r} (its keys: {listed}){suggestion(key, list(starting))}"
+            )
             problems.append(ValueProblem(key, message))
     known = {key: value for key, value in overrides.items() if key in starting}
     misused = start_value_problems(scenario.root, known, scenario.header.world.object_names(), shown_from)
