@@ -49,25 +49,6 @@ def _warn(study: Study) -> None:
         _stderr.print(f"warning: {issue}", markup=False)
 
 
-@study_app.command("check")
-def study_check(
-    study_file: StudyArgument,
-    backend: Annotated[str, typer.Option("--backend", help="sim (default), emulated or real")] = "sim",
-) -> None:
-    """Check a study file, its conditions' scenarios and its measures without running anything."""
-    from nicol.app.backends import backend_named
-    from nicol.app.study.spec import load_study
-
-    study = load_study(study_file, backend=backend, capabilities=backend_named(backend).capabilities)
-    _warn(study)
-    measures = len(study.spec.measures)
-    _console.print(
-        f"{study_file}: ok ({len(study.conditions)} conditions, {study.trials} trials per participant, "
-        f"{measures} measure{'' if measures == 1 else 's'}, backend {backend})",
-        markup=False,
-    )
-
-
 @study_app.command("run")
 def study_run(
     study_file: StudyArgument,
@@ -125,6 +106,34 @@ def study_run(
         _console.print(line, markup=False)
     aborted = any(trial.set_aside_to is not None for trial in runs)
     raise typer.Exit(1 if aborted else 0)
+
+
+@study_app.command("check")
+def study_check(
+    study_file: StudyArgument,
+    backend: Annotated[str, typer.Option("--backend", help="sim (default), emulated or real")] = "sim",
+) -> None:
+    """Check a study without running it: the file, each condition's scenario with the condition's overrides (keys
+    the scenario has, values every node reading them can take, skill settings), and the study's measures."""
+    from nicol.app.backends import backend_named
+    from nicol.app.study.spec import load_study
+    from nicol.behaviors.context import format_value
+
+    chosen = backend_named(backend)
+    study = load_study(study_file, backend=backend, capabilities=chosen.capabilities)
+    _warn(study)
+    for condition in study.conditions:
+        count = sum(1 for _ in condition.scenario.nodes())
+        given = {**condition.blackboard, **condition.skills}
+        changed = ", ".join(f"{key}={format_value(value)}" for key, value in given.items())
+        shown = f"{condition.name}: {condition.scenario.name} ({count} nodes)" + (f", {changed}" if changed else "")
+        _console.print(shown, markup=False)
+    measures = len(study.spec.measures)
+    _console.print(
+        f"{study_file}: ok ({len(study.conditions)} conditions, {study.trials} trials per participant, "
+        f"{measures} measure{'' if measures == 1 else 's'}, backend {backend})",
+        markup=False,
+    )
 
 
 @study_app.command("status")

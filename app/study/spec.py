@@ -19,9 +19,9 @@
 
 Read through the hostile-file-safe YAML loader and checked with pydantic like a scenario; every mistake is one
 line `file:line:col: field: message`, including those only the scenarios can tell (a blackboard key the scenario
-does not have, a skill setting it cannot take, a measure's event that no condition's tree can make). Each
-condition's scenario is loaded and checked too. What is doubtful but possible (a measure's words that only an
-operator could say) is kept in `Study.warnings`, lines of the same shape.
+does not have, a value a node reading the key cannot take, a skill setting it cannot take, a measure's event that
+no condition's tree can make). Each condition's scenario is loaded and checked too. What is doubtful but possible
+(a measure's words that only an operator could say) is kept in `Study.warnings`, lines of the same shape.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from nicol.app.study.measures import MAX_MEASURES, MeasureSpec, check_measures
 from nicol.app.study_log import HEADER_FIELDS, RECORD_FIELDS
-from nicol.behaviors.scenario import Scenario, load_scenario
+from nicol.behaviors.scenario import Scenario, load_scenario, override_problems
 from nicol.config.errors import ConfigError
 from nicol.config.loader import ConfigFileError, ConfigIssue, load_yaml_data, model_from_data
 from nicol.skills.toolbox import SkillsConfig
@@ -161,21 +161,6 @@ class Study:
         return fields
 
 
-def _kind(value: Any) -> str:
-    """A blackboard value's kind as a person names it: a condition's value must be of the scenario's kind."""
-    if isinstance(value, bool):
-        return "a flag (true / false)"
-    if isinstance(value, int | float):
-        return "a number"
-    if isinstance(value, str):
-        return "text"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, dict):
-        return "a mapping"
-    return "null" if value is None else type(value).__name__
-
-
 def check_participant(participant: str) -> str:
     """A participant id from the command line: it names a folder, so no separators, dots or odd characters."""
     if not _NAME.fullmatch(participant):
@@ -222,20 +207,8 @@ def load_study(path: Path, *, backend: str | None = None, capabilities: frozense
             scenario = load_scenario(scenario_path, backend=backend, capabilities=capabilities)
             scenarios[scenario_path.resolve()] = scenario
         header = scenario.header
-        for key, value in item.blackboard.items():
-            if key not in header.blackboard:
-                known = ", ".join(header.blackboard) or "none"
-                issues.append(
-                    where.issue(
-                        (*at, "blackboard", key), f"{scenario.name} has no blackboard key {key!r} (its keys: {known})"
-                    )
-                )
-            elif _kind(value) != (kind := _kind(header.blackboard[key])) and header.blackboard[key] is not None:
-                issues.append(
-                    where.issue(
-                        (*at, "blackboard", key), f"{scenario.name} holds {kind} in {key!r}, not {_kind(value)}"
-                    )
-                )
+        problems = override_problems(scenario, item.blackboard, where.source_name)
+        issues.extend(where.issue((*at, "blackboard", problem.key), problem.message) for problem in problems)
         for key in item.skills:
             if key not in SkillsConfig.model_fields:
                 issues.append(
