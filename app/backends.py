@@ -14,7 +14,6 @@ from typing import TYPE_CHECKING
 from nicol.behaviors.scenario import WorldConfig
 from nicol.config.errors import ConfigError
 from nicol.hardware.interfaces import HumanSensor, HumanState, Robot
-from nicol.hardware.model.camera import EYE_HORIZONTAL_FOV_RAD
 from nicol.hardware.sim.config import CamerasConfig, SimConfig, SpeakerConfig
 
 if TYPE_CHECKING:
@@ -105,7 +104,7 @@ class _EyeHumanSensor(HumanSensor):
                 raise ConfigError(
                     "the real backend sees people through a camera named left_eye: add it to the robot configuration"
                 )
-            config = CameraHumanSensorConfig(camera="left_eye", horizontal_fov_rad=EYE_HORIZONTAL_FOV_RAD)
+            config = CameraHumanSensorConfig(camera="left_eye")  # the camera's own view, from its data
             self._sensor = CameraHumanSensor(camera, self.robot.head, config)
         return self._sensor.sense()
 

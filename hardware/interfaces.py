@@ -17,6 +17,7 @@ from nicol.face import FaceFrame
 from nicol.hardware.arrays import FloatArray, UInt8Array
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.errors import CommandError
+from nicol.hardware.model.camera import CameraModel
 from nicol.hardware.model.parts import Side
 from nicol.hardware.safety import GuardedTargets, JointTrajectory
 from nicol.hardware.workspace import EStop
@@ -185,11 +186,13 @@ class Speaker(abc.ABC):
 
 
 class Camera(abc.ABC):
-    """A camera that gives RGB frames."""
+    """A camera that gives RGB frames; `camera_model` is its data (lens, resolution, pose on the head, the pinhole
+    view of its frames: `nicol.hardware.model.camera`), None for a camera without (a stand-in)."""
 
     name: str
     width_px: int
     height_px: int
+    camera_model: CameraModel | None = None
 
     @abc.abstractmethod
     def capture(self) -> UInt8Array:

@@ -1,6 +1,9 @@
-"""A camera through OpenCV's VideoCapture: the device and resolution come from the robot configuration.
+"""A camera through OpenCV's VideoCapture: the device, resolution and lens come from the robot configuration.
 
-The eye cameras (See3CAM CU135) are UVC devices; OpenCV opens them by index or path. A device that cannot be opened,
+The eye cameras (See3CAM CU135) are UVC devices; OpenCV opens them by index or path. A camera with a lens (the
+eyes' fisheye) gives its frames rectified to the pinhole view of its data (`CameraModel.view`), before anything
+looks at them: the maps are made once when the device opens (at the resolution it grants), each frame costs one
+`cv2.remap` at the small size and the colour conversion of the rectified picture. A device that cannot be opened,
 or that delivers no frame, raises `CameraError` naming the camera and the device, never a traceback from OpenCV.
 """
 
@@ -15,6 +18,7 @@ import numpy as np
 from nicol.config.errors import NicolError
 from nicol.hardware.arrays import UInt8Array
 from nicol.hardware.interfaces import Camera
+from nicol.hardware.model.camera import CameraModel, Rectifier
 from nicol.hardware.real.config import CameraDeviceConfig
 
 log = logging.getLogger("nicol.camera")
@@ -30,14 +34,21 @@ class CameraError(NicolError):
 
 
 class OpenCvCamera(Camera):
-    """One capture device; `open()` asks for the configured resolution and keeps what the device grants."""
+    """One capture device; `open()` asks for the configured resolution and keeps what the device grants (a lens is
+    scaled to it where the picture keeps its shape)."""
 
     def __init__(self, name: str, config: CameraDeviceConfig) -> None:
         self.name = name
         self.config = config
-        self.width_px = config.width_px
-        self.height_px = config.height_px
         self._capture: Any = None
+        self._rectifier: Rectifier | None = None
+        self._use(config.camera_model(name))
+
+    def _use(self, model: CameraModel) -> None:
+        self.camera_model = model
+        self.width_px, self.height_px = model.view.width_px, model.view.height_px
+        view = model.rectified_view()
+        self._rectifier = None if view is None else Rectifier(view)
 
     @property
     def is_open(self) -> bool:
@@ -65,7 +76,16 @@ class OpenCvCamera(Camera):
                 width,
                 height,
             )
-            self.width_px, self.height_px = width, height
+            aspect_change = abs(width * self.config.height_px / (height * self.config.width_px) - 1.0)
+            if self.config.lens is not None and aspect_change > 0.005:
+                capture.release()
+                raise CameraError(
+                    f"camera {self.name}: device {device!r} gives {width}x{height} px, another shape than the "
+                    f"{self.config.width_px}x{self.config.height_px} its lens was calibrated at",
+                    camera=self.name,
+                    device=device,
+                )
+            self._use(self.config.camera_model(self.name, (width, height)))
         self._capture = capture
 
     def close(self) -> None:
@@ -85,6 +105,14 @@ class OpenCvCamera(Camera):
                 camera=self.name,
                 device=self.config.device,
             )
-        rgb: UInt8Array = np.ascontiguousarray(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB), dtype=np.uint8)
-        self.height_px, self.width_px = rgb.shape[:2]
-        return rgb
+        if self._rectifier is None:
+            rgb: UInt8Array = np.ascontiguousarray(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB), dtype=np.uint8)
+            self.height_px, self.width_px = rgb.shape[:2]
+            if self.camera_model is None or (self.width_px, self.height_px) != self.camera_model.resolution_px:
+                self._use(self.config.camera_model(self.name, (self.width_px, self.height_px)))
+            return rgb
+        try:
+            rectified = self._rectifier.rectify(frame)
+        except NicolError as error:
+            raise CameraError(f"camera {self.name}: {error}", camera=self.name, device=self.config.device) from None
+        return np.ascontiguousarray(cv2.cvtColor(rectified, cv2.COLOR_BGR2RGB), dtype=np.uint8)

@@ -24,7 +24,17 @@ from nicol.config.loader import (
     load_yaml_data,
     model_from_data,
 )
-from nicol.hardware.model.parts import HAND_DOF_NAMES, HEAD_JOINTS, SIDES, Side, arm_joint_names
+from nicol.hardware.model.camera import (
+    EYE_FISHEYE_FOV_RAD,
+    EYE_HORIZONTAL_FOV_RAD,
+    EYE_RECTIFIED_RESOLUTION_PX,
+    CameraModel,
+    EyeModel,
+    FisheyeLens,
+    PinholeIntrinsics,
+    PoseOnHead,
+)
+from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, HAND_DOF_NAMES, HEAD_JOINTS, SIDES, Side, arm_joint_names
 from nicol.hardware.real.control_tables import MODEL_NAMES, ControlTable, control_table
 from nicol.hardware.real.dynamixel_bus import DEFAULT_BAUD_RATE, DEFAULT_REPLY_TIMEOUT_S, DEFAULT_RETRIES, MAX_SERVO_ID
 from nicol.hardware.safety import SpeedCaps
@@ -95,13 +105,77 @@ class HeadConfig(_Strict):
     joints: list[JointConfig] = Field(description="joint_head_z (yaw) then joint_head_y (pitch)")
 
 
+class FisheyeLensConfig(_Strict):
+    """A fisheye lens as OpenCV's fisheye calibration gives it, at the camera's `width_px` x `height_px`."""
+
+    fx_px: float = Field(gt=0, description="focal length along the rows [px]")
+    fy_px: float = Field(gt=0, description="focal length along the columns [px]")
+    cx_px: float = Field(description="principal point, column [px, pixel centres at integers as OpenCV counts]")
+    cy_px: float = Field(description="principal point, row [px, pixel centres at integers as OpenCV counts]")
+    k1: float = Field(0.0, ge=-10, le=10)
+    k2: float = Field(0.0, ge=-10, le=10)
+    k3: float = Field(0.0, ge=-10, le=10)
+    k4: float = Field(0.0, ge=-10, le=10)
+    field_of_view_rad: float = Field(EYE_FISHEYE_FOV_RAD, gt=0, lt=6.28, description="what the lens sees [rad]")
+
+    def lens(self) -> FisheyeLens:
+        return FisheyeLens(
+            self.fx_px, self.fy_px, self.cx_px, self.cy_px, (self.k1, self.k2, self.k3, self.k4), self.field_of_view_rad
+        )
+
+
+class PoseOnHeadConfig(_Strict):
+    """Where the camera's optical frame (x right, y down, z ahead) sits relative to the head link (face_link)."""
+
+    translation_m: tuple[float, float, float] = Field(description="[m], in the head link's frame")
+    rpy_rad: tuple[float, float, float] = Field(description="roll, pitch, yaw [rad] (URDF's convention)")
+
+    @field_validator("translation_m")
+    @classmethod
+    def _on_the_head(cls, translation_m: tuple[float, float, float]) -> tuple[float, float, float]:
+        if max(abs(value) for value in translation_m) > 0.5:
+            raise ValueError("a camera on the head sits within 0.5 m of the head link")
+        return translation_m
+
+    def pose(self) -> PoseOnHead:
+        return PoseOnHead(self.translation_m, self.rpy_rad)
+
+
+class RectifiedViewConfig(_Strict):
+    """The pinhole picture a fisheye camera's frames are rectified to (what every pipeline looks at); a camera
+    without a lens gives its frames as taken, at the device's resolution over this horizontal field of view."""
+
+    width_px: int = Field(EYE_RECTIFIED_RESOLUTION_PX[0], gt=0, le=4096)
+    height_px: int = Field(EYE_RECTIFIED_RESOLUTION_PX[1], gt=0, le=4096)
+    horizontal_fov_rad: float = Field(EYE_HORIZONTAL_FOV_RAD, gt=0, lt=3.1)
+
+
 class CameraDeviceConfig(_Strict):
-    """An OpenCV capture device (an index, or a path such as /dev/video2) and the resolution asked of it."""
+    """An OpenCV capture device (an index, or a path such as /dev/video2) and the resolution asked of it; for an
+    eye, its lens (its frames are then rectified to `rectified`) and where it sits on the head."""
 
     device: int | str
     width_px: int = Field(1280, gt=0, le=8192)
     height_px: int = Field(720, gt=0, le=8192)
     fps: float = Field(30.0, gt=0, le=240)
+    lens: FisheyeLensConfig | None = Field(None, description="None: a pinhole camera, frames given as taken")
+    pose_on_head: PoseOnHeadConfig | None = Field(None, description="None: where the robot model puts the eye")
+    rectified: RectifiedViewConfig = Field(default_factory=RectifiedViewConfig)
+
+    def camera_model(self, name: str, resolution_px: tuple[int, int] | None = None) -> CameraModel:
+        """The camera as data at the resolution the device gives (`resolution_px`; None: the one asked of it)."""
+        width, height = resolution_px or (self.width_px, self.height_px)
+        on_head: PoseOnHead | None = None
+        if name in EYE_CAMERA_FRAMES:
+            on_head = self.pose_on_head.pose() if self.pose_on_head else EyeModel().model_pose_on_head(name)
+        if self.lens is None:  # frames as taken: a pinhole over the field of view given under `rectified`
+            view = PinholeIntrinsics.from_fov(width, height, self.rectified.horizontal_fov_rad)
+            return CameraModel(None, (width, height), on_head, view)
+        lens = self.lens.lens().scaled(width / self.width_px, height / self.height_px)
+        rectified = self.rectified
+        return CameraModel.fisheye(
+            lens, (width, height), on_head, (rectified.width_px, rectified.height_px), rectified.horizontal_fov_rad
+        )
 
 
 class ControlConfig(_Strict):
@@ -191,6 +265,20 @@ def check_robot_config(config: RobotConfig) -> list[tuple[EntryPath, str]]:
         if bus.port in ports:
             problems.append((("buses", name, "port"), f"port {bus.port} is already bus {ports[bus.port]!r}"))
         ports.setdefault(bus.port, name)
+    for name, camera in config.cameras.items():
+        if camera.pose_on_head is not None and name not in EYE_CAMERA_FRAMES:
+            eyes = ", ".join(EYE_CAMERA_FRAMES)
+            problems.append((("cameras", name, "pose_on_head"), f"only an eye camera ({eyes}) sits on the head"))
+        if camera.lens is not None:
+            lens = camera.lens
+            if not (0 <= lens.cx_px < camera.width_px and 0 <= lens.cy_px < camera.height_px):
+                problems.append(
+                    (
+                        ("cameras", name, "lens"),
+                        f"the principal point ({lens.cx_px}, {lens.cy_px}) px lies outside the "
+                        f"{camera.width_px}x{camera.height_px} frame",
+                    )
+                )
     if config.face_board_port is not None and config.face_board_port in ports:
         problems.append((("face_board_port",), f"port {config.face_board_port} is a DYNAMIXEL bus"))
     return problems

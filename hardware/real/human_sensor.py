@@ -24,7 +24,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from nicol.config.errors import NicolError
 from nicol.hardware.arrays import FloatArray, UInt8Array
 from nicol.hardware.interfaces import Camera, Head, HumanSensor, HumanState
-from nicol.hardware.model.camera import CameraView, EyeModel, PinholeIntrinsics, frame_intrinsics
+from nicol.hardware.model.camera import CameraView, EyeModel, PinholeIntrinsics, camera_model_of, frame_intrinsics
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES
 from nicol.hardware.model.table import KinematicsTable
 
@@ -136,7 +136,9 @@ class CameraHumanSensorConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     camera: str = Field("left_eye", description="left_eye or right_eye")
-    horizontal_fov_rad: float = Field(gt=0, lt=3.1, description="of the rectified image the camera gives")
+    horizontal_fov_rad: float | None = Field(
+        None, gt=0, lt=3.1, description="overrides the camera's own (its data's pinhole view); None: the camera's"
+    )
     face_width_m: float = Field(0.16, gt=0.05, lt=0.4, description="assumed width of a detected face box [m]")
     cascade_path: Path | None = Field(None, description="a Haar cascade file; None: the one OpenCV ships")
 
@@ -166,8 +168,9 @@ class CameraHumanSensor(HumanSensor):
         self.last_boxes: list[FaceBox] = []
 
     def camera_pose(self) -> FloatArray:
-        """The eye camera's optical frame in the world at the head's measured angles."""
-        return self._eyes.pose(self.config.camera, self.head.read())
+        """The eye camera's optical frame in the world at the head's measured angles, where its data puts it."""
+        model = camera_model_of(self.camera)
+        return self._eyes.pose(self.config.camera, self.head.read(), None if model is None else model.pose_on_head)
 
     def sense(self) -> HumanState:
         pose = self.camera_pose()

@@ -76,7 +76,27 @@ head:
   joints:  # joint_head_z (yaw), joint_head_y (pitch); NICO's MX-64 servos
     - {name: joint_head_z, bus: head, id: 19, model: MX-64-2.0, offset_rad: 0.0, direction: 1}
     - {name: joint_head_y, bus: head, id: 20, model: MX-64-2.0, offset_rad: 0.0, direction: 1}
-cameras: {}  # e.g. left_eye: {device: /dev/video0, width_px: 1280, height_px: 720, fps: 30}
+cameras: {}
+# The eyes: See3CAM CU135 behind fisheye lenses. Each eye's frames are rectified to the pinhole view under
+# `rectified` before anything looks at them; the lens is OpenCV's fisheye model at width_px x height_px (pixel
+# centres at integers, as cv2.fisheye.calibrate gives it); pose_on_head is the optical frame (x right, y down,
+# z ahead) relative to the head link face_link (omit it: where the robot model puts the eye). For example:
+# cameras:
+#   left_eye:
+#     device: /dev/video0
+#     width_px: 4096
+#     height_px: 2160
+#     fps: 15
+#     lens: {fx_px: 612.7, fy_px: 612.7, cx_px: 2047.5, cy_px: 1079.5, k1: 0.0, k2: 0.0, k3: 0.0, k4: 0.0}
+#     pose_on_head: {translation_m: [0.111, 0.0465, 0.0985], rpy_rad: [-1.5707963, 0.0, -1.5707963]}
+#     rectified: {width_px: 640, height_px: 480, horizontal_fov_rad: 2.5}
+#   right_eye:
+#     device: /dev/video2
+#     width_px: 4096
+#     height_px: 2160
+#     fps: 15
+#     lens: {fx_px: 612.7, fy_px: 612.7, cx_px: 2047.5, cy_px: 1079.5, k1: 0.0, k2: 0.0, k3: 0.0, k4: 0.0}
+#     # no pose_on_head: where the robot model puts the right eye; no rectified: 640 x 480 over 2.5 rad
 face_board_port: null  # null: find the board by its USB manufacturer
 speed_caps:
   arm_speed_rad_s: 0.6

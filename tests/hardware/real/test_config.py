@@ -8,6 +8,7 @@ import pytest
 
 from nicol.config.errors import ConfigError
 from nicol.config.loader import ConfigFileError
+from nicol.hardware.model.camera import EyeModel, PinholeIntrinsics, PoseOnHead
 from nicol.hardware.real.config import (
     BusConfig,
     RobotConfig,
@@ -97,3 +98,44 @@ def test_a_missing_file_and_a_config_built_in_code(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="port /dev/ttyUSB0 is already bus 'right_arm'"):
         validate_robot_config(twice)
     assert isinstance(validate_robot_config(config), RobotConfig)
+
+
+def _with_eyes() -> str:
+    """The example with its commented eye cameras taken in."""
+    lines = example_config_text().replace("cameras: {}\n", "", 1).splitlines()
+    return "\n".join(line[2:] if line == "# cameras:" or line.startswith("#   ") else line for line in lines) + "\n"
+
+
+def test_the_example_eyes_give_their_camera_data() -> None:
+    config = load_robot_config(_with_eyes(), source_name="robot.yaml")
+    left = config.cameras["left_eye"]
+    model = left.camera_model("left_eye")
+    assert model.lens is not None and model.lens.fx_px == 612.7 and model.resolution_px == (4096, 2160)
+    assert model.view == PinholeIntrinsics.from_fov(640, 480, 2.5)  # the rectified view, looking along the axis
+    assert model.pose_on_head == PoseOnHead((0.111, 0.0465, 0.0985), (-1.5707963, 0.0, -1.5707963))
+    right = config.cameras["right_eye"].camera_model("right_eye", (2048, 1080))  # the device gave half the size
+    assert right.lens is not None and right.lens.fx_px == pytest.approx(306.35) and right.lens.cx_px == 1023.5
+    assert right.view.width_px == 640  # the view is what every reader works on, whatever the sensor gives
+    assert right.pose_on_head == EyeModel().model_pose_on_head("right_eye")  # pose_on_head left out
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "at", "expected"),
+    [
+        ("{fx_px: 612.7,", "{fx_px: -612.7,", "-612.7", "cameras.left_eye.lens.fx_px: Input should be greater than 0"),
+        ("k4: 0.0}\n    pose", "k5: 0.0}\n    pose", "k5", "cameras.left_eye.lens.k5: unknown key 'k5'"),
+        ("cx_px: 2047.5", "cx_px: 5047.5", "5047.5", "cameras.left_eye.lens: the principal point (5047.5, 1079.5) px"),
+        ("[0.111, 0.0465,", "[1.111, 0.0465,", "1.111", "cameras.left_eye.pose_on_head.translation_m: Value error"),
+        ("horizontal_fov_rad: 2.5}", "horizontal_fov_rad: 3.5}", "3.5", "left_eye.rectified.horizontal_fov_rad: Input"),
+        ("  left_eye:\n", "  table:\n", "0.0465, 0.0985", "cameras.table.pose_on_head: only an eye camera"),
+    ],
+)
+def test_a_bad_camera_field_is_one_line_with_its_place(old: str, new: str, at: str, expected: str) -> None:
+    text = _with_eyes()
+    assert old in text, old
+    text = text.replace(old, new, 1)
+    with pytest.raises(ConfigFileError) as caught:
+        load_robot_config(text, source_name="robot.yaml")
+    message = str(caught.value)
+    assert expected in message, message
+    assert message.startswith(f"robot.yaml:{_line_of(text, at)}:") and len(message.strip().splitlines()) == 1
