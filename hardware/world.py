@@ -14,7 +14,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from nicol.hardware.model.parts import Side
-from nicol.hardware.model.table_plate import TABLE_X_RANGE_M, TABLE_Y_RANGE_M
+from nicol.hardware.model.table_plate import TABLE_TOP_Z_M, TABLE_X_RANGE_M, TABLE_Y_RANGE_M
 
 Vector3 = tuple[float, float, float]
 Rgb = tuple[float, float, float]
@@ -35,8 +35,30 @@ def _check_rgb(colour: Rgb) -> Rgb:
     return colour
 
 
+class ChessboardConfig(StrictModel):
+    """A calibration chessboard printed on a box's top face: `squares` (along the box's x, along its y) of
+    `square_m` each, black and white, centred; the rest of the box is white. Its inner corners, where a calibration
+    finds them, come from `board_corners_m`."""
+
+    squares: tuple[int, int] = Field(description="squares along the box's x and along its y")
+    square_m: float = Field(gt=0.005, le=0.2, description="edge of one square [m]")
+
+    @field_validator("squares")
+    @classmethod
+    def _enough_squares(cls, squares: tuple[int, int]) -> tuple[int, int]:
+        if not all(3 <= count <= 32 for count in squares):
+            raise ValueError("a chessboard has 3 to 32 squares each way")
+        return squares
+
+    @property
+    def inner_corners(self) -> tuple[int, int]:
+        """What `cv2.findChessboardCorners` is asked for: inner corners along x and along y."""
+        return self.squares[0] - 1, self.squares[1] - 1
+
+
 class ObjectConfig(StrictModel):
-    """An object on the table: a cylinder (two colours: top and bottom half) or a box."""
+    """An object on the table: a cylinder (two colours: top and bottom half) or a box (a calibration board where it
+    carries a `chessboard`)."""
 
     name: str = Field(min_length=1)
     shape: Literal["cylinder", "box"]
@@ -49,6 +71,7 @@ class ObjectConfig(StrictModel):
     friction: float = Field(1.0, gt=0)
     top_colour_rgb: Rgb = (0.85, 0.1, 0.1)
     bottom_colour_rgb: Rgb = (0.1, 0.25, 0.85)
+    chessboard: ChessboardConfig | None = Field(None, description="a box only: the board printed on its top")
 
     _colours = field_validator("top_colour_rgb", "bottom_colour_rgb")(_check_rgb)
 
@@ -65,6 +88,16 @@ class ObjectConfig(StrictModel):
             raise ValueError("a cylinder needs radius_m and height_m")
         if self.shape == "box" and self.size_m is None:
             raise ValueError("a box needs size_m")
+        if self.chessboard is not None:
+            if self.shape != "box" or self.size_m is None:
+                raise ValueError("a chessboard is printed on a box")
+            board = self.chessboard
+            across = (board.squares[0] * board.square_m, board.squares[1] * board.square_m)
+            if across[0] > self.size_m[0] + 1e-9 or across[1] > self.size_m[1] + 1e-9:
+                raise ValueError(
+                    f"the chessboard ({across[0]:.3f} x {across[1]:.3f} m) does not fit on the box's top "
+                    f"({self.size_m[0]} x {self.size_m[1]} m)"
+                )
         x, y = self.position_xy_m
         reach = self.footprint_radius_m
         if not (TABLE_X_RANGE_M[0] + reach <= x <= TABLE_X_RANGE_M[1] - reach):
@@ -97,6 +130,53 @@ class ObjectConfig(StrictModel):
             return self.height_m
         assert self.size_m is not None
         return self.size_m[2]
+
+
+def calibration_board(
+    name: str = "calibration_board",
+    position_xy_m: tuple[float, float] = (0.5, 0.0),
+    squares: tuple[int, int] = (8, 6),
+    square_m: float = 0.03,
+    yaw_rad: float = 0.0,
+    margin_m: float = 0.02,
+    thickness_m: float = 0.004,
+) -> ObjectConfig:
+    """A chessboard lying flat on the table: a thin white box with the squares printed on its top."""
+    size = (squares[0] * square_m + 2 * margin_m, squares[1] * square_m + 2 * margin_m, thickness_m)
+    white = (1.0, 1.0, 1.0)
+    return ObjectConfig(
+        name=name,
+        shape="box",
+        position_xy_m=position_xy_m,
+        yaw_rad=yaw_rad,
+        size_m=size,
+        mass_kg=0.2,
+        top_colour_rgb=white,
+        bottom_colour_rgb=white,
+        chessboard=ChessboardConfig(squares=squares, square_m=square_m),
+    )
+
+
+def board_corner_offsets_m(item: ObjectConfig) -> list[tuple[float, float]]:
+    """A board's inner corners in the box's frame (x, y on its top face [m]), row by row: x fastest, then y."""
+    if item.chessboard is None:
+        raise ValueError(f"{item.name!r} carries no chessboard")
+    board = item.chessboard
+    columns, rows = board.inner_corners
+    x0 = -(columns - 1) / 2.0 * board.square_m
+    y0 = -(rows - 1) / 2.0 * board.square_m
+    return [(x0 + i * board.square_m, y0 + j * board.square_m) for j in range(rows) for i in range(columns)]
+
+
+def board_corners_m(item: ObjectConfig) -> list[Vector3]:
+    """A board's inner corners in the world [m] as it stands where declared (flat on the table, turned by its yaw),
+    in `board_corner_offsets_m`'s order: the points a calibration pairs with the corners found in a frame."""
+    offsets = board_corner_offsets_m(item)
+    assert item.size_m is not None
+    cos, sin = math.cos(item.yaw_rad), math.sin(item.yaw_rad)
+    x, y = item.position_xy_m
+    top_z = TABLE_TOP_Z_M + item.size_m[2]
+    return [(x + cos * dx - sin * dy, y + sin * dx + cos * dy, top_z) for dx, dy in offsets]
 
 
 def unique_object_names(objects: list[ObjectConfig]) -> list[ObjectConfig]:

@@ -7,10 +7,19 @@ Typed models checked on load (positions on the table, positive sizes and speeds)
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field, field_validator
 
-from nicol.hardware.model.camera import EYE_HORIZONTAL_FOV_RAD
+from nicol.hardware.model.camera import (
+    EYE_HORIZONTAL_FOV_RAD,
+    EYE_SENSOR_RESOLUTION_PX,
+    SIM_PRINCIPAL_OFFSET_PX,
+    CameraModel,
+    EyeModel,
+    FisheyeLens,
+    PinholeIntrinsics,
+)
 from nicol.hardware.model.parts import LOOK_AT_TABLE_HEAD_RAD
 from nicol.hardware.safety import SpeedCaps
 from nicol.hardware.speech import VoiceConfig
@@ -35,6 +44,14 @@ def _eye() -> CameraConfig:
 
 
 class CamerasConfig(StrictModel):
+    """The rendered cameras. The eyes' `CameraConfig` is the pinhole view their frames are given in; with
+    `eyes: fisheye` that view is rectified from a fisheye frame rendered through the eyes' ideal lens at
+    `fisheye_resolution_px` (the lens scaled from the See3CAM's 4096 x 2160), as the real eyes' driver does."""
+
+    eyes: Literal["pinhole", "fisheye"] = Field("pinhole", description="render the eyes as a pinhole or a fisheye")
+    fisheye_resolution_px: tuple[int, int] = Field(
+        (1024, 540), description="the fisheye frame's size [px] (4096 x 2160 is the real sensor's: slow to render)"
+    )
     left_eye: CameraConfig = Field(default_factory=_eye)
     right_eye: CameraConfig = Field(default_factory=_eye)
     table: CameraConfig = Field(
@@ -47,6 +64,28 @@ class CamerasConfig(StrictModel):
         default_factory=lambda: CameraConfig(width_px=480, height_px=360, horizontal_fov_rad=0.8, near_m=0.05),
         description="a portrait of the head, from in front of the face (follows the head)",
     )
+
+    @field_validator("fisheye_resolution_px")
+    @classmethod
+    def _fisheye_size(cls, resolution_px: tuple[int, int]) -> tuple[int, int]:
+        width, height = resolution_px
+        if not (16 <= width <= 4096 and 16 <= height <= 4096):
+            raise ValueError("the fisheye frame's width and height must lie within 16..4096 px")
+        return resolution_px
+
+    def eye_model(self, eye: str, eyes: EyeModel) -> CameraModel:
+        """The simulator's eye as data: exactly where the robot model puts it, through the ideal lens of its mode
+        (`eyes`), its frames given in the pinhole view of its `CameraConfig`."""
+        config: CameraConfig = getattr(self, eye)
+        on_head = eyes.model_pose_on_head(eye)
+        size = (config.width_px, config.height_px)
+        if self.eyes == "pinhole":
+            view = PinholeIntrinsics.from_fov(*size, config.horizontal_fov_rad, SIM_PRINCIPAL_OFFSET_PX)
+            return CameraModel(None, size, on_head, view)
+        width, height = self.fisheye_resolution_px
+        full_width, full_height = EYE_SENSOR_RESOLUTION_PX
+        lens = FisheyeLens.ideal(full_width, full_height).scaled(width / full_width, height / full_height)
+        return CameraModel.fisheye(lens, (width, height), on_head, size, config.horizontal_fov_rad)
 
 
 class GraspConfig(StrictModel):

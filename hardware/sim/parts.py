@@ -16,7 +16,7 @@ from PIL import Image
 from nicol.face import FaceFrame
 from nicol.hardware.arrays import FloatArray, UInt8Array
 from nicol.hardware.commands import CommandHandle
-from nicol.hardware.errors import CommandError
+from nicol.hardware.errors import CommandError, SimulationError
 from nicol.hardware.interfaces import (
     Arm,
     ArmMove,
@@ -27,13 +27,14 @@ from nicol.hardware.interfaces import (
     HumanState,
     RobotClock,
 )
-from nicol.hardware.model.camera import PinholeIntrinsics
+from nicol.hardware.model.camera import CameraModel, PinholeIntrinsics, Rectifier
 from nicol.hardware.model.geometry import FACE_DISPLAY_SIZE_M
 from nicol.hardware.model.parts import FACE_DISPLAY_LINK, HEAD_JOINTS, Side, arm_joint_names
 from nicol.hardware.model.urdf import cached_text_file
 from nicol.hardware.safety import ClipReport, JointGuard, JointTrajectory
 from nicol.hardware.sim.bodies import matrix_to_quaternion
 from nicol.hardware.sim.config import CameraConfig
+from nicol.hardware.sim.fisheye import FisheyeRenderer
 from nicol.hardware.sim.person import SimPerson
 from nicol.hardware.sim.servo import JointServo
 from nicol.hardware.sim.world import SimWorld
@@ -305,6 +306,45 @@ class SimCamera(Camera):
         smaller = copy.copy(self)
         smaller.width_px, smaller.height_px = width_px, max(1, round(self.height_px * width_px / self.width_px))
         return smaller
+
+
+class SimFisheyeEye(SimCamera):
+    """An eye seen through its fisheye lens: each frame rendered as the fisheye the real eye gives (from a cube of
+    pinhole renders, `nicol.hardware.sim.fisheye`), then rectified to the eye's pinhole view as the real eye's
+    driver does; `capture_fisheye` gives the fisheye frame itself (what a calibration looks at)."""
+
+    def __init__(self, world: SimWorld, name: str, config: CameraConfig, link: str, model: CameraModel) -> None:
+        super().__init__(world, name, config, link=link)
+        view = model.rectified_view()
+        if model.lens is None or view is None:
+            raise SimulationError(f"camera {name}: a fisheye eye needs a lens")
+        self.camera_model = model
+        self.width_px, self.height_px = model.view.width_px, model.view.height_px
+        self.renderer = FisheyeRenderer(world, model.lens, model.resolution_px, config.near_m, config.far_m)
+        self.rectifier = Rectifier(view)
+
+    def capture_fisheye(self) -> UInt8Array:
+        assert self.link is not None
+        pose = self.world.frame_pose(self.link)
+        transform = np.eye(4)
+        transform[:3, :3], transform[:3, 3] = pose.rotation, pose.position_m
+        return self.renderer.render(transform)
+
+    def capture(self) -> UInt8Array:
+        return self.rectifier.rectify(self.capture_fisheye())
+
+    def preview(self, width_px: int) -> Camera:
+        """The same eye with fewer pixels everywhere: a fisheye frame and its rectified view scaled alike."""
+        model = self.camera_model
+        if model is None or model.lens is None or self.width_px <= width_px:
+            return self
+        factor = width_px / self.width_px
+        fisheye_px = (max(16, round(model.resolution_px[0] * factor)), max(16, round(model.resolution_px[1] * factor)))
+        lens = model.lens.scaled(fisheye_px[0] / model.resolution_px[0], fisheye_px[1] / model.resolution_px[1])
+        view_px = (width_px, max(1, round(self.height_px * factor)))
+        smaller = CameraModel.fisheye(lens, fisheye_px, model.pose_on_head, view_px, model.view.horizontal_fov_rad)
+        assert self.link is not None
+        return SimFisheyeEye(self.world, self.name, self.config, self.link, smaller)
 
 
 class SimHumanSensor(HumanSensor):

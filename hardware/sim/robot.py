@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from nicol.hardware.errors import SimulationError
 from nicol.hardware.interfaces import Arm, Camera, Hand, ObjectState, Robot, RobotEvent
+from nicol.hardware.model.camera import EyeModel
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, FACE_DISPLAY_LINK, SIDES, TABLE_CAMERA_FRAME, Side
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
-from nicol.hardware.sim.config import SimConfig
+from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.hand import SimHand
 from nicol.hardware.sim.parts import (
     OVERVIEW_EYE_M,
@@ -20,6 +21,7 @@ from nicol.hardware.sim.parts import (
     SimCamera,
     SimClock,
     SimFace,
+    SimFisheyeEye,
     SimHead,
     SimHumanSensor,
 )
@@ -76,14 +78,26 @@ class SimRobot(Robot):
         self.human_sensor = SimHumanSensor(world, self.person)
         cameras = config.cameras
         self.cameras: dict[str, Camera] = {
-            "left_eye": SimCamera(world, "left_eye", cameras.left_eye, link=EYE_CAMERA_FRAMES["left_eye"]),
-            "right_eye": SimCamera(world, "right_eye", cameras.right_eye, link=EYE_CAMERA_FRAMES["right_eye"]),
+            eye: self._eye_camera(world, eye, cameras) for eye in ("left_eye", "right_eye")
+        }
+        self.cameras |= {
             "table": SimCamera(world, "table", cameras.table, link=TABLE_CAMERA_FRAME),
             "overview": SimCamera(
                 world, "overview", cameras.overview, fixed_eye_m=OVERVIEW_EYE_M, fixed_target_m=OVERVIEW_TARGET_M
             ),
             "face": SimCamera(world, "face", cameras.face, facing=FACE_DISPLAY_LINK),
         }
+
+    @staticmethod
+    def _eye_camera(world: SimWorld, eye: str, cameras: CamerasConfig) -> Camera:
+        """An eye as its data says: a pinhole render, or a fisheye render rectified to the eye's view."""
+        model = cameras.eye_model(eye, EyeModel())
+        config: CameraConfig = getattr(cameras, eye)
+        if model.lens is not None:
+            return SimFisheyeEye(world, eye, config, EYE_CAMERA_FRAMES[eye], model)
+        camera = SimCamera(world, eye, config, link=EYE_CAMERA_FRAMES[eye])
+        camera.camera_model = model
+        return camera
 
     def _clipped(self, part: str, detail: str) -> None:
         self.publish(RobotEvent(self.world.time_s, "clipped", part, detail))

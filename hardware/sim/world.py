@@ -17,11 +17,14 @@ person has taken, until it rests on the table again. A dropped object's fall and
 from __future__ import annotations
 
 import math
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pybullet
+from PIL import Image
 from pybullet_utils.bullet_client import BulletClient
 
 from nicol.hardware.arrays import FloatArray
@@ -30,7 +33,9 @@ from nicol.hardware.interfaces import ObjectState, RobotEvent
 from nicol.hardware.model.kinematics import Kinematics
 from nicol.hardware.model.parts import HOME_ARM_RAD, SIDES, arm_base_frame, arm_joint_names
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M, TABLE_X_RANGE_M, TABLE_Y_RANGE_M
+from nicol.hardware.model.urdf import cached_text_file
 from nicol.hardware.native_output import quiet_native_output
+from nicol.hardware.sim.board import board_obj, chessboard_texture
 from nicol.hardware.sim.bodies import OBJECT_GROUP, Pose, RobotBodies, matrix_to_quaternion
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.world import ObjectConfig
@@ -355,6 +360,24 @@ class SimWorld:
         return float(math.sqrt(forces[0] ** 2 + forces[1] ** 2 + forces[2] ** 2))
 
 
+def _create_board_body(
+    client: BulletClient, item: ObjectConfig, position: list[float], orientation: list[float]
+) -> int:
+    """A calibration board: a box to physics, a mesh with the chessboard's texture on its top to the cameras."""
+    assert item.size_m is not None
+    collision = client.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[edge / 2.0 for edge in item.size_m])
+    mesh = cached_text_file(board_obj(item.size_m), "board.obj")
+    visual = client.createVisualShape(pybullet.GEOM_MESH, fileName=str(mesh), rgbaColor=[1.0, 1.0, 1.0, 1.0])
+    body = int(client.createMultiBody(item.mass_kg, collision, visual, position, orientation))
+    if body >= 0:
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / "board.png"
+            Image.fromarray(chessboard_texture(item)).save(path)
+            texture = int(client.loadTexture(str(path)))
+        client.changeVisualShape(body, -1, textureUniqueId=texture)
+    return body
+
+
 def _create_object_body(client: BulletClient, item: ObjectConfig) -> int:
     x, y = item.position_xy_m
     height = item.object_height_m
@@ -362,7 +385,9 @@ def _create_object_body(client: BulletClient, item: ObjectConfig) -> int:
     orientation = matrix_to_quaternion(_yaw_matrix(item.yaw_rad))
     bottom = [*item.bottom_colour_rgb, 1.0]
     top = [*item.top_colour_rgb, 1.0]
-    if item.shape == "box":
+    if item.chessboard is not None:
+        body = _create_board_body(client, item, position, orientation)
+    elif item.shape == "box":
         assert item.size_m is not None
         half = [edge / 2.0 for edge in item.size_m]
         collision = client.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
