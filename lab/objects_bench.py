@@ -7,6 +7,10 @@ answer is decided as the skill decides it. Figures: position error per object fo
 wrong answers (a position that is not the named object's), the found rate, and the time the search takes per
 `locate` on one core (frames, head motion and the one-time compilation excluded; the render time is given apart).
 
+`--eyes fisheye` renders the eye through its fisheye lens (at `--fisheye-width`) and rectifies each frame to the
+pinhole view `locate` works on, as the real eyes' driver does; the table then gives the time one rectification
+takes with the real eye's maps (a 4096 x 2160 fisheye frame to 640 x 480, on one core).
+
 One table per measure group (`TABLES`), so pick-up success can be added beside it as a second table.
 """
 
@@ -17,7 +21,7 @@ import statistics
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Annotated
+from typing import Annotated, Literal
 
 import cv2
 import numpy as np
@@ -26,9 +30,9 @@ from rich.console import Console
 from rich.table import Table
 
 from nicol.config.errors import ConfigError
-from nicol.hardware.model.camera import frame_intrinsics
+from nicol.hardware.model.camera import EYE_SENSOR_RESOLUTION_PX, FisheyeLens, RectifiedView, Rectifier
 from nicol.hardware.model.parts import HEAD_JOINTS
-from nicol.hardware.sim.config import SimConfig
+from nicol.hardware.sim.config import CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig
 from nicol.lab.palette import PALETTE_RGB
@@ -42,6 +46,8 @@ REACH_Y_M = (-0.70, 0.70)
 MIN_SEPARATION_M = 0.15  # objects stand at least this far apart (centre to centre)
 WRONG_ANSWER_M = 0.02  # an answer farther than this from the named object is another object's or none's
 OBJECTS_PER_SCENE = (2, 5)
+Eyes = Literal["pinhole", "fisheye"]
+RECTIFY_REPEATS = 50
 
 
 @dataclass
@@ -61,6 +67,9 @@ class ObjectsFigures:
     trials: list[Trial] = field(default_factory=list)
     render_s: list[float] = field(default_factory=list)
     scenes: int = 0
+    eyes: Eyes = "pinhole"
+    fisheye_resolution_px: tuple[int, int] | None = None
+    rectify_s: list[float] = field(default_factory=list)  # the real eye's rectification, one frame each
 
     @property
     def errors_m(self) -> list[float]:
@@ -130,9 +139,7 @@ def measure_scene(
         frame = camera.capture()
         into.render_s.append(time.perf_counter() - start)
         height, width = frame.shape[:2]
-        frames.append(
-            (frame, locator.eye_model.view("left_eye", (yaw, pitch), frame_intrinsics(camera, width, height)))
-        )
+        frames.append((frame, locator.eye_model.camera_view("left_eye", camera, (yaw, pitch), width, height)))
     declared = [ObjectLooks.from_declaration(item) for item in objects]
     for item, looks in zip(objects, declared, strict=True):
         others = tuple(other for other in declared if other is not looks)
@@ -152,13 +159,38 @@ def measure_scene(
     into.scenes += 1
 
 
-def run_bench(scenes: int, seed: int, progress: Callable[[int], None] | None = None) -> ObjectsFigures:
+def rectification_times_s(rng: np.random.Generator, repeats: int = RECTIFY_REPEATS) -> list[float]:
+    """One core's time to rectify a frame of the real eye (4096 x 2160 fisheye, the ideal lens) to 640 x 480, and
+    the rectified picture's conversion to RGB: what the real driver does per frame (maps made once, not timed)."""
+    lens = FisheyeLens.ideal(*EYE_SENSOR_RESOLUTION_PX)
+    rectifier = Rectifier(RectifiedView.looking_ahead(lens, EYE_SENSOR_RESOLUTION_PX))
+    width, height = EYE_SENSOR_RESOLUTION_PX
+    frame = rng.integers(0, 256, (height, width, 3), dtype=np.uint8)
+    rectifier.rectify(frame)  # the first remap pays for touching the maps' pages
+    times = []
+    for _ in range(repeats):
+        start = time.process_time()  # the core's time, not the wall's: other processes do not count
+        cv2.cvtColor(rectifier.rectify(frame), cv2.COLOR_BGR2RGB)
+        times.append(time.process_time() - start)
+    return times
+
+
+def run_bench(
+    scenes: int,
+    seed: int,
+    progress: Callable[[int], None] | None = None,
+    eyes: Eyes = "pinhole",
+    fisheye_resolution_px: tuple[int, int] = (1024, 540),
+) -> ObjectsFigures:
     rng = np.random.default_rng(seed)
-    figures = ObjectsFigures()
+    figures = ObjectsFigures(eyes=eyes, fisheye_resolution_px=fisheye_resolution_px if eyes == "fisheye" else None)
     locator = DescribedLocator()
     locator.warm_up()  # the ray casting's compilation (or its load from the cache) is not a search's time
     cv2.setNumThreads(1)  # one core, as the targets are stated
-    with SimRobot(SimConfig(objects=[])) as robot:
+    if eyes == "fisheye":
+        figures.rectify_s = rectification_times_s(np.random.default_rng(seed))
+    cameras = CamerasConfig(eyes=eyes, fisheye_resolution_px=fisheye_resolution_px)
+    with SimRobot(SimConfig(objects=[], cameras=cameras)) as robot:
         for index in range(scenes):
             measure_scene(robot, draw_scene(rng), locator, figures)
             if progress is not None:
@@ -177,8 +209,15 @@ def vision_table(figures: ObjectsFigures, scenes: int, seed: int) -> Table:
     found = sum(1 for t in trials if t.error_m is not None and not t.wrong)
     wrong = sum(1 for t in trials if t.wrong)
     times_ms = [t.search_s * 1000 for t in trials]
+    eyes = ""
+    if figures.fisheye_resolution_px is not None:
+        width, height = figures.fisheye_resolution_px
+        eyes = f" --eyes fisheye --fisheye-width {width}"
+        seen = f"rectified {width} x {height} fisheye frames"
+    else:
+        seen = "pinhole frames"
     table = Table(
-        title=f"nicol-app bench objects --scenes {scenes} --seed {seed}: locate by description "
+        title=f"nicol-app bench objects --scenes {scenes} --seed {seed}{eyes}: locate by description on {seen} "
         f"({len(trials)} locates in {figures.scenes} scenes)"
     )
     table.add_column("measure")
@@ -197,6 +236,13 @@ def vision_table(figures: ObjectsFigures, scenes: int, seed: int) -> Table:
     table.add_row("search time per locate, 95th percentile", f"{_percentile(times_ms, 95):.1f} ms", "")
     renders_ms = [r * 1000 for r in figures.render_s]
     table.add_row("render of one eye frame (excluded above), median", f"{statistics.median(renders_ms):.1f} ms", "")
+    if figures.rectify_s:
+        rectify_ms = [r * 1000 for r in figures.rectify_s]
+        table.add_row(
+            "rectification of one real eye frame (4096 x 2160 to 640 x 480), median",
+            f"{statistics.median(rectify_ms):.2f} ms",
+            "<= 10 ms",
+        )
     return table
 
 
@@ -210,6 +256,16 @@ def bench_objects(
     pickup_scenes: Annotated[
         int, typer.Option("--pickup-scenes", help="random scenes for the pick-up table (0: locate only)")
     ] = 50,
+    eyes: Annotated[
+        str, typer.Option("--eyes", help="pinhole: the eyes rendered as pinholes; fisheye: rendered through the lens")
+    ] = "pinhole",
+    fisheye_width: Annotated[
+        int,
+        typer.Option(
+            "--fisheye-width",
+            help="with --eyes fisheye: the fisheye frame's width [px], its height as the sensor's shape",
+        ),
+    ] = 1024,
 ) -> None:
     """Locate by description over random scenes (position error, wrong answers, found rate, time per locate), then
     pick every object of other random scenes up with the arm that reaches it (success, refusals, others disturbed)."""
@@ -217,7 +273,17 @@ def bench_objects(
         raise ConfigError(f"must be at least 1, got {scenes}", field="--scenes")
     if pickup_scenes < 0:
         raise ConfigError(f"must be 0 or more, got {pickup_scenes}", field="--pickup-scenes")
-    figures = run_bench(scenes, seed)
+    if eyes not in ("pinhole", "fisheye"):
+        raise ConfigError(f"must be pinhole or fisheye, got {eyes!r}", field="--eyes")
+    if not 64 <= fisheye_width <= EYE_SENSOR_RESOLUTION_PX[0]:
+        raise ConfigError(
+            f"must lie within 64..{EYE_SENSOR_RESOLUTION_PX[0]}, got {fisheye_width}", field="--fisheye-width"
+        )
+    sensor_width, sensor_height = EYE_SENSOR_RESOLUTION_PX
+    fisheye_px = (fisheye_width, round(fisheye_width * sensor_height / sensor_width))
+    figures = run_bench(
+        scenes, seed, eyes="fisheye" if eyes == "fisheye" else "pinhole", fisheye_resolution_px=fisheye_px
+    )
     for make in TABLES:
         _console.print(make(figures, scenes, seed))
     missed = [t.reason for t in figures.trials if t.error_m is None]

@@ -29,7 +29,7 @@ import torch
 from nicol.hardware.arrays import UInt8Array
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.interfaces import ArmMove, Robot
-from nicol.hardware.model.camera import CameraView, frame_intrinsics
+from nicol.hardware.model.camera import CameraView
 from nicol.hardware.model.parts import LOOK_AT_TABLE_HEAD_RAD
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.skills.action import (
@@ -313,8 +313,8 @@ class DescribeLocateAction(_LookingAction[Location, list[Candidate]]):
                 camera = self._robot.cameras[self._camera_name]
                 frame = camera.capture()
                 height, width = frame.shape[:2]
-                view = self._locator.eye_model.view(
-                    self._camera_name, self._robot.head.read(), frame_intrinsics(camera, width, height)
+                view = self._locator.eye_model.camera_view(
+                    self._camera_name, camera, self._robot.head.read(), width, height
                 )
                 job = partial(self._search, frame, view, self._request.looks)
                 self._work = WorkerAction(self.description, self._executor, job)

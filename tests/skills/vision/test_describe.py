@@ -12,11 +12,10 @@ from nicol.hardware.model.camera import (
     CameraView,
     EyeModel,
     PinholeIntrinsics,
-    frame_intrinsics,
 )
 from nicol.hardware.model.parts import HEAD_JOINTS
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
-from nicol.hardware.sim.config import SimConfig
+from nicol.hardware.sim.config import CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig, grasp_object
 from nicol.skills.action import SkillAction, SkillStatus
@@ -234,19 +233,17 @@ def box(
     )
 
 
-def scan_candidates(objects: list[ObjectConfig]) -> dict[str, list[Candidate]]:
+def scan_candidates(objects: list[ObjectConfig], cameras: CamerasConfig | None = None) -> dict[str, list[Candidate]]:
     """Each object's candidates from the table scan's looks, merged as `locate` merges them."""
     locator = DescribedLocator()
     declared = [ObjectLooks.from_declaration(item) for item in objects]
     found: dict[str, list[Candidate]] = {looks.name: [] for looks in declared}
-    with SimRobot(SimConfig(objects=objects)) as robot:
+    with SimRobot(SimConfig(objects=objects, cameras=cameras or CamerasConfig())) as robot:
         camera = robot.cameras["left_eye"]
         for head_rad in SCAN_HEAD_POSES_RAD["table"]:
             robot.world.reset_joints(dict(zip(HEAD_JOINTS, head_rad, strict=True)))
             frame = camera.capture()
-            view = locator.eye_model.view(
-                "left_eye", head_rad, frame_intrinsics(camera, frame.shape[1], frame.shape[0])
-            )
+            view = locator.eye_model.camera_view("left_eye", camera, head_rad, frame.shape[1], frame.shape[0])
             for looks in declared:
                 others = [other for other in declared if other is not looks]
                 seen = locator.search(frame, view, looks, others).candidates
@@ -254,8 +251,10 @@ def scan_candidates(objects: list[ObjectConfig]) -> dict[str, list[Candidate]]:
     return found
 
 
-def assert_each_found_once(objects: list[ObjectConfig], tolerance_m: float = 0.003) -> None:
-    found = scan_candidates(objects)
+def assert_each_found_once(
+    objects: list[ObjectConfig], tolerance_m: float = 0.003, cameras: CamerasConfig | None = None
+) -> None:
+    found = scan_candidates(objects, cameras)
     for item in objects:
         places = [(round(c.x_m, 4), round(c.y_m, 4), round(c.confidence, 2)) for c in found[item.name]]
         assert len(places) == 1, (item.name, item.position_xy_m, places)
@@ -343,3 +342,16 @@ def test_colours_whose_centroids_cannot_be_one_object_are_refused() -> None:
         found = locator.search(frame, view, looks).candidates
         assert len(found) == expected, (shift_px, found)
         assert all(math.dist((c.x_m, c.y_m), (0.5, 0.05)) < 0.001 for c in found)
+
+
+def test_declared_objects_are_found_on_rectified_fisheye_frames() -> None:
+    """The eye rendered through its fisheye lens and rectified, as the real eye's frames are: each object is found
+    once, within a few millimetres, anywhere the scan sees the table."""
+    assert_each_found_once(
+        [
+            cylinder("cup", (0.62, -0.45), 0.035, 0.12, YELLOW, BLUE),
+            box("yellow_box", (0.40, 0.30), (0.06, 0.05, 0.08), 0.4, YELLOW),
+        ],
+        tolerance_m=0.004,
+        cameras=CamerasConfig(eyes="fisheye", fisheye_resolution_px=(1024, 540)),
+    )
