@@ -34,3 +34,22 @@ def test_the_command_prints_both_tables_and_refuses_a_negative_count(capsys: pyt
     assert "Motion only" in out and "| both |" in out and "median" in out
     assert main(["bench", "objects", "--scenes", "1", "--pickup-scenes", "-1"]) == 2
     assert "--pickup-scenes: must be 0 or more" in capsys.readouterr().err
+
+
+def test_one_scene_on_rectified_fisheye_frames_is_measured_with_the_rectification_time() -> None:
+    figures = run_bench(1, 11, eyes="fisheye", fisheye_resolution_px=(1024, 540))
+    assert figures.scenes == 1 and len(figures.trials) >= 2
+    assert all(not trial.wrong for trial in figures.trials)
+    assert all(error < 0.01 for error in figures.errors_m)
+    assert len(figures.rectify_s) > 0 and all(0 < time_s < 1.0 for time_s in figures.rectify_s)
+    table = TABLES[0](figures, 1, 11)
+    assert table.row_count == 9 and "--eyes fisheye --fisheye-width 1024" in str(table.title)
+
+
+def test_the_command_refuses_unknown_eyes(capsys: pytest.CaptureFixture[str]) -> None:
+    from nicol.app.cli import main
+
+    assert main(["bench", "objects", "--scenes", "1", "--pickup-scenes", "0", "--eyes", "wide"]) == 2
+    assert "--eyes: must be pinhole or fisheye, got 'wide'" in capsys.readouterr().err
+    assert main(["bench", "objects", "--scenes", "1", "--pickup-scenes", "0", "--fisheye-width", "10"]) == 2
+    assert "--fisheye-width: must lie within 64..4096, got 10" in capsys.readouterr().err

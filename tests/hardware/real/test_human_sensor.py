@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -20,7 +21,7 @@ import pytest
 
 from nicol.hardware.arrays import UInt8Array
 from nicol.hardware.interfaces import Camera
-from nicol.hardware.model.camera import PinholeIntrinsics
+from nicol.hardware.model.camera import EyeModel, PinholeIntrinsics, PoseOnHead
 from nicol.hardware.real.human_sensor import (
     CameraHumanSensor,
     CameraHumanSensorConfig,
@@ -70,9 +71,11 @@ class SkinBlobDetector:
 EYE = CameraConfig(width_px=320, height_px=240, horizontal_fov_rad=0.9, near_m=0.03)
 
 
-@pytest.fixture
-def robot() -> Iterator[SimRobot]:
-    with SimRobot(SimConfig(cameras=CamerasConfig(left_eye=EYE, right_eye=EYE))) as sim_robot:
+@pytest.fixture(params=["pinhole", "fisheye"])
+def robot(request: pytest.FixtureRequest) -> Iterator[SimRobot]:
+    """The sim's eyes as pinhole renders, or rendered through the fisheye lens and rectified to the same view."""
+    cameras = CamerasConfig(eyes=request.param, fisheye_resolution_px=(2048, 1080), left_eye=EYE, right_eye=EYE)
+    with SimRobot(SimConfig(cameras=cameras)) as sim_robot:
         yield sim_robot
 
 
@@ -90,7 +93,7 @@ def test_the_sensor_finds_the_sim_persons_head_where_the_simulator_put_it(
     solution = GazeSolver().solve(target + np.array([0.0, 0.12, -0.08]))
     robot.world.reset_joints({"joint_head_z": solution.yaw_rad, "joint_head_y": solution.pitch_rad})
     robot.head.stop()
-    config = CameraHumanSensorConfig(camera="left_eye", horizontal_fov_rad=EYE.horizontal_fov_rad, face_width_m=0.2)
+    config = CameraHumanSensorConfig(camera="left_eye", face_width_m=0.2)  # the view: the camera's own data
     sensor = CameraHumanSensor(robot.camera("left_eye"), robot.head, config, detector=SkinBlobDetector())
     seen = sensor.sense().face_position_m
     assert seen is not None, "the head was not in the picture"
@@ -101,6 +104,30 @@ def test_the_sensor_finds_the_sim_persons_head_where_the_simulator_put_it(
     true_direction = (target - eye) / np.linalg.norm(target - eye)
     assert math.degrees(math.acos(min(1.0, float(seen_direction @ true_direction)))) < 1.0
     assert np.linalg.norm(seen - eye) == pytest.approx(np.linalg.norm(target - eye), rel=0.06)
+
+
+class MovedEye(Camera):
+    """The sim's left eye, its data saying it sits 1 cm further forward on the head."""
+
+    def __init__(self, eye: Camera) -> None:
+        assert eye.camera_model is not None and eye.camera_model.pose_on_head is not None
+        self.eye, self.name, self.width_px, self.height_px = eye, eye.name, eye.width_px, eye.height_px
+        on_head = eye.camera_model.pose_on_head
+        x, y, z = on_head.translation_m
+        self.camera_model = replace(eye.camera_model, pose_on_head=PoseOnHead((x + 0.01, y, z), on_head.rpy_rad))
+
+    def capture(self) -> UInt8Array:
+        return self.eye.capture()
+
+
+def test_the_sensor_places_the_eye_where_the_cameras_data_puts_it(robot: SimRobot) -> None:
+    robot.world.reset_joints({"joint_head_z": 0.2, "joint_head_y": 0.5})
+    config = CameraHumanSensorConfig(camera="left_eye")
+    moved = CameraHumanSensor(MovedEye(robot.camera("left_eye")), robot.head, config, detector=SkinBlobDetector())
+    where_modelled = CameraHumanSensor(robot.camera("left_eye"), robot.head, config, detector=SkinBlobDetector())
+    shift = moved.camera_pose()[:3, 3] - where_modelled.camera_pose()[:3, 3]
+    face_x = EyeModel().pose("left_eye", robot.head.read())[:3, 2]  # the head link's x is the eye's optical axis
+    assert shift == pytest.approx(0.01 * face_x, abs=1e-9)
 
 
 # --- OpenCV's Haar cascade on drawn faces -----------------------------------------------------------------------
