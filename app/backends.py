@@ -24,10 +24,11 @@ if TYPE_CHECKING:
 SIM_CAPABILITIES = frozenset(
     {"arms", "hands", "head", "face", "speaker", "cameras", "human_sensor", "sim_person", "object_tracking"}
 )
-# The emulators model the buses and the face board; no camera, and a stand-in person (hardware/emulated/robot.py).
-EMULATED_CAPABILITIES = frozenset({"arms", "hands", "head", "face", "speaker", "human_sensor"})
+# The real drivers on the emulators, the simulator as their plant (hardware/emulated/plant.py): the eyes are the sim's
+# through the real camera driver; where an object is comes from vision, as on the real robot (no object_tracking),
+# and the person is sensed, not scripted by the scenario's nodes (no sim_person).
+EMULATED_CAPABILITIES = frozenset({"arms", "hands", "head", "face", "speaker", "cameras", "human_sensor"})
 REAL_CAPABILITIES = frozenset({"arms", "hands", "head", "face", "speaker", "cameras", "human_sensor"})
-HANDOVER_PULL_AFTER_S = 12.0  # the emulated partner pulls this long after the grasp (the offer takes ~8 s)
 
 
 @dataclass(frozen=True)
@@ -76,16 +77,10 @@ def _robot_config(options: BackendOptions) -> RobotConfig | None:
 
 
 def _build_emulated(options: BackendOptions) -> Robot:
-    """The real driver stack on the bus and face-board emulators, a stand-in person and a handover partner."""
-    from nicol.hardware.emulated.emulated_time import EmulatedTime
-    from nicol.hardware.emulated.robot import HandoverPartner, StandInPerson, build_emulated_robot
+    """The real driver stack on the bus and face-board emulators, with the simulator's world as their plant."""
+    from nicol.hardware.emulated.plant import build_plant_robot
 
-    time = EmulatedTime()
-    robot = build_emulated_robot(_robot_config(options), human_sensor=StandInPerson(time), time=time)
-    partner = HandoverPartner(robot.nicol, "right", pull_after_s=HANDOVER_PULL_AFTER_S)
-    robot.add_ticker(partner.tick)
-    robot.subscribe(partner.on_event)
-    return robot
+    return build_plant_robot(_robot_config(options), sim_config_for(options))
 
 
 class _EyeHumanSensor(HumanSensor):
@@ -149,7 +144,10 @@ def backend_names() -> list[str]:
 register_backend(Backend("sim", "pybullet simulator, headless (the default)", SIM_CAPABILITIES, _build_sim))
 register_backend(
     Backend(
-        "emulated", "the real drivers on byte-level bus emulators (no cameras)", EMULATED_CAPABILITIES, _build_emulated
+        "emulated",
+        "the real drivers on byte-level bus emulators, the simulator as their world",
+        EMULATED_CAPABILITIES,
+        _build_emulated,
     )
 )
 register_backend(Backend("real", "NICOL itself, from --robot-config", REAL_CAPABILITIES, _build_real))

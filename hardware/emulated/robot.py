@@ -4,13 +4,17 @@
 head, each servo with its model's control table, the arms at home and the hands open) and the face-board emulator,
 all on pseudo-terminals, sharing one `EmulatedTime`. `build_emulated_robot(config)` returns a `RealRobot` whose
 ports are those ptys and whose clock moves the emulators' time: every scenario can be rehearsed on the real code
-path, tick for tick, without hardware and without waiting. The room has no person and no sound card: the speaker
-times each utterance on the emulated clock, the human sensor sees nobody, unless others are passed in.
+path, tick for tick, without hardware and without waiting. On its own the room has no world, no person and no
+sound card: each servo moves by its own model (`nicol.hardware.emulated.servo`), the speaker times each utterance
+on the emulated clock, the human sensor sees nobody, unless others are passed in. With a `Plant` (the simulator:
+`nicol.hardware.emulated.plant`, what `--backend emulated` runs on) the servos drive its robot and report what it
+measured, each period of emulated time.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
@@ -31,14 +35,22 @@ from nicol.hardware.model.parts import (
     Side,
     arm_joint_names,
 )
-from nicol.hardware.real.config import BusConfig, JointConfig, RobotConfig, default_robot_config
+from nicol.hardware.real.camera import OpenSource, open_video_capture
+from nicol.hardware.real.config import BusConfig, CameraDeviceConfig, JointConfig, RobotConfig, default_robot_config
 from nicol.hardware.real.dynamixel_bus import DynamixelBus
 from nicol.hardware.real.face_board import FaceBoard
 from nicol.hardware.real.robot import RealRobot
 from nicol.hardware.speech import estimated_speech_duration_s
-from nicol.hardware.world import PersonConfig
 
 EMULATED_REPLY_TIMEOUT_S = 0.1  # the emulator answers in-process; a loaded machine still gets some slack
+
+
+class Plant(Protocol):
+    """A world the emulated servos drive: it takes their goals, runs to a time, and writes back what it measured."""
+
+    def run_until(self, time_s: float) -> None: ...
+
+    def close(self) -> None: ...
 
 
 class EmulatedTimeSource:
@@ -46,11 +58,12 @@ class EmulatedTimeSource:
 
     It first lets every bus emulator serve all the bytes its driver has sent (`watch`), and the face board every
     command (`watch_face`), so that motion and the face board's health do not depend on how the threads were
-    scheduled: the same commands give the same run.
+    scheduled: the same commands give the same run. A plant then runs to the end of the period.
     """
 
-    def __init__(self, time: EmulatedTime) -> None:
+    def __init__(self, time: EmulatedTime, plant: Plant | None = None) -> None:
         self.time = time
+        self.plant = plant
         self._watched: list[tuple[DynamixelBusEmulator, Callable[[], int]]] = []
         self._faces: list[tuple[FaceBoardEmulator, Callable[[], int]]] = []
 
@@ -72,14 +85,18 @@ class EmulatedTimeSource:
 
     def wait(self, period_s: float) -> None:
         self.settle()
+        if self.plant is not None:
+            self.plant.run_until(self.time.now_s() + period_s)
         self.time.advance(period_s)
 
 
 class TimedSpeaker(Speaker):
-    """The emulated room's speaker: no sound, each utterance lasts as long as saying it calmly takes."""
+    """The emulated room's speaker: no sound, each utterance lasts as long as saying it calmly takes; `on_start`
+    hears each one as it begins (the plant's person)."""
 
-    def __init__(self, time: EmulatedTime) -> None:
+    def __init__(self, time: EmulatedTime, on_start: Callable[[str], None] | None = None) -> None:
         self.time = time
+        self.on_start = on_start
         self.spoken: list[Utterance] = []
         self._handle: CommandHandle[Utterance] | None = None
         self._ends_s = 0.0
@@ -91,6 +108,8 @@ class TimedSpeaker(Speaker):
         self._started_s = self.time.now_s()
         self._ends_s = self._started_s + utterance.duration_s
         self._handle = CommandHandle(f"say {text!r}", utterance)
+        if self.on_start is not None:
+            self.on_start(text)
         return self._handle
 
     def tick(self, now_s: float) -> None:
@@ -112,28 +131,6 @@ class EmptyRoom(HumanSensor):
 
     def sense(self) -> HumanState:
         return HumanState(self.time.now_s(), None, {})
-
-
-class StandInPerson(HumanSensor):
-    """A person the emulation stands in for: seen across the table, face and right hand where the sim person's are.
-
-    Enough for gaze and handover scenarios to run on the real driver stack; the hands' feel of the object is
-    scripted by `HandoverPartner`.
-    """
-
-    def __init__(
-        self,
-        time: EmulatedTime,
-        face_m: tuple[float, float, float] | None = None,
-        hand_m: tuple[float, float, float] | None = None,
-    ) -> None:
-        self.time = time
-        person = PersonConfig()  # by default where the sim's person stands, offering at the right hand's zone
-        self.face_m = np.array(face_m or person.head_position_m)
-        self.hand_m = np.array(hand_m or person.handover_zone_m("right"))
-
-    def sense(self) -> HumanState:
-        return HumanState(self.time.now_s(), self.face_m.copy(), {"right": self.hand_m.copy()})
 
 
 def _start_position(joint: JointConfig) -> float:
@@ -247,36 +244,48 @@ class EmulatedNicol:
 
 
 class EmulatedRobot(RealRobot):
-    """A `RealRobot` on an `EmulatedNicol`: `connect()` starts the emulators, `disconnect()` stops them."""
+    """A `RealRobot` on an `EmulatedNicol`: `connect()` starts the emulators, `disconnect()` stops them (and closes
+    the plant). `camera_devices` and `open_camera_source` give the real camera driver its devices (the plant's
+    eyes); without them the robot has no camera."""
 
     backend = "emulated"
 
     def __init__(
-        self, nicol: EmulatedNicol, *, speaker: Speaker | None = None, human_sensor: HumanSensor | None = None
+        self,
+        nicol: EmulatedNicol,
+        *,
+        speaker: Speaker | None = None,
+        human_sensor: HumanSensor | None = None,
+        plant: Plant | None = None,
+        camera_devices: dict[str, CameraDeviceConfig] | None = None,
+        open_camera_source: OpenSource | None = None,
     ) -> None:
         self.nicol = nicol.start()
+        self.plant = plant
         config = nicol.config
-        self.emulated_time = EmulatedTimeSource(nicol.time)
-        timed: TimedSpeaker | None = None
+        if camera_devices is not None:
+            config = config.model_copy(update={"cameras": camera_devices})
+        self.emulated_time = EmulatedTimeSource(nicol.time, plant)
         if speaker is None:
-            speaker = timed = TimedSpeaker(nicol.time)
+            speaker = TimedSpeaker(nicol.time)
         super().__init__(
             config,
             speaker=speaker,
             human_sensor=human_sensor or EmptyRoom(nicol.time),
             face_board=FaceBoard(config.face_board_port, reset_wait_s=0.0),
-            cameras={},
+            cameras=None if open_camera_source is not None else {},
             time_source=self.emulated_time,
+            open_camera_source=open_camera_source or open_video_capture,
         )
-        if timed is not None:
-            self.add_ticker(timed.tick)
+        if isinstance(speaker, TimedSpeaker):
+            self.add_ticker(speaker.tick)
 
     def connect(self) -> None:
         """Connect the drivers to the running emulators (once: stopped emulators do not come back)."""
         try:
             super().connect()
         except BaseException:
-            self.nicol.stop()
+            self._stop_emulation()
             raise
         for name, bus in self.buses.items():
             self.emulated_time.watch(self.nicol.buses[name], _bytes_written_by(bus.bus))
@@ -287,7 +296,14 @@ class EmulatedRobot(RealRobot):
         try:
             super().disconnect()
         finally:
+            self._stop_emulation()
+
+    def _stop_emulation(self) -> None:
+        try:
             self.nicol.stop()
+        finally:
+            if self.plant is not None:
+                self.plant.close()
 
     def __enter__(self) -> EmulatedRobot:
         self.connect()

@@ -1,6 +1,10 @@
 """One emulated DYNAMIXEL servo: its control table in memory, a position that follows the goal at the profile
 velocity, the current it draws, an object it can close on, and the faults a real servo shows.
 
+Or, driven by a plant (`plant_driven`: the simulator behind the emulators, `nicol.hardware.emulated.plant`), the
+servo only holds registers: the plant reads what the driver asked (`goal_rad`, `speed_rad_s`, `driving`) and writes
+back what it measured (`measure`), so the motion and the grip are the simulator's.
+
 Registers come from `nicol.hardware.real.control_tables`, the same data the drivers use, so a register the driver
 gets wrong reads wrong here too.
 """
@@ -52,6 +56,8 @@ class EmulatedServo:
         self._updated_s: float | None = None
         self._by_address = {register.address: name for name, register in table.registers.items()}
         self.writes: list[RegisterWrite] = []
+        self.plant_driven = False  # position, speed and current come from `measure`, not from the model below
+        self._measured_current_ma = 0.0
         # Faults
         self.silent = False  # answers nothing (unpowered, wrong ID, broken cable to it)
         self.corrupt_crc = False  # answers with a wrong CRC
@@ -101,6 +107,28 @@ class EmulatedServo:
     def position_rad(self) -> float:
         return self.table.rad_from_ticks(round(self._position_tick))
 
+    @property
+    def goal_rad(self) -> float:
+        """The goal position the driver wrote, as a motor angle [rad]."""
+        return self.table.rad_from_ticks(self.get("goal_position"))
+
+    @property
+    def speed_rad_s(self) -> float:
+        """How fast the servo runs toward its goal: its speed register (profile velocity, moving speed) [rad/s]."""
+        return self._speed_tick_s() * self.table.rad_per_tick
+
+    @property
+    def driving(self) -> bool:
+        """Whether the motor drives toward the goal: torque on and no hardware error."""
+        return self.torque_enabled and not self.hardware_error
+
+    def measure(self, position_rad: float, velocity_rad_s: float, current_ma: float) -> None:
+        """What the plant measured of the motor (angle [rad], speed [rad/s], current [mA]): the present registers."""
+        self._position_tick = self.table.zero_tick + position_rad / self.table.rad_per_tick
+        self._velocity_tick_s = velocity_rad_s / self.table.rad_per_tick
+        self._measured_current_ma = current_ma
+        self._refresh_present()
+
     def goal_writes(self) -> list[RegisterWrite]:
         return [write for write in self.writes if write.register == "goal_position"]
 
@@ -146,6 +174,8 @@ class EmulatedServo:
             self._updated_s = now_s
         dt = now_s - self._updated_s
         self._updated_s = now_s
+        if self.plant_driven:
+            return  # the plant moves it (`measure`)
         before = self._position_tick
         if dt > 0 and self.torque_enabled and not self.hardware_error:
             goal = float(self.get("goal_position"))
@@ -169,6 +199,8 @@ class EmulatedServo:
     def _current_ma(self) -> float:
         if not self.torque_enabled:
             return 0.0
+        if self.plant_driven:
+            return self._measured_current_ma
         current = DEFAULT_MOVING_CURRENT_MA if self._velocity_tick_s else DEFAULT_IDLE_CURRENT_MA
         if self._contact_tick is not None:
             goal = float(self.get("goal_position"))

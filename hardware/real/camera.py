@@ -2,12 +2,15 @@
 
 The eye cameras (See3CAM CU135) are UVC devices; OpenCV opens them by index or path. A device that cannot be opened,
 or that delivers no frame, raises `CameraError` naming the camera and the device, never a traceback from OpenCV.
+The driver reads frames from a `CaptureSource` (what `cv2.VideoCapture` offers); the emulated backend hands it one
+that renders the simulator's eye, so its frames arrive through this same code.
 """
 
 from __future__ import annotations
 
 import logging
-from typing import Any
+from collections.abc import Callable
+from typing import Any, Protocol
 
 import cv2
 import numpy as np
@@ -29,15 +32,39 @@ class CameraError(NicolError):
         self.device = device
 
 
+class CaptureSource(Protocol):
+    """What the driver uses of an opened capture device: `cv2.VideoCapture` is one; frames are BGR, as OpenCV's."""
+
+    def isOpened(self) -> bool: ...  # noqa: N802 (OpenCV's names)
+
+    def set(self, prop_id: int, value: float) -> bool: ...
+
+    def get(self, prop_id: int) -> float: ...
+
+    def read(self) -> tuple[bool, Any]: ...
+
+    def release(self) -> None: ...
+
+
+OpenSource = Callable[[int | str], CaptureSource]  # a device (index or path) -> its capture source
+
+
+def open_video_capture(device: int | str) -> CaptureSource:
+    """A UVC device (or a video file) through OpenCV."""
+    capture: CaptureSource = cv2.VideoCapture(device)
+    return capture
+
+
 class OpenCvCamera(Camera):
     """One capture device; `open()` asks for the configured resolution and keeps what the device grants."""
 
-    def __init__(self, name: str, config: CameraDeviceConfig) -> None:
+    def __init__(self, name: str, config: CameraDeviceConfig, *, open_source: OpenSource = open_video_capture) -> None:
         self.name = name
         self.config = config
         self.width_px = config.width_px
         self.height_px = config.height_px
-        self._capture: Any = None
+        self._open_source = open_source
+        self._capture: CaptureSource | None = None
 
     @property
     def is_open(self) -> bool:
@@ -47,7 +74,7 @@ class OpenCvCamera(Camera):
         if self._capture is not None:
             return
         device = self.config.device
-        capture = cv2.VideoCapture(device)
+        capture = self._open_source(device)
         if not capture.isOpened():
             capture.release()
             raise CameraError(f"camera {self.name}: cannot open device {device!r}", camera=self.name, device=device)

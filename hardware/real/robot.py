@@ -38,7 +38,7 @@ from nicol.hardware.interfaces import (
 )
 from nicol.hardware.model.parts import SIDES, Side
 from nicol.hardware.real.arm import RealArm, RealHead
-from nicol.hardware.real.camera import OpenCvCamera
+from nicol.hardware.real.camera import OpenCvCamera, OpenSource, open_video_capture
 from nicol.hardware.real.config import JointConfig, RobotConfig, validate_robot_config
 from nicol.hardware.real.face_board import FaceBoard, FaceBoardError
 from nicol.hardware.real.hand import RealHand
@@ -193,6 +193,7 @@ class RealRobot(Robot):
         cameras: dict[str, Camera] | None = None,
         time_source: TimeSource | None = None,
         estop: EStop | None = None,
+        open_camera_source: OpenSource = open_video_capture,
     ) -> None:
         self.config = validate_robot_config(config)
         self.speaker = speaker
@@ -201,6 +202,7 @@ class RealRobot(Robot):
         self._tickers: list[Callable[[float], None]] = []
         self.cameras: dict[str, Camera] = {}
         self._cameras_given = cameras
+        self._open_camera_source = open_camera_source  # how a configured camera's device is opened
         self.time_source: TimeSource = time_source or WallTime()
         self.estop = estop or EStop()
         self.speaker.estop = self.estop
@@ -302,7 +304,7 @@ class RealRobot(Robot):
         cameras: dict[str, OpenCvCamera] = {}
         try:
             for name, camera_config in self.config.cameras.items():
-                camera = OpenCvCamera(name, camera_config)
+                camera = OpenCvCamera(name, camera_config, open_source=self._open_camera_source)
                 camera.open()
                 cameras[name] = camera
         except BaseException:

@@ -44,7 +44,7 @@ PULL_STEPS = 3
 HAND_REACH_M = 0.17  # no part of the hand is farther than this from the palm frame (the thumb, open or closed)
 FINGERS = ("thumb", "index", "middle", "ring", "little")
 _FINGER_OF_LINK = {"T": "thumb", "I": "index", "M": "middle", "R": "ring", "L": "little"}
-_DOF_OF_FINGER = {"thumb": (0, 1), "index": (2,), "middle": (3,), "ring": (4,), "little": (4,)}
+DOF_OF_FINGER = {"thumb": (0, 1), "index": (2,), "middle": (3,), "ring": (4,), "little": (4,)}
 
 
 class SimHand(RH8DHand):
@@ -198,7 +198,7 @@ class SimHand(RH8DHand):
         for name, fingers in self._touching().items():
             self.touching[name] = self.touching.get(name, frozenset()) | fingers
             for finger in fingers:
-                self._blocked[list(_DOF_OF_FINGER[finger])] = True
+                self._blocked[list(DOF_OF_FINGER[finger])] = True
 
     def _fingers_near(self, name: str) -> set[str]:
         """The fingers within `TOUCH_DISTANCE_M` of an object now, by distance (not by this step's contact list)."""
