@@ -265,7 +265,7 @@ FEEDERS: dict[str, FeederFactory] = {
 
 def feeds_person(header: dict[str, Any], backend: str) -> bool:
     """Whether the replay plays the logged person's steps: a log from another backend replayed on the simulator
-    (a simulator log's scripted person, and the emulators' stand-in person, do it all again themselves)."""
+    (the scripted person of a simulator log, and of an emulated one, the simulator's too, do it all again)."""
     return backend == "sim" and header.get("backend", "sim") != "sim"
 
 

@@ -104,11 +104,18 @@ def test_the_real_backend_needs_a_robot_configuration(tmp_path: Path, capsys: py
 def test_a_node_the_emulated_backend_lacks_is_refused_before_anything_moves(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    path = tmp_path / "sees.yaml"
-    path.write_text("scenario: sees\ntree: {locate: grasp_object}\n")
+    path = tmp_path / "knows.yaml"
+    path.write_text("scenario: knows\ntree: {on_table: grasp_object}\n")
     assert main(["check", str(path), "--backend", "emulated"]) == 2
-    assert "node 'locate' needs cameras, which the emulated backend lacks" in capsys.readouterr().err
+    assert "node 'on_table' needs object_tracking, which the emulated backend lacks" in capsys.readouterr().err
     assert main(["check", str(path), "--backend", "nowhere"]) == 2
+
+
+def test_the_emulated_backend_sees_so_a_scenario_that_looks_loads(capsys: pytest.CaptureFixture[str]) -> None:
+    """The eyes are the simulator's, through the real camera driver: `locate` and `pick_up` load on it."""
+    tidy_up = Path(__file__).resolve().parents[2] / "scenarios" / "tidy_up.yaml"
+    assert main(["check", str(tidy_up), "--backend", "emulated"]) == 0
+    assert "backend emulated" in capsys.readouterr().out
 
 
 def test_run_shows_incidents_and_the_failed_node(

@@ -24,8 +24,10 @@ def test_every_shipped_scenario_runs_to_success_on_the_sim(path: Path) -> None:
     assert summary.status == "success", summary.reason
 
 
-def test_each_round_picks_up_the_cup_and_a_cup_out_of_reach_is_asked_closer() -> None:
-    with ScenarioRun(GUIDED) as run:
+@pytest.mark.parametrize("backend", ["sim", "emulated"])
+def test_each_round_picks_up_the_cup_and_a_cup_out_of_reach_is_asked_closer(backend: str) -> None:
+    """On the emulated robot too: the real drivers, the cup seen through the real camera driver in the sim's world."""
+    with ScenarioRun(GUIDED, backend=backend) as run:
         summary = run.run()
         said = _said(run)
     assert summary.status == "success", summary.reason
@@ -35,6 +37,13 @@ def test_each_round_picks_up_the_cup_and_a_cup_out_of_reach_is_asked_closer() ->
     assert said.index("Got it, thank you!") < too_far < len(said) - 1
     expressions = [cue.fields["expression"] for cue in run.cues("expression")]
     assert "sadness" in expressions and expressions[-1] == "happiness"
+
+
+def test_asking_for_the_object_runs_to_success_on_the_emulated_robot() -> None:
+    """The other shipped scenario that looks and picks (tidy_up and the handover have their own files)."""
+    with ScenarioRun(SCENARIOS / "handover_ask.yaml", backend="emulated") as run:
+        summary = run.run()
+    assert summary.status == "success", summary.reason
 
 
 def test_the_number_of_rounds_comes_from_the_blackboard() -> None:

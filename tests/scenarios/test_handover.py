@@ -8,6 +8,8 @@ import pytest
 
 from nicol.app.runner import ScenarioRun
 from nicol.behaviors.scenario import WorldConfig
+from nicol.hardware.emulated.plant import SimPlant
+from nicol.hardware.emulated.robot import EmulatedRobot
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import PersonConfig, PersonStep, grasp_object
 
@@ -86,9 +88,14 @@ def test_a_person_who_never_comes_back_gets_it_put_back_on_the_table() -> None:
 def test_the_handover_runs_unchanged_on_the_emulated_robot() -> None:
     with ScenarioRun(HANDOVER, backend="emulated") as run:
         summary = run.run()
+        assert isinstance(run.robot, EmulatedRobot) and isinstance(run.robot.plant, SimPlant)
+        person = run.robot.plant.person
+        assert person is not None and person.holding == "grasp_object"  # the sim's person has it
     assert summary.status == "success", summary.reason
     assert _said(run)[-1] == "Thank you!"
     assert {"grasped", "pulled", "released"} <= set(_world_events(run))
+    (found,) = [event.fields for event in run.events.of_kind("perception")]  # seen by the eyes, not assumed
+    assert found["found"] and abs(found["position_m"][0] - 0.55) < 0.02 and abs(found["position_m"][1] + 0.35) < 0.02
 
 
 def test_a_slip_makes_it_sad_say_so_and_pick_up_again() -> None:

@@ -9,6 +9,8 @@ import numpy as np
 
 from nicol.app.runner import ScenarioRun
 from nicol.behaviors.scenario import WorldConfig, load_scenario
+from nicol.hardware.emulated.plant import SimPlant
+from nicol.hardware.emulated.robot import EmulatedRobot
 from nicol.hardware.world import ObjectConfig
 
 TIDY_UP = Path(__file__).resolve().parents[2] / "scenarios" / "tidy_up.yaml"
@@ -32,6 +34,28 @@ def test_every_object_is_found_and_tidied_with_the_arm_that_reaches_it() -> None
     with ScenarioRun(TIDY_UP) as run:
         summary = run.run()
         states = run.robot.object_states()
+        trays = {name: run.blackboard.get(f"{name}_tray") for name in ("green", "yellow")}
+    assert summary.status == "success", summary.reason
+    assert summary.incidents == ()
+    assert _grasps(run) == {"green_cylinder": "left", "yellow_cylinder": "right", "grasp_object": "left"}
+    for colour, tray in trays.items():
+        state = states[f"{colour}_cylinder"]
+        assert state.upright and state.on_table
+        assert np.hypot(state.position_m[0] - tray[0], state.position_m[1] - tray[1]) < TRAY_TOLERANCE_M
+    assert not states["grasp_object"].on_table  # the person has it
+    assert _said(run)[-1] == "That was 3 of 3. Thank you!"
+    found = [event.fields for event in run.events.of_kind("perception")]
+    assert [fields["object"] for fields in found] == ["green_cylinder", "yellow_cylinder", "grasp_object"]
+    assert all(fields["found"] and fields["pipeline"] == "describe" for fields in found)
+
+
+def test_tidy_up_runs_on_the_real_drivers_with_the_simulator_as_their_world() -> None:
+    """`--backend emulated`: every bus and the eyes through the real drivers, the sim's world behind the emulators."""
+    with ScenarioRun(TIDY_UP, backend="emulated") as run:
+        summary = run.run()
+        assert isinstance(run.robot, EmulatedRobot) and isinstance(run.robot.plant, SimPlant)
+        assert run.robot.object_states() == {}  # the drivers know only what the eyes found
+        states = run.robot.plant.world.object_states()
         trays = {name: run.blackboard.get(f"{name}_tray") for name in ("green", "yellow")}
     assert summary.status == "success", summary.reason
     assert summary.incidents == ()
