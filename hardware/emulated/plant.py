@@ -47,6 +47,7 @@ POSITION_GAIN = 0.3  # the sim's position motors (`nicol.hardware.sim.parts`)
 MOTOR_MA_PER_NM = 150.0  # a joint motor's current per newton metre it applies (the order of a DYNAMIXEL-P's)
 PRESS_MA_PER_RAD = 900.0  # a finger pressing on an object: current per radian its goal lies beyond the contact
 PULLED_CURRENT_MA = 200.0  # what a pull on the held object adds to each gripping finger's current
+OPENING_RAD = 1e-6  # a finger whose goal lies this far on the open side of where it is opens (not rounding)
 EYE_DEVICE_PREFIX = "sim:"  # an eye camera's device on the emulated robot: `sim:left_eye`
 EYE_CAMERAS = ("left_eye", "right_eye")
 # Events the drivers report themselves, from what the servos say; the plant's own versions stay in the world.
@@ -140,6 +141,7 @@ class PlantHand(SimHand):
         self.speeds_rad_s = np.zeros(dof)
         self.driving = np.zeros(dof, dtype=bool)
         self._step_moved = np.zeros(dof, dtype=bool)
+        self.velocities_rad_s = np.zeros(dof)  # each DoF's speed over the last step
 
     def drive(self, goals: FloatArray, speeds_rad_s: FloatArray, driving: np.ndarray[Any, np.dtype[np.bool_]]) -> None:
         self.goals = goals
@@ -168,8 +170,9 @@ class PlantHand(SimHand):
         active = self.driving & (self.goals != self.values)
         if not (np.any(active) or self._held is not None or self._near_an_object(palm[0])):
             self._step_moved[:] = False
+            self.velocities_rad_s[:] = 0.0
             return  # nothing moves and nothing is in reach
-        opening = self.driving & (self.goals < self.values)
+        opening = self.driving & (self.goals < self.values - OPENING_RAD)
         if self._held is not None and np.any(opening):
             self._release()
         if np.any(opening & self._blocked):
@@ -189,8 +192,10 @@ class PlantHand(SimHand):
         step = self.speeds_rad_s * dt
         delta = np.clip(self.goals - self.values, -step, step)
         free = self.driving & ~(self._blocked & (delta > 0))
-        moved = self.values + np.where(free, delta, 0.0)
+        arrived = np.abs(self.goals - self.values) <= step
+        moved = np.where(free, np.where(arrived, self.goals, self.values + delta), self.values)
         self._step_moved = moved != self.values
+        self.velocities_rad_s = (moved - self.values) / dt
         self.values = moved
         if self._held is None and self.touching and not np.any(self._step_moved):
             self._grasp_if_held()
@@ -345,7 +350,11 @@ class SimPlant:
                 hand = self.hands[side]
                 currents = hand.currents_ma()
                 for index, drive in enumerate(fingers):
-                    drive.servo.measure(drive.motor_rad(float(hand.values[index])), 0.0, float(currents[index]))
+                    drive.servo.measure(
+                        drive.motor_rad(float(hand.values[index])),
+                        drive.joint.direction * float(hand.velocities_rad_s[index]),
+                        float(currents[index]),
+                    )
 
     def _locked(self) -> contextlib.ExitStack:
         """Every bus's lock (the servers take theirs per packet; they are idle once the driver's bytes are served)."""

@@ -141,6 +141,8 @@ class EmulatedServo:
 
     def place_object(self, contact_rad: float, *, closing: int = 1, stiffness_ma_per_rad: float = 900.0) -> None:
         """Put an object in the way: motion in the `closing` direction (+1 more ticks) stops at `contact_rad`."""
+        if self.plant_driven:
+            raise ValueError(f"servo {self.dxl_id} is driven by a plant: put the object in the plant's world")
         if closing not in (1, -1):
             raise ValueError(f"closing is +1 or -1, got {closing}")
         self._contact_tick = float(self.table.ticks_from_rad(contact_rad))

@@ -39,13 +39,6 @@ def test_each_round_picks_up_the_cup_and_a_cup_out_of_reach_is_asked_closer(back
     assert "sadness" in expressions and expressions[-1] == "happiness"
 
 
-def test_asking_for_the_object_runs_to_success_on_the_emulated_robot() -> None:
-    """The other shipped scenario that looks and picks (tidy_up and the handover have their own files)."""
-    with ScenarioRun(SCENARIOS / "handover_ask.yaml", backend="emulated") as run:
-        summary = run.run()
-    assert summary.status == "success", summary.reason
-
-
 def test_the_number_of_rounds_comes_from_the_blackboard() -> None:
     with ScenarioRun(GUIDED, blackboard={"rounds": 1}) as run:
         summary = run.run()

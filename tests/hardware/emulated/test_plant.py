@@ -160,3 +160,9 @@ def test_the_eyes_arrive_through_the_real_camera_driver(robot: EmulatedRobot) ->
     robot.disconnect()
     with pytest.raises(CameraError, match="is not open"):
         eye.capture()
+
+
+def test_a_servo_the_plant_drives_refuses_a_scripted_object(robot: EmulatedRobot) -> None:
+    """Objects are the plant's: the servo model's scripted grip would fight the sim's, so it is refused by name."""
+    with pytest.raises(ValueError, match=r"servo \d+ is driven by a plant: put the object in the plant's world"):
+        robot.nicol.place_object("right")
