@@ -24,8 +24,10 @@ def test_every_shipped_scenario_runs_to_success_on_the_sim(path: Path) -> None:
     assert summary.status == "success", summary.reason
 
 
-def test_each_round_picks_up_the_cup_and_a_cup_out_of_reach_is_asked_closer() -> None:
-    with ScenarioRun(GUIDED) as run:
+@pytest.mark.parametrize("backend", ["sim", "emulated"])
+def test_each_round_picks_up_the_cup_and_a_cup_out_of_reach_is_asked_closer(backend: str) -> None:
+    """On the emulated robot too: the real drivers, the cup seen through the real camera driver in the sim's world."""
+    with ScenarioRun(GUIDED, backend=backend) as run:
         summary = run.run()
         said = _said(run)
     assert summary.status == "success", summary.reason
