@@ -122,7 +122,9 @@ def _describe(step: Step | None, absent: str) -> str:
 
 # --- input feeders -------------------------------------------------------------------------------------------------
 class InputFeeder(Protocol):
-    """Feeds one kind of logged input back into a replay."""
+    """Feeds one kind of logged input back into a replay; `fed` counts the inputs it fed back so far."""
+
+    fed: int
 
     def attach(self, run: ScenarioRun) -> None:
         """Once the run has started (robot, skills and tree built), before its first tick."""
@@ -180,6 +182,7 @@ class PerceptionFeeder:
 
     records: list[dict[str, Any]]
     _run: ScenarioRun | None = None
+    fed: int = 0
     unlogged: int = 0  # locates the log has no answer for (a changed tree asked more): vision answered
 
     def attach(self, run: ScenarioRun) -> None:
@@ -196,6 +199,7 @@ class PerceptionFeeder:
         for index, record in enumerate(self.records):
             if record.get("object") == object_name:
                 del self.records[index]
+                self.fed += 1
                 return FedLocateAction(looking, record, self._tick_now)
         self.unlogged += 1
         return looking
@@ -207,6 +211,7 @@ class PersonFeeder:
 
     records: list[dict[str, Any]]
     active: bool = False
+    fed: int = 0
     _person: Any = None
     _logs_steps: bool = False  # the log has the person's steps: a `pulled` is then one of them, not fed again
 
@@ -226,9 +231,11 @@ class PersonFeeder:
                     person.pull(PULL_DISTANCE_M)
                 else:
                     getattr(person, str(subject))()
+                self.fed += 1
             elif event == "pulled" and not self._logs_steps:
                 person.grab()
                 person.pull(PULL_DISTANCE_M)
+                self.fed += 1
 
 
 def replayed_operator_action(record: dict[str, Any]) -> bool:
@@ -241,6 +248,7 @@ class OperatorFeeder:
     """The operator's logged actions, done again before the tick each was applied at."""
 
     records: list[dict[str, Any]]
+    fed: int = 0
 
     def attach(self, run: ScenarioRun) -> None:
         self.records = [record for record in self.records if replayed_operator_action(record)]
@@ -250,6 +258,7 @@ class OperatorFeeder:
             record = self.records.pop(0)
             request = {"action": record.get("action")}
             request.update({name: record[name] for name in OPERATOR_ARGUMENTS if name in record})
+            self.fed += 1
             with contextlib.suppress(OperatorError):  # a changed tree (--against) may not offer it: it is logged
                 apply_operator(run, request)
 
@@ -269,6 +278,10 @@ def feeds_person(header: dict[str, Any], backend: str) -> bool:
     return backend == "sim" and header.get("backend", "sim") != "sim"
 
 
+# What each feeder's inputs are called in a replay's summary line.
+FED_WORDS = {"perception": "perception answer", "human": "person step", "operator": "operator action"}
+
+
 # --- replay --------------------------------------------------------------------------------------------------------
 @dataclass
 class ReplayResult:
@@ -276,17 +289,26 @@ class ReplayResult:
     scenario: Path
     identical: bool
     divergence: Divergence | None
-    compared: int
+    compared: int  # the logged records compared with the replay's (status changes, cues, ...: `COMPARED_KINDS`)
     ticks: int
     status: str
     against: bool = False
     notes: list[str] = field(default_factory=list)
+    fed: dict[str, int] = field(default_factory=dict)  # per record kind, the logged inputs fed back
 
     def line(self) -> str:
+        """`log.jsonl: identical (110 records compared over 80 ticks, success; 1 operator action fed back)`."""
         if self.identical:
             what = "the changed tree decides" if self.against else "identical"
             tail = " the same" if self.against else ""
-            return f"{self.log}: {what}{tail} ({self.compared} decisions over {self.ticks} ticks, {self.status})"
+            compared = f"{self.compared} record{'' if self.compared == 1 else 's'} compared"
+            fed = [
+                f"{count} {FED_WORDS.get(kind, kind)}{'' if count == 1 else 's'}"
+                for kind, count in self.fed.items()
+                if count
+            ]
+            fed_text = f"; {', '.join(fed)} fed back" if fed else ""
+            return f"{self.log}: {what}{tail} ({compared} over {self.ticks} ticks, {self.status}{fed_text})"
         return f"{self.log}: {self.divergence}"
 
 
@@ -306,11 +328,7 @@ def replay_log(
     chosen_backend = backend or ("emulated" if logged_backend == "emulated" else "sim")
     if chosen_backend == "real":
         raise LogError("a replay never drives the real robot: use --backend sim or emulated", field="--backend")
-    path = against or scenario or Path(str(header.get("scenario_file", "")))
-    if not path.is_file():
-        raise LogError(
-            f"the logged scenario {str(path)!r} is not there; give its place with --scenario", source=str(log)
-        )
+    path = against or scenario or logged_scenario(header, log)
     loaded = load_scenario(path)
     if against is None and loaded.sha256 != header.get("scenario_sha256"):
         raise LogError(
@@ -373,6 +391,29 @@ def replay_log(
         summary.status,
         against is not None,
         notes,
+        {kind: feeder.fed for kind, feeder in zip(FEEDERS, feeders, strict=True)},
+    )
+
+
+def logged_scenario(header: dict[str, Any], log: Path) -> Path:
+    """Where the logged scenario file is now, from any folder: its absolute path as logged, else the logged path
+    from the current folder or from the log's own folder or one above it (a run writes its log below the folder
+    it ran in, and logs older than `scenario_file_absolute` hold the path as given there)."""
+    given = str(header.get("scenario_file", ""))
+    absolute = str(header.get("scenario_file_absolute") or "")
+    candidates = [Path(absolute)] if absolute else []
+    if given:
+        relative = Path(given)
+        candidates.append(relative)
+        if not relative.is_absolute():
+            candidates.extend(folder / relative for folder in log.resolve().parents)
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise LogError(
+        f"the logged scenario {given or absolute!r} is not there (looked from here, beside the log and above it); "
+        "give its place with --scenario",
+        source=str(log),
     )
 
 

@@ -97,6 +97,7 @@ class RunOptions:
             started_utc=started_utc,
             scenario=scenario.name,
             scenario_file=str(scenario.path),
+            scenario_file_absolute="" if scenario.path is None else str(scenario.path.resolve()),
             scenario_sha256=scenario.sha256,
             version=package_version(),
             seed=seed,

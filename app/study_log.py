@@ -1,6 +1,6 @@
 """The study log of an HRI experiment run: one JSON object per line, a header first, then every event.
 
-The header says exactly what ran (scenario file and its SHA-256, the version, seed, backend), for whom
+The header says exactly what ran (scenario file, as given and absolute, and its SHA-256, the version, seed, backend), for whom
 (participant, session, condition) and when (`started_utc`), so a log can be matched to its data years later.
 Once the robot is connected a `world` record follows it: every declared object, its shape, size and colours, and
 its true pose as the backend knows it at the start (`pose_source` "backend"; "declared" where the backend does not
@@ -69,7 +69,8 @@ class LogHeader:
 
     started_utc: datetime
     scenario: str
-    scenario_file: str
+    scenario_file: str  # as the run was given it (relative to where it ran, maybe)
+    scenario_file_absolute: str  # the same file from anywhere: what a replay from another folder reads
     scenario_sha256: str
     version: str
     seed: int

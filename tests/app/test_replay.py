@@ -183,3 +183,47 @@ def test_a_changed_operator_answer_shows_as_the_first_divergence(tmp_path: Path)
     log.write_text("".join(json.dumps(record) + "\n" for record in records), encoding="utf-8")
     result = replay_log(log)
     assert not result.identical and result.divergence is not None and result.divergence.tick == chosen["tick"]
+
+
+def test_a_log_replays_from_another_folder_than_the_one_it_ran_in(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    lab = tmp_path / "lab"
+    (lab / "scenarios").mkdir(parents=True)
+    (lab / "scenarios" / "short.yaml").write_text(SCENARIO, encoding="utf-8")
+    monkeypatch.chdir(lab)
+    assert main(["run", "scenarios/../scenarios/short.yaml", "--log", "logs/log.jsonl", "--out-dir", "out"]) == 0
+    header = read_records(lab / "logs" / "log.jsonl")[0]
+    assert header["scenario_file"] == "scenarios/../scenarios/short.yaml"
+    assert header["scenario_file_absolute"] == str((lab / "scenarios" / "short.yaml").resolve())
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    capsys.readouterr()
+    assert main(["replay", "../lab/logs/log.jsonl"]) == 0, capsys.readouterr().err
+    assert "identical" in capsys.readouterr().out
+
+
+def test_a_log_without_the_absolute_path_finds_its_scenario_from_the_log_s_folder_up(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    lab = tmp_path / "lab"
+    (lab / "scenarios").mkdir(parents=True)
+    (lab / "scenarios" / "short.yaml").write_text(SCENARIO, encoding="utf-8")
+    monkeypatch.chdir(lab)
+    log = lab / "logs" / "P01" / "log.jsonl"
+    assert main(["run", "scenarios/short.yaml", "--log", str(log), "--out-dir", "out"]) == 0
+    records = [json.loads(line) for line in log.read_text(encoding="utf-8").splitlines()]
+    del records[0]["scenario_file_absolute"]  # as a log written before the header held it
+    log.write_text("".join(json.dumps(record) + "\n" for record in records), encoding="utf-8")
+    monkeypatch.chdir(tmp_path)
+    result = replay_log(log)
+    assert result.identical, result.line()
+    assert result.scenario.resolve() == (lab / "scenarios" / "short.yaml").resolve()
+
+
+def test_the_summary_says_what_it_compared_and_what_it_fed_back(tmp_path: Path) -> None:
+    log = _operated_run(tmp_path)
+    line = replay_log(log).line()
+    assert " records compared over " in line and "decisions" not in line
+    assert line.endswith("success; 2 operator actions fed back)"), line  # the choice and the free text
