@@ -20,6 +20,7 @@ from nicol.app.console.session import ConsoleOptions, chosen_pace
 from nicol.config.errors import ConfigError
 
 if TYPE_CHECKING:
+    from nicol.app.study.lock import Holder
     from nicol.app.study.spec import Study
 
 DEFAULT_STUDIES = Path("studies")
@@ -129,9 +130,11 @@ def study_run(
 
 @study_app.command("status")
 def study_status(study_file: StudyArgument, source: FromOption = DEFAULT_STUDIES) -> None:
-    """Each participant's session, trial by trial: done (and how it ended), aborted, or to do."""
+    """Each participant's session, trial by trial: done (and how it ended), running (by which process), aborted,
+    or to do. Exit 1 when no trial of the study is under --from (they may have been written elsewhere)."""
+    from nicol.app.study.lock import session_holder
     from nicol.app.study.spec import load_study
-    from nicol.app.study.trials import participants_in, trial_states
+    from nicol.app.study.trials import participants_in, session_dir, trial_states
 
     study = load_study(study_file)
     table = Table(title=Text(f"{study.name}: {study.trials} trials, design {study.spec.design}"))
@@ -140,33 +143,64 @@ def study_status(study_file: StudyArgument, source: FromOption = DEFAULT_STUDIES
     for number in range(1, study.trials + 1):
         table.add_column(str(number))
     found = participants_in(source, study)
+    running: list[str] = []
     for participant, session in found:
         cells = []
-        for state in trial_states(source, study, participant, session):
-            shown = {"done": f"done ({state.status})", "aborted": "aborted", "to do": "to do"}[state.state]
+        holder = session_holder(session_dir(source, study, participant, session).parent)
+        for state in trial_states(source, study, participant, session, holder=holder):
+            shown = f"done ({state.status})" if state.state == "done" else state.state
             cells.append(Text(f"{state.condition}: {shown}"))
+            if state.holder is not None:
+                trial = f"trial {state.number} ({state.condition})"
+                running.append(f"{participant} session {session} {trial}: {_running_words(state.holder)}")
         table.add_row(Text(participant), Text(str(session)), *cells)
-    if not found:
-        _console.print(f"no trials of {study.name} under {source} yet", markup=False)
-        return
-    _console.print(table)
+    if found:
+        _console.print(table)
+    for line in running:
+        _console.print(line, markup=False)
+    if not any(session_dir(source, study, person, session).is_dir() for person, session in found):
+        _stderr.print(
+            f"no trials of {study.name} under {source / study.name}; give --from DIR if they were written "
+            "elsewhere (the folder given to `study run --out`)",
+            markup=False,
+        )
+        raise typer.Exit(1)
+
+
+def _running_words(holder: Holder) -> str:
+    """`running (pid 1234 on lab-pc since 2025-01-31T10:00:00+00:00)`; another host's process cannot be asked."""
+    who = f"pid {holder.pid} on {holder.host} since {holder.started_utc.isoformat()}"
+    return f"running ({who})" if holder.here else f"running? ({who}; another host's, not asked whether it still is)"
 
 
 @study_app.command("report")
 def study_report(
     study_file: StudyArgument,
-    out: Annotated[Path, typer.Option("--out", help="the report's folder (report.md, trials.csv, plots)")],
+    report_dir: Annotated[
+        Path | None, typer.Option("--report-dir", help="the report's folder (report.md, trials.csv, plots)")
+    ] = None,
     source: FromOption = DEFAULT_STUDIES,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="replace an earlier report in --out")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="replace an earlier report in --report-dir")] = False,
+    old_out: Annotated[Path | None, typer.Option("--out", hidden=True, help="the old name of --report-dir")] = None,
 ) -> None:
     """Per condition: trials, success rate, durations, cue latencies and the study's measures (mean ± SD), as
-    Markdown, a CSV of every trial and plots."""
+    Markdown, a CSV of every trial and plots. The trials are read from --from (where `study run --out` wrote)."""
     from nicol.app.study.report import write_report
     from nicol.app.study.spec import load_study
 
+    if old_out is not None:
+        if report_dir is not None:
+            raise ConfigError("give the report's folder once, as --report-dir", field="--out")
+        _stderr.print(
+            "note: `study report --out` is now `--report-dir` (`--out` names the trials' folder of `study run`)",
+            markup=False,
+        )
+        report_dir = old_out
+    if report_dir is None:
+        raise ConfigError("give the report's folder: --report-dir DIR", field="--report-dir")
     study = load_study(study_file)
     _warn(study)
-    page = write_report(study, source, out, overwrite=overwrite)
+    page = write_report(study, source, report_dir, overwrite=overwrite)
     _console.print(f"report: {page}", markup=False)
 
 

@@ -3,7 +3,8 @@
 Two `study run` for the same participant would each read the other's live trial as an interrupted one, set it
 aside and run it again into the same folder. The kernel's lock (`flock`), not the file, says who may run: it goes
 with the process that holds it however that process ends, so a lock file left behind by a crash blocks nothing.
-The file only names the holder (pid, host, start time) for the one-line refusal a second process gets.
+The file only names the holder (pid, host, start time) for the one-line refusal a second process gets, and for
+`study status`, which reads it (never locks) to tell a trial running now from one cut off (`session_holder`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import os
 import socket
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -60,10 +62,65 @@ def participant_lock(folder: Path) -> Iterator[None]:
         os.close(descriptor)  # lets the lock go
 
 
+@dataclass(frozen=True)
+class Holder:
+    """The process a lock file names: what it wrote when it took the lock."""
+
+    pid: int
+    host: str
+    started_utc: datetime
+
+    def __str__(self) -> str:
+        """`pid 1234 on host lab-pc since 2025-01-31T10:00:00+00:00`."""
+        return f"pid {self.pid} on host {self.host} since {self.started_utc.isoformat()}"
+
+    @property
+    def here(self) -> bool:
+        """Whether it ran on this machine (only then can it be asked whether it is alive)."""
+        return self.host == socket.gethostname()
+
+    def alive(self) -> bool | None:
+        """Whether the process still runs: None for another host's, which cannot be asked from here."""
+        if not self.here:
+            return None
+        try:
+            os.kill(self.pid, 0)  # signal 0: only asks whether the process exists
+        except ProcessLookupError:
+            return False
+        except PermissionError:  # another user's process: it exists
+            return True
+        except OSError:
+            return False
+        return True
+
+
+def _parse_holder(written: bytes) -> Holder | None:
+    try:
+        fields = json.loads(written.decode("utf-8", "replace"))
+        holder = Holder(int(fields["pid"]), str(fields["host"]), datetime.fromisoformat(str(fields["started_utc"])))
+    except (ValueError, TypeError, KeyError):
+        return None
+    return holder if holder.pid > 0 else None
+
+
+def session_holder(folder: Path) -> Holder | None:
+    """The process whose session of the participant's `folder` runs now, as its lock file names it, or None (no
+    lock file, an empty one: let go, or one left by a crash naming a process gone). Reads the file, never locks;
+    another host's holder (a shared folder) is returned as written, since it cannot be asked from here."""
+    try:
+        with (folder / LOCK_NAME).open("rb") as handle:
+            holder = _parse_holder(handle.read(MAX_HOLDER_BYTES))
+    except OSError:
+        return None
+    if holder is None or holder.alive() is False:
+        return None
+    return holder
+
+
 def _holder(descriptor: int) -> str:
     """`pid 1234 on host lab-pc since 2025-01-31T10:00:00+00:00`, as the holder wrote it."""
     try:
-        written = json.loads(os.pread(descriptor, MAX_HOLDER_BYTES, 0).decode("utf-8", "replace"))
-        return f"pid {int(written['pid'])} on host {written['host']} since {written['started_utc']}"
-    except (OSError, ValueError, TypeError, KeyError):
-        return "another process (that has not written its pid yet)"
+        holder = _parse_holder(os.pread(descriptor, MAX_HOLDER_BYTES, 0))
+    except OSError:
+        holder = None
+    return "another process (that has not written its pid yet)" if holder is None else str(holder)

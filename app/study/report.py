@@ -189,7 +189,7 @@ def write_report(study: Study, source: Path, out: Path, *, overwrite: bool = Fal
     existing = [name for name in REPORT_FILES if (out / name).exists()]
     if existing and not overwrite:
         raise ExportError(
-            f"already holds a report ({existing[0]}); choose another --out or pass --overwrite", source=str(out)
+            f"already holds a report ({existing[0]}); choose another --report-dir or pass --overwrite", source=str(out)
         )
     try:
         out.mkdir(parents=True, exist_ok=True)

@@ -4,8 +4,9 @@
     <out>/<study>/<participant>/session-<n>/<k>-<condition>.aborted-<m>/  (an attempt set aside, never removed)
 
 The state is read off the folders, never kept apart from them: a trial is `done` when its folder's log ends with
-a summary whose status is success, failure or timeout (the tree's own outcome), `aborted` when only set-aside
-attempts exist, `to do` otherwise. A run that ends any other way (Ctrl-C, SIGTERM, an e-stop, an error, a set-up
+a summary whose status is success, failure or timeout (the tree's own outcome), `running` when its folder has no
+such summary yet and the process holding the participant's session lock made it (`study status` asks), `aborted`
+when only set-aside attempts exist or the folder was cut off, `to do` otherwise. A run that ends any other way (Ctrl-C, SIGTERM, an e-stop, an error, a set-up
 that failed) is set aside at once as `.aborted-<m>`, so the next `study run` does that trial again; `--redo K`
 sets a done trial aside the same way and runs it again. Nothing is ever overwritten or deleted. A participant's
 sessions run one at a time (`lock.py`), so a folder is only set aside by the one process that may run its trial.
@@ -27,7 +28,7 @@ from nicol.app.run_status import TREE_OUTCOMES
 from nicol.app.run_summary import RunSummary
 from nicol.app.runner import ScenarioRun
 from nicol.app.study.design import trial_order
-from nicol.app.study.lock import participant_lock
+from nicol.app.study.lock import Holder, participant_lock
 from nicol.app.study.spec import NAME_PATTERN, Study, check_participant
 from nicol.app.study_log import StudyFields, StudyTrial
 from nicol.config.errors import ConfigError
@@ -81,13 +82,18 @@ def last_summary(log: Path) -> dict[str, Any] | None:
 class TrialState:
     number: int
     condition: str
-    state: str  # done, aborted, to do
+    state: str  # done, running, aborted, to do
     status: str | None  # the summary's status of the kept attempt (done), or of the last aborted one
-    folder: Path | None  # the done attempt's folder
+    folder: Path | None  # the done (or running) attempt's folder
     aborted: tuple[Path, ...] = ()
+    holder: Holder | None = None  # the process running it (running)
 
 
-def trial_states(out: Path, study: Study, participant: str, session: int) -> list[TrialState]:
+def trial_states(
+    out: Path, study: Study, participant: str, session: int, *, holder: Holder | None = None
+) -> list[TrialState]:
+    """Each trial's state; `holder`: the process holding the participant's lock now (`session_holder`), whose
+    trial folder without a summary is running, not cut off (a folder made before it took the lock is a crash's)."""
     folder = session_dir(out, study, participant, session)
     states: list[TrialState] = []
     for number, condition in enumerate(trial_order(study, participant), start=1):
@@ -97,6 +103,8 @@ def trial_states(out: Path, study: Study, participant: str, session: int) -> lis
         status = None if summary is None else str(summary.get("status"))
         if status in TREE_OUTCOMES:
             states.append(TrialState(number, condition, "done", status, kept, aborted))
+        elif holder is not None and _made_since(kept, holder):
+            states.append(TrialState(number, condition, "running", None, kept, aborted, holder))
         elif aborted or kept.exists():
             last = last_summary(aborted[-1] / LOG_NAME) if aborted else summary
             states.append(
@@ -107,6 +115,14 @@ def trial_states(out: Path, study: Study, participant: str, session: int) -> lis
         else:
             states.append(TrialState(number, condition, "to do", None, None, aborted))
     return states
+
+
+def _made_since(folder: Path, holder: Holder) -> bool:
+    """Whether the trial's folder was made (or written) after the holder took the lock: its live trial."""
+    try:
+        return folder.is_dir() and folder.stat().st_mtime >= holder.started_utc.timestamp()
+    except OSError:
+        return False
 
 
 def _attempt_number(path: Path) -> int:

@@ -74,7 +74,7 @@ def test_status_shows_every_trial_done(out: Path, capsys: pytest.CaptureFixture[
 
 
 def test_the_report_has_each_condition_with_success_durations_and_latencies(out: Path, tmp_path: Path) -> None:
-    assert main(["study", "report", str(STUDY), "--from", str(out), "--out", str(tmp_path / "report")]) == 0
+    assert main(["study", "report", str(STUDY), "--from", str(out), "--report-dir", str(tmp_path / "report")]) == 0
     page = (tmp_path / "report" / "report.md").read_text(encoding="utf-8")
     rows = {line.split("|")[1].strip(): line for line in page.splitlines() if line.startswith("| gaze-")}
     assert set(rows) == {"gaze-on", "gaze-off"}
@@ -85,11 +85,11 @@ def test_the_report_has_each_condition_with_success_durations_and_latencies(out:
     for name in ("durations.png", "latencies.png", "trials.csv", "conditions.csv"):
         assert (tmp_path / "report" / name).stat().st_size > 0
     assert "| take_latency_s |" in page and "- `take_latency_s`: from cue utterance, text 'Please take it.'" in page
-    assert main(["study", "report", str(STUDY), "--from", str(out), "--out", str(tmp_path / "report")]) == 2
+    assert main(["study", "report", str(STUDY), "--from", str(out), "--report-dir", str(tmp_path / "report")]) == 2
 
 
 def test_the_study_measure_and_the_gaze_to_speech_lag_per_trial_come_from_its_log(out: Path, tmp_path: Path) -> None:
-    assert main(["study", "report", str(STUDY), "--from", str(out), "--out", str(tmp_path / "report")]) == 0
+    assert main(["study", "report", str(STUDY), "--from", str(out), "--report-dir", str(tmp_path / "report")]) == 0
     with (tmp_path / "report" / "trials.csv").open(encoding="utf-8", newline="") as handle:
         rows = list(csv.DictReader(handle))
     assert len(rows) == 4
@@ -123,7 +123,7 @@ def test_a_report_of_one_trial_per_condition_gives_means_without_a_standard_devi
 
     only = tmp_path / "P01-only"
     shutil.copytree(out / "gaze_handover" / "P01", only / "gaze_handover" / "P01")
-    assert main(["study", "report", str(STUDY), "--from", str(only), "--out", str(tmp_path / "report")]) == 0
+    assert main(["study", "report", str(STUDY), "--from", str(only), "--report-dir", str(tmp_path / "report")]) == 0
     page = (tmp_path / "report" / "report.md").read_text(encoding="utf-8")
     assert "± 0.000" not in page and page.count("± — (n=1)") >= 4  # duration and latency of both conditions
     with (tmp_path / "report" / "conditions.csv").open(encoding="utf-8") as handle:

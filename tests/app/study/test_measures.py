@@ -244,7 +244,7 @@ def test_study_check_and_report_refuse_an_impossible_measure_and_show_warnings(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = _study_file(tmp_path, STUDY.replace("{person: person_step_done,", "{person: person_stepdone,"))
-    for command in (["check", str(path)], ["report", str(path), "--out", str(tmp_path / "report")]):
+    for command in (["check", str(path)], ["report", str(path), "--report-dir", str(tmp_path / "report")]):
         assert main(["study", *command]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and "study.yaml:10:10: measures[0].to.person:" in err, err

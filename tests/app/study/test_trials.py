@@ -254,6 +254,11 @@ def test_a_second_run_for_the_participant_is_refused_naming_the_holder_and_leave
         assert f"pid {other.pid} on host {socket.gethostname()} since " in error and "in a session already" in error
         assert sorted(path.name for path in session.iterdir()) == ["1-pass"]  # the live folder kept its name
         assert (session / "1-pass" / "log.jsonl").read_bytes().startswith(live_log)
+        assert main(["study", "status", str(study_path), "--from", str(out)]) == 0
+        shown = capsys.readouterr().out
+        assert "aborted" not in shown
+        assert f"trial 1 (pass): running (pid {other.pid} on {socket.gethostname()} since " in shown
+        assert (out / "pilot" / "P01" / "session.lock").read_text().startswith(f'{{"pid": {other.pid},')  # still its
     finally:
         finished, _ = other.communicate("go on\n", timeout=120)
     assert other.returncode == 0 and finished.split() == ["success", "failure", "success", "failure"]
@@ -292,3 +297,90 @@ def test_a_trial_folder_made_by_someone_else_meanwhile_is_refused_and_never_set_
     session = out / "pilot" / "P01" / "session-1"
     assert sorted(path.name for path in session.iterdir()) == ["1-pass"]
     assert (session / "1-pass" / "theirs.txt").read_text() == "not this run's"
+
+
+def _status(study_path: Path, out: Path, capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    from nicol.app.cli import main
+
+    capsys.readouterr()
+    code = main(["study", "status", str(study_path), "--from", str(out)])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def _cut_off_trial(out: Path, lock_holder: dict[str, object]) -> None:
+    """Trial 1 of P01's session 1 with a log and no summary, and the lock file naming `lock_holder`."""
+    session = out / "pilot" / "P01" / "session-1"
+    (session / "1-pass").mkdir(parents=True)
+    (session / "1-pass" / "log.jsonl").write_text('{"type": "header"}\n{"type": "status", "tick": 3}\n')
+    (out / "pilot" / "P01" / "session.lock").write_text(json.dumps(lock_holder))
+
+
+def test_status_shows_the_trial_a_live_session_runs_as_running_with_its_process(
+    study_path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import os
+    import socket
+
+    out = tmp_path / "out"
+    started = "2020-01-01T00:00:00+00:00"  # before the trial's folder was made: this holder made it
+    _cut_off_trial(out, {"pid": os.getpid(), "host": socket.gethostname(), "started_utc": started})
+    code, shown, _ = _status(study_path, out, capsys)
+    assert code == 0
+    assert "aborted" not in shown
+    assert (
+        f"P01 session 1 trial 1 (pass): running (pid {os.getpid()} on {socket.gethostname()} since {started})" in shown
+    )
+
+
+def test_status_calls_a_trial_aborted_when_the_lock_names_a_process_gone_or_a_later_one(
+    study_path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import os
+    import socket
+
+    out = tmp_path / "out"
+    _cut_off_trial(out, {"pid": 4194304, "host": socket.gethostname(), "started_utc": "2020-01-01T00:00:00+00:00"})
+    code, shown, _ = _status(study_path, out, capsys)
+    assert code == 0 and "aborted" in shown and "running" not in shown
+    later = {"pid": os.getpid(), "host": socket.gethostname(), "started_utc": "2999-01-01T00:00:00+00:00"}
+    (out / "pilot" / "P01" / "session.lock").write_text(json.dumps(later))  # the folder is older: a crash's
+    code, shown, _ = _status(study_path, out, capsys)
+    assert code == 0 and "aborted" in shown and "running" not in shown
+
+
+def test_status_without_trials_where_it_looked_says_where_and_how_to_point_it_elsewhere(
+    study_path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from nicol.app.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    runs = run_session(load_study(study_path), "P01", 1, tmp_path / "pilot", _options())
+    assert len(runs) == 4
+    capsys.readouterr()
+    assert main(["study", "status", str(study_path)]) == 1
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1
+    assert error.startswith(f"no trials of pilot under {Path('studies') / 'pilot'}; give --from DIR")
+    assert "study run --out" in error
+    code, shown, _ = _status(study_path, tmp_path / "pilot", capsys)
+    assert code == 0 and shown.count("done") == 4 and "to do" not in shown
+
+
+def test_report_takes_its_folder_as_report_dir_and_the_old_out_with_a_note(
+    study_path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from nicol.app.cli import main
+
+    out = tmp_path / "trials"
+    run_session(load_study(study_path), "P01", 1, out, _options())
+    capsys.readouterr()
+    report = ["study", "report", str(study_path), "--from", str(out)]
+    assert main([*report, "--report-dir", str(tmp_path / "report")]) == 0
+    assert (tmp_path / "report" / "report.md").is_file() and not capsys.readouterr().err
+    assert main([*report, "--out", str(tmp_path / "old")]) == 0
+    note = capsys.readouterr().err.strip()
+    assert (tmp_path / "old" / "report.md").is_file()
+    assert len(note.splitlines()) == 1 and "--report-dir" in note
+    assert main(report) == 2
+    assert "--report-dir" in capsys.readouterr().err
