@@ -1,7 +1,8 @@
 """The study log of an HRI experiment run: one JSON object per line, a header first, then every event.
 
-The header says exactly what ran (scenario file, as given and absolute, and its SHA-256, the version, seed, backend), for whom
-(participant, session, condition) and when (`started_utc`), so a log can be matched to its data years later.
+The header says exactly what ran (scenario file, as given and absolute, and its SHA-256, the version, seed,
+backend), for whom (participant, session, condition) and when (`started_utc`), so a log can be matched to its data
+years later.
 Once the robot is connected a `world` record follows it: every declared object, its shape, size and colours, and
 its true pose as the backend knows it at the start (`pose_source` "backend"; "declared" where the backend does not
 know the object, the real robot for one: then the position is the declared table x, y and z is null).

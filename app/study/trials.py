@@ -6,10 +6,11 @@
 The state is read off the folders, never kept apart from them: a trial is `done` when its folder's log ends with
 a summary whose status is success, failure or timeout (the tree's own outcome), `running` when its folder has no
 such summary yet and the process holding the participant's session lock made it (`study status` asks), `aborted`
-when only set-aside attempts exist or the folder was cut off, `to do` otherwise. A run that ends any other way (Ctrl-C, SIGTERM, an e-stop, an error, a set-up
-that failed) is set aside at once as `.aborted-<m>`, so the next `study run` does that trial again; `--redo K`
-sets a done trial aside the same way and runs it again. Nothing is ever overwritten or deleted. A participant's
-sessions run one at a time (`lock.py`), so a folder is only set aside by the one process that may run its trial.
+when only set-aside attempts exist or the folder was cut off, `to do` otherwise. A run that ends any other way
+(Ctrl-C, SIGTERM, an e-stop, an error, a set-up that failed) is set aside at once as `.aborted-<m>`, so the next
+`study run` does that trial again; `--redo K` sets a done trial aside the same way and runs it again. Nothing is
+ever overwritten or deleted. A participant's sessions run one at a time (`lock.py`), so a folder is only set aside
+by the one process that may run its trial.
 """
 
 from __future__ import annotations
