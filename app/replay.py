@@ -45,7 +45,7 @@ if TYPE_CHECKING:
 
 COMPARED_KINDS = ("status", "cue", "cue_started", "cue_ended", "human", "perception", "operator")
 UNCOMPARED_FIELDS = frozenset(
-    {"type", "tick", "sim_time_s", "wall_time_s", "message", "reason", "candidates", "cue_id"}
+    {"type", "tick", "sim_time_s", "wall_time_s", "message", "reason", "candidates", "cue_id", "said"}
 )
 NOT_REPLAYED_ACTIONS = frozenset({"pause", "resume"})  # a paused simulator does not tick: no decision changes
 PERSON_ACTIONS = ("reach_handover", "grab", "pull", "withdraw", "release")

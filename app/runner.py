@@ -40,9 +40,10 @@ from nicol.app.run_status import RunStatus
 from nicol.app.run_summary import Incident, RunSummary
 from nicol.app.study_log import StudyFields, StudyLog, StudyTrial, refuse_existing_log, world_objects
 from nicol.behaviors.context import Blackboard, EventRecord, ScenarioContext, ScenarioEvent
-from nicol.behaviors.failures import failure_cause
+from nicol.behaviors.failures import failure_cause, failure_reason
 from nicol.behaviors.registry import NodeRegistry, default_registry
 from nicol.behaviors.scenario import Scenario, WorldConfig, build_tree, load_scenario
+from nicol.behaviors.skill_leaves import words_said
 from nicol.config.errors import NicolError, one_line
 from nicol.hardware.interfaces import INCIDENT_KINDS, Robot, RobotEvent
 from nicol.hardware.sim.config import CamerasConfig
@@ -434,6 +435,10 @@ class ScenarioRun:
         """`succeed`, `fail` or `skip` the running leaf `node` (an id such as n12, or a label)."""
         return self.operator({"action": action, "node": node})
 
+    def has_run(self, node: Behaviour) -> bool:
+        """Whether the node of this run's tree has run (its status has changed since the run began)."""
+        return id(node) in self._last_statuses
+
     # --- internals ---------------------------------------------------------------------------------------
     def _sim_now_s(self) -> float:
         return self._robot.clock.now_s() if self._robot is not None else self._end_sim_time_s
@@ -457,4 +462,19 @@ class ScenarioRun:
             before = self._last_statuses.get(id(node), Status.INVALID)
             if node.status is not before:
                 self._last_statuses[id(node)] = node.status
-                self.events.record("status", node=node.name, status=node.status.value, message=node.feedback_message)
+                self.events.record("status", node=node.name, **status_fields(node))
+
+
+def status_fields(node: Behaviour) -> dict[str, Any]:
+    """A status record's fields besides the node: its status and feedback, why it failed in the failing leaf's words
+    (`reason`, where that says more than its own feedback: a sequence's is py_trees' bookkeeping) and, for a `say`
+    node that ran, the words it said (`said`: its label keeps the text as written, `${key}` and all)."""
+    fields: dict[str, Any] = {"status": node.status.value, "message": node.feedback_message}
+    if node.status is Status.FAILURE:
+        reason = failure_reason(node)
+        if reason and reason != node.feedback_message:
+            fields["reason"] = reason
+    said = words_said(node)
+    if said is not None:
+        fields["said"] = said
+    return fields

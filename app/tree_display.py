@@ -5,10 +5,8 @@ with a unicode symbol most fonts lack, adds asterisks to repeated names and titl
 Here every node has an id of its own (`n0`, `n1`, ...), its label stays as the file wrote it (its `name:`, or its
 type and main parameter), and the scenario's name is the graph's title.
 
-The live view prints one line per status change (robot time, node, new status, why it failed). The reason comes
-from the project's nodes; py_trees' own decorators and composites narrate their bookkeeping in their feedback
-("success -> failure", "[status: 0 failure from 2]"), which is never shown: their failure is explained by the node
-below them that failed.
+The live view prints one line per status change (robot time, node, new status, why it failed: `failure_reason`,
+in the words of the node below that failed, never py_trees' own bookkeeping).
 """
 
 from __future__ import annotations
@@ -24,7 +22,7 @@ from py_trees.common import Status
 from rich.text import Text
 from rich.tree import Tree
 
-from nicol.behaviors.failures import failure_chain
+from nicol.behaviors.failures import failure_reason
 from nicol.behaviors.scenario import NodeDef, Scenario
 from nicol.config.errors import ConfigError, joined_lines
 
@@ -37,6 +35,8 @@ STATUS_WORDS = {
     Status.FAILURE: "failure",
     Status.INVALID: "interrupted",
 }
+NOT_RUN_YET = "not run yet"  # a node py_trees calls INVALID that has never run
+NOT_RUNNING = "not running"  # one that ran and was reset since (finished, interrupted, or its branch restarted)
 STATUS_STYLES = {Status.RUNNING: "yellow", Status.SUCCESS: "green", Status.FAILURE: "red", Status.INVALID: "dim"}
 # Node looks, as py_trees draws them, so a picture reads the same as its documentation.
 _SHAPES = {"sequence": "box", "selector": "octagon", "parallel": "parallelogram"}
@@ -192,22 +192,12 @@ def _render(graph: pydot.Dot, image_format: str) -> bytes:
 
 
 # --- the live view -----------------------------------------------------------------------------------------------
-def _from_py_trees(node: py_trees.behaviour.Behaviour) -> bool:
-    """Whether the node's `update` is py_trees' own (a subclass may inherit it), whose feedback narrates its
-    bookkeeping rather than the scenario."""
-    return str(type(node).update.__module__).startswith("py_trees")
-
-
-def failure_reason(node: py_trees.behaviour.Behaviour) -> str:
-    """Why a node failed, in the words of the nearest project node on its chain of causes (itself or below)."""
-    chain = failure_chain(node)
-    for cause in chain:
-        if not _from_py_trees(cause) and cause.feedback_message:
-            return str(cause.feedback_message)
-    blamed = chain[-1]
-    if isinstance(blamed, py_trees.decorators.Inverter):
-        return f"{blamed.decorated.name} succeeded (inverted)"
-    return ""
+def status_word(status: Status, *, ran: bool) -> str:
+    """A node's status as a person reads it in the console: py_trees' INVALID says only that the node is not
+    running now, `ran`: whether it ever did this run."""
+    if status is Status.INVALID:
+        return NOT_RUNNING if ran else NOT_RUN_YET
+    return STATUS_WORDS[status]
 
 
 def status_line(time_s: float, node: py_trees.behaviour.Behaviour) -> str:

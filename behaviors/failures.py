@@ -1,6 +1,9 @@
 """Why a tree failed: the chain of failed nodes from the root down to the one that failed for its own reason.
 
-One home for the walk, so the run's summary and the live view blame the same node.
+One home for the walk, so the run's summary, the live view, the log's status records and the console blame the
+same node, in the same words (`failure_reason`): the project's nodes say why they failed; py_trees' own decorators
+and composites narrate their bookkeeping in their feedback ("success -> failure", "[status: 0 failure from 2]"),
+which is never shown, as their failure is explained by the node below them that failed.
 """
 
 from __future__ import annotations
@@ -37,3 +40,21 @@ def failure_chain(root: Behaviour) -> list[Behaviour]:
             break
         chain.append(cause)
     return chain
+
+
+def _from_py_trees(node: Behaviour) -> bool:
+    """Whether the node's `update` is py_trees' own (a subclass may inherit it), whose feedback narrates its
+    bookkeeping rather than the scenario."""
+    return str(type(node).update.__module__).startswith("py_trees")
+
+
+def failure_reason(node: Behaviour) -> str:
+    """Why a node failed, in the words of the nearest project node on its chain of causes (itself or below)."""
+    chain = failure_chain(node)
+    for cause in chain:
+        if not _from_py_trees(cause) and cause.feedback_message:
+            return str(cause.feedback_message)
+    blamed = chain[-1]
+    if isinstance(blamed, py_trees.decorators.Inverter):
+        return f"{blamed.decorated.name} succeeded (inverted)"
+    return ""

@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence, Set
 from typing import TYPE_CHECKING, Annotated, Any, Final, Literal, TypeAlias
 
 import numpy as np
+from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 from pydantic import Field, StrictFloat, StrictInt
 
@@ -150,8 +151,19 @@ class SayLeaf(ActionLeaf[SayParams, SayValues]):
     def start(self, values: SayValues) -> SkillAction[Utterance]:
         return self.context.skills.social.say(values.text)
 
+    @property
+    def said(self) -> str | None:
+        """The words its last start said (the text, every `${key}` filled in), or None before it started; its
+        label keeps the text as written, so two announcements of one node are told apart by these."""
+        return None if self.values is None else self.values.text
+
     def cue(self, values: SayValues) -> Cue:
         return {"cue": "utterance", "text": values.text}
+
+
+def words_said(node: Behaviour) -> str | None:
+    """What a `say` node said when it last ran (None for any other node, or one that has not run)."""
+    return node.said if isinstance(node, SayLeaf) else None
 
 
 class LookAtLeaf(ActionLeaf[LookAtParams, LookAtValues]):

@@ -35,9 +35,10 @@ from nicol.app.operator import (
     parse_request,
 )
 from nicol.app.study_log import event_record
+from nicol.app.tree_display import status_word
 from nicol.behaviors.context import ScenarioEvent
 from nicol.behaviors.operator_nodes import OperatorError, decision_view, open_decision
-from nicol.behaviors.skill_leaves import PERSON_TARGET_NAMES
+from nicol.behaviors.skill_leaves import PERSON_TARGET_NAMES, words_said
 from nicol.face.frame import FaceFrame
 from nicol.face.presets import PRESET_NAMES
 from nicol.hardware.arrays import jsonable
@@ -253,9 +254,11 @@ class ConsoleBridge:
                 "id": node_id,
                 "label": node.name,
                 "status": node.status.name,
+                "shown": status_word(node.status, ran=run.has_run(node)),
                 "depth": depth,
                 "kind": type(node).__name__,
                 "message": node.feedback_message if node.status.name != "INVALID" else "",
+                **({} if (said := words_said(node)) is None else {"said": said}),
             }
             for node_id, node, depth in ([] if live is None else live.nodes)
         ]
@@ -293,9 +296,9 @@ class ConsoleBridge:
     def _on_event(self, event: ScenarioEvent) -> None:
         """Keep a timeline record for late pages and queue every record while a page listens (none built else)."""
         if event.kind == "status" and event.fields.get("status") == "FAILURE":
-            self._last_failure = {
+            self._last_failure = {  # a composite's own message is py_trees' bookkeeping: the failing leaf's words
                 "node": event.fields.get("node"),
-                "reason": event.fields.get("message", ""),
+                "reason": event.fields.get("reason") or event.fields.get("message", ""),
                 "sim_time_s": round(event.sim_time_s, 6),
             }
         timeline = event.kind in TIMELINE_KINDS

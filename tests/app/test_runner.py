@@ -305,3 +305,32 @@ def test_a_fault_while_stopping_still_leaves_the_reason_in_the_summary(
         run.stop("e-stop pressed")
     summary = read_log(log)[-1]
     assert summary["status"] == "stopped" and summary["reason"] == "e-stop pressed"
+
+
+ANNOUNCEMENTS = """\
+scenario: two announcements
+tick_rate_hz: 20
+blackboard: {announce_text: Hello.}
+tree:
+  sequence:
+    - say: "${announce_text}"
+    - set: {key: announce_text, value: Here it comes.}
+    - say: "${announce_text}"
+    - sequence:
+        - wait: 0.1
+        - fail: the cup is not there
+"""
+
+
+def test_the_log_says_the_words_a_say_node_said_and_the_failing_leaf_s_reason(tmp_path: Path) -> None:
+    log = tmp_path / "log.jsonl"
+    with ScenarioRun(_write(tmp_path, ANNOUNCEMENTS), log_path=log) as run:
+        assert run.run().status == "failure"
+    records = read_log(log)
+    statuses = [record for record in records if record["type"] == "status"]
+    said = [(r["node"], r["said"]) for r in statuses if r["status"] == "SUCCESS" and "said" in r]
+    assert said == [("say '${announce_text}'", "Hello."), ("say '${announce_text}'", "Here it comes.")]
+    assert not any("said" in r for r in records if r["type"] == "status" and not r["node"].startswith("say"))
+    failed = {r["node"]: r for r in records if r["type"] == "status" and r["status"] == "FAILURE"}
+    assert failed["sequence"]["reason"] == "the cup is not there"  # the root's own message is py_trees' bookkeeping
+    assert "reason" not in failed["fail 'the cup is not there'"]  # its message says it already

@@ -62,13 +62,14 @@ function showTree(current) {
     item.dataset.status = node.status;
     item.dataset.id = node.id;
     item.style.paddingLeft = `${node.depth * 1.2 + 0.3}em`;
-    item.append(text("span", node.status.toLowerCase(), {class: "status"}), text("span", node.label, {class: "label"}));
+    item.append(text("span", node.shown, {class: "status"}), text("span", node.label, {class: "label"}));
+    if (node.said !== undefined && !node.label.includes(node.said)) item.append(text("span", `said "${node.said}"`, {class: "said"}));
     if (node.message && node.status !== "SUCCESS") item.append(text("span", node.message, {class: "message"}));
     return item;
   });
   tree.replaceChildren(...items);
   const failure = current.last_failure;
-  $("last-failure").textContent = failure ? `last failure at ${failure.sim_time_s.toFixed(2)} s: ${failure.node}: ${failure.reason}` : "";
+  $("last-failure").textContent = failure ? `last failure at ${failure.sim_time_s.toFixed(2)} s: ${failure.node}` + (failure.reason ? `: ${failure.reason}` : "") : "";
   const choice = $("node-choice");
   const running = current.nodes.filter((node) => node.status === "RUNNING" && !current.nodes.some(
     (other) => other.depth === node.depth + 1 && other.status === "RUNNING" && isChild(current.nodes, node, other)));

@@ -4,9 +4,10 @@ tick_rate_hz: 20
 max_sim_time_s: 120
 blackboard:
   answer_within_s: 5   # the browser test gives the person at the page longer
+  greeting: there
 tree:
   sequence:
-    - say: Hello there.
+    - say: "Hello ${greeting}."
     - name: wait a moment
       wait: 1.0
     - name: ready?

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -50,11 +51,14 @@ def test_state_has_the_documented_fields(client: TestClient, decision_run: Scena
         "id": "n0",
         "label": "sequence",
         "status": "RUNNING",
+        "shown": "running",
         "depth": 0,
         "kind": "SequenceNode",
         "message": "",
     }
     assert {node["label"] for node in state["nodes"]} >= {"wait a moment", "ready?", "branch"}
+    waiting = next(node for node in state["nodes"] if node["label"] == "wait a moment")
+    assert waiting["status"] == "INVALID" and waiting["shown"] == "not run yet"
     assert state["running_path"] == ["n0", "n1"]
 
 
@@ -210,3 +214,40 @@ def test_a_camera_preview_has_fewer_pixels_and_the_same_view(decision_run: Scena
     preview = camera.preview(32)
     assert preview.capture().shape == (24, 32, 3) and camera.capture().shape == (48, 64, 3)
     assert camera.preview(64) is camera
+
+
+ANNOUNCEMENTS = """\
+scenario: two announcements
+tick_rate_hz: 20
+blackboard: {announce_text: Hello.}
+tree:
+  sequence:
+    - say: "${announce_text}"
+    - set: {key: announce_text, value: Here it comes.}
+    - name: again
+      say: "${announce_text}"
+    - sequence:
+        - wait: 0.1
+        - fail: the cup is not there
+"""
+
+
+def test_the_node_table_shows_the_words_said_what_has_not_run_and_why_the_last_failure_failed(
+    tmp_path: Path,
+) -> None:
+    scenario = tmp_path / "announce.yaml"
+    scenario.write_text(ANNOUNCEMENTS, encoding="utf-8")
+    with ScenarioRun(scenario, output_dir=tmp_path / "out") as run:
+        bridge = ConsoleBridge()
+        bridge.attach(run)
+        nodes = {node["label"]: node for node in bridge.state()["nodes"]}
+        assert nodes["again"]["shown"] == "not run yet" and "said" not in nodes["again"]
+        run.tick_until(lambda r: r.node("again").status.name == "SUCCESS")
+        bridge.publish(run, force=True)
+        nodes = {node["label"]: node for node in bridge.state()["nodes"]}
+        assert nodes["say '${announce_text}'"]["said"] == "Hello." and nodes["again"]["said"] == "Here it comes."
+        assert nodes["fail 'the cup is not there'"]["shown"] == "not run yet"
+        run.run()
+        bridge.publish(run, force=True)
+        failure = bridge.state()["last_failure"]
+    assert failure["node"] == "sequence" and failure["reason"] == "the cup is not there"

@@ -72,14 +72,17 @@ def test_the_page_follows_the_run_and_drives_it(console_url: tuple[str, Scenario
             page = browser.new_page(viewport={"width": 1400, "height": 900})
             page.goto(url)
             expect(page.locator("#link")).to_have_text("live", timeout=WAIT_MS)
-            say = page.locator("#tree li", has_text="say 'Hello there.'")
-            expect(page.locator("#tree li", has_text="wait a moment")).to_have_attribute("data-status", "INVALID")
+            say = page.locator("#tree li", has_text="say 'Hello ${greeting}.'")
+            waiting = page.locator("#tree li", has_text="wait a moment")
+            expect(waiting).to_have_attribute("data-status", "INVALID")
+            expect(waiting.locator(".status")).to_have_text("not run yet")
             expect(page.locator("#run-status")).to_have_text("paused")
             expect(page.locator("#sim-time")).to_have_text("0.00")
 
             page.click("#resume")
             expect(say).to_have_attribute("data-status", "RUNNING", timeout=WAIT_MS)
             expect(say).to_have_attribute("data-status", "SUCCESS", timeout=WAIT_MS)
+            expect(say.locator(".said")).to_have_text('said "Hello there."')  # the label keeps ${greeting}
 
             page.click("#pause")
             expect(page.locator("#run-status")).to_have_text("paused", timeout=WAIT_MS)
