@@ -20,6 +20,7 @@ from nicol.app.study_log import LogHeader, StudyFields, StudyTrial, package_vers
 from nicol.behaviors.context import Blackboard, ScenarioContext
 from nicol.behaviors.scenario import Scenario, WorldConfig
 from nicol.config.errors import ConfigError
+from nicol.config.loader import validation_message
 from nicol.hardware.interfaces import Robot
 from nicol.hardware.sim.config import CamerasConfig
 from nicol.skills.toolbox import Skills, SkillsConfig
@@ -34,7 +35,7 @@ def skills_with(base: SkillsConfig, overrides: dict[str, Any]) -> SkillsConfig:
     except ValidationError as error:
         first = error.errors()[0]
         where = ".".join(str(part) for part in first["loc"])
-        raise ConfigError(str(first["msg"]), field=f"skills.{where}") from None
+        raise ConfigError(validation_message(first), field=f"skills.{where}") from None
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from pydantic import ValidationError
 from rich.console import Console
 
 from nicol.config.errors import ConfigError
-from nicol.config.loader import load_yaml_model
+from nicol.config.loader import load_yaml_model, validation_message
 from nicol.face import PRESET_NAMES, preset
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import CAMERA_NAMES, SimRobot
@@ -43,7 +43,7 @@ def _with_object_at(config: SimConfig, object_at: str | None) -> SimConfig:
     try:
         placed = grasp_object(xy)
     except ValidationError as error:
-        raise ConfigError(error.errors()[0]["msg"].removeprefix("Value error, "), field="--object-at") from None
+        raise ConfigError(validation_message(error.errors()[0]), field="--object-at") from None
     others = [item for item in config.objects if item.name != placed.name]
     return config.model_copy(update={"objects": [placed, *others]})
 

@@ -39,6 +39,7 @@ from pydantic.json_schema import JsonSchemaValue
 from pydantic_core import CoreSchema, PydanticCustomError, core_schema
 
 from nicol.config.errors import NicolError
+from nicol.config.loader import validation_message
 from nicol.hardware.model.parts import Side
 
 NodeKind = Literal["leaf", "composite", "decorator"]
@@ -143,7 +144,9 @@ class Param:
         except ValidationError as error:
             first = error.errors(include_url=False)[0]
             where = "".join(f"[{part}]" for part in first["loc"])
-            raise ValueError(f"{where + ': ' if where else ''}{first['msg']}; expected {self.what}") from None
+            raise ValueError(
+                f"{where + ': ' if where else ''}{validation_message(first)}; expected {self.what}"
+            ) from None
 
 
 def _serialize_value_or_key(value: Any, serialize: core_schema.SerializerFunctionWrapHandler) -> Any:

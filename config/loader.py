@@ -61,6 +61,7 @@ DataPath = tuple[Hashable, ...]  # mapping keys and sequence indices from the do
 TEXT_SOURCE_NAME = "<string>"
 _DICT_KEY_MARKER = "[key]"  # pydantic's location suffix for an error in a mapping key rather than its value
 _INPUT_REPR_MAX_CHARS = 60
+_PYDANTIC_PREFIXES = ("Value error, ", "Assertion failed, ")
 _LOOKS_LIKE_A_FILE_NAME = re.compile(r"[^\s:{}\[\],#]+\.ya?ml")  # a str source is YAML text, not a path
 _SUGGESTION_CUTOFF = 0.75  # difflib similarity above which an unknown key is probably a typo of an allowed one
 
@@ -650,6 +651,15 @@ def _document_kind(value: Any) -> str:
     return _kind_of(value) if isinstance(value, list | dict) else f"a single {type(value).__name__} value"
 
 
+def validation_message(error: Mapping[str, Any]) -> str:
+    """A pydantic error's message in the checking validator's own words: without the "Value error, " or "Assertion
+    failed, " pydantic puts before what a validator raised (the one place every such message is made plain)."""
+    message = str(error["msg"])
+    for prefix in _PYDANTIC_PREFIXES:
+        message = message.removeprefix(prefix)
+    return message
+
+
 def _message(error: Mapping[str, Any], missing: DataPath, walk: _TypeWalk, loc: Sequence[Hashable]) -> str:
     kind = error["type"]
     if kind == "missing":
@@ -676,9 +686,11 @@ def _message(error: Mapping[str, Any], missing: DataPath, walk: _TypeWalk, loc: 
         return f"{context.get('tag')!r} is not one of {context.get('expected_tags')}"
     if kind == "union_tag_not_found" and missing:
         return f"missing required key {missing[-1]!r}, which says what kind of entry this is"
-    message = str(error["msg"])
+    message = validation_message(error)
     if isinstance(error.get("input"), str | int | float | bool):
-        message += f", got {_describe_input(error['input'])}"
+        got = _describe_input(error["input"])
+        if got not in message:  # a validator's own words may quote the value already
+            message += f", got {got}"
     if loc and loc[-1] == _DICT_KEY_MARKER:
         message = f"key: {message}"
     return message

@@ -37,7 +37,7 @@ from nicol.app.study.measures import MAX_MEASURES, MeasureSpec, check_measures
 from nicol.app.study_log import HEADER_FIELDS, RECORD_FIELDS
 from nicol.behaviors.scenario import Scenario, load_scenario
 from nicol.config.errors import ConfigError
-from nicol.config.loader import ConfigFileError, ConfigIssue, load_yaml_data, model_from_data
+from nicol.config.loader import ConfigFileError, ConfigIssue, load_yaml_data, model_from_data, validation_message
 from nicol.skills.toolbox import SkillsConfig
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"  # names that become folder names: no separators, no dots
@@ -250,7 +250,7 @@ def load_study(path: Path, *, backend: str | None = None, capabilities: frozense
             except ValidationError as error:
                 for problem in error.errors():
                     key = str(problem["loc"][0]) if problem["loc"] else ""
-                    issues.append(where.issue((*at, "skills", key), str(problem["msg"])))
+                    issues.append(where.issue((*at, "skills", key), validation_message(problem)))
         conditions.append(Condition(item.name, scenario_path, scenario, dict(item.blackboard), dict(item.skills)))
     warnings: list[ConfigIssue] = []
     if len(conditions) == len(spec.conditions):  # the measures are checked against every condition's tree

@@ -151,7 +151,7 @@ def test_the_default_world_holds_the_grasp_object(write: Write) -> None:
 def test_two_world_objects_with_one_name_are_refused(write: Write) -> None:
     item = "    - {name: cup, shape: cylinder, position_xy_m: [0.5, -0.3], radius_m: 0.03, height_m: 0.1}\n"
     (error,) = _errors(write("scenario: s\nworld:\n  objects:\n" + item + item + "tree: {succeed: }\n"))
-    assert "world.objects: Value error, object names must be unique: cup used twice" in error
+    assert "world.objects: object names must be unique: cup used twice" in error
 
 
 def test_an_unused_subtree_names_are_checked_too(write: Write) -> None:
@@ -338,3 +338,9 @@ def test_the_face_may_be_optional(write: Write) -> None:
     scenario = load_scenario(write("scenario: s\noptional_parts: [face]\ntree:\n  show_expression: happiness\n"))
     assert scenario.header.optional_parts == ["face"]
     assert all(node.optional_parts == {"face"} for node in scenario.nodes())
+
+
+def test_a_validator_s_message_is_said_once_without_pydantic_s_prefix(write: Write) -> None:
+    node = '{ask_operator: {question: "Ready?", options: [ready, not yet], output: answer, default: "yes"}}'
+    (error,) = _errors(write(_tree(node)))
+    assert error.endswith("ask_operator.default: 'yes' is not one of the options (ready, not yet)"), error

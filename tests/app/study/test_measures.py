@@ -197,7 +197,7 @@ def test_a_study_file_declares_its_measures(tmp_path: Path) -> None:
     [
         (
             ("{person: person_step_done,", "{person: person_stepdone,"),
-            "study.yaml:10:10: measures[0].to.person: Value error, no person event 'person_stepdone'; "
+            "study.yaml:10:10: measures[0].to.person: no person event 'person_stepdone'; "
             "did you mean 'person_step_done'?",
         ),
         (
@@ -214,10 +214,10 @@ def test_a_study_file_declares_its_measures(tmp_path: Path) -> None:
             "study.yaml:13:12: measures[1].from.cue: no node of the conditions' trees makes a motion cue",
         ),
         (("name: hello_to_note_s", "name: reach_latency_s"), "study.yaml:12:5: measures[1].name: measure "),
-        (("name: hello_to_note_s", "name: duration_s"), "study.yaml:12:5: measures[1].name: Value error, "),
+        (("name: hello_to_note_s", "name: duration_s"), "study.yaml:12:5: measures[1].name: "),
         (
             ("to: {note: waited}", "to: {note: waited, at: end}"),
-            "study.yaml:14:5: measures[1].to: Value error, a note event takes no 'at'",
+            "study.yaml:14:5: measures[1].to: a note event takes no 'at'",
         ),
     ],
 )

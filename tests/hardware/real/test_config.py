@@ -50,7 +50,7 @@ def test_unknown_model_names_file_line_and_field() -> None:
         load_robot_config(text, source_name="robot.yaml")
     message = str(caught.value)
     assert f"robot.yaml:{_line_of(text, 'model: PH54-100,')}:" in message
-    assert "arms.right.joints[2].model: Value error, unknown motor model 'PH54-100'" in message
+    assert "arms.right.joints[2].model: unknown motor model 'PH54-100'" in message
 
 
 def test_a_bus_that_is_not_defined() -> None:
@@ -78,7 +78,7 @@ def test_joints_in_the_wrong_order_and_bad_values() -> None:
     with pytest.raises(ConfigFileError) as caught:
         load_robot_config(text, source_name="robot.yaml")
     message = str(caught.value)
-    assert "buses.right_arm.baud_rate: Value error, baud rate must be one of" in message
+    assert "buses.right_arm.baud_rate: baud rate must be one of" in message
     assert "arms.right.joints[0].direction" in message
     assert len(caught.value.issues) >= 2
 

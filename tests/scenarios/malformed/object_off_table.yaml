@@ -1,4 +1,4 @@
-# expect: 5:7: world.objects[0]: Value error, position_xy_m x = 1.4 m is off the table
+# expect: 5:7: world.objects[0]: position_xy_m x = 1.4 m is off the table
 scenario: object off the table
 world:
   objects:
