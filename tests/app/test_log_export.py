@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -187,3 +188,46 @@ def test_a_timeout_shows_what_it_waited_for_and_how_it_ended() -> None:
     assert by_tier["waits"].value == "up to 15 s for wait_for_take 'right' → timed out"
     assert (by_tier["decisions"].start_ms, by_tier["decisions"].end_ms) == (17000, 19000)
     assert by_tier["decisions"].value == "Go? → no answer (log ends)"
+
+
+SPEAKS_TWICE = """\
+scenario: speaks twice
+tick_rate_hz: 20
+blackboard: {person_name: Ada}
+tree:
+  sequence:
+    - say: "Hello ${person_name}."
+    - say: Please take the cup.
+"""
+
+
+def _docs_analysis_example() -> str:
+    """The Python example of docs/studies.md's Analysis section, as a reader would paste it."""
+    page = (Path(__file__).resolve().parents[2] / "docs" / "studies.md").read_text(encoding="utf-8")
+    analysis = page[page.index("## Analysis") :]
+    start = analysis.index("```python\n") + len("```python\n")
+    return analysis[start : analysis.index("```\n", start)]
+
+
+def test_the_docs_pandas_example_runs_on_a_real_export(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from nicol.app.cli import main
+    from nicol.app.runner import ScenarioRun
+    from nicol.app.study_log import StudyFields
+
+    scenario = tmp_path / "speaks.yaml"
+    scenario.write_text(SPEAKS_TWICE, encoding="utf-8")
+    log = tmp_path / "log.jsonl"
+    with ScenarioRun(scenario, log_path=log, output_dir=tmp_path / "out", study=StudyFields(condition="greet")) as run:
+        assert run.run().status == "success"
+    monkeypatch.chdir(tmp_path)
+    assert main(["log", "export", str(log), "--to", "csv", "--out", "events.csv"]) == 0
+    capsys.readouterr()
+    namespace: dict[str, Any] = {}
+    exec(compile(_docs_analysis_example(), "docs/studies.md", "exec"), namespace)
+    onset_s = namespace["onset_s"]
+    utterances = namespace["utterances"]
+    assert list(utterances["value"]) == ["Hello Ada.", "Please take the cup."]
+    assert len(onset_s) == 2 and all(0.0 <= value < 1.0 for value in onset_s)
+    assert "greet" in capsys.readouterr().out  # the table per condition
