@@ -2,7 +2,7 @@
 # conditions: half the participants start with gaze on, half with gaze off).
 #   nicol-app study run studies/gaze_handover.yaml --participant P01
 #   nicol-app study status studies/gaze_handover.yaml
-#   nicol-app study report studies/gaze_handover.yaml --out studies/report
+#   nicol-app study report studies/gaze_handover.yaml --report-dir report
 study: gaze_handover
 description: >
   Does NICOL's gaze at the person change how fast they take the cup? The same handover scenario, with NICOL
