@@ -24,6 +24,7 @@ from rich.tree import Tree
 
 from nicol.behaviors.failures import failure_reason
 from nicol.behaviors.scenario import NodeDef, Scenario
+from nicol.behaviors.skill_leaves import words_said
 from nicol.config.errors import ConfigError, joined_lines
 
 DRAWINGS = (".svg", ".png", ".dot", ".txt")
@@ -201,8 +202,12 @@ def status_word(status: Status, *, ran: bool) -> str:
 
 
 def status_line(time_s: float, node: py_trees.behaviour.Behaviour) -> str:
-    """One line: robot time, the node, its new status, and why when it failed."""
+    """One line: robot time, the node, its new status, the words a `say` said (where its label does not show
+    them: a `${key}` filled in), and why when it failed."""
     line = f"{time_s:8.2f} s  {joined_lines(node.name)}: {STATUS_WORDS[node.status]}"
+    said = words_said(node)
+    if said is not None and said not in node.name:
+        line += f" (said {joined_lines(said)!r})"
     if node.status is Status.FAILURE:
         reason = joined_lines(failure_reason(node))
         if reason:

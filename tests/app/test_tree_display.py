@@ -87,6 +87,17 @@ def test_show_without_a_terminal_prints_one_line_per_status_change(
     assert lines[0].split(" s ")[0].strip() == "0.00" and lines[2].split(" s ")[0].strip() == "0.10"
 
 
+def test_show_says_the_words_a_say_node_said_beside_its_template(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text = 'scenario: shown\nblackboard: {who: Ada}\ntree:\n  sequence: [{say: "Hi ${who}."}, {say: Bye.}]\n'
+    code, lines = _run_shown(tmp_path, _write(tmp_path, text), capsys)
+    assert code == 0
+    ended = {match["node"]: match["why"] for match in map(LINE.match, lines) if match and match["status"] == "success"}
+    assert ended["say 'Hi ${who}.'"] == "said 'Hi Ada.'"
+    assert ended["say 'Bye.'"] is None  # its label shows its words already
+
+
 def test_show_gives_the_reason_of_a_failure_and_none_of_py_trees_messages(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
