@@ -328,3 +328,32 @@ tree:
     assert "take_timeout_s, which holds '15 s': expected a number > 0" in summary.reason
     with ScenarioRun(_write(tmp_path, text.replace("15}", "0.1}"))) as run:
         assert run.run().failed_node == "fail 'the left hand closed on nothing'"
+
+
+ANNOUNCEMENTS = """\
+scenario: two announcements
+tick_rate_hz: 20
+blackboard: {announce_text: Hello.}
+tree:
+  sequence:
+    - say: "${announce_text}"
+    - set: {key: announce_text, value: Here it comes.}
+    - say: "${announce_text}"
+    - sequence:
+        - wait: 0.1
+        - fail: the cup is not there
+"""
+
+
+def test_the_log_says_the_words_a_say_node_said_and_the_failing_leaf_s_reason(tmp_path: Path) -> None:
+    log = tmp_path / "log.jsonl"
+    with ScenarioRun(_write(tmp_path, ANNOUNCEMENTS), log_path=log) as run:
+        assert run.run().status == "failure"
+    records = read_log(log)
+    statuses = [record for record in records if record["type"] == "status"]
+    said = [(r["node"], r["said"]) for r in statuses if r["status"] == "SUCCESS" and "said" in r]
+    assert said == [("say '${announce_text}'", "Hello."), ("say '${announce_text}'", "Here it comes.")]
+    assert not any("said" in r for r in records if r["type"] == "status" and not r["node"].startswith("say"))
+    failed = {r["node"]: r for r in records if r["type"] == "status" and r["status"] == "FAILURE"}
+    assert failed["sequence"]["reason"] == "the cup is not there"  # the root's own message is py_trees' bookkeeping
+    assert "reason" not in failed["fail 'the cup is not there'"]  # its message says it already

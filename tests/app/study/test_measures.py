@@ -197,7 +197,7 @@ def test_a_study_file_declares_its_measures(tmp_path: Path) -> None:
     [
         (
             ("{person: person_step_done,", "{person: person_stepdone,"),
-            "study.yaml:10:10: measures[0].to.person: Value error, no person event 'person_stepdone'; "
+            "study.yaml:10:10: measures[0].to.person: no person event 'person_stepdone'; "
             "did you mean 'person_step_done'?",
         ),
         (
@@ -214,10 +214,10 @@ def test_a_study_file_declares_its_measures(tmp_path: Path) -> None:
             "study.yaml:13:12: measures[1].from.cue: no node of the conditions' trees makes a motion cue",
         ),
         (("name: hello_to_note_s", "name: reach_latency_s"), "study.yaml:12:5: measures[1].name: measure "),
-        (("name: hello_to_note_s", "name: duration_s"), "study.yaml:12:5: measures[1].name: Value error, "),
+        (("name: hello_to_note_s", "name: duration_s"), "study.yaml:12:5: measures[1].name: "),
         (
             ("to: {note: waited}", "to: {note: waited, at: end}"),
-            "study.yaml:14:5: measures[1].to: Value error, a note event takes no 'at'",
+            "study.yaml:14:5: measures[1].to: a note event takes no 'at'",
         ),
     ],
 )
@@ -244,7 +244,7 @@ def test_study_check_and_report_refuse_an_impossible_measure_and_show_warnings(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = _study_file(tmp_path, STUDY.replace("{person: person_step_done,", "{person: person_stepdone,"))
-    for command in (["check", str(path)], ["report", str(path), "--out", str(tmp_path / "report")]):
+    for command in (["check", str(path)], ["report", str(path), "--report-dir", str(tmp_path / "report")]):
         assert main(["study", *command]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and "study.yaml:10:10: measures[0].to.person:" in err, err
