@@ -7,14 +7,17 @@ first, others turned about the vertical), those whose corridor is clear of the o
 pre-grasp pose drawn back along the palm's normal, then straight onto the object; its final pose must leave room
 for the fingers to close and for the lift after the grasp. When no heading passes, the same headings come down
 from above beside the object and then straight in, then at a shorter pre-grasp distance, then from other IK
-solutions (`MotionSkills._approaches`). The way to the pre-grasp pose keeps `object_clearance_m` from every object;
-the straight lines from rest near the target keep `approach_clearance_m`. The first way whose whole plan passes
-the checks is taken; when none does, the reach fails with the reason of the first tried. A plan that fails any
-check fails the skill; nothing moves.
+solutions (`MotionSkills._approaches`). An object too low for the side grasp is grasped from above: the palm on
+its top, the hand coming straight down onto it from `pre_grasp_m` above (no way down beside it). The way to the
+pre-grasp pose keeps `object_clearance_m` from every object; the straight lines from rest near the target keep
+`approach_clearance_m`. The first way whose whole plan passes the checks is taken (`MotionSkills.last_approach`
+says which; the run's record gives it); when none does, the reach fails with the reason of the first tried. A plan
+that fails any check fails the skill; nothing moves.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Collection
 from concurrent.futures import Executor
@@ -34,7 +37,7 @@ from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.safety import JointTrajectory
 from nicol.skills.action import InlineExecutor, SkillAction, WorkerAction
 from nicol.skills.combinators import PlanThenMove, SequenceAction
-from nicol.skills.grasp_poses import GraspObject, approach_headings, grasp_rotation
+from nicol.skills.grasp_poses import DEFAULT_HEADING_RAD, GraspObject, approach_headings, grasp_rotation
 from nicol.skills.ik.base import IKSolver, IKTolerance
 from nicol.skills.ik.chain import ArmChain
 from nicol.skills.paths import (
@@ -76,6 +79,11 @@ POINTING_TOLERANCE = IKTolerance(0.02, 8.0)  # pointing needs the direction, not
 CORRIDOR_HALF_WIDTH_M = 0.035
 FINGER_REACH_M = 0.10
 CORRIDOR_POINTS = 8
+# From above, the tool stands this far along the fingers past the top's middle: the object sits nearer the wrist,
+# whose flexion joint then carries its weight (at the top's middle the sim's wrist sagged past its 10 mrad arrival
+# tolerance with a 0.12 kg object on some put-backs), and the fingertips curl further over its far edge.
+TOP_GRASP_FORWARD_M = 0.01
+TOP_GRASP_HAND_BACK_M = 0.12  # from above: the palm and wrist reach this far back from the tool along the fingers
 # A grasp coming down from above starts over the objects within this distance of its line down (footprint), the
 # hand's lowest part (the palm's edge, half its width below the tool frame, and a margin) clear over their tops.
 NEAR_DESCENT_M = 0.15
@@ -106,6 +114,31 @@ class _PlanStart:
             and bool(np.all(np.abs(self.joints_rad - now.joints_rad) <= KEPT_PLAN_JOINT_RAD))
             and bool(np.all(np.abs(self.object_positions_m - now.object_positions_m) <= KEPT_PLAN_OBJECT_M))
         )
+
+
+@dataclass(frozen=True)
+class GraspApproach:
+    """The way a reach to an object took (for the run's record): the grasp, its heading and how the hand came in."""
+
+    object: str
+    from_above: bool  # the palm on the object's top (a low object), else against its side
+    heading_rad: float  # the palm normal's yaw (from above: the side grasp's whose fingers' line it keeps)
+    down_beside: bool  # came down from above beside the object, then straight in
+    pre_grasp_m: float
+    ik_branch: int  # 0: the pre-grasp IK solution nearest the arm; else one of `ik_branches` seeded at random
+    round_the_objects: bool = False  # the way to the pre-grasp pose was searched round the objects
+
+    def as_record(self) -> dict[str, Any]:
+        """The fields a study log records of it."""
+        return {
+            "object": self.object,
+            "grasp": "from above" if self.from_above else "from the side",
+            "heading_deg": round(math.degrees(self.heading_rad), 1),
+            "down_beside": self.down_beside,
+            "pre_grasp_m": self.pre_grasp_m,
+            "ik_branch": self.ik_branch,
+            "round_the_objects": self.round_the_objects,
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,7 +183,9 @@ class MotionSkills:
         self._grasp_heading: dict[Side, tuple[str, float]] = {}
         # The last outcome per arm and what it was planned from (the plan and its heading, or the refusal's reason),
         # so `arm_for` and the reach after it plan once, and a refused one is refused at once with the same reason.
-        self._last_plan: dict[Side, tuple[_PlanStart, JointTrajectory | str, float | None]] = {}
+        self._last_plan: dict[Side, tuple[_PlanStart, JointTrajectory | str, GraspApproach | None]] = {}
+        # The way the last plan to an object took, per arm (none while a plan is made or when it was refused).
+        self.last_approach: dict[Side, GraspApproach] = {}
 
     @property
     def kinematics(self) -> Kinematics:
@@ -215,7 +250,16 @@ class MotionSkills:
         """Tool pose with the palm against the object's side at mid-height, drawn back by `back_off_m`.
 
         `heading_rad` is the palm normal's yaw (default: the arm's natural approach, along world y).
+        An object too low for the side grasp (`GraspObject.from_above`) gets the palm on its top instead, the
+        fingers along the same line: the tool `TOP_GRASP_FORWARD_M` past the top's middle along the fingers, the
+        palm's face `grasp_clearance_m` above the top.
         """
+        palm_gap = palm_face_offset_m(self.kinematics, side) + self.config.grasp_clearance_m
+        if item.from_above:
+            rotation = grasp_rotation(side, DEFAULT_HEADING_RAD[side] if heading_rad is None else heading_rad, True)
+            fingers = -rotation[:, 1]
+            over = item.top_m + fingers * TOP_GRASP_FORWARD_M
+            return pose_matrix(over - rotation[:, 0] * (palm_gap + back_off_m), rotation)
         rotation = GRASP_ROTATION[side] if heading_rad is None else grasp_rotation(side, heading_rad)
         heading = math.atan2(rotation[1, 0], rotation[0, 0])
         depth = palm_face_offset_m(self.kinematics, side) + item.depth_m(heading) + self.config.grasp_clearance_m
@@ -228,6 +272,15 @@ class MotionSkills:
         rotation = grasp_rotation(side, heading_rad)
         inward, fingers = rotation[:2, 0], -rotation[:2, 1]
         centre = item.centre_m[:2]
+        if item.from_above:  # the hand comes down over the object: the palm and wrist behind it, the fingers ahead
+            behind = np.linspace(0.0, TOP_GRASP_HAND_BACK_M, CORRIDOR_POINTS)
+            ahead = np.linspace(0.0, FINGER_REACH_M, CORRIDOR_POINTS)
+            points = np.concatenate([centre - np.outer(behind, fingers), centre + np.outer(ahead, fingers)])
+            return min(
+                obstacle.footprint_distance_m((float(x), float(y))) - CORRIDOR_HALF_WIDTH_M
+                for obstacle in obstacles
+                for x, y in points
+            )
         face = item.depth_m(heading_rad)
         back = np.linspace(face, face + self.config.pre_grasp_m + 0.08, CORRIDOR_POINTS)
         ahead = np.linspace(0.0, FINGER_REACH_M, CORRIDOR_POINTS)
@@ -324,24 +377,26 @@ class MotionSkills:
         key_goal = (item, None if approach is None else tuple(np.asarray(approach, dtype=float)), lift_m)
         key = self._plan_start(side, key_goal)
         kept = self._last_plan.get(side)
+        self.last_approach.pop(side, None)
         if kept is not None and kept[0].still_holds_for(key):
             if isinstance(kept[1], str):
                 raise MotionError(kept[1])
-            return self._taken(side, item, kept[1], kept[2])
+            return self._taken(side, item, kept[1], kept[2], placing)
         scene = self.planner.scene(side, {item.name})
         # On the way to the pre-grasp pose the object to grasp is an obstacle; one to put down is held.
         transit = scene if placing else self.planner.scene(side)
         headings = self._ranked_headings(side, item, self._headings(side, item, placing), scene)
         first: MotionError | None = None
-        tries = self._approaches(headings, placing)
+        tries = self._approaches(headings, placing or item.from_above)
         out_of_reach: set[float] = set()  # headings whose grasp pose itself no IK reaches: no other way in
         # The ways blocked only on the way to their pre-grasp pose, with their heading: when no way passes as it is,
         # the first few go round the objects there (slower: only when nothing simpler passes).
-        blocked_on_the_way: list[tuple[float, TransitBlockedError]] = []
+        blocked_on_the_way: list[tuple[GraspApproach, TransitBlockedError]] = []
         for rank, (heading, from_above, distance, branch) in enumerate(tries):
             if heading in out_of_reach:
                 continue
             budget = None if rank == 0 else self.config.heading_ik_budget_s
+            way = GraspApproach(item.name, item.from_above, heading, from_above, distance, branch)
             final = self.grasp_pose(side, item, heading_rad=heading)
             final[2, 3] += lift_m
             request = _PoseRequest(
@@ -359,20 +414,20 @@ class MotionSkills:
                 trajectory = self._plan_to_pose(side, request)
             except TransitBlockedError as blocked:
                 first = first or blocked
-                blocked_on_the_way.append((heading, blocked))
+                blocked_on_the_way.append((way, blocked))
                 continue
             except MotionError as blocked:
                 first = first or blocked
                 if isinstance(blocked, UnreachableError) and not self._reachable(side, final, budget):
                     out_of_reach.add(heading)
                 continue
-            return self._kept(side, key, item, trajectory, None if placing else heading)
-        for heading, on_the_way in blocked_on_the_way[: self.config.transit_search_tries]:
+            return self._kept(side, key, item, trajectory, way, placing)
+        for way, on_the_way in blocked_on_the_way[: self.config.transit_search_tries]:
             try:
                 trajectory = on_the_way.go_round()
             except MotionError:
                 continue
-            return self._kept(side, key, item, trajectory, None if placing else heading)
+            return self._kept(side, key, item, trajectory, dataclasses.replace(way, round_the_objects=True), placing)
         assert first is not None
         tried = f"; {len(tries)} approaches tried, none clear" if len(tries) > 1 else ""
         self._last_plan[side] = (key, f"{first}{tried}", None)
@@ -386,17 +441,18 @@ class MotionSkills:
             return False
         return True
 
-    def _approaches(self, headings: list[float], placing: bool) -> list[tuple[float, bool, float, int]]:
+    def _approaches(self, headings: list[float], straight_only: bool) -> list[tuple[float, bool, float, int]]:
         """The ways to try, in order: (heading, from above, pre-grasp distance, IK branch: 0 nearest the arm).
 
-        Every heading straight in; then (a grasp) every heading coming down from above; then the same at the
+        Every heading straight in; then (a grasp from the side, not `straight_only`) every heading coming down from
+        above beside the object; then the same at the
         shorter `pre_grasp_fallback_m` (an object at the edge of reach, a neighbour behind the pre-grasp pose);
         then at the full distance from `ik_branches` other IK solutions (the elbow elsewhere).
         """
         distances = [self.config.pre_grasp_m]
         if 0 < self.config.pre_grasp_fallback_m < self.config.pre_grasp_m:
             distances.append(self.config.pre_grasp_fallback_m)
-        kinds = [False] if placing else [False, True]
+        kinds = [False] if straight_only else [False, True]
         tries = [(heading, above, distance, 0) for distance in distances for above in kinds for heading in headings]
         branches = range(1, self.config.ik_branches + 1)
         return tries + [
@@ -404,17 +460,26 @@ class MotionSkills:
         ]
 
     def _kept(
-        self, side: Side, key: _PlanStart, item: GraspObject, trajectory: JointTrajectory, heading: float | None
+        self,
+        side: Side,
+        key: _PlanStart,
+        item: GraspObject,
+        trajectory: JointTrajectory,
+        way: GraspApproach,
+        placing: bool,
     ) -> JointTrajectory:
         """The plan found, kept with what it was planned from (`arm_for` and the reach after it plan once)."""
-        self._last_plan[side] = (key, trajectory, heading)
-        return self._taken(side, item, trajectory, heading)
+        self._last_plan[side] = (key, trajectory, way)
+        return self._taken(side, item, trajectory, way, placing)
 
     def _taken(
-        self, side: Side, item: GraspObject, trajectory: JointTrajectory, heading: float | None
+        self, side: Side, item: GraspObject, trajectory: JointTrajectory, way: GraspApproach | None, placing: bool
     ) -> JointTrajectory:
-        if heading is not None:
-            self._grasp_heading[side] = (item.name, heading)
+        """The plan given to the reach: its way recorded, and a grasp's heading kept for putting the object down."""
+        if way is not None:
+            self.last_approach[side] = way
+            if not placing:
+                self._grasp_heading[side] = (item.name, way.heading_rad)
         return trajectory
 
     def _plan_to_pose(self, side: Side, request: _PoseRequest) -> JointTrajectory:

@@ -7,6 +7,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
+from nicol.hardware.model.parts import Side
 from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.robot import SimRobot
 from nicol.hardware.world import ObjectConfig
@@ -14,7 +15,7 @@ from nicol.skills.action import SkillStatus
 from nicol.skills.grasp import GraspSkills
 from nicol.skills.motion import GraspObject, MotionSkills
 
-from .conftest import TICK_S, run
+from .conftest import CAMERAS, TICK_S, run
 
 SMALL_CAMERA = CameraConfig(width_px=160, height_px=120, horizontal_fov_rad=2.5, near_m=0.03)
 
@@ -82,3 +83,34 @@ def test_a_turned_box_is_grasped_across_two_parallel_faces() -> None:
         assert sim.hands["right"].holding() == "box"
         heading = motion._grasp_heading["right"][1]
         assert round(float(np.degrees(heading - 0.6)), 3) % 90.0 == pytest.approx(0.0, abs=1e-6)  # square to a face
+
+
+LOW_OBJECTS = [
+    ("right", ObjectConfig(name="mug", shape="cylinder", position_xy_m=(0.55, -0.35), radius_m=0.035, height_m=0.07)),
+    ("left", ObjectConfig(name="mug", shape="cylinder", position_xy_m=(0.45, 0.3), radius_m=0.04, height_m=0.06)),
+    ("right", ObjectConfig(name="tin", shape="box", position_xy_m=(0.6, -0.2), size_m=(0.07, 0.06, 0.06), yaw_rad=0.4)),
+]
+
+
+@pytest.mark.parametrize(("side", "config"), LOW_OBJECTS, ids=["mug right", "wide mug left", "low box right"])
+def test_a_low_object_is_picked_up_from_above_and_stood_back(side: Side, config: ObjectConfig) -> None:
+    """At mid-height of a 7 cm mug the side grasp's little finger would touch the table: the palm goes on top."""
+    with SimRobot(SimConfig(objects=[config], cameras=CAMERAS)) as sim:
+        motion = MotionSkills(sim, np.random.default_rng(0))
+        grasping = GraspSkills(sim, motion)
+        item = GraspObject.declared(config)
+        resting_z = sim.world.object_pose(config.name).position_m[2]
+        pick_up = grasping.pick_up(side, item)
+        run(sim, pick_up)
+        assert pick_up.status is SkillStatus.SUCCEEDED, pick_up.reason
+        assert sim.hands[side].holding() == config.name
+        assert sim.world.object_pose(config.name).position_m[2] > resting_z + 0.07  # lifted in the hand
+        approach = motion.last_approach[side]
+        assert approach.from_above and not approach.down_beside and approach.object == config.name
+        place = grasping.place(side, item, item.base_m)
+        run(sim, place)
+        assert place.status is SkillStatus.SUCCEEDED, place.reason
+        for _ in range(60):
+            sim.clock.advance(TICK_S)
+        placed = sim.object_states()[config.name]
+        assert placed.upright and placed.on_table and sim.hands[side].holding() is None

@@ -9,7 +9,18 @@ import pytest
 
 from nicol.hardware.interfaces import ObjectState
 from nicol.hardware.model.grasp_rotations import GRASP_ROTATION
-from nicol.skills.grasp_poses import MAX_ACROSS_M, GraspObject, approach_headings, grasp_rotation
+from nicol.hardware.model.kinematics import Kinematics
+from nicol.hardware.model.parts import side_prefix
+from nicol.hardware.world import ObjectConfig
+from nicol.skills.grasp_poses import (
+    MAX_ACROSS_M,
+    SIDE_GRASP_MIN_HEIGHT_M,
+    GraspObject,
+    approach_headings,
+    grasp_rotation,
+    graspable_problem,
+)
+from nicol.skills.paths import HAND_CHECK_FRAMES, MotionConfig
 
 CUP = GraspObject("cup", (0.5, -0.2, 0.8), 0.14, 0.03)
 
@@ -67,3 +78,55 @@ def test_a_box_is_also_taken_across_an_edge_where_it_is_narrow_enough() -> None:
     assert len(approach_headings("right", wide)) == 3  # 109 mm across an edge: the faces only
     left = [round(math.degrees(heading), 6) for heading in approach_headings("left", narrow)]
     assert left == [-90.0, 0.0, -180.0, -60.0, -120.0, -30.0, -150.0]
+
+
+def _cylinder(height_m: float, radius_m: float) -> ObjectConfig:
+    return ObjectConfig(name="mug", shape="cylinder", position_xy_m=(0.5, -0.3), radius_m=radius_m, height_m=height_m)
+
+
+def _box(size_m: tuple[float, float, float]) -> ObjectConfig:
+    return ObjectConfig(name="tray", shape="box", position_xy_m=(0.5, -0.3), size_m=size_m)
+
+
+def test_a_low_object_is_grasped_from_above_with_the_palm_face_down_and_the_fingers_on_the_same_line() -> None:
+    mug = GraspObject.declared(_cylinder(0.07, 0.035))
+    assert mug.from_above and not CUP.from_above
+    for side in ("right", "left"):
+        for heading in approach_headings(side, mug):
+            side_frame, top_frame = grasp_rotation(side, heading), grasp_rotation(side, heading, from_above=True)
+            np.testing.assert_allclose(top_frame.T @ top_frame, np.eye(3), atol=1e-12)
+            assert np.linalg.det(top_frame) == pytest.approx(1.0)
+            np.testing.assert_allclose(top_frame[:, 0], [0.0, 0.0, -1.0], atol=1e-12)  # the palm faces down
+            np.testing.assert_allclose(np.abs(top_frame[:, 1]), np.abs(side_frame[:, 1]), atol=1e-12)  # fingers' line
+            assert abs(top_frame[2, 2]) < 1e-12  # the thumb lies level, across the top
+
+
+def test_the_side_grasp_s_lowest_fingertip_is_what_makes_an_object_low() -> None:
+    """`SIDE_GRASP_MIN_HEIGHT_M`: at mid-height, the thumb up, the lowest hand frame just keeps the table clearance."""
+    kinematics = Kinematics()
+    clearance_m = MotionConfig().table_clearance_m
+    for side in ("right", "left"):
+        prefix = side_prefix(side)
+        tool = kinematics.frame_pose(f"{prefix}tool0")
+        lowest_m = min(
+            float((GRASP_ROTATION[side] @ (np.linalg.inv(tool) @ kinematics.frame_pose(prefix + frame))[:3, 3])[2])
+            for frame in HAND_CHECK_FRAMES
+        )
+        assert SIDE_GRASP_MIN_HEIGHT_M / 2.0 + lowest_m == pytest.approx(clearance_m, abs=0.002)
+
+
+def test_what_no_grasp_holds_is_said_by_its_size() -> None:
+    assert graspable_problem(_cylinder(0.14, 0.03)) is None
+    assert graspable_problem(_cylinder(0.07, 0.035)) is None  # a mug: from above
+    assert graspable_problem(_box((0.07, 0.06, 0.06))) is None
+    assert graspable_problem(_box((0.05, 0.06, 0.12))) is None
+    pen = graspable_problem(_cylinder(0.14, 0.006))
+    assert pen == (
+        "mug (from the side, 140 mm tall): 12 mm across is narrower than the hand closes on (30 mm); no grasp holds it"
+    )
+    low_and_thin = graspable_problem(_cylinder(0.07, 0.02))
+    assert low_and_thin is not None and "from above" in low_and_thin and "narrower" in low_and_thin
+    assert "wider than the hand closes across (90 mm)" in (graspable_problem(_cylinder(0.14, 0.06)) or "")
+    assert "too low to grasp" in (graspable_problem(_cylinder(0.02, 0.035)) or "")
+    tray = graspable_problem(_box((0.3, 0.2, 0.03)))
+    assert tray is not None and "no face of it is 60..90 mm across the fingers" in tray
