@@ -150,6 +150,14 @@ class ActionLeaf(ContextNode[ParamsT, ValuesT], abc.ABC):
         """A social or motion cue the start emits (for the study log), if the node makes one."""
         return None
 
+    def start_details(self, values: ValuesT) -> dict[str, Any]:
+        """Fields the `leaf_start` record adds to the parameters: what the skill is really started with."""
+        return {}
+
+    def end_details(self) -> dict[str, Any]:
+        """Fields the `leaf_end` record adds: what the skill did (the way a motion's plan took)."""
+        return {}
+
     def initialise(self) -> None:
         context = self.context
         values = self.resolve_parameters()
@@ -158,7 +166,10 @@ class ActionLeaf(ContextNode[ParamsT, ValuesT], abc.ABC):
             context.events.record("leaf_start", node=self.name, node_type=self.node_type, params=_jsonable(raw))
             self.action = FinishedAction(self.name, failure=self.refused or "")
             return
-        context.events.record("leaf_start", node=self.name, node_type=self.node_type, params=_jsonable(dict(values)))
+        details = _jsonable(self.start_details(values))
+        context.events.record(
+            "leaf_start", node=self.name, node_type=self.node_type, params=_jsonable(dict(values)), **details
+        )
         try:
             self.action = self.start(values)
         except NicolError as error:  # a refused command (out of reach, bad target) is a failure, not a crash
@@ -190,7 +201,12 @@ class ActionLeaf(ContextNode[ParamsT, ValuesT], abc.ABC):
             action.cancel("interrupted by the tree")
         self._record_cue_timing(ending=True)
         self.context.events.record(
-            "leaf_end", node=self.name, node_type=self.node_type, status=action.status.value, reason=action.reason
+            "leaf_end",
+            node=self.name,
+            node_type=self.node_type,
+            status=action.status.value,
+            reason=action.reason,
+            **_jsonable(self.end_details()),
         )
         self.action = None
 

@@ -26,6 +26,7 @@ import py_trees
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from nicol.behaviors.leaf import ContextNode
+from nicol.behaviors.object_checks import check_objects
 from nicol.behaviors.registry import NodeRegistry, default_registry
 from nicol.behaviors.specs import (
     BLACKBOARD_REF,
@@ -492,6 +493,7 @@ def load_scenario(
     if root is not None:
         nodes[:0] = root.walk()
     issues.extend(check_names(_unique_nodes(nodes), header.world, header.skills.vision_pipeline))
+    issues.extend(check_objects(_unique_nodes(nodes), header.world.objects, document.source_map))
     if root is not None:
         for name in header.blackboard:
             if not _valid_key(name):

@@ -11,8 +11,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import typing
-from collections.abc import Callable, Sequence, Set
-from typing import TYPE_CHECKING, Annotated, Any, Final, Literal, TypeAlias
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Final, Literal, TypeAlias
 
 import numpy as np
 from py_trees.common import Status
@@ -43,9 +43,10 @@ from nicol.hardware.interfaces import Robot, Utterance, holds
 from nicol.hardware.model.parts import SIDES, Side
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.safety import JointTrajectory
+from nicol.hardware.world import ObjectConfig, grasp_object
 from nicol.skills.action import FinishedAction, SkillAction, SkillStatus
 from nicol.skills.gaze import GazeSolution, GazeTarget
-from nicol.skills.motion import GraspObject
+from nicol.skills.motion import GraspApproach, GraspObject
 from nicol.skills.social import ShowExpressionAction
 from nicol.skills.toolbox import Skills
 from nicol.skills.vision.pipelines import LOCATE_PIPELINES, LocatePipeline
@@ -230,7 +231,11 @@ class _ArmChoosingLeaf(ActionLeaf[ParamsT, ArmChoiceT]):
 
 
 class ObjectParams(NodeParams):
-    """An upright object on the table: its name, where it stands, and its size (default: the paper's object)."""
+    """An upright object on the table: its name and where it stands; its shape and size are its declaration's.
+
+    `height_m` / `radius_m` need not be written (the declaration's are planned with); written, they must agree
+    with it (a check error otherwise), so a file that repeats a size says the one the robot uses.
+    """
 
     arm: ArmOrAutoOrKey = Field(
         "right", description="which hand; auto: the one that can reach the object (the nearer when both can)"
@@ -240,19 +245,19 @@ class ObjectParams(NodeParams):
     at: TablePointOrKey = Field(
         "$object_position", description="where it stands: table [x, y] [m] or `$key` (what locate wrote)"
     )
-    height_m: Annotated[float | str, Param(Annotated[StrictFloat, Field(gt=0, le=0.5)], "a height 0..0.5 m")] = Field(
-        0.14, description="the object's height [m]"
+    height_m: Annotated[float | str, Param(Annotated[StrictFloat, Field(gt=0, le=0.5)], "a height 0..0.5 m")] | None = (
+        Field(None, description="the object's height, if written: its declaration's [m]")
     )
-    radius_m: Annotated[float | str, Param(Annotated[StrictFloat, Field(gt=0, le=0.2)], "a radius 0..0.2 m")] = Field(
-        0.03, description="half its width [m]"
+    radius_m: Annotated[float | str, Param(Annotated[StrictFloat, Field(gt=0, le=0.2)], "a radius 0..0.2 m")] | None = (
+        Field(None, description="a cylinder's radius, if written: its declaration's (a box has none) [m]")
     )
 
 
 class ObjectValues(ArmChoiceValues):
     object: str
     at: tuple[float, float]
-    height_m: float
-    radius_m: float
+    height_m: float | None
+    radius_m: float | None
 
 
 class PlaceParams(ObjectParams):
@@ -342,26 +347,65 @@ class LocateValues(ParamValues):
     eye: Eye
 
 
-def _grasp_object(skills: Skills, values: ObjectValues, given: Set[str]) -> GraspObject:
-    """The object as the motion skills plan for it, where it stands (`at`): its size and shape from the node's
-    `height_m` / `radius_m` when given (`given`: the parameters the file wrote), else from its `world.objects`
-    declaration (a box grasped square to its faces, turned by its declared yaw), else the paper's object."""
+SIZE_TOLERANCE_M = 1e-6  # a size written on a node agrees with the declaration's within this
+
+
+def declared_size_problem(
+    declared: ObjectConfig, height_m: float | None, radius_m: float | None
+) -> tuple[str, str] | None:
+    """Where a node's written `height_m` / `radius_m` disagree with the object's declaration: (parameter, why)."""
+    if height_m is not None and abs(height_m - declared.object_height_m) > SIZE_TOLERANCE_M:
+        return "height_m", (
+            f"height_m {height_m} m disagrees with world.objects {declared.name!r} ({declared.object_height_m} m "
+            "tall); leave it out: the declared size is used"
+        )
+    if radius_m is None:
+        return None
+    if declared.shape == "box":
+        return "radius_m", (
+            f"radius_m: {declared.name!r} is a box (size_m {list(declared.size_m or ())}); leave it out: the "
+            "declared size is used"
+        )
+    if declared.radius_m is not None and abs(radius_m - declared.radius_m) > SIZE_TOLERANCE_M:
+        return "radius_m", (
+            f"radius_m {radius_m} m disagrees with world.objects {declared.name!r} (radius {declared.radius_m} m); "
+            "leave it out: the declared size is used"
+        )
+    return None
+
+
+def _declared(skills: Skills, name: str) -> ObjectConfig:
+    """The object's `world.objects` declaration (a name no scenario declares: the paper's object so named)."""
+    found = (item for item in skills.objects if isinstance(item, ObjectConfig) and item.name == name)
+    return next(found, None) or grasp_object(name=name)
+
+
+def _grasp_object(skills: Skills, values: ObjectValues) -> GraspObject:
+    """The object as the motion skills plan for it, where it stands (`at`): its shape and size its `world.objects`
+    declaration's (a box grasped square to its faces, turned by its declared yaw). A `height_m` / `radius_m` the
+    node wrote (or a `$key` filled) must agree with it, else TargetError says where they differ."""
     x_m, y_m = table_point(values.at, "at")
-    name = values.object
-    base = (x_m, y_m, TABLE_TOP_Z_M)
-    height_m, radius_m = values.height_m, values.radius_m
-    declared = next((item for item in skills.objects if item.name == name), None)
-    if declared is not None and declared.shape == "box" and declared.size_m is not None:
-        width_m, depth_m, box_height_m = declared.size_m
-        height_m = height_m if "height_m" in given else box_height_m
-        if "radius_m" not in given:
-            return GraspObject(
-                name, base, height_m, min(width_m, depth_m) / 2.0, "box", (width_m, depth_m), declared.yaw_rad
-            )
-    elif declared is not None:
-        height_m = height_m if "height_m" in given or declared.height_m is None else declared.height_m
-        radius_m = radius_m if "radius_m" in given or declared.radius_m is None else declared.radius_m
-    return GraspObject(name, base, height_m, radius_m)
+    declared = _declared(skills, values.object)
+    problem = declared_size_problem(declared, values.height_m, values.radius_m)
+    if problem is not None:
+        raise TargetError(problem[1])
+    return GraspObject.declared(declared, (x_m, y_m))
+
+
+def planned_object_record(item: GraspObject) -> dict[str, Any]:
+    """What a study log records of the object a motion is planned for: its shape, size and the grasp it gets."""
+    size: dict[str, Any] = (
+        {"size_m": [*item.footprint_m, item.height_m], "yaw_rad": item.yaw_rad}
+        if item.shape == "box" and item.footprint_m is not None
+        else {"height_m": item.height_m, "radius_m": item.half_width_m}
+    )
+    return {
+        "name": item.name,
+        "shape": item.shape,
+        **size,
+        "at": [round(item.base_m[0], 4), round(item.base_m[1], 4)],
+        "grasp": "from above" if item.from_above else "from the side",
+    }
 
 
 def _holding_side(robot: Robot, wanted: str | None = None) -> Side | None:
@@ -373,16 +417,39 @@ def _holding_side(robot: Robot, wanted: str | None = None) -> Side | None:
     return None
 
 
+def _approach_details(skills: Skills, side: Side, before: dict[Side, GraspApproach]) -> dict[str, Any]:
+    """The way this activation's plan to an object took, for its `leaf_end` record (none when it planned none)."""
+    approach = skills.motion.last_approach.get(side)
+    if approach is None or approach is before.get(side):
+        return {}
+    return {"approach": approach.as_record()}
+
+
 class _ObjectLeaf(_ArmChoosingLeaf[ObjectParams, ObjectValues]):
-    """A leaf about an object on the table: `arm: auto` takes the arm that can reach it."""
+    """A leaf about an object on the table: `arm: auto` takes the arm that can reach it.
+
+    Its `leaf_start` record says what the motion is planned for (`planned_for`: shape, size, where, the grasp),
+    its `leaf_end` the way the plan took (`approach`)."""
 
     motion: str | None = None  # the motion its cue names (the study log's `motion: grasp`); None: it makes no cue
+    needs_graspable: ClassVar[bool] = True  # the object it names must be one a grasp can hold (checked on load)
+    _approaches_before: dict[Side, GraspApproach] = {}  # noqa: RUF012 (replaced, never changed, per activation)
 
     def _arm(self, values: ObjectValues, item: GraspObject) -> Side:
         return self.use_arm(values, lambda: self.context.skills.motion.arm_for(item))
 
     def _object(self, values: ObjectValues) -> GraspObject:
-        return _grasp_object(self.context.skills, values, self.params.model_fields_set)
+        return _grasp_object(self.context.skills, values)
+
+    def start_details(self, values: ObjectValues) -> dict[str, Any]:
+        self._approaches_before = dict(self.context.skills.motion.last_approach)
+        try:
+            return {"planned_for": planned_object_record(self._object(values))}
+        except NicolError:  # the start fails with the reason; the record says what was written
+            return {}
+
+    def end_details(self) -> dict[str, Any]:
+        return _approach_details(self.context.skills, self.arm_used, self._approaches_before)
 
     def cue(self, values: ObjectValues) -> Cue | None:
         if self.motion is None:
@@ -402,6 +469,8 @@ class GraspLeaf(_ObjectLeaf):
 
 class CanReachLeaf(_ObjectLeaf):
     """Succeed when the hand can reach the object (plans, does not move)."""
+
+    needs_graspable = False  # a question: an object no grasp holds is answered no
 
     def start(self, values: ObjectValues) -> SkillAction[JointTrajectory]:
         item = self._object(values)
@@ -433,10 +502,25 @@ class PlaceLeaf(_ArmChoosingLeaf[PlaceParams, PlaceValues]):
 
     `arm: auto` takes the hand that holds the object (the one that can reach the spot when neither does)."""
 
+    needs_graspable: ClassVar[bool] = True
+    _approaches_before: dict[Side, GraspApproach] = {}  # noqa: RUF012 (replaced, never changed, per activation)
+
+    def start_details(self, values: PlaceValues) -> dict[str, Any]:
+        self._approaches_before = dict(self.context.skills.motion.last_approach)
+        try:
+            item = _grasp_object(self.context.skills, values)
+            to_x_m, to_y_m = table_point(values.to, "to")
+        except NicolError:
+            return {}
+        return {"planned_for": planned_object_record(dataclasses.replace(item, base_m=(to_x_m, to_y_m, TABLE_TOP_Z_M)))}
+
+    def end_details(self) -> dict[str, Any]:
+        return _approach_details(self.context.skills, self.arm_used, self._approaches_before)
+
     def start(self, values: PlaceValues) -> SkillAction[Any]:
         to_x_m, to_y_m = table_point(values.to, "to")
         base = (to_x_m, to_y_m, TABLE_TOP_Z_M)
-        item = _grasp_object(self.context.skills, values, self.params.model_fields_set)
+        item = _grasp_object(self.context.skills, values)
         there = dataclasses.replace(item, base_m=base)
         side = self.use_arm(
             values, lambda: _holding_side(self.context.robot, item.name) or self.context.skills.motion.arm_for(there)

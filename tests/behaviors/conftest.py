@@ -175,7 +175,8 @@ class LeafHarness:
         self.robot = ClockOnlyRobot()
         self.calls: list[tuple[str, tuple[Any, ...]]] = []
         self.answers: dict[str, Any] = {}
-        self.attributes: dict[str, Any] = {"objects": ()}  # no declared objects: the nodes' own sizes
+        # No declared objects (an object node plans for the paper's object), and no motion planned yet.
+        self.attributes: dict[str, Any] = {"objects": (), "motion.last_approach": {}}
         self.actions: list[ScriptedAction] = []
         self.skills = SkillRecorder(self.calls, self.answers, self.attributes)
         self.skills.next_action = self._action

@@ -53,10 +53,18 @@ def test_the_arm_an_auto_leaf_chose_is_its_own_value_and_the_start_record_keeps_
         "arm_output": "used",
         "object": "grasp_object",
         "at": [0.5, -0.3],
-        "height_m": 0.14,
-        "radius_m": 0.03,
+        "height_m": None,  # not written: the declaration's (here the paper's object) is planned with
+        "radius_m": None,
     }
     assert list(start.fields["params"]) == ["arm", "arm_output", "object", "at", "height_m", "radius_m"]
+    assert start.fields["planned_for"] == {
+        "name": "grasp_object",
+        "shape": "cylinder",
+        "height_m": 0.14,
+        "radius_m": 0.03,
+        "at": [0.5, -0.3],
+        "grasp": "from the side",
+    }
     assert (harness.node.values.arm, harness.node.arm_used, harness.blackboard.get("used")) == ("auto", "left", "left")
     (cue,) = harness.events.of_kind("cue")
     assert cue.fields["arm"] == "left"
