@@ -14,7 +14,7 @@ import typer
 from nicol.lab.bus_bench import bench_bus
 from nicol.lab.console_bench import bench_console
 from nicol.lab.ik.commands import bench_ik
-from nicol.lab.objects_bench import bench_objects
+from nicol.lab.objects_bench import bench_objects, bench_pickup
 from nicol.lab.scenario_bench import bench_scenario
 from nicol.lab.sim_bench import bench_sim
 from nicol.lab.vision.commands import bench_vision, dataset_app, vision_train
@@ -24,6 +24,7 @@ BENCH_COMMANDS: dict[str, Callable[..., None]] = {
     "sim": bench_sim,
     "scenario": bench_scenario,
     "objects": bench_objects,
+    "pickup": bench_pickup,
     "ik": bench_ik,
     "vision": bench_vision,
     "console": bench_console,

@@ -230,3 +230,20 @@ def bench_objects(
         _console.print(pickup_markdown(pickups), markup=False)  # its reasons are long: Markdown wraps, a grid cuts
         for disturbance in pickups.disturbances:
             _console.print(f"disturbed: {disturbance}")
+
+
+def bench_pickup(
+    scenes: Annotated[int, typer.Option("--scenes", help="random scenes of 2-5 objects")] = 20,
+    seed: Annotated[int, typer.Option("--seed", help="seed of the scenes")] = 2026,
+    low_objects: Annotated[
+        bool, typer.Option("--low-objects", help="mugs and low boxes (grasped from above) instead of tall objects")
+    ] = False,
+) -> None:
+    """Pick every object of random table scenes up with the arm that reaches it, held after the lift, put back,
+    parked (motion only: true positions; `bench objects` runs it after locating)."""
+    if scenes < 1:
+        raise ConfigError(f"must be at least 1, got {scenes}", field="--scenes")
+    from nicol.lab.pickup_bench import pickup_bench, pickup_markdown
+
+    figures = pickup_bench(scenes, seed, low_objects=low_objects)
+    _console.print(pickup_markdown(figures), markup=False)  # its reasons are long: Markdown wraps, a grid cuts

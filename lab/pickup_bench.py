@@ -52,6 +52,10 @@ MAX_DRAWS_PER_OBJECT = 40
 CYLINDER_RADIUS_M = (0.025, 0.035)
 BOX_EDGE_M = (0.045, 0.065)
 HEIGHT_M = (0.10, 0.18)
+# `low_objects`: mugs and low boxes, grasped from above (lower than the side grasp's `SIDE_GRASP_MIN_HEIGHT_M`).
+LOW_CYLINDER_RADIUS_M = (0.03, 0.045)
+LOW_BOX_EDGE_M = (0.06, 0.085)
+LOW_HEIGHT_M = (0.06, 0.08)
 BOX_YAW_RAD = (-np.pi / 4.0, np.pi / 4.0)  # a box turned by any angle (its footprint repeats every quarter turn)
 INCIDENTS = ("knocked_over", "off_table")
 # What a failure that happened in the world says (the rest are plans the motion skills would not start): the hand
@@ -61,6 +65,19 @@ _TINY_CAMERA = CameraConfig(width_px=32, height_px=24, horizontal_fov_rad=EYE_HO
 _CAMERAS = CamerasConfig(
     left_eye=_TINY_CAMERA, right_eye=_TINY_CAMERA, table=_TINY_CAMERA, overview=_TINY_CAMERA, face=_TINY_CAMERA
 )  # (no camera is read: small images keep connect cheap)
+
+
+@dataclass(frozen=True)
+class ObjectSizes:
+    """The ranges a scene's objects are drawn from (each uniform) [m]."""
+
+    cylinder_radius_m: tuple[float, float] = CYLINDER_RADIUS_M
+    box_edge_m: tuple[float, float] = BOX_EDGE_M
+    height_m: tuple[float, float] = HEIGHT_M
+
+
+TALL_OBJECTS = ObjectSizes()
+LOW_OBJECTS = ObjectSizes(LOW_CYLINDER_RADIUS_M, LOW_BOX_EDGE_M, LOW_HEIGHT_M)
 
 
 @dataclass
@@ -98,6 +115,7 @@ class PickupFigures:
     skipped: list[str] = field(default_factory=list)  # objects not tried: already off the table or fallen
     min_gap_m: float = MIN_GAP_M
     turned_boxes: bool = True
+    sizes: ObjectSizes = TALL_OBJECTS
 
     @property
     def total(self) -> ArmFigures:
@@ -195,32 +213,31 @@ def grasp_item(
     config: ObjectConfig, xy_m: tuple[float, float] | None = None, yaw_rad: float | None = None
 ) -> GraspObject:
     """The object as the skills take it: a cylinder by its radius, a box by its footprint and yaw (faces to grasp)."""
-    x, y = config.position_xy_m if xy_m is None else xy_m
-    if config.shape == "cylinder":
-        assert config.radius_m is not None and config.height_m is not None
-        return GraspObject(config.name, (x, y, TABLE_TOP_Z_M), config.height_m, config.radius_m)
-    assert config.size_m is not None
-    yaw = config.yaw_rad if yaw_rad is None else yaw_rad
-    return GraspObject.box(config.name, (x, y, TABLE_TOP_Z_M), config.size_m, yaw)
+    return GraspObject.declared(config, xy_m, yaw_rad)
 
 
 def _random_object(
-    rng: np.random.Generator, name: str, colour: str, xy_m: tuple[float, float], turned_boxes: bool
+    rng: np.random.Generator,
+    name: str,
+    colour: str,
+    xy_m: tuple[float, float],
+    turned_boxes: bool,
+    sizes: ObjectSizes = TALL_OBJECTS,
 ) -> ObjectConfig:
     rgb = PALETTE_RGB[colour]
-    height = float(rng.uniform(*HEIGHT_M))
+    height = float(rng.uniform(*sizes.height_m))
     if rng.random() < 0.5:
         return ObjectConfig(
             name=name,
             shape="cylinder",
             position_xy_m=xy_m,
-            radius_m=float(rng.uniform(*CYLINDER_RADIUS_M)),
+            radius_m=float(rng.uniform(*sizes.cylinder_radius_m)),
             height_m=height,
             mass_kg=0.12,
             top_colour_rgb=rgb,
             bottom_colour_rgb=rgb,
         )
-    edges = (float(rng.uniform(*BOX_EDGE_M)), float(rng.uniform(*BOX_EDGE_M)), height)
+    edges = (float(rng.uniform(*sizes.box_edge_m)), float(rng.uniform(*sizes.box_edge_m)), height)
     yaw = round(float(rng.uniform(*BOX_YAW_RAD)), 4) if turned_boxes else 0.0
     return ObjectConfig(
         name=name,
@@ -248,16 +265,17 @@ def random_scene(
     object_count: tuple[int, int] = OBJECT_COUNT,
     min_gap_m: float = MIN_GAP_M,
     turned_boxes: bool = True,
+    sizes: ObjectSizes = TALL_OBJECTS,
 ) -> list[ObjectConfig]:
-    """Upright objects of distinct colours, each reachable by one arm and `min_gap_m` from the others; boxes turned
-    by a random yaw unless not `turned_boxes`."""
+    """Upright objects of distinct colours and `sizes`, each reachable by one arm and `min_gap_m` from the others;
+    boxes turned by a random yaw unless not `turned_boxes`."""
     count = int(rng.integers(object_count[0], object_count[1] + 1))
     colours = [str(colour) for colour in rng.choice(list(PALETTE_RGB), size=count, replace=False)]
     kept: list[ObjectConfig] = []
     for colour in colours:
         for _ in range(MAX_DRAWS_PER_OBJECT):
             xy = (round(float(rng.uniform(*AREA_X_M)), 3), round(float(rng.uniform(*AREA_Y_M)), 3))
-            candidate = _random_object(rng, f"{colour}_object", colour, xy, turned_boxes)
+            candidate = _random_object(rng, f"{colour}_object", colour, xy, turned_boxes, sizes)
             if any(footprint_gap_m(candidate, other) < min_gap_m for other in kept):
                 continue
             if _reachable(probe, grasp_item(candidate)):
@@ -377,16 +395,18 @@ def pickup_bench(
     object_count: tuple[int, int] = OBJECT_COUNT,
     min_gap_m: float = MIN_GAP_M,
     turned_boxes: bool = True,
+    low_objects: bool = False,
 ) -> PickupFigures:
     """Run `scenes` random scenes from `seed` (`object_count` objects each, both included, at least `min_gap_m`
-    apart, boxes at random yaw unless not `turned_boxes`); every object of each is picked up in turn, then put
-    back."""
+    apart, boxes at random yaw unless not `turned_boxes`; `low_objects`: mugs and low boxes, `LOW_OBJECTS`, else
+    sizes round the paper's object); every object of each is picked up in turn, then put back."""
     if scenes < 1 or not 1 <= object_count[0] <= object_count[1] <= len(PALETTE_RGB) or min_gap_m < 0:
         raise ValueError(
             f"scenes must be >= 1, object_count within 1..{len(PALETTE_RGB)} and min_gap_m >= 0, got "
             f"{scenes}, {object_count}, {min_gap_m}"
         )
     started = time.perf_counter()
+    sizes = LOW_OBJECTS if low_objects else TALL_OBJECTS
     rng = np.random.default_rng(seed)
     figures: dict[Side, ArmFigures] = {side: ArmFigures() for side in SIDES}
     disturbances: list[str] = []
@@ -395,7 +415,7 @@ def pickup_bench(
     with SimRobot(SimConfig(objects=[], cameras=_CAMERAS)) as empty:
         probe = MotionSkills(empty, np.random.default_rng(seed))
         for _ in range(scenes):
-            scene_objects.append(random_scene(rng, probe, object_count, min_gap_m, turned_boxes))
+            scene_objects.append(random_scene(rng, probe, object_count, min_gap_m, turned_boxes, sizes))
     for index, objects in enumerate(scene_objects):
         with SimRobot(SimConfig(objects=objects, cameras=_CAMERAS)) as robot:
             events: list[RobotEvent] = []
@@ -414,6 +434,7 @@ def pickup_bench(
         skipped,
         min_gap_m,
         turned_boxes,
+        sizes,
     )
 
 
@@ -424,7 +445,7 @@ CAPTION = (
     "lift) the motion skills would not start, with their reason; failed: the hand closed on nothing or a motion "
     "stopped short; target incident: the object itself was knocked over or left the table. Wall time per pick-up: "
     "choosing the arm, planning, grasp and lift. {scenes} scenes of {objects} objects ({gap_mm:.0f} mm apart at "
-    "least, boxes {boxes}), seed {seed}; targets: success >= 99 %, 0 disturbed."
+    "least, boxes {boxes}; {sizes}), seed {seed}; targets: success >= 99 %, 0 disturbed."
 )
 
 
@@ -476,6 +497,17 @@ def pickup_caption(figures: PickupFigures) -> str:
         seed=figures.seed,
         gap_mm=figures.min_gap_m * 1000,
         boxes="at random yaw" if figures.turned_boxes else "square to the table",
+        sizes=_sizes_text(figures.sizes),
+    )
+
+
+def _sizes_text(sizes: ObjectSizes) -> str:
+    def mm(span: tuple[float, float]) -> str:
+        return f"{1000 * span[0]:.0f}-{1000 * span[1]:.0f}"
+
+    return (
+        f"heights {mm(sizes.height_m)} mm, cylinder radii {mm(sizes.cylinder_radius_m)} mm, "
+        f"box edges {mm(sizes.box_edge_m)} mm"
     )
 
 
