@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
+from nicol.app.cli import main
 from nicol.hardware.world import ObjectConfig
 from nicol.lab.pickup_bench import (
     HEADERS,
+    LOW_HEIGHT_M,
     MIN_GAP_M,
     PickupFigures,
     footprint_gap_m,
@@ -17,6 +20,7 @@ from nicol.lab.pickup_bench import (
     reason_kind,
 )
 from nicol.skills.action import SkillStatus
+from nicol.skills.grasp_poses import GraspObject, graspable_problem
 
 
 def _check_structure(figures: PickupFigures) -> None:
@@ -85,3 +89,18 @@ def test_plans_not_started_are_refusals_and_what_happened_in_the_world_is_a_fail
     assert not is_refusal(SkillStatus.FAILED, "hold: the right hand closed on nothing, not '<object>'")
     assert not is_refusal(SkillStatus.FAILED, "lift: r_joint# stopped # rad short of its target (blocked?)")
     assert not is_refusal(SkillStatus.CANCELLED, "still running after # s of robot time")
+
+
+def test_the_low_objects_bench_picks_mugs_and_low_boxes_from_above() -> None:
+    figures = pickup_bench(1, seed=3, object_count=(2, 2), low_objects=True)
+    _check_structure(figures)
+    for config in figures.scene_objects[0]:
+        assert LOW_HEIGHT_M[0] <= config.object_height_m <= LOW_HEIGHT_M[1]
+        assert GraspObject.declared(config).from_above and graspable_problem(config) is None
+    assert figures.total.succeeded == figures.total.tried == 2  # both held after the lift
+    assert "heights 60-80 mm, cylinder radii 30-45 mm, box edges 60-85 mm" in pickup_markdown(figures)
+
+
+def test_the_pickup_bench_command_refuses_no_scenes_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "pickup", "--scenes", "0", "--low-objects"]) == 2
+    assert capsys.readouterr().err.strip() == "error: --scenes: must be at least 1, got 0"
