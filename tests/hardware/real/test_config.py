@@ -125,7 +125,12 @@ def test_the_example_eyes_give_their_camera_data() -> None:
         ("{fx_px: 612.7,", "{fx_px: -612.7,", "-612.7", "cameras.left_eye.lens.fx_px: Input should be greater than 0"),
         ("k4: 0.0}\n    pose", "k5: 0.0}\n    pose", "k5", "cameras.left_eye.lens.k5: unknown key 'k5'"),
         ("cx_px: 2047.5", "cx_px: 5047.5", "5047.5", "cameras.left_eye.lens: the principal point (5047.5, 1079.5) px"),
-        ("[0.111, 0.0465,", "[1.111, 0.0465,", "1.111", "cameras.left_eye.pose_on_head.translation_m: Value error"),
+        (
+            "[0.111, 0.0465,",
+            "[1.111, 0.0465,",
+            "1.111",
+            "cameras.left_eye.pose_on_head.translation_m: a camera on the head sits within 0.5 m",
+        ),
         ("horizontal_fov_rad: 2.5}", "horizontal_fov_rad: 3.5}", "3.5", "left_eye.rectified.horizontal_fov_rad: Input"),
         ("  left_eye:\n", "  table:\n", "0.0465, 0.0985", "cameras.table.pose_on_head: only an eye camera"),
     ],
