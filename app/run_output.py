@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import re
 from datetime import UTC, datetime
@@ -33,6 +34,13 @@ def fresh_output_dir(root: Path, scenario: str, started_utc: datetime) -> Path:
             f"cannot make the run's output folder: {error.strerror or error}", source=str(root), field="--out-dir"
         ) from None
     raise AssertionError("unreachable")  # pragma: no cover
+
+
+def remove_if_empty(folder: Path) -> None:
+    """Remove `folder` if nothing is in it (a fresh run folder its run never wrote in); a folder holding anything,
+    or one that is gone already, stays as it is."""
+    with contextlib.suppress(OSError):
+        folder.rmdir()  # refused by the system for a folder that holds anything
 
 
 def claim_output_dir(folder: Path, *, overwrite: bool) -> Path:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from nicol.app.run_status import RunStatus
+from nicol.app.run_status import RunStatus, run_exit_code
 from nicol.hardware.interfaces import RobotEvent
 
 
@@ -38,7 +38,7 @@ class RunSummary:
 
     @property
     def exit_code(self) -> int:
-        return RunStatus(self.status).exit_code
+        return run_exit_code(RunStatus(self.status), self.reason)
 
     @property
     def real_time_factor(self) -> float:

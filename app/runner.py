@@ -35,8 +35,10 @@ from py_trees.common import Status
 
 from nicol.app.backends import backend_named
 from nicol.app.operator import OperatorCues, OperatorView, TreeRow, apply_operator, node_table, operator_view
+from nicol.app.pause_points import pause_at
+from nicol.app.run_output import remove_if_empty
 from nicol.app.run_setup import LiveRun, RunOptions, skills_with
-from nicol.app.run_status import RunStatus
+from nicol.app.run_status import TREE_OUTCOMES, RunStatus
 from nicol.app.run_summary import Incident, RunSummary
 from nicol.app.study_log import StudyFields, StudyLog, StudyTrial, refuse_existing_log, world_objects
 from nicol.behaviors.context import Blackboard, EventRecord, ScenarioContext, ScenarioEvent
@@ -45,6 +47,7 @@ from nicol.behaviors.registry import NodeRegistry, default_registry
 from nicol.behaviors.scenario import Scenario, WorldConfig, build_tree, load_scenario
 from nicol.config.errors import NicolError, one_line
 from nicol.hardware.interfaces import INCIDENT_KINDS, Robot, RobotEvent
+from nicol.hardware.interrupts import interrupts_deferred
 from nicol.hardware.sim.config import CamerasConfig
 from nicol.skills.toolbox import Skills
 
@@ -143,27 +146,24 @@ class ScenarioRun:
         """Refuse occupied outputs, open the log, connect the robot and set the tree up.
 
         Refusals (an existing log, an output folder holding an earlier run's files) come before anything is
-        built or written. Once the log is open, a failing set-up still ends it with a `setup_failed` summary,
-        the robot is disconnected and the error goes on to the caller.
+        built or written. Once the log is open, a failing set-up still ends it with a `setup_failed` summary
+        (`stopped` for Ctrl-C), the robot is disconnected and the error goes on to the caller.
         """
         self._wall_origin_s = self._wall_clock()
         self.started_utc = self._utc_clock().astimezone(UTC)
         asked = self._asked
         if asked.log_path is not None:
             refuse_existing_log(asked.log_path, overwrite=asked.overwrite)
-        self.output_dir = asked.claim_output_dir(self.scenario.name, self.started_utc)
-        if asked.log_path is not None:
-            self._log = StudyLog(asked.log_path, self.wall_time_s, overwrite=asked.overwrite)
-            header = asked.log_header(
-                self.scenario, self.seed, self.backend.name, self.started_utc, self.output_dir, self.skills_config
-            )
-            self._log.header(header)
-            log = self._log
-            self.events.listen(lambda event: log.event(event, tick=self.ticks))
+        outputs_open = False
         built: Robot | None = None
         tree: py_trees.trees.BehaviourTree | None = None
         try:
+            with interrupts_deferred():  # Ctrl-C waits: the output folder and the log with its header, or neither
+                self._open_outputs(self.started_utc)
+                outputs_open = True
+            pause_at("log_created")
             built = self.backend.build(asked.backend_options(self.seed, self.output_dir))
+            pause_at("connecting")
             built.connect()
             self._robot, built = built, None
             robot = self._robot
@@ -179,7 +179,11 @@ class ScenarioRun:
             tree.setup(context=context)  # slow one-time work (loading models) happens here, before ticking
             self.live = LiveRun(robot, blackboard, skills, context, tree, node_table(tree.root))
         except BaseException as error:
-            self._end(RunStatus.SETUP_FAILED, one_line(error), node=None if tree is None else tree.root.name)
+            if not outputs_open:  # refused (an occupied folder, a log that cannot be made): nothing else was made
+                self._discard_empty_output_dir()
+                raise
+            status = RunStatus.STOPPED if isinstance(error, KeyboardInterrupt) else RunStatus.SETUP_FAILED
+            self._end(status, one_line(error), node=None if tree is None else tree.root.name)
             try:
                 if built is not None:  # connect failed part way: let the backend close what it opened
                     built.disconnect()
@@ -191,6 +195,27 @@ class ScenarioRun:
         self._setup_wall_s = self.wall_time_s()
         self.events.record("status", node=self.live.root.name, status="started")
         return self
+
+    def _open_outputs(self, started_utc: datetime) -> None:
+        """Make or claim the output folder, then create the log with its header (a log refused: no folder left)."""
+        asked = self._asked
+        self.output_dir = asked.claim_output_dir(self.scenario.name, started_utc)
+        if asked.log_path is None:
+            return
+        header = asked.log_header(
+            self.scenario, self.seed, self.backend.name, started_utc, self.output_dir, self.skills_config
+        )
+        try:
+            self._log = log = StudyLog(asked.log_path, self.wall_time_s, header, overwrite=asked.overwrite)
+        except BaseException:
+            self._discard_empty_output_dir()
+            raise
+        self.events.listen(lambda event: log.event(event, tick=self.ticks))
+
+    def _discard_empty_output_dir(self) -> None:
+        """Remove the fresh output folder made for this run while nothing is in it (never one the user named)."""
+        if self._asked.output_root is not None and self.output_dir is not None:
+            remove_if_empty(self.output_dir)
 
     def __enter__(self) -> ScenarioRun:
         return self.start()
@@ -206,6 +231,7 @@ class ScenarioRun:
         `stopped` for Ctrl-C), so the summary says why."""
         if self._final is not None:
             return
+        pause_at("closing")
         if error is not None and not self.done:
             if isinstance(error, KeyboardInterrupt):
                 self._end(RunStatus.STOPPED, one_line(error))
@@ -227,6 +253,8 @@ class ScenarioRun:
                 log.footer(self._final.as_dict())
                 log.close()
                 self.log_failure = log.failure
+            if self._final.status not in TREE_OUTCOMES:  # ended early: a fresh folder it never wrote in goes
+                self._discard_empty_output_dir()
 
     # --- the live parts (NicolError before the set-up succeeded) ------------------------------------------------
     @property

@@ -1,7 +1,7 @@
 """`nicol-app run | check | show | schema | nodes`: scenarios from the command line.
 
-Exit codes: 0 the tree succeeded (or the file is valid), 1 the tree failed or was stopped, 2 invalid input or
-configuration (with `file:line:col: message`).
+Exit codes: 0 the tree succeeded (or the file is valid), 1 the tree failed or was stopped (SIGTERM, SIGHUP, the
+operator, an e-stop), 2 invalid input or configuration (with `file:line:col: message`), 130 stopped by Ctrl-C.
 """
 
 from __future__ import annotations
@@ -79,7 +79,8 @@ def run(
     """Run a scenario to its end and print a summary.
 
     Ctrl-C, SIGTERM and SIGHUP stop the arms at once, write the summary and disconnect. Exit 0: success;
-    1: failed or stopped; 2: invalid input, or the set-up failed (the study log still ends with its summary).
+    1: failed or stopped; 2: invalid input, or the set-up failed (the study log still ends with its summary);
+    130: stopped by Ctrl-C (also during the set-up: one line, the log ends with a `stopped` summary).
     """
     study = StudyFields(participant, session, condition)
     live = ConsoleSession(

@@ -8,7 +8,8 @@ know the object, the real robot for one: then the position is the declared table
 Each record carries sim time (the robot's clock) and wall time since that one start instant; the summary too.
 
 A log is never lost: an existing file is never replaced unless asked (`overwrite`), the file is opened with
-exclusive creation so two runs cannot write into one, and the summary is flushed and fsync'd. A record that
+exclusive creation so two runs cannot write into one, it is created with its header (fsync'd) as one step that
+Ctrl-C cannot split, and the summary is flushed and fsync'd. A record that
 cannot be written never raises into the tick loop: the first failure is kept in `failure` for the runner,
 which stops the run and says why.
 """
@@ -28,6 +29,7 @@ from nicol.behaviors.context import ScenarioEvent
 from nicol.config.errors import ConfigError
 from nicol.config.files import read_bounded_text
 from nicol.hardware.interfaces import ObjectState
+from nicol.hardware.interrupts import interrupts_deferred
 from nicol.hardware.world import ObjectConfig
 
 LOG_FORMAT_VERSION = 2
@@ -114,6 +116,10 @@ def refuse_existing_log(path: Path, *, overwrite: bool) -> None:
         )
 
 
+def _line(record: dict[str, Any]) -> str:
+    return json.dumps(record, default=str) + "\n"
+
+
 def event_record(event: ScenarioEvent, wall_time_s: float, tick: int | None = None) -> dict[str, Any]:
     """An event as the log writes it (the console streams the same records)."""
     return {
@@ -128,28 +134,32 @@ def event_record(event: ScenarioEvent, wall_time_s: float, tick: int | None = No
 class StudyLog:
     """One run's log file. `wall_time_s` gives seconds since the run's start instant (the one origin)."""
 
-    def __init__(self, path: Path, wall_time_s: Callable[[], float], *, overwrite: bool = False) -> None:
+    def __init__(
+        self, path: Path, wall_time_s: Callable[[], float], header: LogHeader, *, overwrite: bool = False
+    ) -> None:
+        """Create the log with its header, written through to the disk, as one step that Ctrl-C cannot split: a log
+        that exists has its header (else it would block the next run on its path without saying what it was)."""
         refuse_existing_log(path, overwrite=overwrite)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-        except OSError as error:
-            raise ConfigError(f"cannot write the study log: {error.strerror or error}", source=str(path)) from None
-        try:
-            self._file: IO[str] = path.open("w" if overwrite else "x", encoding="utf-8")
-        except FileExistsError:
-            raise ConfigError(
-                "the study log already exists; choose another --log or pass --overwrite to replace it",
-                source=str(path),
-            ) from None
         except OSError as error:
             raise ConfigError(f"cannot write the study log: {error.strerror or error}", source=str(path)) from None
         self.path = path
         self._wall_time_s = wall_time_s
         self.failure: str | None = None  # the first write that failed, in one line
         self._closed = False
-
-    def header(self, header: LogHeader) -> None:
-        self._write(header.record())
+        first_line = _line(header.record())
+        with interrupts_deferred():
+            try:
+                self._file: IO[str] = path.open("w" if overwrite else "x", encoding="utf-8")
+            except FileExistsError:
+                raise ConfigError(
+                    "the study log already exists; choose another --log or pass --overwrite to replace it",
+                    source=str(path),
+                ) from None
+            except OSError as error:
+                raise ConfigError(f"cannot write the study log: {error.strerror or error}", source=str(path)) from None
+            self._write_line(first_line, sync=True)
 
     def world(self, objects: list[dict[str, Any]], *, sim_time_s: float) -> None:
         """Where each declared object truly is when the run starts (`world_objects` makes the entries)."""
@@ -173,14 +183,25 @@ class StudyLog:
 
     def _write(self, record: dict[str, Any], *, sync: bool = False) -> None:
         try:
-            self._file.write(json.dumps(record, default=str) + "\n")
+            line = _line(record)
+        except (ValueError, TypeError) as error:
+            self._failed(error)
+            return
+        self._write_line(line, sync=sync)
+
+    def _write_line(self, line: str, *, sync: bool) -> None:
+        try:
+            self._file.write(line)
             self._file.flush()
             if sync:
                 os.fsync(self._file.fileno())
-        except (OSError, ValueError, TypeError) as error:
-            if self.failure is None:
-                reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
-                self.failure = f"{self.path}: {reason or type(error).__name__}"
+        except (OSError, ValueError) as error:
+            self._failed(error)
+
+    def _failed(self, error: Exception) -> None:
+        if self.failure is None:
+            reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
+            self.failure = f"{self.path}: {reason or type(error).__name__}"
 
     def close(self) -> None:
         if self._closed:

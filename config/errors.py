@@ -23,11 +23,14 @@ class ConfigError(NicolError):
         super().__init__(f"{where}{what}{message}")
 
 
+CTRL_C_REASON = "stopped by Ctrl-C"  # what a run stopped by Ctrl-C, and the command it ended, say
+
+
 def one_line(error: BaseException) -> str:
     """An error's message as the one line a summary or a refusal shows: its first line, or its type when it has
     none (Ctrl-C says so)."""
     if isinstance(error, KeyboardInterrupt):
-        return "stopped by Ctrl-C"
+        return CTRL_C_REASON
     lines = [line.strip() for line in str(error).splitlines() if line.strip()]
     return lines[0] if lines else type(error).__name__
 

@@ -1,7 +1,7 @@
 """`nicol-app study run | status | report`, `nicol-app log export | plot` and `nicol-app replay`.
 
 Exit codes: 0 done (every trial asked for ran to the tree's own outcome; a replay identical), 1 stopped or aborted
-(Ctrl-C, a signal, an e-stop; a replay that diverged), 2 invalid input (one line: file:line:col or the option).
+(a signal, an e-stop; a replay that diverged), 2 invalid input (one line: file:line:col or the option), 130 Ctrl-C.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from rich.text import Text
 
 from nicol.app.console.options import CONSOLE_PORT, ConsoleFlag, ConsoleHost, ConsolePort, ConsoleToken, Pace
 from nicol.app.console.session import ConsoleOptions, chosen_pace
+from nicol.app.run_status import EXIT_CTRL_C
 from nicol.config.errors import ConfigError
 
 DEFAULT_STUDIES = Path("studies")
@@ -94,7 +95,8 @@ def study_run(
             line += f"; kept as aborted in {trial.set_aside_to}"
         _console.print(line, markup=False)
     aborted = any(trial.set_aside_to is not None for trial in runs)
-    raise typer.Exit(1 if aborted else 0)
+    stopped_by_ctrl_c = any(trial.summary.exit_code == EXIT_CTRL_C for trial in runs)
+    raise typer.Exit(EXIT_CTRL_C if stopped_by_ctrl_c else 1 if aborted else 0)
 
 
 @study_app.command("status")

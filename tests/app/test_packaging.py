@@ -116,7 +116,7 @@ def test_the_console_script_is_declared(wheel: BuiltWheel) -> None:
     with zipfile.ZipFile(wheel.path) as archive:
         entry_points = archive.read(f"{wheel.dist_info}/entry_points.txt").decode()
     section = entry_points.split("[console_scripts]", 1)[1].split("[", 1)[0]
-    assert "nicol-app = nicol.app.cli:main" in [line.strip() for line in section.splitlines()]
+    assert "nicol-app = nicol.app.entry:main" in [line.strip() for line in section.splitlines()]
 
 
 def test_the_installed_wheel_imports_and_finds_its_package_data(wheel: BuiltWheel, tmp_path: Path) -> None:

@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+import gc
+import signal
+import sys
 from pathlib import Path
 
 import numpy as np
+import pybullet
 import pytest
 
 from nicol.config.errors import ConfigError
 from nicol.config.loader import load_yaml_model
 from nicol.hardware.sim.config import SimConfig
 from nicol.hardware.sim.robot import SimRobot
+from nicol.hardware.sim.world import SimWorld
 from nicol.hardware.world import grasp_object
 
 from .conftest import run_until, small_config
@@ -89,3 +94,26 @@ def test_bad_configuration_is_refused_naming_the_field(tmp_path: Path, yaml_text
         load_yaml_model(path, SimConfig)
     assert expected in str(caught.value)
     assert str(path) in str(caught.value)
+
+
+def test_a_ctrl_c_while_the_bullet_client_connects_leaves_no_half_made_client(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Ctrl-C landing inside pybullet's connect used to leave a BulletClient without its id, whose `__del__` printed
+    `Exception ignored in BulletClient.__del__ ... AttributeError` when it was collected."""
+    real_connect = pybullet.connect
+    clients: list[int] = []
+
+    def connect_while_ctrl_c_is_pressed(*args: object, **kwargs: object) -> int:
+        signal.raise_signal(signal.SIGINT)
+        clients.append(real_connect(*args, **kwargs))
+        return clients[-1]
+
+    unraisable: list[object] = []
+    monkeypatch.setattr(sys, "unraisablehook", unraisable.append)
+    monkeypatch.setattr(pybullet, "connect", connect_while_ctrl_c_is_pressed)
+    with pytest.raises(KeyboardInterrupt):
+        SimWorld(small_config())
+    gc.collect()
+    assert unraisable == []
+    assert len(clients) == 1 and not pybullet.isConnected(physicsClientId=clients[0])  # the whole client let go
