@@ -8,7 +8,7 @@ know the object, the real robot for one: then the position is the declared table
 Each record carries sim time (the robot's clock) and wall time since that one start instant; the summary too.
 
 A log is never lost: an existing file is never replaced unless asked (`overwrite`), the file is opened with
-exclusive creation so two runs cannot write into one, it is created with its header (fsync'd) as one step that
+exclusive creation so two runs cannot write into one, it is created with its header (flushed) as one step that
 Ctrl-C cannot split, and the summary is flushed and fsync'd. A record that
 cannot be written never raises into the tick loop: the first failure is kept in `failure` for the runner,
 which stops the run and says why.
@@ -137,8 +137,8 @@ class StudyLog:
     def __init__(
         self, path: Path, wall_time_s: Callable[[], float], header: LogHeader, *, overwrite: bool = False
     ) -> None:
-        """Create the log with its header, written through to the disk, as one step that Ctrl-C cannot split: a log
-        that exists has its header (else it would block the next run on its path without saying what it was)."""
+        """Create the log and write its header as one step that Ctrl-C cannot split: a log that exists has its
+        header (an empty one would block the next run on its path without saying what it was)."""
         refuse_existing_log(path, overwrite=overwrite)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -159,7 +159,7 @@ class StudyLog:
                 ) from None
             except OSError as error:
                 raise ConfigError(f"cannot write the study log: {error.strerror or error}", source=str(path)) from None
-            self._write_line(first_line, sync=True)
+            self._write_line(first_line, sync=False)
 
     def world(self, objects: list[dict[str, Any]], *, sim_time_s: float) -> None:
         """Where each declared object truly is when the run starts (`world_objects` makes the entries)."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import signal
 from collections.abc import Callable
 from datetime import UTC, datetime, timedelta, timezone
 from pathlib import Path
@@ -14,7 +15,7 @@ import pytest
 
 from nicol.app.cli import main
 from nicol.app.runner import ScenarioRun
-from nicol.app.study_log import StudyLog, read_log
+from nicol.app.study_log import LogHeader, StudyLog, read_log
 from nicol.config.errors import ConfigError, NicolError
 from nicol.hardware.model.table_plate import TABLE_TOP_Z_M
 from nicol.hardware.sim.robot import SimRobot
@@ -61,17 +62,40 @@ def test_overwrite_replaces_an_existing_log(tmp_path: Path) -> None:
     assert records[0]["type"] == "header" and records[-1]["type"] == "summary"
 
 
+def _header() -> LogHeader:
+    return LogHeader(
+        STARTED, "short", "scenario.yaml", "0" * 64, "0.1.0", 0, "sim", None, None, None, 20.0, None, {}, {}
+    )
+
+
 def test_the_log_is_created_exclusively_so_a_racing_run_cannot_overwrite_it(tmp_path: Path) -> None:
     log = tmp_path / "run.jsonl"
-    first = StudyLog(log, lambda: 0.0)
+    first = StudyLog(log, lambda: 0.0, _header())
     with pytest.raises(ConfigError, match="already exists"):
-        StudyLog(log, lambda: 0.0)
+        StudyLog(log, lambda: 0.0, _header())
     first.close()
     link = tmp_path / "link.jsonl"
     link.symlink_to(tmp_path / "elsewhere.jsonl")  # a dangling link would be followed by a plain open("w")
     with pytest.raises(ConfigError, match="already exists"):
-        StudyLog(link, lambda: 0.0)
+        StudyLog(link, lambda: 0.0, _header())
     assert not (tmp_path / "elsewhere.jsonl").exists()
+
+
+def test_the_log_exists_only_with_its_header_even_when_ctrl_c_is_pressed_as_it_is_created(tmp_path: Path) -> None:
+    """Ctrl-C pressed right as the file was created used to leave it empty: no header, and the next run refused."""
+    log = tmp_path / "run.jsonl"
+    real_open = Path.open
+
+    def open_as_ctrl_c_is_pressed(path: Path, *args: Any, **kwargs: Any) -> Any:
+        opened = real_open(path, *args, **kwargs)
+        signal.raise_signal(signal.SIGINT)
+        return opened
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Path, "open", open_as_ctrl_c_is_pressed)
+        with pytest.raises(KeyboardInterrupt):
+            StudyLog(log, lambda: 0.0, _header())
+    assert [record["type"] for record in read_log(log)] == ["header"]
 
 
 def test_the_header_has_the_start_in_utc_and_every_wall_time_counts_from_it(tmp_path: Path) -> None:
