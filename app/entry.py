@@ -40,10 +40,8 @@ def ctrl_c_presses() -> int:
 @contextmanager
 def first_ctrl_c_stops() -> Iterator[None]:
     """While inside, the first Ctrl-C raises KeyboardInterrupt and later ones are ignored; the handler before comes
-    back afterwards (nested, or outside the main thread: as it is)."""
-    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) is (
-        _first_ctrl_c_stops
-    ):
+    back afterwards (nested, outside the main thread, or with SIGINT ignored or handled by someone else: as it is)."""
+    if threading.current_thread() is not threading.main_thread() or not _ctrl_c_is_pythons_own():
         yield
         return
     _CtrlC.presses = 0
@@ -54,9 +52,15 @@ def first_ctrl_c_stops() -> Iterator[None]:
         signal.signal(signal.SIGINT, signal.SIG_DFL if previous is None else previous)
 
 
+def _ctrl_c_is_pythons_own() -> bool:
+    """Whether SIGINT still has Python's own handler: not ignored (a background job of a script), not taken over."""
+    return signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
 def main() -> int:
     """`nicol-app`: the command line, with Ctrl-C answered by one line and exit 130 from before its imports on."""
-    signal.signal(signal.SIGINT, _first_ctrl_c_stops)  # for the rest of the process: the process ends after main
+    if _ctrl_c_is_pythons_own():
+        signal.signal(signal.SIGINT, _first_ctrl_c_stops)  # for the rest of the process: it ends after main
     try:
         from nicol.app.pause_points import pause_at
 

@@ -21,6 +21,7 @@ from pathlib import Path
 import pytest
 
 import nicol.app
+from nicol.app.entry import ctrl_c_presses, first_ctrl_c_stops
 from nicol.app.pause_points import PAUSE_ENV
 from nicol.app.run_status import EXIT_CTRL_C
 from nicol.app.study_log import read_log
@@ -132,6 +133,30 @@ def _assert_stopped_by_ctrl_c(child: Child, ended: tuple[int, str, str], *, log_
         assert summary["type"] == "summary" and summary["status"] == "stopped"
         assert summary["reason"] == "stopped by Ctrl-C" and summary["ticks"] == 0
     assert _empty_run_folders(child.folder) == []
+
+
+def test_the_first_ctrl_c_stops_and_the_ones_after_it_are_counted_and_ignored() -> None:
+    cleaned_up: list[str] = []
+    with first_ctrl_c_stops():
+        with pytest.raises(KeyboardInterrupt):
+            signal.raise_signal(signal.SIGINT)
+        signal.raise_signal(signal.SIGINT)  # pressed again during the clean-up
+        signal.raise_signal(signal.SIGINT)
+        cleaned_up.append("disconnected, summary written")
+        assert ctrl_c_presses() == 3
+    assert cleaned_up == ["disconnected, summary written"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_an_ignored_ctrl_c_stays_ignored() -> None:
+    """A command started in the background by a script, with SIGINT ignored, is not made to stop on it."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with first_ctrl_c_stops():
+            signal.raise_signal(signal.SIGINT)
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @pytest.mark.parametrize(("presses", "tries"), [(1, 4), (2, 3)])
