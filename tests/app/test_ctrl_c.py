@@ -159,7 +159,7 @@ def test_an_ignored_ctrl_c_stays_ignored() -> None:
         signal.signal(signal.SIGINT, previous)
 
 
-@pytest.mark.parametrize(("presses", "tries"), [(1, 4), (2, 3)])
+@pytest.mark.parametrize(("presses", "tries"), [(1, 3), (2, 3)])
 def test_ctrl_c_as_the_log_appears_leaves_it_with_its_header_and_a_stopped_summary(
     tmp_path: Path, presses: int, tries: int
 ) -> None:

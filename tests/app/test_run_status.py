@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from nicol.app.run_status import TREE_OUTCOMES, RunStatus
+from nicol.app.run_status import EXIT_CTRL_C, TREE_OUTCOMES, RunStatus
 from nicol.app.run_summary import Incident, RunSummary
 from nicol.hardware.interfaces import RobotEvent
 
@@ -29,6 +29,12 @@ def test_exit_codes() -> None:
     codes = {status: RunSummary("s", status, "", 0, 0.0, 0.0).exit_code for status in RunStatus}
     assert codes[RunStatus.SUCCESS] == 0 and codes[RunStatus.SETUP_FAILED] == 2
     assert {code for status, code in codes.items() if status not in (RunStatus.SUCCESS, RunStatus.SETUP_FAILED)} == {1}
+
+
+def test_a_stop_by_ctrl_c_exits_130_as_the_shell_has_it_and_other_stops_1() -> None:
+    by_ctrl_c = RunSummary("s", RunStatus.STOPPED, "stopped by Ctrl-C", 0, 0.0, 0.0)
+    by_sigterm = RunSummary("s", RunStatus.STOPPED, "stopped by SIGTERM", 0, 0.0, 0.0)
+    assert (by_ctrl_c.exit_code, by_sigterm.exit_code) == (EXIT_CTRL_C, 1) and EXIT_CTRL_C == 130
 
 
 def test_an_incident_is_a_robot_event_and_the_summary_spells_its_time_sim_time_s() -> None:

@@ -213,6 +213,32 @@ def test_each_run_without_out_dir_gets_a_fresh_folder(tmp_path: Path) -> None:
         assert folder is not None and sorted(p.name for p in folder.iterdir()) == ["say_001.wav"]
 
 
+def test_a_fresh_folder_left_empty_by_a_run_that_ended_early_is_removed(tmp_path: Path) -> None:
+    """Runs stopped in their set-up used to leave an empty folder each under out/run/ (68 of them)."""
+    root = tmp_path / "out" / "run"
+    with ScenarioRun(_write(tmp_path, SHORT), output_root=root) as stopped:
+        stopped.request_stop("stopped by SIGTERM")
+        assert stopped.run().status == "stopped" and stopped.output_dir is not None and stopped.output_dir.is_dir()
+    assert list(root.iterdir()) == []
+    with ScenarioRun(_write(tmp_path, SPEAKS), output_root=root) as spoke:
+        spoke.tick_until(lambda run: len(run.cues("utterance")) == 1)
+        spoke.stop("stopped by the operator")
+    assert spoke.output_dir is not None and [p.name for p in spoke.output_dir.iterdir()] == ["say_001.wav"]
+    named = tmp_path / "named"
+    with ScenarioRun(_write(tmp_path, SHORT), output_dir=named) as asked_for:
+        asked_for.stop("stopped by the operator")
+    assert named.is_dir()  # a folder the user named stays, empty or not
+
+
+def test_a_log_that_cannot_be_made_leaves_no_fresh_folder(tmp_path: Path) -> None:
+    (tmp_path / "a-file").write_text("", encoding="utf-8")
+    root = tmp_path / "out" / "run"
+    run = ScenarioRun(_write(tmp_path, SHORT), output_root=root, log_path=tmp_path / "a-file" / "run.jsonl")
+    with pytest.raises(ConfigError, match="cannot write the study log"):
+        run.start()
+    assert list(root.iterdir()) == []
+
+
 def test_the_cli_default_out_dir_never_mixes_runs(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
