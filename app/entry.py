@@ -71,6 +71,9 @@ def main() -> int:
     except KeyboardInterrupt:
         print(CTRL_C_REASON, file=sys.stderr, flush=True)
         return EXIT_CTRL_C
+    finally:
+        if signal.getsignal(signal.SIGINT) is _first_ctrl_c_stops:  # Python gives SIGINT back to the system as
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # it exits: a press then would kill it instead of 130
 
 
 if __name__ == "__main__":
