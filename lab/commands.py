@@ -12,6 +12,7 @@ from collections.abc import Callable
 import typer
 
 from nicol.lab.bus_bench import bench_bus
+from nicol.lab.camera_bench import bench_camera
 from nicol.lab.console_bench import bench_console
 from nicol.lab.ik.commands import bench_ik
 from nicol.lab.objects_bench import bench_objects
@@ -28,6 +29,7 @@ BENCH_COMMANDS: dict[str, Callable[..., None]] = {
     "vision": bench_vision,
     "console": bench_console,
     "bus": bench_bus,
+    "camera": bench_camera,
 }
 # `nicol-app vision NAME`, beside the runtime's `vision locate`.
 VISION_COMMANDS: dict[str, Callable[..., None]] = {"train": vision_train}

@@ -368,14 +368,19 @@ class EyeModel:
         mount = self._mounts[eye].forward(head_rad)
         return PoseOnHead.from_matrix(np.linalg.inv(mount) @ self._chain(eye).forward(head_rad))
 
+    def mount_pose(self, eye: str, head_rad: Sequence[float] | FloatArray) -> FloatArray:
+        """The head link the eye hangs from (4x4, world) at the head's angles (yaw, pitch): what a calibration of
+        the eye's pose on the head measures from."""
+        self._chain(eye)
+        return self._mounts[eye].forward(np.asarray(head_rad, dtype=np.float64))
+
     def pose(self, eye: str, head_rad: Sequence[float] | FloatArray, on_head: PoseOnHead | None = None) -> FloatArray:
         """The eye's optical frame (4x4, world) at the head's angles (yaw, pitch): where the model puts it, or
         `on_head` on its head link."""
         head = np.asarray(head_rad, dtype=np.float64)
         if on_head is None:
             return self._chain(eye).forward(head)
-        self._chain(eye)
-        return np.asarray(self._mounts[eye].forward(head) @ on_head.matrix(), dtype=np.float64)
+        return np.asarray(self.mount_pose(eye, head) @ on_head.matrix(), dtype=np.float64)
 
     def view(
         self,
