@@ -14,6 +14,7 @@ LAB_COMMANDS = "nicol.lab.commands"
 def register_commands(app: typer.Typer) -> None:
     """Mount every sub-command group; imports stay inside so `nicol-app --help` starts fast."""
     from nicol.app import scenario_commands
+    from nicol.app.camera_commands import camera_app
     from nicol.app.config_commands import config_app
     from nicol.app.demo_commands import demo_app
     from nicol.app.face_commands import face_app
@@ -40,6 +41,9 @@ def register_commands(app: typer.Typer) -> None:
     app.add_typer(lab.DATASET_APP, name="dataset", help=lab.DATASET_HELP)
     app.add_typer(vision_app, name="vision", help="Vision: locate the grasp object, train the models.")
     app.add_typer(hw_app, name="hw", help="The real robot's DYNAMIXEL buses: find the servos on a port.")
+    app.add_typer(
+        camera_app, name="camera", help="Calibrating an eye: capture pictures, fit its lens, find its pose on the head."
+    )
     app.add_typer(config_app, name="config", help="Robot configuration files: check one, print the example.")
     app.add_typer(demo_app, name="demo", help="Demos in the simulator: the social cues.")
     from nicol.app.study.commands import register as register_study

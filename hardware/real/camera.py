@@ -3,7 +3,8 @@
 The eye cameras (See3CAM CU135) are UVC devices; OpenCV opens them by index or path. A camera with a lens (the
 eyes' fisheye) gives its frames rectified to the pinhole view of its data (`CameraModel.view`), before anything
 looks at them: the maps are made once when the device opens (at the resolution it grants), each frame costs one
-`cv2.remap` at the small size and the colour conversion of the rectified picture. A device that cannot be opened,
+`cv2.remap` at the small size and the colour conversion of the rectified picture; `capture_raw` gives the frame as
+the sensor took it (what `nicol-app camera capture` saves for a calibration). A device that cannot be opened,
 or that delivers no frame, raises `CameraError` naming the camera and the device, never a traceback from OpenCV.
 """
 
@@ -93,7 +94,8 @@ class OpenCvCamera(Camera):
         if capture is not None:
             capture.release()
 
-    def capture(self) -> UInt8Array:
+    def _read(self) -> UInt8Array:
+        """The next frame as the device gives it (BGR, at the resolution it grants)."""
         if self._capture is None:
             raise CameraError(
                 f"camera {self.name} is not open: connect the robot first", camera=self.name, device=self.config.device
@@ -105,6 +107,14 @@ class OpenCvCamera(Camera):
                 camera=self.name,
                 device=self.config.device,
             )
+        return np.asarray(frame, dtype=np.uint8)
+
+    def capture_raw(self) -> UInt8Array:
+        """The next frame as the sensor gives it, in RGB and never rectified: what a lens calibration looks at."""
+        return np.ascontiguousarray(cv2.cvtColor(self._read(), cv2.COLOR_BGR2RGB), dtype=np.uint8)
+
+    def capture(self) -> UInt8Array:
+        frame = self._read()
         if self._rectifier is None:
             rgb: UInt8Array = np.ascontiguousarray(cv2.cvtColor(frame, cv2.COLOR_BGR2RGB), dtype=np.uint8)
             self.height_px, self.width_px = rgb.shape[:2]
