@@ -300,15 +300,10 @@ def extrinsics(
         if (frame.shape[1], frame.shape[0]) != lens_resolution
     ]
     views, unused, _ = board_views(sized, chessboard)
+    _print_unused([*unreadable, *wrong_size, *unused])
     eyes = EyeModel()
     found = locate_eye(
-        [HeadView(view, head_of[view.name]) for view in views],
-        chessboard,
-        placement,
-        lens,
-        camera,
-        eyes,
-        unused=[*unreadable, *wrong_size, *unused],
+        [HeadView(view, head_of[view.name]) for view in views], chessboard, placement, lens, camera, eyes
     )
     _print_unused(found.unused)
     _report_pose(camera, found, eyes)

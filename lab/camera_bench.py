@@ -49,8 +49,8 @@ _console = Console(highlight=False, emoji=False)
 
 BENCH_RESOLUTION_PX = (1024, 540)  # the simulator's default fisheye frame: the See3CAM's 4096 x 2160 scaled by 1/4
 BOARD_SQUARES = (10, 7)  # 9 x 6 inner corners, OpenCV's classic board
-BOARD_SQUARE_M = 0.03
-BOARD_MARGIN_M = 0.03
+BOARD_SQUARE_M = 0.03  # an A3 print
+BOARD_MARGIN_M = 0.02
 BOARD_XY_M = (0.55, 0.05)
 BOARD_YAW_RAD = 0.25
 MAX_OFF_AXIS_RAD = math.radians(55.0)  # how far off the axis a board view puts the board's middle
@@ -67,18 +67,18 @@ HEAD_VIEWS_RAD: tuple[tuple[float, float], ...] = (
 )
 
 
-def bench_board() -> ObjectConfig:
+def bench_board(square_m: float = BOARD_SQUARE_M) -> ObjectConfig:
     return calibration_board(
         position_xy_m=BOARD_XY_M,
         squares=BOARD_SQUARES,
-        square_m=BOARD_SQUARE_M,
+        square_m=square_m,
         yaw_rad=BOARD_YAW_RAD,
         margin_m=BOARD_MARGIN_M,
     )
 
 
-def bench_chessboard() -> Chessboard:
-    return Chessboard((BOARD_SQUARES[0] - 1, BOARD_SQUARES[1] - 1), BOARD_SQUARE_M)
+def bench_chessboard(square_m: float = BOARD_SQUARE_M) -> Chessboard:
+    return Chessboard((BOARD_SQUARES[0] - 1, BOARD_SQUARES[1] - 1), square_m)
 
 
 def sim_eye_lens(resolution_px: tuple[int, int], eye: str = "left_eye") -> FisheyeLens:

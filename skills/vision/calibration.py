@@ -199,7 +199,13 @@ def _fisheye_calibrate(
         flags=flags,
         criteria=_CALIBRATION_CRITERIA,
     )
-    return float(rms), matrix, coefficients, list(rotations), list(translations)
+    return (
+        float(rms),
+        np.asarray(matrix, dtype=np.float64),
+        np.asarray(coefficients, dtype=np.float64),
+        [np.asarray(rotation, dtype=np.float64) for rotation in rotations],
+        [np.asarray(translation, dtype=np.float64) for translation in translations],
+    )
 
 
 _ILL_CONDITIONED_REASON = "ill-conditioned in the calibration (the board too small, far or oblique in it)"
@@ -245,9 +251,13 @@ def calibrate_lens(
             kept.append(view)
     while True:
         if len(kept) < MIN_CALIBRATION_VIEWS:
+            dropped = left_out[len(unused) :]
+            also = (
+                "; left out here: " + ", ".join(f"{view.name} ({view.reason})" for view in dropped) if dropped else ""
+            )
             raise CalibrationError(
                 f"{len(kept)} usable view{'s' if len(kept) != 1 else ''} of the board, a calibration needs at least "
-                f"{MIN_CALIBRATION_VIEWS} (20 or so, the board all over the frame, is good)"
+                f"{MIN_CALIBRATION_VIEWS} (20 or so, the board all over the frame, is good){also}"
             )
         try:
             rms, matrix, coefficients, rotations, translations = _fisheye_calibrate(kept, board, resolution_px, guess)
@@ -417,7 +427,9 @@ def locate_eye(
             continue
         estimates.append((item, best[1], best[2]))
     if len(estimates) < MIN_EXTRINSICS_VIEWS:
-        raise CalibrationError("no picture of the board could place the eye on the head")
+        misplaced = len(left_out) - len(unused)
+        why = f": {misplaced} put the eye too far from where the robot model has it" if misplaced else ""
+        raise CalibrationError(f"no picture of the board could place the eye on the head{why}")
     mean_rotation = Rotation.from_matrix(np.array([pose[:3, :3] for _, _, pose in estimates])).mean()
     mean_translation = np.mean([pose[:3, 3] for _, _, pose in estimates], axis=0)
     board_from_world = np.linalg.inv(board_world)
