@@ -64,7 +64,21 @@ def test_overwrite_replaces_an_existing_log(tmp_path: Path) -> None:
 
 def _header() -> LogHeader:
     return LogHeader(
-        STARTED, "short", "scenario.yaml", "0" * 64, "0.1.0", 0, "sim", None, None, None, 20.0, None, {}, {}
+        started_utc=STARTED,
+        scenario="short",
+        scenario_file="scenario.yaml",
+        scenario_file_absolute="/scenarios/scenario.yaml",
+        scenario_sha256="0" * 64,
+        version="0.1.0",
+        seed=0,
+        backend="sim",
+        participant=None,
+        session=None,
+        condition=None,
+        tick_rate_hz=20.0,
+        output_dir=None,
+        blackboard_overrides={},
+        skills={},
     )
 
 
