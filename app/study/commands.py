@@ -113,16 +113,25 @@ def study_run(
 def study_check(
     study_file: StudyArgument,
     backend: Annotated[str, typer.Option("--backend", help="sim (default), emulated or real")] = "sim",
+    strict: Annotated[bool, typer.Option("--strict", help="a warning is an error (exit 2)")] = False,
 ) -> None:
     """Check a study without running it: the file, each condition's scenario with the condition's overrides (keys
-    the scenario has, values every node reading them can take, skill settings), and the study's measures."""
+    the scenario has, values every node reading them can take, skill settings), and the study's measures. What
+    may be a mistake but does not stop a run (a measure's words no tree says, a person waiting for words the tree
+    never says) is a warning line: exit 0, or 2 with --strict."""
     from nicol.app.backends import backend_named
+    from nicol.app.scenario_commands import STRICT_WARNINGS_EXIT
     from nicol.app.study.spec import load_study
     from nicol.behaviors.context import format_value
 
     chosen = backend_named(backend)
     study = load_study(study_file, backend=backend, capabilities=chosen.capabilities)
     _warn(study)
+    warned = len(study.warnings)
+    if warned and strict:
+        counted = f"{warned} warning{'s' if warned != 1 else ''}"
+        _stderr.print(f"{study_file}: refused: {counted} and --strict", markup=False)
+        raise typer.Exit(STRICT_WARNINGS_EXIT)
     for condition in study.conditions:
         count = sum(1 for _ in condition.scenario.nodes())
         given = {**condition.blackboard, **condition.skills}

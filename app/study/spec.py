@@ -21,7 +21,8 @@ Read through the hostile-file-safe YAML loader and checked with pydantic like a 
 line `file:line:col: field: message`, including those only the scenarios can tell (a blackboard key the scenario
 does not have, a value a node reading the key cannot take, a skill setting it cannot take, a measure's event that
 no condition's tree can make). Each condition's scenario is loaded and checked too. What is doubtful but possible
-(a measure's words that only an operator could say) is kept in `Study.warnings`, lines of the same shape.
+(a measure's words that only an operator could say, a scenario's person waiting for words its tree never says) is
+kept in `Study.warnings`, lines of the same shape.
 """
 
 from __future__ import annotations
@@ -233,4 +234,6 @@ def load_study(path: Path, *, backend: str | None = None, capabilities: frozense
         issues.sort(key=lambda issue: (issue.line, issue.column))
         raise ConfigFileError(issues)
     warnings.sort(key=lambda issue: (issue.line, issue.column))
+    for scenario in scenarios.values():  # a person waiting for words no tree says: as `check` warns of it
+        warnings.extend(scenario.warnings)
     return Study(path, document.sha256, spec, tuple(conditions), tuple(warnings))
