@@ -4,8 +4,10 @@ pybullet renders pinhole pictures only. A fisheye frame is put together from fiv
 around the camera (ahead, right, left, down, up: a lens up to 270 degrees wide needs no face behind), each
 rendered with TinyRenderer, stacked into one atlas; one `cv2.remap` takes every fisheye pixel from the face its
 ray goes through. The maps follow from the lens alone (`FisheyeLens.directions`), so they are made once per lens
-and resolution; a frame costs five renders and one remap. The faces are rendered a little wider than 90 degrees so
-that no sample near a face's edge blends in its neighbour in the atlas; pixels outside the lens's field are black.
+and resolution and shared by every eye with that lens (both eyes of a robot, each robot a process builds:
+`cube_fisheye`); a frame costs five renders and one remap. The faces are rendered a little wider than 90 degrees
+so that no sample near a face's edge blends in its neighbour in the atlas; pixels outside the lens's field are
+black.
 
 The faces' pixel density matches the lens's at its centre (a face's focal length is the lens's), so the fisheye
 frame is neither blurred nor aliased where the rectified view takes most of its pixels from.
@@ -13,6 +15,7 @@ frame is neither blurred nor aliased where the rectified view takes most of its 
 
 from __future__ import annotations
 
+import functools
 import math
 
 import cv2
@@ -71,7 +74,10 @@ class CubeFisheye:
             rows = slice(top, min(height, top + 128))
             map_x[rows], map_y[rows] = self._band(np.arange(rows.start, rows.stop, dtype=np.float64), width)
         first, second = cv2.convertMaps(map_x, map_y, cv2.CV_16SC2)
-        return np.asarray(first, dtype=np.int16), np.asarray(second, dtype=np.uint16)
+        maps = np.asarray(first, dtype=np.int16), np.asarray(second, dtype=np.uint16)
+        for shared in maps:  # `cube_fisheye` hands one set of maps to every renderer of the lens
+            shared.setflags(write=False)
+        return maps
 
     def _band(self, rows: FloatArray, width: int) -> tuple[FloatArray, FloatArray]:
         u, v = np.meshgrid(np.arange(width, dtype=np.float64), rows)
@@ -93,6 +99,12 @@ class CubeFisheye:
         return np.asarray(frame, dtype=np.uint8)
 
 
+@functools.lru_cache(maxsize=8)
+def cube_fisheye(lens: FisheyeLens, resolution_px: tuple[int, int], face_px: int | None = None) -> CubeFisheye:
+    """The maps of a lens at a resolution, made once per process (a 1024 x 540 frame's take a quarter of a second)."""
+    return CubeFisheye(lens, resolution_px, face_px)
+
+
 class FisheyeRenderer:
     """Renders a world's fisheye frames through one lens, from wherever the camera is (a pose per frame)."""
 
@@ -106,7 +118,7 @@ class FisheyeRenderer:
         face_px: int | None = None,
     ) -> None:
         self.world = world
-        self.cube = CubeFisheye(lens, resolution_px, face_px)
+        self.cube = cube_fisheye(lens, resolution_px, face_px)
         size = self.cube.face_px
         self._projection = world.client.computeProjectionMatrixFOV(
             math.degrees(self.cube.face_intrinsics.vertical_fov_rad), 1.0, near_m, far_m
