@@ -12,8 +12,12 @@ registers. Each period the emulators' time moves (`EmulatedTimeSource.wait`), on
   beyond the contact (`PRESS_MA_PER_RAD`), which is what the real hand driver grips by. The sim's attach rule
   (`nicol.hardware.sim.hand`) decides when the object is held; a finger that opens lets go of it; a pull the sim
   feels on the held object raises the gripping fingers' current by `PULLED_CURRENT_MA`, the real driver's cue.
-The eyes are the sim's cameras behind the real camera driver (`SimEyeCapture`, a `CaptureSource`); the person is
-the sim's (`SimHumanSensor`). What happened in the world (an object knocked over, dropped, off the table; the
+The eyes are the sim's fisheye eyes behind the real camera driver (`SimEyeCapture`, a `CaptureSource`): each read
+renders the fisheye frame the real eye gives, through the sim's ideal lens at `cameras.fisheye_resolution_px`
+(1024 x 540 by default, the lens scaled from the sensor's 4096 x 2160), and the driver rectifies it with the lens
+and pose on the head that `camera_devices()` gives it, the sim's exact ones, as it does on the robot. The emulated
+eyes are fisheye whatever `cameras.eyes` says (that chooses for the sim backend). The person is the sim's
+(`SimHumanSensor`). What happened in the world (an object knocked over, dropped, off the table; the
 person's steps) is published as the robot's events; what the drivers report themselves (a grasp, a release, a pull
 felt in the fingers) comes from the drivers.
 """
@@ -34,12 +38,13 @@ from nicol.hardware.arrays import FloatArray
 from nicol.hardware.emulated.robot import EmulatedNicol, EmulatedRobot, TimedSpeaker
 from nicol.hardware.emulated.servo import DEFAULT_IDLE_CURRENT_MA, DEFAULT_MOVING_CURRENT_MA, EmulatedServo
 from nicol.hardware.interfaces import RobotEvent
+from nicol.hardware.model.camera import EyeModel
 from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, HAND_DOF_NAMES, HEAD_JOINTS, SIDES, Side, arm_joint_names
 from nicol.hardware.real.camera import CaptureSource
 from nicol.hardware.real.config import CameraDeviceConfig, JointConfig, RobotConfig, default_robot_config
 from nicol.hardware.sim.config import GraspConfig, SimConfig
 from nicol.hardware.sim.hand import DOF_OF_FINGER, SimHand
-from nicol.hardware.sim.parts import ARM_MAX_FORCE_NM, HEAD_MAX_FORCE_NM, SimCamera, SimHumanSensor
+from nicol.hardware.sim.parts import ARM_MAX_FORCE_NM, HEAD_MAX_FORCE_NM, SimFisheyeEye, SimHumanSensor
 from nicol.hardware.sim.person import SimPerson
 from nicol.hardware.sim.world import SimWorld
 
@@ -207,11 +212,12 @@ def _eye_device(name: str) -> str:
 
 
 class SimEyeCapture:
-    """A `CaptureSource` that renders a sim eye on `read()`, in BGR as OpenCV gives frames; it keeps its own
-    resolution, as a device that grants only what it has."""
+    """A `CaptureSource` that renders a sim eye's fisheye frame on `read()`, in BGR as OpenCV gives frames; it keeps
+    its own resolution, as a device that grants only what it has."""
 
-    def __init__(self, camera: SimCamera, fps: float) -> None:
+    def __init__(self, camera: SimFisheyeEye, fps: float) -> None:
         self.camera = camera
+        self.width_px, self.height_px = camera.renderer.cube.resolution_px
         self.fps = fps
         self._open = True
 
@@ -223,9 +229,9 @@ class SimEyeCapture:
 
     def get(self, prop_id: int) -> float:
         if prop_id == cv2.CAP_PROP_FRAME_WIDTH:
-            return float(self.camera.width_px)
+            return float(self.width_px)
         if prop_id == cv2.CAP_PROP_FRAME_HEIGHT:
-            return float(self.camera.height_px)
+            return float(self.height_px)
         if prop_id == cv2.CAP_PROP_FPS:
             return self.fps
         return 0.0
@@ -233,7 +239,7 @@ class SimEyeCapture:
     def read(self) -> tuple[bool, Any]:
         if not self._open:
             return False, None
-        return True, cv2.cvtColor(self.camera.capture(), cv2.COLOR_RGB2BGR)
+        return True, cv2.cvtColor(self.camera.capture_fisheye(), cv2.COLOR_RGB2BGR)
 
     def release(self) -> None:
         self._open = False
@@ -295,21 +301,21 @@ class SimPlant:
         for side in SIDES:
             dofs = {dof.name: dof for dof in robot_config.hands[side].dofs}
             self._fingers[side] = drives([dofs[name] for name in HAND_DOF_NAMES], side)
-        cameras = self.config.cameras
+        cameras = self.config.cameras.model_copy(update={"eyes": "fisheye"})
+        eye_model = EyeModel()
+        self.eye_models = {name: cameras.eye_model(name, eye_model) for name in EYE_CAMERAS}
         self.eyes = {
-            name: SimCamera(self.world, name, getattr(cameras, name), link=EYE_CAMERA_FRAMES[name])
-            for name in EYE_CAMERAS
+            name: SimFisheyeEye(self.world, name, getattr(cameras, name), EYE_CAMERA_FRAMES[name], model)
+            for name, model in self.eye_models.items()
         }
         self._measure()  # the servos start where the sim's joints are
 
     # --- the robot's side ----------------------------------------------------------------------------------------
     def camera_devices(self, fps: float = 30.0) -> dict[str, CameraDeviceConfig]:
-        """The eye cameras as the robot configuration names them: devices only this plant opens."""
+        """The eye cameras as the robot configuration names them: devices only this plant opens, each with the sim
+        eye's exact lens, pose on the head and rectified view (so the driver rectifies as on the robot)."""
         return {
-            name: CameraDeviceConfig(
-                device=_eye_device(name), width_px=camera.width_px, height_px=camera.height_px, fps=fps
-            )
-            for name, camera in self.eyes.items()
+            name: CameraDeviceConfig.of_model(_eye_device(name), model, fps) for name, model in self.eye_models.items()
         }
 
     def open_camera(self, device: int | str) -> CaptureSource:

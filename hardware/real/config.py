@@ -123,6 +123,21 @@ class FisheyeLensConfig(_Strict):
             self.fx_px, self.fy_px, self.cx_px, self.cy_px, (self.k1, self.k2, self.k3, self.k4), self.field_of_view_rad
         )
 
+    @classmethod
+    def of(cls, lens: FisheyeLens) -> FisheyeLensConfig:
+        k1, k2, k3, k4 = lens.k
+        return cls(
+            fx_px=lens.fx_px,
+            fy_px=lens.fy_px,
+            cx_px=lens.cx_px,
+            cy_px=lens.cy_px,
+            k1=k1,
+            k2=k2,
+            k3=k3,
+            k4=k4,
+            field_of_view_rad=lens.field_of_view_rad,
+        )
+
 
 class PoseOnHeadConfig(_Strict):
     """Where the camera's optical frame (x right, y down, z ahead) sits relative to the head link (face_link)."""
@@ -161,6 +176,28 @@ class CameraDeviceConfig(_Strict):
     lens: FisheyeLensConfig | None = Field(None, description="None: a pinhole camera, frames given as taken")
     pose_on_head: PoseOnHeadConfig | None = Field(None, description="None: where the robot model puts the eye")
     rectified: RectifiedViewConfig = Field(default_factory=RectifiedViewConfig)
+
+    @classmethod
+    def of_model(cls, device: int | str, model: CameraModel, fps: float = 30.0) -> CameraDeviceConfig:
+        """The configuration of a camera whose data is known exactly (the simulator's eyes behind the emulated
+        robot): the device gives frames at the model's resolution, through its lens, from its pose on the head,
+        rectified to its view."""
+        width, height = model.resolution_px
+        pose = model.pose_on_head
+        view = model.view
+        return cls(
+            device=device,
+            width_px=width,
+            height_px=height,
+            fps=fps,
+            lens=None if model.lens is None else FisheyeLensConfig.of(model.lens),
+            pose_on_head=None
+            if pose is None
+            else PoseOnHeadConfig(translation_m=pose.translation_m, rpy_rad=pose.rpy_rad),
+            rectified=RectifiedViewConfig(
+                width_px=view.width_px, height_px=view.height_px, horizontal_fov_rad=view.horizontal_fov_rad
+            ),
+        )
 
     def camera_model(self, name: str, resolution_px: tuple[int, int] | None = None) -> CameraModel:
         """The camera as data at the resolution the device gives (`resolution_px`; None: the one asked of it)."""
