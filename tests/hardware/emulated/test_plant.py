@@ -1,36 +1,52 @@
 """The simulator as the emulators' plant: the real drivers' bytes move pybullet's NICOL, the servos report what it
-measured, the fingers grip what the sim's attach rule holds, and the eyes arrive through the real camera driver."""
+measured, the fingers grip what the sim's attach rule holds, and the eyes' fisheye frames arrive through the real
+camera driver, which rectifies them."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 
+import cv2
 import numpy as np
 import pybullet
 import pytest
 
+from nicol.hardware.arrays import UInt8Array
 from nicol.hardware.commands import CommandHandle
 from nicol.hardware.emulated.plant import SimPlant, build_plant_robot
 from nicol.hardware.emulated.robot import EmulatedRobot
 from nicol.hardware.interfaces import UNKNOWN_HELD_OBJECT, RobotEvent
+from nicol.hardware.model.camera import EyeModel
 from nicol.hardware.model.kinematics import Kinematics
-from nicol.hardware.model.parts import HOME_ARM_RAD, arm_joint_names
+from nicol.hardware.model.parts import EYE_CAMERA_FRAMES, HOME_ARM_RAD, arm_joint_names
 from nicol.hardware.real.camera import CameraError, OpenCvCamera
 from nicol.hardware.real.config import CameraDeviceConfig
 from nicol.hardware.sim.config import CameraConfig, CamerasConfig, SimConfig
 from nicol.hardware.sim.grasp import grasp_pose, solve_arm
-from nicol.hardware.world import PersonConfig, grasp_object
+from nicol.hardware.sim.parts import SimCamera
+from nicol.hardware.world import ObjectConfig, PersonConfig, grasp_object
 
 PERIOD_S = 0.05
 ITEM = grasp_object()
 SMALL_EYE = CameraConfig(width_px=160, height_px=120, horizontal_fov_rad=1.2, near_m=0.03)
+SMALL_FISHEYE_PX = (512, 270)  # the sim lens scaled to half the default fisheye frame: quicker renders
+GREEN_RGB = (0.1, 0.7, 0.2)
+GREEN_AHEAD = ObjectConfig(  # in the middle of the left eye's view at the start
+    name="green_cylinder",
+    shape="cylinder",
+    position_xy_m=(0.6, 0.05),
+    radius_m=0.04,
+    height_m=0.14,
+    top_colour_rgb=GREEN_RGB,
+    bottom_colour_rgb=GREEN_RGB,
+)
 
 
 def _sim_config() -> SimConfig:
     return SimConfig(
         objects=[ITEM],
         person=PersonConfig(enabled=False),
-        cameras=CamerasConfig(left_eye=SMALL_EYE, right_eye=SMALL_EYE),
+        cameras=CamerasConfig(left_eye=SMALL_EYE, right_eye=SMALL_EYE, fisheye_resolution_px=SMALL_FISHEYE_PX),
     )
 
 
@@ -160,6 +176,39 @@ def test_the_eyes_arrive_through_the_real_camera_driver(robot: EmulatedRobot) ->
     robot.disconnect()
     with pytest.raises(CameraError, match="is not open"):
         eye.capture()
+
+
+def _green(frame: UInt8Array) -> np.ndarray:
+    """Where the green cylinder is in an RGB frame (its hue, saturated; not the grey table or the white sky)."""
+    hsv = cv2.cvtColor(frame, cv2.COLOR_RGB2HSV)
+    return np.asarray((hsv[..., 0] > 45) & (hsv[..., 0] < 80) & (hsv[..., 1] > 100))
+
+
+def test_the_eyes_fisheye_frames_are_rectified_by_the_driver_to_the_sims_pinhole_view() -> None:
+    """The driver's camera has the sim eye's lens and pose; what it rectifies matches a pinhole render of that view."""
+    view = CameraConfig(width_px=320, height_px=240, horizontal_fov_rad=1.2, near_m=0.03)
+    config = SimConfig(
+        objects=[GREEN_AHEAD],
+        person=PersonConfig(enabled=False),
+        cameras=CamerasConfig(left_eye=view, right_eye=view),
+    )
+    with build_plant_robot(sim_config=config) as robot:
+        plant = _plant(robot)
+        eye = robot.cameras["left_eye"]
+        assert isinstance(eye, OpenCvCamera)
+        model = eye.camera_model
+        assert model.lens is not None and model.lens == plant.eye_models["left_eye"].lens  # the sim's exact lens
+        assert model.resolution_px == config.cameras.fisheye_resolution_px == (1024, 540)
+        assert model.pose_on_head == EyeModel().model_pose_on_head("left_eye")  # where the sim's eye sits
+        ok, fisheye = plant.open_camera("sim:left_eye").read()
+        assert ok and fisheye.shape == (540, 1024, 3)
+        assert not fisheye[0, 0].any() and not fisheye[-1, -1].any()  # the corners lie outside the lens's circle
+        rectified = eye.capture()
+        pinhole = SimCamera(plant.world, "pinhole", view, link=EYE_CAMERA_FRAMES["left_eye"]).capture()
+    assert rectified.shape == pinhole.shape == (240, 320, 3)
+    seen, rendered = _green(rectified), _green(pinhole)
+    assert rendered.sum() > 1000  # the cylinder is well in view
+    assert (seen & rendered).sum() / (seen | rendered).sum() > 0.9
 
 
 def test_a_servo_the_plant_drives_refuses_a_scripted_object(robot: EmulatedRobot) -> None:

@@ -11,12 +11,14 @@ from nicol.config.loader import ConfigFileError
 from nicol.hardware.model.camera import EyeModel, PinholeIntrinsics, PoseOnHead
 from nicol.hardware.real.config import (
     BusConfig,
+    CameraDeviceConfig,
     RobotConfig,
     default_robot_config,
     example_config_text,
     load_robot_config,
     validate_robot_config,
 )
+from nicol.hardware.sim.config import CamerasConfig
 
 
 def test_the_example_file_is_the_default() -> None:
@@ -117,6 +119,14 @@ def test_the_example_eyes_give_their_camera_data() -> None:
     assert right.lens is not None and right.lens.fx_px == pytest.approx(306.35) and right.lens.cx_px == 1023.5
     assert right.view.width_px == 640  # the view is what every reader works on, whatever the sensor gives
     assert right.pose_on_head == EyeModel().model_pose_on_head("right_eye")  # pose_on_head left out
+
+
+def test_a_camera_whose_data_is_known_gives_the_driver_that_data() -> None:
+    """The simulator's fisheye eye as a device configuration (the emulated robot's): the driver's model is the sim's."""
+    eye = CamerasConfig(eyes="fisheye", fisheye_resolution_px=(1024, 540)).eye_model("right_eye", EyeModel())
+    config = CameraDeviceConfig.of_model("sim:right_eye", eye, fps=15.0)
+    assert (config.width_px, config.height_px, config.fps) == (1024, 540, 15.0)
+    assert config.camera_model("right_eye") == eye
 
 
 @pytest.mark.parametrize(
