@@ -169,7 +169,7 @@ MUTATIONS = [
     Mutation("mistyped key in the study", "study", "blackboard: {announce: false}", "blackboard: {anounce: false}"),
     Mutation("unknown person event", "study", "to: {person: person_took}", "to: {person: person_takes}"),
     Mutation("decision default not an option", "scenario", '        default: "yes"', '        default: "maybe"'),
-    Mutation("subtree from outside the folder", "scenario", "seed: 0\n", "seed: 0\ninclude: [../shared.yaml]\n"),
+    Mutation("subtree from outside the folder", "scenario", "seed: 0\n", "seed: 0\ninclude: [../common.yaml]\n"),
 ]
 
 
@@ -177,7 +177,7 @@ def _copies(tmp_path: Path, mutation: Mutation | None = None) -> tuple[Path, Pat
     """The scenario and the study copied side by side as shipped, with the mutation made in one of them."""
     (tmp_path / "scenarios").mkdir()
     (tmp_path / "studies").mkdir()
-    (tmp_path / "shared.yaml").write_text("subtrees:\n  hello:\n    say: Hello!\n")  # there, but outside
+    (tmp_path / "common.yaml").write_text("subtrees:\n  hello:\n    say: Hello!\n")  # there, but outside
     scenario, study = tmp_path / "scenarios" / SCENARIO.name, tmp_path / "studies" / STUDY.name
     for shipped, copy, kind in ((SCENARIO, scenario, "scenario"), (STUDY, study, "study")):
         text = shipped.read_text()
