@@ -3,6 +3,7 @@ values that may hold arrays into plain JSON."""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -17,7 +18,8 @@ def jsonable(
 ) -> Any:
     """`value` as plain JSON values: arrays (anything with `tolist`) and tuples become lists, keys become text,
     anything else not JSON becomes its text. The study log keeps every value whole (the defaults); the console cuts
-    for a page: floats rounded to `float_digits`, lists to their first `max_items`, such texts to `max_text_chars`.
+    for a page: floats rounded to `float_digits` (one that is not finite as its text, which strict JSON needs),
+    lists to their first `max_items`, such texts to `max_text_chars`.
     """
 
     def plain(item: Any) -> Any:
@@ -28,7 +30,9 @@ def jsonable(
         if hasattr(item, "tolist"):
             return plain(item.tolist())
         if isinstance(item, float):
-            return item if float_digits is None else round(item, float_digits)
+            if float_digits is None:
+                return item
+            return round(item, float_digits) if math.isfinite(item) else str(item)
         if isinstance(item, str | int | bool) or item is None:
             return item
         text = str(item)

@@ -70,15 +70,15 @@ def random_reachable_targets(count: int, rng: np.random.Generator) -> list[IKTar
         position, rotation = chains[side].pose(chains[side].random_joints(rng))
         if position[2] < TABLE_TOP_Z_M:
             continue
-        x, y, z, w = Rotation.from_matrix(rotation).as_quat()
-        targets.append(
-            IKTarget(
-                side,
-                (float(position[0]), float(position[1]), float(position[2])),
-                (float(x), float(y), float(z), float(w)),
-            )
-        )
+        targets.append(_target(side, position, Rotation.from_matrix(rotation)))
     return targets
+
+
+def _target(side: Side, position: FloatArray, rotation: Rotation) -> IKTarget:
+    x, y, z, w = rotation.as_quat()
+    return IKTarget(
+        side, (float(position[0]), float(position[1]), float(position[2])), (float(x), float(y), float(z), float(w))
+    )
 
 
 UNREACHABLE_DISTANCE_M = (1.2, 1.6)  # from the shoulder: beyond either arm's reach (about 0.92 m)
@@ -95,14 +95,7 @@ def unreachable_targets(count: int, rng: np.random.Generator) -> list[IKTarget]:
         position = shoulders[side] + rng.uniform(*UNREACHABLE_DISTANCE_M) * direction / np.linalg.norm(direction)
         if position[2] < TABLE_TOP_Z_M:
             continue
-        x, y, z, w = Rotation.random(random_state=rng).as_quat()
-        targets.append(
-            IKTarget(
-                side,
-                (float(position[0]), float(position[1]), float(position[2])),
-                (float(x), float(y), float(z), float(w)),
-            )
-        )
+        targets.append(_target(side, position, Rotation.random(random_state=rng)))
     return targets
 
 

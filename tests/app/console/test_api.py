@@ -251,3 +251,17 @@ def test_the_node_table_shows_the_words_said_what_has_not_run_and_why_the_last_f
         bridge.publish(run, force=True)
         failure = bridge.state()["last_failure"]
     assert failure["node"] == "sequence" and failure["reason"] == "the cup is not there"
+
+
+def test_a_blackboard_value_that_is_not_finite_is_shown_as_text(
+    client: TestClient, decision_run: ScenarioRun, bridge: ConsoleBridge
+) -> None:
+    """JSON has no NaN or infinity: a blackboard holding one answered 500 and the page lost the run's state."""
+    decision_run.blackboard.set("distance_m", float("nan"))
+    decision_run.blackboard.set("reach_m", np.array([float("inf"), 0.5]))
+    decision_run.tick()
+    bridge.publish(decision_run, force=True)
+    answer = client.get("/api/state")
+    assert answer.status_code == 200
+    shown = answer.json()["blackboard"]
+    assert shown["distance_m"] == "nan" and shown["reach_m"] == ["inf", 0.5]
